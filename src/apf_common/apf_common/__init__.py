@@ -1,0 +1,1 @@
+"""Shared ROS 2 plumbing: topic names, QoS profiles, parameters and the node entry point."""

@@ -1,0 +1,164 @@
+"""Declared parameters: one table per node, with descriptions and ranges.
+
+A node lists its parameters as :class:`ParamSpec` rows. The same table declares them on
+the node (descriptions, ranges, read-only flags, allowed choices), validates every later
+``set_parameters`` call, and prints ``--help`` without starting ROS.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    SetParametersResult,
+)
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+
+class ParameterError(ValueError):
+    """A parameter given at start-up is of the wrong type or out of its range."""
+
+
+@dataclass(frozen=True)
+class ParamSpec:
+    """One parameter: its name, default (which fixes its type), meaning and limits."""
+
+    name: str
+    default: Any
+    description: str
+    min: float | None = None
+    max: float | None = None
+    choices: Sequence[str] | None = None
+    read_only: bool = False
+    unit: str = ''
+
+    def descriptor(self) -> ParameterDescriptor:
+        text = self.description + (f' [{self.unit}]' if self.unit else '')
+        # A float parameter also takes an integer (`-p rate:=100`); check() converts it.
+        is_float = isinstance(self.default, float)
+        descriptor = ParameterDescriptor(
+            description=text, read_only=self.read_only, dynamic_typing=is_float
+        )
+        if self.choices:
+            descriptor.additional_constraints = 'one of: ' + ', '.join(self.choices)
+        if self.min is not None or self.max is not None:
+            if isinstance(self.default, bool):
+                pass
+            elif isinstance(self.default, int):
+                descriptor.integer_range = [
+                    IntegerRange(
+                        from_value=int(self.min if self.min is not None else -(2**62)),
+                        to_value=int(self.max if self.max is not None else 2**62),
+                        step=0,
+                    )
+                ]
+            elif isinstance(self.default, float):
+                descriptor.floating_point_range = [
+                    FloatingPointRange(
+                        from_value=float(self.min if self.min is not None else -math.inf),
+                        to_value=float(self.max if self.max is not None else math.inf),
+                        step=0.0,
+                    )
+                ]
+        return descriptor
+
+    def check(self, value: Any) -> str | None:
+        """Return why ``value`` is refused, or None."""
+        if isinstance(self.default, float):
+            if isinstance(value, bool) or not isinstance(value, int | float):
+                return f'{self.name} must be a number, got {value!r}'
+            if not math.isfinite(value):
+                return f'{self.name} must be finite, got {value}'
+        if isinstance(value, int | float) and not isinstance(value, bool):
+            low = -math.inf if self.min is None else self.min
+            high = math.inf if self.max is None else self.max
+            if not low <= value <= high:
+                unit = f' {self.unit}' if self.unit else ''
+                return f'{self.name} = {value} is out of range [{self.min}, {self.max}]{unit}'
+        if self.choices and value not in self.choices:
+            return f'{self.name} must be one of {", ".join(self.choices)}, got {value!r}'
+        return None
+
+    def convert(self, value: Any) -> Any:
+        return float(value) if isinstance(self.default, float) else value
+
+
+def declare_parameters(node: Node, specs: Iterable[ParamSpec]) -> dict[str, Any]:
+    """Declare ``specs`` on ``node`` and return their values.
+
+    Raises :class:`ParameterError` naming the parameter when a value given on the command
+    line or in a parameter file has the wrong type, is out of range or is not an allowed
+    choice. Later ``set_parameters`` calls are checked the same way and refused with the
+    reason (the node keeps running with the old value). Read a float parameter's current
+    value with :func:`param_value`, which converts an accepted integer.
+    """
+    specs = list(specs)
+    by_name = {spec.name: spec for spec in specs}
+    values: dict[str, Any] = {}
+    for spec in specs:
+        try:
+            param = node.declare_parameter(spec.name, spec.default, spec.descriptor())
+        except InvalidParameterTypeException as err:
+            raise ParameterError(
+                f'parameter {spec.name!r}: expected {type(spec.default).__name__}: {err}'
+            ) from None
+        except InvalidParameterValueException:
+            unit = f' {spec.unit}' if spec.unit else ''
+            raise ParameterError(
+                f'parameter {spec.name} is out of range [{spec.min}, {spec.max}]{unit}'
+            ) from None
+        reason = spec.check(param.value)
+        if reason:
+            raise ParameterError(f'parameter {reason}')
+        values[spec.name] = spec.convert(param.value)
+
+    def on_set(params: list[Parameter]) -> SetParametersResult:
+        for param in params:
+            spec = by_name.get(param.name)
+            if spec is None:
+                continue
+            reason = spec.check(param.value)
+            if reason:
+                return SetParametersResult(successful=False, reason=reason)
+        return SetParametersResult(successful=True)
+
+    node.add_on_set_parameters_callback(on_set)
+    return values
+
+
+def format_help(executable: str, summary: str, specs: Iterable[ParamSpec]) -> str:
+    """The ``--help`` text of a node executable: what it does and its parameters."""
+    lines = [
+        f'usage: {executable} [--help] [--ros-args -p NAME:=VALUE ... --params-file FILE]',
+        '',
+        summary,
+        '',
+        'parameters:',
+    ]
+    for spec in specs:
+        limits = []
+        if spec.min is not None or spec.max is not None:
+            limits.append(f'range [{spec.min}, {spec.max}]')
+        if spec.choices:
+            limits.append('one of ' + '|'.join(spec.choices))
+        if spec.read_only:
+            limits.append('read-only')
+        unit = f' {spec.unit}' if spec.unit else ''
+        extra = f' ({"; ".join(limits)})' if limits else ''
+        lines.append(f'  {spec.name} (default {spec.default!r}{unit}){extra}')
+        lines.append(f'      {spec.description}')
+    lines += ['', 'Remapping and namespaces: --ros-args -r __ns:=/NS -r FROM:=TO']
+    return '\n'.join(lines)
+
+
+def param_value(node: Node, spec: ParamSpec) -> Any:
+    """The current value of a declared parameter, converted to the spec's type."""
+    return spec.convert(node.get_parameter(spec.name).value)

@@ -1,0 +1,18 @@
+"""Topic names of the graph (design.md, 'The graph'); relative so namespaces apply."""
+
+PLAN = 'plan'  # nav_msgs/Path, frame map, transient local
+GOAL_POSE = 'goal_pose'  # geometry_msgs/PoseStamped
+PLANNER_MARKERS = 'planner/markers'  # visualization_msgs/MarkerArray
+PLANNER_EVENTS = 'planner/events'  # std_msgs/String, one JSON object per local-minimum event
+ODOM = 'quad/odom'  # nav_msgs/Odometry: pose in map, twist in base_link
+ROTOR_SPEED_CMD = 'quad/rotor_speed_cmd'  # sensor_msgs/JointState, velocity in rad/s
+ROTOR_SPEEDS = 'quad/rotor_speeds'  # sensor_msgs/JointState, actual rotor speeds, rad/s
+SIM_STATUS = 'quad/status'  # std_msgs/String, JSON: collision flag and reason
+TRAJECTORY = 'quad/trajectory'  # trajectory_msgs/MultiDOFJointTrajectory (RotorS)
+REFERENCE = 'quad/reference'  # trajectory_msgs/MultiDOFJointTrajectory, one point: now
+WORLD_OBSTACLES = 'world/obstacles'  # visualization_msgs/MarkerArray from the simulator
+CLOCK = '/clock'  # rosgraph_msgs/Clock (absolute: the clock is global)
+
+ROTOR_NAMES = ('rotor_1', 'rotor_2', 'rotor_3', 'rotor_4')
+MAP_FRAME = 'map'
+BODY_FRAME = 'base_link'

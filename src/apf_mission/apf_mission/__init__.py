@@ -1,0 +1,1 @@
+"""Mission runner, MCAP recorder, bag analysis and replay."""

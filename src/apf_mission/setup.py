@@ -1,0 +1,30 @@
+from glob import glob
+
+from setuptools import find_packages, setup
+
+package_name = 'apf_mission'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    package_data={},
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=False,
+    maintainer='APF quadrotor maintainers',
+    maintainer_email='maintainers@apf-quadrotor.dev',
+    description='The mission runner (planner, controller, simulator and recorder together), the rosbag2-compatible MCAP recorder, bag analysis and replay.',
+    license='Apache-2.0',
+    entry_points={
+        'console_scripts': [
+            'apf_mission = apf_mission.mission_cli:main',
+            'apf_record = apf_mission.record_cli:main',
+            'apf_analyze = apf_mission.analyze_cli:main',
+            'apf_play = apf_mission.play_cli:main',
+        ],
+    },
+)

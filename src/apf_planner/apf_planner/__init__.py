@@ -1,0 +1,1 @@
+"""APF global path planner (paper sections II and IV)."""

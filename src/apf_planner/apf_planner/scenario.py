@@ -1,0 +1,294 @@
+"""Scenario files: the field, start and goal, obstacles and planner settings.
+
+The format is the contract of design.md ('Scenario files'). Lengths are in metres.
+Everything is validated where it is loaded, so that a bad scenario is refused before
+anything plans or flies: :class:`ScenarioError` names the offending key.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+PLANNER_METHODS = ('verlet', 'plain')
+
+
+class ScenarioError(ValueError):
+    """A scenario is invalid; the message names the key (for example ``obstacles[1].circle``)."""
+
+
+@dataclass(frozen=True)
+class Obstacle:
+    """One obstacle: a circle (``radius`` set) or a polygon (``vertices`` set).
+
+    ``repulsive_gain`` is the paper's RFC for this obstacle; ``velocity`` (m/s) is zero for
+    a static obstacle.
+    """
+
+    name: str
+    repulsive_gain: float
+    center: np.ndarray | None = None
+    radius: float | None = None
+    vertices: np.ndarray | None = None
+    velocity: np.ndarray = field(default_factory=lambda: np.zeros(2))
+
+    @property
+    def is_circle(self) -> bool:
+        return self.radius is not None
+
+    @property
+    def is_moving(self) -> bool:
+        return bool(np.any(self.velocity != 0.0))
+
+    def centroid(self) -> np.ndarray:
+        return self.center if self.is_circle else self.vertices.mean(axis=0)
+
+    def translated(self, offset: np.ndarray) -> Obstacle:
+        """The same obstacle moved by ``offset`` (m)."""
+        if self.is_circle:
+            return replace(self, center=self.center + offset)
+        return replace(self, vertices=self.vertices + offset)
+
+    def signed_distance(self, points: np.ndarray) -> np.ndarray:
+        """Signed distance (m) from each of ``points`` (N, 2) to the boundary; < 0 inside."""
+        points = np.atleast_2d(points)
+        if self.is_circle:
+            return np.linalg.norm(points - self.center, axis=1) - self.radius
+        return _polygon_signed_distance(self.vertices, points)
+
+
+@dataclass(frozen=True)
+class PlannerSettings:
+    """Planner settings of the scenario; defaults are the paper's Table I."""
+
+    attractive_gain: float = 0.8  # AFC
+    repulsive_gain: float = 1.0  # default RFC for obstacles that give none
+    influence_distance: float = 0.5  # threshold distance to realize the impact
+    point_spacing: float = 0.2  # spacing of the equidistant points
+    method: str = 'verlet'
+
+
+@dataclass(frozen=True)
+class Scenario:
+    name: str
+    field_size: np.ndarray  # [length x, width y]
+    start: np.ndarray
+    goal: np.ndarray
+    altitude: float
+    obstacles: tuple[Obstacle, ...]
+    planner: PlannerSettings
+
+    def with_goal(self, goal: np.ndarray) -> Scenario:
+        return replace(self, goal=np.asarray(goal, dtype=float))
+
+    def with_start(self, start: np.ndarray) -> Scenario:
+        return replace(self, start=np.asarray(start, dtype=float))
+
+    def with_obstacles(self, obstacles: tuple[Obstacle, ...]) -> Scenario:
+        return replace(self, obstacles=tuple(obstacles))
+
+
+_TOP_KEYS = {'name', 'field', 'start', 'goal', 'altitude', 'obstacles', 'planner'}
+_OBSTACLE_KEYS = {'name', 'circle', 'polygon', 'repulsive_gain', 'velocity'}
+_PLANNER_KEYS = set(PlannerSettings.__dataclass_fields__)
+
+
+def _number(value: Any, key: str, *, positive: bool = False, non_negative: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise ScenarioError(f'{key}: expected a number, got {value!r}')
+    value = float(value)
+    if not math.isfinite(value):
+        raise ScenarioError(f'{key}: must be finite, got {value}')
+    if positive and value <= 0.0:
+        raise ScenarioError(f'{key}: must be positive, got {value}')
+    if non_negative and value < 0.0:
+        raise ScenarioError(f'{key}: must not be negative, got {value}')
+    return value
+
+
+def _vector(value: Any, key: str, *, positive: bool = False) -> np.ndarray:
+    if not isinstance(value, list | tuple) or len(value) != 2:
+        raise ScenarioError(f'{key}: expected [x, y], got {value!r}')
+    return np.array([_number(v, f'{key}[{i}]', positive=positive) for i, v in enumerate(value)])
+
+
+def _mapping(value: Any, key: str, allowed: set[str]) -> dict:
+    if not isinstance(value, dict):
+        raise ScenarioError(f'{key}: expected a mapping, got {value!r}')
+    unknown = sorted(set(map(str, value)) - allowed)
+    if unknown:
+        prefix = f'{key}.' if key else ''
+        raise ScenarioError(
+            f'{prefix}{unknown[0]}: unknown key (allowed: {", ".join(sorted(allowed))})'
+        )
+    return value
+
+
+def _segments_intersect(p1, p2, p3, p4) -> bool:
+    def orient(a, b, c):
+        return np.sign((b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]))
+
+    d1, d2 = orient(p3, p4, p1), orient(p3, p4, p2)
+    d3, d4 = orient(p1, p2, p3), orient(p1, p2, p4)
+    return d1 * d2 < 0 and d3 * d4 < 0
+
+
+def polygon_is_simple(vertices: np.ndarray) -> bool:
+    """True when no two non-adjacent edges cross and the area is not zero."""
+    n = len(vertices)
+    area = 0.5 * np.sum(
+        vertices[:, 0] * np.roll(vertices[:, 1], -1) - np.roll(vertices[:, 0], -1) * vertices[:, 1]
+    )
+    if abs(area) < 1e-12:
+        return False
+    if len(np.unique(vertices, axis=0)) != n:
+        return False
+    for i in range(n):
+        for j in range(i + 2, n):
+            if i == 0 and j == n - 1:
+                continue
+            if _segments_intersect(
+                vertices[i], vertices[(i + 1) % n], vertices[j], vertices[(j + 1) % n]
+            ):
+                return False
+    return True
+
+
+def _polygon_signed_distance(vertices: np.ndarray, points: np.ndarray) -> np.ndarray:
+    a = vertices
+    b = np.roll(vertices, -1, axis=0)
+    ab = b - a  # (M, 2)
+    ap = points[:, None, :] - a[None, :, :]  # (N, M, 2)
+    t = np.clip(np.sum(ap * ab, axis=2) / np.sum(ab * ab, axis=1), 0.0, 1.0)
+    closest = a[None] + t[..., None] * ab[None]
+    dist = np.linalg.norm(points[:, None, :] - closest, axis=2).min(axis=1)
+    # Even-odd rule for inside.
+    y = points[:, 1][:, None]
+    crosses = (a[:, 1][None] > y) != (b[:, 1][None] > y)
+    x_at = a[:, 0][None] + (y - a[:, 1][None]) * ab[:, 0][None] / np.where(
+        ab[:, 1] == 0.0, 1.0, ab[:, 1]
+    )[None]
+    inside = np.sum(crosses & (points[:, 0][:, None] < x_at), axis=1) % 2 == 1
+    return np.where(inside, -dist, dist)
+
+
+def _parse_obstacle(raw: Any, index: int, default_gain: float) -> Obstacle:
+    key = f'obstacles[{index}]'
+    raw = _mapping(raw, key, _OBSTACLE_KEYS)
+    name = raw.get('name', f'obstacle_{index}')
+    if not isinstance(name, str) or not name:
+        raise ScenarioError(f'{key}.name: expected a non-empty string, got {name!r}')
+    gain = default_gain
+    if 'repulsive_gain' in raw:
+        gain = _number(raw['repulsive_gain'], f'{key}.repulsive_gain', non_negative=True)
+    velocity = np.zeros(2)
+    if 'velocity' in raw:
+        velocity = _vector(raw['velocity'], f'{key}.velocity')
+    has_circle, has_polygon = 'circle' in raw, 'polygon' in raw
+    if has_circle == has_polygon:
+        raise ScenarioError(f'{key}: give exactly one of circle or polygon')
+    if has_circle:
+        circle = _mapping(raw['circle'], f'{key}.circle', {'center', 'radius'})
+        for sub in ('center', 'radius'):
+            if sub not in circle:
+                raise ScenarioError(f'{key}.circle.{sub}: missing')
+        center = _vector(circle['center'], f'{key}.circle.center')
+        radius = _number(circle['radius'], f'{key}.circle.radius', positive=True)
+        return Obstacle(name, gain, center=center, radius=radius, velocity=velocity)
+    polygon = raw['polygon']
+    if not isinstance(polygon, list) or len(polygon) < 3:
+        raise ScenarioError(f'{key}.polygon: needs at least 3 vertices [[x, y], ...]')
+    vertices = np.array([_vector(v, f'{key}.polygon[{i}]') for i, v in enumerate(polygon)])
+    if not polygon_is_simple(vertices):
+        raise ScenarioError(f'{key}.polygon: intersects itself (or has zero area)')
+    return Obstacle(name, gain, vertices=vertices, velocity=velocity)
+
+
+def parse_scenario(raw: Any) -> Scenario:
+    """Validate a scenario mapping (as loaded from YAML) and build a :class:`Scenario`."""
+    raw = _mapping(raw, '', _TOP_KEYS)
+    for required in ('field', 'start', 'goal'):
+        if required not in raw:
+            raise ScenarioError(f'{required}: missing')
+    name = raw.get('name', 'scenario')
+    if not isinstance(name, str) or not name:
+        raise ScenarioError(f'name: expected a non-empty string, got {name!r}')
+    field_raw = _mapping(raw['field'], 'field', {'size'})
+    if 'size' not in field_raw:
+        raise ScenarioError('field.size: missing')
+    size = _vector(field_raw['size'], 'field.size', positive=True)
+    planner_raw = _mapping(raw.get('planner', {}) or {}, 'planner', _PLANNER_KEYS)
+    planner_values: dict[str, Any] = {}
+    for key, value in planner_raw.items():
+        if key == 'method':
+            if value not in PLANNER_METHODS:
+                raise ScenarioError(
+                    f'planner.method: expected one of {", ".join(PLANNER_METHODS)}, got {value!r}'
+                )
+            planner_values[key] = value
+        elif key in ('influence_distance', 'point_spacing'):
+            planner_values[key] = _number(value, f'planner.{key}', positive=True)
+        else:
+            planner_values[key] = _number(value, f'planner.{key}', non_negative=True)
+    planner = PlannerSettings(**planner_values)
+    altitude = _number(raw.get('altitude', 1.0), 'altitude', positive=True)
+    obstacles_raw = raw.get('obstacles', []) or []
+    if not isinstance(obstacles_raw, list):
+        raise ScenarioError(f'obstacles: expected a list, got {obstacles_raw!r}')
+    obstacles = tuple(
+        _parse_obstacle(o, i, planner.repulsive_gain) for i, o in enumerate(obstacles_raw)
+    )
+    names = [o.name for o in obstacles]
+    duplicated = sorted({n for n in names if names.count(n) > 1})
+    if duplicated:
+        raise ScenarioError(f'obstacles: duplicate name {duplicated[0]!r}')
+    for key in ('start', 'goal'):
+        point = _vector(raw[key], key)
+        if np.any(point <= 0.0) or np.any(point >= size):
+            raise ScenarioError(f'{key}: {point.tolist()} is outside the field [0, {size[0]}] x [0, {size[1]}]')
+        for i, obstacle in enumerate(obstacles):
+            if obstacle.signed_distance(point)[0] <= 0.0:
+                raise ScenarioError(
+                    f'{key}: {point.tolist()} is inside obstacles[{i}] ({obstacle.name})'
+                )
+    return Scenario(
+        name=name,
+        field_size=size,
+        start=_vector(raw['start'], 'start'),
+        goal=_vector(raw['goal'], 'goal'),
+        altitude=altitude,
+        obstacles=obstacles,
+        planner=planner,
+    )
+
+
+def load_scenario(path: str | Path | None = None) -> Scenario:
+    """Load and validate a scenario file; ``None`` or ``''`` gives the paper's scenario."""
+    if path is None or str(path) == '':
+        text = resources.files('apf_planner').joinpath('scenarios/paper.yaml').read_text()
+        source = 'paper.yaml (embedded)'
+    else:
+        source = str(path)
+        try:
+            text = Path(path).read_text()
+        except OSError as err:
+            raise ScenarioError(f'{source}: cannot read: {err.strerror}') from None
+    try:
+        raw = yaml.safe_load(text)
+    except yaml.YAMLError as err:
+        raise ScenarioError(f'{source}: not valid YAML: {err}') from None
+    try:
+        return parse_scenario(raw)
+    except ScenarioError as err:
+        raise ScenarioError(f'{source}: {err}') from None
+
+
+def paper_scenario() -> Scenario:
+    """The embedded reconstruction of the paper's scenario (Table I, Fig. 3)."""
+    return load_scenario(None)

@@ -1,0 +1,1 @@
+"""Trajectory design and nested PD control (paper section III.B-C, eqs. 9-12)."""
