@@ -1,0 +1,221 @@
+"""Quadrotor rigid body and motors (paper eqs. 2 and 4-8), fixed-step RK4.
+
+Model (docs/simulator.md):
+
+- eq. 2: ``m r'' = [0 0 -m g] + R [0 0 sum F_k]`` (world frame, R body-to-world);
+- eq. 4: ``F_k = kF w_k^2`` along +z_B; eq. 6: ``M_k = kM w_k^2``;
+- eq. 5: ``I w' = M - w x I w`` with ``M = [L (F2 - F4), L (F3 - F1), M1 - M2 + M3 - M4]``
+  ('+' layout: rotor 1 on +x, 2 on +y, 3 on -x, 4 on -y). ``M_y`` follows r x F; the paper
+  prints ``L (F1 - F3)`` (docs/deviations.md);
+- attitude as a unit quaternion, ``q' = q (x) [0, w] / 2``, renormalized after each step;
+- motors first order: ``w_k' = km (w_cmd,k - w_k)``, commands clipped to the speed limits.
+
+The integrator works on a flat tuple of 17 floats (:data:`STATE_LAYOUT`) with plain-float
+arithmetic: on 3-vectors, a numpy call costs more than the arithmetic it does, and the
+simulator must run many times faster than real time. :class:`QuadState` (numpy arrays,
+rotation matrix) is the interface.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from quad_sim.rotation import (
+    euler_zxy,
+    quaternion_from_rotation,
+    rotation_from_quaternion,
+    rotation_matrix_zxy,
+)
+from quad_sim.vehicle import VehicleParams
+
+STATE_LAYOUT = (
+    'x', 'y', 'z', 'vx', 'vy', 'vz', 'qx', 'qy', 'qz', 'qw',
+    'p', 'q', 'r', 'w1', 'w2', 'w3', 'w4',
+)  # fmt: skip
+"""Order of the flat state: world position (m), world velocity (m/s), quaternion
+body-to-world ``[x, y, z, w]``, body rates (rad/s), rotor speeds (rad/s)."""
+
+STATE_SIZE = len(STATE_LAYOUT)
+
+
+@dataclass
+class QuadState:
+    """The vehicle's state; all arrays are float numpy arrays, SI units.
+
+    position, velocity: world frame (3,), m and m/s. rotation: (3, 3) body-to-world (eq. 1).
+    body_rates: [p, q, r] in the body frame, rad/s. rotor_speeds: (4,), rad/s.
+    """
+
+    position: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    velocity: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    rotation: np.ndarray = field(default_factory=lambda: np.eye(3))
+    body_rates: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    rotor_speeds: np.ndarray = field(default_factory=lambda: np.zeros(4))
+
+    def __post_init__(self) -> None:
+        self.position = np.array(self.position, dtype=float).reshape(3)
+        self.velocity = np.array(self.velocity, dtype=float).reshape(3)
+        self.rotation = np.array(self.rotation, dtype=float).reshape(3, 3)
+        self.body_rates = np.array(self.body_rates, dtype=float).reshape(3)
+        self.rotor_speeds = np.array(self.rotor_speeds, dtype=float).reshape(4)
+
+    @classmethod
+    def hover(
+        cls, position: Sequence[float], params: VehicleParams, yaw: float = 0.0
+    ) -> QuadState:
+        """At rest at ``position`` with heading ``yaw`` and every rotor at hover speed (eq. 8)."""
+        return cls(
+            position=position,
+            rotation=rotation_matrix_zxy(0.0, 0.0, yaw),
+            rotor_speeds=np.full(4, params.hover_rotor_speed),
+        )
+
+    @property
+    def quaternion(self) -> np.ndarray:
+        """Attitude as ``[x, y, z, w]`` (body-to-world)."""
+        return quaternion_from_rotation(self.rotation)
+
+    @property
+    def euler(self) -> tuple[float, float, float]:
+        """Z-X-Y Euler angles ``(roll, pitch, yaw)`` of eq. 1, rad."""
+        return euler_zxy(self.rotation)
+
+    @property
+    def body_velocity(self) -> np.ndarray:
+        """Linear velocity in the body frame (``R^T v``), m/s."""
+        return self.rotation.T @ self.velocity
+
+    def copy(self) -> QuadState:
+        return QuadState(
+            self.position, self.velocity, self.rotation, self.body_rates, self.rotor_speeds
+        )
+
+    def to_vector(self) -> tuple[float, ...]:
+        """The flat state of :data:`STATE_LAYOUT`."""
+        return (
+            *self.position.tolist(),
+            *self.velocity.tolist(),
+            *self.quaternion.tolist(),
+            *self.body_rates.tolist(),
+            *self.rotor_speeds.tolist(),
+        )
+
+    @classmethod
+    def from_vector(cls, s: Sequence[float]) -> QuadState:
+        return cls(
+            position=s[0:3],
+            velocity=s[3:6],
+            rotation=rotation_from_quaternion(np.asarray(s[6:10])),
+            body_rates=s[10:13],
+            rotor_speeds=s[13:17],
+        )
+
+
+class QuadrotorDynamics:
+    """Eqs. 2 and 4-6 with first-order motors, integrated by fixed-step RK4.
+
+    ``gravity`` overrides ``params.gravity`` (0 for torque-free tests in free space).
+    """
+
+    def __init__(self, params: VehicleParams, gravity: float | None = None) -> None:
+        self.params = params.validated()
+        self.gravity = params.gravity if gravity is None else float(gravity)
+        self._mass = params.mass
+        self._kf = params.thrust_coefficient
+        self._km = params.moment_coefficient
+        self._arm = params.arm_length
+        self._motor_gain = params.motor_gain
+        self._ixx, self._iyy, self._izz = params.inertia
+        self._w_min = params.rotor_speed_min
+        self._w_max = params.rotor_speed_max
+
+    # -- eqs. 4-6 -----------------------------------------------------------------------
+    def rotor_wrench(self, rotor_speeds: Sequence[float]) -> tuple[float, np.ndarray]:
+        """Total thrust (N, along +z_B) and body moments ``[Mx, My, Mz]`` (N m), eqs. 4-6."""
+        w1, w2, w3, w4 = (float(w) for w in rotor_speeds)
+        f1, f2, f3, f4 = (self._kf * w * w for w in (w1, w2, w3, w4))
+        moments = np.array(
+            [
+                self._arm * (f2 - f4),
+                self._arm * (f3 - f1),
+                self._km * (w1 * w1 - w2 * w2 + w3 * w3 - w4 * w4),
+            ]
+        )
+        return f1 + f2 + f3 + f4, moments
+
+    def clip_command(self, rotor_speed_cmd: Sequence[float]) -> tuple[float, float, float, float]:
+        lo, hi = self._w_min, self._w_max
+        c1, c2, c3, c4 = (min(max(float(c), lo), hi) for c in rotor_speed_cmd)
+        return c1, c2, c3, c4
+
+    def derivative(
+        self, s: Sequence[float], cmd: Sequence[float]
+    ) -> tuple[float, ...]:
+        """ds/dt of the flat state ``s`` under the (already clipped) rotor command ``cmd``."""
+        (_, _, _, vx, vy, vz, qx, qy, qz, qw, p, q, r, w1, w2, w3, w4) = s
+        c1, c2, c3, c4 = cmd
+        kf = self._kf
+        f1, f2, f3, f4 = kf * w1 * w1, kf * w2 * w2, kf * w3 * w3, kf * w4 * w4
+        # eq. 2: thrust along the third column of R.
+        a = (f1 + f2 + f3 + f4) / self._mass
+        ax = a * 2.0 * (qx * qz + qw * qy)
+        ay = a * 2.0 * (qy * qz - qw * qx)
+        az = a * (1.0 - 2.0 * (qx * qx + qy * qy)) - self.gravity
+        # Quaternion kinematics, q' = q (x) [0, w] / 2.
+        dqx = 0.5 * (qw * p + qy * r - qz * q)
+        dqy = 0.5 * (qw * q + qz * p - qx * r)
+        dqz = 0.5 * (qw * r + qx * q - qy * p)
+        dqw = -0.5 * (qx * p + qy * q + qz * r)
+        # eq. 5 with r x F moments.
+        ixx, iyy, izz, arm = self._ixx, self._iyy, self._izz, self._arm
+        mz = self._km * (w1 * w1 - w2 * w2 + w3 * w3 - w4 * w4)
+        dp = (arm * (f2 - f4) - (izz - iyy) * q * r) / ixx
+        dq = (arm * (f3 - f1) - (ixx - izz) * r * p) / iyy
+        dr = (mz - (iyy - ixx) * p * q) / izz
+        km = self._motor_gain
+        return (
+            vx, vy, vz, ax, ay, az, dqx, dqy, dqz, dqw, dp, dq, dr,
+            km * (c1 - w1), km * (c2 - w2), km * (c3 - w3), km * (c4 - w4),
+        )  # fmt: skip
+
+    def step_vector(
+        self, s: Sequence[float], cmd: Sequence[float], dt: float, steps: int = 1
+    ) -> tuple[float, ...]:
+        """``steps`` RK4 steps of ``dt`` on the flat state; ``cmd`` is held (and clipped)."""
+        cmd = self.clip_command(cmd)
+        f = self.derivative
+        h2, h6 = 0.5 * dt, dt / 6.0
+        lo, hi = self._w_min, self._w_max
+        s = tuple(s)
+        for _ in range(steps):
+            k1 = f(s, cmd)
+            k2 = f([a + h2 * b for a, b in zip(s, k1, strict=True)], cmd)
+            k3 = f([a + h2 * b for a, b in zip(s, k2, strict=True)], cmd)
+            k4 = f([a + dt * b for a, b in zip(s, k3, strict=True)], cmd)
+            n = [
+                a + h6 * (b1 + 2.0 * (b2 + b3) + b4)
+                for a, b1, b2, b3, b4 in zip(s, k1, k2, k3, k4, strict=True)
+            ]
+            # Keep the attitude a unit quaternion, and the rotors inside their limits.
+            qx, qy, qz, qw = n[6:10]
+            inv = 1.0 / math.sqrt(qx * qx + qy * qy + qz * qz + qw * qw)
+            n[6:10] = (qx * inv, qy * inv, qz * inv, qw * inv)
+            for i in range(13, 17):
+                n[i] = min(max(n[i], lo), hi)
+            s = tuple(n)
+        return s
+
+    def step(
+        self, state: QuadState, rotor_speed_cmd: Sequence[float], dt: float, steps: int = 1
+    ) -> QuadState:
+        """Advance ``state`` by ``steps`` RK4 steps of ``dt`` s under a held rotor command."""
+        return QuadState.from_vector(
+            self.step_vector(state.to_vector(), rotor_speed_cmd, dt, steps)
+        )
+
+    def hover_state(self, position: Sequence[float], yaw: float = 0.0) -> QuadState:
+        return QuadState.hover(position, self.params, yaw)

@@ -1,0 +1,64 @@
+"""Helpers for system tests: start node executables, spin an executor until a condition."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+
+BIN = Path(sys.executable).parent
+
+
+def executable(name: str) -> str:
+    """The venv's console script ``name`` (the same executable `ros2 run` would start)."""
+    path = BIN / name
+    return str(path) if path.exists() else shutil.which(name) or name
+
+
+def start(name: str, *ros_args: str, **popen) -> subprocess.Popen:
+    args = [executable(name)]
+    if ros_args:
+        args += ['--ros-args', *ros_args]
+    return subprocess.Popen(
+        args, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+        env=dict(os.environ), **popen
+    )
+
+
+def stop(proc: subprocess.Popen, sig: int = signal.SIGINT, timeout: float = 20.0) -> tuple[int, str]:
+    if proc.poll() is None:
+        proc.send_signal(sig)
+    try:
+        out, _ = proc.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        out, _ = proc.communicate()
+        return -9, out
+    return proc.returncode, out
+
+
+def spin_until(
+    executor: SingleThreadedExecutor, condition: Callable[[], bool], timeout: float = 30.0
+) -> bool:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if condition():
+            return True
+        executor.spin_once(timeout_sec=0.05)
+    return condition()
+
+
+def spin_future(executor: SingleThreadedExecutor, future, timeout: float = 30.0):
+    assert spin_until(executor, future.done, timeout), 'no answer in time'
+    return future.result()
+
+
+__all__ = ['rclpy', 'spin_future', 'spin_until', 'start', 'stop', 'executable']
