@@ -22,6 +22,8 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
+  <!-- The mcap Python library has no rosdep key in Jazzy's index: it is installed with
+       pip from requirements.txt (pinned), like the rest of the venv. -->
 
   <test_depend>python3-pytest</test_depend>
 
