@@ -28,12 +28,18 @@ def start(name: str, *ros_args: str, **popen) -> subprocess.Popen:
     if ros_args:
         args += ['--ros-args', *ros_args]
     return subprocess.Popen(
-        args, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-        env=dict(os.environ), **popen
+        args,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        env=dict(os.environ),
+        **popen,
     )
 
 
-def stop(proc: subprocess.Popen, sig: int = signal.SIGINT, timeout: float = 20.0) -> tuple[int, str]:
+def stop(
+    proc: subprocess.Popen, sig: int = signal.SIGINT, timeout: float = 20.0
+) -> tuple[int, str]:
     if proc.poll() is None:
         proc.send_signal(sig)
     try:
@@ -61,4 +67,40 @@ def spin_future(executor: SingleThreadedExecutor, future, timeout: float = 30.0)
     return future.result()
 
 
-__all__ = ['rclpy', 'spin_future', 'spin_until', 'start', 'stop', 'executable']
+class RosProbe:
+    """An in-process node on its own context and executor, for tests that play a part."""
+
+    def __init__(self, name: str) -> None:
+        from rclpy.context import Context
+        from rclpy.node import Node
+
+        self.context = Context()
+        rclpy.init(context=self.context)
+        self.node = Node(name, context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+
+    def spin_until(self, condition: Callable[[], bool], timeout: float = 30.0) -> bool:
+        return spin_until(self.executor, condition, timeout)
+
+    def close(self) -> None:
+        self.executor.shutdown()
+        self.node.destroy_node()
+        self.context.try_shutdown()
+
+
+def scenario_path(name: str) -> Path:
+    """A scenario of test/scenarios/."""
+    return Path(__file__).parent / 'scenarios' / f'{name}.yaml'
+
+
+__all__ = [
+    'RosProbe',
+    'executable',
+    'rclpy',
+    'scenario_path',
+    'spin_future',
+    'spin_until',
+    'start',
+    'stop',
+]

@@ -1,32 +1,268 @@
-"""apf_planner_node: plans with the APF field and publishes nav_msgs/Path on /plan."""
+"""apf_planner_node: plans with the APF field and publishes nav_msgs/Path on ``plan``.
+
+A thin ROS layer over :mod:`apf_planner.planner` (docs/interfaces.md):
+
+- publishes ``plan`` (nav_msgs/Path, LATCHED, frame ``frame_id``, z = scenario altitude),
+  ``planner/markers`` (visualization_msgs/MarkerArray, LATCHED: obstacles, walls, local
+  minima) and ``planner/events`` (std_msgs/String, EVENTS: one JSON object per local
+  minimum, the keys of ``apf_plan --json``'s ``local_minima`` plus plan_id and stamp);
+- subscribes ``quad/odom`` (the current position), ``goal_pose`` (a new goal: replan at
+  once) and ``world/obstacles`` (the simulator's obstacles now); every ``replan_period``
+  it replans from the current position when a known obstacle has moved or an unknown one
+  has come within ``sensing_range``.
+
+One plan is published at start-up from the scenario's start, so a mission can begin at
+once. Planning is deterministic: the same scenario, start and goal give the same path.
+"""
 
 from __future__ import annotations
 
+import json
+from dataclasses import replace
+from typing import Any
+
+import numpy as np
+from geometry_msgs.msg import Point, PoseStamped
+from nav_msgs.msg import Odometry, Path
 from rclpy.node import Node
+from std_msgs.msg import String
+from visualization_msgs.msg import Marker, MarkerArray
 
+from apf_common import qos, topics
 from apf_common.node_main import run_node
-from apf_common.params import ParamSpec, declare_parameters
-from apf_planner.scenario import PLANNER_METHODS
+from apf_common.params import ParameterError, ParamSpec, declare_parameters
+from apf_planner.planner import PlanResult, plan
+from apf_planner.scenario import PLANNER_METHODS, Obstacle, Scenario, ScenarioError, load_scenario
 
-SUMMARY = 'Plans a path with the APF field and the Verlet local-minimum escape; publishes /plan.'
+SUMMARY = 'Plans a path with the APF field and the Verlet local-minimum escape; publishes plan.'
 
 PARAMS = (
     ParamSpec('scenario_file', '', 'scenario YAML; empty: the embedded paper scenario'),
     ParamSpec('method', 'verlet', 'path generation method', choices=PLANNER_METHODS),
-    ParamSpec('frame_id', 'map', 'frame of the published path'),
-    ParamSpec('attractive_gain', -1.0, 'AFC; negative: the scenario value', min=-1.0, max=100.0),
-    ParamSpec('sensing_range', 0.0, 'obstacles farther are unknown; 0: all known up front',
-              min=0.0, max=100.0, unit='m'),
-    ParamSpec('replan_period', 0.5, 'how often moving/sensed obstacles are checked',
-              min=0.01, max=60.0, unit='s'),
+    ParamSpec('frame_id', topics.MAP_FRAME, 'frame of the published path and markers'),
+    ParamSpec(
+        'attractive_gain', -1.0, 'AFC; negative: the scenario value', min=-1.0, max=100.0
+    ),
+    ParamSpec(
+        'sensing_range', 0.0, 'obstacles farther are unknown; 0: all known up front',
+        min=0.0, max=100.0, unit='m',
+    ),
+    ParamSpec(
+        'replan_period', 0.5, 'how often moving/sensed obstacles are checked',
+        min=0.01, max=60.0, unit='s',
+    ),
+    ParamSpec(
+        'move_tolerance', 0.02, 'an obstacle that moved more than this triggers a replan',
+        min=0.0, max=10.0, unit='m',
+    ),
 )
 
 
+def _obstacle_offset(a: Obstacle, b: Obstacle) -> float:
+    """How far ``b`` lies from ``a`` (m): centre shift, plus radius or vertex changes."""
+    if a.is_circle != b.is_circle:
+        return np.inf
+    if a.is_circle:
+        return float(np.linalg.norm(a.center - b.center) + abs(a.radius - b.radius))
+    if a.vertices.shape != b.vertices.shape:
+        return np.inf
+    return float(np.abs(a.vertices - b.vertices).max())
+
+
+def obstacles_from_markers(msg: MarkerArray, current: tuple[Obstacle, ...]) -> tuple[Obstacle, ...]:
+    """The scenario's obstacles with the geometry of ``world/obstacles`` markers.
+
+    A marker (ns ``obstacles``) is matched by ``id`` (the scenario index), or by its
+    ``text`` (the name) when the id does not fit; gains stay the scenario's.
+    """
+    updated = list(current)
+    by_name = {o.name: i for i, o in enumerate(current)}
+    for marker in msg.markers:
+        if marker.ns != 'obstacles' or marker.action != Marker.ADD:
+            continue
+        index = marker.id if 0 <= marker.id < len(current) else by_name.get(marker.text)
+        if index is None:
+            continue
+        old = updated[index]
+        if marker.type == Marker.CYLINDER:
+            p = marker.pose.position
+            updated[index] = replace(
+                old, center=np.array([p.x, p.y]), radius=float(marker.scale.x) / 2.0,
+                vertices=None,
+            )
+        elif marker.type == Marker.LINE_STRIP and len(marker.points) >= 3:
+            vertices = np.array([[q.x, q.y] for q in marker.points])
+            updated[index] = replace(old, vertices=vertices, center=None, radius=None)
+    return tuple(updated)
+
+
 class PlannerNode(Node):
-    def __init__(self) -> None:
-        super().__init__('apf_planner')
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__('apf_planner', **kwargs)
         self.params = declare_parameters(self, PARAMS)
-        self.get_logger().info(f'apf_planner up (method {self.params["method"]})')
+        try:
+            scenario = load_scenario(self.params['scenario_file'] or None)
+        except ScenarioError as err:
+            raise ParameterError(f'parameter scenario_file: {err}') from None
+        if self.params['attractive_gain'] >= 0.0:
+            settings = replace(scenario.planner, attractive_gain=self.params['attractive_gain'])
+            scenario = replace(scenario, planner=settings)
+        self.scenario = scenario
+        self.world = scenario.obstacles  # the obstacles now (world/obstacles)
+        self.planned_world: tuple[Obstacle, ...] = ()  # what the last plan used
+        self.known = np.zeros(len(scenario.obstacles), dtype=bool)
+        self.position = np.asarray(scenario.start, dtype=float)
+        self.goal = np.asarray(scenario.goal, dtype=float)
+        self.plan_id = 0
+        self.last_result: PlanResult | None = None
+        self.path_pub = self.create_publisher(Path, topics.PLAN, qos.LATCHED)
+        self.marker_pub = self.create_publisher(MarkerArray, topics.PLANNER_MARKERS, qos.LATCHED)
+        self.event_pub = self.create_publisher(String, topics.PLANNER_EVENTS, qos.EVENTS)
+        self.create_subscription(Odometry, topics.ODOM, self.on_odom, qos.CONTROL)
+        self.create_subscription(PoseStamped, topics.GOAL_POSE, self.on_goal, qos.CONTROL)
+        self.create_subscription(
+            MarkerArray, topics.WORLD_OBSTACLES, self.on_world, qos.LATCHED
+        )
+        self.create_timer(self.params['replan_period'], self.on_timer)
+        self.update_known()
+        self.replan('start-up')
+        self.get_logger().info(
+            f'apf_planner up: scenario {scenario.name}, method {self.params["method"]}'
+        )
+
+    # --- inputs -------------------------------------------------------------------------
+    def on_odom(self, msg: Odometry) -> None:
+        p = msg.pose.pose.position
+        self.position = np.array([p.x, p.y])
+
+    def on_goal(self, msg: PoseStamped) -> None:
+        goal = np.array([msg.pose.position.x, msg.pose.position.y])
+        lx, ly = self.scenario.field_size
+        if not (0.0 < goal[0] < lx and 0.0 < goal[1] < ly):
+            self.get_logger().warning(f'goal {goal.tolist()} is outside the field: ignored')
+            return
+        for o in self.world:
+            if o.signed_distance(goal)[0] <= 0.0:
+                self.get_logger().warning(f'goal {goal.tolist()} is inside {o.name}: ignored')
+                return
+        self.goal = goal
+        self.replan('new goal')
+
+    def on_world(self, msg: MarkerArray) -> None:
+        self.world = obstacles_from_markers(msg, self.world)
+
+    def on_timer(self) -> None:
+        newly_known = self.update_known()
+        moved = any(
+            self.known[i] and _obstacle_offset(a, b) > self.params['move_tolerance']
+            for i, (a, b) in enumerate(zip(self.planned_world, self.world, strict=True))
+        )
+        if newly_known or moved:
+            self.replan('obstacle sensed' if newly_known else 'obstacle moved')
+
+    def update_known(self) -> bool:
+        """Mark obstacles within sensing range as known; True when one became known."""
+        sensing = self.params['sensing_range']
+        before = self.known.copy()
+        if sensing <= 0.0:
+            self.known[:] = True
+        else:
+            for i, o in enumerate(self.world):
+                if o.signed_distance(self.position)[0] <= sensing:
+                    self.known[i] = True
+        return bool((self.known & ~before).any())
+
+    # --- planning -----------------------------------------------------------------------
+    def current_scenario(self) -> Scenario:
+        known = tuple(o for o, k in zip(self.world, self.known, strict=True) if k)
+        return replace(
+            self.scenario, obstacles=known, start=self.position.copy(), goal=self.goal.copy()
+        )
+
+    def replan(self, reason: str) -> PlanResult:
+        scenario = self.current_scenario()
+        result = plan(scenario, self.params['method'], start=self.position)
+        self.planned_world = self.world
+        self.plan_id += 1
+        self.last_result = result
+        waypoints = result.waypoints
+        if result.collided:  # publish only the part before the obstacle or the wall
+            waypoints = waypoints[:-1]
+        log = self.get_logger().info if result.success else self.get_logger().warning
+        log(
+            f'plan {self.plan_id} ({reason}): {result.status}, {result.path_length_m:.2f} m, '
+            f'{len(result.local_minima)} local minima, {result.plan_time_s * 1e3:.1f} ms'
+            + (f'; {result.failure} at {result.failure_point}' if result.failure else '')
+        )
+        stamp = self.get_clock().now()
+        self.path_pub.publish(self.path_message(waypoints, stamp.to_msg()))
+        self.marker_pub.publish(self.markers(scenario, result, stamp.to_msg()))
+        for event in result.local_minima:
+            payload = {'plan_id': self.plan_id, 'stamp': stamp.nanoseconds * 1e-9}
+            payload.update(event.to_dict())
+            self.event_pub.publish(String(data=json.dumps(payload)))
+        return result
+
+    def path_message(self, waypoints: np.ndarray, stamp) -> Path:
+        msg = Path()
+        msg.header.frame_id = self.params['frame_id']
+        msg.header.stamp = stamp
+        z = float(self.scenario.altitude)
+        for x, y in waypoints:
+            pose = PoseStamped()
+            pose.header = msg.header
+            pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = (
+                float(x), float(y), z,
+            )
+            pose.pose.orientation.w = 1.0
+            msg.poses.append(pose)
+        return msg
+
+    def markers(self, scenario: Scenario, result: PlanResult, stamp) -> MarkerArray:
+        frame = self.params['frame_id']
+        z = float(scenario.altitude)
+        out = MarkerArray()
+        clear = Marker(action=Marker.DELETEALL)
+        clear.header.frame_id = frame
+        out.markers.append(clear)
+
+        def marker(ns: str, mid: int, mtype: int, rgba: tuple[float, ...]) -> Marker:
+            m = Marker(ns=ns, id=mid, type=mtype, action=Marker.ADD)
+            m.header.frame_id, m.header.stamp = frame, stamp
+            m.color.r, m.color.g, m.color.b, m.color.a = rgba
+            m.pose.orientation.w = 1.0
+            return m
+
+        height = 2.0 * z + 1.0
+        for i, o in enumerate(scenario.obstacles):
+            if o.is_circle:
+                m = marker('obstacles', i, Marker.CYLINDER, (0.4, 0.4, 0.4, 0.8))
+                m.pose.position.x, m.pose.position.y = float(o.center[0]), float(o.center[1])
+                m.pose.position.z = height / 2.0
+                m.scale.x = m.scale.y = 2.0 * float(o.radius)
+                m.scale.z = height
+            else:
+                m = marker('obstacles', i, Marker.LINE_STRIP, (0.4, 0.4, 0.4, 1.0))
+                m.scale.x = 0.05
+                m.points = [Point(x=float(x), y=float(y), z=z) for x, y in o.vertices]
+                m.points.append(m.points[0])
+            m.text = o.name
+            out.markers.append(m)
+        lx, ly = (float(v) for v in scenario.field_size)
+        walls = marker('walls', 0, Marker.LINE_STRIP, (0.0, 0.0, 0.0, 1.0))
+        walls.scale.x = 0.05
+        walls.points = [
+            Point(x=x, y=y, z=z) for x, y in ((0, 0), (lx, 0), (lx, ly), (0, ly), (0, 0))
+        ]
+        out.markers.append(walls)
+        for k, event in enumerate(result.local_minima):
+            m = marker('local_minima', k, Marker.SPHERE, (1.0, 0.0, 0.0, 0.9))
+            m.pose.position.x, m.pose.position.y = event.predicted
+            m.pose.position.z = z
+            m.scale.x = m.scale.y = m.scale.z = 0.2
+            m.text = 'neglected: ' + ', '.join(event.neglected)
+            out.markers.append(m)
+        return out
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -72,6 +72,11 @@ class PlannerSettings:
     influence_distance: float = 0.5  # threshold distance to realize the impact
     point_spacing: float = 0.2  # spacing of the equidistant points
     method: str = 'verlet'
+    # Not in the paper (documented in docs/planner.md):
+    attractive_threshold: float = 1.0  # d_t: attraction quadratic inside, bounded beyond, m
+    step_size: float = 0.05  # length of one path step, m
+    goal_tolerance: float = 0.1  # the goal is reached within this distance, m
+    max_iterations: int = 4000  # bound on path steps
 
 
 @dataclass(frozen=True)
@@ -97,6 +102,13 @@ class Scenario:
 _TOP_KEYS = {'name', 'field', 'start', 'goal', 'altitude', 'obstacles', 'planner'}
 _OBSTACLE_KEYS = {'name', 'circle', 'polygon', 'repulsive_gain', 'velocity'}
 _PLANNER_KEYS = set(PlannerSettings.__dataclass_fields__)
+_POSITIVE_PLANNER_KEYS = {
+    'influence_distance',
+    'point_spacing',
+    'attractive_threshold',
+    'step_size',
+    'goal_tolerance',
+}
 
 
 def _number(value: Any, key: str, *, positive: bool = False, non_negative: bool = False) -> float:
@@ -120,7 +132,7 @@ def _vector(value: Any, key: str, *, positive: bool = False) -> np.ndarray:
 
 def _mapping(value: Any, key: str, allowed: set[str]) -> dict:
     if not isinstance(value, dict):
-        raise ScenarioError(f'{key}: expected a mapping, got {value!r}')
+        raise ScenarioError(f'{key or "scenario"}: expected a mapping, got {value!r}')
     unknown = sorted(set(map(str, value)) - allowed)
     if unknown:
         prefix = f'{key}.' if key else ''
@@ -171,9 +183,10 @@ def _polygon_signed_distance(vertices: np.ndarray, points: np.ndarray) -> np.nda
     # Even-odd rule for inside.
     y = points[:, 1][:, None]
     crosses = (a[:, 1][None] > y) != (b[:, 1][None] > y)
-    x_at = a[:, 0][None] + (y - a[:, 1][None]) * ab[:, 0][None] / np.where(
-        ab[:, 1] == 0.0, 1.0, ab[:, 1]
-    )[None]
+    x_at = (
+        a[:, 0][None]
+        + (y - a[:, 1][None]) * ab[:, 0][None] / np.where(ab[:, 1] == 0.0, 1.0, ab[:, 1])[None]
+    )
     inside = np.sum(crosses & (points[:, 0][:, None] < x_at), axis=1) % 2 == 1
     return np.where(inside, -dist, dist)
 
@@ -232,7 +245,13 @@ def parse_scenario(raw: Any) -> Scenario:
                     f'planner.method: expected one of {", ".join(PLANNER_METHODS)}, got {value!r}'
                 )
             planner_values[key] = value
-        elif key in ('influence_distance', 'point_spacing'):
+        elif key == 'max_iterations':
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise ScenarioError(
+                    f'planner.max_iterations: expected a positive integer, got {value!r}'
+                )
+            planner_values[key] = value
+        elif key in _POSITIVE_PLANNER_KEYS:
             planner_values[key] = _number(value, f'planner.{key}', positive=True)
         else:
             planner_values[key] = _number(value, f'planner.{key}', non_negative=True)
@@ -251,7 +270,9 @@ def parse_scenario(raw: Any) -> Scenario:
     for key in ('start', 'goal'):
         point = _vector(raw[key], key)
         if np.any(point <= 0.0) or np.any(point >= size):
-            raise ScenarioError(f'{key}: {point.tolist()} is outside the field [0, {size[0]}] x [0, {size[1]}]')
+            raise ScenarioError(
+                f'{key}: {point.tolist()} is outside the field [0, {size[0]}] x [0, {size[1]}]'
+            )
         for i, obstacle in enumerate(obstacles):
             if obstacle.signed_distance(point)[0] <= 0.0:
                 raise ScenarioError(

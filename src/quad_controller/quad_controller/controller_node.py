@@ -1,31 +1,304 @@
-"""quad_controller_node: trajectory through /plan, nested PD on /quad/odom, rotor speeds out."""
+"""quad_controller_node: trajectory through /plan, nested PD on /quad/odom, rotor speeds out.
+
+A thin map of topics, parameters and a timer onto :class:`FlightController`
+(docs/controller.md). Event driven per the lockstep protocol (docs/interfaces.md): each
+odometry message (decimated to ``control_rate``) gives one ``quad/rotor_speed_cmd``
+stamped with the odometry's stamp, and one ``quad/reference``. A sim-time timer engages
+the failsafe when odometry stops.
+"""
 
 from __future__ import annotations
 
-from rclpy.node import Node
+import math
+from typing import Any
 
+import numpy as np
+from builtin_interfaces.msg import Duration
+from geometry_msgs.msg import Transform, Twist
+from nav_msgs.msg import Odometry, Path
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.time import Time
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
+
+from apf_common import qos, topics
 from apf_common.node_main import run_node
-from apf_common.params import ParamSpec, declare_parameters
+from apf_common.params import ParameterError, ParamSpec, declare_parameters
+from quad_controller.control import (
+    NestedPDController,
+    PositionGains,
+    attitude_gains_from_poles,
+)
+from quad_controller.flight import FlightController, StepResult
+from quad_controller.trajectory import ReferencePoint, TrajectoryError, TrajectoryLimits
+from quad_sim.rotation import quaternion_from_euler_zxy, rotation_from_quaternion
+from quad_sim.vehicle import VehicleParamsError, load_vehicle_params
 
 SUMMARY = 'Designs a trajectory through /plan and flies it with the nested PD loops (eqs. 9-12).'
 
 PARAMS = (
-    ParamSpec('control_rate', 100.0, 'control loop rate, in sim time', min=1.0, max=1000.0,
-              unit='Hz'),
+    ParamSpec(
+        'control_rate',
+        100.0,
+        'control loop rate, in sim time (odometry is decimated to it)',
+        min=1.0,
+        max=1000.0,
+        unit='Hz',
+    ),
+    ParamSpec('wait_for_plan', True, 'send no command before the first plan'),
     ParamSpec('max_speed', 1.0, 'trajectory speed limit', min=0.05, max=20.0, unit='m/s'),
-    ParamSpec('max_acceleration', 1.0, 'trajectory acceleration limit', min=0.05, max=20.0,
-              unit='m/s^2'),
-    ParamSpec('odom_timeout', 0.1, 'odometry older than this engages the failsafe',
-              min=0.001, max=10.0, unit='s'),
+    ParamSpec(
+        'max_acceleration', 1.0, 'trajectory acceleration limit', min=0.05, max=20.0, unit='m/s^2'
+    ),
+    ParamSpec('max_jerk', 5.0, 'trajectory jerk limit', min=0.1, max=500.0, unit='m/s^3'),
+    ParamSpec(
+        'corner_tolerance',
+        0.1,
+        'how far the trajectory may cut a corner of the plan',
+        min=0.005,
+        max=2.0,
+        unit='m',
+    ),
+    ParamSpec(
+        'position_kp_xy',
+        1.0,
+        'eq. 11 kp for x and y (Table II: 1)',
+        min=0.0,
+        max=100.0,
+        unit='1/s^2',
+    ),
+    ParamSpec(
+        'position_kp_z', 1.0, 'eq. 11 kp for z (Table II: 1)', min=0.0, max=100.0, unit='1/s^2'
+    ),
+    ParamSpec(
+        'position_kd_xy',
+        1.0,
+        'eq. 11 kd for x and y (Table II: 1)',
+        min=0.0,
+        max=100.0,
+        unit='1/s',
+    ),
+    ParamSpec(
+        'position_kd_z', 1.0, 'eq. 11 kd for z (Table II: 1)', min=0.0, max=100.0, unit='1/s'
+    ),
+    ParamSpec(
+        'attitude_bandwidth',
+        6.0,
+        'roll/pitch loop: natural frequency of the pole pair that sets the eq. 10 gains',
+        min=0.1,
+        max=50.0,
+        unit='rad/s',
+    ),
+    ParamSpec(
+        'attitude_damping', 0.7, 'roll/pitch loop: damping of that pole pair', min=0.05, max=2.0
+    ),
+    ParamSpec(
+        'yaw_bandwidth',
+        3.0,
+        'yaw loop: natural frequency of its pole pair',
+        min=0.1,
+        max=50.0,
+        unit='rad/s',
+    ),
+    ParamSpec(
+        'max_tilt', 0.35, 'limit of the desired roll and pitch', min=0.01, max=1.0, unit='rad'
+    ),
+    ParamSpec(
+        'odom_timeout',
+        0.1,
+        'odometry older than this engages the failsafe',
+        min=0.001,
+        max=10.0,
+        unit='s',
+    ),
+    ParamSpec(
+        'trajectory_sample_period',
+        0.1,
+        'spacing of the points of quad/trajectory',
+        min=0.001,
+        max=10.0,
+        unit='s',
+    ),
     ParamSpec('vehicle_file', '', 'vehicle parameter YAML; empty: Table II'),
 )
 
 
+def _seconds(stamp: Any) -> float:
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+def _duration(seconds: float) -> Duration:
+    ns = max(0, round(seconds * 1e9))
+    return Duration(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+def trajectory_point(ref: ReferencePoint, time_from_start: float) -> MultiDOFJointTrajectoryPoint:
+    """One RotorS point: pose (yaw as a quaternion), velocity, acceleration (world)."""
+    q = quaternion_from_euler_zxy(0.0, 0.0, ref.yaw)
+    transform = Transform()
+    transform.translation.x, transform.translation.y, transform.translation.z = (
+        float(v) for v in ref.position
+    )
+    transform.rotation.x, transform.rotation.y, transform.rotation.z, transform.rotation.w = (
+        float(v) for v in q
+    )
+    velocity, acceleration = Twist(), Twist()
+    velocity.linear.x, velocity.linear.y, velocity.linear.z = (float(v) for v in ref.velocity)
+    acceleration.linear.x, acceleration.linear.y, acceleration.linear.z = (
+        float(v) for v in ref.acceleration
+    )
+    return MultiDOFJointTrajectoryPoint(
+        transforms=[transform], velocities=[velocity], accelerations=[acceleration],
+        time_from_start=_duration(time_from_start),
+    )  # fmt: skip
+
+
 class ControllerNode(Node):
-    def __init__(self) -> None:
-        super().__init__('quad_controller')
-        self.params = declare_parameters(self, PARAMS)
-        self.get_logger().info('quad_controller up')
+    def __init__(self, **node_kwargs: Any) -> None:
+        super().__init__('quad_controller', **node_kwargs)
+        # Every node runs on /clock (design.md) unless told otherwise on the command line.
+        if 'use_sim_time' not in getattr(self, '_parameter_overrides', {}):
+            self.set_parameters([Parameter('use_sim_time', Parameter.Type.BOOL, True)])
+        self.params = p = declare_parameters(self, PARAMS)
+        try:
+            vehicle = load_vehicle_params(p['vehicle_file'])
+        except VehicleParamsError as err:
+            raise ParameterError(f'parameter vehicle_file: {err}') from None
+        try:
+            limits = TrajectoryLimits(
+                max_speed=p['max_speed'], max_acceleration=p['max_acceleration'],
+                max_jerk=p['max_jerk'], corner_tolerance=p['corner_tolerance'],
+            ).validated()  # fmt: skip
+            attitude = attitude_gains_from_poles(
+                vehicle, p['attitude_bandwidth'], p['attitude_damping'], p['yaw_bandwidth']
+            )
+        except ValueError as err:
+            raise ParameterError(f'parameter {err}') from None
+        position = PositionGains(
+            kp=(p['position_kp_xy'], p['position_kp_xy'], p['position_kp_z']),
+            kd=(p['position_kd_xy'], p['position_kd_xy'], p['position_kd_z']),
+        )
+        controller = NestedPDController(vehicle, position, attitude, max_tilt=p['max_tilt'])
+        self.core = FlightController(vehicle, limits, controller, p['odom_timeout'])
+        self._control_period = 1.0 / p['control_rate']
+        self._last_control_stamp: float | None = None
+        self._published_trajectory = None
+        self.commands_sent = 0
+        self.odometry_received = 0
+
+        self._cmd_pub = self.create_publisher(JointState, topics.ROTOR_SPEED_CMD, qos.CONTROL)
+        self._ref_pub = self.create_publisher(
+            MultiDOFJointTrajectory, topics.REFERENCE, qos.CONTROL
+        )
+        self._traj_pub = self.create_publisher(
+            MultiDOFJointTrajectory, topics.TRAJECTORY, qos.LATCHED
+        )
+        self.create_subscription(Path, topics.PLAN, self._on_plan, qos.LATCHED)
+        self.create_subscription(Odometry, topics.ODOM, self._on_odom, qos.CONTROL)
+        self.create_timer(max(p['odom_timeout'] / 2.0, 0.001), self._on_timer)
+        self.get_logger().info(
+            f'quad_controller up: gains kp {position.kp} kd {position.kd}, attitude kp '
+            f'{tuple(round(float(v), 1) for v in attitude.kp)} kd '
+            f'{tuple(round(float(v), 1) for v in attitude.kd)}'
+        )
+
+    def _now(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    # -- callbacks ----------------------------------------------------------------------
+    def _on_plan(self, msg: Path) -> None:
+        points = np.array(
+            [[ps.pose.position.x, ps.pose.position.y, ps.pose.position.z] for ps in msg.poses],
+            dtype=float,
+        ).reshape(-1, 3)
+        t = self._last_control_stamp if self._last_control_stamp is not None else self._now()
+        try:
+            trajectory = self.core.set_plan(points, t)
+        except TrajectoryError as err:
+            self.get_logger().warning(f'plan refused: {err}')
+            return
+        self.get_logger().info(
+            f'plan of {len(points)} waypoints'
+            + (f', trajectory {trajectory.duration:.1f} s' if trajectory is not None else '')
+        )
+        self._publish_trajectory()
+
+    def _on_odom(self, msg: Odometry) -> None:
+        self.odometry_received += 1
+        if self.params['wait_for_plan'] and self.core.plan is None:
+            return
+        stamp = _seconds(msg.header.stamp)
+        if (
+            self._last_control_stamp is not None
+            and stamp - self._last_control_stamp < self._control_period - 1e-6
+            and stamp >= self._last_control_stamp
+        ):
+            return  # decimation to control_rate
+        pose, twist = msg.pose.pose, msg.twist.twist
+        o = pose.orientation
+        quat = np.array([o.x, o.y, o.z, o.w])
+        position = np.array([pose.position.x, pose.position.y, pose.position.z])
+        body_velocity = np.array([twist.linear.x, twist.linear.y, twist.linear.z])
+        body_rates = np.array([twist.angular.x, twist.angular.y, twist.angular.z])
+        if np.all(np.isfinite(quat)) and np.linalg.norm(quat) > 1e-6:
+            rotation = rotation_from_quaternion(quat)
+        else:
+            rotation = np.full((3, 3), math.nan)
+        velocity = rotation @ body_velocity  # twist is in base_link (REP-105)
+        now = max(self._now(), stamp) if math.isfinite(stamp) else self._now()
+        result = self.core.on_odometry(now, stamp, position, velocity, rotation, body_rates)
+        self._last_control_stamp = stamp if math.isfinite(stamp) else self._last_control_stamp
+        self._publish(result, msg.header.stamp)
+
+    def _on_timer(self) -> None:
+        if self.params['wait_for_plan'] and self.core.plan is None:
+            return
+        now = self._now()
+        result = self.core.on_timer(now)
+        if result is not None:
+            self._publish(result, Time(nanoseconds=round(now * 1e9)).to_msg())
+
+    # -- output -------------------------------------------------------------------------
+    def _publish(self, result: StepResult, stamp: Any) -> None:
+        if result.event is not None:
+            if result.event == 'resumed':
+                self.get_logger().info('odometry good again: failsafe cleared, flying on')
+            else:
+                self.get_logger().warning(f'{result.event}: holding hover (m g, no moment)')
+        speeds = np.asarray(result.rotor_speeds, dtype=float)
+        if not np.all(np.isfinite(speeds)):  # never reached: the core guards it
+            speeds = self.core.controller.hover_output().rotor_speeds
+        cmd = JointState()
+        cmd.header.stamp = stamp
+        cmd.header.frame_id = topics.BODY_FRAME
+        cmd.name = list(topics.ROTOR_NAMES)
+        cmd.velocity = [float(w) for w in speeds]
+        self._cmd_pub.publish(cmd)
+        self.commands_sent += 1
+        ref = MultiDOFJointTrajectory()
+        ref.header.stamp = stamp
+        ref.header.frame_id = topics.MAP_FRAME
+        ref.joint_names = [topics.BODY_FRAME]
+        ref.points = [trajectory_point(result.reference, 0.0)]
+        self._ref_pub.publish(ref)
+        self._publish_trajectory()
+
+    def _publish_trajectory(self) -> None:
+        trajectory = self.core.trajectory
+        if trajectory is None or trajectory is self._published_trajectory:
+            return
+        self._published_trajectory = trajectory
+        period = self.params['trajectory_sample_period']
+        times = np.append(np.arange(0.0, trajectory.duration, period), trajectory.duration)
+        msg = MultiDOFJointTrajectory()
+        msg.header.stamp = Time(nanoseconds=round(trajectory.start_time * 1e9)).to_msg()
+        msg.header.frame_id = topics.MAP_FRAME
+        msg.joint_names = [topics.BODY_FRAME]
+        msg.points = [
+            trajectory_point(trajectory.sample(trajectory.start_time + t), float(t)) for t in times
+        ]
+        self._traj_pub.publish(msg)
 
 
 def main(argv: list[str] | None = None) -> int:

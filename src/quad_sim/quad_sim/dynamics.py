@@ -152,9 +152,7 @@ class QuadrotorDynamics:
         c1, c2, c3, c4 = (min(max(float(c), lo), hi) for c in rotor_speed_cmd)
         return c1, c2, c3, c4
 
-    def derivative(
-        self, s: Sequence[float], cmd: Sequence[float]
-    ) -> tuple[float, ...]:
+    def derivative(self, s: Sequence[float], cmd: Sequence[float]) -> tuple[float, ...]:
         """ds/dt of the flat state ``s`` under the (already clipped) rotor command ``cmd``."""
         (_, _, _, vx, vy, vz, qx, qy, qz, qw, p, q, r, w1, w2, w3, w4) = s
         c1, c2, c3, c4 = cmd
@@ -187,27 +185,38 @@ class QuadrotorDynamics:
     ) -> tuple[float, ...]:
         """``steps`` RK4 steps of ``dt`` on the flat state; ``cmd`` is held (and clipped)."""
         cmd = self.clip_command(cmd)
+        s = tuple(s)
+        rk4 = self.rk4_step
+        for _ in range(steps):
+            s = rk4(s, cmd, dt)
+        return s
+
+    def rk4_step(
+        self, s: Sequence[float], cmd: tuple[float, float, float, float], dt: float
+    ) -> tuple[float, ...]:
+        """One classical RK4 step of the flat state; ``cmd`` must be clipped already."""
         f = self.derivative
         h2, h6 = 0.5 * dt, dt / 6.0
+        k1 = f(s, cmd)
+        k2 = f([a + h2 * b for a, b in zip(s, k1, strict=True)], cmd)
+        k3 = f([a + h2 * b for a, b in zip(s, k2, strict=True)], cmd)
+        k4 = f([a + dt * b for a, b in zip(s, k3, strict=True)], cmd)
+        n = [
+            a + h6 * (b1 + 2.0 * (b2 + b3) + b4)
+            for a, b1, b2, b3, b4 in zip(s, k1, k2, k3, k4, strict=True)
+        ]
+        # Keep the attitude a unit quaternion, and the rotors inside their limits.
+        qx, qy, qz, qw = n[6:10]
+        inv = 1.0 / math.sqrt(qx * qx + qy * qy + qz * qz + qw * qw)
+        n[6:10] = (qx * inv, qy * inv, qz * inv, qw * inv)
         lo, hi = self._w_min, self._w_max
-        s = tuple(s)
-        for _ in range(steps):
-            k1 = f(s, cmd)
-            k2 = f([a + h2 * b for a, b in zip(s, k1, strict=True)], cmd)
-            k3 = f([a + h2 * b for a, b in zip(s, k2, strict=True)], cmd)
-            k4 = f([a + dt * b for a, b in zip(s, k3, strict=True)], cmd)
-            n = [
-                a + h6 * (b1 + 2.0 * (b2 + b3) + b4)
-                for a, b1, b2, b3, b4 in zip(s, k1, k2, k3, k4, strict=True)
-            ]
-            # Keep the attitude a unit quaternion, and the rotors inside their limits.
-            qx, qy, qz, qw = n[6:10]
-            inv = 1.0 / math.sqrt(qx * qx + qy * qy + qz * qz + qw * qw)
-            n[6:10] = (qx * inv, qy * inv, qz * inv, qw * inv)
-            for i in range(13, 17):
-                n[i] = min(max(n[i], lo), hi)
-            s = tuple(n)
-        return s
+        for i in range(13, 17):
+            w = n[i]
+            if w < lo:
+                n[i] = lo
+            elif w > hi:
+                n[i] = hi
+        return tuple(n)
 
     def step(
         self, state: QuadState, rotor_speed_cmd: Sequence[float], dt: float, steps: int = 1

@@ -107,9 +107,7 @@ def euler_rates_matrix(roll: float, pitch: float) -> np.ndarray:
     )
 
 
-def body_rates_from_euler_rates(
-    roll: float, pitch: float, euler_rates: np.ndarray
-) -> np.ndarray:
+def body_rates_from_euler_rates(roll: float, pitch: float, euler_rates: np.ndarray) -> np.ndarray:
     """Eq. 3: body rates ``[p, q, r]`` (rad/s) from ``[roll_dot, pitch_dot, yaw_dot]``."""
     return euler_rates_matrix(roll, pitch) @ np.asarray(euler_rates, dtype=float)
 

@@ -1,31 +1,372 @@
-"""quad_sim_node: integrates the quadrotor and publishes /quad/odom and /clock."""
+"""quad_sim_node: integrates the quadrotor and publishes quad/odom and /clock.
+
+The node maps parameters, topics and wall timers onto :class:`quad_sim.simulation.Simulation`
+(docs/simulator.md; the lockstep protocol of docs/interfaces.md). It is the clock source,
+so its own timers run on the steady wall clock, never on sim time.
+"""
 
 from __future__ import annotations
 
-from rclpy.node import Node
+import json
+import math
+import time
 
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import Point
+from nav_msgs.msg import Odometry
+from rclpy._rclpy_pybind11 import RCLError
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock as ClockMsg
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+from visualization_msgs.msg import Marker, MarkerArray
+
+from apf_common import qos, topics
 from apf_common.node_main import run_node
-from apf_common.params import ParamSpec, declare_parameters
+from apf_common.params import ParameterError, ParamSpec, declare_parameters
+from apf_planner.scenario import Obstacle, ScenarioError, load_scenario
+from quad_sim.dynamics import QuadrotorDynamics, QuadState
+from quad_sim.simulation import Simulation, check_rotor_command
+from quad_sim.vehicle import VehicleParams, VehicleParamsError, load_vehicle_params
+from quad_sim.world import World
 
 SUMMARY = 'Simulates the quadrotor (eqs. 1-8, Table II); publishes odometry and /clock.'
 
+PROPELLER_RADIUS = 0.1016
+"""m: an 8-inch propeller, the size that matches Table II's kF at hover (docs/simulator.md)."""
+
+WORLD_PERIOD = 0.1  # s of sim time between world/obstacles updates when obstacles move
+STARTUP_REPUBLISH = 0.1  # wall s between republications of t_0 while waiting (lockstep)
+FAST_BATCH = 0.005  # wall s of integration per timer callback when real_time_factor = 0
+MAX_CATCH_UP = 10  # odometry periods one paced callback may integrate to catch up
+
 PARAMS = (
     ParamSpec('physics_step', 0.001, 'fixed RK4 step', min=1e-5, max=0.01, unit='s'),
-    ParamSpec('odom_rate', 100.0, 'odometry (and lockstep control) rate', min=1.0, max=1000.0,
-              unit='Hz'),
-    ParamSpec('real_time_factor', 1.0, 'sim seconds per wall second; 0: as fast as possible',
-              min=0.0, max=1000.0),
-    ParamSpec('lockstep', False, 'advance a control period only when its command arrived'),
-    ParamSpec('vehicle_file', '', 'vehicle parameter YAML; empty: Table II'),
+    ParamSpec(
+        'odom_rate',
+        100.0,
+        'odometry (and lockstep control) rate; the period is a whole number of physics steps',
+        min=1.0,
+        max=1000.0,
+        unit='Hz',
+    ),
+    ParamSpec(
+        'real_time_factor',
+        1.0,
+        'sim seconds per wall second; 0: as fast as possible',
+        min=0.0,
+        max=1000.0,
+    ),
+    ParamSpec(
+        'lockstep',
+        False,
+        'advance an odometry period only when its command arrived (or lockstep_timeout)',
+    ),
+    ParamSpec(
+        'lockstep_timeout',
+        1.0,
+        'wall time to wait for the command of a period before holding the last one',
+        min=0.001,
+        max=3600.0,
+        unit='s',
+    ),
+    ParamSpec('initial_x', -1.0, 'initial x; negative: the scenario start', unit='m'),
+    ParamSpec('initial_y', -1.0, 'initial y; negative: the scenario start', unit='m'),
+    ParamSpec('initial_z', -1.0, 'initial z; negative: the scenario altitude', unit='m'),
+    ParamSpec(
+        'initial_yaw', 0.0, 'initial heading (Z-X-Y yaw)', min=-math.pi, max=math.pi, unit='rad'
+    ),
+    ParamSpec('vehicle_file', '', 'vehicle parameter YAML (SI); empty: Table II'),
     ParamSpec('scenario_file', '', 'scenario YAML (world); empty: the paper scenario'),
+    ParamSpec(
+        'vehicle_radius',
+        0.0,
+        'collision sphere radius; 0: arm_length + propeller radius (0.1016 m)',
+        min=0.0,
+        max=5.0,
+        unit='m',
+    ),
 )
+
+
+def _stamp(nanoseconds: int, msg: Time) -> Time:
+    msg.sec, msg.nanosec = divmod(nanoseconds, 1_000_000_000)
+    return msg
+
+
+def obstacle_markers(obstacles: tuple[Obstacle, ...], height: float, stamp_ns: int) -> MarkerArray:
+    """``world/obstacles`` (docs/interfaces.md): one marker per obstacle, extruded to height."""
+    markers = MarkerArray()
+    for index, obstacle in enumerate(obstacles):
+        marker = Marker()
+        marker.header.frame_id = topics.MAP_FRAME
+        _stamp(stamp_ns, marker.header.stamp)
+        marker.ns = 'obstacles'
+        marker.id = index
+        marker.text = obstacle.name
+        marker.action = Marker.ADD
+        marker.pose.orientation.w = 1.0
+        marker.color.r, marker.color.g, marker.color.b, marker.color.a = 0.5, 0.5, 0.5, 0.8
+        if obstacle.is_circle:
+            marker.type = Marker.CYLINDER
+            marker.pose.position.x = float(obstacle.center[0])
+            marker.pose.position.y = float(obstacle.center[1])
+            marker.pose.position.z = height / 2.0
+            marker.scale.x = marker.scale.y = 2.0 * float(obstacle.radius)
+            marker.scale.z = height
+        else:
+            marker.type = Marker.LINE_STRIP
+            marker.points = [Point(x=float(x), y=float(y), z=0.0) for x, y in obstacle.vertices]
+            marker.scale.x = 0.05
+        markers.markers.append(marker)
+    return markers
 
 
 class SimNode(Node):
     def __init__(self) -> None:
         super().__init__('quad_sim')
-        self.params = declare_parameters(self, PARAMS)
-        self.get_logger().info('quad_sim up')
+        p = declare_parameters(self, PARAMS)
+        self.params = p
+        log = self.get_logger()
+        try:
+            vehicle = load_vehicle_params(p['vehicle_file'])
+        except VehicleParamsError as err:
+            raise ParameterError(f'vehicle_file: {err}') from None
+        try:
+            scenario = load_scenario(p['scenario_file'])
+        except ScenarioError as err:
+            raise ParameterError(f'scenario_file: {err}') from None
+        radius = p['vehicle_radius'] or vehicle.arm_length + PROPELLER_RADIUS
+        world = World(scenario, radius)
+
+        x = p['initial_x'] if p['initial_x'] >= 0.0 else float(scenario.start[0])
+        y = p['initial_y'] if p['initial_y'] >= 0.0 else float(scenario.start[1])
+        z = p['initial_z'] if p['initial_z'] >= 0.0 else float(scenario.altitude)
+        initial = QuadState.hover([x, y, z], vehicle, yaw=p['initial_yaw'])
+        contact = world.contact(initial.position, 0.0)
+        if contact is not None:
+            raise ParameterError(
+                f'initial pose [{x}, {y}, {z}]: the vehicle (radius {radius:.3f} m) '
+                f'touches {contact.kind} {contact.name!r}'
+            )
+
+        self.step_ns = round(p['physics_step'] * 1e9)
+        self.steps_per_period = max(1, round(1.0 / (p['odom_rate'] * p['physics_step'])))
+        self.period_ns = self.steps_per_period * self.step_ns
+        self.period = self.period_ns * 1e-9
+        if abs(self.period - 1.0 / p['odom_rate']) > 1e-9:
+            log.warning(
+                f'odometry period rounded to {self.steps_per_period} physics steps '
+                f'({1.0 / self.period:.3f} Hz)'
+            )
+        self.vehicle: VehicleParams = vehicle
+        self.world = world
+        self.sim = Simulation(QuadrotorDynamics(vehicle), world, initial, self.step_ns * 1e-9)
+        self.lockstep: bool = p['lockstep']
+        self.rtf: float = p['real_time_factor']
+        self.timeout: float = p['lockstep_timeout']
+        self.world_every = max(1, round(WORLD_PERIOD / self.period))
+
+        self.pub_odom = self.create_publisher(Odometry, topics.ODOM, qos.CONTROL)
+        self.pub_clock = self.create_publisher(ClockMsg, topics.CLOCK, qos.CONTROL)
+        self.pub_rotors = self.create_publisher(JointState, topics.ROTOR_SPEEDS, qos.CONTROL)
+        self.pub_status = self.create_publisher(String, topics.SIM_STATUS, qos.LATCHED)
+        self.pub_world = self.create_publisher(MarkerArray, topics.WORLD_OBSTACLES, qos.LATCHED)
+        self.create_subscription(JointState, topics.ROTOR_SPEED_CMD, self._on_command, qos.CONTROL)
+        # Messages are built once and refilled: rclpy serializes at publish time.
+        self._odom = Odometry()
+        self._odom.header.frame_id = topics.MAP_FRAME
+        self._odom.child_frame_id = topics.BODY_FRAME
+        self._clock = ClockMsg()
+        self._rotors = JointState()
+        self._rotors.name = list(topics.ROTOR_NAMES)
+
+        self.periods = 0  # odometry periods integrated
+        self.rejected = 0
+        self.timeouts = 0
+        self._command_for_now = False  # lockstep: the command stamped t_k has arrived
+        self._started = not self.lockstep
+        self._wall_published = time.monotonic()
+        self._wall_republished = self._wall_published
+        self._pace_wall = self._wall_published
+        self._pace_sim = 0
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        if self.lockstep:
+            tick = min(STARTUP_REPUBLISH, self.timeout / 4.0)
+            if self.rtf > 0.0:
+                tick = min(tick, self.period / self.rtf)
+            self.create_timer(tick, self._on_lockstep_tick, clock=steady)
+        elif self.rtf > 0.0:
+            self.create_timer(self.period / self.rtf, self._on_paced_tick, clock=steady)
+        else:
+            self.create_timer(0.0005, self._on_fast_tick, clock=steady)
+
+        self._publish_status()
+        self._publish_world()
+        self._publish_state()
+        log.info(
+            f'quad_sim up: scenario {scenario.name!r}, start [{x:.2f}, {y:.2f}, {z:.2f}], '
+            f'step {self.sim.physics_step * 1e3:g} ms, odometry every {self.steps_per_period} '
+            f'steps, lockstep {self.lockstep}, real_time_factor {self.rtf:g}, '
+            f'vehicle radius {radius:.3f} m, hover {vehicle.hover_rotor_speed:.1f} rad/s'
+        )
+
+    # -- sim time -------------------------------------------------------------------------
+    @property
+    def now_ns(self) -> int:
+        return self.sim.steps * self.step_ns
+
+    def _advance_period(self) -> None:
+        try:
+            self._advance_and_publish()
+        except RCLError:
+            # SIGINT shut the context down in the middle of a publish: a clean stop.
+            if self.context.ok():
+                raise
+
+    def _advance_and_publish(self) -> None:
+        contact = self.sim.advance(self.steps_per_period)
+        self.periods += 1
+        self._publish_state()
+        if contact is not None:
+            self.get_logger().error(
+                f'collision with {contact.kind} {contact.name!r} at t = {contact.time:.3f} s, '
+                f'position [{contact.position[0]:.3f}, {contact.position[1]:.3f}, '
+                f'{contact.position[2]:.3f}]: the vehicle stops'
+            )
+            self._publish_status()
+        if self.world.has_moving_obstacles and self.periods % self.world_every == 0:
+            self._publish_world()
+
+    # -- commands -------------------------------------------------------------------------
+    def _on_command(self, msg: JointState) -> None:
+        command, reason = check_rotor_command(msg.velocity, msg.name, topics.ROTOR_NAMES)
+        if command is None:
+            self.rejected += 1
+            if self.rejected == 1:
+                self.get_logger().warning(
+                    f'rotor command rejected ({reason}); keeping the last valid command '
+                    '(further rejections are counted, not logged)'
+                )
+        else:
+            self.sim.command = command
+        if not self.lockstep:
+            return
+        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        if stamp >= self.now_ns:
+            self._command_for_now = True
+            self._started = True
+            self._try_lockstep()
+
+    # -- timers ---------------------------------------------------------------------------
+    def _on_lockstep_tick(self) -> None:
+        now = time.monotonic()
+        if not self._started:
+            if now - self._wall_republished >= STARTUP_REPUBLISH:
+                self._wall_republished = now
+                self._publish_state()
+            return
+        self._try_lockstep()
+
+    def _try_lockstep(self) -> None:
+        now = time.monotonic()
+        if not self._command_for_now:
+            if now - self._wall_published < self.timeout:
+                return
+            self.timeouts += 1
+            if self.timeouts == 1:
+                self.get_logger().warning(
+                    f'no command for t = {self.now_ns * 1e-9:.3f} s within '
+                    f'{self.timeout:g} s: holding the last command (further timeouts counted)'
+                )
+        if self.rtf > 0.0 and not self._due(now):
+            return
+        self._command_for_now = False
+        self._advance_period()
+        self._wall_published = time.monotonic()
+
+    def _due(self, now: float) -> bool:
+        """Pacing at real_time_factor: True when the next period may be integrated."""
+        allowed = self._pace_sim + (now - self._pace_wall) * self.rtf * 1e9
+        if self.now_ns + self.period_ns <= allowed + 1e3:
+            if allowed - self.now_ns > MAX_CATCH_UP * self.period_ns:
+                # Far behind (a slow machine): do not race to catch up, restart the pacing.
+                self._pace_wall, self._pace_sim = now, self.now_ns
+            return True
+        return False
+
+    def _on_paced_tick(self) -> None:
+        for _ in range(MAX_CATCH_UP):
+            if not self._due(time.monotonic()):
+                return
+            self._advance_period()
+
+    def _on_fast_tick(self) -> None:
+        deadline = time.monotonic() + FAST_BATCH
+        while time.monotonic() < deadline and self.context.ok():
+            self._advance_period()
+
+    # -- publishing -----------------------------------------------------------------------
+    def _publish_state(self) -> None:
+        stamp_ns = self.now_ns
+        s = self.sim.vector
+        x, y, z, vx, vy, vz, qx, qy, qz, qw, p, q, r, w1, w2, w3, w4 = s
+        _stamp(stamp_ns, self._clock.clock)
+        self.pub_clock.publish(self._clock)
+
+        odom = self._odom
+        _stamp(stamp_ns, odom.header.stamp)
+        pose = odom.pose.pose
+        pose.position.x, pose.position.y, pose.position.z = x, y, z
+        o = pose.orientation
+        o.x, o.y, o.z, o.w = qx, qy, qz, qw
+        # Twist in base_link: R^T v with R from the unit quaternion.
+        r00 = 1.0 - 2.0 * (qy * qy + qz * qz)
+        r01 = 2.0 * (qx * qy - qw * qz)
+        r02 = 2.0 * (qx * qz + qw * qy)
+        r10 = 2.0 * (qx * qy + qw * qz)
+        r11 = 1.0 - 2.0 * (qx * qx + qz * qz)
+        r12 = 2.0 * (qy * qz - qw * qx)
+        r20 = 2.0 * (qx * qz - qw * qy)
+        r21 = 2.0 * (qy * qz + qw * qx)
+        r22 = 1.0 - 2.0 * (qx * qx + qy * qy)
+        twist = odom.twist.twist
+        twist.linear.x = r00 * vx + r10 * vy + r20 * vz
+        twist.linear.y = r01 * vx + r11 * vy + r21 * vz
+        twist.linear.z = r02 * vx + r12 * vy + r22 * vz
+        twist.angular.x, twist.angular.y, twist.angular.z = p, q, r
+        self.pub_odom.publish(odom)
+
+        _stamp(stamp_ns, self._rotors.header.stamp)
+        self._rotors.velocity = [w1, w2, w3, w4]
+        self.pub_rotors.publish(self._rotors)
+
+    def _publish_status(self) -> None:
+        contact = self.sim.contact
+        if contact is not None:
+            status = contact.to_status()
+        else:
+            status = {
+                'collided': False,
+                'object': None,
+                'kind': None,
+                'time': self.now_ns * 1e-9,
+                'position': list(self.sim.vector[0:3]),
+            }
+        self.pub_status.publish(String(data=json.dumps(status)))
+
+    def _publish_world(self) -> None:
+        self.pub_world.publish(
+            obstacle_markers(self.world.obstacles, self.world.height, self.now_ns)
+        )
+
+    def destroy_node(self) -> None:
+        if self.rejected or self.timeouts:
+            self.get_logger().info(
+                f'{self.rejected} rotor commands rejected, {self.timeouts} lockstep timeouts'
+            )
+        super().destroy_node()
 
 
 def main(argv: list[str] | None = None) -> int:

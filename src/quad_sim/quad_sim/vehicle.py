@@ -64,8 +64,15 @@ class VehicleParams:
 
     def validated(self) -> VehicleParams:
         """Return self, or raise :class:`VehicleParamsError` naming the bad key."""
-        for key in ('mass', 'gravity', 'arm_length', 'thrust_coefficient',
-                    'moment_coefficient', 'motor_gain', 'rotor_speed_max'):
+        for key in (
+            'mass',
+            'gravity',
+            'arm_length',
+            'thrust_coefficient',
+            'moment_coefficient',
+            'motor_gain',
+            'rotor_speed_max',
+        ):
             value = getattr(self, key)
             if not math.isfinite(value) or value <= 0.0:
                 raise VehicleParamsError(f'{key}: must be positive and finite, got {value}')
@@ -102,7 +109,9 @@ def vehicle_params_from_dict(raw: Any) -> VehicleParams:
     known = {f.name for f in fields(VehicleParams)}
     unknown = sorted(set(raw) - known)
     if unknown:
-        raise VehicleParamsError(f'{unknown[0]}: unknown key (allowed: {", ".join(sorted(known))})')
+        raise VehicleParamsError(
+            f'{unknown[0]}: unknown key (allowed: {", ".join(sorted(known))})'
+        )
     values: dict[str, Any] = {}
     for key, value in raw.items():
         if key == 'inertia':

@@ -1,0 +1,531 @@
+"""The mission: planner, controller, simulator and recorder together, flown to the goal.
+
+:func:`run_mission` does what ``apf_mission`` does, as a library call (the CLI, the
+system tests and the bench use it):
+
+1. start the recorder (``apf_record --use-sim-time``) and wait until it is up;
+2. start the simulator (``lockstep:=true``, ``real_time_factor:=0`` by default: as fast as
+   the machine allows) and the controller; wait until the recorder has subscribed to the
+   odometry and the rotor commands (in lockstep nothing moves before the first command,
+   and no command comes before a plan, so the bag starts at t = 0);
+3. start the planner; every node gets ``use_sim_time:=true`` and the same scenario file;
+4. watch with an in-process monitor node until the vehicle hovers at the goal, crashes,
+   a limit passes, a node dies, or Ctrl-C;
+5. stop the flight nodes (SIGINT, then SIGTERM and SIGKILL after a grace), then the
+   recorder, check that the bag was finalized, run the analysis and write the report,
+   the plots and the node logs into a folder beside the bag.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import datetime as _dt
+import json
+import signal
+import sys
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any, TextIO
+
+import numpy as np
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.signals import SignalHandlerOptions
+
+from apf_common import topics
+from apf_mission.mission_core import (
+    PAPER_PATH_LENGTH_M,
+    GoalCriteria,
+    Limits,
+    MissionJudge,
+    Outcome,
+    format_event,
+    format_progress,
+)
+from apf_mission.mission_launch import LaunchError, NodeCommand, NodeProcess, stop_processes
+from apf_mission.mission_monitor import MissionMonitor, PlanInfo
+from apf_planner.scenario import Scenario, load_scenario
+
+RECORDER_NODE = 'apf_recorder'
+MCAP_MAGIC = b'\x89MCAP0\r\n'
+TICK = 0.02  # wall s between looks at the graph: the monitor never competes for the CPU
+
+
+@dataclass
+class MissionConfig:
+    """What to fly and how. ``scenario_path`` None: the paper's (embedded) scenario."""
+
+    scenario_path: str | Path | None = None
+    bag: str | Path | None = None  # None: bags/<scenario>_<date>_<time>.mcap
+    bag_directory: str | Path = 'bags'
+    record: bool = True
+    analyze: bool = True
+    plots: bool = True
+    criteria: GoalCriteria = field(default_factory=GoalCriteria)
+    limits: Limits = field(default_factory=Limits)
+    real_time_factor: float = 0.0
+    lockstep: bool = True
+    vehicle_file: str = ''
+    params_files: list[str] = field(default_factory=list)
+    # extra parameters per node: {'planner'|'sim'|'controller': {name: value}}
+    node_params: dict[str, dict[str, Any]] = field(default_factory=dict)
+    stop_grace: float = 10.0
+    out: TextIO | None = None  # progress and report; None: sys.stdout
+    quiet: bool = False  # no progress lines (the report is still returned)
+    # Called every tick with the monitor and the running processes by name (tests use it
+    # to send a new goal or to kill a node mid-flight).
+    on_tick: Callable[[MissionMonitor, dict[str, NodeProcess]], None] | None = None
+
+
+@dataclass
+class MissionResult:
+    outcome: Outcome
+    reason: str
+    scenario: Scenario
+    sim_time: float | None
+    wall_time: float
+    real_time_factor: float | None
+    final_position: list[float] | None
+    goal: list[float]
+    bag: Path | None
+    bag_finalized: bool
+    report_dir: Path
+    analysis: dict | None
+    analysis_error: str | None
+    plots: list[Path]
+    plans: list[PlanInfo]
+    events: list[dict]
+    statuses: list[dict]
+    node_exit_codes: dict[str, int]
+    odometry: list[tuple[float, np.ndarray]] = field(repr=False, default_factory=list)
+
+    @property
+    def exit_code(self) -> int:
+        return self.outcome.exit_code
+
+    @property
+    def reached(self) -> bool:
+        return self.outcome is Outcome.REACHED
+
+    def summary(self) -> dict:
+        """The report as JSON-able data (also written as ``report.json``)."""
+        first_plan = self.plans[0].length if self.plans else None
+        return {
+            'scenario': self.scenario.name,
+            'outcome': self.outcome.value,
+            'reason': self.reason,
+            'exit_code': self.exit_code,
+            'sim_time_s': self.sim_time,
+            'wall_time_s': self.wall_time,
+            'real_time_factor': self.real_time_factor,
+            'final_position': self.final_position,
+            'goal': self.goal,
+            'plans': len(self.plans),
+            'first_plan_length_m': first_plan,
+            'local_minima_events': len(self.events),
+            'paper_path_length_m': PAPER_PATH_LENGTH_M,
+            'bag': str(self.bag) if self.bag else None,
+            'bag_finalized': self.bag_finalized,
+            'report_dir': str(self.report_dir),
+            'plots': [str(p) for p in self.plots],
+            'analysis': self.analysis,
+            'analysis_error': self.analysis_error,
+            'node_exit_codes': self.node_exit_codes,
+        }
+
+
+def scenario_file(path: str | Path | None) -> str:
+    """The file both the planner and the simulator get: the given one or the embedded one."""
+    if path is not None and str(path) != '':
+        return str(Path(path).resolve())
+    embedded = resources.files('apf_planner').joinpath('scenarios/paper.yaml')
+    return str(Path(str(embedded)).resolve())
+
+
+def default_bag_path(name: str, directory: str | Path = 'bags') -> Path:
+    """``<directory>/<name>_YYYYmmdd_HHMMSS.mcap``, with a suffix if taken (never overwrite)."""
+    stamp = _dt.datetime.now().strftime('%Y%m%d_%H%M%S')
+    directory = Path(directory)
+    path = directory / f'{name}_{stamp}.mcap'
+    index = 1
+    while path.exists() or report_dir_for(path).exists():
+        path = directory / f'{name}_{stamp}_{index}.mcap'
+        index += 1
+    return path
+
+
+def report_dir_for(bag: Path) -> Path:
+    """The folder beside the bag for the report, the plots and the node logs."""
+    return bag.with_name(bag.name.removesuffix('.mcap') + '_report')
+
+
+def node_commands(config: MissionConfig, scenario_path: str, bag: Path) -> dict[str, NodeCommand]:
+    """The four processes, with their parameters (what a launch file would say)."""
+    common: dict[str, Any] = {'use_sim_time': True}
+    extra = config.node_params
+    files = list(config.params_files)
+    vehicle = {'vehicle_file': config.vehicle_file} if config.vehicle_file else {}
+    sim = {
+        **common,
+        'scenario_file': scenario_path,
+        'lockstep': config.lockstep,
+        'real_time_factor': float(config.real_time_factor),
+        **vehicle,
+        **extra.get('sim', {}),
+    }
+    return {
+        'recorder': NodeCommand(
+            'apf_record', 'apf_mission', 'apf_record', ['--output', str(bag), '--use-sim-time']
+        ),
+        'sim': NodeCommand(
+            'quad_sim', 'quad_sim', 'quad_sim_node', params=sim, params_files=files
+        ),
+        'controller': NodeCommand(
+            'quad_controller',
+            'quad_controller',
+            'quad_controller_node',
+            params={**common, **vehicle, **extra.get('controller', {})},
+            params_files=files,
+        ),
+        'planner': NodeCommand(
+            'apf_planner',
+            'apf_planner',
+            'apf_planner_node',
+            params={**common, 'scenario_file': scenario_path, **extra.get('planner', {})},
+            params_files=files,
+        ),
+    }
+
+
+def bag_is_finalized(path: Path) -> bool:
+    """True when the MCAP file ends with its closing magic (the recorder wrote the summary)."""
+    try:
+        with open(path, 'rb') as f:
+            f.seek(0, 2)
+            if f.tell() < 2 * len(MCAP_MAGIC):
+                return False
+            f.seek(-len(MCAP_MAGIC), 2)
+            return f.read() == MCAP_MAGIC
+    except OSError:
+        return False
+
+
+def run_analysis(
+    bag: Path, scenario: Scenario, goal_tolerance: float, plots_dir: Path | None
+) -> tuple[dict | None, list[Path], str | None]:
+    """Metrics of the bag (``apf_mission.analyze``) and its plots; (metrics, plots, error)."""
+    try:
+        from apf_mission import analyze
+    except ImportError as err:
+        return None, [], f'analysis not available: {err}'
+    try:
+        metrics, flight, _ = analyze.analyze_bag(bag, scenario, goal_tolerance)
+        plots: list[Path] = []
+        if plots_dir is not None:
+            from apf_mission.plots import write_plots
+
+            plots, _skipped = write_plots(flight, plots_dir)
+    except Exception as err:  # the bag is kept; the report says what went wrong
+        return None, [], f'analysis failed: {type(err).__name__}: {err}'
+    return metrics, [Path(p) for p in plots], None
+
+
+class _Printer:
+    """Progress on one line (rewritten in place on a terminal), notes on lines of their own."""
+
+    def __init__(self, out: TextIO, quiet: bool) -> None:
+        self.out = out
+        self.quiet = quiet
+        self.tty = bool(getattr(out, 'isatty', lambda: False)())
+        self._pending = False
+        self._last = -1e9
+
+    def note(self, text: str) -> None:
+        if self.quiet:
+            return
+        self._clear()
+        print(text, file=self.out, flush=True)
+
+    def progress(self, line: str, now: float, force: bool = False) -> None:
+        if self.quiet:
+            return
+        period = 0.25 if self.tty else 1.0
+        if not force and now - self._last < period:
+            return
+        self._last = now
+        if self.tty:
+            self.out.write('\r\033[K' + line)
+            self.out.flush()
+            self._pending = True
+        else:
+            print(line, file=self.out, flush=True)
+
+    def _clear(self) -> None:
+        if self._pending:
+            self.out.write('\r\033[K')
+            self._pending = False
+
+    def end(self) -> None:
+        if self._pending:
+            self.out.write('\n')
+            self.out.flush()
+            self._pending = False
+
+
+class _Interrupt:
+    """SIGINT/SIGTERM set a flag (in the main thread); the loop then stops everything."""
+
+    def __init__(self) -> None:
+        self.signum: int | None = None
+        self._old: dict[int, Any] = {}
+
+    def __enter__(self) -> _Interrupt:
+        if threading.current_thread() is threading.main_thread():
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                self._old[sig] = signal.signal(sig, self._handle)
+        return self
+
+    def _handle(self, signum: int, _frame: Any) -> None:
+        self.signum = signum
+
+    def __exit__(self, *exc: Any) -> None:
+        for sig, handler in self._old.items():
+            signal.signal(sig, handler)
+
+
+def run_mission(config: MissionConfig | None = None) -> MissionResult:
+    """Fly one mission (see the module docstring) and return what happened.
+
+    Raises :class:`apf_planner.scenario.ScenarioError` for an invalid scenario (before any
+    process starts) and :class:`FileExistsError` when the bag already exists.
+    """
+    config = config or MissionConfig()
+    out = config.out or sys.stdout
+    scenario = load_scenario(config.scenario_path)
+    scenario_path = scenario_file(config.scenario_path)
+    if config.bag is not None:
+        bag = Path(config.bag)
+        if bag.exists():
+            raise FileExistsError(f'{bag} exists: a bag is never overwritten')
+    else:
+        bag = default_bag_path(scenario.name, config.bag_directory)
+    report_dir = report_dir_for(bag)
+    report_dir.mkdir(parents=True, exist_ok=True)
+    printer = _Printer(out, config.quiet)
+    goal = [float(scenario.goal[0]), float(scenario.goal[1]), float(scenario.altitude)]
+    judge = MissionJudge(goal, config.criteria, config.limits)
+    commands = node_commands(config, scenario_path, bag)
+    context = Context()
+    rclpy.init(args=[], context=context, signal_handler_options=SignalHandlerOptions.NO)
+    monitor = MissionMonitor(context, judge, on_text=printer.note)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(monitor.node)
+    flight: list[NodeProcess] = []
+    recorder: NodeProcess | None = None
+    started = time.monotonic()
+    codes: dict[str, int] = {}
+    printer.note(
+        f'apf_mission: scenario {scenario.name} ({scenario_path}), goal '
+        f'({goal[0]:.2f}, {goal[1]:.2f}) at {goal[2]:.2f} m'
+        + (f'; recording to {bag}' if config.record else '; not recording')
+    )
+
+    def spin_tick() -> None:
+        tick_end = time.monotonic() + TICK
+        for _ in range(8):  # drain what arrived (odometry keeps only the newest)
+            executor.spin_once(timeout_sec=0.0)
+        if config.on_tick is not None:
+            config.on_tick(
+                monitor, {p.name: p for p in [*flight, *([recorder] if recorder else [])]}
+            )
+        rest = tick_end - time.monotonic()
+        if rest > 0:
+            time.sleep(rest)
+
+    def check_processes() -> None:
+        for proc in [*flight, *([recorder] if recorder else [])]:
+            code = proc.poll()
+            if code is not None:
+                judge.on_process_exit(proc.name, code)
+                printer.note(
+                    f'{proc.name} exited with status {code}; its log ends:\n' + proc.log_tail()
+                )
+
+    def wait_for(condition: Callable[[], bool], timeout: float, what: str) -> bool:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if condition():
+                return True
+            spin_tick()
+            check_processes()
+            if interrupt.signum is not None or judge.verdict(monitor.wall()) is not None:
+                return False
+        printer.note(f'apf_mission: warning: {what} not seen within {timeout:g} s; going on')
+        return False
+
+    def recorder_subscribed(topic: str) -> bool:
+        infos = monitor.node.get_subscriptions_info_by_topic(topic)
+        return any(info.node_name == RECORDER_NODE for info in infos)
+
+    def start(key: str) -> NodeProcess:
+        cmd = commands[key]
+        return NodeProcess(cmd, report_dir / 'logs' / f'{cmd.name}.log')
+
+    with _Interrupt() as interrupt:
+        try:
+            if config.record:
+                recorder = start('recorder')
+                wait_for(
+                    lambda: RECORDER_NODE in monitor.node.get_node_names(),
+                    config.limits.startup,
+                    'the recorder',
+                )
+            flight.append(start('sim'))
+            flight.append(start('controller'))
+            if config.record:
+                wait_for(
+                    lambda: all(
+                        recorder_subscribed(t)
+                        for t in (topics.ODOM, topics.ROTOR_SPEED_CMD, topics.CLOCK)
+                    ),
+                    config.limits.startup,
+                    'the recorder on quad/odom, quad/rotor_speed_cmd',
+                )
+            flight.append(start('planner'))
+            while True:
+                spin_tick()
+                check_processes()
+                if interrupt.signum is not None:
+                    judge.interrupt(f'stopped by {signal.Signals(interrupt.signum).name}')
+                verdict = judge.verdict(monitor.wall())
+                printer.progress(format_progress(monitor.progress()), monitor.wall())
+                if verdict is not None:
+                    break
+        except LaunchError as err:
+            judge.fail(Outcome.NODE_FAILED, str(err))
+        finally:
+            printer.progress(format_progress(monitor.progress()), monitor.wall(), force=True)
+            printer.end()
+            wall_time = time.monotonic() - started
+            codes.update(stop_processes(flight, grace=config.stop_grace))
+            if recorder is not None:
+                codes.update(stop_processes([recorder], grace=max(config.stop_grace, 20.0)))
+            # Late messages (the last plan, events) still in the queue.
+            for _ in range(20):
+                executor.spin_once(timeout_sec=0.0)
+            executor.shutdown()
+            monitor.destroy()
+            context.try_shutdown()
+
+    verdict = judge.verdict(wall_time)
+    if verdict is None:  # only when an exception escaped above
+        verdict_outcome, verdict_reason = Outcome.INTERRUPTED, 'stopped'
+    else:
+        verdict_outcome, verdict_reason = verdict.outcome, verdict.reason
+    finalized = config.record and bag_is_finalized(bag)
+    analysis = analysis_error = None
+    plots: list[Path] = []
+    if config.record and not finalized:
+        printer.note(f'apf_mission: warning: the bag {bag} was not finalized by the recorder')
+    if config.record and config.analyze and bag.exists():
+        analysis, plots, analysis_error = run_analysis(
+            bag,
+            scenario,
+            config.criteria.tolerance,
+            report_dir / 'plots' if config.plots else None,
+        )
+    position = judge.position.tolist() if judge.position is not None else None
+    result = MissionResult(
+        outcome=verdict_outcome,
+        reason=verdict_reason,
+        scenario=scenario,
+        sim_time=judge.sim_time,
+        wall_time=wall_time,
+        real_time_factor=monitor.rate.factor,
+        final_position=position,
+        goal=judge.goal.tolist(),
+        bag=bag if config.record else None,
+        bag_finalized=bool(finalized),
+        report_dir=report_dir,
+        analysis=analysis,
+        analysis_error=analysis_error,
+        plots=plots,
+        plans=monitor.plans,
+        events=monitor.events,
+        statuses=monitor.statuses,
+        node_exit_codes=codes,
+        odometry=monitor.odometry,
+    )
+    with contextlib.suppress(OSError, TypeError, ValueError):
+        (report_dir / 'report.json').write_text(json.dumps(result.summary(), indent=2) + '\n')
+    return result
+
+
+def _fmt(value: Any, unit: str = '', digits: int = 2) -> str:
+    if value is None:
+        return 'n/a'
+    if isinstance(value, bool):
+        return 'yes' if value else 'no'
+    if isinstance(value, int | float):
+        return f'{value:.{digits}f}{(" " + unit) if unit else ""}'
+    return str(value)
+
+
+def format_report(result: MissionResult) -> str:
+    """The report ``apf_mission`` prints at the end."""
+    a = result.analysis or {}
+    first_plan = result.plans[0].length if result.plans else None
+    planned = a.get('planned_path_length_m', first_plan)
+    flown = a.get('flown_path_length_m')
+    lines = [
+        f'== mission {result.scenario.name}: {result.outcome.value.upper()} ({result.reason})',
+        f'  flown path length      {_fmt(flown, "m")}   (paper: {PAPER_PATH_LENGTH_M:.2f} m)',
+        f'  planned path length    {_fmt(planned, "m")}'
+        + (
+            f'   (first plan {first_plan:.2f} m)'
+            if first_plan is not None and planned != first_plan
+            else ''
+        ),
+        f'  flight time (sim)      {_fmt(a.get("flight_time_s", result.sim_time), "s")}',
+        f'  wall time              {_fmt(result.wall_time, "s")}   '
+        f'(real-time factor {_fmt(result.real_time_factor, "x", 1)})',
+        f'  final goal error       {_fmt(a.get("final_goal_error_m"), "m", 3)}',
+        f'  tracking RMSE / max    {_fmt(a.get("tracking_rmse_m"), "m", 3)} / '
+        f'{_fmt(a.get("max_tracking_error_m"), "m", 3)}',
+        f'  min clearance          {_fmt(a.get("min_clearance_m"), "m", 3)}',
+        f'  collided               {_fmt(a.get("collided", result.outcome is Outcome.COLLIDED))}',
+        f'  local-minimum events   {len(result.events)}   plans received {len(result.plans)}',
+    ]
+    if result.events:
+        lines += [f'    {i + 1}. {format_event(e)}' for i, e in enumerate(result.events)]
+    if result.bag is not None:
+        state = (
+            'finalized'
+            if result.bag_finalized
+            else 'NOT finalized (readable up to its last chunk)'
+        )
+        lines.append(f'  bag                    {result.bag} ({state})')
+    topic_counts = a.get('topics')
+    if isinstance(topic_counts, dict) and topic_counts:
+        lines.append(
+            '  messages               '
+            + ', '.join(f'{t} {n}' for t, n in sorted(topic_counts.items()))
+        )
+    if result.analysis_error:
+        lines.append(f'  analysis               {result.analysis_error}')
+    if result.plots:
+        lines.append(
+            f'  plots                  {result.plots[0].parent}/ ('
+            + ', '.join(p.name for p in result.plots)
+            + ')'
+        )
+    lines.append(f'  report and node logs   {result.report_dir}/')
+    bad = {k: v for k, v in result.node_exit_codes.items() if v not in (0, None)}
+    if bad:
+        lines.append('  node exit codes        ' + ', '.join(f'{k} {v}' for k, v in bad.items()))
+    return '\n'.join(lines)

@@ -1,0 +1,230 @@
+"""apf_mission: fly a scenario end to end over ROS 2 and report on the recorded bag."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from apf_mission.mission_core import EXIT_BAD_INPUT, GoalCriteria, Limits
+from apf_planner.scenario import ScenarioError, load_scenario
+
+EPILOG = """\
+exit status: 0 goal reached; 1 collision or time limit; 2 bad input (nothing started);
+3 a node failed (died, never started, or the simulation stalled); 130 interrupted (Ctrl-C,
+the bag is kept and analysed).
+
+Every node runs as its own process with use_sim_time:=true; the simulator in lockstep
+(each control period waits for its command), so a run gives the same flight on a busy
+machine. Node logs, report.json and the plots go to <bag>_report/ beside the bag.
+"""
+
+
+def _positive(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'expected a number, got {text!r}') from None
+    if not math.isfinite(value) or value <= 0.0:
+        raise argparse.ArgumentTypeError(f'must be a positive number, got {text!r}')
+    return value
+
+
+def _non_negative(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'expected a number, got {text!r}') from None
+    if not math.isfinite(value) or value < 0.0:
+        raise argparse.ArgumentTypeError(f'must be a number >= 0, got {text!r}')
+    return value
+
+
+def _node_param(text: str) -> tuple[str, str, str]:
+    node, sep, rest = text.partition(':')
+    name, eq, value = rest.partition('=')
+    if not sep or not eq or node not in ('planner', 'sim', 'controller') or not name:
+        raise argparse.ArgumentTypeError(
+            f'expected NODE:NAME=VALUE with NODE planner, sim or controller, got {text!r}'
+        )
+    return node, name, value
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog='apf_mission',
+        description=(
+            'Start the planner, the controller, the simulator and the recorder, fly SCENARIO '
+            'in lockstep sim time as fast as the machine allows until the vehicle hovers at '
+            'the goal, crashes or a limit passes; then stop every node, finalize the bag, '
+            'analyse it and print the report.'
+        ),
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument(
+        'scenario',
+        nargs='?',
+        default=None,
+        metavar='SCENARIO',
+        help="scenario YAML (default: the embedded reconstruction of the paper's)",
+    )
+    parser.add_argument(
+        '--bag',
+        type=Path,
+        metavar='PATH',
+        help='bag file to write (default bags/<scenario>_<date>_<time>.mcap); never overwritten',
+    )
+    parser.add_argument(
+        '--timeout',
+        type=_positive,
+        default=Limits.sim_time,
+        metavar='S',
+        help='sim-time limit of the flight (default %(default)g s)',
+    )
+    parser.add_argument(
+        '--wall-timeout',
+        type=_positive,
+        default=Limits.wall_time,
+        metavar='S',
+        help='wall-clock limit of the flight (default %(default)g s)',
+    )
+    parser.add_argument(
+        '--goal-tolerance',
+        type=_positive,
+        default=GoalCriteria.tolerance,
+        metavar='M',
+        help='arrived within this distance of the goal (default %(default)g m)',
+    )
+    parser.add_argument(
+        '--hover-speed',
+        type=_positive,
+        default=GoalCriteria.max_speed,
+        metavar='M_S',
+        help='... and slower than this (default %(default)g m/s)',
+    )
+    parser.add_argument(
+        '--hold-time',
+        type=_non_negative,
+        default=GoalCriteria.hold_time,
+        metavar='S',
+        help='... for this long in sim time (default %(default)g s)',
+    )
+    parser.add_argument(
+        '--realtime-factor',
+        type=_non_negative,
+        default=0.0,
+        metavar='R',
+        help="the simulator's real_time_factor (default 0: as fast as possible)",
+    )
+    parser.add_argument(
+        '--vehicle',
+        default='',
+        metavar='YAML',
+        help='vehicle parameter file for the simulator and the controller (default: Table II)',
+    )
+    parser.add_argument(
+        '--params-file',
+        action='append',
+        default=[],
+        metavar='YAML',
+        help='ROS parameter file given to every node (sections per node name); repeatable',
+    )
+    parser.add_argument(
+        '-p',
+        '--param',
+        action='append',
+        type=_node_param,
+        default=[],
+        metavar='NODE:NAME=VALUE',
+        help='one node parameter, e.g. controller:max_speed=1.5 (NODE: planner, sim, '
+        'controller); repeatable',
+    )
+    parser.add_argument(
+        '--no-bag', action='store_true', help='do not record (no bag, no analysis, no plots)'
+    )
+    parser.add_argument('--no-plots', action='store_true', help='do not write plots')
+    parser.add_argument('--quiet', action='store_true', help='no progress lines')
+    parser.add_argument(
+        '--json', action='store_true', help='print the report as one JSON object instead of text'
+    )
+    return parser
+
+
+def _parse_value(text: str) -> object:
+    """A -p value as YAML would read it (so 1.5 is a number and true a bool)."""
+    import yaml
+
+    try:
+        return yaml.safe_load(text) if text != '' else ''
+    except yaml.YAMLError:
+        return text
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+
+    def refuse(message: str) -> int:
+        print(f'apf_mission: {message}', file=sys.stderr)
+        return EXIT_BAD_INPUT
+
+    # Everything is checked before anything starts.
+    try:
+        load_scenario(args.scenario)
+    except ScenarioError as err:
+        return refuse(str(err))
+    if args.bag is not None:
+        if args.bag.exists():
+            return refuse(f'--bag {args.bag}: exists (a bag is never overwritten)')
+        if args.bag.suffix != '.mcap':
+            return refuse(f'--bag {args.bag}: expected a .mcap file name')
+    for path in [args.vehicle, *args.params_file]:
+        if path and not Path(path).is_file():
+            return refuse(f'{path}: no such file')
+    if args.vehicle:
+        try:
+            from quad_sim.vehicle import load_vehicle_params
+
+            load_vehicle_params(args.vehicle)
+        except ImportError:
+            pass
+        except (ValueError, OSError) as err:
+            return refuse(f'--vehicle {args.vehicle}: {err}')
+    node_params: dict[str, dict] = {}
+    for node, name, value in args.param:
+        node_params.setdefault(node, {})[name] = _parse_value(value)
+
+    from apf_mission.mission import MissionConfig, format_report, run_mission
+
+    config = MissionConfig(
+        scenario_path=args.scenario,
+        bag=args.bag,
+        record=not args.no_bag,
+        plots=not args.no_plots,
+        criteria=GoalCriteria(args.goal_tolerance, args.hover_speed, args.hold_time),
+        limits=Limits(sim_time=args.timeout, wall_time=args.wall_timeout),
+        real_time_factor=args.realtime_factor,
+        vehicle_file=str(Path(args.vehicle).resolve()) if args.vehicle else '',
+        params_files=[str(Path(p).resolve()) for p in args.params_file],
+        node_params=node_params,
+        quiet=args.quiet or args.json,
+    )
+    try:
+        result = run_mission(config)
+    except (ScenarioError, FileExistsError) as err:
+        return refuse(str(err))
+    except OSError as err:
+        return refuse(f'cannot write the bag or the report: {err}')
+    if args.json:
+        print(json.dumps(result.summary(), indent=2))
+    else:
+        print(format_report(result))
+    return result.exit_code
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -1,0 +1,303 @@
+"""The mission's decisions, without ROS: when a flight is over, why, and how it reads.
+
+Everything here is plain Python and numpy so that it is tested without a ROS graph; the
+monitor node (``mission_monitor``) only feeds it odometry, status and events, and the runner
+(``mission``) only asks it for a verdict.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+PAPER_PATH_LENGTH_M = 11.50  # section V: "the total path length ... is 11.50 m"
+
+
+class Outcome(enum.Enum):
+    """How a mission ended."""
+
+    REACHED = 'reached'  # hovering at the goal
+    COLLIDED = 'collided'  # the simulator reported a collision
+    TIMEOUT = 'timeout'  # the sim-time or wall-clock limit passed first
+    NODE_FAILED = 'node failed'  # a node died, or the simulation never started or stalled
+    INTERRUPTED = 'interrupted'  # Ctrl-C / SIGTERM
+
+    @property
+    def exit_code(self) -> int:
+        """The exit status of ``apf_mission`` (130 for Ctrl-C, the shell's convention)."""
+        return _EXIT_CODES[self]
+
+
+_EXIT_CODES = {
+    Outcome.REACHED: 0,
+    Outcome.COLLIDED: 1,
+    Outcome.TIMEOUT: 1,
+    Outcome.NODE_FAILED: 3,
+    Outcome.INTERRUPTED: 130,
+}
+
+# Bad command-line input or an invalid scenario: nothing was started.
+EXIT_BAD_INPUT = 2
+
+
+@dataclass(frozen=True)
+class Verdict:
+    outcome: Outcome
+    reason: str
+    sim_time: float | None = None
+
+
+@dataclass(frozen=True)
+class GoalCriteria:
+    """When the vehicle counts as arrived: close, slow, and for long enough (sim time)."""
+
+    tolerance: float = 0.25  # m, 3-D distance to (goal x, goal y, altitude)
+    max_speed: float = 0.1  # m/s
+    hold_time: float = 1.0  # s of sim time
+
+    def __post_init__(self) -> None:
+        for name in ('tolerance', 'max_speed'):
+            value = getattr(self, name)
+            if not math.isfinite(value) or value <= 0.0:
+                raise ValueError(f'{name} must be positive, got {value}')
+        if not math.isfinite(self.hold_time) or self.hold_time < 0.0:
+            raise ValueError(f'hold_time must not be negative, got {self.hold_time}')
+
+
+class HoverDetector:
+    """True once the vehicle has hovered at the goal for ``hold_time`` of sim time.
+
+    Each :meth:`update` gives one odometry sample. The hold starts at the first sample that
+    is inside the tolerance and slower than ``max_speed`` and restarts whenever a sample is
+    not; a change of goal restarts it too. Samples may be sparse (the monitor thins
+    odometry): the hold is measured between sample stamps, not counted in samples.
+    """
+
+    def __init__(self, criteria: GoalCriteria | None = None) -> None:
+        self.criteria = criteria or GoalCriteria()
+        self.holding_since: float | None = None
+        self._goal: np.ndarray | None = None
+
+    def reset(self) -> None:
+        self.holding_since = None
+
+    def update(
+        self, t: float, position: Sequence[float], speed: float, goal: Sequence[float]
+    ) -> bool:
+        goal = np.asarray(goal, dtype=float)
+        if self._goal is None or not np.array_equal(goal, self._goal):
+            self._goal = goal.copy()
+            self.holding_since = None
+        distance = float(np.linalg.norm(np.asarray(position, dtype=float) - goal))
+        close = distance <= self.criteria.tolerance and speed <= self.criteria.max_speed
+        if not (close and math.isfinite(distance) and math.isfinite(speed)):
+            self.holding_since = None
+            return False
+        if self.holding_since is None or t < self.holding_since:
+            self.holding_since = t
+        return t - self.holding_since >= self.criteria.hold_time
+
+
+@dataclass(frozen=True)
+class Limits:
+    """When to give up: sim-time and wall-clock limits, and start-up / stall watchdogs."""
+
+    sim_time: float = 120.0  # s of sim time after the first odometry
+    wall_time: float = 900.0  # s of wall time for the whole flight
+    startup: float = 90.0  # wall s until the first odometry
+    stall: float = 60.0  # wall s without sim time advancing
+
+
+class MissionJudge:
+    """Decides when the mission is over from what the monitor saw (no ROS).
+
+    Feed it with :meth:`on_odometry`, :meth:`on_status`, :meth:`on_plan`,
+    :meth:`on_process_exit`; ask :meth:`verdict` with the wall time since the start.
+    The first verdict sticks.
+    """
+
+    def __init__(
+        self,
+        goal: Sequence[float],
+        criteria: GoalCriteria | None = None,
+        limits: Limits | None = None,
+    ) -> None:
+        self.goal = np.asarray(goal, dtype=float)
+        self.detector = HoverDetector(criteria)
+        self.limits = limits or Limits()
+        self.first_sim_time: float | None = None
+        self.sim_time: float | None = None
+        self.position: np.ndarray | None = None
+        self.speed: float = 0.0
+        self.plans = 0
+        self._last_advance_wall: float | None = None
+        self._verdict: Verdict | None = None
+        self._reached = False
+
+    def set_goal(self, goal_xy: Sequence[float]) -> None:
+        """A new goal (x, y) at the same altitude; the hold restarts."""
+        self.goal = np.array([goal_xy[0], goal_xy[1], self.goal[2]], dtype=float)
+        self._reached = False
+
+    def distance_to_goal(self) -> float | None:
+        if self.position is None:
+            return None
+        return float(np.linalg.norm(self.position - self.goal))
+
+    def on_odometry(self, t: float, position: Sequence[float], speed: float, wall: float) -> None:
+        if self.first_sim_time is None:
+            self.first_sim_time = t
+        if self.sim_time is None or t > self.sim_time:
+            self._last_advance_wall = wall
+        self.sim_time = t
+        self.position = np.asarray(position, dtype=float)
+        self.speed = float(speed)
+        self._reached = self.detector.update(t, self.position, self.speed, self.goal)
+
+    def on_plan(self) -> None:
+        self.plans += 1
+
+    def on_status(self, status: dict) -> None:
+        if status.get('collided') and self._verdict is None:
+            what = status.get('object') or 'something'
+            kind = status.get('kind')
+            where = status.get('position')
+            at = ''
+            if isinstance(where, list | tuple) and len(where) >= 2:
+                at = ' at (' + ', '.join(f'{float(v):.2f}' for v in where) + ')'
+            t = status.get('time')
+            when = f' t = {float(t):.2f} s' if isinstance(t, int | float) else ''
+            self._verdict = Verdict(
+                Outcome.COLLIDED,
+                f'collision with {what}' + (f' ({kind})' if kind else '') + at + when,
+                self.sim_time,
+            )
+
+    def on_process_exit(self, name: str, code: int | None) -> None:
+        if self._verdict is None:
+            self._verdict = Verdict(
+                Outcome.NODE_FAILED,
+                f'{name} exited with status {code} during the mission',
+                self.sim_time,
+            )
+
+    def interrupt(self, what: str = 'interrupted') -> None:
+        self.fail(Outcome.INTERRUPTED, what)
+
+    def fail(self, outcome: Outcome, reason: str) -> None:
+        """End the mission now with ``outcome`` (unless it has ended already)."""
+        if self._verdict is None:
+            self._verdict = Verdict(outcome, reason, self.sim_time)
+
+    def verdict(self, wall: float) -> Verdict | None:
+        """The verdict at ``wall`` seconds since the start, or None to keep flying."""
+        if self._verdict is not None:
+            return self._verdict
+        lim = self.limits
+        if self._reached:
+            error = self.distance_to_goal()
+            hold = self.detector.criteria.hold_time
+            self._verdict = Verdict(
+                Outcome.REACHED,
+                f'hovering at the goal ({error:.3f} m off, for {hold:g} s)',
+                self.sim_time,
+            )
+        elif self.first_sim_time is None:
+            if wall > lim.startup:
+                self._verdict = Verdict(
+                    Outcome.NODE_FAILED,
+                    f'no odometry from the simulator within {lim.startup:g} s',
+                )
+        elif self.sim_time - self.first_sim_time > lim.sim_time:
+            self._verdict = Verdict(
+                Outcome.TIMEOUT,
+                f'sim-time limit of {lim.sim_time:g} s passed before the goal was reached',
+                self.sim_time,
+            )
+        elif wall > lim.wall_time:
+            self._verdict = Verdict(
+                Outcome.TIMEOUT,
+                f'wall-clock limit of {lim.wall_time:g} s passed before the goal was reached',
+                self.sim_time,
+            )
+        elif wall - self._last_advance_wall > lim.stall:
+            cause = 'no plan from the planner' if self.plans == 0 else 'no rotor commands?'
+            self._verdict = Verdict(
+                Outcome.NODE_FAILED,
+                f'sim time stalled at {self.sim_time:.2f} s for {lim.stall:g} s ({cause})',
+                self.sim_time,
+            )
+        return self._verdict
+
+
+class RateMeter:
+    """The real-time factor: sim seconds flown per wall second since the first sample."""
+
+    def __init__(self) -> None:
+        self._start: tuple[float, float] | None = None
+        self._last: tuple[float, float] | None = None
+
+    def update(self, sim: float, wall: float) -> None:
+        if self._start is None:
+            self._start = (sim, wall)
+        self._last = (sim, wall)
+
+    @property
+    def factor(self) -> float | None:
+        if self._start is None or self._last is None:
+            return None
+        wall = self._last[1] - self._start[1]
+        if wall <= 0.0:
+            return None
+        return (self._last[0] - self._start[0]) / wall
+
+
+@dataclass(frozen=True)
+class Progress:
+    sim_time: float | None
+    distance_to_goal: float | None
+    speed: float
+    local_minima: int
+    plans: int
+    real_time_factor: float | None
+
+
+def format_progress(progress: Progress) -> str:
+    """One status line: ``t   12.30 s | goal 3.42 m | 0.81 m/s | minima 2 | plans 1 | 9.8x``."""
+    t = '  --.--' if progress.sim_time is None else f'{progress.sim_time:7.2f}'
+    d = ' --.--' if progress.distance_to_goal is None else f'{progress.distance_to_goal:6.2f}'
+    rtf = '   --' if progress.real_time_factor is None else f'{progress.real_time_factor:5.1f}'
+    return (
+        f't {t} s | to goal {d} m | {progress.speed:4.2f} m/s | '
+        f'local minima {progress.local_minima} | plans {progress.plans} | {rtf}x real time'
+    )
+
+
+def path_length(points: Sequence[Sequence[float]]) -> float:
+    """Length of a polyline (m)."""
+    points = np.asarray(points, dtype=float)
+    if len(points) < 2:
+        return 0.0
+    return float(np.sum(np.linalg.norm(np.diff(points, axis=0), axis=1)))
+
+
+def format_event(event: dict) -> str:
+    """A local-minimum event of ``planner/events`` as one line, in the paper's terms."""
+
+    def xy(key: str) -> str:
+        value = event.get(key)
+        if isinstance(value, list | tuple) and len(value) >= 2:
+            return f'({float(value[0]):.2f}, {float(value[1]):.2f})'
+        return '?'
+
+    distances = event.get('distances_m') or {}
+    dist = ', '.join(f'{name} {float(d):.3f} m' for name, d in distances.items())
+    neglected = ', '.join(event.get('neglected') or []) or 'none'
+    return (
+        f'local minimum predicted at {xy("predicted")} from {xy("position")}; '
+        f'distances: {dist or "?"}; neglected: {neglected}'
+    )

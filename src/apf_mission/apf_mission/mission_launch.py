@@ -1,0 +1,155 @@
+"""Start and stop the mission's node processes, as a launch file would.
+
+Each node runs as its own process (its own GIL, so the simulator, the controller and the
+recorder use both cores), from the same executables ``ros2 run`` starts. Each goes into a
+new session, so a Ctrl-C in the terminal reaches only ``apf_mission``, which then stops
+the nodes in order: the flight nodes first, the recorder last, so that the bag holds
+everything up to the end and is finalized.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+
+class LaunchError(RuntimeError):
+    """An executable cannot be found or started."""
+
+
+def find_executable(package: str, name: str) -> str:
+    """The path of the console script ``name`` of ``package``.
+
+    Looked up, in order: beside the running Python (a virtual environment's ``bin``);
+    ``<prefix>/lib/<package>/<name>`` of the package's ament prefix (a colcon install,
+    where ``ros2 run`` looks); the PATH.
+    """
+    beside = Path(sys.executable).parent / name
+    if beside.is_file() and os.access(beside, os.X_OK):
+        return str(beside)
+    try:
+        from ament_index_python.packages import PackageNotFoundError, get_package_prefix
+
+        try:
+            candidate = Path(get_package_prefix(package)) / 'lib' / package / name
+            if candidate.is_file() and os.access(candidate, os.X_OK):
+                return str(candidate)
+        except (PackageNotFoundError, ValueError, KeyError, OSError):
+            pass
+    except ImportError:
+        pass
+    found = shutil.which(name)
+    if found:
+        return found
+    raise LaunchError(f'cannot find the executable {name} of package {package}')
+
+
+@dataclass
+class NodeCommand:
+    """One process: a display name, its package and executable, its arguments."""
+
+    name: str
+    package: str
+    executable: str
+    args: list[str] = field(default_factory=list)
+    params: dict[str, object] = field(default_factory=dict)
+    params_files: list[str] = field(default_factory=list)
+
+    def argv(self, executable_path: str) -> list[str]:
+        ros = []
+        for key, value in self.params.items():
+            ros += ['-p', f'{key}:={format_param(value)}']
+        for path in self.params_files:
+            ros += ['--params-file', path]
+        return [executable_path, *self.args, *(['--ros-args', *ros] if ros else [])]
+
+
+def format_param(value: object) -> str:
+    """A parameter value as ``-p name:=VALUE`` wants it (YAML)."""
+    if isinstance(value, bool):
+        return 'true' if value else 'false'
+    if isinstance(value, float):
+        return repr(value)  # keeps the '.', so the value stays a double
+    return str(value)
+
+
+class NodeProcess:
+    """A running node; its output goes to ``log_path``."""
+
+    def __init__(self, command: NodeCommand, log_path: Path, env: dict | None = None) -> None:
+        self.command = command
+        self.name = command.name
+        self.log_path = Path(log_path)
+        path = find_executable(command.package, command.executable)
+        self.argv = command.argv(path)
+        self.log_path.parent.mkdir(parents=True, exist_ok=True)
+        self._log = open(self.log_path, 'w')  # noqa: SIM115 - closed in wait()
+        try:
+            self.proc = subprocess.Popen(
+                self.argv,
+                stdout=self._log,
+                stderr=subprocess.STDOUT,
+                stdin=subprocess.DEVNULL,
+                env=dict(os.environ if env is None else env),
+                start_new_session=True,
+            )
+        except OSError as err:
+            self._log.close()
+            raise LaunchError(f'cannot start {command.executable}: {err}') from None
+
+    @property
+    def pid(self) -> int:
+        return self.proc.pid
+
+    def poll(self) -> int | None:
+        return self.proc.poll()
+
+    def signal(self, sig: int) -> None:
+        if self.proc.poll() is None:
+            with contextlib.suppress(ProcessLookupError):
+                self.proc.send_signal(sig)
+
+    def log_tail(self, lines: int = 15) -> str:
+        try:
+            text = self.log_path.read_text(errors='replace')
+        except OSError:
+            return ''
+        return '\n'.join(text.splitlines()[-lines:])
+
+    def close_log(self) -> None:
+        if not self._log.closed:
+            self._log.close()
+
+
+def stop_processes(
+    processes: Sequence[NodeProcess], grace: float = 10.0, term_grace: float = 5.0
+) -> dict[str, int]:
+    """SIGINT every process, then SIGTERM and SIGKILL those still running after a grace.
+
+    All of ``processes`` are signalled together and awaited together; returns each one's
+    exit status (negative: killed by that signal).
+    """
+    for sig, wait in ((signal.SIGINT, grace), (signal.SIGTERM, term_grace), (signal.SIGKILL, 5.0)):
+        running = [p for p in processes if p.poll() is None]
+        if not running:
+            break
+        for p in running:
+            p.signal(sig)
+        deadline = time.monotonic() + wait
+        while time.monotonic() < deadline and any(p.poll() is None for p in running):
+            time.sleep(0.05)
+    codes = {}
+    for p in processes:
+        with contextlib.suppress(subprocess.TimeoutExpired):
+            p.proc.wait(timeout=5.0)
+        p.close_log()
+        codes[p.name] = p.proc.returncode
+    return codes

@@ -1,0 +1,176 @@
+"""The mission's in-process watcher: odometry, status, events and plans into the judge.
+
+A small rclpy node in ``apf_mission``'s own process. It only listens (and publishes a new
+goal on request); the decisions are :class:`apf_mission.mission_core.MissionJudge`'s.
+Odometry is taken with a history of one: the monitor looks at the newest state when it
+gets to it and never slows the lockstep loop, whose messages it does not need all of
+(the bag has them).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Odometry, Path
+from rclpy.context import Context
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from std_msgs.msg import String
+
+from apf_common import qos, topics
+from apf_mission.mission_core import (
+    MissionJudge,
+    Progress,
+    RateMeter,
+    format_event,
+    path_length,
+)
+
+NEWEST_ONLY = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
+
+
+def stamp_seconds(stamp) -> float:
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+@dataclass
+class PlanInfo:
+    stamp: float
+    waypoints: np.ndarray  # (N, 3)
+
+    @property
+    def length(self) -> float:
+        return path_length(self.waypoints[:, :2]) if len(self.waypoints) else 0.0
+
+
+class MissionMonitor:
+    """Subscribes to ``quad/odom``, ``quad/status``, ``planner/events``, ``plan``, ``goal_pose``.
+
+    ``on_text`` receives one human line per notable thing (a local-minimum event, a plan,
+    the sim's status).
+    """
+
+    def __init__(
+        self,
+        context: Context,
+        judge: MissionJudge,
+        on_text: Callable[[str], None] | None = None,
+        node_name: str = 'apf_mission',
+    ) -> None:
+        self.node = Node(node_name, context=context)
+        self.judge = judge
+        self.rate = RateMeter()
+        self.on_text = on_text or (lambda text: None)
+        self.events: list[dict] = []
+        self.plans: list[PlanInfo] = []
+        self.statuses: list[dict] = []
+        self.odometry: list[tuple[float, np.ndarray]] = []  # thinned samples (t, xyz)
+        self.last_odometry: Odometry | None = None
+        self._t0 = time.monotonic()
+        node = self.node
+        node.create_subscription(Odometry, topics.ODOM, self._on_odom, NEWEST_ONLY)
+        node.create_subscription(String, topics.SIM_STATUS, self._on_status, qos.LATCHED)
+        node.create_subscription(String, topics.PLANNER_EVENTS, self._on_event, qos.EVENTS)
+        node.create_subscription(Path, topics.PLAN, self._on_plan, qos.LATCHED)
+        node.create_subscription(PoseStamped, topics.GOAL_POSE, self._on_goal, qos.CONTROL)
+        self._goal_pub = node.create_publisher(PoseStamped, topics.GOAL_POSE, qos.CONTROL)
+
+    def wall(self) -> float:
+        return time.monotonic() - self._t0
+
+    # -- callbacks ------------------------------------------------------------------------
+
+    def _on_odom(self, msg: Odometry) -> None:
+        t = stamp_seconds(msg.header.stamp)
+        p = msg.pose.pose.position
+        v = msg.twist.twist.linear  # body frame: its norm is the speed all the same
+        position = np.array([p.x, p.y, p.z])
+        speed = math.sqrt(v.x * v.x + v.y * v.y + v.z * v.z)
+        self.last_odometry = msg
+        self.odometry.append((t, position))
+        wall = self.wall()
+        self.rate.update(t, wall)
+        self.judge.on_odometry(t, position, speed, wall)
+
+    def _on_status(self, msg: String) -> None:
+        try:
+            status = json.loads(msg.data)
+        except ValueError:
+            self.on_text(f'quad/status is not JSON: {msg.data!r}')
+            return
+        if not isinstance(status, dict):
+            return
+        self.statuses.append(status)
+        self.judge.on_status(status)
+
+    def _on_event(self, msg: String) -> None:
+        try:
+            event = json.loads(msg.data)
+        except ValueError:
+            self.on_text(f'planner/events is not JSON: {msg.data!r}')
+            return
+        if not isinstance(event, dict):
+            return
+        self.events.append(event)
+        self.on_text(format_event(event))
+
+    def _on_plan(self, msg: Path) -> None:
+        waypoints = np.array(
+            [[p.pose.position.x, p.pose.position.y, p.pose.position.z] for p in msg.poses]
+        ).reshape(-1, 3)
+        plan = PlanInfo(stamp_seconds(msg.header.stamp), waypoints)
+        self.plans.append(plan)
+        self.judge.on_plan()
+        ending = ''
+        if len(waypoints):
+            ending = f', ends at ({waypoints[-1, 0]:.2f}, {waypoints[-1, 1]:.2f})'
+        self.on_text(
+            f'plan {len(self.plans)}: {len(waypoints)} waypoints, {plan.length:.2f} m{ending}'
+        )
+
+    def _on_goal(self, msg: PoseStamped) -> None:
+        goal = (msg.pose.position.x, msg.pose.position.y)
+        if not all(math.isfinite(v) for v in goal):
+            return
+        self.judge.set_goal(goal)
+        self.on_text(f'new goal: ({goal[0]:.2f}, {goal[1]:.2f})')
+
+    # -- actions --------------------------------------------------------------------------
+
+    def publish_goal(self, x: float, y: float) -> None:
+        """Send a new goal to the planner (as RViz's '2D Goal Pose' would)."""
+        msg = PoseStamped()
+        msg.header.frame_id = topics.MAP_FRAME
+        msg.header.stamp = (
+            self.last_odometry.header.stamp if self.last_odometry else msg.header.stamp
+        )
+        msg.pose.position.x = float(x)
+        msg.pose.position.y = float(y)
+        msg.pose.position.z = float(self.judge.goal[2])
+        msg.pose.orientation.w = 1.0
+        self.judge.set_goal((x, y))
+        self._goal_pub.publish(msg)
+
+    def progress(self) -> Progress:
+        return Progress(
+            sim_time=self.judge.sim_time,
+            distance_to_goal=self.judge.distance_to_goal(),
+            speed=self.judge.speed,
+            local_minima=len(self.events),
+            plans=len(self.plans),
+            real_time_factor=self.rate.factor,
+        )
+
+    def destroy(self) -> None:
+        self.node.destroy_node()

@@ -1,0 +1,169 @@
+"""The runner's plumbing without a flight: node commands, process stop, bags, CLI refusals."""
+
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from apf_mission import mission_launch
+from apf_mission.mission import (
+    MCAP_MAGIC,
+    MissionConfig,
+    bag_is_finalized,
+    default_bag_path,
+    node_commands,
+    report_dir_for,
+    scenario_file,
+)
+from apf_mission.mission_cli import main
+from apf_mission.mission_launch import NodeCommand, NodeProcess, format_param, stop_processes
+from apf_planner.scenario import load_scenario
+
+
+def test_every_node_gets_sim_time_and_the_same_scenario(tmp_path):
+    config = MissionConfig(
+        real_time_factor=0.0,
+        vehicle_file='/v.yaml',
+        node_params={'controller': {'max_speed': 1.5}},
+    )
+    commands = node_commands(config, '/s.yaml', tmp_path / 'b.mcap')
+    sim, ctrl, plan = commands['sim'], commands['controller'], commands['planner']
+    for cmd in (sim, ctrl, plan):
+        assert cmd.params['use_sim_time'] is True
+    assert sim.params['scenario_file'] == plan.params['scenario_file'] == '/s.yaml'
+    assert sim.params['lockstep'] is True and sim.params['real_time_factor'] == 0.0
+    assert sim.params['vehicle_file'] == ctrl.params['vehicle_file'] == '/v.yaml'
+    assert ctrl.params['max_speed'] == 1.5
+    argv = sim.argv('/bin/quad_sim_node')
+    assert argv[:2] == ['/bin/quad_sim_node', '--ros-args']
+    assert '-p' in argv and 'lockstep:=true' in argv and 'real_time_factor:=0.0' in argv
+    rec = commands['recorder'].argv('/bin/apf_record')
+    assert rec == ['/bin/apf_record', '--output', str(tmp_path / 'b.mcap'), '--use-sim-time']
+
+
+def test_format_param_keeps_types():
+    assert format_param(True) == 'true'
+    assert format_param(2.0) == '2.0'  # a double, not the integer 2
+    assert format_param(3) == '3'
+    assert format_param('x.yaml') == 'x.yaml'
+
+
+def test_default_scenario_is_the_embedded_paper_file():
+    path = Path(scenario_file(None))
+    assert path.is_file() and path.name == 'paper.yaml'
+    assert load_scenario(path).name == 'paper'
+
+
+def test_default_bag_path_never_reuses_a_name(tmp_path):
+    first = default_bag_path('paper', tmp_path)
+    assert first.parent == tmp_path and first.name.startswith('paper_')
+    assert first.suffix == '.mcap'
+    first.write_bytes(b'')
+    second = default_bag_path('paper', tmp_path)
+    assert second != first and not second.exists()
+    assert report_dir_for(first) == tmp_path / (first.stem + '_report')
+
+
+def test_bag_is_finalized_looks_at_the_closing_magic(tmp_path):
+    bag = tmp_path / 'x.mcap'
+    assert not bag_is_finalized(bag)
+    bag.write_bytes(MCAP_MAGIC + b'records')
+    assert not bag_is_finalized(bag)
+    bag.write_bytes(MCAP_MAGIC + b'records' + MCAP_MAGIC)
+    assert bag_is_finalized(bag)
+
+
+def test_find_executable_prefers_the_running_environment():
+    path = mission_launch.find_executable('apf_mission', 'apf_record')
+    assert Path(path).parent == Path(sys.executable).parent
+    with pytest.raises(mission_launch.LaunchError, match='no_such_tool'):
+        mission_launch.find_executable('apf_mission', 'no_such_tool')
+
+
+STUBBORN = """
+import signal, sys, time
+signal.signal(signal.SIGINT, signal.SIG_IGN)
+print('up', flush=True)
+while True:
+    time.sleep(0.05)
+"""
+
+
+def test_stop_processes_escalates_to_sigterm(tmp_path, monkeypatch):
+    monkeypatch.setattr(mission_launch, 'find_executable', lambda pkg, name: sys.executable)
+    stubborn = NodeProcess(
+        NodeCommand('stubborn', 'x', 'python', ['-c', STUBBORN]), tmp_path / 'stubborn.log'
+    )
+    polite = NodeProcess(
+        NodeCommand('polite', 'x', 'python', ['-c', 'import time; time.sleep(60)']),
+        tmp_path / 'polite.log',
+    )
+    deadline = time.monotonic() + 20.0
+    while 'up' not in (tmp_path / 'stubborn.log').read_text() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    started = time.monotonic()
+    codes = stop_processes([stubborn, polite], grace=0.5, term_grace=5.0)
+    assert codes['stubborn'] == -signal.SIGTERM  # ignored SIGINT, so SIGTERM after the grace
+    assert codes['polite'] != 0  # KeyboardInterrupt
+    assert time.monotonic() - started < 10.0
+    assert stubborn.log_tail() == 'up'
+
+
+def run_cli(*args, cwd=None):
+    return subprocess.run(
+        [sys.executable, '-m', 'apf_mission.mission_cli', *args],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        cwd=cwd,
+    )
+
+
+def test_bad_scenario_is_refused_before_anything_starts(tmp_path):
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text('field: {size: [4.0, 4.0]}\nstart: [1.0, 1.0]\ngoal: [9.0, 1.0]\n')
+    result = run_cli(str(bad), '--bag', str(tmp_path / 'b.mcap'), cwd=tmp_path)
+    assert result.returncode == 2
+    assert 'goal' in result.stderr and 'outside the field' in result.stderr
+    assert 'Traceback' not in result.stderr
+    assert not (tmp_path / 'b.mcap').exists() and not (tmp_path / 'bags').exists()
+
+
+@pytest.mark.parametrize(
+    ('args', 'named'),
+    [
+        (['--timeout', '-3'], '--timeout'),
+        (['--goal-tolerance', 'near'], '--goal-tolerance'),
+        (['-p', 'ctrl:max_speed=2'], 'NODE:NAME=VALUE'),
+        (['--vehicle', 'missing.yaml'], 'missing.yaml'),
+        (['unknown_scenario.yaml'], 'unknown_scenario.yaml'),
+    ],
+)
+def test_bad_arguments_exit_2_with_one_line(tmp_path, args, named):
+    result = run_cli(*args, cwd=tmp_path)
+    assert result.returncode == 2, result.stderr
+    assert named in result.stderr and 'Traceback' not in result.stderr
+
+
+def test_an_existing_bag_is_never_overwritten(tmp_path):
+    bag = tmp_path / 'old.mcap'
+    bag.write_bytes(b'precious')
+    assert main(['--bag', str(bag)]) == 2
+    assert bag.read_bytes() == b'precious'
+
+
+def test_help():
+    result = run_cli('--help')
+    assert result.returncode == 0
+    for option in (
+        '--bag',
+        '--timeout',
+        '--goal-tolerance',
+        '--realtime-factor',
+        '--no-plots',
+        'exit status',
+    ):
+        assert option in result.stdout

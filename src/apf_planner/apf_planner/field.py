@@ -1,0 +1,272 @@
+"""The artificial potential field of the paper, section II (no ROS).
+
+Every obstacle, and each of the four walls of the field, is represented by equidistant
+points on its boundary (Table I: 0.2 m apart). A point ``x0`` repels the robot at ``x``
+with the paper's section II.B force
+
+    F_rep(x) = -RFC (x0 - x) / |x0 - x|^3      when |x0 - x| <= d0 (influence distance)
+             = 0                                otherwise,
+
+whose potential is ``U_rep = RFC (1/|x0 - x| - 1/d0)`` inside the influence distance
+(continuous at d0, so ``F = -grad U`` everywhere but on the sphere |x0 - x| = d0, where
+the printed force jumps). The goal attracts with the section II.A force in the usual
+quadratic-then-conic form (the printed equation is garbled; see docs/deviations.md):
+
+    F_att(x) = AFC (x_d - x)                        when |x_d - x| <= d_t
+             = AFC d_t (x_d - x) / |x_d - x|        otherwise,
+
+    U_att(x) = AFC |x_d - x|^2 / 2                  when |x_d - x| <= d_t
+             = AFC d_t (|x_d - x| - d_t / 2)        otherwise.
+
+All evaluations are vectorized over the query positions and the boundary points; an
+obstacle is neglected (the Verlet heuristic of section IV) by a boolean mask over the
+sources, which zeroes the gain of its points.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from apf_planner.scenario import Obstacle, Scenario
+
+WALL_NAMES = ('wall_south', 'wall_east', 'wall_north', 'wall_west')
+
+
+def circle_points(center: np.ndarray, radius: float, spacing: float) -> np.ndarray:
+    """Equidistant points on a circle, arc spacing at most ``spacing`` (at least 8)."""
+    n = max(8, math.ceil(2.0 * math.pi * radius / spacing))
+    angle = np.arange(n) * (2.0 * math.pi / n)
+    return center + radius * np.column_stack((np.cos(angle), np.sin(angle)))
+
+
+def polyline_points(vertices: np.ndarray, spacing: float, closed: bool = True) -> np.ndarray:
+    """Equidistant points along the edges of a polygon (vertices included)."""
+    ends = np.roll(vertices, -1, axis=0) if closed else vertices[1:]
+    starts = vertices if closed else vertices[:-1]
+    chunks = []
+    for a, b in zip(starts, ends, strict=True):
+        n = max(1, math.ceil(float(np.linalg.norm(b - a)) / spacing))
+        t = np.arange(n) / n
+        chunks.append(a + t[:, None] * (b - a))
+    if not closed:
+        chunks.append(vertices[-1:])
+    return np.concatenate(chunks)
+
+
+def obstacle_points(obstacle: Obstacle, spacing: float) -> np.ndarray:
+    if obstacle.is_circle:
+        return circle_points(obstacle.center, obstacle.radius, spacing)
+    return polyline_points(obstacle.vertices, spacing)
+
+
+def wall_points(size: np.ndarray, spacing: float) -> list[np.ndarray]:
+    """Points on the four walls (south, east, north, west); each corner belongs to one wall."""
+    lx, ly = float(size[0]), float(size[1])
+    corners = np.array([[0.0, 0.0], [lx, 0.0], [lx, ly], [0.0, ly]])
+    walls = []
+    for i in range(4):
+        a, b = corners[i], corners[(i + 1) % 4]
+        n = max(1, math.ceil(float(np.linalg.norm(b - a)) / spacing))
+        t = np.arange(n) / n
+        walls.append(a + t[:, None] * (b - a))
+    return walls
+
+
+@dataclass(frozen=True)
+class FieldParams:
+    """Gains and distances of the field (defaults: the paper's Table I)."""
+
+    attractive_gain: float = 0.8  # AFC
+    attractive_threshold: float = 1.0  # d_t: quadratic inside, conic (bounded) beyond, m
+    influence_distance: float = 0.5  # d0, m
+    point_spacing: float = 0.2  # m
+    wall_gain: float = 1.0  # RFC of the four walls
+
+
+class PotentialField:
+    """Attractive plus repulsive field of one scenario (sections II.A-C).
+
+    ``sources`` are the obstacles in scenario order followed by the four walls;
+    ``owner[i]`` is the source of boundary point ``i`` and ``gains[i]`` its RFC. A
+    ``neglected`` argument is a boolean array over the sources (True: its repulsion is
+    left out); None neglects nothing.
+    """
+
+    def __init__(self, scenario: Scenario, params: FieldParams) -> None:
+        self.scenario = scenario
+        self.params = params
+        self.goal = np.asarray(scenario.goal, dtype=float)
+        spacing = params.point_spacing
+        chunks = [obstacle_points(o, spacing) for o in scenario.obstacles]
+        chunks += wall_points(scenario.field_size, spacing)
+        gains = [o.repulsive_gain for o in scenario.obstacles] + [params.wall_gain] * 4
+        self.names = tuple(o.name for o in scenario.obstacles) + WALL_NAMES
+        self.n_obstacles = len(scenario.obstacles)
+        self.points = np.concatenate(chunks)
+        self.owner = np.concatenate([np.full(len(c), i) for i, c in enumerate(chunks)])
+        self.source_gains = np.asarray(gains, dtype=float)
+        self.gains = self.source_gains[self.owner]
+        self._pp = np.einsum('ij,ij->i', self.points, self.points)
+        self._d0sq = params.influence_distance**2
+
+    def no_neglect(self) -> np.ndarray:
+        return np.zeros(len(self.names), dtype=bool)
+
+    def _gains(self, neglected: np.ndarray | None) -> np.ndarray:
+        if neglected is None or not neglected.any():
+            return self.gains
+        return np.where(neglected[self.owner], 0.0, self.gains)
+
+    def _r2(self, X: np.ndarray) -> np.ndarray:
+        xx = np.einsum('ij,ij->i', X, X)
+        # |x - p|^2 by expansion: one matrix product instead of a (K, N, 2) difference.
+        return np.maximum(xx[:, None] + self._pp[None, :] - 2.0 * (X @ self.points.T), 1e-12)
+
+    def attractive_force(self, X: np.ndarray) -> np.ndarray:
+        """Section II.A (quadratic-then-conic form), at each of ``X`` (K, 2)."""
+        X = np.atleast_2d(np.asarray(X, dtype=float))
+        delta = self.goal - X
+        rho = np.linalg.norm(delta, axis=1)
+        d_t = self.params.attractive_threshold
+        scale = np.where(rho <= d_t, 1.0, d_t / np.maximum(rho, 1e-12))
+        return self.params.attractive_gain * scale[:, None] * delta
+
+    def repulsive_force(self, X: np.ndarray, neglected: np.ndarray | None = None) -> np.ndarray:
+        """Section II.B, summed over every boundary point within the influence distance."""
+        X = np.atleast_2d(np.asarray(X, dtype=float))
+        r2 = self._r2(X)
+        w = np.where(r2 <= self._d0sq, self._gains(neglected) * r2**-1.5, 0.0)
+        # sum_i w_i (x - p_i) = x sum_i w_i - sum_i w_i p_i
+        return X * w.sum(axis=1)[:, None] - w @ self.points
+
+    def force(self, X: np.ndarray, neglected: np.ndarray | None = None) -> np.ndarray:
+        """Net force F = F_att + F_rep at each of ``X`` (K, 2)."""
+        X = np.atleast_2d(np.asarray(X, dtype=float))
+        return self.attractive_force(X) + self.repulsive_force(X, neglected)
+
+    def potential(self, X: np.ndarray, neglected: np.ndarray | None = None) -> np.ndarray:
+        """U = U_att + U_rep at each of ``X`` (K,); F = -grad U off the influence spheres."""
+        X = np.atleast_2d(np.asarray(X, dtype=float))
+        rho = np.linalg.norm(self.goal - X, axis=1)
+        afc, d_t = self.params.attractive_gain, self.params.attractive_threshold
+        u_att = np.where(rho <= d_t, 0.5 * afc * rho**2, afc * d_t * (rho - 0.5 * d_t))
+        r2 = self._r2(X)
+        d0 = self.params.influence_distance
+        u = np.where(r2 <= self._d0sq, self._gains(neglected) * (r2**-0.5 - 1.0 / d0), 0.0)
+        return u_att + u.sum(axis=1)
+
+    def source_distances(self, x: np.ndarray) -> np.ndarray:
+        """Distance (m) from ``x`` to each source's boundary (obstacles exactly, walls)."""
+        x = np.asarray(x, dtype=float)
+        d = [float(o.signed_distance(x)[0]) for o in self.scenario.obstacles]
+        lx, ly = self.scenario.field_size
+        d += [x[1], lx - x[0], ly - x[1], x[0]]
+        return np.asarray(d)
+
+    def acting(self, X: np.ndarray, neglected: np.ndarray | None = None) -> np.ndarray:
+        """Sources with a (not neglected) boundary point within the influence distance of
+        any of ``X``: a boolean array over the sources."""
+        X = np.atleast_2d(np.asarray(X, dtype=float))
+        near = (self._r2(X) <= self._d0sq).any(axis=0)
+        acting = np.bincount(self.owner[near], minlength=len(self.names)) > 0
+        if neglected is not None:
+            acting &= ~neglected
+        return acting
+
+
+def field_from_scenario(
+    scenario: Scenario, attractive_threshold: float | None = None
+) -> PotentialField:
+    """The field of ``scenario`` with its planner settings (walls take the default RFC)."""
+    s = scenario.planner
+    params = FieldParams(
+        attractive_gain=s.attractive_gain,
+        attractive_threshold=(
+            s.attractive_threshold if attractive_threshold is None else attractive_threshold
+        ),
+        influence_distance=s.influence_distance,
+        point_spacing=s.point_spacing,
+        wall_gain=s.repulsive_gain,
+    )
+    return PotentialField(scenario, params)
+
+
+class LocalField:
+    """The net force at a few positions from the boundary points near the robot only.
+
+    Path generation evaluates the force one or two positions at a time; with every
+    point that is dominated by numpy's per-call overhead and the 1/r^2 sums over points
+    that cannot act. This keeps the points within ``radius`` of a window centre, which
+    moves (and the subset is recomputed, vectorized) when the robot leaves ``margin`` of
+    it; every query must stay within ``radius - margin - influence_distance`` of the
+    robot for the result to equal :meth:`PotentialField.force`.
+    """
+
+    def __init__(self, field: PotentialField, reach: float, margin: float = 0.5) -> None:
+        self.field = field
+        self.margin = margin
+        self.radius = reach + margin + field.params.influence_distance
+        self._d0sq = field.params.influence_distance**2
+        self._center = np.array([np.inf, np.inf])
+        self._neglected = field.no_neglect()
+        afc, d_t = field.params.attractive_gain, field.params.attractive_threshold
+        self._afc, self._d_t = afc, d_t
+        self._gx, self._gy = float(field.goal[0]), float(field.goal[1])
+
+    def set_neglected(self, neglected: np.ndarray) -> None:
+        self._neglected = neglected.copy()
+        self._center = np.array([np.inf, np.inf])  # recompute the subset's gains
+
+    def _update(self, x: np.ndarray) -> None:
+        if math.hypot(x[0] - self._center[0], x[1] - self._center[1]) <= self.margin:
+            return
+        f = self.field
+        d2 = np.einsum('ij,ij->i', f.points - x, f.points - x)
+        keep = d2 <= self.radius**2
+        self._points = f.points[keep]
+        self._gains = f._gains(self._neglected)[keep]
+        self._center = np.asarray(x, dtype=float).copy()
+
+    def force(self, x: np.ndarray, X: np.ndarray) -> np.ndarray:
+        """Net force at each row of ``X`` (K, 2), all near the robot position ``x``."""
+        return self.force_and_reach(x, X)[0]
+
+    def potential(self, x: np.ndarray, X: np.ndarray) -> np.ndarray:
+        """Potential U at each row of ``X`` (K, 2), all near the robot position ``x``."""
+        self._update(x)
+        dx = X[:, :1] - self._points[:, 0]
+        dy = X[:, 1:] - self._points[:, 1]
+        r = np.sqrt(dx * dx + dy * dy)
+        u = self._gains * (1.0 / r - 1.0 / self.field.params.influence_distance)
+        u[r * r > self._d0sq] = 0.0
+        rho = np.hypot(self._gx - X[:, 0], self._gy - X[:, 1])
+        u_att = np.where(
+            rho <= self._d_t,
+            0.5 * self._afc * rho**2,
+            self._afc * self._d_t * (rho - 0.5 * self._d_t),
+        )
+        return u_att + u.sum(axis=1)
+
+    def force_and_reach(self, x: np.ndarray, X: np.ndarray) -> tuple[np.ndarray, float]:
+        """The net force at each row of ``X`` and a lower bound of the distance from the
+        first row to the nearest boundary point (neglected or not)."""
+        self._update(x)
+        dx = X[:, :1] - self._points[:, 0]
+        dy = X[:, 1:] - self._points[:, 1]
+        r2 = dx * dx + dy * dy
+        w = self._gains / (r2 * np.sqrt(r2))
+        w[r2 > self._d0sq] = 0.0
+        out = np.column_stack(((w * dx).sum(axis=1), (w * dy).sum(axis=1)))
+        x0, y0 = float(X[0, 0]), float(X[0, 1])
+        beyond = self.radius - math.hypot(x0 - self._center[0], y0 - self._center[1])
+        reach = min(math.sqrt(float(r2[0].min())), beyond) if r2.shape[1] else beyond
+        for k in range(len(X)):  # the attraction, per query (K <= 2)
+            gx, gy = self._gx - X[k, 0], self._gy - X[k, 1]
+            rho = math.hypot(gx, gy)
+            scale = self._afc if rho <= self._d_t else self._afc * self._d_t / rho
+            out[k, 0] += scale * gx
+            out[k, 1] += scale * gy
+        return out, reach

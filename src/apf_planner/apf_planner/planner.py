@@ -1,0 +1,430 @@
+"""Path generation in the potential field: Khatib's plain descent and the paper's Verlet
+heuristic (section IV, Steps 1-4, eq. 13). No ROS.
+
+Both methods advance the path the same way, one step of ``step_size`` along the net
+force (the robot "moves along the direction of the force induced at its position",
+section II). They differ in what they do about local minima:
+
+- ``plain`` follows the force until the goal is reached or the path stalls (the net
+  displacement over the last ``STALL_WINDOW`` steps is below ``STALL_FRACTION`` of the
+  distance those steps could cover): trapped.
+- ``verlet`` predicts, before every step, the next position with Verlet's formula
+  (eq. 13), ``x_{n+1} = 2 x_n - x_{n-1} + F_n dt^2``, and tests the *predicted* point for
+  a local minimum (see :func:`is_local_minimum`). On detection it neglects the repulsion
+  of the farthest obstacle among those acting (Step 3.2), recomputes the force, takes
+  the perturbed step as the next waypoint and tests again, neglecting the next farthest
+  acting obstacle while the minimum persists. A neglected obstacle is restored once the
+  path is out of its influence and has come closer to the goal by the influence distance
+  than at the event. A stall the prediction missed is handled the same way, recorded with
+  ``detected_by = 'stall'``.
+
+Every path is checked afterwards, densely along its segments, against the obstacles and
+the walls: one that enters an obstacle or leaves the field is returned as a failure with
+the place where it happened, never as a success.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from functools import partial
+from typing import Any
+
+import numpy as np
+
+from apf_planner.field import WALL_NAMES, LocalField, PotentialField, field_from_scenario
+from apf_planner.scenario import PLANNER_METHODS, Scenario
+
+STALL_WINDOW = 40  # steps
+STALL_FRACTION = 0.1  # of STALL_WINDOW * step_size
+REVERSAL_COS = math.cos(math.radians(45.0))  # force at the prediction within 45 deg of -v
+SAFETY_STEPS = 1.0  # a neglected obstacle is restored when the path is this many steps close
+HEUN_CANCEL = 0.05  # |unit + unit| below this: the directions cancel
+MAX_EVENTS = 20
+FREE_STEPS = 3  # fast-forward when no boundary point is within d0 + this many steps
+CHECK_RESOLUTION = 0.01  # m between collision-check samples along the path
+
+
+@dataclass
+class LocalMinimum:
+    """One local-minimum event, with what the paper reports for it (Fig. 3)."""
+
+    predicted: list[float]  # the extrapolated (eq. 13) point where it was detected
+    position: list[float]  # the current position x_n
+    distances_m: dict[str, float]  # from the predicted point to each obstacle's boundary
+    neglected: list[str]  # obstacles neglected at this event, farthest first
+    iteration: int
+    detected_by: str = 'prediction'  # or 'stall' when the prediction missed it
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            'predicted': self.predicted,
+            'position': self.position,
+            'distances_m': self.distances_m,
+            'neglected': self.neglected,
+            'iteration': self.iteration,
+            'detected_by': self.detected_by,
+        }
+
+
+@dataclass
+class PlanResult:
+    """The outcome of one plan; ``to_dict`` is the ``apf_plan --json`` contract."""
+
+    method: str
+    reached: bool
+    collided: bool
+    waypoints: np.ndarray  # (N, 2), start first
+    local_minima: list[LocalMinimum]
+    iterations: int
+    plan_time_s: float
+    min_clearance_m: float
+    status: str  # reached | trapped | collided | left_field | max_iterations
+    failure: str | None = None
+    failure_point: list[float] | None = None
+    obstacle_names: tuple[str, ...] = field(default_factory=tuple)
+
+    @property
+    def path_length_m(self) -> float:
+        return float(np.linalg.norm(np.diff(self.waypoints, axis=0), axis=1).sum())
+
+    @property
+    def success(self) -> bool:
+        return self.reached and not self.collided
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            'method': self.method,
+            'status': self.status,
+            'reached': self.reached,
+            'collided': self.collided,
+            'path_length_m': round(self.path_length_m, 4),
+            'waypoints': np.round(self.waypoints, 4).tolist(),
+            'local_minima': [e.to_dict() for e in self.local_minima],
+            'iterations': self.iterations,
+            'plan_time_s': self.plan_time_s,
+            'min_clearance_m': round(self.min_clearance_m, 4),
+            'failure': self.failure,
+            'failure_point': self.failure_point,
+        }
+
+
+def _unit_step(force: np.ndarray, step: float) -> np.ndarray:
+    n = math.hypot(float(force[0]), float(force[1]))
+    if n < 1e-12:
+        return np.zeros(2)
+    return force * (step / n)
+
+
+def _heun_step(force: np.ndarray, force_ahead: np.ndarray, step: float) -> np.ndarray | None:
+    """One step along the mean of the force directions here and one step ahead.
+
+    The printed repulsion jumps at the influence distance; following the force alone
+    bounces across that edge, while the mean direction slides along it. None when the
+    two directions cancel (an equilibrium: the path cannot move).
+    """
+    a, b = _unit_step(force, 1.0), _unit_step(force_ahead, 1.0)
+    d = a + b
+    n = math.hypot(float(d[0]), float(d[1]))
+    if n < HEUN_CANCEL:
+        return None
+    return d * (step / n)
+
+
+def prediction_dt(field: PotentialField, step: float) -> float:
+    """eq. 13's differential time: in free space (bounded attraction AFC d_t) the force
+    term F dt^2 alone moves a point by one step."""
+    p = field.params
+    return math.sqrt(step / max(p.attractive_gain * p.attractive_threshold, 1e-9))
+
+
+def predict(
+    x: np.ndarray, x_prev: np.ndarray, force: np.ndarray, dt: float, cap: float
+) -> np.ndarray:
+    """eq. 13, ``2 x_n - x_{n-1} + F_n dt^2``; the force term is capped at ``cap`` metres
+    because the 1/r^2 repulsion is unbounded near the points."""
+    accel = force * dt * dt
+    norm = math.hypot(accel[0], accel[1])
+    if norm > cap:
+        accel = accel * (cap / norm)
+    return 2.0 * x - x_prev + accel
+
+
+def turns_back(force_at_prediction: np.ndarray, velocity: np.ndarray) -> bool:
+    """The force at the predicted point points back against the direction of travel
+    (within 45 degrees of ``-velocity``): the prediction lies beyond an equilibrium."""
+    fx, fy = float(force_at_prediction[0]), float(force_at_prediction[1])
+    fn = math.hypot(fx, fy)
+    vn = math.hypot(float(velocity[0]), float(velocity[1]))
+    if fn == 0.0 or vn == 0.0:
+        return True
+    return (fx * velocity[0] + fy * velocity[1]) < -REVERSAL_COS * fn * vn
+
+
+_DISC = np.array(
+    [[0.0, 0.0]]
+    + [
+        [r * math.cos(a), r * math.sin(a)]
+        for r in (0.5, 1.0, 1.5, 2.0)
+        for a in np.arange(12) * (math.pi / 6.0)
+    ]
+)
+_RING = np.array([[math.cos(a), math.sin(a)] for a in np.arange(16) * (math.pi / 8.0)])
+
+
+def basin_minimum(
+    potential: Callable[[np.ndarray], np.ndarray], predicted: np.ndarray, step: float
+) -> tuple[bool, np.ndarray]:
+    """The local-minimum test of Step 3 at the predicted point.
+
+    Finds the lowest potential on a disc of radius two steps around the predicted point
+    (where the equilibrium the path is heading for lies, since the force turns back
+    there), then looks one step around that point in 16 directions: when none is lower,
+    no step of the descent can leave it, so it is a local minimum at the path's own
+    resolution. ``potential`` maps positions (K, 2) to U (with the neglected obstacles
+    left out). Returns (is a minimum, the minimum's estimate).
+    """
+    disc = predicted + step * _DISC
+    u = potential(disc)
+    best = disc[int(np.argmin(u))]
+    ring = best + step * _RING
+    return bool(potential(ring).min() >= u.min()), best
+
+
+def plan(
+    scenario: Scenario,
+    method: str | None = None,
+    start: np.ndarray | None = None,
+    potential_field: PotentialField | None = None,
+) -> PlanResult:
+    """Plan from ``start`` (default: the scenario's) to the scenario's goal.
+
+    ``method``: ``plain`` or ``verlet`` (default: the scenario's). Deterministic: the same
+    inputs give the same path.
+    """
+    t0 = time.perf_counter()
+    method = method or scenario.planner.method
+    if method not in PLANNER_METHODS:
+        raise ValueError(f'method: expected one of {", ".join(PLANNER_METHODS)}, got {method!r}')
+    settings = scenario.planner
+    fld = potential_field or field_from_scenario(scenario)
+    goal = np.asarray(scenario.goal, dtype=float)
+    x = np.asarray(scenario.start if start is None else start, dtype=float).copy()
+    step, tol = settings.step_size, settings.goal_tolerance
+    d0 = settings.influence_distance
+    lx, ly = (float(v) for v in scenario.field_size)
+    dt = prediction_dt(fld, step)
+    # Queries reach the prediction (one step and d0 ahead) and the minimum test around it.
+    local = LocalField(fld, reach=4.0 * step + d0)
+    verlet = method == 'verlet'
+    n_obs = fld.n_obstacles
+    neglected = fld.no_neglect()
+    release_goal_distance = math.inf
+    events: list[LocalMinimum] = []
+    path = [x.copy()]
+    window_start = 0
+    x_prev = x.copy()
+    force, reach = local.force_and_reach(x, x[None])
+    force = force[0]
+    status, failure, where = 'max_iterations', None, None
+    iterations = 0
+    budget = settings.max_iterations
+    while iterations < budget:
+        iterations += 1
+        to_goal = math.hypot(goal[0] - x[0], goal[1] - x[1])
+        if to_goal <= tol:
+            status = 'reached'
+            break
+        if neglected.any():
+            dist = np.full(len(neglected), np.inf)
+            for i in np.flatnonzero(neglected[:n_obs]):
+                dist[i] = scenario.obstacles[i].signed_distance(x)[0]
+            unsafe = dist[:n_obs] < SAFETY_STEPS * step
+            released = (
+                to_goal < release_goal_distance and not (fld.acting(x[None]) & neglected).any()
+            )
+            if released or unsafe.any():
+                neglected = (
+                    fld.no_neglect()
+                    if released
+                    else neglected & ~np.append(unsafe, np.zeros(4, dtype=bool))
+                )
+                local.set_neglected(neglected)
+                force = local.force(x, x[None])[0]
+        if reach - d0 > FREE_STEPS * step:
+            # Nothing acts within the next steps: the field is the attraction alone, whose
+            # path is the straight line to the goal; take those steps without evaluating.
+            k = min(int((reach - d0) / step) - 2, int(to_goal / step), budget - iterations)
+            if k >= 1:
+                unit = (goal - x) / to_goal
+                run = x + step * np.arange(1, k + 1)[:, None] * unit
+                path.extend(run)
+                x_prev, x = (run[-2] if k > 1 else x), run[-1]
+                iterations += k - 1
+                force, reach = local.force_and_reach(x, x[None])
+                force = force[0]
+                continue
+        # The stall window starts afresh after each event (the escape needs its steps).
+        stalled = len(path) - window_start > STALL_WINDOW and (
+            math.hypot(
+                x[0] - path[-1 - STALL_WINDOW][0], x[1] - path[-1 - STALL_WINDOW][1]
+            )
+            < STALL_FRACTION * STALL_WINDOW * step
+        )
+        trial = x + _unit_step(force, step)
+        if verlet:
+            velocity = x - x_prev if iterations > 1 else force
+            predicted = predict(x, x_prev, force, dt, d0)
+            f_pred, f_trial = local.force(x, np.vstack([predicted, trial]))
+        else:
+            f_trial = local.force(x, trial[None])[0]
+        move = _heun_step(force, f_trial, min(step, to_goal))
+        stalled = stalled or move is None
+        if verlet:
+            trapped = stalled
+            if not trapped and turns_back(f_pred, velocity):
+                near_goal = math.hypot(goal[0] - predicted[0], goal[1] - predicted[1]) <= tol
+                trapped = (
+                    not near_goal
+                    and fld.acting(predicted[None], neglected)[:n_obs].any()
+                    and basin_minimum(partial(local.potential, x), predicted, step)[0]
+                )
+            if trapped and len(events) < MAX_EVENTS:
+                event = _escape(
+                    fld, local, x, predicted, neglected, step, iterations,
+                    'stall' if stalled else 'prediction',
+                )
+                if event is not None:
+                    events.append(event)
+                    release_goal_distance = to_goal - d0
+                    local.set_neglected(neglected)
+                    force = local.force(x, x[None])[0]
+                    trial = x + _unit_step(force, step)
+                    move = _heun_step(force, local.force(x, trial[None])[0], min(step, to_goal))
+                    window_start = len(path) - 1
+                    stalled = move is None
+        if stalled:
+            status, failure, where = 'trapped', 'local minimum: the path stalled', x
+            break
+        x_prev, x = x, x + move
+        path.append(x)
+        if not (0.0 < x[0] < lx and 0.0 < x[1] < ly):
+            status, failure, where = 'left_field', 'the path left the field', x
+            break
+        force, reach = local.force_and_reach(x, x[None])
+        force = force[0]
+    waypoints = np.asarray(path)
+    collided, clearance, hit = _check_path(fld, waypoints)
+    if hit is not None:
+        index, point, name = hit
+        waypoints = np.vstack([waypoints[: index + 1], point])
+        if name in WALL_NAMES:
+            status, failure, where = 'left_field', f'the path leaves the field ({name})', point
+        else:
+            status, failure, where = 'collided', f'the path enters obstacle {name}', point
+    reached = status == 'reached'
+    if status == 'max_iterations':
+        failure, where = 'iteration bound reached before the goal', x
+    return PlanResult(
+        method=method,
+        reached=reached,
+        collided=collided,
+        waypoints=waypoints,
+        local_minima=events,
+        iterations=iterations,
+        plan_time_s=time.perf_counter() - t0,
+        min_clearance_m=clearance,
+        status=status,
+        failure=failure,
+        failure_point=None if where is None else [round(float(v), 4) for v in where],
+        obstacle_names=fld.names[:n_obs],
+    )
+
+
+def _escape(
+    fld: PotentialField,
+    local: LocalField,
+    x: np.ndarray,
+    predicted: np.ndarray,
+    neglected: np.ndarray,
+    step: float,
+    iteration: int,
+    detected_by: str,
+) -> LocalMinimum | None:
+    """Step 3.2: neglect the farthest acting obstacle, recompute, test again; repeat.
+
+    "Acting" obstacles have a boundary point within the influence distance of the
+    predicted or the current point; "farthest" is by boundary distance from the
+    predicted point. After each neglect the same minimum test runs again at the
+    predicted point with the remaining field. Modifies ``neglected`` in place; returns
+    the event, or None when no obstacle acts.
+    """
+    distances = fld.source_distances(predicted)
+    n_obs = fld.n_obstacles
+    goal_distances = fld.source_distances(fld.goal)
+    d0 = fld.params.influence_distance
+    names: list[str] = []
+    for _ in range(n_obs):
+        acting = fld.acting(np.vstack([predicted, x]), neglected)
+        if not acting.any():
+            break
+        candidates = np.flatnonzero(acting)
+        nearest = int(candidates[np.argmin(distances[candidates])])
+        # Never the nearest (it is what the path would run into), unless the goal itself
+        # lies in its influence: then the minimum is the goal's, and the goal is outside.
+        keep = (candidates < n_obs) & (
+            (candidates != nearest) | (goal_distances[candidates] < d0)
+        )
+        candidates = candidates[keep]
+        if len(candidates) == 0:
+            break
+        farthest = int(candidates[np.argmax(distances[candidates])])
+        neglected[farthest] = True
+        names.append(fld.names[farthest])
+        local.set_neglected(neglected)
+        if not basin_minimum(partial(local.potential, x), predicted, step)[0]:
+            break
+    if not names:
+        return None
+    return LocalMinimum(
+        predicted=[round(float(v), 4) for v in predicted],
+        position=[round(float(v), 4) for v in x],
+        distances_m={fld.names[i]: round(float(distances[i]), 4) for i in range(n_obs)},
+        neglected=names,
+        iteration=iteration,
+        detected_by=detected_by,
+    )
+
+
+def _check_path(
+    fld: PotentialField, waypoints: np.ndarray
+) -> tuple[bool, float, tuple[int, np.ndarray, str] | None]:
+    """Densely sample the segments; return (collided, min clearance, first hit or None).
+
+    A hit is (index of the segment start, the first sample inside, what was entered).
+    """
+    seg = np.diff(waypoints, axis=0)
+    if len(seg) == 0:
+        samples, seg_index = waypoints, np.zeros(1, dtype=int)
+    else:
+        n = np.maximum(1, np.ceil(np.linalg.norm(seg, axis=1) / CHECK_RESOLUTION)).astype(int)
+        seg_index = np.repeat(np.arange(len(seg)), n)
+        offsets = np.arange(len(seg_index)) - np.repeat(np.cumsum(n) - n, n)
+        t = offsets / np.repeat(n, n)
+        samples = waypoints[seg_index] + t[:, None] * seg[seg_index]
+        samples = np.vstack([samples, waypoints[-1:]])
+        seg_index = np.append(seg_index, len(seg) - 1)
+    scenario = fld.scenario
+    lx, ly = scenario.field_size
+    columns = [o.signed_distance(samples) for o in scenario.obstacles]
+    columns += [samples[:, 1], lx - samples[:, 0], ly - samples[:, 1], samples[:, 0]]
+    dist = np.column_stack(columns)
+    clearance = float(dist.min())
+    inside = dist <= 0.0
+    if not inside.any():
+        return False, clearance, None
+    first = int(np.flatnonzero(inside.any(axis=1))[0])
+    name = fld.names[int(np.flatnonzero(inside[first])[0])]
+    return True, clearance, (int(seg_index[first]), samples[first], name)

@@ -1,0 +1,112 @@
+"""Every invalid scenario of design.md is refused, naming the key; apf_plan exits 2."""
+
+import copy
+import subprocess
+import sys
+
+import pytest
+import yaml
+
+from apf_planner.plan_cli import main
+from apf_planner.scenario import ScenarioError, load_scenario, paper_scenario, parse_scenario
+
+VALID = {
+    'name': 't',
+    'field': {'size': [14.0, 6.0]},
+    'start': [1.0, 1.0],
+    'goal': [13.0, 5.0],
+    'obstacles': [
+        {'name': 'a', 'circle': {'center': [4.0, 3.0], 'radius': 0.8}, 'repulsive_gain': 0.6},
+        {'name': 'b', 'polygon': [[6.0, 1.0], [7.0, 1.0], [7.0, 2.0], [6.0, 2.0]]},
+    ],
+    'planner': {'attractive_gain': 0.8, 'influence_distance': 0.5},
+}
+
+
+def edit(path, value):
+    raw = copy.deepcopy(VALID)
+    node = raw
+    for key in path[:-1]:
+        node = node[key]
+    node[path[-1]] = value
+    return raw
+
+
+CASES = {
+    'unknown top key': (dict(VALID, colour='red'), 'colour'),
+    'unknown obstacle key': (edit(['obstacles', 0, 'radius'], 1.0), 'obstacles[0].radius'),
+    'unknown planner key': (edit(['planner', 'gain'], 1.0), 'planner.gain'),
+    'mistyped start': (edit(['start'], 'here'), 'start'),
+    'mistyped gain': (edit(['planner', 'attractive_gain'], 'high'), 'planner.attractive_gain'),
+    'field size zero': (edit(['field', 'size'], [14.0, 0.0]), 'field.size'),
+    'field size negative': (edit(['field', 'size'], [-1.0, 6.0]), 'field.size'),
+    'start outside': (edit(['start'], [15.0, 1.0]), 'start'),
+    'goal outside': (edit(['goal'], [13.0, -1.0]), 'goal'),
+    'start inside obstacle': (edit(['start'], [4.0, 3.0]), 'start'),
+    'goal inside polygon': (edit(['goal'], [6.5, 1.5]), 'goal'),
+    'radius zero': (edit(['obstacles', 0, 'circle', 'radius'], 0.0), 'obstacles[0].circle.radius'),
+    'polygon two vertices': (edit(['obstacles', 1, 'polygon'], [[6, 1], [7, 1]]), 'obstacles[1].polygon'),
+    'polygon self-intersecting': (
+        edit(['obstacles', 1, 'polygon'], [[6, 1], [7, 2], [7, 1], [6, 2]]),
+        'obstacles[1].polygon',
+    ),
+    'negative obstacle gain': (edit(['obstacles', 0, 'repulsive_gain'], -1.0), 'obstacles[0].repulsive_gain'),
+    'negative attractive gain': (edit(['planner', 'attractive_gain'], -0.1), 'planner.attractive_gain'),
+    'infinite gain': (edit(['planner', 'repulsive_gain'], float('inf')), 'planner.repulsive_gain'),
+    'nan gain': (edit(['obstacles', 0, 'repulsive_gain'], float('nan')), 'obstacles[0].repulsive_gain'),
+    'bad method': (edit(['planner', 'method'], 'magic'), 'planner.method'),
+    'bad iterations': (edit(['planner', 'max_iterations'], 0), 'planner.max_iterations'),
+}
+
+
+def test_valid_scenario_loads():
+    scenario = parse_scenario(VALID)
+    assert [o.name for o in scenario.obstacles] == ['a', 'b']
+    assert scenario.obstacles[1].repulsive_gain == 1.0  # default RFC
+
+
+@pytest.mark.parametrize('case', sorted(CASES))
+def test_invalid_scenario_is_refused_naming_the_key(case):
+    raw, key = CASES[case]
+    with pytest.raises(ScenarioError) as err:
+        parse_scenario(raw)
+    assert str(err.value).startswith(key), str(err.value)
+
+
+@pytest.mark.parametrize('case', sorted(CASES))
+def test_apf_plan_exits_2_with_one_line(case, tmp_path, capsys):
+    raw, key = CASES[case]
+    path = tmp_path / 's.yaml'
+    path.write_text(yaml.safe_dump(raw))
+    assert main([str(path)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert '\n' not in err and key in err and 'Traceback' not in err
+
+
+def test_apf_plan_subprocess_no_traceback(tmp_path):
+    path = tmp_path / 'bad.yaml'
+    path.write_text('field: {size: [14, 6]}\nstart: [1, 1]\ngoal: [2, 2]\nobstacles: 3\n')
+    proc = subprocess.run(
+        [sys.executable, '-m', 'apf_planner.plan_cli', str(path)], capture_output=True, text=True
+    )
+    assert proc.returncode == 2
+    assert 'obstacles' in proc.stderr and 'Traceback' not in proc.stderr
+    missing = subprocess.run(
+        [sys.executable, '-m', 'apf_planner.plan_cli', str(tmp_path / 'none.yaml')],
+        capture_output=True, text=True,
+    )
+    assert missing.returncode == 2 and 'cannot read' in missing.stderr
+
+
+def test_paper_scenario_matches_table_one():
+    s = paper_scenario()
+    assert s.field_size.tolist() == [14.0, 6.0]
+    assert [o.name for o in s.obstacles] == ['left', 'center', 'right']
+    assert [o.repulsive_gain for o in s.obstacles] == [0.6, 2.4, 5.0]
+    assert s.planner.attractive_gain == 0.8
+    assert s.planner.influence_distance == 0.5 and s.planner.point_spacing == 0.2
+    for i, a in enumerate(s.obstacles):
+        for b in s.obstacles[i + 1 :]:
+            gap = ((a.center - b.center) ** 2).sum() ** 0.5 - a.radius - b.radius
+            assert gap >= 0.6
+    assert load_scenario('').name == 'paper'

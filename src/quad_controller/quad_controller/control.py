@@ -1,0 +1,314 @@
+"""The paper's nested PD loops (section III.B-C, eqs. 9-12) and the rotor mixer.
+
+Outer loop, eq. 11: ``r''_des = r''_T + kd (r'_T - r') + kp (r_T - r)`` (Table II:
+kp = kd = 1 on every axis). Eq. 12 turns the horizontal part into desired roll and pitch;
+eq. 10 the vertical part into the thrust term and the attitude errors into rotor-speed
+deviations; eq. 9 mixes them into four rotor speeds.
+
+Where the printed equations disagree with eq. 1 the physics is followed
+(docs/deviations.md, 'Controller'):
+
+- eq. 12: with R of eq. 1 the thrust direction is R's third column, so about hover
+  ``x'' = g (theta cos psi + phi sin psi)`` and ``y'' = g (theta sin psi - phi cos psi)``,
+  hence ``theta_des = (x'' cos psi + y'' sin psi) / g`` (the paper prints ``-`` before
+  the y term); ``phi_des`` is as printed.
+- eq. 9 is the linearization about hover of the exact map from squared rotor speeds to
+  thrust and moments. The mixer reads the four deviations as the wrench they stand for
+  (``dF = 8 kF w_H dw_F``, ``Mx = 4 L kF w_H dw_phi``, ``My = 4 L kF w_H dw_theta``,
+  ``Mz = 8 kM w_H dw_psi``) and solves the r x F model for the squared speeds exactly, so
+  the simulator receives exactly that wrench (eq. 9's sign pattern, no second-order
+  cross-coupling).
+- thrust: the vertical acceleration is divided by ``cos(phi) cos(theta)`` so that a tilted
+  vehicle does not sink (the paper's eq. 10 omits it; at hover the two agree).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from quad_controller.trajectory import ReferencePoint
+from quad_sim.rotation import euler_zxy
+from quad_sim.vehicle import VehicleParams
+
+EQ9_MATRIX = np.array(
+    [
+        [1.0, 0.0, -1.0, 1.0],
+        [1.0, 1.0, 0.0, -1.0],
+        [1.0, 0.0, 1.0, 1.0],
+        [1.0, -1.0, 0.0, -1.0],
+    ]
+)
+"""Eq. 9 as printed: columns w_H + dw_F, dw_phi, dw_theta, dw_psi (a product, not '+')."""
+
+
+def wrap_angle(a: float) -> float:
+    """``a`` in [-pi, pi)."""
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+@dataclass(frozen=True)
+class PositionGains:
+    """Eq. 11 gains per axis (x, y, z); Table II: all 1."""
+
+    kp: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    kd: tuple[float, float, float] = (1.0, 1.0, 1.0)
+
+
+@dataclass(frozen=True)
+class AttitudeGains:
+    """Eq. 10 gains for roll, pitch, yaw: rad/s of rotor-speed deviation per rad (kp) and
+    per rad/s (kd)."""
+
+    kp: tuple[float, float, float]
+    kd: tuple[float, float, float]
+
+
+def attitude_plant_gains(params: VehicleParams) -> np.ndarray:
+    """b in ``phi'' = b dw_phi`` etc. about hover ((rad/s^2) per (rad/s)), roll/pitch/yaw.
+
+    From the mixer's wrench: ``Mx = 4 L kF w_H dw_phi``, ``My = 4 L kF w_H dw_theta``,
+    ``Mz = 8 kM w_H dw_psi``, divided by the inertia.
+    """
+    w_h = params.hover_rotor_speed
+    ixx, iyy, izz = params.inertia
+    arm, kf, km = params.arm_length, params.thrust_coefficient, params.moment_coefficient
+    return np.array([4 * arm * kf * w_h / ixx, 4 * arm * kf * w_h / iyy, 8 * km * w_h / izz])
+
+
+def attitude_gains_from_poles(
+    params: VehicleParams,
+    bandwidth: float = 6.0,
+    damping: float = 0.7,
+    yaw_bandwidth: float = 3.0,
+    yaw_damping: float = 0.7,
+) -> AttitudeGains:
+    """Eq. 10 gains that place the linearized attitude loop's poles.
+
+    Per axis, motor lag included (``w' = km (w_cmd - w)``): the plant from the speed
+    deviation to the angle is ``b km / (s^2 (s + km))``; with ``dw = kp e - kd rate`` the
+    closed loop is ``s^3 + km s^2 + b km kd s + b km kp``. Its s^2 coefficient is fixed at
+    km, so the poles are a pair ``(bandwidth, damping)`` and a real pole at
+    ``km - 2 damping bandwidth`` (which must be > 0).
+    """
+    b = attitude_plant_gains(params)
+    km = params.motor_gain
+    kp, kd = [], []
+    for axis in range(3):
+        wn, zeta = (bandwidth, damping) if axis < 2 else (yaw_bandwidth, yaw_damping)
+        third = km - 2.0 * zeta * wn
+        if wn <= 0.0 or zeta <= 0.0 or third <= 0.0:
+            raise ValueError(
+                f'attitude poles: need 0 < 2 damping bandwidth < motor_gain = {km}, '
+                f'got bandwidth {wn}, damping {zeta}'
+            )
+        kd.append((wn * wn + 2.0 * zeta * wn * third) / (b[axis] * km))
+        kp.append(wn * wn * third / (b[axis] * km))
+    return AttitudeGains(tuple(kp), tuple(kd))
+
+
+def attitude_closed_loop_poles(params: VehicleParams, gains: AttitudeGains) -> list[np.ndarray]:
+    """Roots of ``s^3 + km s^2 + b km kd s + b km kp`` for roll, pitch and yaw."""
+    b = attitude_plant_gains(params)
+    km = params.motor_gain
+    return [
+        np.roots([1.0, km, b[i] * km * gains.kd[i], b[i] * km * gains.kp[i]]) for i in range(3)
+    ]
+
+
+def commanded_acceleration(
+    ref: ReferencePoint, position: np.ndarray, velocity: np.ndarray, gains: PositionGains
+) -> np.ndarray:
+    """Eq. 11 solved for the command: ``r''_T + kd (r'_T - r') + kp (r_T - r)`` (world)."""
+    kp = np.asarray(gains.kp)
+    kd = np.asarray(gains.kd)
+    return ref.acceleration + kd * (ref.velocity - velocity) + kp * (ref.position - position)
+
+
+def desired_roll_pitch(
+    acc_x: float, acc_y: float, yaw: float, gravity: float
+) -> tuple[float, float]:
+    """Eq. 12, corrected for eq. 1: ``(phi_des, theta_des)`` in rad.
+
+    ``phi_des = (x'' sin psi - y'' cos psi) / g``; ``theta_des = (x'' cos psi + y'' sin psi) / g``.
+    """
+    s, c = math.sin(yaw), math.cos(yaw)
+    return (acc_x * s - acc_y * c) / gravity, (acc_x * c + acc_y * s) / gravity
+
+
+class Mixer:
+    """Eq. 9: rotor speeds from ``w_H + dw_F, dw_phi, dw_theta, dw_psi``, exact in r x F.
+
+    Squared speeds solve ``[F, Mx, My, Mz] = A w^2`` with
+    ``F = kF sum w^2``, ``Mx = L kF (w2^2 - w4^2)``, ``My = L kF (w3^2 - w1^2)``,
+    ``Mz = kM (w1^2 - w2^2 + w3^2 - w4^2)`` (docs/interfaces.md, 'Physics conventions').
+    Saturation keeps the thrust first, then roll and pitch (scaled together, keeping their
+    direction), then yaw.
+    """
+
+    def __init__(self, params: VehicleParams) -> None:
+        self.params = params
+        kf, km, arm = params.thrust_coefficient, params.moment_coefficient, params.arm_length
+        self.allocation = np.array(
+            [
+                [kf, kf, kf, kf],
+                [0.0, arm * kf, 0.0, -arm * kf],
+                [-arm * kf, 0.0, arm * kf, 0.0],
+                [km, -km, km, -km],
+            ]
+        )
+        self._inverse = np.linalg.inv(self.allocation)
+        self.hover_speed = params.hover_rotor_speed
+        self._w2_min = params.rotor_speed_min**2
+        self._w2_max = params.rotor_speed_max**2
+
+    def wrench_from_deviations(self, deviations: np.ndarray) -> np.ndarray:
+        """``[F, Mx, My, Mz]`` that eq. 9 stands for, to first order about w_H."""
+        dw_f, dw_phi, dw_theta, dw_psi = deviations
+        p, w_h = self.params, self.hover_speed
+        kf, km, arm = p.thrust_coefficient, p.moment_coefficient, p.arm_length
+        thrust = p.mass * p.gravity + 8.0 * kf * w_h * dw_f
+        return np.array(
+            [thrust, 4 * arm * kf * w_h * dw_phi, 4 * arm * kf * w_h * dw_theta,
+             8 * km * w_h * dw_psi]
+        )  # fmt: skip
+
+    def speeds_from_wrench(self, wrench: np.ndarray) -> np.ndarray:
+        """Rotor speeds (rad/s) that give ``[F, Mx, My, Mz]``, saturated to the limits."""
+        wrench = np.asarray(wrench, dtype=float)
+        if not np.all(np.isfinite(wrench)):
+            return np.full(4, self.hover_speed)
+        lo, hi = self._w2_min, self._w2_max
+        base = np.clip(self._inverse[:, 0] * wrench[0], lo, hi)  # thrust alone: equal rotors
+        tilt = self._inverse[:, 1:3] @ wrench[1:3]
+        yaw = self._inverse[:, 3] * wrench[3]
+        w2 = base + _feasible_scale(base, tilt, lo, hi) * tilt
+        w2 = w2 + _feasible_scale(w2, yaw, lo, hi) * yaw
+        return np.sqrt(np.clip(w2, lo, hi))
+
+    def speeds(self, deviations: np.ndarray) -> np.ndarray:
+        """Eq. 9: ``[dw_F, dw_phi, dw_theta, dw_psi]`` (rad/s) to four rotor speeds."""
+        return self.speeds_from_wrench(self.wrench_from_deviations(deviations))
+
+    def speeds_linear(self, deviations: np.ndarray) -> np.ndarray:
+        """Eq. 9 exactly as printed (linear in the deviations), for comparison."""
+        dw_f, dw_phi, dw_theta, dw_psi = deviations
+        return EQ9_MATRIX @ np.array([self.hover_speed + dw_f, dw_phi, dw_theta, dw_psi])
+
+
+def _feasible_scale(base: np.ndarray, delta: np.ndarray, lo: float, hi: float) -> float:
+    """Largest s in [0, 1] with ``lo <= base + s delta <= hi`` elementwise (base inside)."""
+    s = 1.0
+    for b, d in zip(base, delta, strict=True):
+        if d > 0.0 and b + d > hi:
+            s = min(s, (hi - b) / d)
+        elif d < 0.0 and b + d < lo:
+            s = min(s, (lo - b) / d)
+    return max(0.0, s)
+
+
+@dataclass(frozen=True)
+class ControlOutput:
+    """One step of the nested loops: the rotor speeds and what led to them."""
+
+    rotor_speeds: np.ndarray  # rad/s, (4,)
+    acceleration_cmd: np.ndarray  # eq. 11, world, m/s^2
+    roll_des: float
+    pitch_des: float
+    deviations: np.ndarray  # [dw_F, dw_phi, dw_theta, dw_psi], rad/s (eq. 10)
+    wrench: np.ndarray = field(default_factory=lambda: np.zeros(4))  # [F, Mx, My, Mz]
+
+
+class NestedPDController:
+    """Eqs. 10-12 around the mixer of eq. 9.
+
+    ``max_tilt`` bounds the desired roll and pitch (rad); the vertical acceleration command
+    is kept within ``[-max_descent_acceleration, max_climb_acceleration]``.
+    """
+
+    def __init__(
+        self,
+        params: VehicleParams,
+        position_gains: PositionGains | None = None,
+        attitude_gains: AttitudeGains | None = None,
+        max_tilt: float = 0.35,
+        max_climb_acceleration: float = 5.0,
+        max_descent_acceleration: float = 5.0,
+        tilt_compensation: bool = True,
+        rate_feedforward: bool = True,
+    ) -> None:
+        self.params = params.validated()
+        self.position_gains = position_gains or PositionGains()
+        self.attitude_gains = attitude_gains or attitude_gains_from_poles(self.params)
+        self.mixer = Mixer(self.params)
+        self.max_tilt = max_tilt
+        self.max_climb = max_climb_acceleration
+        self.max_descent = min(max_descent_acceleration, 0.9 * self.params.gravity)
+        self.tilt_compensation = tilt_compensation
+        self.rate_feedforward = rate_feedforward
+        w_h = self.params.hover_rotor_speed
+        self._dw_f_per_acc = self.params.mass / (8.0 * self.params.thrust_coefficient * w_h)
+
+    def hover_output(self) -> ControlOutput:
+        """Every rotor at w_H: exactly m g of thrust, no moment (eqs. 7-8)."""
+        p = self.params
+        return ControlOutput(
+            np.full(4, p.hover_rotor_speed), np.zeros(3), 0.0, 0.0, np.zeros(4),
+            np.array([p.mass * p.gravity, 0.0, 0.0, 0.0]),
+        )  # fmt: skip
+
+    def compute(
+        self,
+        ref: ReferencePoint,
+        position: np.ndarray,
+        velocity: np.ndarray,
+        rotation: np.ndarray,
+        body_rates: np.ndarray,
+    ) -> ControlOutput:
+        """Rotor speeds for the state (world position/velocity, body-to-world R, body rates).
+
+        Non-finite input gives the hover command (the failsafe decides what to do next).
+        """
+        state = (position, velocity, rotation, body_rates, ref.position, ref.velocity,
+                 ref.acceleration, ref.jerk)  # fmt: skip
+        if not all(np.all(np.isfinite(v)) for v in state) or not math.isfinite(ref.yaw):
+            return self.hover_output()
+        g = self.params.gravity
+        acc = commanded_acceleration(ref, position, velocity, self.position_gains)
+        # Keep the desired tilt within max_tilt (the small-angle law of eq. 12 beyond it
+        # would ask for more than the linearization can deliver).
+        horizontal = math.hypot(acc[0], acc[1])
+        limit = g * math.tan(self.max_tilt)
+        if horizontal > limit:
+            acc[:2] *= limit / horizontal
+        acc[2] = min(max(acc[2], -self.max_descent), self.max_climb)
+        roll_des, pitch_des = desired_roll_pitch(acc[0], acc[1], ref.yaw, g)
+        roll_des = min(max(roll_des, -self.max_tilt), self.max_tilt)
+        pitch_des = min(max(pitch_des, -self.max_tilt), self.max_tilt)
+
+        roll, pitch, yaw = euler_zxy(rotation)
+        p, q, r = body_rates
+        kp, kd = self.attitude_gains.kp, self.attitude_gains.kd
+        # Eq. 10's p_des, q_des: eq. 12 differentiated along the reference (its jerk), so
+        # the attitude loop leads instead of lagging the reference's tilt (about hover the
+        # body rates are the Euler rates). Zero on a hold.
+        p_des, q_des = 0.0, 0.0
+        if self.rate_feedforward:
+            p_des, q_des = desired_roll_pitch(ref.jerk[0], ref.jerk[1], ref.yaw, g)
+        dw_phi = kp[0] * (roll_des - roll) + kd[0] * (p_des - p)
+        dw_theta = kp[1] * (pitch_des - pitch) + kd[1] * (q_des - q)
+        dw_psi = kp[2] * wrap_angle(ref.yaw - yaw) + kd[2] * (0.0 - r)
+        vertical = acc[2]
+        if self.tilt_compensation:
+            # Thrust along z_B: its vertical part is cos(phi) cos(theta) of it (R[2, 2]).
+            tilt = max(rotation[2, 2], math.cos(2.0 * self.max_tilt))
+            vertical = (g + acc[2]) / tilt - g
+        dw_f = self._dw_f_per_acc * vertical  # eq. 10
+        deviations = np.array([dw_f, dw_phi, dw_theta, dw_psi])
+        wrench = self.mixer.wrench_from_deviations(deviations)
+        speeds = self.mixer.speeds_from_wrench(wrench)
+        if not np.all(np.isfinite(speeds)):
+            return self.hover_output()
+        return ControlOutput(speeds, acc, roll_des, pitch_des, deviations, wrench)

@@ -1,0 +1,364 @@
+"""Trajectory design: from the planner's waypoints to a smooth reference r_T(t).
+
+The abstract promises a trajectory design; eq. 11 needs r_T, its velocity and its
+acceleration. The design has two stages (docs/controller.md):
+
+1. A *raw* motion along the waypoint polyline, at most ``max_speed``, with a trapezoidal
+   speed profile (tangential acceleration ``max_acceleration``) that slows down at corners
+   so that stage 2 cuts them by about ``corner_tolerance`` at most.
+2. Two moving-average (FIR) filters in cascade on the raw velocity, of lengths
+   ``T1 = 2 max_speed / max_acceleration`` and ``T2 = 2 max_acceleration / max_jerk``
+   (the FIR construction of double-S profiles, Biagiotti & Melchiorri, *Trajectory
+   Planning for Automatic Machines and Robots*, 2008). An average of raw velocities is no
+   faster than ``max_speed``; the first filter's output changes by at most ``2 max_speed``
+   over ``T1``, so ``|a| <= max_acceleration``; the second makes the acceleration
+   continuous with ``|jerk| <= max_jerk``. The bounds hold for *any* raw motion, which is
+   what makes replanning safe: a new plan changes the raw motion from the replan time on,
+   the filters keep their memory, so the reference keeps its position, velocity and
+   acceleration continuous across the switch.
+
+Everything lives on a uniform time grid of ``sample_period``; :meth:`Trajectory.sample`
+interpolates linearly, so position, velocity and acceleration are continuous in t.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+class TrajectoryError(ValueError):
+    """Waypoints or limits that cannot make a trajectory (the message says why)."""
+
+
+@dataclass(frozen=True)
+class TrajectoryLimits:
+    """Bounds of the designed reference (SI units)."""
+
+    max_speed: float = 1.0  # m/s
+    max_acceleration: float = 1.0  # m/s^2
+    max_jerk: float = 5.0  # m/s^3
+    corner_tolerance: float = 0.1  # m, how much the filters may cut a corner
+    sample_period: float = 0.01  # s, the grid
+
+    def validated(self) -> TrajectoryLimits:
+        for key in ('max_speed', 'max_acceleration', 'max_jerk', 'corner_tolerance',
+                    'sample_period'):  # fmt: skip
+            value = getattr(self, key)
+            if not math.isfinite(value) or value <= 0.0:
+                raise TrajectoryError(f'{key} must be positive and finite, got {value}')
+        return self
+
+    @property
+    def filter_lengths(self) -> tuple[int, int]:
+        """Samples of the two moving averages: ``T1 = 2 v/a``, ``T2 = 2 a/j`` (rounded up)."""
+        dt = self.sample_period
+        n1 = max(1, math.ceil(2.0 * self.max_speed / self.max_acceleration / dt - 1e-9))
+        n2 = max(1, math.ceil(2.0 * self.max_acceleration / self.max_jerk / dt - 1e-9))
+        return n1, n2
+
+
+@dataclass(frozen=True)
+class ReferencePoint:
+    """The reference at one instant: r_T, its derivatives (world) and yaw psi_T."""
+
+    time: float
+    position: np.ndarray
+    velocity: np.ndarray
+    acceleration: np.ndarray
+    yaw: float
+    jerk: np.ndarray = field(default_factory=lambda: np.zeros(3))
+
+    @classmethod
+    def hold(cls, time: float, position: np.ndarray, yaw: float) -> ReferencePoint:
+        """At rest at ``position`` (hover, eq. 11 with zero feed-forward)."""
+        return cls(time, np.array(position, dtype=float), np.zeros(3), np.zeros(3), float(yaw))
+
+
+def clean_waypoints(waypoints: np.ndarray, min_spacing: float = 1e-3) -> np.ndarray:
+    """Waypoints as a finite (N, 3) array without consecutive duplicates.
+
+    Raises :class:`TrajectoryError` on a wrong shape or a non-finite value.
+    """
+    points = np.asarray(waypoints, dtype=float)
+    if points.ndim != 2 or points.shape[1] != 3 or len(points) == 0:
+        raise TrajectoryError(f'waypoints must be an (N, 3) array with N >= 1, got {points.shape}')
+    if not np.all(np.isfinite(points)):
+        raise TrajectoryError('waypoints must be finite')
+    keep = [0]
+    for i in range(1, len(points)):
+        if np.linalg.norm(points[i] - points[keep[-1]]) > min_spacing:
+            keep.append(i)
+    return points[keep]
+
+
+def _kernel_moments(n1: int, n2: int, dt: float) -> tuple[float, float]:
+    """E|tau| and Var(tau) of the cascade's position kernel (two boxes), centred."""
+    kernel = np.convolve(np.full(n1, 1.0 / n1), np.full(n2, 1.0 / n2))
+    tau = (np.arange(len(kernel)) - (len(kernel) - 1) / 2.0) * dt
+    return float(np.sum(kernel * np.abs(tau))), float(np.sum(kernel * tau * tau))
+
+
+def _corner_speed_caps(points: np.ndarray, limits: TrajectoryLimits) -> np.ndarray:
+    """Speed allowed at each vertex so that the filters cut it by ~corner_tolerance.
+
+    The filters replace the raw position by a kernel average. At an isolated corner of
+    turning angle theta passed at speed v, the average lies ``v E|tau| sin(theta/2)`` from
+    the vertex; along a curve of curvature kappa it moves inwards by
+    ``v^2 Var(tau) kappa / 2``. Both are bounded by ``corner_tolerance``. The angle and the
+    curvature are measured between the points ``2 corner_tolerance`` of arc before and
+    after the vertex, so that wiggles smaller than the tolerance (the potential field's
+    zig-zag at a local-minimum escape) do not slow the vehicle down.
+    """
+    n = len(points)
+    caps = np.full(n, limits.max_speed)
+    if n < 3:
+        return caps
+    n1, n2 = limits.filter_lengths
+    mean_abs, variance = _kernel_moments(n1, n2, limits.sample_period)
+    vertex_s = np.concatenate(([0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))))
+    tol = limits.corner_tolerance
+    h = 2.0 * tol
+
+    def at(s_query: np.ndarray) -> np.ndarray:
+        s_query = np.clip(s_query, 0.0, vertex_s[-1])
+        return np.column_stack([np.interp(s_query, vertex_s, points[:, k]) for k in range(3)])
+
+    inner = points[1:-1]
+    a = inner - at(vertex_s[1:-1] - h)
+    b = at(vertex_s[1:-1] + h) - inner
+    la, lb = np.linalg.norm(a, axis=1), np.linalg.norm(b, axis=1)
+    lc = np.linalg.norm(a + b, axis=1)
+    with np.errstate(divide='ignore', invalid='ignore'):
+        cos_turn = np.clip(np.sum(a * b, axis=1) / (la * lb), -1.0, 1.0)
+        half_sin = np.sqrt((1.0 - cos_turn) / 2.0)  # sin(theta / 2)
+        curvature = 2.0 * np.linalg.norm(np.cross(a, b), axis=1) / (la * lb * lc)
+        corner = tol / (mean_abs * half_sin)
+        curve = np.sqrt(2.0 * tol / (variance * curvature))
+        # A reversal (a + b = 0) has no finite curvature: its corner cap applies.
+        cap = np.where(np.isfinite(curve), np.minimum(corner, curve), corner)
+    caps[1:-1] = np.minimum(limits.max_speed, np.nan_to_num(cap, nan=limits.max_speed))
+    return caps
+
+
+def _raw_motion(
+    points: np.ndarray, limits: TrajectoryLimits, start_speed: float = 0.0
+) -> np.ndarray:
+    """Raw positions on the time grid along the polyline ``points`` (M+1, 3), ending at rest.
+
+    Trapezoidal speed profile on an arc-length grid: forward pass (accelerate at
+    ``max_acceleration`` from ``start_speed``), backward pass (stop at the end), corner caps
+    held over the filters' reach around each vertex.
+    """
+    dt = limits.sample_period
+    if len(points) < 2:
+        return points[:1].copy()
+    seg_len = np.linalg.norm(np.diff(points, axis=0), axis=1)
+    vertex_s = np.concatenate(([0.0], np.cumsum(seg_len)))
+    total = vertex_s[-1]
+    ds = min(0.01, total / 4.0)
+    s = np.linspace(0.0, total, max(2, math.ceil(total / ds) + 1))
+    ds = s[1] - s[0]
+    cap = np.full(len(s), limits.max_speed)
+    n1, n2 = limits.filter_lengths
+    reach = 0.5 * (n1 + n2) * dt  # s of raw motion the filters average on each side
+    for s_i, v_c in zip(vertex_s, _corner_speed_caps(points, limits), strict=True):
+        if v_c < limits.max_speed:
+            half = v_c * reach
+            lo, hi = np.searchsorted(s, [s_i - half, s_i + half])
+            cap[lo : max(hi, lo + 1)] = np.minimum(cap[lo : max(hi, lo + 1)], v_c)
+    a2 = 2.0 * limits.max_acceleration * ds
+    v = cap.copy()
+    v[0] = min(start_speed, cap[0])
+    for i in range(1, len(s)):
+        v[i] = min(v[i], math.sqrt(v[i - 1] ** 2 + a2))
+    v[-1] = 0.0
+    for i in range(len(s) - 2, -1, -1):
+        v[i] = min(v[i], math.sqrt(v[i + 1] ** 2 + a2))
+    # Time at each arc-length node (mean speed on each cell), then s(t) on the time grid.
+    cell_speed = np.maximum(0.5 * (v[:-1] + v[1:]), 1e-9)
+    t_of_s = np.concatenate(([0.0], np.cumsum(ds / cell_speed)))
+    steps = max(1, math.ceil(t_of_s[-1] / dt))
+    s_of_t = np.interp(np.arange(steps + 1) * dt, t_of_s, s)
+    s_of_t[-1] = total
+    return np.column_stack([np.interp(s_of_t, vertex_s, points[:, k]) for k in range(3)])
+
+
+def _moving_average(x: np.ndarray, n: int) -> np.ndarray:
+    """Causal mean of the last ``n`` rows; the first ``n - 1`` rows are history only."""
+    c = np.cumsum(np.vstack([np.zeros((1, x.shape[1])), x]), axis=0)
+    return (c[n:] - c[:-n]) / n
+
+
+class Trajectory:
+    """r_T(t) on a uniform grid from ``start_time``; at rest before and after.
+
+    Build with :func:`design_trajectory`; replan with :meth:`replanned`.
+    """
+
+    def __init__(
+        self,
+        start_time: float,
+        start_position: np.ndarray,
+        raw_velocity: np.ndarray,
+        raw_start: np.ndarray,
+        history: np.ndarray,
+        limits: TrajectoryLimits,
+        yaw: float,
+        waypoints: np.ndarray,
+    ) -> None:
+        """``raw_velocity`` (K, 3): raw velocity on each grid interval from ``start_time``;
+        ``history`` (n1 + n2, 3): the raw velocities just before (the filters' memory)."""
+        self.limits = limits
+        self.start_time = float(start_time)
+        self.yaw = float(yaw)
+        self.waypoints = waypoints
+        n1, n2 = limits.filter_lengths
+        dt = limits.sample_period
+        self._raw_start = np.asarray(raw_start, dtype=float)
+        # Zero raw velocity after the end lets the filters settle at rest.
+        raw = np.vstack([raw_velocity.reshape(-1, 3), np.zeros((n1 + n2, 3))])
+        self._raw = raw
+        self._history = history
+        u = np.vstack([history, raw])
+        v1 = _moving_average(u, n1)  # rows from n1 - 1 in u
+        v2 = _moving_average(v1, n2)  # rows from n1 + n2 - 2 in u
+        h = len(history)
+        v2 = v2[h - (n1 + n2 - 2) - 1 :]  # v2 on the interval before start, then each one
+        self._position = np.asarray(start_position, dtype=float) + dt * np.vstack(
+            [np.zeros((1, 3)), np.cumsum(v2[1:], axis=0)]
+        )
+        self._velocity = 0.5 * (v2[:-1] + v2[1:])
+        self._acceleration = (v2[1:] - v2[:-1]) / dt
+        # Grid points 0..K: interval velocities v2[1:] connect them.
+        self._velocity = np.vstack([self._velocity, v2[-1:]])
+        self._acceleration = np.vstack([self._acceleration, np.zeros((1, 3))])
+        self._velocity[-1] = 0.0
+        # Jerk is constant on each grid interval (the acceleration is linear there).
+        self._jerk = np.vstack([np.diff(self._acceleration, axis=0) / dt, np.zeros((1, 3))])
+
+    # -- sampling -----------------------------------------------------------------------
+    @property
+    def duration(self) -> float:
+        return (len(self._position) - 1) * self.limits.sample_period
+
+    @property
+    def end_time(self) -> float:
+        return self.start_time + self.duration
+
+    @property
+    def final_position(self) -> np.ndarray:
+        return self._position[-1].copy()
+
+    def finished(self, t: float) -> bool:
+        return t >= self.end_time
+
+    def _index(self, t: float) -> tuple[int, float]:
+        f = (t - self.start_time) / self.limits.sample_period
+        f = min(max(f, 0.0), len(self._position) - 1.0)
+        i = min(int(f), len(self._position) - 2) if len(self._position) > 1 else 0
+        return i, f - i
+
+    def sample(self, t: float) -> ReferencePoint:
+        """Position, velocity, acceleration and yaw of the reference at time ``t`` (s)."""
+        if len(self._position) == 1:
+            return ReferencePoint.hold(t, self._position[0], self.yaw)
+        i, w = self._index(t)
+
+        def lerp(a: np.ndarray) -> np.ndarray:
+            return (1.0 - w) * a[i] + w * a[i + 1]
+
+        return ReferencePoint(
+            float(t), lerp(self._position), lerp(self._velocity), lerp(self._acceleration),
+            self.yaw, self._jerk[i] if 0.0 <= w < 1.0 else np.zeros(3),
+        )  # fmt: skip
+
+    def sample_many(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Positions, velocities and accelerations (len(times), 3) at ``times``."""
+        grid = self.start_time + np.arange(len(self._position)) * self.limits.sample_period
+        times = np.asarray(times, dtype=float)
+        out = []
+        for arr in (self._position, self._velocity, self._acceleration):
+            out.append(np.column_stack([np.interp(times, grid, arr[:, k]) for k in range(3)]))
+        return out[0], out[1], out[2]
+
+    def raw_position(self, t: float) -> np.ndarray:
+        """The raw (unfiltered) motion at ``t``: where the filters' input is now."""
+        dt = self.limits.sample_period
+        k = math.floor(min(max((t - self.start_time) / dt, 0.0), len(self._raw)) + 1e-9)
+        return self._raw_start + dt * self._raw[:k].sum(axis=0)
+
+    # -- replanning ---------------------------------------------------------------------
+    def replanned(self, waypoints: np.ndarray, t: float) -> Trajectory:
+        """A trajectory that equals this one up to ``t`` and then follows ``waypoints``.
+
+        The raw motion continues from where it is at ``t`` (its current speed kept) to the
+        point of the new polyline nearest to it, then along the rest of the polyline; the
+        filters keep their memory, so the reference has no jump in position, velocity or
+        acceleration at ``t``, and the limits still hold.
+        """
+        points = clean_waypoints(waypoints)
+        dt = self.limits.sample_period
+        k = math.floor(max(t - self.start_time, 0.0) / dt + 1e-9)
+        # Past the end the raw motion is at rest: pad it with zeros up to t.
+        u = np.vstack([self._history, self._raw, np.zeros((max(0, k - len(self._raw)), 3))])
+        h = len(self._history)
+        history = u[k : k + h]  # the raw velocities just before raw row k
+        raw_here = self.raw_position(self.start_time + k * dt)
+        speed = float(np.linalg.norm(u[h + k - 1])) if k > 0 else 0.0
+        path = np.vstack([raw_here, tail_from_nearest(points, raw_here)])
+        return _build(
+            self.start_time + k * dt, self._position[min(k, len(self._position) - 1)],
+            clean_waypoints(path), history, self.limits, self.yaw, points, speed,
+        )  # fmt: skip
+
+
+def tail_from_nearest(points: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """The polyline from its point nearest to ``p`` to its end."""
+    if len(points) == 1:
+        return points
+    a, b = points[:-1], points[1:]
+    d = b - a
+    with np.errstate(invalid='ignore', divide='ignore'):
+        w = np.clip(np.sum((p - a) * d, axis=1) / np.sum(d * d, axis=1), 0.0, 1.0)
+    w = np.nan_to_num(w)
+    foot = a + w[:, None] * d
+    i = int(np.argmin(np.linalg.norm(foot - p, axis=1)))
+    return np.vstack([foot[i], points[i + 1 :]])
+
+
+def _build(
+    t0: float,
+    p0: np.ndarray,
+    path: np.ndarray,
+    history: np.ndarray,
+    limits: TrajectoryLimits,
+    yaw: float,
+    waypoints: np.ndarray,
+    start_speed: float,
+) -> Trajectory:
+    raw = _raw_motion(path, limits, start_speed)
+    raw_velocity = np.diff(raw, axis=0) / limits.sample_period
+    return Trajectory(t0, p0, raw_velocity, path[0], history, limits, yaw, waypoints)
+
+
+def design_trajectory(
+    waypoints: np.ndarray,
+    limits: TrajectoryLimits | None = None,
+    *,
+    start_position: np.ndarray | None = None,
+    start_time: float = 0.0,
+    yaw: float = 0.0,
+) -> Trajectory:
+    """A trajectory from rest at ``start_position`` (default: the first waypoint) through
+    ``waypoints`` (N, 3), ending at rest at the last one, with constant yaw ``yaw``."""
+    limits = (limits or TrajectoryLimits()).validated()
+    points = clean_waypoints(waypoints)
+    start = points[0] if start_position is None else np.asarray(start_position, dtype=float)
+    if start.shape != (3,) or not np.all(np.isfinite(start)):
+        raise TrajectoryError(f'start_position must be a finite 3-vector, got {start}')
+    path = clean_waypoints(np.vstack([start, points]))
+    n1, n2 = limits.filter_lengths
+    return _build(start_time, start, path, np.zeros((n1 + n2, 3)), limits, yaw, points, 0.0)

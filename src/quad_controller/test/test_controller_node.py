@@ -1,0 +1,175 @@
+"""quad_controller_node in-process: a Path and odometry in, rotor-speed commands out at the
+control rate (lockstep: stamped like the odometry), the trajectory and the reference out."""
+
+import time
+
+import numpy as np
+import pytest
+import rclpy
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Odometry, Path
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import MultiDOFJointTrajectory
+
+from apf_common import qos, topics
+from quad_controller.controller_node import ControllerNode
+from quad_sim.vehicle import VehicleParams
+
+ODOM_PERIOD_NS = 10_000_000  # 100 Hz odometry
+CONTROL_RATE = 50.0  # decimated by 2
+
+
+@pytest.fixture
+def graph():
+    context = Context()
+    rclpy.init(context=context)
+    controller = ControllerNode(
+        context=context,
+        parameter_overrides=[
+            Parameter('use_sim_time', value=True),
+            Parameter('control_rate', value=CONTROL_RATE),
+        ],
+    )
+    probe = Node('controller_probe', context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(controller)
+    executor.add_node(probe)
+    yield controller, probe, executor
+    executor.shutdown()
+    probe.destroy_node()
+    controller.destroy_node()
+    context.try_shutdown()
+
+
+def spin_until(executor, condition, timeout=20.0):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline and not condition():
+        executor.spin_once(timeout_sec=0.01)
+    return condition()
+
+
+def path_message(points):
+    msg = Path()
+    msg.header.frame_id = topics.MAP_FRAME
+    for x, y, z in points:
+        pose = PoseStamped()
+        pose.header.frame_id = topics.MAP_FRAME
+        pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = x, y, z
+        pose.pose.orientation.w = 1.0
+        msg.poses.append(pose)
+    return msg
+
+
+def to_ns(stamp):
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+def test_plan_and_odometry_give_commands_at_the_control_rate(graph):
+    controller, probe, executor = graph
+    commands, references, trajectories = [], [], []
+    probe.create_subscription(JointState, topics.ROTOR_SPEED_CMD, commands.append, qos.CONTROL)
+    probe.create_subscription(
+        MultiDOFJointTrajectory, topics.REFERENCE, references.append, qos.CONTROL
+    )
+    probe.create_subscription(
+        MultiDOFJointTrajectory, topics.TRAJECTORY, trajectories.append, qos.LATCHED
+    )
+    pub_clock = probe.create_publisher(Clock, topics.CLOCK, qos.CONTROL)
+    pub_odom = probe.create_publisher(Odometry, topics.ODOM, qos.CONTROL)
+    pub_plan = probe.create_publisher(Path, topics.PLAN, qos.LATCHED)
+    assert spin_until(executor, lambda: pub_odom.get_subscription_count() >= 1)
+
+    odom = Odometry()
+    odom.header.frame_id = topics.MAP_FRAME
+    odom.child_frame_id = topics.BODY_FRAME
+    odom.pose.pose.position.x, odom.pose.pose.position.y, odom.pose.pose.position.z = (
+        1.0,
+        1.0,
+        1.0,
+    )
+    odom.pose.pose.orientation.w = 1.0
+    clock = Clock()
+
+    def send(ns):
+        clock.clock.sec, clock.clock.nanosec = divmod(ns, 1_000_000_000)
+        odom.header.stamp = clock.clock
+        pub_clock.publish(clock)
+        pub_odom.publish(odom)
+
+    # wait_for_plan: odometry alone gives no command.
+    send(0)
+    spin_until(executor, lambda: False, 0.5)
+    assert not commands
+
+    pub_plan.publish(path_message([(1.0, 1.0, 1.0), (3.0, 1.0, 1.0), (3.0, 2.0, 1.0)]))
+    assert spin_until(executor, lambda: controller.core.plan is not None)
+    sent = []
+    for k in range(1, 101):  # 1 s of odometry at 100 Hz
+        ns = k * ODOM_PERIOD_NS
+        sent.append(ns)
+        send(ns)
+        # Lockstep: the next odometry only when the controller has taken this one.
+        assert spin_until(executor, lambda n=k: controller.odometry_received == n + 1), ns
+    sent_by_node = controller.commands_sent
+    assert spin_until(executor, lambda: len(commands) == len(references) == sent_by_node)
+    assert trajectories
+    stamps = [to_ns(c.header.stamp) for c in commands]
+    # One command per 1/control_rate of sim time, each stamped with the odometry it answers.
+    assert np.all(np.diff(stamps) == round(1e9 / CONTROL_RATE))
+    assert set(stamps) <= set(sent) and len(stamps) == 50
+    hover = VehicleParams().hover_rotor_speed
+    for c in commands:
+        assert list(c.name) == ['rotor_1', 'rotor_2', 'rotor_3', 'rotor_4']
+        assert len(c.velocity) == 4 and np.all(np.isfinite(c.velocity))
+    assert any(abs(w - hover) > 1e-3 for c in commands for w in c.velocity)
+    # The reference: one point per command, stamped like it, moving along +x from (1, 1, 1).
+    ref = references[-1]
+    assert len(ref.points) == 1 and to_ns(ref.header.stamp) == stamps[-1]
+    assert 1.0 < ref.points[0].transforms[0].translation.x < 1.5
+    assert ref.points[0].velocities[0].linear.x > 0.0
+    # The trajectory (RotorS): joint base_link, starts at the first odometry after the plan
+    # (where the vehicle was), ends at the last waypoint at rest.
+    traj = trajectories[-1]
+    assert list(traj.joint_names) == ['base_link']
+    assert traj.header.frame_id == 'map'
+    first, last = traj.points[0], traj.points[-1]
+    assert (first.transforms[0].translation.x, first.transforms[0].translation.y) == (1.0, 1.0)
+    assert (last.transforms[0].translation.x, last.transforms[0].translation.y) == \
+        pytest.approx((3.0, 2.0))  # fmt: skip
+    assert last.velocities[0].linear.x == pytest.approx(0.0, abs=1e-6)
+    times = [p.time_from_start.sec + p.time_from_start.nanosec * 1e-9 for p in traj.points]
+    assert np.all(np.diff(times) > 0)
+
+    # A new plan mid-flight: a new trajectory starting now, from the current reference.
+    before = references[-1].points[0].transforms[0].translation
+    count = len(trajectories)
+    pub_plan.publish(path_message([(1.5, 1.0, 1.0), (1.5, 3.0, 1.2)]))
+    assert spin_until(executor, lambda: len(trajectories) > count)
+    replanned = trajectories[-1]
+    assert to_ns(replanned.header.stamp) >= stamps[-1]
+    start = replanned.points[0].transforms[0].translation
+    assert abs(start.x - before.x) < 0.02 and abs(start.y - before.y) < 0.02
+    assert replanned.points[-1].transforms[0].translation.z == pytest.approx(1.2)
+
+
+def test_nan_odometry_gives_the_hover_command(graph):
+    controller, probe, executor = graph
+    commands = []
+    probe.create_subscription(JointState, topics.ROTOR_SPEED_CMD, commands.append, qos.CONTROL)
+    pub_odom = probe.create_publisher(Odometry, topics.ODOM, qos.CONTROL)
+    pub_plan = probe.create_publisher(Path, topics.PLAN, qos.LATCHED)
+    pub_plan.publish(path_message([(0.0, 0.0, 1.0), (2.0, 0.0, 1.0)]))
+    assert spin_until(executor, lambda: controller.core.plan is not None)
+    odom = Odometry()
+    odom.pose.pose.orientation.w = 1.0
+    odom.pose.pose.position.x = float('nan')
+    pub_odom.publish(odom)
+    assert spin_until(executor, lambda: commands)
+    hover = VehicleParams().hover_rotor_speed
+    assert list(commands[0].velocity) == pytest.approx([hover] * 4, abs=1e-9)
+    assert controller.core.in_failsafe

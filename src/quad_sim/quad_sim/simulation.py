@@ -1,0 +1,123 @@
+"""The simulation loop without ROS: vehicle, world, held rotor command, sim time, collisions.
+
+Sim time is counted in whole physics steps, so stamps are exact integers of nanoseconds
+and two runs with the same commands give bit-identical states.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+from quad_sim.dynamics import QuadrotorDynamics, QuadState
+from quad_sim.world import Contact, World
+
+ROTOR_COUNT = 4
+
+
+def check_rotor_command(
+    speeds: Sequence[float], names: Sequence[str] = (), expected_names: Sequence[str] = ()
+) -> tuple[tuple[float, float, float, float] | None, str | None]:
+    """Validate a rotor-speed command: ``(command, None)`` or ``(None, reason)``.
+
+    Four finite, non-negative speeds (rad/s); when ``names`` are given they must be a
+    permutation of ``expected_names`` and the speeds are reordered by them. Speeds above the
+    vehicle's limit are valid (the motor model clips them).
+    """
+    speeds = list(speeds)
+    if len(speeds) != ROTOR_COUNT:
+        return None, f'expected {ROTOR_COUNT} rotor speeds, got {len(speeds)}'
+    if names:
+        names = list(names)
+        if sorted(names) != sorted(expected_names):
+            return None, f'expected names {list(expected_names)}, got {names}'
+        by_name = dict(zip(names, speeds, strict=True))
+        speeds = [by_name[n] for n in expected_names]
+    for index, value in enumerate(speeds):
+        value = float(value)
+        if not math.isfinite(value):
+            return None, f'rotor {index + 1}: speed is not finite ({value})'
+        if value < 0.0:
+            return None, f'rotor {index + 1}: negative speed {value} rad/s'
+    c1, c2, c3, c4 = (float(v) for v in speeds)
+    return (c1, c2, c3, c4), None
+
+
+class Simulation:
+    """One vehicle in one world, advanced in fixed physics steps under a held command.
+
+    On a collision the vehicle stops: its state is frozen where the contact happened
+    (velocities, body rates and rotor speeds set to zero), and :attr:`contact` says what
+    was hit. Time and the world's moving obstacles go on.
+    """
+
+    def __init__(
+        self,
+        dynamics: QuadrotorDynamics,
+        world: World | None,
+        initial: QuadState,
+        physics_step: float,
+        command: Sequence[float] | None = None,
+    ) -> None:
+        if not math.isfinite(physics_step) or physics_step <= 0.0:
+            raise ValueError(f'physics_step: must be positive, got {physics_step}')
+        self.dynamics = dynamics
+        self.world = world
+        self.physics_step = float(physics_step)
+        self.steps = 0
+        self.vector = initial.to_vector()
+        hover = [dynamics.params.hover_rotor_speed] * ROTOR_COUNT
+        self._command = dynamics.clip_command(hover if command is None else command)
+        self.contact: Contact | None = None
+        if world is not None:
+            self.contact = world.contact(self.vector[0:3], 0.0)
+
+    @property
+    def time(self) -> float:
+        """Sim time, s."""
+        return self.steps * self.physics_step
+
+    @property
+    def state(self) -> QuadState:
+        return QuadState.from_vector(self.vector)
+
+    @property
+    def command(self) -> tuple[float, float, float, float]:
+        return self._command
+
+    @command.setter
+    def command(self, speeds: Sequence[float]) -> None:
+        self._command = self.dynamics.clip_command(speeds)
+
+    def advance(self, steps: int) -> Contact | None:
+        """Integrate ``steps`` physics steps; return the contact if one happens now."""
+        dt = self.physics_step
+        world = self.world
+        if self.contact is not None or world is None:
+            if world is not None:
+                for _ in range(steps):
+                    world.advance(dt)
+            if self.contact is None:
+                self.vector = self.dynamics.step_vector(self.vector, self._command, dt, steps)
+            self.steps += steps
+            return None
+        rk4 = self.dynamics.rk4_step
+        cmd = self._command
+        s = self.vector
+        contact = None
+        for _ in range(steps):
+            s = rk4(s, cmd, dt)
+            self.steps += 1
+            world.advance(dt)
+            if contact is None:
+                contact = world.contact(s[0:3], self.steps * dt)
+                if contact is not None:
+                    s = (*s[0:3], 0.0, 0.0, 0.0, *s[6:10], 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+                    rk4 = _frozen
+        self.vector = s
+        self.contact = contact
+        return contact
+
+
+def _frozen(s: tuple[float, ...], cmd: object, dt: float) -> tuple[float, ...]:
+    return s

@@ -1,0 +1,82 @@
+"""The mission runner when things go wrong: a node dies mid-flight; the user presses Ctrl-C.
+
+Either way every node is stopped, the bag is finalized and kept, and the exit status says
+what happened.
+"""
+
+import json
+import signal
+import subprocess
+import time
+
+import pytest
+from ros_helpers import executable, scenario_path
+
+from apf_mission.mission import MCAP_MAGIC, MissionConfig, run_mission
+from apf_mission.mission_core import Limits, Outcome
+
+pytestmark = pytest.mark.ros
+
+
+def test_a_node_that_dies_mid_flight_ends_the_mission_and_the_bag_is_kept(tmp_path):
+    killed: dict[str, float] = {}
+
+    def kill_sim(monitor, processes) -> None:
+        t = monitor.judge.sim_time
+        if not killed and t is not None and t >= 1.0:
+            processes['quad_sim'].signal(signal.SIGKILL)
+            killed['at'] = t
+
+    result = run_mission(
+        MissionConfig(
+            scenario_path=scenario_path('small'),
+            bag=tmp_path / 'dead.mcap',
+            plots=False,
+            quiet=True,
+            on_tick=kill_sim,
+            limits=Limits(sim_time=60.0, wall_time=240.0),
+        )
+    )
+    assert killed, 'the simulator was never seen flying'
+    assert result.outcome is Outcome.NODE_FAILED and result.exit_code == 3
+    assert 'quad_sim' in result.reason and '-9' in result.reason
+    codes = result.node_exit_codes
+    assert codes['quad_sim'] == -9
+    assert codes['quad_controller'] == 0 and codes['apf_planner'] == 0
+    assert codes['apf_record'] == 0
+    assert result.bag_finalized and result.bag.read_bytes().endswith(MCAP_MAGIC)
+    assert result.analysis is not None, result.analysis_error
+    assert result.analysis['flight_time_s'] >= 1.0
+
+
+def test_ctrl_c_stops_every_node_and_keeps_the_bag(tmp_path):
+    bag = tmp_path / 'interrupted.mcap'
+    proc = subprocess.Popen(
+        [executable('apf_mission'), str(scenario_path('small')), '--bag', str(bag), '--no-plots'],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
+    lines = []
+    try:
+        deadline = time.monotonic() + 120.0
+        for line in proc.stdout:  # progress: one line a second when not on a terminal
+            lines.append(line)
+            if line.startswith('t ') and float(line.split()[1]) >= 1.0:
+                break
+            assert time.monotonic() < deadline, ''.join(lines)
+        proc.send_signal(signal.SIGINT)
+        output, _ = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    output = ''.join(lines) + output
+    assert proc.returncode == 130, output
+    assert 'INTERRUPTED' in output and 'SIGINT' in output
+    assert 'Traceback' not in output
+    assert bag.read_bytes().endswith(MCAP_MAGIC), 'the bag was not finalized'
+    report = json.loads((tmp_path / 'interrupted_report' / 'report.json').read_text())
+    assert report['outcome'] == 'interrupted' and report['bag_finalized'] is True
+    assert set(report['node_exit_codes'].values()) == {0}, report['node_exit_codes']
+    assert report['analysis']['flight_time_s'] >= 1.0

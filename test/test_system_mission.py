@@ -1,0 +1,163 @@
+"""The whole system, as `apf_mission` flies it: real node processes, sim time, lockstep.
+
+(1) a small scenario is flown to its goal with no collision; (6) the mission's bag decodes
+fully with two independent readers (rosbags, mcap-ros2-support); (4) the same mission
+flown again, this time through the `apf_mission` command, ends in the same state, to
+1e-9 m, at every common odometry stamp.
+"""
+
+import json
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+from ros_helpers import executable, scenario_path
+from rosbags.highlevel import AnyReader
+
+from apf_mission.mission import MissionConfig, format_report, run_mission
+from apf_mission.mission_core import GoalCriteria, Limits, Outcome
+
+pytestmark = pytest.mark.ros
+
+FLIGHT_TOPICS = (
+    '/clock',
+    '/quad/odom',
+    '/quad/rotor_speed_cmd',
+    '/quad/rotor_speeds',
+    '/quad/reference',
+    '/quad/status',
+    '/plan',
+    '/quad/trajectory',
+    '/world/obstacles',
+)
+
+
+def logs(result) -> str:
+    return '\n'.join(
+        f'--- {p.name}\n{p.read_text()[-3000:]}'
+        for p in sorted((result.report_dir / 'logs').glob('*.log'))
+    )
+
+
+@pytest.fixture(scope='module')
+def flight(tmp_path_factory):
+    out = tmp_path_factory.mktemp('mission')
+    return run_mission(
+        MissionConfig(
+            scenario_path=scenario_path('small'),
+            bag=out / 'small.mcap',
+            quiet=True,
+            limits=Limits(sim_time=60.0, wall_time=240.0),
+        )
+    )
+
+
+def odometry_by_stamp(bag: Path) -> dict[int, np.ndarray]:
+    """Odometry positions by header stamp (ns), read with mcap-ros2-support."""
+    positions = {}
+    with open(bag, 'rb') as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        for _, _, _, msg in reader.iter_decoded_messages(topics=['/quad/odom']):
+            stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+            p = msg.pose.pose.position
+            positions[stamp] = np.array([p.x, p.y, p.z])
+    return positions
+
+
+def test_small_scenario_is_flown_to_its_goal_without_collision(flight):
+    assert flight.outcome is Outcome.REACHED, f'{flight.reason}\n{logs(flight)}'
+    assert flight.exit_code == 0
+    error = np.linalg.norm(np.subtract(flight.final_position, flight.goal))
+    assert error <= GoalCriteria().tolerance
+    assert flight.goal == [5.0, 3.0, 1.0]
+    assert flight.statuses and not any(s.get('collided') for s in flight.statuses)
+    assert flight.plans, 'no plan was received'
+    assert flight.node_exit_codes == {
+        'quad_sim': 0,
+        'quad_controller': 0,
+        'apf_planner': 0,
+        'apf_record': 0,
+    }, logs(flight)
+    a = flight.analysis
+    assert a is not None, flight.analysis_error
+    assert a['collided'] is False and a['reached_goal'] is True
+    assert a['min_clearance_m'] > 0.0
+    # The straight-line distance is 4.47 m; the flight follows the plan closely.
+    assert 4.3 < a['flown_path_length_m'] < 1.15 * a['planned_path_length_m']
+    assert a['tracking_rmse_m'] < 0.2
+    assert {p.name for p in flight.plots} >= {'field.png', 'altitude.png'}
+    assert all(p.stat().st_size > 1000 for p in flight.plots)
+    report = json.loads((flight.report_dir / 'report.json').read_text())
+    assert report['outcome'] == 'reached' and report['paper_path_length_m'] == 11.5
+    text = format_report(flight)
+    assert 'REACHED' in text and '(paper: 11.50 m)' in text
+
+
+def test_the_bag_decodes_fully_with_independent_readers(flight):
+    assert flight.bag_finalized
+    with open(flight.bag, 'rb') as f:
+        summary = make_reader(f).get_summary()
+    expected = {
+        summary.channels[cid].topic: n
+        for cid, n in summary.statistics.channel_message_counts.items()
+    }
+    assert set(FLIGHT_TOPICS) <= {t for t, n in expected.items() if n > 0}, expected
+
+    # rosbags: its own CDR decoder, from the schemas stored in the bag.
+    counts: dict[str, int] = {}
+    first_odom = None
+    with AnyReader([flight.bag]) as reader:
+        for connection, _, raw in reader.messages():
+            msg = reader.deserialize(raw, connection.msgtype)
+            counts[connection.topic] = counts.get(connection.topic, 0) + 1
+            if connection.topic == '/quad/odom' and first_odom is None:
+                first_odom = msg
+    assert counts == {t: n for t, n in expected.items() if n > 0}
+    # The recorder was subscribed before the vehicle moved: the bag starts at t = 0.
+    assert first_odom.header.stamp.sec == 0 and first_odom.header.stamp.nanosec == 0
+    assert first_odom.header.frame_id == 'map' and first_odom.child_frame_id == 'base_link'
+
+    # mcap-ros2-support: a second, independent decoder.
+    decoded: dict[str, int] = {}
+    with open(flight.bag, 'rb') as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        for _, channel, _, msg in reader.iter_decoded_messages():
+            assert msg is not None
+            decoded[channel.topic] = decoded.get(channel.topic, 0) + 1
+    assert decoded == counts
+    assert flight.analysis['topics']['/quad/odom'] == counts['/quad/odom']
+
+
+def test_the_same_mission_twice_ends_in_the_same_state(flight, tmp_path):
+    assert flight.outcome is Outcome.REACHED, flight.reason
+    bag = tmp_path / 'again.mcap'
+    run = subprocess.run(
+        [
+            executable('apf_mission'),
+            str(scenario_path('small')),
+            '--bag',
+            str(bag),
+            '--timeout',
+            '60',
+            '--no-plots',
+        ],
+        capture_output=True,
+        text=True,
+        timeout=240,
+    )
+    assert run.returncode == 0, run.stdout + run.stderr
+    assert 'REACHED' in run.stdout and '(paper: 11.50 m)' in run.stdout
+    assert 'Traceback' not in run.stdout + run.stderr
+    first, second = odometry_by_stamp(flight.bag), odometry_by_stamp(bag)
+    common = sorted(set(first) & set(second))
+    assert common[0] == 0
+    # Both flights end when the hover is detected; they share all but a few last periods.
+    assert len(common) >= 0.95 * min(len(first), len(second))
+    differences = np.array([np.linalg.norm(first[t] - second[t]) for t in common])
+    assert differences.max() <= 1e-9, f'largest difference {differences.max():.3g} m'
+    assert np.linalg.norm(first[common[-1]] - second[common[-1]]) <= 1e-9
+    # And the vehicle did move: the comparison is not between two vehicles at rest.
+    assert np.linalg.norm(first[common[-1]] - first[0]) > 4.0
