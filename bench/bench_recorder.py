@@ -23,13 +23,13 @@ from pathlib import Path
 os.environ.setdefault('ROS_DOMAIN_ID', '14')
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 
-import rclpy  # noqa: E402
-from nav_msgs.msg import Odometry  # noqa: E402
-from rclpy.serialization import serialize_message  # noqa: E402
+import rclpy
+from nav_msgs.msg import Odometry
+from rclpy.serialization import serialize_message
 
-from apf_common import qos, topics  # noqa: E402
-from apf_mission.bag_reader import read_bag  # noqa: E402
-from apf_mission.bag_writer import BagWriter  # noqa: E402
+from apf_common import qos, topics
+from apf_mission.bag_reader import read_bag
+from apf_mission.bag_writer import BagWriter
 
 
 def odometry(k: int, dt: float) -> Odometry:
@@ -63,9 +63,10 @@ def writer_baseline(directory: Path, count: int, compression: str) -> tuple[floa
 def record_run(directory: Path, rate: float, seconds: float) -> dict:
     bag_path = directory / 'recorded.mcap'
     recorder = subprocess.Popen(
-        [str(Path(sys.executable).parent / 'apf_record'), '-o', str(bag_path),
-         '/' + topics.ODOM],
-        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+        [str(Path(sys.executable).parent / 'apf_record'), '-o', str(bag_path), '/' + topics.ODOM],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
     )
     rclpy.init()
     node = rclpy.create_node('bench_odom_publisher')
@@ -120,10 +121,14 @@ def main() -> int:
         zstd_rate, zstd_mbs, zstd_bytes = writer_baseline(directory, count, 'zstd')
         none_rate, none_mbs, none_bytes = writer_baseline(directory, count, 'none')
     mbs = run['data_mb'] / run['seconds']
-    print(f'machine: {platform.machine()}, {os.cpu_count()} cores (shared), '
-          f'Python {platform.python_version()}, Fast DDS, localhost')
-    print(f'odometry at {args.rate:.0f} Hz for {args.seconds:.1f} s '
-          f'(achieved publish rate {run["publish_rate"]:.0f} Hz)')
+    print(
+        f'machine: {platform.machine()}, {os.cpu_count()} cores (shared), '
+        f'Python {platform.python_version()}, Fast DDS, localhost'
+    )
+    print(
+        f'odometry at {args.rate:.0f} Hz for {args.seconds:.1f} s '
+        f'(achieved publish rate {run["publish_rate"]:.0f} Hz)'
+    )
     print()
     print(f'{"":38s} {"value":>12s}')
     print(f'{"messages published":38s} {run["published"]:12d}')
@@ -132,15 +137,17 @@ def main() -> int:
     print(f'{"lost":38s} {lost:12d}  ({100.0 * lost / max(1, run["published"]):.2f} %)')
     print(f'{"recorded message data, MB/s":38s} {mbs:12.3f}')
     print(f'{"bag file size, MB (zstd chunks)":38s} {run["file_bytes"] / 1e6:12.3f}')
-    print(f'{"compression ratio (data / file)":38s} '
-          f'{run["data_mb"] * 1e6 / run["file_bytes"]:12.2f}')
+    print(
+        f'{"compression ratio (data / file)":38s} {run["data_mb"] * 1e6 / run["file_bytes"]:12.2f}'
+    )
     print()
     print('baseline: BagWriter alone, same messages, in this process')
     print(f'{"":38s} {"msg/s":>12s} {"MB/s":>8s} {"file MB":>8s} {"headroom":>9s}')
-    for name, rate, mb, size in (('zstd (default)', zstd_rate, zstd_mbs, zstd_bytes),
-                                 ('no compression', none_rate, none_mbs, none_bytes)):
-        print(f'{name:38s} {rate:12.0f} {mb:8.2f} {size / 1e6:8.3f} '
-              f'{rate / args.rate:9.1f}')
+    for name, rate, mb, size in (
+        ('zstd (default)', zstd_rate, zstd_mbs, zstd_bytes),
+        ('no compression', none_rate, none_mbs, none_bytes),
+    ):
+        print(f'{name:38s} {rate:12.0f} {mb:8.2f} {size / 1e6:8.3f} {rate / args.rate:9.1f}')
     print(f'(headroom: writer capacity in msg/s over the {args.rate:.0f} Hz it has to sustain)')
     return 0 if lost == 0 else 1
 

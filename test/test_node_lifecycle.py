@@ -47,8 +47,12 @@ def test_node_starts_exposes_parameters_and_exits_cleanly(probe, exe, name, para
         result = spin_future(executor, client.get_parameters([param, 'use_sim_time']))
         values = [v for v in result.values]
         assert values[0].type != 0, f'{param} is not declared'
-        got = {1: None, 2: values[0].integer_value, 3: values[0].double_value,
-               4: values[0].string_value}.get(values[0].type, values[0].bool_value)
+        got = {
+            1: None,
+            2: values[0].integer_value,
+            3: values[0].double_value,
+            4: values[0].string_value,
+        }.get(values[0].type, values[0].bool_value)
         assert got == default
         described = spin_future(executor, client.describe_parameters([param]))
         assert described.descriptors[0].description, f'{param} has no description'
@@ -76,6 +80,8 @@ def test_bad_parameter_is_refused_with_a_clear_message(exe, bad, named):
 
 @pytest.mark.parametrize('exe', [n[0] for n in NODES])
 def test_help_lists_parameters(exe):
-    result = subprocess.run([executable(exe), '--help'], capture_output=True, text=True, timeout=60)
+    result = subprocess.run(
+        [executable(exe), '--help'], capture_output=True, text=True, timeout=60
+    )
     assert result.returncode == 0
     assert 'usage:' in result.stdout and 'parameters:' in result.stdout

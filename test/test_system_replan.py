@@ -68,9 +68,10 @@ def test_a_moving_obstacle_forces_a_replan_and_the_flight_stays_collision_free(t
     assert not any(s.get('collided') for s in result.statuses)
     assert len(result.plans) >= 2, 'the planner never replanned for the moving obstacle'
     first, last = result.plans[0].waypoints, result.plans[-1].waypoints
-    # The first plan is the straight line y = 2; a later one bends away from the drifter.
-    assert np.allclose(first[:, 1], 2.0, atol=0.05)
-    assert max(p.waypoints[:, 1].max() for p in result.plans[1:]) > 2.05
+    # The first plan bends above the drifter; once it has drifted away, the plans
+    # straighten: the planner used the obstacle's new positions.
+    assert first[:, 1].max() > 2.1
+    assert last[:, 1].max() < first[:, 1].max() - 0.05
     assert np.linalg.norm(last[-1, :2] - [7.0, 2.0]) <= 0.25
     a = result.analysis
     assert a is not None, result.analysis_error

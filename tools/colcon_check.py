@@ -34,7 +34,8 @@ def colcon_env(install: Path) -> dict[str, str]:
     """The environment after `source install/setup.bash`, as a user would have it."""
     out = subprocess.run(
         ['bash', '-c', f'source "{install}/setup.bash" && env -0'],
-        check=True, capture_output=True,
+        check=True,
+        capture_output=True,
     ).stdout
     env = dict(item.split('=', 1) for item in out.decode().split('\0') if '=' in item)
     env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
@@ -81,10 +82,23 @@ def main() -> int:
     work = Path(tempfile.mkdtemp(prefix='colcon-check-'))
     print(f'colcon build in {work}')
     build = subprocess.run(
-        [sys.executable, '-m', 'colcon', '--log-base', str(work / 'log'), 'build',
-         '--base-paths', str(ROOT / 'src'), '--build-base', str(work / 'build'),
-         '--install-base', str(work / 'install')],
-        cwd=work, capture_output=True, text=True,
+        [
+            sys.executable,
+            '-m',
+            'colcon',
+            '--log-base',
+            str(work / 'log'),
+            'build',
+            '--base-paths',
+            str(ROOT / 'src'),
+            '--build-base',
+            str(work / 'build'),
+            '--install-base',
+            str(work / 'install'),
+        ],
+        cwd=work,
+        capture_output=True,
+        text=True,
     )
     if build.returncode != 0:
         fail(f'colcon build failed:\n{build.stdout}\n{build.stderr}')

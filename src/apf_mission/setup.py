@@ -1,5 +1,3 @@
-from glob import glob
-
 from setuptools import find_packages, setup
 
 package_name = 'apf_mission'
@@ -17,7 +15,7 @@ setup(
     zip_safe=False,
     maintainer='APF quadrotor maintainers',
     maintainer_email='maintainers@apf-quadrotor.dev',
-    description='The mission runner (planner, controller, simulator and recorder together), the rosbag2-compatible MCAP recorder, bag analysis and replay.',
+    description='Mission runner, rosbag2-compatible MCAP recorder, bag analysis and replay',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

@@ -18,7 +18,7 @@ setup(
     zip_safe=False,
     maintainer='APF quadrotor maintainers',
     maintainer_email='maintainers@apf-quadrotor.dev',
-    description='Trajectory design through waypoints and the nested PD position/attitude controller',
+    description='Trajectory design and nested PD control of a quadrotor',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

@@ -18,7 +18,7 @@ setup(
     zip_safe=False,
     maintainer='APF quadrotor maintainers',
     maintainer_email='maintainers@apf-quadrotor.dev',
-    description='Quadrotor rigid-body and motor simulator (Z-X-Y Euler, Table II vehicle)',
+    description='Quadrotor rigid-body and motor simulator',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

@@ -71,8 +71,11 @@ def test_bad_values_at_run_time_are_refused_and_the_old_value_kept(context):
     node = make_node(context, {})
     declare_parameters(node, SPECS)
     results = node.set_parameters(
-        [Parameter('rate', value=0.5), Parameter('method', value='astar'),
-         Parameter('rate', value=float('nan'))]
+        [
+            Parameter('rate', value=0.5),
+            Parameter('method', value='astar'),
+            Parameter('rate', value=float('nan')),
+        ]
     )
     assert [r.successful for r in results] == [False, False, False]
     assert 'out of range' in results[0].reason or 'range' in results[0].reason.lower()

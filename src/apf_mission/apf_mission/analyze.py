@@ -186,14 +186,17 @@ def load_flight(bag: Bag | str | Path, scenario: Scenario | None = None) -> Flig
     if odom:
         flight.odom_t = np.array([_stamp(m.header) for _, m in odom])
         flight.odom_p = np.array(
-            [[m.pose.pose.position.x, m.pose.pose.position.y, m.pose.pose.position.z]
-             for _, m in odom]
+            [
+                [m.pose.pose.position.x, m.pose.pose.position.y, m.pose.pose.position.z]
+                for _, m in odom
+            ]
         )
         order = np.argsort(flight.odom_t, kind='stable')
         flight.odom_t, flight.odom_p = flight.odom_t[order], flight.odom_p[order]
     for t, path in messages(names.PLAN):
-        poses = np.array([[p.pose.position.x, p.pose.position.y, p.pose.position.z]
-                          for p in path.poses]).reshape(-1, 3)
+        poses = np.array(
+            [[p.pose.position.x, p.pose.position.y, p.pose.position.z] for p in path.poses]
+        ).reshape(-1, 3)
         flight.plans.append((_stamp(path.header) or t, poses))
     for t, pose in messages(names.GOAL_POSE):
         flight.goal_poses.append(
@@ -239,8 +242,12 @@ def load_flight(bag: Bag | str | Path, scenario: Scenario | None = None) -> Flig
         flight.rotor_t = np.array([_stamp(m.header) or t for t, m in rotors])
         flight.rotor_w = np.array([list(m.velocity[:4]) for _, m in rotors])
     if scenario is not None:
-        flight.field_bounds = (0.0, 0.0, float(scenario.field_size[0]),
-                               float(scenario.field_size[1]))
+        flight.field_bounds = (
+            0.0,
+            0.0,
+            float(scenario.field_size[0]),
+            float(scenario.field_size[1]),
+        )
         if not flight.obstacles:
             flight.obstacles.append((-math.inf, tuple(scenario.obstacles)))
     elif wall_points:
@@ -348,24 +355,33 @@ def compute_metrics(
     if goal is not None and have_odom:
         metrics['final_goal_error_m'] = float(np.linalg.norm(flight.odom_p[-1, :2] - goal))
     else:
-        need(('final_goal_error_m', 'reached_goal'),
-             no_odom if not have_odom else f'no goal: no {names.PLAN} and no {names.GOAL_POSE}')
+        need(
+            ('final_goal_error_m', 'reached_goal'),
+            no_odom if not have_odom else f'no goal: no {names.PLAN} and no {names.GOAL_POSE}',
+        )
     _, errors = tracking_errors(flight)
     if len(errors):
         metrics['tracking_rmse_m'] = float(np.sqrt(np.mean(errors**2)))
         metrics['max_tracking_error_m'] = float(np.max(errors))
     else:
-        need(('tracking_rmse_m', 'max_tracking_error_m'),
-             no_odom if not have_odom else
-             f'no {names.REFERENCE} messages within the odometry time span')
+        need(
+            ('tracking_rmse_m', 'max_tracking_error_m'),
+            no_odom
+            if not have_odom
+            else f'no {names.REFERENCE} messages within the odometry time span',
+        )
     clearance, what = clearances(flight)
     if have_odom and np.isfinite(clearance).any():
         row = int(np.argmin(clearance))
         metrics['min_clearance_m'] = float(clearance[row])
         metrics['min_clearance_object'] = what[row]
     else:
-        need(('min_clearance_m',), no_odom if not have_odom else
-             f'no obstacles or walls: no {names.WORLD_OBSTACLES} and no scenario')
+        need(
+            ('min_clearance_m',),
+            no_odom
+            if not have_odom
+            else f'no obstacles or walls: no {names.WORLD_OBSTACLES} and no scenario',
+        )
     if flight.statuses:
         metrics['collided'] = any(bool(s.get('collided')) for s in flight.statuses)
         hits = [s for s in flight.statuses if s.get('collided')]
@@ -403,8 +419,15 @@ def analyze_bag(
 ) -> tuple[dict[str, Any], FlightData, Bag]:
     """Read, decode and measure a bag. Raises BagError / AnalysisError on unusable input."""
     bag = read_bag(path)
-    flight_topics = (names.ODOM, names.PLAN, names.REFERENCE, names.SIM_STATUS,
-                     names.PLANNER_EVENTS, names.WORLD_OBSTACLES, names.ROTOR_SPEEDS)
+    flight_topics = (
+        names.ODOM,
+        names.PLAN,
+        names.REFERENCE,
+        names.SIM_STATUS,
+        names.PLANNER_EVENTS,
+        names.WORLD_OBSTACLES,
+        names.ROTOR_SPEEDS,
+    )
     if not any(bag.find_topic(name) for name in flight_topics):
         found = ', '.join(sorted(bag.channels)) or 'no topics at all'
         raise AnalysisError(

@@ -25,10 +25,18 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument('bag', help='the .mcap bag')
     parser.add_argument('--json', action='store_true', help='print one JSON object')
     parser.add_argument('--plots', metavar='DIR', help='write PNG figures into DIR')
-    parser.add_argument('--scenario', metavar='YAML',
-                        help='scenario file: field walls and obstacles when the bag lacks them')
-    parser.add_argument('--goal-tolerance', type=float, default=DEFAULT_GOAL_TOLERANCE,
-                        metavar='M', help='goal reached within this distance (default %(default)s m)')
+    parser.add_argument(
+        '--scenario',
+        metavar='YAML',
+        help='scenario file: field walls and obstacles when the bag lacks them',
+    )
+    parser.add_argument(
+        '--goal-tolerance',
+        type=float,
+        default=DEFAULT_GOAL_TOLERANCE,
+        metavar='M',
+        help='goal reached within this distance (default %(default)s m)',
+    )
     return parser
 
 
@@ -70,8 +78,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         try:
             written, skipped = write_plots(flight, args.plots)
         except OSError as err:
-            print(f'apf_analyze: cannot write plots to {args.plots}: {err.strerror or err}',
-                  file=sys.stderr)
+            print(
+                f'apf_analyze: cannot write plots to {args.plots}: {err.strerror or err}',
+                file=sys.stderr,
+            )
             return 2
         metrics['plots'] = [str(p) for p in written]
         for reason in skipped:

@@ -158,7 +158,9 @@ def read_bag(path: str | os.PathLike) -> Bag:
 def _describe(err: Exception) -> str:
     name = type(err).__name__
     if name == 'EndOfFile':
-        return 'the file ends inside a record (recorder killed?); read up to the last complete chunk'
+        return (
+            'the file ends inside a record (recorder killed?); read up to the last complete chunk'
+        )
     return f'damaged after the last readable record ({name}: {err})'
 
 
@@ -185,3 +187,26 @@ def _channel(record: Channel, schema: Schema | None) -> BagChannel:
         type_hash=metadata.get('topic_type_hash', ''),
         metadata=metadata,
     )
+
+
+def recover_bag(source: str | os.PathLike, output: str | os.PathLike) -> Bag:
+    """Rewrite what is readable of a bag (a killed recorder's) as a complete new bag.
+
+    Tools that need the summary (``ros2 bag info``, rosbags, indexed MCAP readers) then
+    open it. The output is never an existing file. Returns the bag that was read.
+    """
+    from apf_mission.bag_writer import BagWriter
+
+    bag = read_bag(source)
+    with BagWriter(output) as writer:
+        for topic, channel in bag.channels.items():
+            writer.add_topic(
+                topic,
+                channel.type_name,
+                channel.qos_profiles,
+                channel.type_hash,
+                definition=channel.definition,
+            )
+        for message in bag.messages:
+            writer.write(message.topic, message.data, message.log_time, message.publish_time)
+    return bag

@@ -181,7 +181,9 @@ class BagWriter:
             self.path.parent.mkdir(parents=True, exist_ok=True)
         except OSError as err:
             reason = 'a file is in the way' if err.errno == errno.EEXIST else err.strerror
-            raise BagError(f'{self.path}: cannot create folder {self.path.parent}: {reason}') from None
+            raise BagError(
+                f'{self.path}: cannot create folder {self.path.parent}: {reason}'
+            ) from None
         try:
             self._file = _UnbufferedFile(self.path)
         except OSError as err:
@@ -279,7 +281,9 @@ class BagWriter:
         self.statistics.message_count += 1
         self.statistics.bytes_received += len(data)
         self.statistics.topics[topic] = entry.message_count
-        self._start_ns = log_time_ns if self._start_ns is None else min(self._start_ns, log_time_ns)
+        self._start_ns = (
+            log_time_ns if self._start_ns is None else min(self._start_ns, log_time_ns)
+        )
         self._end_ns = max(self._end_ns, log_time_ns)
 
     def flush(self) -> None:

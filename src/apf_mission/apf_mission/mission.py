@@ -46,12 +46,15 @@ from apf_mission.mission_core import (
     Outcome,
     format_event,
     format_progress,
+    path_length,
 )
 from apf_mission.mission_launch import LaunchError, NodeCommand, NodeProcess, stop_processes
 from apf_mission.mission_monitor import MissionMonitor, PlanInfo
 from apf_planner.scenario import Scenario, load_scenario
 
 RECORDER_NODE = 'apf_recorder'
+PLANNER_NODE = 'apf_planner'
+SETTLE = 0.5  # wall s for the last discovery replies before the flight can start
 MCAP_MAGIC = b'\x89MCAP0\r\n'
 TICK = 0.02  # wall s between looks at the graph: the monitor never competes for the CPU
 
@@ -109,6 +112,13 @@ class MissionResult:
         return self.outcome.exit_code
 
     @property
+    def final_goal_error(self) -> float | None:
+        """3-D distance from the last position seen to the goal (m)."""
+        if self.final_position is None:
+            return None
+        return float(np.linalg.norm(np.subtract(self.final_position, self.goal)))
+
+    @property
     def reached(self) -> bool:
         return self.outcome is Outcome.REACHED
 
@@ -124,6 +134,7 @@ class MissionResult:
             'wall_time_s': self.wall_time,
             'real_time_factor': self.real_time_factor,
             'final_position': self.final_position,
+            'final_goal_error_m': self.final_goal_error,
             'goal': self.goal,
             'plans': len(self.plans),
             'first_plan_length_m': first_plan,
@@ -368,9 +379,9 @@ def run_mission(config: MissionConfig | None = None) -> MissionResult:
         printer.note(f'apf_mission: warning: {what} not seen within {timeout:g} s; going on')
         return False
 
-    def recorder_subscribed(topic: str) -> bool:
+    def subscribed(topic: str, node_name: str) -> bool:
         infos = monitor.node.get_subscriptions_info_by_topic(topic)
-        return any(info.node_name == RECORDER_NODE for info in infos)
+        return any(info.node_name == node_name for info in infos)
 
     def start(key: str) -> NodeProcess:
         cmd = commands[key]
@@ -385,18 +396,27 @@ def run_mission(config: MissionConfig | None = None) -> MissionResult:
                     config.limits.startup,
                     'the recorder',
                 )
+            # The controller last: in lockstep nothing moves before its first command,
+            # so every other node (and the recorder) is matched with the sim and the
+            # planner while the graph is quiet. Discovery that has to happen once the
+            # loop runs flat out can take seconds (lost discovery packets are resent on
+            # a slow period), during which the planner would not see obstacles move.
             flight.append(start('sim'))
-            flight.append(start('controller'))
-            if config.record:
-                wait_for(
-                    lambda: all(
-                        recorder_subscribed(t)
-                        for t in (topics.ODOM, topics.ROTOR_SPEED_CMD, topics.CLOCK)
-                    ),
-                    config.limits.startup,
-                    'the recorder on quad/odom, quad/rotor_speed_cmd',
-                )
             flight.append(start('planner'))
+            needed = [(topics.WORLD_OBSTACLES, PLANNER_NODE), (topics.ODOM, PLANNER_NODE)]
+            if config.record:
+                needed += [
+                    (t, RECORDER_NODE)
+                    for t in (topics.ODOM, topics.CLOCK, topics.PLAN, topics.WORLD_OBSTACLES)
+                ]
+            wait_for(
+                lambda: bool(monitor.plans) and all(subscribed(t, n) for t, n in needed),
+                config.limits.startup,
+                "the plan, and the planner and the recorder on the simulator's topics",
+            )
+            settle = time.monotonic() + SETTLE
+            wait_for(lambda: time.monotonic() > settle, SETTLE + 1.0, 'settling')
+            flight.append(start('controller'))
             while True:
                 spin_tick()
                 check_processes()
@@ -412,7 +432,13 @@ def run_mission(config: MissionConfig | None = None) -> MissionResult:
             printer.progress(format_progress(monitor.progress()), monitor.wall(), force=True)
             printer.end()
             wall_time = time.monotonic() - started
-            codes.update(stop_processes(flight, grace=config.stop_grace))
+            # The simulator first: with it the lockstep traffic stops, so the other nodes
+            # get their SIGINT while idle (a node interrupted in the middle of taking a
+            # message can fail in rclpy instead of exiting cleanly).
+            sim = [p for p in flight if p.command is commands['sim']]
+            codes.update(stop_processes(sim, grace=config.stop_grace))
+            rest = [p for p in flight if p.command is not commands['sim']]
+            codes.update(stop_processes(rest, grace=config.stop_grace))
             if recorder is not None:
                 codes.update(stop_processes([recorder], grace=max(config.stop_grace, 20.0)))
             # Late messages (the last plan, events) still in the queue.
@@ -480,21 +506,24 @@ def format_report(result: MissionResult) -> str:
     """The report ``apf_mission`` prints at the end."""
     a = result.analysis or {}
     first_plan = result.plans[0].length if result.plans else None
-    planned = a.get('planned_path_length_m', first_plan)
     flown = a.get('flown_path_length_m')
+    flown_note = f'(paper: {PAPER_PATH_LENGTH_M:.2f} m)'
+    if flown is None and len(result.odometry) > 1:  # no bag: from the monitor's samples
+        flown = path_length([p for _, p in result.odometry])
+        flown_note += ', from the sampled odometry'
+    replans = ''
+    if len(result.plans) > 1:
+        replans = (
+            f'   (then {len(result.plans) - 1} replans; the last {result.plans[-1].length:.2f} m)'
+        )
     lines = [
         f'== mission {result.scenario.name}: {result.outcome.value.upper()} ({result.reason})',
-        f'  flown path length      {_fmt(flown, "m")}   (paper: {PAPER_PATH_LENGTH_M:.2f} m)',
-        f'  planned path length    {_fmt(planned, "m")}'
-        + (
-            f'   (first plan {first_plan:.2f} m)'
-            if first_plan is not None and planned != first_plan
-            else ''
-        ),
+        f'  flown path length      {_fmt(flown, "m")}   {flown_note}',
+        f'  planned path length    {_fmt(first_plan, "m")}{replans}',
         f'  flight time (sim)      {_fmt(a.get("flight_time_s", result.sim_time), "s")}',
         f'  wall time              {_fmt(result.wall_time, "s")}   '
         f'(real-time factor {_fmt(result.real_time_factor, "x", 1)})',
-        f'  final goal error       {_fmt(a.get("final_goal_error_m"), "m", 3)}',
+        f'  final goal error       {_fmt(result.final_goal_error, "m", 3)}',
         f'  tracking RMSE / max    {_fmt(a.get("tracking_rmse_m"), "m", 3)} / '
         f'{_fmt(a.get("max_tracking_error_m"), "m", 3)}',
         f'  min clearance          {_fmt(a.get("min_clearance_m"), "m", 3)}',

@@ -3,7 +3,8 @@
 Each topic gets a publisher with the QoS recorded in its channel (the first offered
 profile, as ``ros2 bag play`` does); messages go out in the order they were recorded,
 spaced as their ``log_time`` values divided by ``--rate``. ``/clock``, when the bag holds
-it, is republished like any topic, so nodes with ``use_sim_time`` follow the bag's time.
+it, is republished like any topic, so nodes with ``use_sim_time`` follow the bag's time;
+``--clock`` makes one from the log times for a bag without it.
 """
 
 from __future__ import annotations
@@ -16,8 +17,11 @@ from collections.abc import Sequence
 from typing import Any
 
 import rclpy
+from builtin_interfaces.msg import Time
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
 
+from apf_common import qos, topics
 from apf_mission.bag_reader import Bag, BagChannel, read_bag
 from apf_mission.bag_writer import BagError
 from apf_mission.msg_definitions import message_class
@@ -44,7 +48,9 @@ def qos_from_recorded(channel: BagChannel) -> QoSProfile:
     if profile.get('history') != 'keep_last' or not isinstance(depth, int) or depth <= 0:
         depth = UNKNOWN_DEPTH
     return QoSProfile(
-        history=HistoryPolicy.KEEP_LAST, depth=depth, reliability=reliability,
+        history=HistoryPolicy.KEEP_LAST,
+        depth=depth,
+        reliability=reliability,
         durability=durability,
     )
 
@@ -58,13 +64,32 @@ def build_parser() -> argparse.ArgumentParser:
         ),
     )
     parser.add_argument('bag', help='the .mcap bag')
-    parser.add_argument('--rate', type=float, default=1.0,
-                        help='playback speed factor (default 1.0; 2 plays twice as fast)')
+    parser.add_argument(
+        '--rate',
+        type=float,
+        default=1.0,
+        help='playback speed factor (default 1.0; 2 plays twice as fast)',
+    )
     parser.add_argument('--topics', nargs='+', metavar='TOPIC', help='play only these topics')
-    parser.add_argument('--delay', type=float, default=0.5, metavar='S',
-                        help='wait S seconds after creating publishers (discovery; default 0.5)')
-    parser.add_argument('--wait-subscribers', type=float, default=0.0, metavar='S',
-                        help='wait up to S seconds until every topic has a subscriber')
+    parser.add_argument(
+        '--delay',
+        type=float,
+        default=0.5,
+        metavar='S',
+        help='wait S seconds after creating publishers (discovery; default 0.5)',
+    )
+    parser.add_argument(
+        '--clock',
+        action='store_true',
+        help='bags without /clock: publish /clock from the log time of each message',
+    )
+    parser.add_argument(
+        '--wait-subscribers',
+        type=float,
+        default=0.0,
+        metavar='S',
+        help='wait up to S seconds until every topic has a subscriber',
+    )
     return parser
 
 
@@ -75,8 +100,10 @@ def _selected(bag: Bag, wanted: Sequence[str] | None) -> dict[str, BagChannel]:
     for name in wanted:
         topic = bag.find_topic(name)
         if topic is None:
-            raise BagError(f'{bag.path}: topic {name!r} is not in the bag '
-                           f'(it has {", ".join(sorted(bag.channels)) or "none"})')
+            raise BagError(
+                f'{bag.path}: topic {name!r} is not in the bag '
+                f'(it has {", ".join(sorted(bag.channels)) or "none"})'
+            )
         chosen[topic] = bag.channels[topic]
     return chosen
 
@@ -89,8 +116,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         argv, ros_args = argv[:index], argv[index:]
     args = build_parser().parse_args(argv)
     if not args.rate > 0 or args.delay < 0 or args.wait_subscribers < 0:
-        print('apf_play: --rate must be positive, --delay and --wait-subscribers >= 0',
-              file=sys.stderr)
+        print(
+            'apf_play: --rate must be positive, --delay and --wait-subscribers >= 0',
+            file=sys.stderr,
+        )
         return 2
     try:
         bag = read_bag(args.bag)
@@ -119,9 +148,16 @@ def main(argv: Sequence[str] | None = None) -> int:
             topic: node.create_publisher(classes[topic], topic, qos_from_recorded(channel))
             for topic, channel in channels.items()
         }
+        clock_publisher = None
+        if args.clock and topics.CLOCK not in bag.channels:
+            clock_publisher = node.create_publisher(Clock, topics.CLOCK, qos.CONTROL)
+        waiting = [*publishers.values(), *([clock_publisher] if clock_publisher else [])]
         deadline = time.monotonic() + args.wait_subscribers
-        while (not stop and time.monotonic() < deadline
-               and any(p.get_subscription_count() == 0 for p in publishers.values())):
+        while (
+            not stop
+            and time.monotonic() < deadline
+            and any(p.get_subscription_count() == 0 for p in waiting)
+        ):
             time.sleep(0.05)
         _sleep_until(time.monotonic() + args.delay, stop)
         node.get_logger().info(f'playing {len(messages)} messages on {len(publishers)} topics')
@@ -131,6 +167,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             due = start_wall + (message.log_time - first) * 1e-9 / args.rate
             if not _sleep_until(due, stop):
                 break
+            if clock_publisher is not None:
+                ns = message.log_time
+                clock_publisher.publish(Clock(clock=Time(sec=ns // 10**9, nanosec=ns % 10**9)))
             publishers[message.topic].publish(message.data)
             published += 1
         # Reliable samples still in flight are lost if the publisher goes away at once.

@@ -7,6 +7,7 @@ import signal
 import sys
 import time
 from collections.abc import Sequence
+from pathlib import Path
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -29,17 +30,68 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument(
         '-o', '--output', help='bag file (default bags/apf_<date>_<time>.mcap); never overwritten'
     )
-    parser.add_argument('--compression', choices=('zstd', 'lz4', 'none'), default='zstd',
-                        help='chunk compression (default zstd)')
-    parser.add_argument('--chunk-size', type=int, default=DEFAULT_CHUNK_SIZE // 1024,
-                        metavar='KIB', help='chunk size in KiB (default %(default)s)')
-    parser.add_argument('--flush-interval', type=float, default=DEFAULT_FLUSH_INTERVAL,
-                        metavar='S', help='close a chunk at least this often (default %(default)s s)')
-    parser.add_argument('--use-sim-time', action='store_true',
-                        help='log time from /clock (same as --ros-args -p use_sim_time:=true)')
-    parser.add_argument('--duration', type=float, default=0.0, metavar='S',
-                        help='stop after S wall seconds (default: until SIGINT/SIGTERM)')
+    parser.add_argument(
+        '--compression',
+        choices=('zstd', 'lz4', 'none'),
+        default='zstd',
+        help='chunk compression (default zstd)',
+    )
+    parser.add_argument(
+        '--chunk-size',
+        type=int,
+        default=DEFAULT_CHUNK_SIZE // 1024,
+        metavar='KIB',
+        help='chunk size in KiB (default %(default)s)',
+    )
+    parser.add_argument(
+        '--flush-interval',
+        type=float,
+        default=DEFAULT_FLUSH_INTERVAL,
+        metavar='S',
+        help='close a chunk at least this often (default %(default)s s)',
+    )
+    parser.add_argument(
+        '--use-sim-time',
+        action='store_true',
+        help='log time from /clock (same as --ros-args -p use_sim_time:=true)',
+    )
+    parser.add_argument(
+        '--duration',
+        type=float,
+        default=0.0,
+        metavar='S',
+        help='stop after S wall seconds (default: until SIGINT/SIGTERM)',
+    )
+    parser.add_argument(
+        '--stop-grace',
+        type=float,
+        default=0.5,
+        metavar='S',
+        help='after SIGINT/SIGTERM, keep receiving for S seconds before closing (default 0.5)',
+    )
+    parser.add_argument(
+        '--recover',
+        metavar='BAG',
+        help='do not record: rewrite the readable part of BAG (a killed '
+        "recorder's) as a complete bag at --output (default BAG.recovered.mcap)",
+    )
     return parser
+
+
+def recover(source: str, output: str | None) -> int:
+    from apf_mission.bag_reader import recover_bag
+
+    target = output or str(Path(source).with_suffix('')) + '.recovered.mcap'
+    try:
+        bag = recover_bag(source, target)
+    except BagError as err:
+        print(f'apf_record: {err}', file=sys.stderr)
+        return 2
+    state = 'was complete' if bag.complete else f'was cut short: {bag.problem}'
+    print(
+        f'{target}: {len(bag.messages)} messages on {len(bag.channels)} topics ({source} {state})'
+    )
+    return 0
 
 
 def split_ros_args(argv: Sequence[str]) -> tuple[list[str], list[str]]:
@@ -55,9 +107,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     own, ros_args = split_ros_args(argv)
     args = build_parser().parse_args(own)
-    if args.chunk_size <= 0 or args.flush_interval <= 0 or args.duration < 0:
-        print('apf_record: --chunk-size, --flush-interval must be positive, --duration >= 0',
-              file=sys.stderr)
+    if args.recover:
+        return recover(args.recover, args.output)
+    if args.chunk_size <= 0 or args.flush_interval <= 0:
+        print('apf_record: --chunk-size and --flush-interval must be positive', file=sys.stderr)
+        return 2
+    if args.duration < 0 or args.stop_grace < 0:
+        print('apf_record: --duration and --stop-grace must not be negative', file=sys.stderr)
         return 2
     context = rclpy.context.Context()
     try:
@@ -93,6 +149,13 @@ def main(argv: Sequence[str] | None = None) -> int:
             executor.spin_once(timeout_sec=0.1)
             if deadline is not None and time.monotonic() >= deadline:
                 break
+        if stop_requested and node.failed is None and args.stop_grace > 0:
+            # Take what is already on its way: messages queued in the readers, and latched
+            # messages of publishers discovered at the last moment.
+            node.discover()
+            end = time.monotonic() + args.stop_grace
+            while time.monotonic() < end and context.ok():
+                executor.spin_once(timeout_sec=0.05)
         if node.failed:
             status = 1
     except BagError as err:

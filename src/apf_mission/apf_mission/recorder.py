@@ -67,9 +67,7 @@ def qos_to_dict(qos: QoSProfile) -> dict[str, Any]:
 
 def adapted_qos(offered: Sequence[QoSProfile]) -> QoSProfile:
     """A subscription QoS compatible with every offered profile (rosbag2's adaptation)."""
-    reliable = bool(offered) and all(
-        q.reliability == ReliabilityPolicy.RELIABLE for q in offered
-    )
+    reliable = bool(offered) and all(q.reliability == ReliabilityPolicy.RELIABLE for q in offered)
     latched = bool(offered) and all(
         q.durability == DurabilityPolicy.TRANSIENT_LOCAL for q in offered
     )
@@ -116,7 +114,11 @@ class RecorderNode(Node):
             options['chunk_size'] = chunk_size
         if flush_interval is not None:
             options['flush_interval'] = flush_interval
-        self._bag = BagWriter(self.path, **options)
+        try:
+            self._bag = BagWriter(self.path, **options)
+        except BagError:
+            super().destroy_node()  # no half-made node left in the caller's context
+            raise
         self._wanted_topics = {self.resolve_topic_name(t) for t in topics}
         self._recorded: dict[str, Any] = {}
         self._skipped_topics: set[str] = set()
@@ -127,9 +129,7 @@ class RecorderNode(Node):
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._discovery_timer = self.create_timer(discovery_period, self.discover, clock=steady)
         self._flush_timer = self.create_timer(0.25, self._flush_if_due, clock=steady)
-        self._progress_timer = self.create_timer(
-            progress_period, self._log_progress, clock=steady
-        )
+        self._progress_timer = self.create_timer(progress_period, self._log_progress, clock=steady)
         what = ', '.join(sorted(self._wanted_topics)) if self._wanted_topics else 'all topics'
         self.get_logger().info(f'recording {what} to {self.path}')
 
@@ -164,7 +164,9 @@ class RecorderNode(Node):
                 continue  # QoS is adapted to the publishers: wait for one
             self._subscribe(topic, types[0], publishers)
             if len(types) > 1:
-                self.get_logger().warning(f'{topic} has several types {types}: recording {types[0]}')
+                self.get_logger().warning(
+                    f'{topic} has several types {types}: recording {types[0]}'
+                )
 
     def _subscribe(self, topic: str, type_name: str, publishers: Sequence[Any]) -> None:
         try:

@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Point, PoseStamped, Transform
-from nav_msgs.msg import Odometry, Path as PathMsg
+from nav_msgs.msg import Odometry
+from nav_msgs.msg import Path as PathMsg
 from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
@@ -83,11 +84,20 @@ def world(t: float, circle_center) -> MarkerArray:
     circle.scale.x = circle.scale.y = 0.2
     square = Marker(ns='obstacles', id=1, type=Marker.LINE_STRIP, text='block')
     square.header.stamp = stamp(t)
-    square.points = [Point(x=6.0, y=2.0), Point(x=7.0, y=2.0), Point(x=7.0, y=3.0),
-                     Point(x=6.0, y=3.0)]
+    square.points = [
+        Point(x=6.0, y=2.0),
+        Point(x=7.0, y=2.0),
+        Point(x=7.0, y=3.0),
+        Point(x=6.0, y=3.0),
+    ]
     walls = Marker(ns='walls', id=0, type=Marker.LINE_STRIP)
-    walls.points = [Point(x=0.0, y=0.0), Point(x=8.0, y=0.0), Point(x=8.0, y=5.0),
-                    Point(x=0.0, y=5.0), Point(x=0.0, y=0.0)]
+    walls.points = [
+        Point(x=0.0, y=0.0),
+        Point(x=8.0, y=0.0),
+        Point(x=8.0, y=5.0),
+        Point(x=0.0, y=5.0),
+        Point(x=0.0, y=0.0),
+    ]
     return MarkerArray(markers=[circle, square, walls])
 
 
@@ -111,10 +121,20 @@ def write_flight(path: Path, *, skip=(), goal_pose=None) -> Path:
         (T0 - 0.3, topics.SIM_STATUS, String(data=json.dumps({'collided': False}))),
         (T0, topics.WORLD_OBSTACLES, world(T0, (3.0, 1.3))),
         (MOVE_AT, topics.WORLD_OBSTACLES, world(MOVE_AT, (3.0, 2.5))),
-        (T0 + 1.5, topics.PLANNER_EVENTS, String(data=json.dumps(
-            {'plan_id': 1, 'predicted': [2.9, 5.0], 'position': [2.8, 4.9]}))),
-        (T0 + 2.5, topics.PLANNER_EVENTS, String(data=json.dumps(
-            {'plan_id': 1, 'predicted': [4.0, 2.0], 'position': [4.1, 2.0]}))),
+        (
+            T0 + 1.5,
+            topics.PLANNER_EVENTS,
+            String(
+                data=json.dumps({'plan_id': 1, 'predicted': [2.9, 5.0], 'position': [2.8, 4.9]})
+            ),
+        ),
+        (
+            T0 + 2.5,
+            topics.PLANNER_EVENTS,
+            String(
+                data=json.dumps({'plan_id': 1, 'predicted': [4.0, 2.0], 'position': [4.1, 2.0]})
+            ),
+        ),
         # Outside the odometry's time span: must not count.
         (T0 - 0.2, topics.REFERENCE, reference(T0 - 0.2, np.array([50.0, 50.0, 50.0]))),
     ]
@@ -185,13 +205,20 @@ def test_goal_pose_overrides_the_plan_end(tmp_path):
 
 
 def test_missing_topics_are_marked_not_guessed(tmp_path):
-    bag = write_flight(tmp_path / 'partial.mcap',
-                       skip=(topics.PLAN, topics.REFERENCE, topics.WORLD_OBSTACLES,
-                             topics.PLANNER_EVENTS))
+    bag = write_flight(
+        tmp_path / 'partial.mcap',
+        skip=(topics.PLAN, topics.REFERENCE, topics.WORLD_OBSTACLES, topics.PLANNER_EVENTS),
+    )
     metrics, _, _ = analyze_bag(bag)
     assert metrics['flown_path_length_m'] == pytest.approx(6.9)
-    for key in ('planned_path_length_m', 'tracking_rmse_m', 'min_clearance_m',
-                'final_goal_error_m', 'reached_goal', 'local_minima_events'):
+    for key in (
+        'planned_path_length_m',
+        'tracking_rmse_m',
+        'min_clearance_m',
+        'final_goal_error_m',
+        'reached_goal',
+        'local_minima_events',
+    ):
         assert metrics[key] is None
         assert key in metrics['missing']
     assert 'plan' in metrics['missing']['planned_path_length_m']
@@ -202,9 +229,19 @@ def test_json_output_and_plots(flight_bag, tmp_path, capsys):
     plots = tmp_path / 'plots'
     assert analyze_main([str(flight_bag), '--json', '--plots', str(plots)]) == 0
     out = json.loads(capsys.readouterr().out)
-    for key in ('flight_time_s', 'flown_path_length_m', 'planned_path_length_m', 'reached_goal',
-                'final_goal_error_m', 'tracking_rmse_m', 'max_tracking_error_m',
-                'min_clearance_m', 'collided', 'local_minima_events', 'topics'):
+    for key in (
+        'flight_time_s',
+        'flown_path_length_m',
+        'planned_path_length_m',
+        'reached_goal',
+        'final_goal_error_m',
+        'tracking_rmse_m',
+        'max_tracking_error_m',
+        'min_clearance_m',
+        'collided',
+        'local_minima_events',
+        'topics',
+    ):
         assert key in out
     assert out['tracking_rmse_m'] == pytest.approx(expected_rmse())
     names = sorted(p.name for p in plots.iterdir())
@@ -256,3 +293,30 @@ def test_missing_file_and_foreign_bag_exit_2(tmp_path, capsys):
         bag.write('/chatter', serialize_message(String(data='hi')), 1)
     assert analyze_main([str(other)]) == 2
     assert 'none of the flight topics' in capsys.readouterr().err
+
+
+def test_scenario_supplies_field_and_obstacles(tmp_path, capsys):
+    bag = write_flight(tmp_path / 'noworld.mcap', skip=(topics.WORLD_OBSTACLES,))
+    scenario = tmp_path / 'field.yaml'
+    scenario.write_text(
+        'name: t\nfield: {size: [8.0, 5.0]}\nstart: [1.0, 1.0]\ngoal: [5.0, 4.0]\n'
+        'obstacles:\n  - name: post\n    circle: {center: [3.0, 1.5], radius: 0.2}\n'
+    )
+    assert analyze_main([str(bag), '--json', '--scenario', str(scenario)]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out['min_clearance_m'] == pytest.approx(0.3)  # passes (3, 1) below the post
+    assert out['min_clearance_object'] == 'post'
+    scenario.write_text('name: t\nfield: {size: [-1.0, 5.0]}\nstart: [1, 1]\ngoal: [2, 2]\n')
+    assert analyze_main([str(bag), '--scenario', str(scenario)]) == 2
+    assert 'field.size' in capsys.readouterr().err
+
+
+def test_topics_under_a_namespace_are_found(tmp_path):
+    path = tmp_path / 'ns.mcap'
+    with BagWriter(path) as bag:
+        bag.add_topic('/uav1/' + topics.ODOM, TYPES[topics.ODOM])
+        for k in range(11):
+            bag.write('/uav1/' + topics.ODOM, serialize_message(odometry(k)), k)
+    metrics, _, _ = analyze_bag(path)
+    assert metrics['flown_path_length_m'] == pytest.approx(0.1)
+    assert metrics['flight_time_s'] == pytest.approx(0.1)

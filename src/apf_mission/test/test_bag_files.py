@@ -72,17 +72,24 @@ def test_share_lookup_falls_back_to_colcon_prefix(tmp_path, monkeypatch):
         msg_definitions.full_definition.cache_clear()
         msg_definitions.msg_file_text.cache_clear()
     headers = [line for line in text.splitlines() if line.startswith('MSG: ')]
-    assert headers == ['MSG: fake_msgs/Part', 'MSG: std_msgs/Header',
-                       'MSG: builtin_interfaces/Time']
+    assert headers == [
+        'MSG: fake_msgs/Part',
+        'MSG: std_msgs/Header',
+        'MSG: builtin_interfaces/Time',
+    ]
 
 
 def test_lookup_works_without_any_prefix_variable():
-    env = {k: v for k, v in os.environ.items()
-           if k not in ('AMENT_PREFIX_PATH', 'COLCON_PREFIX_PATH')}
-    code = ('from apf_mission.msg_definitions import full_definition;'
-            'print(full_definition("nav_msgs/msg/Path").count("MSG: "))')
-    result = subprocess.run([sys.executable, '-c', code], env=env, capture_output=True,
-                            text=True, timeout=60)
+    env = {
+        k: v for k, v in os.environ.items() if k not in ('AMENT_PREFIX_PATH', 'COLCON_PREFIX_PATH')
+    }
+    code = (
+        'from apf_mission.msg_definitions import full_definition;'
+        'print(full_definition("nav_msgs/msg/Path").count("MSG: "))'
+    )
+    result = subprocess.run(
+        [sys.executable, '-c', code], env=env, capture_output=True, text=True, timeout=60
+    )
     assert result.returncode == 0, result.stderr
     assert int(result.stdout) == 6  # PoseStamped, Header, Time, Pose, Point, Quaternion
 
@@ -177,10 +184,8 @@ def test_a_kill_loses_at_most_the_chunk_being_filled(tmp_path):
     bag = BagWriter(path, chunk_size=4096, flush_interval=3600.0)
     bag.add_topic('/quad/odom', 'nav_msgs/msg/Odometry')
     size = len(odometry(0))
-    on_disk_after: list[int] = []
     for k in range(200):
         bag.write('/quad/odom', odometry(k), k)
-        on_disk_after.append(path.stat().st_size)
     # What a SIGKILL now would leave: the bytes on disk (no user-space buffer).
     snapshot = tmp_path / 'snapshot.mcap'
     snapshot.write_bytes(path.read_bytes())
@@ -189,8 +194,9 @@ def test_a_kill_loses_at_most_the_chunk_being_filled(tmp_path):
     kept = len(survived.messages)
     # Lost: only messages of the unfinished chunk (at most chunk_size bytes of them).
     assert 0 < 200 - kept <= 4096 // size + 1
-    assert [deserialize_message(m.data, Odometry).pose.pose.position.x
-            for m in survived.messages] == [float(k) for k in range(kept)]
+    assert [
+        deserialize_message(m.data, Odometry).pose.pose.position.x for m in survived.messages
+    ] == [float(k) for k in range(kept)]
     # A flush puts the chunk on disk: then nothing is lost.
     bag.flush()
     snapshot.unlink()
@@ -209,3 +215,13 @@ def test_flush_if_due_closes_a_chunk_after_the_interval(tmp_path):
     (tmp_path / 'copy.mcap').write_bytes(snapshot)
     assert len(read_bag(tmp_path / 'copy.mcap').messages) == 1
     bag.close()
+
+
+def test_default_bag_name_is_timestamped_and_never_reused(tmp_path):
+    from apf_mission.recorder import default_bag_path
+
+    first = default_bag_path('apf', tmp_path)
+    assert first.parent == tmp_path and first.name.startswith('apf_') and first.suffix == '.mcap'
+    first.write_bytes(b'')
+    second = default_bag_path('apf', tmp_path)
+    assert second != first and not second.exists()

@@ -15,8 +15,10 @@ import pytest
 import rclpy
 from builtin_interfaces.msg import Time
 from mcap.reader import make_reader
-from nav_msgs.msg import Odometry, Path as PathMsg
+from nav_msgs.msg import Odometry
+from nav_msgs.msg import Path as PathMsg
 from rclpy.serialization import deserialize_message, serialize_message
+from rosbags.highlevel import AnyReader
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
 
@@ -75,8 +77,7 @@ def wait_for_bytes(path: Path, size: int, spin_until, timeout: float = 30.0) -> 
 def test_sigkill_leaves_a_bag_the_analysis_reads(tmp_path, odometry_talker, spin_until):
     publisher, count = odometry_talker
     bag_path = tmp_path / 'killed.mcap'
-    recorder = start('apf_record', '-o', str(bag_path), '--flush-interval', '0.2',
-                     topics.ODOM)
+    recorder = start('apf_record', '-o', str(bag_path), '--flush-interval', '0.2', topics.ODOM)
     try:
         assert spin_until(lambda: publisher.get_subscription_count() >= 1, 30.0)
         # Several chunks on disk: the bag grows while the recorder runs.
@@ -93,11 +94,23 @@ def test_sigkill_leaves_a_bag_the_analysis_reads(tmp_path, odometry_talker, spin
     assert metrics['flight_time_s'] > 0.05
     assert metrics['flown_path_length_m'] > 0.0
     # The command line reads it too, and says it is incomplete.
-    analysis = subprocess.run(command('apf_analyze', str(bag_path), '--json'),
-                              capture_output=True, text=True, timeout=60)
+    analysis = subprocess.run(
+        command('apf_analyze', str(bag_path), '--json'), capture_output=True, text=True, timeout=60
+    )
     assert analysis.returncode == 0, analysis.stderr
     assert json.loads(analysis.stdout)['bag']['complete'] is False
     assert 'warning' in analysis.stderr
+    # --recover makes it whole for readers that need the summary (rosbags here).
+    fixed = tmp_path / 'fixed.mcap'
+    result = subprocess.run(
+        command('apf_record', '--recover', str(bag_path), '-o', str(fixed)),
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert result.returncode == 0, result.stderr
+    with AnyReader([fixed]) as reader:
+        assert sum(1 for _ in reader.messages()) == len(bag.messages)
 
 
 @pytest.mark.parametrize('stop', [signal.SIGINT, signal.SIGTERM])
@@ -142,8 +155,11 @@ def write_replay_source(path: Path) -> Path:
             elif k % 3 == 1:
                 bag.write('/' + topics.ODOM, serialize_message(odometry(k)), t)
             else:
-                bag.write('/' + topics.PLANNER_EVENTS,
-                          serialize_message(String(data=json.dumps({'k': k}))), t)
+                bag.write(
+                    '/' + topics.PLANNER_EVENTS,
+                    serialize_message(String(data=json.dumps({'k': k}))),
+                    t,
+                )
     return path
 
 
@@ -161,7 +177,9 @@ def test_replayed_bag_recorded_again_is_the_same(tmp_path):
     try:
         player = subprocess.run(
             command('apf_play', str(source), '--wait-subscribers', '30', '--delay', '1.0'),
-            capture_output=True, text=True, timeout=120,
+            capture_output=True,
+            text=True,
+            timeout=120,
         )
         assert player.returncode == 0, player.stderr
         assert 'published 25 of 25' in player.stderr
@@ -182,24 +200,55 @@ def test_replayed_bag_recorded_again_is_the_same(tmp_path):
     assert 0.5 < span < 5.0
 
 
+def test_play_makes_a_clock_from_log_times(tmp_path):
+    source = tmp_path / 'noclock.mcap'
+    times = [7 * 10**9 + k * 50_000_000 for k in range(6)]
+    with BagWriter(source) as bag:
+        bag.add_topic('/chatter', 'std_msgs/msg/String', [default_qos_profile()])
+        for k, t in enumerate(times):
+            bag.write('/chatter', serialize_message(String(data=str(k))), t)
+    again = tmp_path / 'clocked.mcap'
+    recorder = start('apf_record', '-o', str(again), topics.CLOCK, '/chatter')
+    try:
+        player = subprocess.run(
+            command('apf_play', str(source), '--clock', '--wait-subscribers', '30'),
+            capture_output=True,
+            text=True,
+            timeout=120,
+        )
+        assert player.returncode == 0, player.stderr
+        time.sleep(1.0)
+    finally:
+        recorder.send_signal(signal.SIGINT)
+        recorder.communicate(timeout=30)
+    clocks = [deserialize_message(m.data, Clock).clock for m in read_bag(again).on(topics.CLOCK)]
+    assert [c.sec * 10**9 + c.nanosec for c in clocks] == times
+
+
 def test_refusals_exit_2_with_a_message(tmp_path):
     existing = tmp_path / 'taken.mcap'
     existing.write_bytes(b'precious')
-    result = subprocess.run(command('apf_record', '-o', str(existing)),
-                            capture_output=True, text=True, timeout=60)
+    result = subprocess.run(
+        command('apf_record', '-o', str(existing)), capture_output=True, text=True, timeout=60
+    )
     assert result.returncode == 2 and 'not overwriting' in result.stderr
     assert existing.read_bytes() == b'precious'
     blocked = tmp_path / 'file'
     blocked.write_text('x')
-    result = subprocess.run(command('apf_record', '-o', str(blocked / 'bag.mcap')),
-                            capture_output=True, text=True, timeout=60)
+    result = subprocess.run(
+        command('apf_record', '-o', str(blocked / 'bag.mcap')),
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert result.returncode == 2 and 'cannot create folder' in result.stderr
     assert 'Traceback' not in result.stderr
-    result = subprocess.run(command('apf_play', str(existing)),
-                            capture_output=True, text=True, timeout=60)
+    result = subprocess.run(
+        command('apf_play', str(existing)), capture_output=True, text=True, timeout=60
+    )
     assert result.returncode == 2 and 'not an MCAP file' in result.stderr
     for tool in ('apf_record', 'apf_play', 'apf_analyze'):
-        result = subprocess.run(command(tool, '--help'), capture_output=True, text=True,
-                                timeout=60)
+        result = subprocess.run(
+            command(tool, '--help'), capture_output=True, text=True, timeout=60
+        )
         assert result.returncode == 0 and 'usage:' in result.stdout
-

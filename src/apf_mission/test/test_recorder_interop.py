@@ -19,7 +19,8 @@ from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Point, PoseStamped
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
-from nav_msgs.msg import Odometry, Path as PathMsg
+from nav_msgs.msg import Odometry
+from nav_msgs.msg import Path as PathMsg
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -234,7 +235,9 @@ def test_rosbags_and_mcap_ros2_read_every_message_field_for_field(recorded_bag):
             by_mcap.setdefault(channel.topic, []).append(plain(decoded))
 
     for topic, messages in expected.items():
-        assert by_rosbags.get(topic) == messages, _first_difference(by_rosbags.get(topic), messages)
+        assert by_rosbags.get(topic) == messages, _first_difference(
+            by_rosbags.get(topic), messages
+        )
         assert by_mcap.get(topic) == messages, f'mcap_ros2 differs on {topic}'
     assert by_rosbags.keys() == by_mcap.keys()
 
@@ -262,14 +265,16 @@ def test_channels_carry_rosbag2_qos_type_hash_and_schema(recorded_bag):
         )
     assert bag.channels['/' + topics.ODOM].type_name == 'nav_msgs/msg/Odometry'
     assert bag.metadata is not None and bag.metadata['storage_identifier'] == 'mcap'
-    counts = {t['topic_metadata']['name']: t['message_count']
-              for t in bag.metadata['topics_with_message_count']}
+    counts = {
+        t['topic_metadata']['name']: t['message_count']
+        for t in bag.metadata['topics_with_message_count']
+    }
     assert all(counts[t] == len(m) for t, m in published.items())
     assert bag.statistics is not None and bag.statistics.message_count == len(bag.messages)
 
 
 def test_log_time_follows_sim_clock(recorded_bag):
-    path, published = recorded_bag
+    path, _ = recorded_bag
     bag = read_bag(path)
     odom_times = [m.log_time for m in bag.on('/' + topics.ODOM)]
     # Received after /clock said SIM_START s and before the last tick (+1 s): sim, not wall.

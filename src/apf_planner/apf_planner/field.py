@@ -166,11 +166,14 @@ class PotentialField:
         d += [x[1], lx - x[0], ly - x[1], x[0]]
         return np.asarray(d)
 
-    def acting(self, X: np.ndarray, neglected: np.ndarray | None = None) -> np.ndarray:
-        """Sources with a (not neglected) boundary point within the influence distance of
-        any of ``X``: a boolean array over the sources."""
+    def acting(
+        self, X: np.ndarray, neglected: np.ndarray | None = None, margin: float = 0.0
+    ) -> np.ndarray:
+        """Sources with a (not neglected) boundary point within the influence distance
+        (plus ``margin``) of any of ``X``: a boolean array over the sources."""
         X = np.atleast_2d(np.asarray(X, dtype=float))
-        near = (self._r2(X) <= self._d0sq).any(axis=0)
+        reach = self.params.influence_distance + margin
+        near = (self._r2(X) <= reach * reach).any(axis=0)
         acting = np.bincount(self.owner[near], minlength=len(self.names)) > 0
         if neglected is not None:
             acting &= ~neglected
@@ -239,7 +242,7 @@ class LocalField:
         self._update(x)
         dx = X[:, :1] - self._points[:, 0]
         dy = X[:, 1:] - self._points[:, 1]
-        r = np.sqrt(dx * dx + dy * dy)
+        r = np.sqrt(np.maximum(dx * dx + dy * dy, 1e-12))
         u = self._gains * (1.0 / r - 1.0 / self.field.params.influence_distance)
         u[r * r > self._d0sq] = 0.0
         rho = np.hypot(self._gx - X[:, 0], self._gy - X[:, 1])
@@ -256,7 +259,7 @@ class LocalField:
         self._update(x)
         dx = X[:, :1] - self._points[:, 0]
         dy = X[:, 1:] - self._points[:, 1]
-        r2 = dx * dx + dy * dy
+        r2 = np.maximum(dx * dx + dy * dy, 1e-12)  # on a point: huge, not a division by 0
         w = self._gains / (r2 * np.sqrt(r2))
         w[r2 > self._d0sq] = 0.0
         out = np.column_stack(((w * dx).sum(axis=1), (w * dy).sum(axis=1)))

@@ -44,11 +44,15 @@ def main(argv: list[str] | None = None) -> int:
         description='Plan a path in a scenario with the APF field (paper sections II, IV).',
     )
     parser.add_argument(
-        'scenario', nargs='?', default=None,
+        'scenario',
+        nargs='?',
+        default=None,
         help='scenario YAML (default: the embedded reconstruction of the paper scenario)',
     )
     parser.add_argument(
-        '--method', choices=PLANNER_METHODS, default=None,
+        '--method',
+        choices=PLANNER_METHODS,
+        default=None,
         help="path generation method (default: the scenario's planner.method)",
     )
     parser.add_argument('--json', action='store_true', help='print one JSON object')

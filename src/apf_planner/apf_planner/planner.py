@@ -1,22 +1,29 @@
 """Path generation in the potential field: Khatib's plain descent and the paper's Verlet
 heuristic (section IV, Steps 1-4, eq. 13). No ROS.
 
-Both methods advance the path the same way, one step of ``step_size`` along the net
-force (the robot "moves along the direction of the force induced at its position",
-section II). They differ in what they do about local minima:
+Both methods advance the path the same way: one step of ``step_size`` along the mean of
+the force direction here and one step ahead (:func:`_heun_step`; the robot "moves along
+the direction of the force induced at its position", section II, and the mean keeps it
+sliding along an influence edge, where the printed force jumps, instead of bouncing
+across it). Where no boundary point is within reach the field is the attraction alone
+and the straight steps to the goal are taken without evaluating it. The methods differ
+in what they do about local minima:
 
 - ``plain`` follows the force until the goal is reached or the path stalls (the net
   displacement over the last ``STALL_WINDOW`` steps is below ``STALL_FRACTION`` of the
-  distance those steps could cover): trapped.
+  distance those steps could cover, or the two directions cancel): trapped.
 - ``verlet`` predicts, before every step, the next position with Verlet's formula
-  (eq. 13), ``x_{n+1} = 2 x_n - x_{n-1} + F_n dt^2``, and tests the *predicted* point for
-  a local minimum (see :func:`is_local_minimum`). On detection it neglects the repulsion
-  of the farthest obstacle among those acting (Step 3.2), recomputes the force, takes
-  the perturbed step as the next waypoint and tests again, neglecting the next farthest
-  acting obstacle while the minimum persists. A neglected obstacle is restored once the
-  path is out of its influence and has come closer to the goal by the influence distance
-  than at the event. A stall the prediction missed is handled the same way, recorded with
-  ``detected_by = 'stall'``.
+  (eq. 13), ``x_{n+1} = 2 x_n - x_{n-1} + F_n dt^2`` (Step 2), and tests the *predicted*
+  point for a local minimum (Step 3): the force there turns back against the direction
+  of travel (:func:`turns_back`) and the potential around it has a basin that no step
+  can leave (:func:`basin_minimum`). On detection (Step 3.2) it neglects the repulsion
+  of the farthest acting obstacle (:func:`_escape`), recomputes the force, takes the
+  perturbed step as the next waypoint and tests again, neglecting the next farthest
+  while the minimum persists. A neglected obstacle is restored once the path is out of
+  its influence and has come closer to the goal, by the influence distance, than at the
+  event (or at once if the path comes within a step of it). A stall the prediction
+  missed is handled the same way and recorded with ``detected_by = 'stall'``. Step 4:
+  stop within ``goal_tolerance`` of the goal.
 
 Every path is checked afterwards, densely along its segments, against the obstacles and
 the walls: one that enters an obstacle or leaves the field is returned as a failure with
@@ -40,7 +47,7 @@ from apf_planner.scenario import PLANNER_METHODS, Scenario
 STALL_WINDOW = 40  # steps
 STALL_FRACTION = 0.1  # of STALL_WINDOW * step_size
 REVERSAL_COS = math.cos(math.radians(45.0))  # force at the prediction within 45 deg of -v
-SAFETY_STEPS = 1.0  # a neglected obstacle is restored when the path is this many steps close
+SAFETY_STEPS = 2.0  # a neglected obstacle is restored when the path comes this many steps close
 HEUN_CANCEL = 0.05  # |unit + unit| below this: the directions cancel
 MAX_EVENTS = 20
 FREE_STEPS = 3  # fast-forward when no boundary point is within d0 + this many steps
@@ -221,6 +228,7 @@ def plan(
     verlet = method == 'verlet'
     n_obs = fld.n_obstacles
     neglected = fld.no_neglect()
+    blocked = fld.no_neglect()  # restored for safety: never neglected again in this plan
     release_goal_distance = math.inf
     events: list[LocalMinimum] = []
     path = [x.copy()]
@@ -238,19 +246,11 @@ def plan(
             status = 'reached'
             break
         if neglected.any():
-            dist = np.full(len(neglected), np.inf)
-            for i in np.flatnonzero(neglected[:n_obs]):
-                dist[i] = scenario.obstacles[i].signed_distance(x)[0]
-            unsafe = dist[:n_obs] < SAFETY_STEPS * step
             released = (
                 to_goal < release_goal_distance and not (fld.acting(x[None]) & neglected).any()
             )
-            if released or unsafe.any():
-                neglected = (
-                    fld.no_neglect()
-                    if released
-                    else neglected & ~np.append(unsafe, np.zeros(4, dtype=bool))
-                )
+            if released:
+                neglected = fld.no_neglect()
                 local.set_neglected(neglected)
                 force = local.force(x, x[None])[0]
         if reach - d0 > FREE_STEPS * step:
@@ -268,9 +268,7 @@ def plan(
                 continue
         # The stall window starts afresh after each event (the escape needs its steps).
         stalled = len(path) - window_start > STALL_WINDOW and (
-            math.hypot(
-                x[0] - path[-1 - STALL_WINDOW][0], x[1] - path[-1 - STALL_WINDOW][1]
-            )
+            math.hypot(x[0] - path[-1 - STALL_WINDOW][0], x[1] - path[-1 - STALL_WINDOW][1])
             < STALL_FRACTION * STALL_WINDOW * step
         )
         trial = x + _unit_step(force, step)
@@ -293,7 +291,14 @@ def plan(
                 )
             if trapped and len(events) < MAX_EVENTS:
                 event = _escape(
-                    fld, local, x, predicted, neglected, step, iterations,
+                    fld,
+                    local,
+                    x,
+                    predicted,
+                    neglected,
+                    blocked,
+                    step,
+                    iterations,
                     'stall' if stalled else 'prediction',
                 )
                 if event is not None:
@@ -305,6 +310,18 @@ def plan(
                     move = _heun_step(force, local.force(x, trial[None])[0], min(step, to_goal))
                     window_start = len(path) - 1
                     stalled = move is None
+        if not stalled and neglected.any():
+            # A neglected obstacle still counts for safety: when the next step would come
+            # within SAFETY_STEPS steps of it, it is restored for good, and the step redone.
+            unsafe = _too_close(scenario, neglected, x + move, SAFETY_STEPS * step)
+            if unsafe.any():
+                neglected &= ~unsafe
+                blocked |= unsafe
+                local.set_neglected(neglected)
+                force = local.force(x, x[None])[0]
+                trial = x + _unit_step(force, step)
+                move = _heun_step(force, local.force(x, trial[None])[0], min(step, to_goal))
+                stalled = move is None
         if stalled:
             status, failure, where = 'trapped', 'local minimum: the path stalled', x
             break
@@ -349,6 +366,7 @@ def _escape(
     x: np.ndarray,
     predicted: np.ndarray,
     neglected: np.ndarray,
+    blocked: np.ndarray,
     step: float,
     iteration: int,
     detected_by: str,
@@ -356,10 +374,14 @@ def _escape(
     """Step 3.2: neglect the farthest acting obstacle, recompute, test again; repeat.
 
     "Acting" obstacles have a boundary point within the influence distance of the
-    predicted or the current point; "farthest" is by boundary distance from the
-    predicted point. After each neglect the same minimum test runs again at the
-    predicted point with the remaining field. Modifies ``neglected`` in place; returns
-    the event, or None when no obstacle acts.
+    predicted point, or within two steps more of the current point; "farthest" is by
+    boundary distance from the predicted point. The nearest acting source is never
+    neglected (the path would run into it) unless the goal lies within its influence and
+    the straight way from the current point to the goal clears it; nor is one that was
+    restored for safety (``blocked``).
+    After each neglect the same minimum test runs again at the predicted point with the
+    remaining field. Modifies ``neglected`` in place; returns the event, or None when no
+    obstacle can be neglected.
     """
     distances = fld.source_distances(predicted)
     n_obs = fld.n_obstacles
@@ -367,16 +389,22 @@ def _escape(
     d0 = fld.params.influence_distance
     names: list[str] = []
     for _ in range(n_obs):
-        acting = fld.acting(np.vstack([predicted, x]), neglected)
+        # Acting on the next steps: within d0 of the prediction, or of the current point
+        # give or take two steps (a stall sits just outside the influence it runs into).
+        acting = fld.acting(predicted[None], neglected) | fld.acting(
+            x[None], neglected, margin=2.0 * step
+        )
         if not acting.any():
             break
         candidates = np.flatnonzero(acting)
         nearest = int(candidates[np.argmin(distances[candidates])])
         # Never the nearest (it is what the path would run into), unless the goal itself
-        # lies in its influence: then the minimum is the goal's, and the goal is outside.
-        keep = (candidates < n_obs) & (
-            (candidates != nearest) | (goal_distances[candidates] < d0)
-        )
+        # lies in its influence (the minimum is then the goal's) and the way there is clear.
+        keep = (candidates < n_obs) & ~blocked[candidates]
+        if keep[candidates == nearest].any() and not (
+            goal_distances[nearest] < d0 and _segment_clears(fld, nearest, x, fld.goal, step)
+        ):
+            keep &= candidates != nearest
         candidates = candidates[keep]
         if len(candidates) == 0:
             break
@@ -396,6 +424,25 @@ def _escape(
         iteration=iteration,
         detected_by=detected_by,
     )
+
+
+def _too_close(
+    scenario: Scenario, neglected: np.ndarray, x: np.ndarray, margin: float
+) -> np.ndarray:
+    """The neglected obstacles within ``margin`` of ``x`` (a mask over all sources)."""
+    out = np.zeros(len(neglected), dtype=bool)
+    for i in np.flatnonzero(neglected[: len(scenario.obstacles)]):
+        out[i] = scenario.obstacles[i].signed_distance(x)[0] < margin
+    return out
+
+
+def _segment_clears(
+    fld: PotentialField, index: int, a: np.ndarray, b: np.ndarray, margin: float
+) -> bool:
+    """True when the segment a-b stays more than ``margin`` from obstacle ``index``."""
+    n = max(2, math.ceil(float(np.linalg.norm(b - a)) / CHECK_RESOLUTION) + 1)
+    samples = a + np.linspace(0.0, 1.0, n)[:, None] * (b - a)
+    return bool(fld.scenario.obstacles[index].signed_distance(samples).min() > margin)
 
 
 def _check_path(

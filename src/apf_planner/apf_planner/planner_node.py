@@ -40,20 +40,30 @@ PARAMS = (
     ParamSpec('scenario_file', '', 'scenario YAML; empty: the embedded paper scenario'),
     ParamSpec('method', 'verlet', 'path generation method', choices=PLANNER_METHODS),
     ParamSpec('frame_id', topics.MAP_FRAME, 'frame of the published path and markers'),
+    ParamSpec('attractive_gain', -1.0, 'AFC; negative: the scenario value', min=-1.0, max=100.0),
     ParamSpec(
-        'attractive_gain', -1.0, 'AFC; negative: the scenario value', min=-1.0, max=100.0
+        'sensing_range',
+        0.0,
+        'obstacles farther are unknown; 0: all known up front',
+        min=0.0,
+        max=100.0,
+        unit='m',
     ),
     ParamSpec(
-        'sensing_range', 0.0, 'obstacles farther are unknown; 0: all known up front',
-        min=0.0, max=100.0, unit='m',
+        'replan_period',
+        0.5,
+        'how often moving/sensed obstacles are checked',
+        min=0.01,
+        max=60.0,
+        unit='s',
     ),
     ParamSpec(
-        'replan_period', 0.5, 'how often moving/sensed obstacles are checked',
-        min=0.01, max=60.0, unit='s',
-    ),
-    ParamSpec(
-        'move_tolerance', 0.02, 'an obstacle that moved more than this triggers a replan',
-        min=0.0, max=10.0, unit='m',
+        'move_tolerance',
+        0.02,
+        'an obstacle that moved more than this triggers a replan',
+        min=0.0,
+        max=10.0,
+        unit='m',
     ),
 )
 
@@ -69,7 +79,9 @@ def _obstacle_offset(a: Obstacle, b: Obstacle) -> float:
     return float(np.abs(a.vertices - b.vertices).max())
 
 
-def obstacles_from_markers(msg: MarkerArray, current: tuple[Obstacle, ...]) -> tuple[Obstacle, ...]:
+def obstacles_from_markers(
+    msg: MarkerArray, current: tuple[Obstacle, ...]
+) -> tuple[Obstacle, ...]:
     """The scenario's obstacles with the geometry of ``world/obstacles`` markers.
 
     A marker (ns ``obstacles``) is matched by ``id`` (the scenario index), or by its
@@ -87,7 +99,9 @@ def obstacles_from_markers(msg: MarkerArray, current: tuple[Obstacle, ...]) -> t
         if marker.type == Marker.CYLINDER:
             p = marker.pose.position
             updated[index] = replace(
-                old, center=np.array([p.x, p.y]), radius=float(marker.scale.x) / 2.0,
+                old,
+                center=np.array([p.x, p.y]),
+                radius=float(marker.scale.x) / 2.0,
                 vertices=None,
             )
         elif marker.type == Marker.LINE_STRIP and len(marker.points) >= 3:
@@ -120,9 +134,7 @@ class PlannerNode(Node):
         self.event_pub = self.create_publisher(String, topics.PLANNER_EVENTS, qos.EVENTS)
         self.create_subscription(Odometry, topics.ODOM, self.on_odom, qos.CONTROL)
         self.create_subscription(PoseStamped, topics.GOAL_POSE, self.on_goal, qos.CONTROL)
-        self.create_subscription(
-            MarkerArray, topics.WORLD_OBSTACLES, self.on_world, qos.LATCHED
-        )
+        self.create_subscription(MarkerArray, topics.WORLD_OBSTACLES, self.on_world, qos.LATCHED)
         self.create_timer(self.params['replan_period'], self.on_timer)
         self.update_known()
         self.replan('start-up')
@@ -188,12 +200,15 @@ class PlannerNode(Node):
         waypoints = result.waypoints
         if result.collided:  # publish only the part before the obstacle or the wall
             waypoints = waypoints[:-1]
-        log = self.get_logger().info if result.success else self.get_logger().warning
-        log(
+        text = (
             f'plan {self.plan_id} ({reason}): {result.status}, {result.path_length_m:.2f} m, '
             f'{len(result.local_minima)} local minima, {result.plan_time_s * 1e3:.1f} ms'
             + (f'; {result.failure} at {result.failure_point}' if result.failure else '')
         )
+        if result.success:
+            self.get_logger().info(text)
+        else:
+            self.get_logger().warning(text)
         stamp = self.get_clock().now()
         self.path_pub.publish(self.path_message(waypoints, stamp.to_msg()))
         self.marker_pub.publish(self.markers(scenario, result, stamp.to_msg()))
@@ -212,7 +227,9 @@ class PlannerNode(Node):
             pose = PoseStamped()
             pose.header = msg.header
             pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = (
-                float(x), float(y), z,
+                float(x),
+                float(y),
+                z,
             )
             pose.pose.orientation.w = 1.0
             msg.poses.append(pose)

@@ -35,7 +35,7 @@ def test_repulsion_of_one_point_matches_hand_value():
     fld = one_point_field(gain=2.0)
     x = np.array([5.3, 3.4])  # 0.5 m from the point: on the influence edge
     x_in = np.array([5.24, 3.32])  # 0.4 m away
-    # -RFC (x0 - x)/|x0 - x|^3 = RFC (x - x0)/r^3, 8 coincident points: 8 * 2 * (0.24, 0.32) / 0.064
+    # -RFC (x0 - x)/|x0 - x|^3 = RFC (x - x0)/r^3 from 8 coincident points
     expected = 8 * 2.0 * np.array([0.24, 0.32]) / 0.4**3
     np.testing.assert_allclose(fld.repulsive_force(x_in)[0], expected, rtol=1e-4)
     assert np.all(fld.repulsive_force(np.array([5.31, 3.4]))[0] == 0.0)  # beyond d0
@@ -62,7 +62,9 @@ def test_neglect_removes_exactly_one_obstacle():
     )
     # With center alone (plus walls) minus walls alone, the center share is isolated.
     walls_only = field_from_scenario(fld.scenario.with_obstacles(()))
-    center_share = field_from_scenario(only_center).repulsive_force(x) - walls_only.repulsive_force(x)
+    center_share = field_from_scenario(only_center).repulsive_force(
+        x
+    ) - walls_only.repulsive_force(x)
     np.testing.assert_allclose(full - without, center_share, atol=1e-9)
     assert np.linalg.norm(center_share) > 1.0  # it does act there
 
@@ -104,8 +106,10 @@ def test_walls_are_sampled_all_round():
     walls = fld.points[fld.owner >= fld.n_obstacles]
     assert len(walls) == math.ceil(14 / 0.2) * 2 + math.ceil(6 / 0.2) * 2
     on_edge = (
-        np.isclose(walls[:, 0], 0) | np.isclose(walls[:, 0], 14)
-        | np.isclose(walls[:, 1], 0) | np.isclose(walls[:, 1], 6)
+        np.isclose(walls[:, 0], 0)
+        | np.isclose(walls[:, 0], 14)
+        | np.isclose(walls[:, 1], 0)
+        | np.isclose(walls[:, 1], 6)
     )
     assert on_edge.all()
 

@@ -1,7 +1,7 @@
 """Path generation: plain trapped where the Verlet heuristic escapes; safety properties."""
 
 import numpy as np
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
 from apf_planner.field import field_from_scenario
@@ -28,7 +28,9 @@ def test_detection_at_a_predicted_point_before_the_stall():
     assert first.detected_by == 'prediction'
     # The first event comes before plain's stall, and the path up to it is the same.
     assert first.iteration < plain.iterations
-    np.testing.assert_allclose(verlet.waypoints[: first.iteration], plain.waypoints[: first.iteration])
+    np.testing.assert_allclose(
+        verlet.waypoints[: first.iteration], plain.waypoints[: first.iteration]
+    )
     # The predicted point is ahead of the current position (eq. 13 extrapolates).
     assert np.linalg.norm(np.subtract(first.predicted, first.position)) > 0.0
     # Detected well before plain's stall point.
@@ -52,8 +54,14 @@ def test_planning_is_deterministic():
 def test_json_contract_keys():
     out = plan(paper_scenario(), 'verlet').to_dict()
     for key in (
-        'reached', 'collided', 'path_length_m', 'waypoints', 'local_minima', 'iterations',
-        'plan_time_s', 'min_clearance_m',
+        'reached',
+        'collided',
+        'path_length_m',
+        'waypoints',
+        'local_minima',
+        'iterations',
+        'plan_time_s',
+        'min_clearance_m',
     ):
         assert key in out
     event = out['local_minima'][0]
@@ -87,8 +95,23 @@ def test_goal_within_an_obstacles_influence_is_reached_by_verlet():
     assert plan(scenario, 'verlet').success
 
 
-circle = st.tuples(
-    st.floats(1.0, 13.0), st.floats(0.8, 5.2), st.floats(0.2, 1.0), st.floats(0.1, 10.0)
+circle = st.builds(
+    lambda x, y, r, g: {'circle': {'center': [x, y], 'radius': r}, 'repulsive_gain': g},
+    st.floats(1.0, 13.0),
+    st.floats(0.8, 5.2),
+    st.floats(0.2, 1.0),
+    st.floats(0.1, 10.0),
+)
+box = st.builds(
+    lambda x, y, w, h, g: {
+        'polygon': [[x, y], [x + w, y], [x + w, y + h], [x, y + h]],
+        'repulsive_gain': g,
+    },
+    st.floats(1.0, 12.0),
+    st.floats(0.5, 5.0),
+    st.floats(0.2, 2.0),
+    st.floats(0.2, 2.0),
+    st.floats(0.1, 10.0),
 )
 
 
@@ -104,28 +127,27 @@ def dense_inside(scenario, waypoints):
     return out.any()
 
 
-@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.filter_too_much])
+@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.filter_too_much])
 @given(
-    circles=st.lists(circle, min_size=1, max_size=5),
+    obstacles=st.lists(st.one_of(circle, box), min_size=1, max_size=5),
     start=st.tuples(st.floats(0.3, 3.0), st.floats(0.3, 5.7)),
     goal=st.tuples(st.floats(10.0, 13.7), st.floats(0.3, 5.7)),
     method=st.sampled_from(['plain', 'verlet']),
 )
-def test_no_returned_success_enters_an_obstacle_or_leaves(circles, start, goal, method):
+def test_no_returned_success_enters_an_obstacle_or_leaves(obstacles, start, goal, method):
     raw = {
         'field': {'size': [14.0, 6.0]},
         'start': list(start),
         'goal': list(goal),
-        'obstacles': [
-            {'circle': {'center': [x, y], 'radius': r}, 'repulsive_gain': g}
-            for x, y, r, g in circles
-        ],
+        'obstacles': obstacles,
     }
     try:
         scenario = parse_scenario(raw)
     except ScenarioError:
+        event('refused')
         return  # start or goal inside an obstacle: refused, nothing to plan
     result = plan(scenario, method)
+    event(result.status)
     if result.success:
         assert not dense_inside(scenario, result.waypoints)
         assert result.min_clearance_m > 0.0

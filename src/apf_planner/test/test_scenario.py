@@ -45,15 +45,27 @@ CASES = {
     'start inside obstacle': (edit(['start'], [4.0, 3.0]), 'start'),
     'goal inside polygon': (edit(['goal'], [6.5, 1.5]), 'goal'),
     'radius zero': (edit(['obstacles', 0, 'circle', 'radius'], 0.0), 'obstacles[0].circle.radius'),
-    'polygon two vertices': (edit(['obstacles', 1, 'polygon'], [[6, 1], [7, 1]]), 'obstacles[1].polygon'),
+    'polygon two vertices': (
+        edit(['obstacles', 1, 'polygon'], [[6, 1], [7, 1]]),
+        'obstacles[1].polygon',
+    ),
     'polygon self-intersecting': (
         edit(['obstacles', 1, 'polygon'], [[6, 1], [7, 2], [7, 1], [6, 2]]),
         'obstacles[1].polygon',
     ),
-    'negative obstacle gain': (edit(['obstacles', 0, 'repulsive_gain'], -1.0), 'obstacles[0].repulsive_gain'),
-    'negative attractive gain': (edit(['planner', 'attractive_gain'], -0.1), 'planner.attractive_gain'),
+    'negative obstacle gain': (
+        edit(['obstacles', 0, 'repulsive_gain'], -1.0),
+        'obstacles[0].repulsive_gain',
+    ),
+    'negative attractive gain': (
+        edit(['planner', 'attractive_gain'], -0.1),
+        'planner.attractive_gain',
+    ),
     'infinite gain': (edit(['planner', 'repulsive_gain'], float('inf')), 'planner.repulsive_gain'),
-    'nan gain': (edit(['obstacles', 0, 'repulsive_gain'], float('nan')), 'obstacles[0].repulsive_gain'),
+    'nan gain': (
+        edit(['obstacles', 0, 'repulsive_gain'], float('nan')),
+        'obstacles[0].repulsive_gain',
+    ),
     'bad method': (edit(['planner', 'method'], 'magic'), 'planner.method'),
     'bad iterations': (edit(['planner', 'max_iterations'], 0), 'planner.max_iterations'),
 }
@@ -93,7 +105,8 @@ def test_apf_plan_subprocess_no_traceback(tmp_path):
     assert 'obstacles' in proc.stderr and 'Traceback' not in proc.stderr
     missing = subprocess.run(
         [sys.executable, '-m', 'apf_planner.plan_cli', str(tmp_path / 'none.yaml')],
-        capture_output=True, text=True,
+        capture_output=True,
+        text=True,
     )
     assert missing.returncode == 2 and 'cannot read' in missing.stderr
 

@@ -106,7 +106,7 @@ def attitude_gains_from_poles(
             )
         kd.append((wn * wn + 2.0 * zeta * wn * third) / (b[axis] * km))
         kp.append(wn * wn * third / (b[axis] * km))
-    return AttitudeGains(tuple(kp), tuple(kd))
+    return AttitudeGains(tuple(float(v) for v in kp), tuple(float(v) for v in kd))
 
 
 def attitude_closed_loop_poles(params: VehicleParams, gains: AttitudeGains) -> list[np.ndarray]:

@@ -101,7 +101,9 @@ def _kernel_moments(n1: int, n2: int, dt: float) -> tuple[float, float]:
     return float(np.sum(kernel * np.abs(tau))), float(np.sum(kernel * tau * tau))
 
 
-def _corner_speed_caps(points: np.ndarray, limits: TrajectoryLimits) -> np.ndarray:
+def _corner_speed_caps(
+    points: np.ndarray, limits: TrajectoryLimits, incoming: np.ndarray | None = None
+) -> np.ndarray:
     """Speed allowed at each vertex so that the filters cut it by ~corner_tolerance.
 
     The filters replace the raw position by a kernel average. At an isolated corner of
@@ -110,25 +112,36 @@ def _corner_speed_caps(points: np.ndarray, limits: TrajectoryLimits) -> np.ndarr
     ``v^2 Var(tau) kappa / 2``. Both are bounded by ``corner_tolerance``. The angle and the
     curvature are measured between the points ``2 corner_tolerance`` of arc before and
     after the vertex, so that wiggles smaller than the tolerance (the potential field's
-    zig-zag at a local-minimum escape) do not slow the vehicle down.
+    zig-zag at a local-minimum escape, the short link onto a new plan) do not slow the
+    vehicle down. ``incoming``: the raw motion's direction before ``points[0]`` (a
+    replan); without it the path is taken to continue straight before its start.
     """
     n = len(points)
     caps = np.full(n, limits.max_speed)
-    if n < 3:
+    if n < 2:
         return caps
     n1, n2 = limits.filter_lengths
     mean_abs, variance = _kernel_moments(n1, n2, limits.sample_period)
-    vertex_s = np.concatenate(([0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))))
     tol = limits.corner_tolerance
     h = 2.0 * tol
+    first = points[1] - points[0]
+    if incoming is not None and np.linalg.norm(incoming) > 1e-9:
+        first = np.asarray(incoming, dtype=float)
+    last = points[-1] - points[-2]
+    # Straight extensions before and after, so that every vertex has a full baseline.
+    ext = np.vstack([
+        points[0] - h * first / np.linalg.norm(first),
+        points,
+        points[-1] + h * last / np.linalg.norm(last),
+    ])  # fmt: skip
+    vertex_s = np.concatenate(([0.0], np.cumsum(np.linalg.norm(np.diff(ext, axis=0), axis=1))))
 
     def at(s_query: np.ndarray) -> np.ndarray:
         s_query = np.clip(s_query, 0.0, vertex_s[-1])
-        return np.column_stack([np.interp(s_query, vertex_s, points[:, k]) for k in range(3)])
+        return np.column_stack([np.interp(s_query, vertex_s, ext[:, k]) for k in range(3)])
 
-    inner = points[1:-1]
-    a = inner - at(vertex_s[1:-1] - h)
-    b = at(vertex_s[1:-1] + h) - inner
+    a = points - at(vertex_s[1:-1] - h)
+    b = at(vertex_s[1:-1] + h) - points
     la, lb = np.linalg.norm(a, axis=1), np.linalg.norm(b, axis=1)
     lc = np.linalg.norm(a + b, axis=1)
     with np.errstate(divide='ignore', invalid='ignore'):
@@ -139,22 +152,52 @@ def _corner_speed_caps(points: np.ndarray, limits: TrajectoryLimits) -> np.ndarr
         curve = np.sqrt(2.0 * tol / (variance * curvature))
         # A reversal (a + b = 0) has no finite curvature: its corner cap applies.
         cap = np.where(np.isfinite(curve), np.minimum(corner, curve), corner)
-    caps[1:-1] = np.minimum(limits.max_speed, np.nan_to_num(cap, nan=limits.max_speed))
+    caps[:] = np.minimum(limits.max_speed, np.nan_to_num(cap, nan=limits.max_speed))
     return caps
 
 
+@dataclass(frozen=True)
+class RawMotion:
+    """The filters' input: positions on the time grid along a polyline, and the speed
+    caps that shaped it (kept so that a replan honours the caps it has not yet left)."""
+
+    positions: np.ndarray  # (K+1, 3) raw positions at the grid times
+    arc: np.ndarray  # (K+1,) arc length along ``path`` at the grid times
+    path: np.ndarray  # the polyline
+    vertex_arc: np.ndarray  # arc length of each vertex
+    vertex_caps: np.ndarray  # corner speed cap of each vertex
+    start_caps: tuple[tuple[float, float], ...] = ()  # (arc length from the start, cap)
+
+    def caps_ahead(self, arc_here: float, limits: TrajectoryLimits) -> list[tuple[float, float]]:
+        """Caps still binding at ``arc_here``: (remaining arc length, cap) pairs."""
+        n1, n2 = limits.filter_lengths
+        reach = 0.5 * (n1 + n2) * limits.sample_period
+        left = []
+        for s_i, cap in zip(self.vertex_arc, self.vertex_caps, strict=True):
+            if cap < limits.max_speed and s_i <= arc_here:
+                left.append((cap * reach - (arc_here - s_i), float(cap)))
+        left += [(length - arc_here, cap) for length, cap in self.start_caps]
+        return [(length, cap) for length, cap in left if length > 0.0]
+
+
 def _raw_motion(
-    points: np.ndarray, limits: TrajectoryLimits, start_speed: float = 0.0
-) -> np.ndarray:
-    """Raw positions on the time grid along the polyline ``points`` (M+1, 3), ending at rest.
+    points: np.ndarray,
+    limits: TrajectoryLimits,
+    start_speed: float = 0.0,
+    incoming: np.ndarray | None = None,
+    start_caps: tuple[tuple[float, float], ...] = (),
+) -> RawMotion:
+    """Raw motion along the polyline ``points`` on the time grid, ending at rest.
 
     Trapezoidal speed profile on an arc-length grid: forward pass (accelerate at
     ``max_acceleration`` from ``start_speed``), backward pass (stop at the end), corner caps
-    held over the filters' reach around each vertex.
+    held over the filters' reach around each vertex; ``start_caps`` (arc length, cap) hold
+    from the start (the caps of a corner just passed before a replan).
     """
     dt = limits.sample_period
     if len(points) < 2:
-        return points[:1].copy()
+        return RawMotion(points[:1].copy(), np.zeros(1), points[:1].copy(), np.zeros(1),
+                         np.full(1, limits.max_speed))  # fmt: skip
     seg_len = np.linalg.norm(np.diff(points, axis=0), axis=1)
     vertex_s = np.concatenate(([0.0], np.cumsum(seg_len)))
     total = vertex_s[-1]
@@ -164,11 +207,15 @@ def _raw_motion(
     cap = np.full(len(s), limits.max_speed)
     n1, n2 = limits.filter_lengths
     reach = 0.5 * (n1 + n2) * dt  # s of raw motion the filters average on each side
-    for s_i, v_c in zip(vertex_s, _corner_speed_caps(points, limits), strict=True):
+    vertex_caps = _corner_speed_caps(points, limits, incoming)
+    for s_i, v_c in zip(vertex_s, vertex_caps, strict=True):
         if v_c < limits.max_speed:
             half = v_c * reach
             lo, hi = np.searchsorted(s, [s_i - half, s_i + half])
             cap[lo : max(hi, lo + 1)] = np.minimum(cap[lo : max(hi, lo + 1)], v_c)
+    for length, v_c in start_caps:
+        hi = max(int(np.searchsorted(s, length)), 1)
+        cap[:hi] = np.minimum(cap[:hi], v_c)
     a2 = 2.0 * limits.max_acceleration * ds
     v = cap.copy()
     v[0] = min(start_speed, cap[0])
@@ -183,7 +230,8 @@ def _raw_motion(
     steps = max(1, math.ceil(t_of_s[-1] / dt))
     s_of_t = np.interp(np.arange(steps + 1) * dt, t_of_s, s)
     s_of_t[-1] = total
-    return np.column_stack([np.interp(s_of_t, vertex_s, points[:, k]) for k in range(3)])
+    positions = np.column_stack([np.interp(s_of_t, vertex_s, points[:, k]) for k in range(3)])
+    return RawMotion(positions, s_of_t, points, vertex_s, vertex_caps, tuple(start_caps))
 
 
 def _moving_average(x: np.ndarray, n: int) -> np.ndarray:
@@ -202,22 +250,23 @@ class Trajectory:
         self,
         start_time: float,
         start_position: np.ndarray,
-        raw_velocity: np.ndarray,
-        raw_start: np.ndarray,
+        motion: RawMotion,
         history: np.ndarray,
         limits: TrajectoryLimits,
         yaw: float,
         waypoints: np.ndarray,
     ) -> None:
-        """``raw_velocity`` (K, 3): raw velocity on each grid interval from ``start_time``;
-        ``history`` (n1 + n2, 3): the raw velocities just before (the filters' memory)."""
+        """``motion``: the raw motion from ``start_time``; ``history`` (n1 + n2, 3): the raw
+        velocities on the grid intervals just before (the filters' memory)."""
         self.limits = limits
         self.start_time = float(start_time)
         self.yaw = float(yaw)
         self.waypoints = waypoints
         n1, n2 = limits.filter_lengths
         dt = limits.sample_period
-        self._raw_start = np.asarray(raw_start, dtype=float)
+        self._motion = motion
+        self._raw_start = motion.positions[0]
+        raw_velocity = np.diff(motion.positions, axis=0) / dt
         # Zero raw velocity after the end lets the filters settle at rest.
         raw = np.vstack([raw_velocity.reshape(-1, 3), np.zeros((n1 + n2, 3))])
         self._raw = raw
@@ -307,11 +356,16 @@ class Trajectory:
         h = len(self._history)
         history = u[k : k + h]  # the raw velocities just before raw row k
         raw_here = self.raw_position(self.start_time + k * dt)
-        speed = float(np.linalg.norm(u[h + k - 1])) if k > 0 else 0.0
+        incoming = u[h + k - 1] if k > 0 else np.zeros(3)
         path = np.vstack([raw_here, tail_from_nearest(points, raw_here)])
-        return _build(
+        arc_here = self._motion.arc[min(k, len(self._motion.arc) - 1)]
+        motion = _raw_motion(
+            clean_waypoints(path), self.limits, float(np.linalg.norm(incoming)), incoming,
+            tuple(self._motion.caps_ahead(arc_here, self.limits)),
+        )  # fmt: skip
+        return Trajectory(
             self.start_time + k * dt, self._position[min(k, len(self._position) - 1)],
-            clean_waypoints(path), history, self.limits, self.yaw, points, speed,
+            motion, history, self.limits, self.yaw, points,
         )  # fmt: skip
 
 
@@ -327,21 +381,6 @@ def tail_from_nearest(points: np.ndarray, p: np.ndarray) -> np.ndarray:
     foot = a + w[:, None] * d
     i = int(np.argmin(np.linalg.norm(foot - p, axis=1)))
     return np.vstack([foot[i], points[i + 1 :]])
-
-
-def _build(
-    t0: float,
-    p0: np.ndarray,
-    path: np.ndarray,
-    history: np.ndarray,
-    limits: TrajectoryLimits,
-    yaw: float,
-    waypoints: np.ndarray,
-    start_speed: float,
-) -> Trajectory:
-    raw = _raw_motion(path, limits, start_speed)
-    raw_velocity = np.diff(raw, axis=0) / limits.sample_period
-    return Trajectory(t0, p0, raw_velocity, path[0], history, limits, yaw, waypoints)
 
 
 def design_trajectory(
@@ -361,4 +400,5 @@ def design_trajectory(
         raise TrajectoryError(f'start_position must be a finite 3-vector, got {start}')
     path = clean_waypoints(np.vstack([start, points]))
     n1, n2 = limits.filter_lengths
-    return _build(start_time, start, path, np.zeros((n1 + n2, 3)), limits, yaw, points, 0.0)
+    motion = _raw_motion(path, limits)
+    return Trajectory(start_time, start, motion, np.zeros((n1 + n2, 3)), limits, yaw, points)

@@ -173,3 +173,17 @@ def test_nan_odometry_gives_the_hover_command(graph):
     hover = VehicleParams().hover_rotor_speed
     assert list(commands[0].velocity) == pytest.approx([hover] * 4, abs=1e-9)
     assert controller.core.in_failsafe
+
+
+@pytest.mark.parametrize(
+    ('override', 'message'),
+    [('attitude_bandwidth:=19.0', 'motor_gain'), ('max_speed:=0.0', 'max_speed'),
+     ('vehicle_file:=/nonexistent.yaml', 'vehicle_file')],
+)  # fmt: skip
+def test_bad_parameters_exit_2_with_one_line(override, message, capsys):
+    from quad_controller.controller_node import main
+
+    code = main(['quad_controller_node', '--ros-args', '-p', override])
+    err = capsys.readouterr().err.strip()
+    assert code == 2
+    assert message in err and len(err.splitlines()) == 1 and 'Traceback' not in err

@@ -119,3 +119,26 @@ def test_single_waypoint_holds():
     ref = trajectory.sample(5.0)
     np.testing.assert_allclose(ref.position, [2.0, 3.0, 1.0])
     assert np.all(ref.velocity == 0.0) and np.all(ref.acceleration == 0.0)
+
+
+def test_frequent_replans_of_the_same_plan_do_not_slow_it_down():
+    """A planner that republishes its path every 0.25 s (moving obstacles): each replan
+    joins the same polyline where the raw motion already is, so the reference barely
+    changes (the short link onto the new plan is not taken for a corner)."""
+    once = design_trajectory(L_PATH)
+    chain = [once]
+    for t in np.arange(0.25, once.duration, 0.25):
+        chain.append(chain[-1].replanned(L_PATH, t))
+    times = np.arange(0.0, once.end_time, 0.01)
+    p_once, _, _ = once.sample_many(times)
+    p_chain = np.array(
+        [next(c for c in reversed(chain) if c.start_time <= t).sample(t).position for t in times]
+    )
+
+    def arrival(p):
+        return times[np.argmax(np.linalg.norm(p - L_PATH[-1], axis=1) < 1e-3)]
+
+    assert abs(arrival(p_chain) - arrival(p_once)) < 0.1
+    assert np.abs(p_chain - p_once).max() < 0.08  # a few cm behind, along the path
+    # As close to the polyline as a single design (the corner's caps are carried over).
+    assert distance_to_polyline(p_chain, L_PATH).max() <= 1.2 * TrajectoryLimits().corner_tolerance

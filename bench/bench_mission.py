@@ -1,0 +1,109 @@
+"""Wall time and real-time factor of the paper mission, flown end to end as `apf_mission` does.
+
+Each run starts the four node processes, flies the embedded paper scenario in lockstep as
+fast as the machine allows, stops, and (when recording) finalizes and analyses the bag.
+Figures per run:
+
+- flight wall time and real-time factor: sim seconds flown per wall second, from the
+  first odometry to the end of the flight (what lockstep allows on this machine);
+- total wall time: start-up, flight, shutdown, analysis and plots included;
+- the same mission without the recorder, as the baseline of the recorder's cost.
+
+Target on the project's machine (2 cores): the flight at least 10x faster than real time.
+
+    python bench/bench_mission.py [--runs N] [--scenario YAML]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from apf_mission.mission import MissionConfig, run_mission
+from apf_mission.mission_core import Limits
+
+TARGET_RTF = 10.0
+
+
+def fly(scenario: str | None, record: bool, out: Path) -> dict:
+    started = time.monotonic()
+    result = run_mission(
+        MissionConfig(
+            scenario_path=scenario,
+            bag_directory=out,
+            record=record,
+            analyze=record,
+            quiet=True,
+            limits=Limits(sim_time=120.0, wall_time=900.0),
+        )
+    )
+    total = time.monotonic() - started
+    flight_wall = result.sim_time / result.real_time_factor if result.real_time_factor else None
+    return {
+        'outcome': result.outcome.value,
+        'sim_time': result.sim_time or 0.0,
+        'flight_wall': flight_wall,
+        'rtf': result.real_time_factor,
+        'total': total,
+        'flown': (result.analysis or {}).get('flown_path_length_m'),
+    }
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    parser.add_argument('--runs', type=int, default=2, help='runs per configuration')
+    parser.add_argument('--scenario', default=None, help="scenario YAML (default: the paper's)")
+    args = parser.parse_args()
+    if args.runs < 1:
+        print('bench_mission: --runs must be at least 1', file=sys.stderr)
+        return 2
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    load = os.getloadavg()
+    print(
+        f'machine: {os.cpu_count()} cores, {platform.machine()}, Python '
+        f'{platform.python_version()}; load average at start {load[0]:.2f} '
+        '(the cores are shared: figures vary with what else runs)'
+    )
+    print(f'scenario: {args.scenario or "paper (embedded)"}; lockstep, real_time_factor 0\n')
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for record in (False, True):
+            runs = [fly(args.scenario, record, Path(tmp)) for _ in range(args.runs)]
+            rows.append((record, runs))
+    header = (
+        f'{"configuration":22s} {"outcome":10s} {"sim s":>7s} {"flight wall s":>13s} '
+        f'{"RTF (x real time)":>17s} {"total wall s":>12s} {"flown m":>8s}'
+    )
+    print(header)
+    print('-' * len(header))
+    medians = {}
+    for record, runs in rows:
+        name = 'with recorder' if record else 'no recorder (baseline)'
+        for run in runs:
+            fw = f'{run["flight_wall"]:.2f}' if run['flight_wall'] else 'n/a'
+            rtf = f'{run["rtf"]:.2f}' if run['rtf'] else 'n/a'
+            flown = f'{run["flown"]:.2f}' if run['flown'] is not None else '-'
+            print(
+                f'{name:22s} {run["outcome"]:10s} {run["sim_time"]:7.2f} {fw:>13s} '
+                f'{rtf:>17s} {run["total"]:12.2f} {flown:>8s}'
+            )
+        rates = [r['rtf'] for r in runs if r['rtf']]
+        medians[record] = statistics.median(rates) if rates else None
+    print()
+    base, full = medians[False], medians[True]
+    if base and full:
+        print(f'median real-time factor: {full:.2f}x with the recorder, {base:.2f}x without '
+              f'(recording costs {100 * (1 - full / base):.0f}% of the speed)')
+        verdict = 'met' if full >= TARGET_RTF else 'NOT met'
+        print(f'target {TARGET_RTF:g}x real time (the mission as `apf_mission` runs it): {verdict}')
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -1,0 +1,143 @@
+"""apf_planner_node in-process: latched plan, replans on a new goal and a moved obstacle."""
+
+import json
+import time
+
+import numpy as np
+import pytest
+import rclpy
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Odometry, Path
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
+from std_msgs.msg import String
+from visualization_msgs.msg import Marker, MarkerArray
+
+from apf_common import qos, topics
+from apf_planner.planner import plan
+from apf_planner.planner_node import PlannerNode
+from apf_planner.scenario import paper_scenario
+
+pytestmark = pytest.mark.ros
+
+
+@pytest.fixture
+def graph():
+    ctx = Context()
+    rclpy.init(context=ctx)
+    executor = SingleThreadedExecutor(context=ctx)
+    nodes = []
+
+    def add(node):
+        nodes.append(node)
+        executor.add_node(node)
+        return node
+
+    try:
+        yield ctx, executor, add
+    finally:
+        for node in nodes:
+            executor.remove_node(node)
+            node.destroy_node()
+        executor.shutdown()
+        rclpy.try_shutdown(context=ctx)
+
+
+def spin_until(executor, condition, timeout=20.0):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if condition():
+            return True
+        executor.spin_once(timeout_sec=0.05)
+    return condition()
+
+
+def test_late_subscriber_gets_the_plan_and_a_new_goal_replans(graph):
+    ctx, executor, add = graph
+    planner = add(
+        PlannerNode(context=ctx, parameter_overrides=[Parameter('replan_period', value=0.1)])
+    )
+    # Let the planner publish its start-up plan before anyone listens.
+    for _ in range(5):
+        executor.spin_once(timeout_sec=0.02)
+    probe = add(rclpy.create_node('probe', context=ctx))
+    paths, events = [], []
+    probe.create_subscription(Path, topics.PLAN, paths.append, qos.LATCHED)
+    probe.create_subscription(String, topics.PLANNER_EVENTS, events.append, qos.EVENTS)
+    assert spin_until(executor, lambda: len(paths) >= 1 and len(events) >= 2)
+    first = paths[0]
+    scenario = paper_scenario()
+    assert first.header.frame_id == 'map'
+    xy = np.array([[p.pose.position.x, p.pose.position.y] for p in first.poses])
+    np.testing.assert_allclose(xy, plan(scenario, 'verlet').waypoints)  # deterministic
+    assert {p.pose.position.z for p in first.poses} == {scenario.altitude}
+    event = json.loads(events[0].data)
+    assert event['plan_id'] == 1 and event['neglected'] == ['center']
+    assert {'predicted', 'position', 'distances_m', 'stamp'} <= set(event)
+
+    goal_pub = probe.create_publisher(PoseStamped, topics.GOAL_POSE, qos.CONTROL)
+    goal = PoseStamped()
+    goal.header.frame_id = 'map'
+    goal.pose.position.x, goal.pose.position.y = 8.0, 1.0
+    assert spin_until(executor, lambda: goal_pub.get_subscription_count() > 0)
+    goal_pub.publish(goal)
+    assert spin_until(executor, lambda: len(paths) >= 2)
+    last = paths[-1].poses[-1].pose.position
+    assert np.hypot(last.x - 8.0, last.y - 1.0) <= scenario.planner.goal_tolerance + 1e-9
+    assert planner.plan_id == 2
+
+
+def test_moved_obstacle_triggers_a_replan(graph):
+    ctx, executor, add = graph
+    planner = add(
+        PlannerNode(context=ctx, parameter_overrides=[Parameter('replan_period', value=0.1)])
+    )
+    probe = add(rclpy.create_node('world', context=ctx))
+    paths = []
+    probe.create_subscription(Path, topics.PLAN, paths.append, qos.LATCHED)
+    world_pub = probe.create_publisher(MarkerArray, topics.WORLD_OBSTACLES, qos.LATCHED)
+    assert spin_until(executor, lambda: len(paths) >= 1)
+    markers = MarkerArray()
+    for i, o in enumerate(paper_scenario().obstacles):
+        m = Marker(ns='obstacles', id=i, type=Marker.CYLINDER, action=Marker.ADD, text=o.name)
+        m.pose.position.x, m.pose.position.y = float(o.center[0]), float(o.center[1])
+        if o.name == 'right':
+            m.pose.position.y = 4.5  # moved out of the way of the goal
+        m.scale.x = m.scale.y = 2.0 * o.radius
+        markers.markers.append(m)
+    world_pub.publish(markers)
+    assert spin_until(executor, lambda: len(paths) >= 2)
+    assert planner.last_result is not None and planner.last_result.success
+    # With right moved away from the goal only the first local minimum remains.
+    assert len(planner.last_result.local_minima) == 1
+
+
+def test_an_obstacle_coming_within_sensing_range_triggers_a_replan(graph):
+    ctx, executor, add = graph
+    planner = add(
+        PlannerNode(
+            context=ctx,
+            parameter_overrides=[
+                Parameter('replan_period', value=0.1),
+                Parameter('sensing_range', value=1.0),
+            ],
+        )
+    )
+    # From the start [1, 5] every obstacle is more than 1 m away: a straight first plan.
+    assert not planner.known.any()
+    assert planner.last_result.success and not planner.last_result.local_minima
+    probe = add(rclpy.create_node('odom', context=ctx))
+    paths = []
+    probe.create_subscription(Path, topics.PLAN, paths.append, qos.LATCHED)
+    odom_pub = probe.create_publisher(Odometry, topics.ODOM, qos.CONTROL)
+    assert spin_until(executor, lambda: len(paths) >= 1 and odom_pub.get_subscription_count())
+    odom = Odometry()
+    odom.header.frame_id = 'map'
+    odom.pose.pose.position.x, odom.pose.pose.position.y = 2.3, 4.8
+    odom_pub.publish(odom)
+    assert spin_until(executor, lambda: len(paths) >= 2)
+    assert planner.known.tolist() == [True, True, False]  # left and center, not right
+    start = paths[-1].poses[0].pose.position
+    assert (start.x, start.y) == (2.3, 4.8)  # replanned from the current position
+    assert planner.last_result.success

@@ -1,0 +1,111 @@
+"""The simulation loop: command checks, collisions stop the vehicle, repeatability."""
+
+import math
+
+import numpy as np
+import pytest
+
+from apf_planner.scenario import parse_scenario
+from quad_sim.dynamics import QuadrotorDynamics, QuadState
+from quad_sim.simulation import Simulation, check_rotor_command
+from quad_sim.vehicle import VehicleParams
+from quad_sim.world import World
+
+PARAMS = VehicleParams()
+NAMES = ('rotor_1', 'rotor_2', 'rotor_3', 'rotor_4')
+
+
+@pytest.mark.parametrize(
+    ('speeds', 'names', 'reason'),
+    [
+        ([1.0, 2.0, 3.0], (), 'expected 4 rotor speeds'),
+        ([1.0, math.nan, 3.0, 4.0], (), 'rotor 2: speed is not finite'),
+        ([1.0, 2.0, math.inf, 4.0], (), 'rotor 3: speed is not finite'),
+        ([1.0, 2.0, 3.0, -4.0], (), 'rotor 4: negative speed'),
+        ([1.0, 2.0, 3.0, 4.0], ('a', 'b', 'c', 'd'), 'expected names'),
+    ],
+)
+def test_bad_commands_are_refused_with_a_reason(speeds, names, reason):
+    command, why = check_rotor_command(speeds, names, NAMES)
+    assert command is None
+    assert reason in why
+
+
+def test_named_commands_are_reordered():
+    command, why = check_rotor_command(
+        [4.0, 1.0, 3.0, 2.0], ['rotor_4', 'rotor_1', 'rotor_3', 'rotor_2'], NAMES
+    )
+    assert why is None
+    assert command == (1.0, 2.0, 3.0, 4.0)
+
+
+SCENARIO = parse_scenario(
+    {
+        'field': {'size': [8.0, 6.0]},
+        'start': [1.0, 1.0],
+        'goal': [7.0, 5.0],
+        'obstacles': [{'name': 'left', 'circle': {'center': [4.0, 3.0], 'radius': 0.8}}],
+    }
+)
+
+
+def _sim(start, command=None):
+    world = World(SCENARIO, 0.32)
+    return Simulation(QuadrotorDynamics(PARAMS), world, start, 0.001, command)
+
+
+def test_hover_in_the_world_does_not_collide():
+    sim = _sim(QuadState.hover([1.0, 1.0, 1.0], PARAMS))
+    assert sim.advance(2000) is None
+    assert sim.time == pytest.approx(2.0)
+    np.testing.assert_allclose(sim.state.position, [1.0, 1.0, 1.0], atol=1e-9)
+
+
+def test_flying_into_an_obstacle_stops_the_vehicle():
+    start = QuadState.hover([2.0, 3.0, 1.0], PARAMS)
+    start.velocity = np.array([1.0, 0.0, 0.0])
+    sim = _sim(start)
+    contact = None
+    for _ in range(300):
+        contact = sim.advance(10) or contact
+    assert contact is not None and sim.contact == contact
+    assert (contact.kind, contact.name) == ('obstacle', 'left')
+    # Contact when the sphere touches the cylinder: x = 4 - 0.8 - 0.32, within one step.
+    assert contact.position[0] == pytest.approx(4.0 - 0.8 - 0.32, abs=1.5e-3)
+    assert contact.time == pytest.approx(0.88, abs=2e-3)
+    frozen = sim.state
+    np.testing.assert_allclose(frozen.position, contact.position)
+    np.testing.assert_allclose(frozen.velocity, 0.0)
+    np.testing.assert_allclose(frozen.rotor_speeds, 0.0)
+    assert sim.time == pytest.approx(3.0)  # time goes on
+
+
+def test_falling_hits_the_ground():
+    sim = _sim(QuadState.hover([1.0, 1.0, 1.0], PARAMS), command=[0.0] * 4)
+    for _ in range(200):
+        sim.advance(10)
+    assert sim.contact is not None and sim.contact.kind == 'ground'
+    assert sim.contact.position[2] < 0.32
+
+
+def test_same_commands_give_bit_identical_states():
+    def run():
+        sim = _sim(QuadState.hover([1.0, 1.0, 1.0], PARAMS))
+        for k in range(100):
+            sim.command = [
+                PARAMS.hover_rotor_speed + 5.0 * math.sin(0.1 * k + i) for i in range(4)
+            ]
+            sim.advance(10)
+        return sim.vector
+
+    assert run() == run()
+
+
+def test_simulation_without_world_integrates_like_the_dynamics():
+    dynamics = QuadrotorDynamics(PARAMS)
+    start = QuadState.hover([0.0, 0.0, 0.0], PARAMS)
+    sim = Simulation(dynamics, None, start, 0.001, [700.0, 680.0, 690.0, 695.0])
+    sim.advance(50)
+    assert sim.vector == dynamics.step_vector(
+        start.to_vector(), [700.0, 680.0, 690.0, 695.0], 0.001, 50
+    )
