@@ -7,7 +7,8 @@ Figures per run:
 - flight wall time and real-time factor: sim seconds flown per wall second, from the
   first odometry to the end of the flight (what lockstep allows on this machine);
 - total wall time: start-up, flight, shutdown, analysis and plots included;
-- the same mission without the recorder, as the baseline of the recorder's cost.
+- the same mission without the recorder, as the baseline of the recorder's cost, and with
+  odometry and control at 50 Hz (half the lockstep round trips per sim second).
 
 Target on the project's machine (2 cores): the flight at least 10x faster than real time.
 
@@ -31,7 +32,22 @@ from apf_mission.mission_core import Limits
 TARGET_RTF = 10.0
 
 
-def fly(scenario: str | None, record: bool, out: Path) -> dict:
+# (name, record, node parameters): the mission as `apf_mission` runs it, the same without
+# the recorder (the baseline of the recorder's cost), and with half the lockstep round trips
+# (odometry and control at 50 Hz instead of 100 Hz; `-p sim:odom_rate=50
+# -p controller:control_rate=50`).
+CONFIGURATIONS = (
+    ('no recorder (baseline)', False, {}),
+    ('apf_mission (default)', True, {}),
+    (
+        '50 Hz odom/control',
+        True,
+        {'sim': {'odom_rate': 50.0}, 'controller': {'control_rate': 50.0}},
+    ),
+)
+
+
+def fly(scenario: str | None, record: bool, params: dict, out: Path) -> dict:
     started = time.monotonic()
     result = run_mission(
         MissionConfig(
@@ -39,7 +55,9 @@ def fly(scenario: str | None, record: bool, out: Path) -> dict:
             bag_directory=out,
             record=record,
             analyze=record,
+            plots=False,
             quiet=True,
+            node_params=params,
             limits=Limits(sim_time=120.0, wall_time=900.0),
         )
     )
@@ -57,7 +75,7 @@ def fly(scenario: str | None, record: bool, out: Path) -> dict:
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
-    parser.add_argument('--runs', type=int, default=2, help='runs per configuration')
+    parser.add_argument('--runs', type=int, default=1, help='runs per configuration')
     parser.add_argument('--scenario', default=None, help="scenario YAML (default: the paper's)")
     args = parser.parse_args()
     if args.runs < 1:
@@ -73,35 +91,36 @@ def main() -> int:
     print(f'scenario: {args.scenario or "paper (embedded)"}; lockstep, real_time_factor 0\n')
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
-        for record in (False, True):
-            runs = [fly(args.scenario, record, Path(tmp)) for _ in range(args.runs)]
-            rows.append((record, runs))
+        for name, record, params in CONFIGURATIONS:
+            runs = [fly(args.scenario, record, params, Path(tmp)) for _ in range(args.runs)]
+            rows.append((name, runs))
     header = (
-        f'{"configuration":22s} {"outcome":10s} {"sim s":>7s} {"flight wall s":>13s} '
-        f'{"RTF (x real time)":>17s} {"total wall s":>12s} {"flown m":>8s}'
+        f'{"configuration":24s} {"outcome":10s} {"sim s":>7s} {"flight wall s":>13s} '
+        f'{"x real time":>11s} {"total wall s":>12s} {"flown m":>8s}'
     )
     print(header)
     print('-' * len(header))
     medians = {}
-    for record, runs in rows:
-        name = 'with recorder' if record else 'no recorder (baseline)'
+    for name, runs in rows:
         for run in runs:
             fw = f'{run["flight_wall"]:.2f}' if run['flight_wall'] else 'n/a'
             rtf = f'{run["rtf"]:.2f}' if run['rtf'] else 'n/a'
             flown = f'{run["flown"]:.2f}' if run['flown'] is not None else '-'
             print(
-                f'{name:22s} {run["outcome"]:10s} {run["sim_time"]:7.2f} {fw:>13s} '
-                f'{rtf:>17s} {run["total"]:12.2f} {flown:>8s}'
+                f'{name:24s} {run["outcome"]:10s} {run["sim_time"]:7.2f} {fw:>13s} '
+                f'{rtf:>11s} {run["total"]:12.2f} {flown:>8s}'
             )
         rates = [r['rtf'] for r in runs if r['rtf']]
-        medians[record] = statistics.median(rates) if rates else None
+        medians[name] = statistics.median(rates) if rates else None
     print()
-    base, full = medians[False], medians[True]
-    if base and full:
-        print(f'median real-time factor: {full:.2f}x with the recorder, {base:.2f}x without '
-              f'(recording costs {100 * (1 - full / base):.0f}% of the speed)')
+    base = medians[CONFIGURATIONS[0][0]]
+    full = medians[CONFIGURATIONS[1][0]]
+    for name, rate in medians.items():
+        if rate and base:
+            print(f'{name:24s} median {rate:5.2f}x real time, {rate / base:4.2f} of the baseline')
+    if full:
         verdict = 'met' if full >= TARGET_RTF else 'NOT met'
-        print(f'target {TARGET_RTF:g}x real time (the mission as `apf_mission` runs it): {verdict}')
+        print(f'target {TARGET_RTF:g}x real time for apf_mission as it runs by default: {verdict}')
     return 0
 
 

@@ -3,9 +3,9 @@
 Seeded random solvable fields (Table I-like: 14 x 6 m, circles at least 0.6 m apart, RFC
 drawn from the paper's [0.6, 2.4, 5], AFC 0.8) plus classic traps (a U-shaped obstacle,
 the goal close to an obstacle, a narrow gap). For each method: success rate, collisions
-(must be 0), path length over the shortest collision-free path (Dijkstra on a 0.1 m grid,
-16-connected, computed here), median planning time. Then the paper scenario's median
-planning time against the paper's figures.
+(must be 0), path length over the shortest collision-free path (computed here: Dijkstra
+on a 0.1 m grid, 16-connected, then string-pulled), median planning time. Then the paper
+scenario's median planning time against the paper's figures.
 
     .venv/bin/python bench/bench_planner.py [--random N] [--seed S]
 """
@@ -49,16 +49,26 @@ def free_mask(scenario: Scenario, resolution: float) -> tuple[np.ndarray, np.nda
     return centres, free.reshape(gx.shape)
 
 
-def shortest_path_length(scenario: Scenario) -> float:
-    """Shortest collision-free path from start to goal (Dijkstra, 16-connected grid).
+def segment_free(scenario: Scenario, a: np.ndarray, b: np.ndarray) -> bool:
+    """True when the segment a-b stays outside every obstacle (sampled every 2 cm)."""
+    n = max(2, math.ceil(float(np.linalg.norm(b - a)) / 0.02) + 1)
+    samples = a + np.linspace(0.0, 1.0, n)[:, None] * (b - a)
+    return all(o.signed_distance(samples).min() > 0.0 for o in scenario.obstacles)
 
-    An edge is usable when the fine (GRID / 4) samples along it are all free; the start
-    and goal are joined to their cells by straight segments. ``inf`` when unreachable.
+
+def shortest_path_length(scenario: Scenario) -> float:
+    """Shortest collision-free path from start to goal: Dijkstra on a 16-connected grid,
+    then shortened by line of sight (greedy string pulling on the exact obstacles), so the
+    grid's direction error (up to ~3 %) does not make an APF path look shorter than the
+    shortest. ``inf`` when unreachable.
+
+    A grid edge is usable when the fine (GRID / 4) samples along it are all free.
     """
     _, free = free_mask(scenario, GRID)
     fine_res = GRID / 4
     _, fine = free_mask(scenario, fine_res)
     nx, ny = free.shape
+    fx, fy = fine.shape
 
     def cell(p):
         return min(nx - 1, int(p[0] / GRID)), min(ny - 1, int(p[1] / GRID))
@@ -67,21 +77,18 @@ def shortest_path_length(scenario: Scenario) -> float:
         for t in (0.25, 0.5, 0.75):
             x = (i + 0.5 + t * di) * GRID
             y = (j + 0.5 + t * dj) * GRID
-            if not fine[
-                min(fine.shape[0] - 1, int(x / fine_res)),
-                min(fine.shape[1] - 1, int(y / fine_res)),
-            ]:
+            if not fine[min(fx - 1, int(x / fine_res)), min(fy - 1, int(y / fine_res))]:
                 return False
         return True
 
     start, goal = cell(scenario.start), cell(scenario.goal)
-    centre = lambda c: np.array([(c[0] + 0.5) * GRID, (c[1] + 0.5) * GRID])  # noqa: E731
-    dist = {start: float(np.linalg.norm(centre(start) - scenario.start))}
-    heap = [(dist[start], start)]
+    dist = {start: 0.0}
+    parent: dict[tuple[int, int], tuple[int, int]] = {}
+    heap = [(0.0, start)]
     while heap:
         d, (i, j) = heapq.heappop(heap)
         if (i, j) == goal:
-            return d + float(np.linalg.norm(centre(goal) - scenario.goal))
+            break
         if d > dist.get((i, j), math.inf):
             continue
         for di, dj in NEIGHBOURS:
@@ -93,8 +100,23 @@ def shortest_path_length(scenario: Scenario) -> float:
             nd = d + GRID * math.hypot(di, dj)
             if nd < dist.get((a, b), math.inf):
                 dist[(a, b)] = nd
+                parent[(a, b)] = (i, j)
                 heapq.heappush(heap, (nd, (a, b)))
-    return math.inf
+    else:
+        return math.inf
+    cells = [goal]
+    while cells[-1] != start:
+        cells.append(parent[cells[-1]])
+    points = [np.array([(c[0] + 0.5) * GRID, (c[1] + 0.5) * GRID]) for c in reversed(cells)]
+    points = [scenario.start, *points[1:-1], scenario.goal]
+    # Greedy string pulling: from each anchor, go as far along the grid path as is visible.
+    length, anchor, k = 0.0, 0, 1
+    while k < len(points):
+        while k + 1 < len(points) and segment_free(scenario, points[anchor], points[k + 1]):
+            k += 1
+        length += float(np.linalg.norm(points[k] - points[anchor]))
+        anchor, k = k, k + 1
+    return length
 
 
 def random_field(rng: np.random.Generator, index: int) -> Scenario | None:
@@ -233,13 +255,15 @@ def run_group(scenarios: list[Scenario]) -> dict[str, dict[str, float]]:
     return out
 
 
-def median_time(scenario: Scenario, method: str, runs: int) -> float:
-    times = []
+def median_times(scenario: Scenario, runs: int) -> dict[str, float]:
+    """Median planning time per method, the methods interleaved so load hits both alike."""
+    times: dict[str, list[float]] = {m: [] for m in METHODS}
     for _ in range(runs):
-        t0 = time.perf_counter()
-        plan(scenario, method)
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times)
+        for method in METHODS:
+            t0 = time.perf_counter()
+            plan(scenario, method)
+            times[method].append(time.perf_counter() - t0)
+    return {m: statistics.median(t) for m, t in times.items()}
 
 
 def main() -> None:
@@ -285,15 +309,17 @@ def main() -> None:
 
     paper = paper_scenario()
     print('\npaper scenario (reconstruction; the paper: 11.50 m, ~105 s)')
-    baseline = median_time(paper, 'plain', 50)
+    medians = median_times(paper, 50)
     for method in METHODS:
         result = plan(paper, method)
-        t = median_time(paper, method, 50)
+        t = medians[method]
         print(
             f'  {method:7} {result.status:9} length {result.path_length_m:6.2f} m, '
             f'{len(result.local_minima)} local minima, median {t * 1e3:6.2f} ms over 50 runs '
-            f"({t / baseline:.2f}x plain; {105.0 / t:,.0f}x faster than the paper's 105 s)"
+            f'({t / medians["plain"]:.2f}x plain; the paper: 105 s)'
         )
+    verdict = 'met' if medians['verlet'] <= 0.010 else 'MISSED'
+    print(f'  target: verlet median <= 10 ms on this machine: {verdict}')
     print(f'\nbench wall time {time.perf_counter() - t_start:.1f} s')
 
 

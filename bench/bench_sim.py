@@ -23,6 +23,7 @@ import time
 
 import numpy as np
 
+from apf_planner.scenario import load_scenario
 from quad_sim.dynamics import QuadrotorDynamics, QuadState
 from quad_sim.simulation import Simulation
 from quad_sim.vehicle import VehicleParams
@@ -106,17 +107,26 @@ def bench_core(seconds: float) -> list[tuple[str, float]]:
     def run_core(n):
         return dynamics.step_vector(state.to_vector(), cmd, DT, n)
 
+    def run_reference(n):
+        s, c = state.to_vector(), dynamics.clip_command(cmd)
+        for _ in range(n):
+            s = dynamics.rk4_step_reference(s, c, DT)
+        return s
+
     def run_api(n):
         s = state
         for _ in range(n):
             s = dynamics.step(s, cmd, DT)
         return s
 
-    def run_sim(n):
-        from apf_planner.scenario import load_scenario
+    scenario = load_scenario(None)
+    hover = QuadState.hover([*scenario.start, scenario.altitude], params)
 
-        sim = Simulation(dynamics, World(load_scenario(None), 0.322), state, DT, cmd)
+    def run_sim(n):
+        # Hovering at the scenario's start: every step pays the full collision check.
+        sim = Simulation(dynamics, World(scenario, 0.322), hover, DT)
         sim.advance(n)
+        assert sim.contact is None, sim.contact
         return sim
 
     # Same model, same answer (so the comparison is fair).
@@ -124,11 +134,26 @@ def bench_core(seconds: float) -> list[tuple[str, float]]:
     assert diff < 1e-9, diff
     rates = [
         ('numpy RK4 (baseline)', _rate(run_numpy, steps // 10)),
-        ('plain-float RK4 (step_vector)', _rate(run_core, steps)),
+        ('plain-float textbook RK4', _rate(run_reference, steps // 2)),
+        ('plain-float unrolled RK4 (core)', _rate(run_core, steps)),
         ('QuadState API (step per call)', _rate(run_api, steps // 2)),
         ('simulation loop + collisions', _rate(run_sim, steps)),
     ]
     return rates
+
+
+def _warn_foreign_nodes(executor, node) -> None:
+    """Another graph on this ROS_DOMAIN_ID (a test run, a mission) would send commands too."""
+    end = time.monotonic() + 1.0
+    while time.monotonic() < end:
+        executor.spin_once(timeout_sec=0.1)
+    others = [n for n, _ in node.get_node_names_and_namespaces() if n != node.get_name()]
+    if others:
+        print(
+            f'warning: other nodes on ROS_DOMAIN_ID {os.environ["ROS_DOMAIN_ID"]}: {others}; '
+            'set ROS_DOMAIN_ID to a free one',
+            file=sys.stderr,
+        )
 
 
 def bench_node(seconds: float) -> list[tuple[str, float, str]]:
@@ -145,12 +170,12 @@ def bench_node(seconds: float) -> list[tuple[str, float, str]]:
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     exe = os.path.join(os.path.dirname(sys.executable), 'quad_sim_node')
     results = []
+    hover = VehicleParams().hover_rotor_speed
     rclpy.init()
     try:
         for lockstep in (False, True):
             node = Node('bench_sim_probe')
             clock = {'ns': None, 'first': None, 'wall': None, 'count': 0}
-            hover = VehicleParams().hover_rotor_speed
             pub = node.create_publisher(JointState, topics.ROTOR_SPEED_CMD, qos.CONTROL)
 
             def on_clock(msg, clock=clock):
@@ -175,6 +200,8 @@ def bench_node(seconds: float) -> list[tuple[str, float, str]]:
             executor = SingleThreadedExecutor()
             executor.add_node(node)
             try:
+                if not lockstep:  # later, the previous run's sim may linger in the graph
+                    _warn_foreign_nodes(executor, node)
                 deadline = time.monotonic() + 30.0
                 # Lockstep waits for the first command: it comes from on_odom.
                 while clock['first'] is None and time.monotonic() < deadline:

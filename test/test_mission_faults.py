@@ -10,9 +10,9 @@ import subprocess
 import time
 
 import pytest
-from ros_helpers import executable, scenario_path
+from ros_helpers import executable, scenario_path, start, stop
 
-from apf_mission.mission import MCAP_MAGIC, MissionConfig, run_mission
+from apf_mission.mission import MCAP_MAGIC, MissionConfig, MissionConflictError, run_mission
 from apf_mission.mission_core import Limits, Outcome
 
 pytestmark = pytest.mark.ros
@@ -80,3 +80,24 @@ def test_ctrl_c_stops_every_node_and_keeps_the_bag(tmp_path):
     assert report['outcome'] == 'interrupted' and report['bag_finalized'] is True
     assert set(report['node_exit_codes'].values()) == {0}, report['node_exit_codes']
     assert report['analysis']['flight_time_s'] >= 1.0
+
+
+def test_a_mission_refuses_to_start_beside_another_missions_nodes(tmp_path):
+    other = start('quad_sim_node')  # someone else's simulator in this domain
+    try:
+        probe_deadline = time.monotonic() + 60.0
+        while 'up' not in (other.stdout.readline() or '') and time.monotonic() < probe_deadline:
+            pass
+        with pytest.raises(
+            MissionConflictError, match='quad_sim already running in ROS_DOMAIN_ID'
+        ):
+            run_mission(
+                MissionConfig(
+                    scenario_path=scenario_path('small'), bag=tmp_path / 'no.mcap', quiet=True
+                )
+            )
+    finally:
+        code, output = stop(other)
+    assert code == 0, output
+    assert not (tmp_path / 'no.mcap').exists()
+    assert not (tmp_path / 'no_report').exists()

@@ -21,6 +21,7 @@ from __future__ import annotations
 import contextlib
 import datetime as _dt
 import json
+import os
 import signal
 import sys
 import threading
@@ -35,6 +36,7 @@ import numpy as np
 import rclpy
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
 from apf_common import topics
@@ -54,6 +56,9 @@ from apf_planner.scenario import Scenario, load_scenario
 
 RECORDER_NODE = 'apf_recorder'
 PLANNER_NODE = 'apf_planner'
+LOCKSTEP_TIMEOUT = 5.0  # wall s (the simulator's default is 1 s)
+DISCOVERY_WAIT = 30.0  # wall s for the graph to connect before the flight; then go on
+GRAPH_WAIT = 1.0  # wall s of discovery before looking for another mission's nodes
 SETTLE = 0.5  # wall s for the last discovery replies before the flight can start
 MCAP_MAGIC = b'\x89MCAP0\r\n'
 TICK = 0.02  # wall s between looks at the graph: the monitor never competes for the CPU
@@ -78,6 +83,7 @@ class MissionConfig:
     # extra parameters per node: {'planner'|'sim'|'controller': {name: value}}
     node_params: dict[str, dict[str, Any]] = field(default_factory=dict)
     stop_grace: float = 10.0
+    check_graph: bool = True  # refuse to start beside another mission's nodes
     out: TextIO | None = None  # progress and report; None: sys.stdout
     quiet: bool = False  # no progress lines (the report is still returned)
     # Called every tick with the monitor and the running processes by name (tests use it
@@ -181,10 +187,16 @@ def node_commands(config: MissionConfig, scenario_path: str, bag: Path) -> dict[
     extra = config.node_params
     files = list(config.params_files)
     vehicle = {'vehicle_file': config.vehicle_file} if config.vehicle_file else {}
+    # The simulator is the clock source: its timers run on the steady clock and its stamps
+    # are its own integrated time, so use_sim_time would only make it take every /clock
+    # message it publishes back, one more callback per period on the lockstep loop.
     sim = {
-        **common,
         'scenario_file': scenario_path,
         'lockstep': config.lockstep,
+        # A command later than this is taken as lost and the last one held, which would
+        # make the run depend on the machine's load; a dead controller ends the mission
+        # anyway, so wait long.
+        'lockstep_timeout': LOCKSTEP_TIMEOUT,
         'real_time_factor': float(config.real_time_factor),
         **vehicle,
         **extra.get('sim', {}),
@@ -211,6 +223,38 @@ def node_commands(config: MissionConfig, scenario_path: str, bag: Path) -> dict[
             params_files=files,
         ),
     }
+
+
+class MissionConflictError(RuntimeError):
+    """Another mission's nodes are on the graph: their topics would mix with this one's."""
+
+
+FLIGHT_NODES = ('quad_sim', 'quad_controller', 'apf_planner')
+
+
+def graph_conflict(node: Node, executor: SingleThreadedExecutor, wait: float = GRAPH_WAIT) -> str:
+    """Why this mission cannot start here ('' when it can): nodes of another mission seen.
+
+    Spins ``wait`` seconds first, for discovery of what already runs in this domain.
+    """
+    deadline = time.monotonic() + wait
+    while time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.05)
+    ns = node.get_namespace()
+    found = sorted(
+        name
+        for name, namespace in node.get_node_names_and_namespaces()
+        if name in FLIGHT_NODES and namespace == ns
+    )
+    odom = [i.node_name for i in node.get_publishers_info_by_topic(topics.ODOM)]
+    if not found and not odom:
+        return ''
+    domain = os.environ.get('ROS_DOMAIN_ID', '0')
+    what = ', '.join(found) if found else f'a publisher of {topics.ODOM} ({", ".join(odom)})'
+    return (
+        f'{what} already running in ROS_DOMAIN_ID={domain}: its topics would mix with this '
+        "mission's; stop it or set ROS_DOMAIN_ID to a free domain"
+    )
 
 
 def bag_is_finalized(path: Path) -> bool:
@@ -241,6 +285,8 @@ def run_analysis(
             from apf_mission.plots import write_plots
 
             plots, _skipped = write_plots(flight, plots_dir)
+    except KeyboardInterrupt:
+        return None, [], 'analysis skipped (interrupted)'
     except Exception as err:  # the bag is kept; the report says what went wrong
         return None, [], f'analysis failed: {type(err).__name__}: {err}'
     return metrics, [Path(p) for p in plots], None
@@ -313,7 +359,8 @@ def run_mission(config: MissionConfig | None = None) -> MissionResult:
     """Fly one mission (see the module docstring) and return what happened.
 
     Raises :class:`apf_planner.scenario.ScenarioError` for an invalid scenario (before any
-    process starts) and :class:`FileExistsError` when the bag already exists.
+    process starts), :class:`FileExistsError` when the bag already exists and
+    :class:`MissionConflictError` when another mission's nodes are on the graph (nothing started).
     """
     config = config or MissionConfig()
     out = config.out or sys.stdout
@@ -326,7 +373,6 @@ def run_mission(config: MissionConfig | None = None) -> MissionResult:
     else:
         bag = default_bag_path(scenario.name, config.bag_directory)
     report_dir = report_dir_for(bag)
-    report_dir.mkdir(parents=True, exist_ok=True)
     printer = _Printer(out, config.quiet)
     goal = [float(scenario.goal[0]), float(scenario.goal[1]), float(scenario.altitude)]
     judge = MissionJudge(goal, config.criteria, config.limits)
@@ -336,6 +382,19 @@ def run_mission(config: MissionConfig | None = None) -> MissionResult:
     monitor = MissionMonitor(context, judge, on_text=printer.note)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(monitor.node)
+    if config.check_graph:
+        try:
+            conflict = graph_conflict(monitor.node, executor)
+        except BaseException:
+            conflict = 'interrupted'
+            raise
+        finally:
+            if conflict:
+                executor.shutdown()
+                monitor.destroy()
+                context.try_shutdown()
+        if conflict:
+            raise MissionConflictError(conflict)
     flight: list[NodeProcess] = []
     recorder: NodeProcess | None = None
     started = time.monotonic()
@@ -358,10 +417,13 @@ def run_mission(config: MissionConfig | None = None) -> MissionResult:
         if rest > 0:
             time.sleep(rest)
 
+    exited: set[str] = set()
+
     def check_processes() -> None:
         for proc in [*flight, *([recorder] if recorder else [])]:
             code = proc.poll()
-            if code is not None:
+            if code is not None and proc.name not in exited:
+                exited.add(proc.name)
                 judge.on_process_exit(proc.name, code)
                 printer.note(
                     f'{proc.name} exited with status {code}; its log ends:\n' + proc.log_tail()
@@ -385,38 +447,50 @@ def run_mission(config: MissionConfig | None = None) -> MissionResult:
 
     def start(key: str) -> NodeProcess:
         cmd = commands[key]
-        return NodeProcess(cmd, report_dir / 'logs' / f'{cmd.name}.log')
+        proc = NodeProcess(cmd, report_dir / 'logs' / f'{cmd.name}.log')
+        printer.note(f'started {cmd.name} (pid {proc.pid})')
+        return proc
+
+    def stopped() -> bool:
+        return interrupt.signum is not None or judge.verdict(monitor.wall()) is not None
+
+    def startup() -> None:
+        nonlocal recorder
+        if config.record:
+            recorder = start('recorder')
+            wait_for(
+                lambda: RECORDER_NODE in monitor.node.get_node_names(),
+                config.limits.startup,
+                'the recorder',
+            )
+            if stopped():
+                return
+        # The controller last: in lockstep nothing moves before its first command, so
+        # every other node (and the recorder) is matched with the simulator and the
+        # planner while the graph is quiet. Discovery that has to happen once the loop
+        # runs flat out can take seconds (lost discovery packets are resent on a slow
+        # period), during which the planner would not see obstacles move.
+        flight.append(start('sim'))
+        flight.append(start('planner'))
+        needed = [(topics.WORLD_OBSTACLES, PLANNER_NODE), (topics.ODOM, PLANNER_NODE)]
+        if config.record:
+            needed += [
+                (t, RECORDER_NODE)
+                for t in (topics.ODOM, topics.CLOCK, topics.PLAN, topics.WORLD_OBSTACLES)
+            ]
+        wait_for(
+            lambda: bool(monitor.plans) and all(subscribed(t, n) for t, n in needed),
+            min(config.limits.startup, DISCOVERY_WAIT),
+            "the plan, and the planner and the recorder on the simulator's topics",
+        )
+        settle = time.monotonic() + SETTLE
+        wait_for(lambda: time.monotonic() > settle, SETTLE + 1.0, 'settling')
+        if not stopped():
+            flight.append(start('controller'))
 
     with _Interrupt() as interrupt:
         try:
-            if config.record:
-                recorder = start('recorder')
-                wait_for(
-                    lambda: RECORDER_NODE in monitor.node.get_node_names(),
-                    config.limits.startup,
-                    'the recorder',
-                )
-            # The controller last: in lockstep nothing moves before its first command,
-            # so every other node (and the recorder) is matched with the sim and the
-            # planner while the graph is quiet. Discovery that has to happen once the
-            # loop runs flat out can take seconds (lost discovery packets are resent on
-            # a slow period), during which the planner would not see obstacles move.
-            flight.append(start('sim'))
-            flight.append(start('planner'))
-            needed = [(topics.WORLD_OBSTACLES, PLANNER_NODE), (topics.ODOM, PLANNER_NODE)]
-            if config.record:
-                needed += [
-                    (t, RECORDER_NODE)
-                    for t in (topics.ODOM, topics.CLOCK, topics.PLAN, topics.WORLD_OBSTACLES)
-                ]
-            wait_for(
-                lambda: bool(monitor.plans) and all(subscribed(t, n) for t, n in needed),
-                config.limits.startup,
-                "the plan, and the planner and the recorder on the simulator's topics",
-            )
-            settle = time.monotonic() + SETTLE
-            wait_for(lambda: time.monotonic() > settle, SETTLE + 1.0, 'settling')
-            flight.append(start('controller'))
+            startup()
             while True:
                 spin_tick()
                 check_processes()
@@ -488,6 +562,7 @@ def run_mission(config: MissionConfig | None = None) -> MissionResult:
         odometry=monitor.odometry,
     )
     with contextlib.suppress(OSError, TypeError, ValueError):
+        report_dir.mkdir(parents=True, exist_ok=True)
         (report_dir / 'report.json').write_text(json.dumps(result.summary(), indent=2) + '\n')
     return result
 

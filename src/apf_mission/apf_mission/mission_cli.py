@@ -198,7 +198,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     for node, name, value in args.param:
         node_params.setdefault(node, {})[name] = _parse_value(value)
 
-    from apf_mission.mission import MissionConfig, format_report, run_mission
+    from apf_mission.mission import MissionConfig, MissionConflictError, format_report, run_mission
 
     config = MissionConfig(
         scenario_path=args.scenario,
@@ -215,7 +215,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     try:
         result = run_mission(config)
-    except (ScenarioError, FileExistsError) as err:
+    except KeyboardInterrupt:  # a Ctrl-C before the nodes were started or after the report
+        print('apf_mission: interrupted', file=sys.stderr)
+        return 130
+    except (ScenarioError, FileExistsError, MissionConflictError) as err:
         return refuse(str(err))
     except OSError as err:
         return refuse(f'cannot write the bag or the report: {err}')

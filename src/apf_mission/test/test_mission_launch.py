@@ -23,7 +23,7 @@ from apf_mission.mission_launch import NodeCommand, NodeProcess, format_param, s
 from apf_planner.scenario import load_scenario
 
 
-def test_every_node_gets_sim_time_and_the_same_scenario(tmp_path):
+def test_nodes_get_sim_time_and_the_same_scenario(tmp_path):
     config = MissionConfig(
         real_time_factor=0.0,
         vehicle_file='/v.yaml',
@@ -31,8 +31,9 @@ def test_every_node_gets_sim_time_and_the_same_scenario(tmp_path):
     )
     commands = node_commands(config, '/s.yaml', tmp_path / 'b.mcap')
     sim, ctrl, plan = commands['sim'], commands['controller'], commands['planner']
-    for cmd in (sim, ctrl, plan):
+    for cmd in (ctrl, plan):
         assert cmd.params['use_sim_time'] is True
+    assert 'use_sim_time' not in sim.params  # the clock source itself
     assert sim.params['scenario_file'] == plan.params['scenario_file'] == '/s.yaml'
     assert sim.params['lockstep'] is True and sim.params['real_time_factor'] == 0.0
     assert sim.params['vehicle_file'] == ctrl.params['vehicle_file'] == '/v.yaml'
@@ -167,3 +168,17 @@ def test_help():
         'exit status',
     ):
         assert option in result.stdout
+
+
+def test_find_executable_uses_the_ament_index_under_a_colcon_install(tmp_path, monkeypatch):
+    # A colcon install: <prefix>/lib/<package>/<executable>, the package in the ament index.
+    prefix = tmp_path / 'install' / 'quad_sim'
+    (prefix / 'share' / 'ament_index' / 'resource_index' / 'packages').mkdir(parents=True)
+    (prefix / 'share' / 'ament_index' / 'resource_index' / 'packages' / 'quad_sim').touch()
+    exe = prefix / 'lib' / 'quad_sim' / 'quad_sim_node'
+    exe.parent.mkdir(parents=True)
+    exe.write_text('#!/bin/sh\n')
+    exe.chmod(0o755)
+    monkeypatch.setenv('AMENT_PREFIX_PATH', str(prefix))
+    monkeypatch.setattr(sys, 'executable', str(tmp_path / 'elsewhere' / 'python3'))
+    assert mission_launch.find_executable('quad_sim', 'quad_sim_node') == str(exe)

@@ -158,6 +158,18 @@ class PotentialField:
         u = np.where(r2 <= self._d0sq, self._gains(neglected) * (r2**-0.5 - 1.0 / d0), 0.0)
         return u_att + u.sum(axis=1)
 
+    def free_run(self, x: np.ndarray, unit: np.ndarray, radius: float) -> float:
+        """How far (m) the ray from ``x`` along ``unit`` goes before it comes within
+        ``radius`` of any boundary point (0 when ``x`` already is; inf when never)."""
+        d = self.points - x
+        t = d @ unit
+        h2 = np.einsum('ij,ij->i', d, d) - t * t
+        half = np.sqrt(np.maximum(radius * radius - h2, 0.0))
+        ahead = (h2 < radius * radius) & (t + half > 0.0)
+        if not ahead.any():
+            return math.inf
+        return max(0.0, float((t - half)[ahead].min()))
+
     def source_distances(self, x: np.ndarray) -> np.ndarray:
         """Distance (m) from ``x`` to each source's boundary (obstacles exactly, walls)."""
         x = np.asarray(x, dtype=float)
@@ -212,7 +224,7 @@ class LocalField:
         self.field = field
         self.margin = margin
         self.radius = reach + margin + field.params.influence_distance
-        self._d0sq = field.params.influence_distance**2
+        self._d0 = field.params.influence_distance
         self._center = np.array([np.inf, np.inf])
         self._neglected = field.no_neglect()
         afc, d_t = field.params.attractive_gain, field.params.attractive_threshold
@@ -229,22 +241,24 @@ class LocalField:
         f = self.field
         d2 = np.einsum('ij,ij->i', f.points - x, f.points - x)
         keep = d2 <= self.radius**2
-        self._points = f.points[keep]
+        # Points as complex numbers: one array operation per step of the sum, not two.
+        self._points = f.points[keep, 0] + 1j * f.points[keep, 1]
         self._gains = f._gains(self._neglected)[keep]
+        self._owner = f.owner[keep]
         self._center = np.asarray(x, dtype=float).copy()
 
-    def force(self, x: np.ndarray, X: np.ndarray) -> np.ndarray:
-        """Net force at each row of ``X`` (K, 2), all near the robot position ``x``."""
-        return self.force_and_reach(x, X)[0]
+    def _distances(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        # A C-contiguous (K, 2) float array is a (K, 1) complex array without copying.
+        Z = np.ascontiguousarray(X, dtype=float).view(np.complex128)
+        d = Z - self._points
+        return d, np.maximum(np.abs(d), 1e-6)  # on a point: huge, not a division by 0
 
     def potential(self, x: np.ndarray, X: np.ndarray) -> np.ndarray:
         """Potential U at each row of ``X`` (K, 2), all near the robot position ``x``."""
         self._update(x)
-        dx = X[:, :1] - self._points[:, 0]
-        dy = X[:, 1:] - self._points[:, 1]
-        r = np.sqrt(np.maximum(dx * dx + dy * dy, 1e-12))
+        _, r = self._distances(X)
         u = self._gains * (1.0 / r - 1.0 / self.field.params.influence_distance)
-        u[r * r > self._d0sq] = 0.0
+        u[r > self._d0] = 0.0
         rho = np.hypot(self._gx - X[:, 0], self._gy - X[:, 1])
         u_att = np.where(
             rho <= self._d_t,
@@ -253,19 +267,29 @@ class LocalField:
         )
         return u_att + u.sum(axis=1)
 
+    def acting(self, x: np.ndarray) -> np.ndarray:
+        """Sources with a point within the influence distance of the robot at ``x``,
+        neglected or not (as :meth:`PotentialField.acting` without a mask)."""
+        self._update(x)
+        _, r = self._distances(x[None])
+        near = self._owner[r[0] <= self._d0]
+        return np.bincount(near, minlength=len(self.field.names)) > 0
+
+    def force(self, x: np.ndarray, X: np.ndarray) -> np.ndarray:
+        """Net force at each row of ``X`` (K, 2), all near the robot position ``x``."""
+        return self.force_and_reach(x, X)[0]
+
     def force_and_reach(self, x: np.ndarray, X: np.ndarray) -> tuple[np.ndarray, float]:
         """The net force at each row of ``X`` and a lower bound of the distance from the
         first row to the nearest boundary point (neglected or not)."""
         self._update(x)
-        dx = X[:, :1] - self._points[:, 0]
-        dy = X[:, 1:] - self._points[:, 1]
-        r2 = np.maximum(dx * dx + dy * dy, 1e-12)  # on a point: huge, not a division by 0
-        w = self._gains / (r2 * np.sqrt(r2))
-        w[r2 > self._d0sq] = 0.0
-        out = np.column_stack(((w * dx).sum(axis=1), (w * dy).sum(axis=1)))
+        d, r = self._distances(X)
+        w = self._gains / (r * r * r)
+        w[r > self._d0] = 0.0
+        out = (w * d).sum(axis=1).view(np.float64).reshape(-1, 2)
         x0, y0 = float(X[0, 0]), float(X[0, 1])
         beyond = self.radius - math.hypot(x0 - self._center[0], y0 - self._center[1])
-        reach = min(math.sqrt(float(r2[0].min())), beyond) if r2.shape[1] else beyond
+        reach = min(float(r[0].min()), beyond) if r.shape[1] else beyond
         for k in range(len(X)):  # the attraction, per query (K <= 2)
             gx, gy = self._gx - X[k, 0], self._gy - X[k, 1]
             rho = math.hypot(gx, gy)

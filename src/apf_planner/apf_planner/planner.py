@@ -49,6 +49,7 @@ STALL_FRACTION = 0.1  # of STALL_WINDOW * step_size
 REVERSAL_COS = math.cos(math.radians(45.0))  # force at the prediction within 45 deg of -v
 SAFETY_STEPS = 2.0  # a neglected obstacle is restored when the path comes this many steps close
 HEUN_CANCEL = 0.05  # |unit + unit| below this: the directions cancel
+AGREE_COS = math.cos(math.radians(2.0))  # directions this close: the plain step, reused
 MAX_EVENTS = 20
 FREE_STEPS = 3  # fast-forward when no boundary point is within d0 + this many steps
 CHECK_RESOLUTION = 0.01  # m between collision-check samples along the path
@@ -138,6 +139,13 @@ def _heun_step(force: np.ndarray, force_ahead: np.ndarray, step: float) -> np.nd
     if n < HEUN_CANCEL:
         return None
     return d * (step / n)
+
+
+def _agree(a: np.ndarray, b: np.ndarray) -> bool:
+    """The two forces point within AGREE_DEGREES of each other: the Heun mean would then
+    differ from the force here by under half that."""
+    dot = float(a[0] * b[0] + a[1] * b[1])
+    return dot > AGREE_COS * math.hypot(a[0], a[1]) * math.hypot(b[0], b[1])
 
 
 def prediction_dt(field: PotentialField, step: float) -> float:
@@ -246,19 +254,19 @@ def plan(
             status = 'reached'
             break
         if neglected.any():
-            released = (
-                to_goal < release_goal_distance and not (fld.acting(x[None]) & neglected).any()
-            )
+            released = to_goal < release_goal_distance and not (local.acting(x) & neglected).any()
             if released:
                 neglected = fld.no_neglect()
                 local.set_neglected(neglected)
                 force = local.force(x, x[None])[0]
         if reach - d0 > FREE_STEPS * step:
             # Nothing acts within the next steps: the field is the attraction alone, whose
-            # path is the straight line to the goal; take those steps without evaluating.
-            k = min(int((reach - d0) / step) - 2, int(to_goal / step), budget - iterations)
+            # path is the straight line to the goal; take the steps that stay clear of every
+            # point's influence (and FREE_STEPS more, for the prediction) without evaluating.
+            unit = (goal - x) / to_goal
+            clear = fld.free_run(x, unit, d0 + FREE_STEPS * step)
+            k = min(int(clear / step), int(to_goal / step), budget - iterations)
             if k >= 1:
-                unit = (goal - x) / to_goal
                 run = x + step * np.arange(1, k + 1)[:, None] * unit
                 path.extend(run)
                 x_prev, x = (run[-2] if k > 1 else x), run[-1]
@@ -275,10 +283,18 @@ def plan(
         if verlet:
             velocity = x - x_prev if iterations > 1 else force
             predicted = predict(x, x_prev, force, dt, d0)
-            f_pred, f_trial = local.force(x, np.vstack([predicted, trial]))
+            (f_trial, f_pred), reach_trial = local.force_and_reach(
+                x, np.vstack([trial, predicted])
+            )
         else:
-            f_trial = local.force(x, trial[None])[0]
+            f_trial, reach_trial = local.force_and_reach(x, trial[None])
+            f_trial = f_trial[0]
         move = _heun_step(force, f_trial, min(step, to_goal))
+        # When the directions agree, the step is the one to the trial point, whose force
+        # is known already: the next iteration reuses it.
+        reuse = move is not None and step <= to_goal and _agree(force, f_trial)
+        if reuse:
+            move = trial - x
         stalled = stalled or move is None
         if verlet:
             trapped = stalled
@@ -310,6 +326,7 @@ def plan(
                     move = _heun_step(force, local.force(x, trial[None])[0], min(step, to_goal))
                     window_start = len(path) - 1
                     stalled = move is None
+                    reuse = False
         if not stalled and neglected.any():
             # A neglected obstacle still counts for safety: when the next step would come
             # within SAFETY_STEPS steps of it, it is restored for good, and the step redone.
@@ -322,16 +339,20 @@ def plan(
                 trial = x + _unit_step(force, step)
                 move = _heun_step(force, local.force(x, trial[None])[0], min(step, to_goal))
                 stalled = move is None
+                reuse = False
         if stalled:
             status, failure, where = 'trapped', 'local minimum: the path stalled', x
             break
-        x_prev, x = x, x + move
+        x_prev, x = x, (trial if reuse else x + move)
         path.append(x)
         if not (0.0 < x[0] < lx and 0.0 < x[1] < ly):
             status, failure, where = 'left_field', 'the path left the field', x
             break
-        force, reach = local.force_and_reach(x, x[None])
-        force = force[0]
+        if reuse:
+            force, reach = f_trial, reach_trial
+        else:
+            force, reach = local.force_and_reach(x, x[None])
+            force = force[0]
     waypoints = np.asarray(path)
     collided, clearance, hit = _check_path(fld, waypoints)
     if hit is not None:
@@ -432,7 +453,12 @@ def _too_close(
     """The neglected obstacles within ``margin`` of ``x`` (a mask over all sources)."""
     out = np.zeros(len(neglected), dtype=bool)
     for i in np.flatnonzero(neglected[: len(scenario.obstacles)]):
-        out[i] = scenario.obstacles[i].signed_distance(x)[0] < margin
+        o = scenario.obstacles[i]
+        if o.is_circle:  # the common case, without the array machinery
+            d = math.hypot(x[0] - o.center[0], x[1] - o.center[1]) - o.radius
+        else:
+            d = o.signed_distance(x)[0]
+        out[i] = d < margin
     return out
 
 

@@ -22,6 +22,7 @@ from dataclasses import replace
 from typing import Any
 
 import numpy as np
+from builtin_interfaces.msg import Time as TimeMsg
 from geometry_msgs.msg import Point, PoseStamped
 from nav_msgs.msg import Odometry, Path
 from rclpy.node import Node
@@ -218,7 +219,7 @@ class PlannerNode(Node):
             self.event_pub.publish(String(data=json.dumps(payload)))
         return result
 
-    def path_message(self, waypoints: np.ndarray, stamp) -> Path:
+    def path_message(self, waypoints: np.ndarray, stamp: TimeMsg) -> Path:
         msg = Path()
         msg.header.frame_id = self.params['frame_id']
         msg.header.stamp = stamp
@@ -235,7 +236,7 @@ class PlannerNode(Node):
             msg.poses.append(pose)
         return msg
 
-    def markers(self, scenario: Scenario, result: PlanResult, stamp) -> MarkerArray:
+    def markers(self, scenario: Scenario, result: PlanResult, stamp: TimeMsg) -> MarkerArray:
         frame = self.params['frame_id']
         z = float(scenario.altitude)
         out = MarkerArray()

@@ -1,4 +1,10 @@
-"""A figure of a plan in the spirit of the paper's Fig. 3 (matplotlib, Agg; no ROS)."""
+"""A figure of a plan in the spirit of the paper's Fig. 3 (matplotlib, Agg; no ROS).
+
+One panel per local-minimum event, as Fig. 3 (a) and (b) (the path up to the event, the
+predicted point, its distance to each obstacle, the neglected obstacle hatched), then the
+completed path, as Fig. 3 (c). Every panel shows the potential as a heat map, the
+obstacles with their equidistant points and the walls.
+"""
 
 from __future__ import annotations
 
@@ -12,15 +18,63 @@ import numpy as np
 from matplotlib import patheffects
 from matplotlib.patches import Circle, Polygon
 
-from apf_planner.field import PotentialField
+from apf_planner.field import PotentialField, obstacle_points
 from apf_planner.planner import PlanResult
+
+MAX_EVENT_PANELS = 3
+_OUTLINE = [patheffects.Stroke(linewidth=3.2, foreground='k'), patheffects.Normal()]
+
+
+def _field_background(ax, fld: PotentialField, gx, gy, u, neglected: set[str]):
+    mesh = ax.pcolormesh(gx, gy, u, shading='auto', cmap='viridis')
+    for obstacle in fld.scenario.obstacles:
+        style = {'fc': '0.35', 'ec': 'k'}
+        if obstacle.name in neglected:
+            style = {'fc': '0.75', 'ec': 'r', 'hatch': '//', 'lw': 1.5}
+        if obstacle.is_circle:
+            patch = Circle(obstacle.center, obstacle.radius, **style)
+        else:
+            patch = Polygon(obstacle.vertices, closed=True, **style)
+        ax.add_patch(patch)
+        c = obstacle.centroid()
+        text = f'{obstacle.name}\nRFC {obstacle.repulsive_gain:g}'
+        if obstacle.name in neglected:
+            text += '\n(neglected)'
+        ax.text(
+            c[0],
+            c[1],
+            text,
+            ha='center',
+            va='center',
+            color='w',
+            fontsize=7,
+            path_effects=[patheffects.withStroke(linewidth=2, foreground='k')],
+        )
+    ax.plot(*fld.points.T, '.', color='orange', ms=2.5, label='equidistant points')
+    lx, ly = (float(v) for v in fld.scenario.field_size)
+    ax.plot([0, lx, lx, 0, 0], [0, 0, ly, ly, 0], 'k-', lw=2)
+    ax.plot(*fld.scenario.start, 'o', color='lime', ms=9, mec='k', label='start')
+    ax.plot(*fld.scenario.goal, '*', color='gold', ms=15, mec='k', label='goal')
+    ax.set_xlim(-0.2, lx + 0.2)
+    ax.set_ylim(-0.2, ly + 0.2)
+    ax.set_aspect('equal')
+    ax.set_ylabel('y (m)')
+    return mesh
+
+
+def _nearest_boundary_point(obstacle, p: np.ndarray) -> np.ndarray:
+    if obstacle.is_circle:
+        d = p - obstacle.center
+        return obstacle.center + obstacle.radius * d / max(np.linalg.norm(d), 1e-12)
+    dense = obstacle_points(obstacle, 0.01)
+    return dense[int(np.argmin(np.linalg.norm(dense - p, axis=1)))]
 
 
 def plot_plan(
     fld: PotentialField, results: list[PlanResult], out: str | Path, resolution: float = 0.05
 ) -> None:
-    """Potential heat map, obstacles with their boundary points, walls, each path and its
-    local-minimum events (predicted point, current position, neglected obstacles)."""
+    """Draw ``results`` (paths in ``fld``) into the PNG ``out``: the events of the first
+    result get a panel each (at most three), then a panel with every complete path."""
     scenario = fld.scenario
     lx, ly = (float(v) for v in scenario.field_size)
     xs = np.arange(resolution / 2, lx, resolution)
@@ -30,27 +84,41 @@ def plot_plan(
     u = fld.potential(grid).reshape(gx.shape)
     # The repulsion is unbounded near the points: clip so the attraction stays visible.
     u = np.minimum(u, np.percentile(u, 90))
-    fig, ax = plt.subplots(figsize=(12, 6.2))
-    mesh = ax.pcolormesh(gx, gy, u, shading='auto', cmap='viridis')
-    fig.colorbar(mesh, ax=ax, label='potential U (clipped at its 90th percentile)')
-    for obstacle in scenario.obstacles:
-        if obstacle.is_circle:
-            patch = Circle(obstacle.center, obstacle.radius, fc='0.35', ec='k')
-        else:
-            patch = Polygon(obstacle.vertices, closed=True, fc='0.35', ec='k')
-        ax.add_patch(patch)
-        c = obstacle.centroid()
-        ax.text(
-            c[0],
-            c[1],
-            f'{obstacle.name}\nRFC {obstacle.repulsive_gain:g}',
-            ha='center',
-            va='center',
-            color='w',
-            fontsize=8,
+    events = results[0].local_minima[:MAX_EVENT_PANELS] if results else []
+    panels = len(events) + 1
+    fig, axes = plt.subplots(
+        panels, 1, figsize=(11, 4.2 * panels + 0.4), squeeze=False, layout='constrained'
+    )
+    axes = axes[:, 0]
+    letters = 'abcdefgh'
+    for k, event in enumerate(events):
+        ax = axes[k]
+        mesh = _field_background(ax, fld, gx, gy, u, set(event.neglected))
+        path = results[0].waypoints[: event.iteration]
+        ax.plot(*path.T, '-', color='w', lw=1.8, path_effects=_OUTLINE, label='path so far')
+        p = np.asarray(event.predicted)
+        for obstacle in scenario.obstacles:
+            q = _nearest_boundary_point(obstacle, p)
+            ax.plot([p[0], q[0]], [p[1], q[1]], '--', color='w', lw=0.9)
+            m = (p + q) / 2
+            ax.text(
+                m[0],
+                m[1],
+                f'{event.distances_m[obstacle.name]:.4f}',
+                color='w',
+                fontsize=7,
+                path_effects=[patheffects.withStroke(linewidth=2, foreground='k')],
+            )
+        ax.plot(*event.position, 's', color='r', ms=5, label='current position x_n')
+        ax.plot(*p, 'o', mfc='none', mec='r', ms=11, mew=2, label='predicted point (eq. 13)')
+        ax.set_title(
+            f'({letters[k]}) local minimum {k + 1} predicted at {event.predicted} '
+            f'({event.detected_by}); neglected: {", ".join(event.neglected)}',
+            fontsize=10,
         )
-    ax.plot(*fld.points.T, '.', color='orange', ms=3, label='equidistant points')
-    ax.plot([0, lx, lx, 0, 0], [0, 0, ly, ly, 0], 'k-', lw=2)
+        ax.legend(loc='lower left', fontsize=7, framealpha=0.8, ncol=2)
+    ax = axes[-1]
+    mesh = _field_background(ax, fld, gx, gy, u, set())
     colors = {'plain': 'tab:red', 'verlet': 'w'}
     for r in results:
         label = f'{r.method}: {r.status}, {r.path_length_m:.2f} m'
@@ -60,31 +128,29 @@ def plot_plan(
             color=colors.get(r.method, 'c'),
             lw=1.8,
             label=label,
-            path_effects=[patheffects.Stroke(linewidth=3.2, foreground='k'), patheffects.Normal()],
+            path_effects=_OUTLINE,
         )
         if r.failure_point is not None and not r.reached:
-            ax.plot(*r.failure_point, 'x', color=colors.get(r.method, 'c'), ms=12, mew=3)
+            ax.plot(*r.failure_point, 'x', color='r', ms=12, mew=3, label=r.failure)
         for k, e in enumerate(r.local_minima, 1):
             ax.plot(*e.predicted, 'o', mfc='none', mec='r', ms=10, mew=2)
-            ax.plot(*e.position, 's', color='r', ms=4)
             ax.annotate(
-                f'LM{k}: neglect {", ".join(e.neglected)}',
+                f'LM{k}',
                 e.predicted,
-                xytext=(8, 8),
+                xytext=(6, 6),
                 textcoords='offset points',
                 color='r',
                 fontsize=8,
                 bbox={'fc': 'w', 'alpha': 0.7, 'lw': 0},
             )
-    ax.plot(*scenario.start, 'o', color='lime', ms=10, mec='k', label='start')
-    ax.plot(*scenario.goal, '*', color='gold', ms=16, mec='k', label='goal')
-    ax.set_xlim(-0.2, lx + 0.2)
-    ax.set_ylim(-0.2, ly + 0.2)
-    ax.set_aspect('equal')
+    final = f'({letters[len(events)]}) ' if events else ''
+    ax.set_title(
+        f'{final}{scenario.name}: the path (red circles: predicted local minima)', fontsize=10
+    )
     ax.set_xlabel('x (m)')
-    ax.set_ylabel('y (m)')
-    ax.set_title(f'{scenario.name}: APF path (red circles: predicted points of local minima)')
-    ax.legend(loc='upper center', bbox_to_anchor=(0.5, -0.12), ncol=5, fontsize=8)
-    fig.tight_layout()
-    fig.savefig(out, dpi=110)
+    ax.legend(loc='lower left', fontsize=7, framealpha=0.8, ncol=3)
+    fig.colorbar(
+        mesh, ax=list(axes), label='potential U (clipped at its 90th percentile)', shrink=0.9
+    )
+    fig.savefig(out, dpi=100)
     plt.close(fig)

@@ -187,3 +187,32 @@ def test_bad_parameters_exit_2_with_one_line(override, message, capsys):
     err = capsys.readouterr().err.strip()
     assert code == 2
     assert message in err and len(err.splitlines()) == 1 and 'Traceback' not in err
+
+
+def test_odometry_that_stops_engages_the_failsafe_on_sim_time(graph):
+    controller, probe, executor = graph
+    commands = []
+    probe.create_subscription(JointState, topics.ROTOR_SPEED_CMD, commands.append, qos.CONTROL)
+    pub_clock = probe.create_publisher(Clock, topics.CLOCK, qos.CONTROL)
+    pub_odom = probe.create_publisher(Odometry, topics.ODOM, qos.CONTROL)
+    pub_plan = probe.create_publisher(Path, topics.PLAN, qos.LATCHED)
+    pub_plan.publish(path_message([(0.0, 0.0, 1.0), (2.0, 0.0, 1.0)]))
+    assert spin_until(executor, lambda: controller.core.plan is not None)
+    odom = Odometry()
+    odom.pose.pose.orientation.w = 1.0
+    odom.pose.pose.position.z = 1.0
+    clock = Clock()
+    for k in range(60):  # odometry for 0.1 s, then only the clock, to 0.6 s
+        clock.clock.sec, clock.clock.nanosec = divmod(k * ODOM_PERIOD_NS, 1_000_000_000)
+        pub_clock.publish(clock)
+        if k <= 10:
+            odom.header.stamp = clock.clock
+            pub_odom.publish(odom)
+        spin_until(executor, lambda: False, 0.01)
+    assert spin_until(executor, lambda: controller.core.in_failsafe)
+    assert spin_until(executor, lambda: any(to_ns(c.header.stamp) > 200_000_000 for c in commands))
+    hover = VehicleParams().hover_rotor_speed
+    late = [c for c in commands if to_ns(c.header.stamp) > 100_000_000]
+    assert late and min(to_ns(c.header.stamp) for c in late) > 200_000_000  # after the timeout
+    for c in late:
+        assert list(c.velocity) == pytest.approx([hover] * 4, abs=1e-9)

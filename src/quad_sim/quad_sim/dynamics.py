@@ -132,6 +132,37 @@ class QuadrotorDynamics:
         self._ixx, self._iyy, self._izz = params.inertia
         self._w_min = params.rotor_speed_min
         self._w_max = params.rotor_speed_max
+        self._rates = self._make_rates()
+
+    def _make_rates(self):
+        """The rates of :meth:`derivative` as a closure over the constants (fast locals)."""
+        kf, km, arm, motor = self._kf, self._km, self._arm, self._motor_gain
+        inv_mass, g = 1.0 / self._mass, self.gravity
+        ixx, iyy, izz = self._ixx, self._iyy, self._izz
+        jx, jy, jz = (izz - iyy) / ixx, (ixx - izz) / iyy, (iyy - ixx) / izz
+        lx, ly, lz = arm * kf / ixx, arm * kf / iyy, km / izz
+
+        def rates(qx, qy, qz, qw, p, q, r, w1, w2, w3, w4, c1, c2, c3, c4):
+            s1, s2, s3, s4 = w1 * w1, w2 * w2, w3 * w3, w4 * w4
+            a = 2.0 * kf * (s1 + s2 + s3 + s4) * inv_mass
+            return (
+                a * (qx * qz + qw * qy),
+                a * (qy * qz - qw * qx),
+                0.5 * a * (1.0 - 2.0 * (qx * qx + qy * qy)) - g,
+                0.5 * (qw * p + qy * r - qz * q),
+                0.5 * (qw * q + qz * p - qx * r),
+                0.5 * (qw * r + qx * q - qy * p),
+                -0.5 * (qx * p + qy * q + qz * r),
+                lx * (s2 - s4) - jx * q * r,
+                ly * (s3 - s1) - jy * r * p,
+                lz * (s1 - s2 + s3 - s4) - jz * p * q,
+                motor * (c1 - w1),
+                motor * (c2 - w2),
+                motor * (c3 - w3),
+                motor * (c4 - w4),
+            )
+
+        return rates
 
     # -- eqs. 4-6 -----------------------------------------------------------------------
     def rotor_wrench(self, rotor_speeds: Sequence[float]) -> tuple[float, np.ndarray]:
@@ -194,7 +225,68 @@ class QuadrotorDynamics:
     def rk4_step(
         self, s: Sequence[float], cmd: tuple[float, float, float, float], dt: float
     ) -> tuple[float, ...]:
-        """One classical RK4 step of the flat state; ``cmd`` must be clipped already."""
+        """One classical RK4 step of the flat state; ``cmd`` must be clipped already.
+
+        The same arithmetic as :meth:`rk4_step_reference`, unrolled: the rates do not
+        depend on position or velocity, and the position update folds to
+        ``x + dt v + dt^2 / 6 (a1 + a2 + a3)``. About twice as fast.
+        """
+        x, y, z, vx, vy, vz, qx, qy, qz, qw, p, q, r, w1, w2, w3, w4 = s
+        c1, c2, c3, c4 = cmd
+        f = self._rates
+        h = 0.5 * dt
+        ax1, ay1, az1, a1, b1, c1_, d1, p1, q1, r1, m11, m21, m31, m41 = f(
+            qx, qy, qz, qw, p, q, r, w1, w2, w3, w4, c1, c2, c3, c4
+        )
+        ax2, ay2, az2, a2, b2, c2_, d2, p2, q2, r2, m12, m22, m32, m42 = f(
+            qx + h * a1, qy + h * b1, qz + h * c1_, qw + h * d1,
+            p + h * p1, q + h * q1, r + h * r1,
+            w1 + h * m11, w2 + h * m21, w3 + h * m31, w4 + h * m41, c1, c2, c3, c4,
+        )  # fmt: skip
+        ax3, ay3, az3, a3, b3, c3_, d3, p3, q3, r3, m13, m23, m33, m43 = f(
+            qx + h * a2, qy + h * b2, qz + h * c2_, qw + h * d2,
+            p + h * p2, q + h * q2, r + h * r2,
+            w1 + h * m12, w2 + h * m22, w3 + h * m32, w4 + h * m42, c1, c2, c3, c4,
+        )  # fmt: skip
+        ax4, ay4, az4, a4, b4, c4_, d4, p4, q4, r4, m14, m24, m34, m44 = f(
+            qx + dt * a3, qy + dt * b3, qz + dt * c3_, qw + dt * d3,
+            p + dt * p3, q + dt * q3, r + dt * r3,
+            w1 + dt * m13, w2 + dt * m23, w3 + dt * m33, w4 + dt * m43, c1, c2, c3, c4,
+        )  # fmt: skip
+        k = dt / 6.0
+        kk = dt * k
+        nqx = qx + k * (a1 + 2.0 * (a2 + a3) + a4)
+        nqy = qy + k * (b1 + 2.0 * (b2 + b3) + b4)
+        nqz = qz + k * (c1_ + 2.0 * (c2_ + c3_) + c4_)
+        nqw = qw + k * (d1 + 2.0 * (d2 + d3) + d4)
+        # Keep the attitude a unit quaternion, and the rotors inside their limits.
+        inv = 1.0 / math.sqrt(nqx * nqx + nqy * nqy + nqz * nqz + nqw * nqw)
+        lo, hi = self._w_min, self._w_max
+        n1 = w1 + k * (m11 + 2.0 * (m12 + m13) + m14)
+        n2 = w2 + k * (m21 + 2.0 * (m22 + m23) + m24)
+        n3 = w3 + k * (m31 + 2.0 * (m32 + m33) + m34)
+        n4 = w4 + k * (m41 + 2.0 * (m42 + m43) + m44)
+        return (
+            x + dt * vx + kk * (ax1 + ax2 + ax3),
+            y + dt * vy + kk * (ay1 + ay2 + ay3),
+            z + dt * vz + kk * (az1 + az2 + az3),
+            vx + k * (ax1 + 2.0 * (ax2 + ax3) + ax4),
+            vy + k * (ay1 + 2.0 * (ay2 + ay3) + ay4),
+            vz + k * (az1 + 2.0 * (az2 + az3) + az4),
+            nqx * inv, nqy * inv, nqz * inv, nqw * inv,
+            p + k * (p1 + 2.0 * (p2 + p3) + p4),
+            q + k * (q1 + 2.0 * (q2 + q3) + q4),
+            r + k * (r1 + 2.0 * (r2 + r3) + r4),
+            lo if n1 < lo else (hi if n1 > hi else n1),
+            lo if n2 < lo else (hi if n2 > hi else n2),
+            lo if n3 < lo else (hi if n3 > hi else n3),
+            lo if n4 < lo else (hi if n4 > hi else n4),
+        )  # fmt: skip
+
+    def rk4_step_reference(
+        self, s: Sequence[float], cmd: tuple[float, float, float, float], dt: float
+    ) -> tuple[float, ...]:
+        """Textbook RK4 on :meth:`derivative` (readable; the tests hold rk4_step to it)."""
         f = self.derivative
         h2, h6 = 0.5 * dt, dt / 6.0
         k1 = f(s, cmd)
@@ -205,17 +297,11 @@ class QuadrotorDynamics:
             a + h6 * (b1 + 2.0 * (b2 + b3) + b4)
             for a, b1, b2, b3, b4 in zip(s, k1, k2, k3, k4, strict=True)
         ]
-        # Keep the attitude a unit quaternion, and the rotors inside their limits.
         qx, qy, qz, qw = n[6:10]
         inv = 1.0 / math.sqrt(qx * qx + qy * qy + qz * qz + qw * qw)
         n[6:10] = (qx * inv, qy * inv, qz * inv, qw * inv)
-        lo, hi = self._w_min, self._w_max
         for i in range(13, 17):
-            w = n[i]
-            if w < lo:
-                n[i] = lo
-            elif w > hi:
-                n[i] = hi
+            n[i] = min(max(n[i], self._w_min), self._w_max)
         return tuple(n)
 
     def step(

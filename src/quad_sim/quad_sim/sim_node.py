@@ -124,8 +124,10 @@ def obstacle_markers(obstacles: tuple[Obstacle, ...], height: float, stamp_ns: i
 
 
 class SimNode(Node):
-    def __init__(self) -> None:
-        super().__init__('quad_sim')
+    """``**node_options`` go to :class:`rclpy.node.Node` (tests pass a context, overrides)."""
+
+    def __init__(self, **node_options) -> None:
+        super().__init__('quad_sim', **node_options)
         p = declare_parameters(self, PARAMS)
         self.params = p
         log = self.get_logger()

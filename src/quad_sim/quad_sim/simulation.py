@@ -69,6 +69,12 @@ class Simulation:
         hover = [dynamics.params.hover_rotor_speed] * ROTOR_COUNT
         self._command = dynamics.clip_command(hover if command is None else command)
         self.contact: Contact | None = None
+        self._budget = 0.0  # distance the vehicle may cover before the next collision check
+        params = dynamics.params
+        self._max_acceleration = (
+            4.0 * params.thrust_coefficient * params.rotor_speed_max** 2 / params.mass
+            + abs(dynamics.gravity)
+        )
         if world is not None:
             self.contact = world.contact(self.vector[0:3], 0.0)
 
@@ -90,7 +96,15 @@ class Simulation:
         self._command = self.dynamics.clip_command(speeds)
 
     def advance(self, steps: int) -> Contact | None:
-        """Integrate ``steps`` physics steps; return the contact if one happens now."""
+        """Integrate ``steps`` physics steps; return the contact if one happens now.
+
+        The collision check is exact at step resolution but not paid at every step: after
+        a check, the clearance to the nearest solid is a budget, and the next check comes
+        when the distance the vehicle (and the fastest obstacle) may have covered since
+        could have used it up. Per step that distance is at most
+        ``(max(|v_k|, |v_k+1|) + a_max dt) dt``, with a_max the largest acceleration the
+        rotors and gravity can give.
+        """
         dt = self.physics_step
         world = self.world
         if self.contact is not None or world is None:
@@ -104,20 +118,35 @@ class Simulation:
         rk4 = self.dynamics.rk4_step
         cmd = self._command
         s = self.vector
+        obstacle_step = world.max_obstacle_speed * dt
+        slack = self._max_acceleration * dt * dt
+        budget = self._budget
+        speed = math.sqrt(s[3] * s[3] + s[4] * s[4] + s[5] * s[5])
+        moving = world.has_moving_obstacles
         contact = None
-        for _ in range(steps):
+        done = 0
+        while done < steps:
             s = rk4(s, cmd, dt)
-            self.steps += 1
-            world.advance(dt)
-            if contact is None:
-                contact = world.contact(s[0:3], self.steps * dt)
-                if contact is not None:
+            done += 1
+            if moving:
+                world.advance(dt)
+            new_speed = math.sqrt(s[3] * s[3] + s[4] * s[4] + s[5] * s[5])
+            budget -= (speed if speed > new_speed else new_speed) * dt + slack + obstacle_step
+            speed = new_speed
+            if budget <= 0.0:
+                budget, kind, name = world.nearest(s[0:3])
+                if budget < 0.0:
+                    t = (self.steps + done) * dt
+                    contact = Contact(kind, name, t, (s[0], s[1], s[2]))
+                    # The vehicle stops where it hit; time and the world go on.
                     s = (*s[0:3], 0.0, 0.0, 0.0, *s[6:10], 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-                    rk4 = _frozen
+                    for _ in range(steps - done if moving else 0):
+                        world.advance(dt)
+                    break
+        if not moving:
+            world.advance(steps * dt)  # only the world's clock
+        self.steps += steps
         self.vector = s
+        self._budget = budget
         self.contact = contact
         return contact
-
-
-def _frozen(s: tuple[float, ...], cmd: object, dt: float) -> tuple[float, ...]:
-    return s

@@ -185,13 +185,29 @@ class World:
 
     def clearance(self, position: Sequence[float]) -> float:
         """Distance (m) from the vehicle's sphere to the nearest solid; < 0 when overlapping."""
+        return self.nearest(position)[0]
+
+    def nearest(self, position: Sequence[float]) -> tuple[float, str, str]:
+        """``(clearance, kind, name)`` of the nearest solid; clearance < 0 means a contact.
+
+        Consistent with :meth:`contact`: ``contact(p)`` is None exactly when the clearance
+        is >= 0 (up to which object is reported when several overlap).
+        """
         x, y, z = (float(v) for v in position)
-        gaps = [z, x, self.size_x - x, y, self.size_y - y]
+        best, kind, name = z, GROUND, GROUND
+        for wall, gap in zip(WALL_NAMES, (x, self.size_x - x, y, self.size_y - y), strict=True):
+            if gap < best:
+                best, kind, name = gap, WALL, wall
         above = z - self.height
         for body in self._bodies:
             d = body.signed_distance(x, y)
             if above > 0.0:
-                gaps.append(math.hypot(max(d, 0.0), above))
-            else:
-                gaps.append(d)
-        return min(gaps) - self.vehicle_radius
+                d = math.hypot(d if d > 0.0 else 0.0, above)
+            if d < best:
+                best, kind, name = d, OBSTACLE, body.name
+        return best - self.vehicle_radius, kind, name
+
+    @property
+    def max_obstacle_speed(self) -> float:
+        """The fastest obstacle's speed (m/s); bouncing keeps each speed."""
+        return max((math.hypot(b.vx, b.vy) for b in self._moving), default=0.0)

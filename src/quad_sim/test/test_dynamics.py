@@ -192,3 +192,28 @@ def test_step_does_not_modify_its_input():
 def test_invalid_parameters_are_refused(change, key):
     with pytest.raises(VehicleParamsError, match=key):
         QuadrotorDynamics(replace(PARAMS, **change))
+
+
+def test_unrolled_rk4_matches_the_textbook_rk4():
+    dynamics = QuadrotorDynamics(TUMBLE_PARAMS)
+    start = _tumbling_start()
+    start.rotor_speeds = np.array([300.0, 1600.0, 320.0, -5.0])  # outside the limits
+    # Commands beyond both limits exercise the clipping too.
+    cmd = dynamics.clip_command([420.0, 3000.0, 300.0, -10.0])
+    fast = slow = start.to_vector()
+    for _ in range(500):
+        fast = dynamics.rk4_step(fast, cmd, DT)
+        slow = dynamics.rk4_step_reference(slow, cmd, DT)
+    np.testing.assert_allclose(fast, slow, rtol=1e-12, atol=1e-12)
+    assert fast[14] == PARAMS.rotor_speed_max and fast[16] == 0.0
+
+
+def test_the_shipped_vehicle_file_is_table_ii():
+    from pathlib import Path
+
+    from quad_sim.vehicle import load_vehicle_params
+
+    path = Path(__file__).parents[1] / 'config' / 'vehicle_table_ii.yaml'
+    loaded = load_vehicle_params(path)
+    for key, value in PARAMS.to_dict().items():
+        assert getattr(loaded, key) == pytest.approx(value, rel=1e-3), key

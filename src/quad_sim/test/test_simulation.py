@@ -109,3 +109,50 @@ def test_simulation_without_world_integrates_like_the_dynamics():
     assert sim.vector == dynamics.step_vector(
         start.to_vector(), [700.0, 680.0, 690.0, 695.0], 0.001, 50
     )
+
+
+def _brute_force_contact_step(start, command, world, steps):
+    dynamics = QuadrotorDynamics(PARAMS)
+    cmd = dynamics.clip_command(command)
+    s = start.to_vector()
+    for k in range(1, steps + 1):
+        s = dynamics.rk4_step(s, cmd, 0.001)
+        world.advance(0.001)
+        contact = world.contact(s[0:3])
+        if contact is not None:
+            return k, contact.name
+    return None, None
+
+
+@pytest.mark.parametrize('seed', range(6))
+def test_budgeted_collision_checks_find_the_same_step_as_checking_every_step(seed):
+    rng = np.random.default_rng(seed)
+    scenario = parse_scenario(
+        {
+            'field': {'size': [8.0, 6.0]},
+            'start': [1.0, 1.0],
+            'goal': [7.0, 5.0],
+            'obstacles': [
+                {'name': 'left', 'circle': {'center': [4.0, 3.0], 'radius': 0.8}},
+                {'name': 'box', 'polygon': [[5.5, 0.5], [6.5, 0.5], [6.5, 1.5], [5.5, 1.5]]},
+                {
+                    'name': 'mover',
+                    'circle': {'center': [2.0, 4.5], 'radius': 0.3},
+                    'velocity': [0.8, -0.6],
+                },
+            ],
+        }
+    )
+    start = QuadState.hover([2.0, 2.5, 1.0], PARAMS)
+    start.velocity = rng.uniform(-2.0, 2.0, size=3)
+    command = PARAMS.hover_rotor_speed * rng.uniform(0.9, 1.1, size=4)
+    expected_step, expected_name = _brute_force_contact_step(
+        start, command, World(scenario, 0.32), 4000
+    )
+    sim = Simulation(QuadrotorDynamics(PARAMS), World(scenario, 0.32), start, 0.001, command)
+    for _ in range(400):
+        sim.advance(10)
+    assert expected_step is not None  # every one of these flights ends in a collision
+    assert sim.contact is not None
+    assert sim.contact.time == pytest.approx(expected_step * 0.001, abs=1e-12)
+    assert sim.contact.name == expected_name

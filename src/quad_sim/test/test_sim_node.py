@@ -1,0 +1,332 @@
+"""quad_sim_node in an rclpy executor: commands in, odometry, clock and status out.
+
+Each test makes a fresh context, so nodes of different tests never meet.
+"""
+
+import json
+import math
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import rclpy
+from nav_msgs.msg import Odometry
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+from visualization_msgs.msg import Marker, MarkerArray
+
+from apf_common import qos, topics
+from apf_common.params import ParameterError
+from quad_sim.rotation import euler_zxy, rotation_from_quaternion
+from quad_sim.sim_node import SimNode
+from quad_sim.vehicle import VehicleParams
+
+pytestmark = pytest.mark.ros
+
+HOVER = VehicleParams().hover_rotor_speed
+SCENARIO = """
+name: node_test
+field: {size: [10.0, 8.0]}
+start: [2.0, 2.0]
+goal: [8.0, 6.0]
+altitude: 1.5
+obstacles:
+  - name: pillar
+    circle: {center: [5.0, 4.0], radius: 0.5}
+  - name: block
+    polygon: [[7.0, 1.0], [8.0, 1.0], [8.0, 2.0], [7.0, 2.0]]
+"""
+
+
+@pytest.fixture
+def context():
+    ctx = Context()
+    rclpy.init(context=ctx)
+    yield ctx
+    rclpy.try_shutdown(context=ctx)
+
+
+@pytest.fixture
+def scenario_file(tmp_path):
+    path = tmp_path / 'scenario.yaml'
+    path.write_text(SCENARIO)
+    return str(path)
+
+
+class Probe(Node):
+    """Records what the sim publishes; answers each odometry with ``controller(odom)``."""
+
+    def __init__(self, context, controller=None):
+        super().__init__('probe', context=context)
+        self.odom, self.clock, self.rotors, self.status, self.world = [], [], [], [], []
+        self.controller = controller
+        self.pub = self.create_publisher(JointState, topics.ROTOR_SPEED_CMD, qos.CONTROL)
+        self.create_subscription(Odometry, topics.ODOM, self._on_odom, qos.CONTROL)
+        self.create_subscription(Clock, topics.CLOCK, self.clock.append, qos.CONTROL)
+        self.create_subscription(JointState, topics.ROTOR_SPEEDS, self.rotors.append, qos.CONTROL)
+        self.create_subscription(String, topics.SIM_STATUS, self._on_status, qos.LATCHED)
+        self.create_subscription(
+            MarkerArray, topics.WORLD_OBSTACLES, self.world.append, qos.LATCHED
+        )
+
+    def _on_status(self, msg):
+        self.status.append(json.loads(msg.data))
+
+    def _on_odom(self, msg):
+        self.odom.append(msg)
+        if self.controller is not None:
+            speeds = self.controller(msg)
+            if speeds is not None:
+                self.send(speeds, msg.header.stamp)
+
+    def send(self, speeds, stamp=None, names=topics.ROTOR_NAMES):
+        cmd = JointState()
+        if stamp is not None:
+            cmd.header.stamp = stamp
+        cmd.name = list(names)
+        cmd.velocity = [float(v) for v in speeds]
+        self.pub.publish(cmd)
+
+
+def _stamp_s(stamp):
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+def _spin_until(context, nodes, condition, timeout=30.0):
+    executor = SingleThreadedExecutor(context=context)
+    for node in nodes:
+        executor.add_node(node)
+    deadline = time.monotonic() + timeout
+    try:
+        while not condition() and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+    finally:
+        executor.shutdown()
+    assert condition(), 'timed out'
+
+
+def _sim(context, scenario_file, **params):
+    overrides = [Parameter('scenario_file', value=scenario_file)]
+    overrides += [Parameter(k, value=v) for k, v in params.items()]
+    return SimNode(context=context, parameter_overrides=overrides)
+
+
+def _unique_odometry(probe):
+    """(t, x, y, z, qx, qy, qz, qw, twist...) per odometry stamp, first copy of each."""
+    seen, rows = set(), []
+    for msg in probe.odom:
+        t = _stamp_s(msg.header.stamp)
+        if t in seen:
+            continue
+        seen.add(t)
+        p, o = msg.pose.pose.position, msg.pose.pose.orientation
+        lin, ang = msg.twist.twist.linear, msg.twist.twist.angular
+        rows.append(
+            (t, p.x, p.y, p.z, o.x, o.y, o.z, o.w, lin.x, lin.y, lin.z, ang.x, ang.y, ang.z)
+        )
+    return rows
+
+
+def test_free_running_hover_publishes_odometry_clock_status_and_world(context, scenario_file):
+    sim = _sim(context, scenario_file, real_time_factor=0.0)
+    probe = Probe(context)
+    try:
+        _spin_until(
+            context, [sim, probe], lambda: len(probe.odom) > 50 and probe.status and probe.world
+        )
+        odom = probe.odom[-1]
+        assert odom.header.frame_id == 'map' and odom.child_frame_id == 'base_link'
+        p = odom.pose.pose.position
+        # Starts at the scenario's start at its altitude, and hovers there.
+        assert (p.x, p.y, p.z) == pytest.approx((2.0, 2.0, 1.5), abs=1e-6)
+        stamps = [_stamp_s(m.header.stamp) for m in probe.odom]
+        steps = np.diff(stamps)
+        # As fast as possible, a subscriber in the same executor misses some (keep last 10):
+        # every stamp is still a whole number of 10 ms periods, increasing.
+        assert np.all(steps > 0)
+        np.testing.assert_allclose(np.round(steps / 0.01) * 0.01, steps, atol=1e-9)
+        assert len(set(stamps) & {_stamp_s(c.clock) for c in probe.clock}) > 10
+        rotors = probe.rotors[-1]
+        assert list(rotors.name) == list(topics.ROTOR_NAMES)
+        assert rotors.velocity.tolist() == pytest.approx([HOVER] * 4)
+        assert probe.status[0] == {
+            'collided': False,
+            'object': None,
+            'kind': None,
+            'time': 0.0,
+            'position': [2.0, 2.0, 1.5],
+        }
+        markers = probe.world[-1].markers
+        assert [m.text for m in markers] == ['pillar', 'block']
+        assert [m.id for m in markers] == [0, 1]
+        pillar, block = markers
+        assert pillar.type == Marker.CYLINDER and pillar.header.frame_id == 'map'
+        assert (pillar.scale.x, pillar.scale.y, pillar.scale.z) == (1.0, 1.0, 4.0)
+        assert pillar.pose.position.z == 2.0  # half of 2 * altitude + 1
+        assert block.type == Marker.LINE_STRIP and len(block.points) == 4
+        assert (block.points[1].x, block.points[1].y) == (8.0, 1.0)
+    finally:
+        sim.destroy_node()
+        probe.destroy_node()
+
+
+def _pitch_forward(odom):
+    # Rotor 3 up, rotor 1 down (w^2 shifted equally): positive pitch (r x F).
+    return [math.sqrt(0.97) * HOVER, HOVER, math.sqrt(1.03) * HOVER, HOVER]
+
+
+def test_lockstep_commands_fly_the_vehicle_with_twist_in_base_link(context, scenario_file):
+    sim = _sim(
+        context, scenario_file, lockstep=True, real_time_factor=0.0, initial_yaw=math.pi / 2
+    )
+    probe = Probe(context, _pitch_forward)
+    try:
+        _spin_until(context, [sim, probe], lambda: len(_unique_odometry(probe)) > 40)
+        rows = _unique_odometry(probe)
+        times = [r[0] for r in rows]
+        assert times[:41] == pytest.approx([0.01 * k for k in range(41)], abs=1e-12)
+        # Lockstep loses nothing: /clock carries every odometry stamp.
+        assert set(times[:40]) <= {_stamp_s(c.clock) for c in probe.clock}
+        last = probe.odom[-1]
+        o = last.pose.pose.orientation
+        R = rotation_from_quaternion([o.x, o.y, o.z, o.w])
+        roll, pitch, yaw = euler_zxy(R)
+        # Motor lag makes w1^2 + w3^2 differ from 2 w_h^2 for a moment: a tiny yaw moment.
+        assert pitch > 0.02 and abs(roll) < 1e-4
+        assert yaw == pytest.approx(math.pi / 2, abs=1e-3)
+        assert last.twist.twist.angular.y > 0.0  # body rate q
+        # Pitching with yaw = 90 deg tilts the thrust towards body +x = world +y.
+        body = last.twist.twist.linear
+        assert body.x > 1e-2 and abs(body.y) < 1e-3 * body.x
+        world_velocity = R @ [body.x, body.y, body.z]
+        assert world_velocity[1] > 1e-2 and abs(world_velocity[0]) < 1e-3 * body.x
+        assert last.pose.pose.position.y > 2.0
+    finally:
+        sim.destroy_node()
+        probe.destroy_node()
+
+
+def _lockstep_run(context, scenario_file, periods):
+    def controller(odom):
+        t = _stamp_s(odom.header.stamp)
+        return [HOVER * (1.0 + 0.02 * math.sin(7.0 * t + k)) for k in range(4)]
+
+    sim = _sim(context, scenario_file, lockstep=True, real_time_factor=0.0)
+    probe = Probe(context, controller)
+    try:
+        _spin_until(context, [sim, probe], lambda: len(_unique_odometry(probe)) > periods)
+        return _unique_odometry(probe)[: periods + 1]
+    finally:
+        sim.destroy_node()
+        probe.destroy_node()
+
+
+def test_lockstep_gives_identical_odometry_in_two_runs(context, scenario_file):
+    first = _lockstep_run(context, scenario_file, 60)
+    second = _lockstep_run(context, scenario_file, 60)
+    assert first == second
+    assert first[-1][3] != first[0][3]  # the commands did move the vehicle
+
+
+def test_lockstep_waits_for_the_first_command_then_times_out(context, scenario_file):
+    sim = _sim(context, scenario_file, lockstep=True, real_time_factor=0.0, lockstep_timeout=0.05)
+    probe = Probe(context)
+    try:
+        _spin_until(context, [sim, probe], lambda: len(probe.odom) >= 3)
+        # No command yet: t_0 is republished, time does not advance.
+        assert {_stamp_s(m.header.stamp) for m in probe.odom} == {0.0}
+        probe.send([HOVER] * 4, probe.odom[-1].header.stamp)
+        _spin_until(context, [sim, probe], lambda: _stamp_s(probe.odom[-1].header.stamp) >= 0.05)
+        assert sim.timeouts >= 4
+    finally:
+        sim.destroy_node()
+        probe.destroy_node()
+
+
+def test_bad_commands_are_rejected_and_the_last_valid_is_kept(context, scenario_file):
+    bad = iter(
+        [
+            [math.nan, HOVER, HOVER, HOVER],
+            [HOVER, -1.0, HOVER, HOVER],
+            [HOVER, HOVER, math.inf, HOVER],
+        ]
+        * 100
+    )
+    sim = _sim(context, scenario_file, lockstep=True, real_time_factor=0.0)
+    probe = Probe(context, lambda odom: next(bad))
+    try:
+        _spin_until(context, [sim, probe], lambda: len(_unique_odometry(probe)) > 30)
+        assert sim.rejected >= 30
+        p = probe.odom[-1].pose.pose.position
+        assert (p.x, p.y, p.z) == pytest.approx((2.0, 2.0, 1.5), abs=1e-9)  # still hovering
+    finally:
+        sim.destroy_node()
+        probe.destroy_node()
+
+
+def test_a_collision_stops_the_vehicle_and_is_reported(context, scenario_file):
+    sim = _sim(context, scenario_file, lockstep=True, real_time_factor=0.0, initial_z=0.6)
+    probe = Probe(context, lambda odom: [0.0] * 4)  # motors off: it falls
+    try:
+        _spin_until(context, [sim, probe], lambda: any(s['collided'] for s in probe.status))
+        status = next(s for s in probe.status if s['collided'])
+        assert status['kind'] == 'ground' and status['object'] == 'ground'
+        assert 0.1 < status['time'] < 1.0
+        assert status['position'][2] < sim.world.vehicle_radius
+        _spin_until(
+            context,
+            [sim, probe],
+            lambda: _stamp_s(probe.odom[-1].header.stamp) > status['time'] + 0.2,
+        )
+        p = probe.odom[-1].pose.pose.position
+        assert p.z == pytest.approx(status['position'][2])  # stopped where it hit
+        assert probe.odom[-1].twist.twist.linear.z == 0.0
+    finally:
+        sim.destroy_node()
+        probe.destroy_node()
+
+
+def test_invalid_vehicle_parameters_and_initial_pose_are_refused(context, scenario_file, tmp_path):
+    bad = tmp_path / 'vehicle.yaml'
+    bad.write_text('mass: 0.0\n')
+    with pytest.raises(ParameterError, match=r'vehicle_file: .*mass'):
+        _sim(context, scenario_file, vehicle_file=str(bad))
+    with pytest.raises(ParameterError, match="touches obstacle 'pillar'"):
+        _sim(context, scenario_file, initial_x=5.0, initial_y=4.0)
+
+
+def test_the_executable_exits_2_with_one_line_on_bad_vehicle_parameters(tmp_path):
+    bad = tmp_path / 'vehicle.yaml'
+    bad.write_text('inertia: [0.01, 0.01, 0.05]\n')
+    exe = Path(sys.executable).with_name('quad_sim_node')
+    result = subprocess.run(
+        [str(exe), '--ros-args', '-p', f'vehicle_file:={bad}'],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert result.returncode == 2
+    lines = [line for line in result.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1 and 'inertia' in lines[0] and 'Traceback' not in result.stderr
+
+
+def test_real_time_factor_paces_the_sim_never_ahead_of_the_wall_clock(context, scenario_file):
+    sim = _sim(context, scenario_file, real_time_factor=2.0)
+    probe = Probe(context)
+    try:
+        start = time.monotonic()
+        _spin_until(context, [sim, probe], lambda: time.monotonic() - start > 1.0)
+        wall = time.monotonic() - start
+        # Only the upper bound is certain on a busy machine: never ahead of 2x wall time.
+        assert 0.0 < sim.now_ns * 1e-9 <= 2.0 * wall + 0.02
+    finally:
+        sim.destroy_node()
+        probe.destroy_node()
