@@ -6,7 +6,7 @@ import sys
 from collections.abc import Callable, Iterable, Sequence
 
 import rclpy
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
 from apf_common.params import ParameterError, ParamSpec, format_help
@@ -42,7 +42,12 @@ def run_node(
     node = None
     try:
         node = make_node()
-        rclpy.spin(node)
+        # spin_once in a loop, not rclpy.spin: inside a long wait rclpy sometimes misses
+        # SIGTERM (seen in about 1 run in 20), and the loop re-checks rclpy.ok() often.
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
     except ParameterError as err:
         print(f'{executable}: {err}', file=sys.stderr)
         return 2

@@ -3,17 +3,19 @@
 :func:`run_mission` does what ``apf_mission`` does, as a library call (the CLI, the
 system tests and the bench use it):
 
-1. start the recorder (``apf_record --use-sim-time``) and wait until it is up;
-2. start the simulator (``lockstep:=true``, ``real_time_factor:=0`` by default: as fast as
-   the machine allows) and the controller; wait until the recorder has subscribed to the
-   odometry and the rotor commands (in lockstep nothing moves before the first command,
-   and no command comes before a plan, so the bag starts at t = 0);
-3. start the planner; every node gets ``use_sim_time:=true`` and the same scenario file;
-4. watch with an in-process monitor node until the vehicle hovers at the goal, crashes,
+1. check that no other mission's nodes are on the graph (their topics would mix);
+2. start the recorder (``apf_record --use-sim-time``) and wait until it is up;
+3. start the simulator (``lockstep:=true``, ``real_time_factor:=0`` by default: as fast as
+   the machine allows) and the planner, with the same scenario file; wait until the first
+   plan is out and the planner and the recorder are subscribed to the simulator's topics;
+4. start the controller: in lockstep nothing moves before its first command and it sends
+   none before it has a plan, so the flight starts by itself and the bag starts at t = 0.
+   Every node but the simulator (the clock source) gets ``use_sim_time:=true``;
+5. watch with an in-process monitor node until the vehicle hovers at the goal, crashes,
    a limit passes, a node dies, or Ctrl-C;
-5. stop the flight nodes (SIGINT, then SIGTERM and SIGKILL after a grace), then the
-   recorder, check that the bag was finalized, run the analysis and write the report,
-   the plots and the node logs into a folder beside the bag.
+6. stop the simulator, then the controller and the planner (SIGINT, then SIGTERM and
+   SIGKILL after a grace), then the recorder; check that the bag was finalized, run the
+   analysis and write the report, the plots and the node logs into a folder beside the bag.
 """
 
 from __future__ import annotations
@@ -596,7 +598,7 @@ def format_report(result: MissionResult) -> str:
         f'  flown path length      {_fmt(flown, "m")}   {flown_note}',
         f'  planned path length    {_fmt(first_plan, "m")}{replans}',
         f'  flight time (sim)      {_fmt(a.get("flight_time_s", result.sim_time), "s")}',
-        f'  wall time              {_fmt(result.wall_time, "s")}   '
+        f'  wall time (start-up on) {_fmt(result.wall_time, "s")}  '
         f'(real-time factor {_fmt(result.real_time_factor, "x", 1)})',
         f'  final goal error       {_fmt(result.final_goal_error, "m", 3)}',
         f'  tracking RMSE / max    {_fmt(a.get("tracking_rmse_m"), "m", 3)} / '

@@ -3,8 +3,8 @@
 Each node runs as its own process (its own GIL, so the simulator, the controller and the
 recorder use both cores), from the same executables ``ros2 run`` starts. Each goes into a
 new session, so a Ctrl-C in the terminal reaches only ``apf_mission``, which then stops
-the nodes in order: the flight nodes first, the recorder last, so that the bag holds
-everything up to the end and is finalized.
+the nodes in order (``apf_mission.mission``): the simulator, the other flight nodes, the
+recorder last, so that the bag holds everything up to the end and is finalized.
 """
 
 from __future__ import annotations

@@ -18,9 +18,7 @@ from geometry_msgs.msg import Transform, Twist
 from nav_msgs.msg import Odometry, Path
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.time import Time
-from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
@@ -36,9 +34,6 @@ from quad_controller.flight import FlightController, StepResult
 from quad_controller.trajectory import ReferencePoint, TrajectoryError, TrajectoryLimits
 from quad_sim.rotation import quaternion_from_euler_zxy, rotation_from_quaternion
 from quad_sim.vehicle import VehicleParamsError, load_vehicle_params
-
-# Best effort matches a /clock publisher of either reliability; only the newest tick matters.
-CLOCK_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
 
 SUMMARY = 'Designs a trajectory through /plan and flies it with the nested PD loops (eqs. 9-12).'
 
@@ -201,15 +196,9 @@ class ControllerNode(Node):
         )
         self.create_subscription(Path, topics.PLAN, self._on_plan, qos.LATCHED)
         self.create_subscription(Odometry, topics.ODOM, self._on_odom, qos.CONTROL)
-        # The stale-odometry check runs on sim time. Not as a timer on the ROS clock: with
-        # use_sim_time such a timer makes rclpy 7.1's spin miss SIGTERM now and then (the
-        # process then hangs on shutdown); /clock messages drive the check instead.
-        self._check_period = max(p['odom_timeout'] / 2.0, 0.001)
-        self._last_check: float | None = None
-        if self.get_parameter('use_sim_time').value:
-            self.create_subscription(Clock, topics.CLOCK, self._on_clock, CLOCK_QOS)
-        else:
-            self.create_timer(self._check_period, self._on_timer)
+        # The stale-odometry check, on the node's clock (sim time): it fires while /clock
+        # advances, also when odometry has stopped.
+        self.create_timer(max(p['odom_timeout'] / 2.0, 0.001), self._on_timer)
         self.get_logger().info(
             f'quad_controller up: gains kp {position.kp} kd {position.kd}, attitude kp '
             f'{tuple(round(float(v), 1) for v in attitude.kp)} kd '
@@ -264,16 +253,10 @@ class ControllerNode(Node):
         self._last_control_stamp = stamp if math.isfinite(stamp) else self._last_control_stamp
         self._publish(result, msg.header.stamp)
 
-    def _on_clock(self, msg: Clock) -> None:
-        now = _seconds(msg.clock)
-        if self._last_check is None or not 0.0 <= now - self._last_check < self._check_period:
-            self._last_check = now
-            self._on_timer(now)
-
-    def _on_timer(self, now: float | None = None) -> None:
+    def _on_timer(self) -> None:
         if self.params['wait_for_plan'] and self.core.plan is None:
             return
-        now = self._now() if now is None else now
+        now = self._now()
         result = self.core.on_timer(now)
         if result is not None:
             self._publish(result, Time(nanoseconds=round(now * 1e9)).to_msg())

@@ -324,9 +324,42 @@ def test_real_time_factor_paces_the_sim_never_ahead_of_the_wall_clock(context, s
     try:
         start = time.monotonic()
         _spin_until(context, [sim, probe], lambda: time.monotonic() - start > 1.0)
-        wall = time.monotonic() - start
+        wall = time.monotonic() - sim._pace_wall  # the pacing's start
         # Only the upper bound is certain on a busy machine: never ahead of 2x wall time.
-        assert 0.0 < sim.now_ns * 1e-9 <= 2.0 * wall + 0.02
+        assert 0.0 < sim.now_ns * 1e-9 <= 2.0 * wall + 0.01
+    finally:
+        sim.destroy_node()
+        probe.destroy_node()
+
+
+def test_moving_obstacles_are_republished_as_they_move(context, tmp_path):
+    path = tmp_path / 'moving.yaml'
+    path.write_text(
+        SCENARIO
+        + """  - name: drifter
+    circle: {center: [5.0, 6.5], radius: 0.4}
+    velocity: [0.5, 0.0]
+"""
+    )
+    sim = _sim(context, str(path), lockstep=True, real_time_factor=0.0)
+    probe = Probe(context)
+
+    def answer_without_names(odom):
+        # No names: the speeds are taken in rotor order.
+        probe.send([HOVER] * 4, odom.header.stamp, names=())
+
+    probe.controller = answer_without_names
+    try:
+        _spin_until(context, [sim, probe], lambda: len(probe.world) >= 4)
+        xs = [m.markers[2].pose.position.x for m in probe.world]
+        stamps = [_stamp_s(m.markers[2].header.stamp) for m in probe.world]
+        assert xs[0] == 5.0 and np.all(np.diff(xs) > 0.0)
+        # x = 5 + 0.5 t, republished every 0.1 s of sim time.
+        np.testing.assert_allclose(xs, 5.0 + 0.5 * np.array(stamps), atol=1e-9)
+        np.testing.assert_allclose(np.diff(stamps), 0.1, atol=1e-9)
+        assert sim.rejected == 0
+        p = probe.odom[-1].pose.pose.position
+        assert (p.x, p.y, p.z) == pytest.approx((2.0, 2.0, 1.5), abs=1e-9)
     finally:
         sim.destroy_node()
         probe.destroy_node()
