@@ -171,12 +171,15 @@ def bench_node(seconds: float) -> list[tuple[str, float, str]]:
     exe = os.path.join(os.path.dirname(sys.executable), 'quad_sim_node')
     results = []
     hover = VehicleParams().hover_rotor_speed
+    # Own names, so that another graph on the same domain cannot mix into the figures.
+    ns = f'/bench_sim_{os.getpid()}'
+    clock_topic = f'{ns}/clock'
     rclpy.init()
     try:
         for lockstep in (False, True):
             node = Node('bench_sim_probe')
             clock = {'ns': None, 'first': None, 'wall': None, 'count': 0}
-            pub = node.create_publisher(JointState, topics.ROTOR_SPEED_CMD, qos.CONTROL)
+            pub = node.create_publisher(JointState, f'{ns}/{topics.ROTOR_SPEED_CMD}', qos.CONTROL)
 
             def on_clock(msg, clock=clock):
                 ns = msg.clock.sec * 1_000_000_000 + msg.clock.nanosec
@@ -192,10 +195,20 @@ def bench_node(seconds: float) -> list[tuple[str, float, str]]:
                 cmd.velocity = [hover] * 4
                 pub.publish(cmd)
 
-            node.create_subscription(Clock, topics.CLOCK, on_clock, qos.CONTROL)
+            node.create_subscription(Clock, clock_topic, on_clock, qos.CONTROL)
             if lockstep:
-                node.create_subscription(Odometry, topics.ODOM, on_odom, qos.CONTROL)
-            args = ['--ros-args', '-p', 'real_time_factor:=0.0', '-p', f'lockstep:={lockstep}']
+                node.create_subscription(Odometry, f'{ns}/{topics.ODOM}', on_odom, qos.CONTROL)
+            args = [
+                '--ros-args',
+                '-p',
+                'real_time_factor:=0.0',
+                '-p',
+                f'lockstep:={lockstep}',
+                '-r',
+                f'__ns:={ns}',
+                '-r',
+                f'{topics.CLOCK}:={clock_topic}',
+            ]
             proc = subprocess.Popen([exe, *args], stdout=subprocess.DEVNULL)
             executor = SingleThreadedExecutor()
             executor.add_node(node)

@@ -93,7 +93,10 @@ def test_a_mission_refuses_to_start_beside_another_missions_nodes(tmp_path):
         ):
             run_mission(
                 MissionConfig(
-                    scenario_path=scenario_path('small'), bag=tmp_path / 'no.mcap', quiet=True
+                    scenario_path=scenario_path('small'),
+                    bag=tmp_path / 'no.mcap',
+                    quiet=True,
+                    graph_wait=10.0,  # discovery on a loaded machine can be slow
                 )
             )
     finally:

@@ -7,6 +7,7 @@ from collections.abc import Callable, Iterable, Sequence
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.impl.implementation_singleton import rclpy_implementation
 from rclpy.node import Node
 
 from apf_common.params import ParameterError, ParamSpec, format_help
@@ -53,6 +54,11 @@ def run_node(
         return 2
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except rclpy_implementation.RCLError:
+        # A signal that lands while rclpy builds its wait set invalidates the context
+        # mid-call; that is a shutdown, not a failure.
+        if rclpy.ok():
+            raise
     finally:
         if node is not None:
             node.destroy_node()

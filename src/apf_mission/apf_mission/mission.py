@@ -86,6 +86,7 @@ class MissionConfig:
     node_params: dict[str, dict[str, Any]] = field(default_factory=dict)
     stop_grace: float = 10.0
     check_graph: bool = True  # refuse to start beside another mission's nodes
+    graph_wait: float = GRAPH_WAIT  # wall s of discovery before that look
     out: TextIO | None = None  # progress and report; None: sys.stdout
     quiet: bool = False  # no progress lines (the report is still returned)
     # Called every tick with the monitor and the running processes by name (tests use it
@@ -386,7 +387,7 @@ def run_mission(config: MissionConfig | None = None) -> MissionResult:
     executor.add_node(monitor.node)
     if config.check_graph:
         try:
-            conflict = graph_conflict(monitor.node, executor)
+            conflict = graph_conflict(monitor.node, executor, config.graph_wait)
         except BaseException:
             conflict = 'interrupted'
             raise

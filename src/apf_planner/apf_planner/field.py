@@ -1,14 +1,17 @@
 """The artificial potential field of the paper, section II (no ROS).
 
 Every obstacle, and each of the four walls of the field, is represented by equidistant
-points on its boundary (Table I: 0.2 m apart). A point ``x0`` repels the robot at ``x``
-with the paper's section II.B force
+points on its boundary (Table I: 0.2 m apart). The paper's robot is a point; here it may
+be a disc of radius R (``robot_radius``, default 0: the paper's point robot), and every
+distance is measured from its surface, ``s = |x0 - x| - R`` (equivalently, each boundary
+point is inflated into a disc of radius R). A point ``x0`` repels the robot at ``x`` with
+the paper's section II.B force, which for R = 0 is exactly the printed one:
 
-    F_rep(x) = -RFC (x0 - x) / |x0 - x|^3      when |x0 - x| <= d0 (influence distance)
+    F_rep(x) = -RFC (x0 - x) / (|x0 - x| s^2)    when s <= d0 (influence distance)
              = 0                                otherwise,
 
-whose potential is ``U_rep = RFC (1/|x0 - x| - 1/d0)`` inside the influence distance
-(continuous at d0, so ``F = -grad U`` everywhere but on the sphere |x0 - x| = d0, where
+whose potential is ``U_rep = RFC (1/s - 1/d0)`` inside the influence distance
+(continuous at s = d0, so ``F = -grad U`` everywhere but on the circle s = d0, where
 the printed force jumps). The goal attracts with the section II.A force in the usual
 quadratic-then-conic form (the printed equation is garbled; see docs/deviations.md):
 
@@ -84,6 +87,12 @@ class FieldParams:
     influence_distance: float = 0.5  # d0, m
     point_spacing: float = 0.2  # m
     wall_gain: float = 1.0  # RFC of the four walls
+    robot_radius: float = 0.0  # R: distances are from the robot's surface, m (0: a point)
+
+    @property
+    def influence_reach(self) -> float:
+        """Centre distance within which a boundary point acts: d0 + R."""
+        return self.influence_distance + self.robot_radius
 
 
 class PotentialField:
@@ -110,7 +119,7 @@ class PotentialField:
         self.source_gains = np.asarray(gains, dtype=float)
         self.gains = self.source_gains[self.owner]
         self._pp = np.einsum('ij,ij->i', self.points, self.points)
-        self._d0sq = params.influence_distance**2
+        self._reach_sq = params.influence_reach**2
 
     def no_neglect(self) -> np.ndarray:
         return np.zeros(len(self.names), dtype=bool)
@@ -125,6 +134,12 @@ class PotentialField:
         # |x - p|^2 by expansion: one matrix product instead of a (K, N, 2) difference.
         return np.maximum(xx[:, None] + self._pp[None, :] - 2.0 * (X @ self.points.T), 1e-12)
 
+    def _surface(self, r2: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Centre distance r and surface distance s = r - R (floored: inside a point's
+        inflated disc the repulsion is huge, not a division by 0)."""
+        r = np.sqrt(r2)
+        return r, np.maximum(r - self.params.robot_radius, 1e-6)
+
     def attractive_force(self, X: np.ndarray) -> np.ndarray:
         """Section II.A (quadratic-then-conic form), at each of ``X`` (K, 2)."""
         X = np.atleast_2d(np.asarray(X, dtype=float))
@@ -138,7 +153,8 @@ class PotentialField:
         """Section II.B, summed over every boundary point within the influence distance."""
         X = np.atleast_2d(np.asarray(X, dtype=float))
         r2 = self._r2(X)
-        w = np.where(r2 <= self._d0sq, self._gains(neglected) * r2**-1.5, 0.0)
+        r, s = self._surface(r2)
+        w = np.where(r2 <= self._reach_sq, self._gains(neglected) / (r * s * s), 0.0)
         # sum_i w_i (x - p_i) = x sum_i w_i - sum_i w_i p_i
         return X * w.sum(axis=1)[:, None] - w @ self.points
 
@@ -155,7 +171,8 @@ class PotentialField:
         u_att = np.where(rho <= d_t, 0.5 * afc * rho**2, afc * d_t * (rho - 0.5 * d_t))
         r2 = self._r2(X)
         d0 = self.params.influence_distance
-        u = np.where(r2 <= self._d0sq, self._gains(neglected) * (r2**-0.5 - 1.0 / d0), 0.0)
+        s = self._surface(r2)[1]
+        u = np.where(r2 <= self._reach_sq, self._gains(neglected) * (1.0 / s - 1.0 / d0), 0.0)
         return u_att + u.sum(axis=1)
 
     def free_run(self, x: np.ndarray, unit: np.ndarray, radius: float) -> float:
@@ -182,9 +199,10 @@ class PotentialField:
         self, X: np.ndarray, neglected: np.ndarray | None = None, margin: float = 0.0
     ) -> np.ndarray:
         """Sources with a (not neglected) boundary point within the influence distance
-        (plus ``margin``) of any of ``X``: a boolean array over the sources."""
+        (plus ``margin``) of the surface of the robot at any of ``X``: a boolean array
+        over the sources."""
         X = np.atleast_2d(np.asarray(X, dtype=float))
-        reach = self.params.influence_distance + margin
+        reach = self.params.influence_reach + margin
         near = (self._r2(X) <= reach * reach).any(axis=0)
         acting = np.bincount(self.owner[near], minlength=len(self.names)) > 0
         if neglected is not None:
@@ -205,6 +223,7 @@ def field_from_scenario(
         influence_distance=s.influence_distance,
         point_spacing=s.point_spacing,
         wall_gain=s.repulsive_gain,
+        robot_radius=s.robot_radius,
     )
     return PotentialField(scenario, params)
 
@@ -216,15 +235,16 @@ class LocalField:
     point that is dominated by numpy's per-call overhead and the 1/r^2 sums over points
     that cannot act. This keeps the points within ``radius`` of a window centre, which
     moves (and the subset is recomputed, vectorized) when the robot leaves ``margin`` of
-    it; every query must stay within ``radius - margin - influence_distance`` of the
+    it; every query must stay within ``radius - margin - influence_reach`` of the
     robot for the result to equal :meth:`PotentialField.force`.
     """
 
     def __init__(self, field: PotentialField, reach: float, margin: float = 0.5) -> None:
         self.field = field
         self.margin = margin
-        self.radius = reach + margin + field.params.influence_distance
-        self._d0 = field.params.influence_distance
+        self.radius = reach + margin + field.params.influence_reach
+        self._reach = field.params.influence_reach  # centre distance where points act
+        self._robot_radius = field.params.robot_radius
         self._center = np.array([np.inf, np.inf])
         self._neglected = field.no_neglect()
         afc, d_t = field.params.attractive_gain, field.params.attractive_threshold
@@ -253,12 +273,15 @@ class LocalField:
         d = Z - self._points
         return d, np.maximum(np.abs(d), 1e-6)  # on a point: huge, not a division by 0
 
+    def _surface(self, r: np.ndarray) -> np.ndarray:
+        return np.maximum(r - self._robot_radius, 1e-6) if self._robot_radius else r
+
     def potential(self, x: np.ndarray, X: np.ndarray) -> np.ndarray:
         """Potential U at each row of ``X`` (K, 2), all near the robot position ``x``."""
         self._update(x)
         _, r = self._distances(X)
-        u = self._gains * (1.0 / r - 1.0 / self.field.params.influence_distance)
-        u[r > self._d0] = 0.0
+        u = self._gains * (1.0 / self._surface(r) - 1.0 / self.field.params.influence_distance)
+        u[r > self._reach] = 0.0
         rho = np.hypot(self._gx - X[:, 0], self._gy - X[:, 1])
         u_att = np.where(
             rho <= self._d_t,
@@ -272,7 +295,7 @@ class LocalField:
         neglected or not (as :meth:`PotentialField.acting` without a mask)."""
         self._update(x)
         _, r = self._distances(x[None])
-        near = self._owner[r[0] <= self._d0]
+        near = self._owner[r[0] <= self._reach]
         return np.bincount(near, minlength=len(self.field.names)) > 0
 
     def force(self, x: np.ndarray, X: np.ndarray) -> np.ndarray:
@@ -281,11 +304,12 @@ class LocalField:
 
     def force_and_reach(self, x: np.ndarray, X: np.ndarray) -> tuple[np.ndarray, float]:
         """The net force at each row of ``X`` and a lower bound of the distance from the
-        first row to the nearest boundary point (neglected or not)."""
+        first row (the robot's centre) to the nearest boundary point (neglected or not)."""
         self._update(x)
         d, r = self._distances(X)
-        w = self._gains / (r * r * r)
-        w[r > self._d0] = 0.0
+        s = self._surface(r)
+        w = self._gains / (r * s * s)
+        w[r > self._reach] = 0.0
         out = (w * d).sum(axis=1).view(np.float64).reshape(-1, 2)
         x0, y0 = float(X[0, 0]), float(X[0, 1])
         beyond = self.radius - math.hypot(x0 - self._center[0], y0 - self._center[1])

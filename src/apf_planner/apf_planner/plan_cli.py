@@ -25,7 +25,8 @@ def summary(result: PlanResult, scenario_name: str) -> str:
         f'  path length    {result.path_length_m:.2f} m, {len(result.waypoints)} waypoints, '
         f'{result.iterations} iterations',
         f'  planning time  {result.plan_time_s * 1e3:.2f} ms',
-        f'  min clearance  {result.min_clearance_m:.3f} m',
+        f'  min clearance  {result.min_clearance_m:.3f} m from the centre '
+        f'(robot radius {result.robot_radius_m:g} m)',
         f'  local minima   {len(result.local_minima)}',
     ]
     for k, event in enumerate(result.local_minima, 1):

@@ -51,7 +51,7 @@ SAFETY_STEPS = 2.0  # a neglected obstacle is restored when the path comes this 
 HEUN_CANCEL = 0.05  # |unit + unit| below this: the directions cancel
 AGREE_COS = math.cos(math.radians(2.0))  # directions this close: the plain step, reused
 MAX_EVENTS = 20
-FREE_STEPS = 3  # fast-forward when no boundary point is within d0 + this many steps
+FREE_STEPS = 3  # fast-forward when no boundary point is within d0 + R + this many steps
 CHECK_RESOLUTION = 0.01  # m between collision-check samples along the path
 
 
@@ -88,11 +88,12 @@ class PlanResult:
     local_minima: list[LocalMinimum]
     iterations: int
     plan_time_s: float
-    min_clearance_m: float
+    min_clearance_m: float  # from the robot's centre to the nearest obstacle or wall
     status: str  # reached | trapped | collided | left_field | max_iterations
     failure: str | None = None
     failure_point: list[float] | None = None
     obstacle_names: tuple[str, ...] = field(default_factory=tuple)
+    robot_radius_m: float = 0.0  # the clearance a path needs (0: the paper's point robot)
 
     @property
     def path_length_m(self) -> float:
@@ -114,6 +115,7 @@ class PlanResult:
             'iterations': self.iterations,
             'plan_time_s': self.plan_time_s,
             'min_clearance_m': round(self.min_clearance_m, 4),
+            'robot_radius_m': self.robot_radius_m,
             'failure': self.failure,
             'failure_point': self.failure_point,
         }
@@ -228,7 +230,9 @@ def plan(
     goal = np.asarray(scenario.goal, dtype=float)
     x = np.asarray(scenario.start if start is None else start, dtype=float).copy()
     step, tol = settings.step_size, settings.goal_tolerance
-    d0 = settings.influence_distance
+    d0 = fld.params.influence_distance
+    radius = fld.params.robot_radius
+    d_act = fld.params.influence_reach  # d0 + R: centre distance within which points act
     lx, ly = (float(v) for v in scenario.field_size)
     dt = prediction_dt(fld, step)
     # Queries reach the prediction (one step and d0 ahead) and the minimum test around it.
@@ -259,12 +263,12 @@ def plan(
                 neglected = fld.no_neglect()
                 local.set_neglected(neglected)
                 force = local.force(x, x[None])[0]
-        if reach - d0 > FREE_STEPS * step:
+        if reach - d_act > FREE_STEPS * step:
             # Nothing acts within the next steps: the field is the attraction alone, whose
             # path is the straight line to the goal; take the steps that stay clear of every
             # point's influence (and FREE_STEPS more, for the prediction) without evaluating.
             unit = (goal - x) / to_goal
-            clear = fld.free_run(x, unit, d0 + FREE_STEPS * step)
+            clear = fld.free_run(x, unit, d_act + FREE_STEPS * step)
             k = min(int(clear / step), int(to_goal / step), budget - iterations)
             if k >= 1:
                 run = x + step * np.arange(1, k + 1)[:, None] * unit
@@ -330,7 +334,7 @@ def plan(
         if not stalled and neglected.any():
             # A neglected obstacle still counts for safety: when the next step would come
             # within SAFETY_STEPS steps of it, it is restored for good, and the step redone.
-            unsafe = _too_close(scenario, neglected, x + move, SAFETY_STEPS * step)
+            unsafe = _too_close(scenario, neglected, x + move, radius + SAFETY_STEPS * step)
             if unsafe.any():
                 neglected &= ~unsafe
                 blocked |= unsafe
@@ -358,7 +362,11 @@ def plan(
     if hit is not None:
         index, point, name = hit
         waypoints = np.vstack([waypoints[: index + 1], point])
-        if name in WALL_NAMES:
+        if radius > 0.0:  # the robot's disc touches it: a collision, walls included
+            what = name if name in WALL_NAMES else f'obstacle {name}'
+            status, failure = 'collided', f'the path comes within robot_radius of {what}'
+            where = point
+        elif name in WALL_NAMES:
             status, failure, where = 'left_field', f'the path leaves the field ({name})', point
         else:
             status, failure, where = 'collided', f'the path enters obstacle {name}', point
@@ -378,6 +386,7 @@ def plan(
         failure=failure,
         failure_point=None if where is None else [round(float(v), 4) for v in where],
         obstacle_names=fld.names[:n_obs],
+        robot_radius_m=radius,
     )
 
 
@@ -407,7 +416,8 @@ def _escape(
     distances = fld.source_distances(predicted)
     n_obs = fld.n_obstacles
     goal_distances = fld.source_distances(fld.goal)
-    d0 = fld.params.influence_distance
+    d_act = fld.params.influence_reach
+    margin = fld.params.robot_radius + step
     names: list[str] = []
     for _ in range(n_obs):
         # Acting on the next steps: within d0 of the prediction, or of the current point
@@ -423,7 +433,7 @@ def _escape(
         # lies in its influence (the minimum is then the goal's) and the way there is clear.
         keep = (candidates < n_obs) & ~blocked[candidates]
         if keep[candidates == nearest].any() and not (
-            goal_distances[nearest] < d0 and _segment_clears(fld, nearest, x, fld.goal, step)
+            goal_distances[nearest] < d_act and _segment_clears(fld, nearest, x, fld.goal, margin)
         ):
             keep &= candidates != nearest
         candidates = candidates[keep]
@@ -476,7 +486,9 @@ def _check_path(
 ) -> tuple[bool, float, tuple[int, np.ndarray, str] | None]:
     """Densely sample the segments; return (collided, min clearance, first hit or None).
 
-    A hit is (index of the segment start, the first sample inside, what was entered).
+    The clearance is from the robot's centre to the nearest physical boundary; a sample
+    collides when it is within the robot radius (for the point robot: on or inside). A
+    hit is (index of the segment start, the first colliding sample, what was touched).
     """
     seg = np.diff(waypoints, axis=0)
     if len(seg) == 0:
@@ -495,7 +507,7 @@ def _check_path(
     columns += [samples[:, 1], lx - samples[:, 0], ly - samples[:, 1], samples[:, 0]]
     dist = np.column_stack(columns)
     clearance = float(dist.min())
-    inside = dist <= 0.0
+    inside = dist <= fld.params.robot_radius
     if not inside.any():
         return False, clearance, None
     first = int(np.flatnonzero(inside.any(axis=1))[0])

@@ -33,7 +33,14 @@ from apf_common import qos, topics
 from apf_common.node_main import run_node
 from apf_common.params import ParameterError, ParamSpec, declare_parameters
 from apf_planner.planner import PlanResult, plan
-from apf_planner.scenario import PLANNER_METHODS, Obstacle, Scenario, ScenarioError, load_scenario
+from apf_planner.scenario import (
+    PLANNER_METHODS,
+    Obstacle,
+    Scenario,
+    ScenarioError,
+    check_robot_fits,
+    load_scenario,
+)
 
 SUMMARY = 'Plans a path with the APF field and the Verlet local-minimum escape; publishes plan.'
 
@@ -42,6 +49,15 @@ PARAMS = (
     ParamSpec('method', 'verlet', 'path generation method', choices=PLANNER_METHODS),
     ParamSpec('frame_id', topics.MAP_FRAME, 'frame of the published path and markers'),
     ParamSpec('attractive_gain', -1.0, 'AFC; negative: the scenario value', min=-1.0, max=100.0),
+    ParamSpec(
+        'robot_radius',
+        -1.0,
+        'robot size: paths keep more than this from obstacles and walls; negative: the '
+        "scenario's planner.robot_radius",
+        min=-1.0,
+        max=10.0,
+        unit='m',
+    ),
     ParamSpec(
         'sensing_range',
         0.0,
@@ -122,6 +138,20 @@ class PlannerNode(Node):
         if self.params['attractive_gain'] >= 0.0:
             settings = replace(scenario.planner, attractive_gain=self.params['attractive_gain'])
             scenario = replace(scenario, planner=settings)
+        if self.params['robot_radius'] >= 0.0:
+            settings = replace(scenario.planner, robot_radius=self.params['robot_radius'])
+            scenario = replace(scenario, planner=settings)
+            try:
+                for key in ('start', 'goal'):
+                    check_robot_fits(
+                        key,
+                        getattr(scenario, key),
+                        scenario.field_size,
+                        scenario.obstacles,
+                        settings.robot_radius,
+                    )
+            except ScenarioError as err:
+                raise ParameterError(f'parameter robot_radius: {err}') from None
         self.scenario = scenario
         self.world = scenario.obstacles  # the obstacles now (world/obstacles)
         self.planned_world: tuple[Obstacle, ...] = ()  # what the last plan used
@@ -158,6 +188,12 @@ class PlannerNode(Node):
             if o.signed_distance(goal)[0] <= 0.0:
                 self.get_logger().warning(f'goal {goal.tolist()} is inside {o.name}: ignored')
                 return
+        try:
+            radius = self.scenario.planner.robot_radius
+            check_robot_fits('goal', goal, self.scenario.field_size, self.world, radius)
+        except ScenarioError as err:
+            self.get_logger().warning(f'{err}: ignored')
+            return
         self.goal = goal
         self.replan('new goal')
 

@@ -77,6 +77,9 @@ class PlannerSettings:
     step_size: float = 0.05  # length of one path step, m
     goal_tolerance: float = 0.1  # the goal is reached within this distance, m
     max_iterations: int = 4000  # bound on path steps
+    # The robot's radius, m: distances in the field are from its surface, and a path must
+    # keep more than this from every obstacle and wall (0: the paper's point robot).
+    robot_radius: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -223,6 +226,39 @@ def _parse_obstacle(raw: Any, index: int, default_gain: float) -> Obstacle:
     return Obstacle(name, gain, vertices=vertices, velocity=velocity)
 
 
+def check_robot_fits(
+    key: str,
+    point: np.ndarray,
+    size: np.ndarray,
+    obstacles: tuple[Obstacle, ...],
+    robot_radius: float,
+) -> None:
+    """Refuse a ``point`` (the ``key`` start or goal) closer than ``robot_radius`` to an
+    obstacle or wall (no check for the point robot, ``robot_radius`` 0)."""
+    if robot_radius <= 0.0:
+        return
+    point = np.asarray(point, dtype=float)
+    for i, obstacle in enumerate(obstacles):
+        d = float(obstacle.signed_distance(point)[0])
+        if d <= robot_radius:
+            raise ScenarioError(
+                f'{key}: {point.tolist()} is {d:.3f} m from obstacles[{i}] ({obstacle.name}), '
+                f'not more than planner.robot_radius {robot_radius:g} m'
+            )
+    walls = {
+        'south': point[1],
+        'east': size[0] - point[0],
+        'north': size[1] - point[1],
+        'west': point[0],
+    }
+    for wall, d in walls.items():
+        if d <= robot_radius:
+            raise ScenarioError(
+                f'{key}: {point.tolist()} is {d:.3f} m from the {wall} wall, '
+                f'not more than planner.robot_radius {robot_radius:g} m'
+            )
+
+
 def parse_scenario(raw: Any) -> Scenario:
     """Validate a scenario mapping (as loaded from YAML) and build a :class:`Scenario`."""
     raw = _mapping(raw, '', _TOP_KEYS)
@@ -278,6 +314,7 @@ def parse_scenario(raw: Any) -> Scenario:
                 raise ScenarioError(
                     f'{key}: {point.tolist()} is inside obstacles[{i}] ({obstacle.name})'
                 )
+        check_robot_fits(key, point, size, obstacles, planner.robot_radius)
     return Scenario(
         name=name,
         field_size=size,
