@@ -5,7 +5,9 @@ drawn from the paper's [0.6, 2.4, 5], AFC 0.8) plus classic traps (a U-shaped ob
 the goal close to an obstacle, a narrow gap). For each method: success rate, collisions
 (must be 0), path length over the shortest collision-free path (computed here: Dijkstra
 on a 0.1 m grid, 16-connected, then string-pulled), median planning time. Then the paper
-scenario's median planning time against the paper's figures.
+scenario's median planning time against the paper's figures. The random fields and traps
+plan for the paper's point robot (planner.robot_radius 0); the paper scenario for the
+0.37 m robot it embeds.
 
     .venv/bin/python bench/bench_planner.py [--random N] [--seed S]
 """
@@ -316,7 +318,8 @@ def main() -> None:
         print(
             f'  {method:7} {result.status:9} length {result.path_length_m:6.2f} m, '
             f'{len(result.local_minima)} local minima, median {t * 1e3:6.2f} ms over 50 runs '
-            f'({t / medians["plain"]:.2f}x plain; the paper: 105 s)'
+            f'({t / medians["plain"]:.2f}x plain; the paper: 105 s), min clearance '
+            f'{result.min_clearance_m:.3f} m (robot radius {result.robot_radius_m:g} m)'
         )
     verdict = 'met' if medians['verlet'] <= 0.010 else 'MISSED'
     print(f'  target: verlet median <= 10 ms on this machine: {verdict}')

@@ -89,7 +89,7 @@ def test_a_mission_refuses_to_start_beside_another_missions_nodes(tmp_path):
         while 'up' not in (other.stdout.readline() or '') and time.monotonic() < probe_deadline:
             pass
         with pytest.raises(
-            MissionConflictError, match='quad_sim already running in ROS_DOMAIN_ID'
+            MissionConflictError, match=r'(quad_sim|quad/odom).* already running in ROS_DOMAIN_ID'
         ):
             run_mission(
                 MissionConfig(

@@ -108,17 +108,22 @@ def test_the_bag_decodes_fully_with_independent_readers(flight):
 
     # rosbags: its own CDR decoder, from the schemas stored in the bag.
     counts: dict[str, int] = {}
-    first_odom = None
+    first_odom = first_command = None
     with AnyReader([flight.bag]) as reader:
         for connection, _, raw in reader.messages():
             msg = reader.deserialize(raw, connection.msgtype)
             counts[connection.topic] = counts.get(connection.topic, 0) + 1
             if connection.topic == '/quad/odom' and first_odom is None:
                 first_odom = msg
+            if connection.topic == '/quad/rotor_speed_cmd' and first_command is None:
+                first_command = msg
     assert counts == {t: n for t, n in expected.items() if n > 0}
-    # The recorder was subscribed before the vehicle moved: the bag starts at t = 0.
+    # Every node was matched before the vehicle moved: the bag starts at t = 0 ...
     assert first_odom.header.stamp.sec == 0 and first_odom.header.stamp.nanosec == 0
     assert first_odom.header.frame_id == 'map' and first_odom.child_frame_id == 'base_link'
+    # ... and the controller's commands too, from the first one (the one answering t = 0).
+    assert first_command.header.stamp.sec == 0 and first_command.header.stamp.nanosec == 0
+    assert first_command.name == ['rotor_1', 'rotor_2', 'rotor_3', 'rotor_4']
 
     # mcap-ros2-support: a second, independent decoder.
     decoded: dict[str, int] = {}

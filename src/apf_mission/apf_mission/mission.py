@@ -6,11 +6,14 @@ system tests and the bench use it):
 1. check that no other mission's nodes are on the graph (their topics would mix);
 2. start the recorder (``apf_record --use-sim-time``) and wait until it is up;
 3. start the simulator (``lockstep:=true``, ``real_time_factor:=0`` by default: as fast as
-   the machine allows) and the planner, with the same scenario file; wait until the first
-   plan is out and the planner and the recorder are subscribed to the simulator's topics;
-4. start the controller: in lockstep nothing moves before its first command and it sends
-   none before it has a plan, so the flight starts by itself and the bag starts at t = 0.
-   Every node but the simulator (the clock source) gets ``use_sim_time:=true``;
+   the machine allows), the planner (same scenario file; ``plan`` remapped to
+   ``planner/plan``) and the controller; every node but the simulator (the clock source)
+   gets ``use_sim_time:=true``. Wait until each is subscribed to what it needs and the
+   recorder to every flight topic;
+4. open the gate: the monitor passes the planner's plans on to ``plan``. In lockstep
+   nothing moves before the controller has a plan, so the flight starts now, with every
+   node matched (discovery once the loop runs flat out can take longer than a flight), and
+   the bag starts at t = 0;
 5. watch with an in-process monitor node until the vehicle hovers at the goal, crashes,
    a limit passes, a node dies, or Ctrl-C;
 6. stop the simulator, then the controller and the planner (SIGINT, then SIGTERM and
@@ -58,9 +61,26 @@ from apf_planner.scenario import Scenario, load_scenario
 
 RECORDER_NODE = 'apf_recorder'
 PLANNER_NODE = 'apf_planner'
+CONTROLLER_NODE = 'quad_controller'
+SIM_NODE = 'quad_sim'
+# The planner's own output in a mission; the monitor passes it on to `plan` once every node
+# is matched (the start signal).
+PLANNER_PLAN = 'planner/plan'
 LOCKSTEP_TIMEOUT = 5.0  # wall s (the simulator's default is 1 s)
 DISCOVERY_WAIT = 30.0  # wall s for the graph to connect before the flight; then go on
 GRAPH_WAIT = 1.0  # wall s of discovery before looking for another mission's nodes
+RECORDED_BEFORE_START = (
+    topics.ODOM,
+    topics.CLOCK,
+    topics.ROTOR_SPEEDS,
+    topics.ROTOR_SPEED_CMD,
+    topics.REFERENCE,
+    topics.TRAJECTORY,
+    topics.PLAN,
+    topics.SIM_STATUS,
+    topics.WORLD_OBSTACLES,
+    topics.PLANNER_EVENTS,
+)
 SETTLE = 0.5  # wall s for the last discovery replies before the flight can start
 MCAP_MAGIC = b'\x89MCAP0\r\n'
 TICK = 0.02  # wall s between looks at the graph: the monitor never competes for the CPU
@@ -224,6 +244,7 @@ def node_commands(config: MissionConfig, scenario_path: str, bag: Path) -> dict[
             'apf_planner_node',
             params={**common, 'scenario_file': scenario_path, **extra.get('planner', {})},
             params_files=files,
+            remaps={topics.PLAN: PLANNER_PLAN},  # through the monitor's gate to `plan`
         ),
     }
 
@@ -238,22 +259,27 @@ FLIGHT_NODES = ('quad_sim', 'quad_controller', 'apf_planner')
 def graph_conflict(node: Node, executor: SingleThreadedExecutor, wait: float = GRAPH_WAIT) -> str:
     """Why this mission cannot start here ('' when it can): nodes of another mission seen.
 
-    Spins ``wait`` seconds first, for discovery of what already runs in this domain.
+    Looks for ``wait`` seconds (discovery of what already runs in this domain takes a
+    moment), and answers as soon as it sees one.
     """
     deadline = time.monotonic() + wait
-    while time.monotonic() < deadline:
-        executor.spin_once(timeout_sec=0.05)
     ns = node.get_namespace()
-    found = sorted(
-        name
-        for name, namespace in node.get_node_names_and_namespaces()
-        if name in FLIGHT_NODES and namespace == ns
-    )
-    odom = [i.node_name for i in node.get_publishers_info_by_topic(topics.ODOM)]
-    if not found and not odom:
-        return ''
+    while True:
+        executor.spin_once(timeout_sec=0.05)
+        found = sorted(
+            name
+            for name, namespace in node.get_node_names_and_namespaces()
+            if name in FLIGHT_NODES and namespace == ns
+        )
+        odom = [i.node_name for i in node.get_publishers_info_by_topic(topics.ODOM)]
+        if found or odom:
+            break
+        if time.monotonic() >= deadline:
+            return ''
     domain = os.environ.get('ROS_DOMAIN_ID', '0')
-    what = ', '.join(found) if found else f'a publisher of {topics.ODOM} ({", ".join(odom)})'
+    known = [name for name in odom if not name.startswith('_')]  # names come a bit later
+    by = f' ({", ".join(known)})' if known else ''
+    what = ', '.join(found) if found else f'a publisher of {topics.ODOM}{by}'
     return (
         f'{what} already running in ROS_DOMAIN_ID={domain}: its topics would mix with this '
         "mission's; stop it or set ROS_DOMAIN_ID to a free domain"
@@ -382,7 +408,7 @@ def run_mission(config: MissionConfig | None = None) -> MissionResult:
     commands = node_commands(config, scenario_path, bag)
     context = Context()
     rclpy.init(args=[], context=context, signal_handler_options=SignalHandlerOptions.NO)
-    monitor = MissionMonitor(context, judge, on_text=printer.note)
+    monitor = MissionMonitor(context, judge, on_text=printer.note, plan_gate=PLANNER_PLAN)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(monitor.node)
     if config.check_graph:
@@ -468,28 +494,34 @@ def run_mission(config: MissionConfig | None = None) -> MissionResult:
             )
             if stopped():
                 return
-        # The controller last: in lockstep nothing moves before its first command, so
-        # every other node (and the recorder) is matched with the simulator and the
-        # planner while the graph is quiet. Discovery that has to happen once the loop
-        # runs flat out can take seconds (lost discovery packets are resent on a slow
-        # period), during which the planner would not see obstacles move.
+        # Every node is started and matched with the others while the graph is quiet;
+        # then the monitor lets the first plan through, and the flight starts (in
+        # lockstep nothing moves before the controller has a plan). Discovery that has to
+        # happen once the loop runs flat out can take longer than the whole flight on a
+        # loaded machine: a recorder that never saw the controller, a planner that never
+        # saw an obstacle move.
         flight.append(start('sim'))
         flight.append(start('planner'))
-        needed = [(topics.WORLD_OBSTACLES, PLANNER_NODE), (topics.ODOM, PLANNER_NODE)]
+        flight.append(start('controller'))
+        needed = [
+            (topics.ODOM, PLANNER_NODE),
+            (topics.WORLD_OBSTACLES, PLANNER_NODE),
+            (topics.GOAL_POSE, PLANNER_NODE),
+            (topics.ODOM, CONTROLLER_NODE),
+            (topics.PLAN, CONTROLLER_NODE),
+            (topics.ROTOR_SPEED_CMD, SIM_NODE),
+        ]
         if config.record:
-            needed += [
-                (t, RECORDER_NODE)
-                for t in (topics.ODOM, topics.CLOCK, topics.PLAN, topics.WORLD_OBSTACLES)
-            ]
+            needed += [(t, RECORDER_NODE) for t in RECORDED_BEFORE_START]
         wait_for(
             lambda: bool(monitor.plans) and all(subscribed(t, n) for t, n in needed),
             min(config.limits.startup, DISCOVERY_WAIT),
-            "the plan, and the planner and the recorder on the simulator's topics",
+            'the first plan, and every node subscribed to what it needs',
         )
         settle = time.monotonic() + SETTLE
         wait_for(lambda: time.monotonic() > settle, SETTLE + 1.0, 'settling')
         if not stopped():
-            flight.append(start('controller'))
+            monitor.open_gate()
 
     with _Interrupt() as interrupt:
         try:
@@ -599,8 +631,8 @@ def format_report(result: MissionResult) -> str:
         f'  flown path length      {_fmt(flown, "m")}   {flown_note}',
         f'  planned path length    {_fmt(first_plan, "m")}{replans}',
         f'  flight time (sim)      {_fmt(a.get("flight_time_s", result.sim_time), "s")}',
-        f'  wall time (start-up on) {_fmt(result.wall_time, "s")}  '
-        f'(real-time factor {_fmt(result.real_time_factor, "x", 1)})',
+        f'  wall time              {_fmt(result.wall_time, "s")}   '
+        f'(start-up included; flight at {_fmt(result.real_time_factor, "x", 1)} real time)',
         f'  final goal error       {_fmt(result.final_goal_error, "m", 3)}',
         f'  tracking RMSE / max    {_fmt(a.get("tracking_rmse_m"), "m", 3)} / '
         f'{_fmt(a.get("max_tracking_error_m"), "m", 3)}',

@@ -62,9 +62,12 @@ class NodeCommand:
     args: list[str] = field(default_factory=list)
     params: dict[str, object] = field(default_factory=dict)
     params_files: list[str] = field(default_factory=list)
+    remaps: dict[str, str] = field(default_factory=dict)
 
     def argv(self, executable_path: str) -> list[str]:
         ros = []
+        for source, target in self.remaps.items():
+            ros += ['-r', f'{source}:={target}']
         for key, value in self.params.items():
             ros += ['-p', f'{key}:={format_param(value)}']
         for path in self.params_files:

@@ -1,7 +1,9 @@
 """The mission's in-process watcher: odometry, status, events and plans into the judge.
 
-A small rclpy node in ``apf_mission``'s own process. It only listens (and publishes a new
-goal on request); the decisions are :class:`apf_mission.mission_core.MissionJudge`'s.
+A small rclpy node in ``apf_mission``'s own process. It listens, publishes a new goal on
+request, and can hold the planner's plans behind a gate (the mission's start signal: in
+lockstep nothing moves before the controller has a plan); the decisions are
+:class:`apf_mission.mission_core.MissionJudge`'s.
 Odometry is taken with a history of one: the monitor looks at the newest state when it
 gets to it and never slows the lockstep loop, whose messages it does not need all of
 (the bag has them).
@@ -67,6 +69,7 @@ class MissionMonitor:
         judge: MissionJudge,
         on_text: Callable[[str], None] | None = None,
         node_name: str = 'apf_mission',
+        plan_gate: str | None = None,
     ) -> None:
         self.node = Node(node_name, context=context)
         self.judge = judge
@@ -82,7 +85,15 @@ class MissionMonitor:
         node.create_subscription(Odometry, topics.ODOM, self._on_odom, NEWEST_ONLY)
         node.create_subscription(String, topics.SIM_STATUS, self._on_status, qos.LATCHED)
         node.create_subscription(String, topics.PLANNER_EVENTS, self._on_event, qos.EVENTS)
-        node.create_subscription(Path, topics.PLAN, self._on_plan, qos.LATCHED)
+        # With a gate, the planner publishes on ``plan_gate`` and the monitor passes each
+        # plan on to ``plan`` once the gate is open (see :meth:`open_gate`).
+        self._gate_topic = plan_gate
+        self._gate_open = plan_gate is None
+        self._held: Path | None = None
+        self._relay = None
+        if plan_gate is not None:
+            self._relay = node.create_publisher(Path, topics.PLAN, qos.LATCHED)
+        node.create_subscription(Path, plan_gate or topics.PLAN, self._on_plan, qos.LATCHED)
         node.create_subscription(PoseStamped, topics.GOAL_POSE, self._on_goal, qos.CONTROL)
         self._goal_pub = node.create_publisher(PoseStamped, topics.GOAL_POSE, qos.CONTROL)
 
@@ -126,6 +137,11 @@ class MissionMonitor:
         self.on_text(format_event(event))
 
     def _on_plan(self, msg: Path) -> None:
+        if self._relay is not None:
+            if self._gate_open:
+                self._relay.publish(msg)
+            else:
+                self._held = msg
         waypoints = np.array(
             [[p.pose.position.x, p.pose.position.y, p.pose.position.z] for p in msg.poses]
         ).reshape(-1, 3)
@@ -147,6 +163,17 @@ class MissionMonitor:
         self.on_text(f'new goal: ({goal[0]:.2f}, {goal[1]:.2f})')
 
     # -- actions --------------------------------------------------------------------------
+
+    @property
+    def gate_open(self) -> bool:
+        return self._gate_open
+
+    def open_gate(self) -> None:
+        """Let the plans through to ``plan`` (the held one first): the flight can start."""
+        self._gate_open = True
+        if self._relay is not None and self._held is not None:
+            self._relay.publish(self._held)
+            self._held = None
 
     def publish_goal(self, x: float, y: float) -> None:
         """Send a new goal to the planner (as RViz's '2D Goal Pose' would)."""

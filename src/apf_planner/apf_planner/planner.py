@@ -27,7 +27,10 @@ in what they do about local minima:
 
 Every path is checked afterwards, densely along its segments, against the obstacles and
 the walls: one that enters an obstacle or leaves the field is returned as a failure with
-the place where it happened, never as a success.
+the place where it happened, never as a success. For a robot of radius R
+(``planner.robot_radius``) the field measures distances from the robot's surface and the
+check needs a clearance of more than R; the reported ``min_clearance_m`` stays the
+distance from the robot's centre to the nearest physical boundary.
 """
 
 from __future__ import annotations

@@ -25,8 +25,20 @@ MAX_EVENT_PANELS = 3
 _OUTLINE = [patheffects.Stroke(linewidth=3.2, foreground='k'), patheffects.Normal()]
 
 
-def _field_background(ax, fld: PotentialField, gx, gy, u, neglected: set[str]):
+def _clearance(fld: PotentialField, grid: np.ndarray) -> np.ndarray:
+    """Distance (m) from each of ``grid`` (K, 2) to the nearest obstacle or wall."""
+    lx, ly = (float(v) for v in fld.scenario.field_size)
+    columns = [o.signed_distance(grid) for o in fld.scenario.obstacles]
+    columns += [grid[:, 1], lx - grid[:, 0], ly - grid[:, 1], grid[:, 0]]
+    return np.column_stack(columns).min(axis=1)
+
+
+def _field_background(ax, fld: PotentialField, gx, gy, u, neglected: set[str], clearance):
     mesh = ax.pcolormesh(gx, gy, u, shading='auto', cmap='viridis')
+    radius = fld.params.robot_radius
+    if radius > 0.0:  # where the robot's centre may not go
+        ax.contour(gx, gy, clearance, levels=[radius], colors='w', linewidths=1.0, linestyles='--')
+        ax.plot([], [], '--', color='w', lw=1.0, label=f'robot radius {radius:g} m')
     for obstacle in fld.scenario.obstacles:
         style = {'fc': '0.35', 'ec': 'k'}
         if obstacle.name in neglected:
@@ -50,7 +62,7 @@ def _field_background(ax, fld: PotentialField, gx, gy, u, neglected: set[str]):
             fontsize=7,
             path_effects=[patheffects.withStroke(linewidth=2, foreground='k')],
         )
-    ax.plot(*fld.points.T, '.', color='orange', ms=2.5, label='equidistant points')
+    ax.plot(*fld.points.T, '.', color='tab:red', ms=2.5, label='equidistant points')
     lx, ly = (float(v) for v in fld.scenario.field_size)
     ax.plot([0, lx, lx, 0, 0], [0, 0, ly, ly, 0], 'k-', lw=2)
     ax.plot(*fld.scenario.start, 'o', color='lime', ms=9, mec='k', label='start')
@@ -82,8 +94,11 @@ def plot_plan(
     gx, gy = np.meshgrid(xs, ys)
     grid = np.column_stack((gx.ravel(), gy.ravel()))
     u = fld.potential(grid).reshape(gx.shape)
-    # The repulsion is unbounded near the points: clip so the attraction stays visible.
-    u = np.minimum(u, np.percentile(u, 90))
+    clearance = _clearance(fld, grid).reshape(gx.shape)
+    # The repulsion is unbounded near the points: clip so the attraction stays visible,
+    # at a percentile of where the robot fits (inside the inflated boundaries it is huge).
+    fits = clearance > fld.params.robot_radius
+    u = np.minimum(u, np.percentile(u[fits] if fits.any() else u, 90))
     events = results[0].local_minima[:MAX_EVENT_PANELS] if results else []
     panels = len(events) + 1
     fig, axes = plt.subplots(
@@ -93,7 +108,7 @@ def plot_plan(
     letters = 'abcdefgh'
     for k, event in enumerate(events):
         ax = axes[k]
-        mesh = _field_background(ax, fld, gx, gy, u, set(event.neglected))
+        mesh = _field_background(ax, fld, gx, gy, u, set(event.neglected), clearance)
         path = results[0].waypoints[: event.iteration]
         ax.plot(*path.T, '-', color='w', lw=1.8, path_effects=_OUTLINE, label='path so far')
         p = np.asarray(event.predicted)
@@ -118,7 +133,7 @@ def plot_plan(
         )
         ax.legend(loc='lower left', fontsize=7, framealpha=0.8, ncol=2)
     ax = axes[-1]
-    mesh = _field_background(ax, fld, gx, gy, u, set())
+    mesh = _field_background(ax, fld, gx, gy, u, set(), clearance)
     colors = {'plain': 'tab:red', 'verlet': 'w'}
     for r in results:
         label = f'{r.method}: {r.status}, {r.path_length_m:.2f} m'

@@ -17,6 +17,14 @@ def test_json_is_one_object(capsys):
     out = json.loads(capsys.readouterr().out)
     assert out['method'] == 'plain' and out['reached'] is False and out['collided'] is False
     assert out['status'] == 'trapped' and len(out['waypoints']) > 10
+    assert out['robot_radius_m'] == 0.37
+
+
+def test_json_clearance_is_from_the_centre(capsys):
+    assert main(['--json']) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out['reached'] and out['robot_radius_m'] == 0.37
+    assert out['min_clearance_m'] >= out['robot_radius_m'] + 0.05
 
 
 def test_plot_writes_png(tmp_path, capsys):

@@ -15,6 +15,7 @@ from std_msgs.msg import String
 from visualization_msgs.msg import Marker, MarkerArray
 
 from apf_common import qos, topics
+from apf_common.params import ParameterError
 from apf_planner.planner import plan
 from apf_planner.planner_node import PlannerNode
 from apf_planner.scenario import paper_scenario
@@ -124,7 +125,7 @@ def test_an_obstacle_coming_within_sensing_range_triggers_a_replan(graph):
             ],
         )
     )
-    # From the start [1, 5] every obstacle is more than 1 m away: a straight first plan.
+    # From the start every obstacle is more than 1 m away: a straight first plan.
     assert not planner.known.any()
     assert planner.last_result.success and not planner.last_result.local_minima
     probe = add(rclpy.create_node('odom', context=ctx))
@@ -134,10 +135,29 @@ def test_an_obstacle_coming_within_sensing_range_triggers_a_replan(graph):
     assert spin_until(executor, lambda: len(paths) >= 1 and odom_pub.get_subscription_count())
     odom = Odometry()
     odom.header.frame_id = 'map'
-    odom.pose.pose.position.x, odom.pose.pose.position.y = 2.3, 4.8
+    odom.pose.pose.position.x, odom.pose.pose.position.y = 2.9, 4.5
     odom_pub.publish(odom)
     assert spin_until(executor, lambda: len(paths) >= 2)
     assert planner.known.tolist() == [True, True, False]  # left and center, not right
     start = paths[-1].poses[0].pose.position
-    assert (start.x, start.y) == (2.3, 4.8)  # replanned from the current position
+    assert (start.x, start.y) == (2.9, 4.5)  # replanned from the current position
     assert planner.last_result.success
+
+
+def test_robot_radius_parameter(graph):
+    ctx, _, add = graph
+    scenario = paper_scenario()
+    # Default -1: the scenario's planner.robot_radius.
+    planner = add(PlannerNode(context=ctx))
+    assert planner.scenario.planner.robot_radius == scenario.planner.robot_radius == 0.37
+    assert planner.last_result.robot_radius_m == 0.37
+    assert planner.last_result.min_clearance_m > 0.37
+    # 0: the paper's point robot (a different path).
+    point = add(
+        PlannerNode(context=ctx, parameter_overrides=[Parameter('robot_radius', value=0.0)])
+    )
+    assert point.scenario.planner.robot_radius == point.last_result.robot_radius_m == 0.0
+    assert point.last_result.waypoints.shape != planner.last_result.waypoints.shape
+    # Larger than the start's clearance (0.74 m from the north wall): refused, naming it.
+    with pytest.raises(ParameterError, match=r'robot_radius.*start'):
+        PlannerNode(context=ctx, parameter_overrides=[Parameter('robot_radius', value=0.8)])

@@ -1,6 +1,9 @@
 """Path generation: plain trapped where the Verlet heuristic escapes; safety properties."""
 
+from dataclasses import replace
+
 import numpy as np
+import pytest
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
@@ -17,7 +20,12 @@ def test_plain_is_trapped_where_verlet_escapes():
     assert plain.failure_point is not None
     assert verlet.success and verlet.status == 'reached'
     assert np.linalg.norm(verlet.waypoints[-1] - scenario.goal) <= scenario.planner.goal_tolerance
-    assert verlet.min_clearance_m > 0.0
+    # The flown vehicle (0.3216 m) fits with the 5 cm tracking margin, and 5 cm more.
+    radius = scenario.planner.robot_radius
+    assert radius == 0.37 and verlet.robot_radius_m == radius
+    assert verlet.min_clearance_m >= radius + 0.05
+    # The path length is near the paper's 11.50 m.
+    assert abs(verlet.path_length_m - 11.5) < 0.3
 
 
 def test_detection_at_a_predicted_point_before_the_stall():
@@ -70,17 +78,82 @@ def test_json_contract_keys():
     assert abs(length - out['path_length_m']) < 1e-2
 
 
+def point_robot(scenario):
+    return replace(scenario, planner=replace(scenario.planner, robot_radius=0.0))
+
+
 def test_path_check_reports_where_it_enters():
-    fld = field_from_scenario(paper_scenario())
-    # Straight through 'left' (centre [3.04, 3.62], radius 0.54).
-    path = np.array([[1.5, 3.62], [3.04, 3.62]])
+    fld = field_from_scenario(point_robot(paper_scenario()))
+    left = fld.scenario.obstacles[0]
+    # Straight through 'left' (centre [2.97, 2.97], radius 0.7).
+    path = np.array([[1.0, 2.97], left.center])
     collided, clearance, hit = _check_path(fld, path)
     assert collided and clearance < 0.0
     _, point, name = hit
     assert name == 'left'
-    assert abs(np.linalg.norm(point - [3.04, 3.62]) - 0.54) < 0.02
+    assert abs(np.linalg.norm(point - left.center) - left.radius) < 0.02
     out = _check_path(fld, np.array([[1.0, 1.0], [1.0, 6.5]]))
     assert out[0] and out[2][2] == 'wall_north'
+
+
+def test_path_check_keeps_the_robot_radius_off_obstacles():
+    scenario = paper_scenario()
+    fld = field_from_scenario(scenario)
+    left = scenario.obstacles[0]
+    # Passes 0.3 m from left's boundary: clear for a point, not for the 0.37 m robot.
+    y = left.center[1] + left.radius + 0.3
+    path = np.array([[1.0, y], [5.0, y]])
+    collided, clearance, hit = _check_path(fld, path)
+    assert collided and hit[2] == 'left'
+    assert clearance == pytest.approx(0.3, abs=1e-3)  # from the centre, to the physical edge
+    assert left.signed_distance(hit[1])[0] <= 0.37
+    assert not _check_path(field_from_scenario(point_robot(scenario)), path)[0]
+    # Within 0.37 m of a wall, too.
+    assert _check_path(fld, np.array([[1.0, 1.0], [1.0, 5.7]]))[2][2] == 'wall_north'
+    # A plan from there (the robot overlapping left) is a failure naming it.
+    result = plan(scenario.with_start(np.array([left.center[0], y])), 'plain')
+    assert result.status == 'collided' and not result.success
+    assert 'robot_radius' in result.failure and 'left' in result.failure
+
+
+def narrow_gap(gap: float, robot_radius: float):
+    """Two circles with a ``gap`` between them on the straight way from start to goal."""
+    r = 0.8
+    return parse_scenario(
+        {
+            'field': {'size': [14.0, 6.0]},
+            'start': [1.0, 3.0],
+            'goal': [13.0, 3.0],
+            'obstacles': [
+                {'name': 'upper', 'circle': {'center': [7.0, 3.0 + r + gap / 2], 'radius': r}},
+                {'name': 'lower', 'circle': {'center': [7.0, 3.0 - r - gap / 2], 'radius': r}},
+            ],
+            'planner': {'robot_radius': robot_radius},
+        }
+    )
+
+
+def crosses_gap(waypoints, gap):
+    """Some segment of the path crosses x = 7 between the two circles."""
+    a, b = waypoints[:-1], waypoints[1:]
+    crossing = (a[:, 0] < 7.0) & (b[:, 0] >= 7.0)
+    t = (7.0 - a[crossing, 0]) / (b[crossing, 0] - a[crossing, 0])
+    y = a[crossing, 1] + t * (b[crossing, 1] - a[crossing, 1])
+    return bool((np.abs(y - 3.0) < gap / 2).any())
+
+
+def test_a_gap_narrower_than_the_robot_is_not_passed():
+    gap = 0.7  # between 2 x 0.3216 m and 2 x 0.37 m
+    point = plan(narrow_gap(gap, 0.0), 'verlet')
+    assert point.success and crosses_gap(point.waypoints, gap)  # a point passes it
+    for method in ('plain', 'verlet'):
+        robot = plan(narrow_gap(gap, 0.37), method)
+        assert not crosses_gap(robot.waypoints, gap)
+        if robot.success:  # around the circles, then, with room for the robot
+            assert robot.min_clearance_m > 0.37
+    # A gap wide enough for the robot is passed.
+    wide = plan(narrow_gap(1.4, 0.37), 'verlet')
+    assert wide.success and crosses_gap(wide.waypoints, 1.4) and wide.min_clearance_m > 0.37
 
 
 def test_goal_within_an_obstacles_influence_is_reached_by_verlet():
@@ -133,24 +206,28 @@ def dense_inside(scenario, waypoints):
     start=st.tuples(st.floats(0.3, 3.0), st.floats(0.3, 5.7)),
     goal=st.tuples(st.floats(10.0, 13.7), st.floats(0.3, 5.7)),
     method=st.sampled_from(['plain', 'verlet']),
+    robot_radius=st.sampled_from([0.0, 0.37]),
 )
-def test_no_returned_success_enters_an_obstacle_or_leaves(obstacles, start, goal, method):
+def test_no_returned_success_enters_an_obstacle_or_leaves(
+    obstacles, start, goal, method, robot_radius
+):
     raw = {
         'field': {'size': [14.0, 6.0]},
         'start': list(start),
         'goal': list(goal),
         'obstacles': obstacles,
+        'planner': {'robot_radius': robot_radius},
     }
     try:
         scenario = parse_scenario(raw)
     except ScenarioError:
         event('refused')
-        return  # start or goal inside an obstacle: refused, nothing to plan
+        return  # start or goal inside an obstacle (or the robot's radius): refused
     result = plan(scenario, method)
     event(result.status)
     if result.success:
         assert not dense_inside(scenario, result.waypoints)
-        assert result.min_clearance_m > 0.0
+        assert result.min_clearance_m > robot_radius
     else:
         assert result.failure and result.failure_point is not None
         assert not (result.reached and result.collided)
