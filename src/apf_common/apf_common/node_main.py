@@ -2,15 +2,20 @@
 
 from __future__ import annotations
 
+import signal
 import sys
 from collections.abc import Callable, Iterable, Sequence
+from types import FrameType
 
 import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-from rclpy.impl.implementation_singleton import rclpy_implementation
+from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
 
+from apf_common.executors import make_executor
 from apf_common.params import ParameterError, ParamSpec, format_help
+
+SPIN_SLICE = 0.1  # s: how long one spin_once may block before the stop flag is looked at
 
 
 def wants_help(argv: Sequence[str]) -> bool:
@@ -21,6 +26,35 @@ def wants_help(argv: Sequence[str]) -> bool:
         if arg in ('-h', '--help'):
             return True
     return False
+
+
+class StopFlag:
+    """SIGINT and SIGTERM set a flag that the spin loop checks between slices.
+
+    rclpy's own handlers shut the context down from inside the signal, which can land in
+    the middle of a callback or while a wait set is built (an RCLError or a traceback
+    instead of a clean exit, seen about once in 20 stops). Here the signal only sets the
+    flag, and the node is torn down in order after the current slice.
+    """
+
+    def __init__(self) -> None:
+        self.signum: int | None = None
+        self._previous: dict[int, object] = {}
+
+    def __enter__(self) -> StopFlag:
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            self._previous[sig] = signal.signal(sig, self._handle)
+        return self
+
+    def _handle(self, signum: int, _frame: FrameType | None) -> None:
+        self.signum = signum
+
+    def __exit__(self, *_exc: object) -> None:
+        for sig, handler in self._previous.items():
+            signal.signal(sig, handler)
+
+    def __bool__(self) -> bool:
+        return self.signum is not None
 
 
 def run_node(
@@ -39,28 +73,25 @@ def run_node(
     if wants_help(argv):
         print(format_help(executable, summary, specs))
         return 0
-    rclpy.init(args=argv)
-    node = None
-    try:
-        node = make_node()
-        # spin_once in a loop, not rclpy.spin: inside a long wait rclpy sometimes misses
-        # SIGTERM (seen in about 1 run in 20), and the loop re-checks rclpy.ok() often.
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        while rclpy.ok():
-            executor.spin_once(timeout_sec=0.1)
-    except ParameterError as err:
-        print(f'{executable}: {err}', file=sys.stderr)
-        return 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except rclpy_implementation.RCLError:
-        # A signal that lands while rclpy builds its wait set invalidates the context
-        # mid-call; that is a shutdown, not a failure.
-        if rclpy.ok():
-            raise
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    with StopFlag() as stop:
+        rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+        node = None
+        executor = None
+        try:
+            node = make_node()
+            executor = make_executor()
+            executor.add_node(node)
+            while not stop and rclpy.ok():
+                executor.spin_once(timeout_sec=SPIN_SLICE)
+        except ParameterError as err:
+            print(f'{executable}: {err}', file=sys.stderr)
+            return 2
+        except ExternalShutdownException:
+            pass
+        finally:
+            if executor is not None:
+                executor.shutdown()
+            if node is not None:
+                node.destroy_node()
+            rclpy.try_shutdown()
     return 0

@@ -235,14 +235,18 @@ class MissionJudge:
 
 
 class RateMeter:
-    """The real-time factor: sim seconds flown per wall second since the first sample."""
+    """The real-time factor: sim seconds flown per wall second since sim time started.
+
+    While the lockstep simulator waits at t_0 for its first command (start-up, discovery)
+    it republishes t_0; that wait is start-up, not flight, so the start moves with it.
+    """
 
     def __init__(self) -> None:
         self._start: tuple[float, float] | None = None
         self._last: tuple[float, float] | None = None
 
     def update(self, sim: float, wall: float) -> None:
-        if self._start is None:
+        if self._start is None or sim == self._start[0]:
             self._start = (sim, wall)
         self._last = (sim, wall)
 

@@ -171,6 +171,15 @@ def test_rate_meter():
     assert meter.factor == pytest.approx(10.0)
 
 
+def test_real_time_factor_leaves_out_the_wait_at_t0():
+    meter = RateMeter()
+    for wall in (1.0, 2.0, 3.0):  # the lockstep sim republishes t_0 while nodes start
+        meter.update(0.0, wall)
+    assert meter.factor is None
+    meter.update(10.0, 4.0)
+    assert meter.factor == pytest.approx(10.0)
+
+
 def test_progress_line_and_event_line():
     line = format_progress(Progress(12.3, 3.456, 0.81, 2, 1, 9.84))
     assert line.startswith('t   12.30 s') and '3.46 m' in line and 'local minima 2' in line

@@ -406,9 +406,9 @@ def _escape(
 ) -> LocalMinimum | None:
     """Step 3.2: neglect the farthest acting obstacle, recompute, test again; repeat.
 
-    "Acting" obstacles have a boundary point within the influence distance of the
-    predicted point, or within two steps more of the current point; "farthest" is by
-    boundary distance from the predicted point. The nearest acting source is never
+    "Acting" obstacles have a boundary point within the influence distance of the robot's
+    surface at the predicted point, or within two steps more at the current point;
+    "farthest" is by boundary distance from the predicted point. The nearest acting source is never
     neglected (the path would run into it) unless the goal lies within its influence and
     the straight way from the current point to the goal clears it; nor is one that was
     restored for safety (``blocked``).
