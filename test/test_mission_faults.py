@@ -52,7 +52,16 @@ def test_a_node_that_dies_mid_flight_ends_the_mission_and_the_bag_is_kept(tmp_pa
 def test_ctrl_c_stops_every_node_and_keeps_the_bag(tmp_path):
     bag = tmp_path / 'interrupted.mcap'
     proc = subprocess.Popen(
-        [executable('apf_mission'), str(scenario_path('small')), '--bag', str(bag), '--no-plots'],
+        # Paced at real time, so the flight is surely still going when Ctrl-C lands.
+        [
+            executable('apf_mission'),
+            str(scenario_path('small')),
+            '--bag',
+            str(bag),
+            '--no-plots',
+            '--realtime-factor',
+            '1',
+        ],
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,
         text=True,

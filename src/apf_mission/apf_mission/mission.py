@@ -100,6 +100,12 @@ class MissionConfig:
     limits: Limits = field(default_factory=Limits)
     real_time_factor: float = 0.0
     lockstep: bool = True
+    # The lockstep period: the simulator's odometry rate and the controller's control rate
+    # (one round trip sim -> controller -> sim per period). 50 Hz halves the messages of
+    # the nodes' 100 Hz default, which bounds the mission's speed on a small machine,
+    # and keeps the attitude loop (poles at 6 and 11.6 rad/s) far below Nyquist
+    # (157 rad/s); docs/mission.md gives the figures.
+    control_rate: float = 50.0
     vehicle_file: str = ''
     params_files: list[str] = field(default_factory=list)
     # extra parameters per node: {'planner'|'sim'|'controller': {name: value}}
@@ -221,6 +227,7 @@ def node_commands(config: MissionConfig, scenario_path: str, bag: Path) -> dict[
         # anyway, so wait long.
         'lockstep_timeout': LOCKSTEP_TIMEOUT,
         'real_time_factor': float(config.real_time_factor),
+        'odom_rate': float(config.control_rate),
         **vehicle,
         **extra.get('sim', {}),
     }
@@ -235,7 +242,12 @@ def node_commands(config: MissionConfig, scenario_path: str, bag: Path) -> dict[
             'quad_controller',
             'quad_controller',
             'quad_controller_node',
-            params={**common, **vehicle, **extra.get('controller', {})},
+            params={
+                **common,
+                'control_rate': float(config.control_rate),
+                **vehicle,
+                **extra.get('controller', {}),
+            },
             params_files=files,
         ),
         'planner': NodeCommand(

@@ -121,6 +121,13 @@ def build_parser() -> argparse.ArgumentParser:
         help="the simulator's real_time_factor (default 0: as fast as possible)",
     )
     parser.add_argument(
+        '--control-rate',
+        type=_positive,
+        default=50.0,
+        metavar='HZ',
+        help='lockstep rate: odometry and control, one round trip each (default 50 Hz)',
+    )
+    parser.add_argument(
         '--vehicle',
         default='',
         metavar='YAML',
@@ -208,6 +215,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         criteria=GoalCriteria(args.goal_tolerance, args.hover_speed, args.hold_time),
         limits=Limits(sim_time=args.timeout, wall_time=args.wall_timeout),
         real_time_factor=args.realtime_factor,
+        control_rate=args.control_rate,
         vehicle_file=str(Path(args.vehicle).resolve()) if args.vehicle else '',
         params_files=[str(Path(p).resolve()) for p in args.params_file],
         node_params=node_params,

@@ -14,6 +14,7 @@ quad_sim:
     lockstep: true            # advance a control period only when its command arrived
     lockstep_timeout: 5.0     # wall s before holding the last command
     real_time_factor: 0.0     # as fast as the machine allows; 1.0 to watch it live
+    odom_rate: 50.0           # the lockstep period: one command per odometry message
 
 apf_planner:
   ros__parameters:
@@ -22,5 +23,6 @@ apf_planner:
 
 quad_controller:
   ros__parameters:
+    control_rate: 50.0        # equal to the simulator's odom_rate in lockstep
     max_speed: 1.0
     max_acceleration: 1.0

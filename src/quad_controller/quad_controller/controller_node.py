@@ -133,25 +133,32 @@ def _duration(seconds: float) -> Duration:
     return Duration(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 
+def fill_trajectory_point(
+    point: MultiDOFJointTrajectoryPoint, ref: ReferencePoint, time_from_start: float
+) -> MultiDOFJointTrajectoryPoint:
+    """Fill a RotorS point (one transform, velocity and acceleration, world) in place."""
+    qx, qy, qz, qw = quaternion_from_euler_zxy(0.0, 0.0, ref.yaw)
+    transform = point.transforms[0]
+    t = transform.translation
+    t.x, t.y, t.z = float(ref.position[0]), float(ref.position[1]), float(ref.position[2])
+    r = transform.rotation
+    r.x, r.y, r.z, r.w = float(qx), float(qy), float(qz), float(qw)
+    v = point.velocities[0].linear
+    v.x, v.y, v.z = float(ref.velocity[0]), float(ref.velocity[1]), float(ref.velocity[2])
+    a = point.accelerations[0].linear
+    a.x, a.y, a.z = (
+        float(ref.acceleration[0]), float(ref.acceleration[1]), float(ref.acceleration[2])
+    )  # fmt: skip
+    point.time_from_start = _duration(time_from_start)
+    return point
+
+
 def trajectory_point(ref: ReferencePoint, time_from_start: float) -> MultiDOFJointTrajectoryPoint:
     """One RotorS point: pose (yaw as a quaternion), velocity, acceleration (world)."""
-    q = quaternion_from_euler_zxy(0.0, 0.0, ref.yaw)
-    transform = Transform()
-    transform.translation.x, transform.translation.y, transform.translation.z = (
-        float(v) for v in ref.position
+    point = MultiDOFJointTrajectoryPoint(
+        transforms=[Transform()], velocities=[Twist()], accelerations=[Twist()]
     )
-    transform.rotation.x, transform.rotation.y, transform.rotation.z, transform.rotation.w = (
-        float(v) for v in q
-    )
-    velocity, acceleration = Twist(), Twist()
-    velocity.linear.x, velocity.linear.y, velocity.linear.z = (float(v) for v in ref.velocity)
-    acceleration.linear.x, acceleration.linear.y, acceleration.linear.z = (
-        float(v) for v in ref.acceleration
-    )
-    return MultiDOFJointTrajectoryPoint(
-        transforms=[transform], velocities=[velocity], accelerations=[acceleration],
-        time_from_start=_duration(time_from_start),
-    )  # fmt: skip
+    return fill_trajectory_point(point, ref, time_from_start)
 
 
 class ControllerNode(Node):
@@ -187,6 +194,17 @@ class ControllerNode(Node):
         self.commands_sent = 0
         self.odometry_received = 0
 
+        self._cmd_msg = JointState()
+        self._cmd_msg.header.frame_id = topics.BODY_FRAME
+        self._cmd_msg.name = list(topics.ROTOR_NAMES)
+        self._ref_msg = MultiDOFJointTrajectory()
+        self._ref_msg.header.frame_id = topics.MAP_FRAME
+        self._ref_msg.joint_names = [topics.BODY_FRAME]
+        self._ref_msg.points = [
+            MultiDOFJointTrajectoryPoint(
+                transforms=[Transform()], velocities=[Twist()], accelerations=[Twist()]
+            )
+        ]
         self._cmd_pub = self.create_publisher(JointState, topics.ROTOR_SPEED_CMD, qos.CONTROL)
         self._ref_pub = self.create_publisher(
             MultiDOFJointTrajectory, topics.REFERENCE, qos.CONTROL
@@ -271,18 +289,16 @@ class ControllerNode(Node):
         speeds = np.asarray(result.rotor_speeds, dtype=float)
         if not np.all(np.isfinite(speeds)):  # never reached: the core guards it
             speeds = self.core.controller.hover_output().rotor_speeds
-        cmd = JointState()
+        # One message of each kind, filled in place: building them anew every period
+        # costs more than the control law itself.
+        cmd = self._cmd_msg
         cmd.header.stamp = stamp
-        cmd.header.frame_id = topics.BODY_FRAME
-        cmd.name = list(topics.ROTOR_NAMES)
         cmd.velocity = [float(w) for w in speeds]
         self._cmd_pub.publish(cmd)
         self.commands_sent += 1
-        ref = MultiDOFJointTrajectory()
+        ref = self._ref_msg
         ref.header.stamp = stamp
-        ref.header.frame_id = topics.MAP_FRAME
-        ref.joint_names = [topics.BODY_FRAME]
-        ref.points = [trajectory_point(result.reference, 0.0)]
+        fill_trajectory_point(ref.points[0], result.reference, 0.0)
         self._ref_pub.publish(ref)
         self._publish_trajectory()
 
