@@ -7,8 +7,9 @@ Figures per run:
 - flight wall time and real-time factor: sim seconds flown per wall second, from the
   first odometry to the end of the flight (what lockstep allows on this machine);
 - total wall time: start-up, flight, shutdown, analysis and plots included;
-- the same mission without the recorder, as the baseline of the recorder's cost, and with
-  odometry and control at 50 Hz (half the lockstep round trips per sim second).
+- the same mission without the recorder (the baseline of the recorder's cost), with a
+  100 Hz lockstep (twice the round trips per sim second), and with rclpy's classic
+  SingleThreadedExecutor in every node instead of its EventsExecutor.
 
 Target on the project's machine (2 cores): the flight at least 10x faster than real time.
 
@@ -32,18 +33,20 @@ from apf_mission.mission_core import Limits
 TARGET_RTF = 10.0
 
 
-# (name, record, node parameters): the mission as `apf_mission` runs it, the same without
-# the recorder (the baseline of the recorder's cost), and with half the lockstep round trips
-# (odometry and control at 50 Hz instead of 100 Hz; `-p sim:odom_rate=50
-# -p controller:control_rate=50`).
+# (name, record, node parameters, environment): the mission as `apf_mission` runs it (a
+# 50 Hz lockstep, the nodes on rclpy's EventsExecutor), the same without the recorder (the
+# baseline of the recorder's cost), with a 100 Hz lockstep (the nodes' own defaults), and
+# with the classic SingleThreadedExecutor in every node.
 CONFIGURATIONS = (
-    ('no recorder (baseline)', False, {}),
-    ('apf_mission (default)', True, {}),
+    ('no recorder (baseline)', False, {}, {}),
+    ('apf_mission (default)', True, {}, {}),
     (
-        '50 Hz odom/control',
+        '100 Hz lockstep',
         True,
-        {'sim': {'odom_rate': 50.0}, 'controller': {'control_rate': 50.0}},
+        {'sim': {'odom_rate': 100.0}, 'controller': {'control_rate': 100.0}},
+        {},
     ),
+    ('SingleThreadedExecutor', True, {}, {'APF_EXECUTOR': 'single'}),
 )
 
 
@@ -91,8 +94,17 @@ def main() -> int:
     print(f'scenario: {args.scenario or "paper (embedded)"}; lockstep, real_time_factor 0\n')
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
-        for name, record, params in CONFIGURATIONS:
-            runs = [fly(args.scenario, record, params, Path(tmp)) for _ in range(args.runs)]
+        for name, record, params, env in CONFIGURATIONS:
+            saved = {key: os.environ.get(key) for key in env}
+            os.environ.update(env)  # inherited by the node processes
+            try:
+                runs = [fly(args.scenario, record, params, Path(tmp)) for _ in range(args.runs)]
+            finally:
+                for key, value in saved.items():
+                    if value is None:
+                        os.environ.pop(key, None)
+                    else:
+                        os.environ[key] = value
             rows.append((name, runs))
     header = (
         f'{"configuration":24s} {"outcome":10s} {"sim s":>7s} {"flight wall s":>13s} '
