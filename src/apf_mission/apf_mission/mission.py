@@ -553,6 +553,8 @@ def run_mission(config: MissionConfig | None = None) -> MissionResult:
             printer.progress(format_progress(monitor.progress()), monitor.wall(), force=True)
             printer.end()
             wall_time = time.monotonic() - started
+            # The flight's rate, before the shutdown drains late odometry into the meter.
+            flight_rate = monitor.rate.factor
             # The simulator first: with it the lockstep traffic stops, so the other nodes
             # get their SIGINT while idle (a node interrupted in the middle of taking a
             # message can fail in rclpy instead of exiting cleanly).
@@ -593,7 +595,7 @@ def run_mission(config: MissionConfig | None = None) -> MissionResult:
         scenario=scenario,
         sim_time=judge.sim_time,
         wall_time=wall_time,
-        real_time_factor=monitor.rate.factor,
+        real_time_factor=flight_rate,
         final_position=position,
         goal=judge.goal.tolist(),
         bag=bag if config.record else None,
