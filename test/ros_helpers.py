@@ -7,12 +7,13 @@ import shutil
 import signal
 import subprocess
 import sys
-import time
 from collections.abc import Callable
 from pathlib import Path
 
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
+
+from apf_common.testing import spin_until as spin_executor_until
 
 BIN = Path(sys.executable).parent
 
@@ -54,12 +55,7 @@ def stop(
 def spin_until(
     executor: SingleThreadedExecutor, condition: Callable[[], bool], timeout: float = 30.0
 ) -> bool:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if condition():
-            return True
-        executor.spin_once(timeout_sec=0.05)
-    return condition()
+    return spin_executor_until(executor, condition, timeout, step=0.05)
 
 
 def spin_future(executor: SingleThreadedExecutor, future, timeout: float = 30.0):

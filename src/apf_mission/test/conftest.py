@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
-import time
 from collections.abc import Callable
 
 import pytest
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
+
+from apf_common.testing import spin_until as spin_executor_until
 
 
 @pytest.fixture
@@ -32,11 +33,6 @@ def spin_until(executor) -> Callable[..., bool]:
     """spin_until(condition, timeout=20.0): spin_once until condition() holds or time is up."""
 
     def spin(condition: Callable[[], bool], timeout: float = 20.0) -> bool:
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            if condition():
-                return True
-            executor.spin_once(timeout_sec=0.02)
-        return condition()
+        return spin_executor_until(executor, condition, timeout)
 
     return spin

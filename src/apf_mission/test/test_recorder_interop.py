@@ -8,7 +8,6 @@ from __future__ import annotations
 import array
 import dataclasses
 import json
-import time
 from pathlib import Path
 
 import numpy as np
@@ -31,6 +30,7 @@ from std_msgs.msg import String
 from visualization_msgs.msg import Marker, MarkerArray
 
 from apf_common import qos, topics
+from apf_common.testing import spin_until as spin_executor_until
 from apf_mission.bag_reader import read_bag
 from apf_mission.msg_definitions import full_definition
 from apf_mission.recorder import RecorderNode
@@ -137,18 +137,9 @@ def recorded_bag(tmp_path_factory):
         ros_context.try_shutdown()
 
 
-def _spin_until(executor, condition, timeout: float = 20.0) -> bool:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if condition():
-            return True
-        executor.spin_once(timeout_sec=0.02)
-    return condition()
-
-
 def _record(tmp_path: Path, ros_context, executor):
     def spin_until(condition, timeout=20.0):
-        return _spin_until(executor, condition, timeout)
+        return spin_executor_until(executor, condition, timeout)
 
     talker = rclpy.create_node('interop_talker', context=ros_context)
     executor.add_node(talker)

@@ -1,7 +1,6 @@
 """apf_planner_node in-process: latched plan, replans on a new goal and a moved obstacle."""
 
 import json
-import time
 
 import numpy as np
 import pytest
@@ -16,6 +15,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from apf_common import qos, topics
 from apf_common.params import ParameterError
+from apf_common.testing import spin_until
 from apf_planner.planner import plan
 from apf_planner.planner_node import PlannerNode
 from apf_planner.scenario import paper_scenario
@@ -43,15 +43,6 @@ def graph():
             node.destroy_node()
         executor.shutdown()
         rclpy.try_shutdown(context=ctx)
-
-
-def spin_until(executor, condition, timeout=20.0):
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if condition():
-            return True
-        executor.spin_once(timeout_sec=0.05)
-    return condition()
 
 
 def test_late_subscriber_gets_the_plan_and_a_new_goal_replans(graph):

@@ -1,8 +1,6 @@
 """quad_controller_node in-process: a Path and odometry in, rotor-speed commands out at the
 control rate (lockstep: stamped like the odometry), the trajectory and the reference out."""
 
-import time
-
 import numpy as np
 import pytest
 import rclpy
@@ -17,6 +15,7 @@ from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from apf_common import qos, topics
+from apf_common.testing import spin_until
 from quad_controller.controller_node import ControllerNode
 from quad_sim.vehicle import VehicleParams
 
@@ -44,13 +43,6 @@ def graph():
     probe.destroy_node()
     controller.destroy_node()
     context.try_shutdown()
-
-
-def spin_until(executor, condition, timeout=20.0):
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline and not condition():
-        executor.spin_once(timeout_sec=0.01)
-    return condition()
 
 
 def path_message(points):
