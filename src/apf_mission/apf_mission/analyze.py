@@ -9,7 +9,10 @@ Definitions (all lengths in metres, times in seconds of the odometry header stam
 - ``flight_time_s``: last minus first ``quad/odom`` stamp.
 - ``flown_path_length_m``: length of the polyline of odometry positions (3-D).
 - ``planned_path_length_m``: length of the last ``plan`` (3-D polyline of its poses).
-- goal: the last ``goal_pose`` if one was sent, else the last pose of the last plan.
+- ``first_planned_path_length_m``: length of the first ``plan`` (from the start); ``plans``:
+  how many plans came.
+- goal: the last ``goal_pose`` if one was sent, else the scenario's goal when a scenario
+  is given, else the last pose of the last plan.
 - ``final_goal_error_m``: horizontal (x, y) distance from the last odometry position to the
   goal; ``reached_goal``: that error is at most ``goal_tolerance_m`` and no collision.
 - ``tracking_rmse_m`` / ``max_tracking_error_m``: 3-D distance between each
@@ -82,6 +85,7 @@ class FlightData:
     rotor_w: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))
     topics: dict[str, int] = field(default_factory=dict)
     present: set[str] = field(default_factory=set)  # relative names of topics in the bag
+    scenario_goal: np.ndarray | None = None  # [x, y], when a scenario was given
     warnings: list[str] = field(default_factory=list)
 
     @property
@@ -92,6 +96,8 @@ class FlightData:
     def goal(self) -> np.ndarray | None:
         if self.goal_poses:
             return self.goal_poses[-1][1]
+        if self.scenario_goal is not None:
+            return self.scenario_goal
         if self.plans and len(self.plans[-1][1]):
             return self.plans[-1][1][-1, :2]
         return None
@@ -165,6 +171,8 @@ def load_flight(bag: Bag | str | Path, scenario: Scenario | None = None) -> Flig
         bag = read_bag(bag)
     decode = _decoder()
     flight = FlightData(topics=bag.counts())
+    if scenario is not None:
+        flight.scenario_goal = np.asarray(scenario.goal, dtype=float)
     undecodable = 0
 
     def messages(name: str) -> list[tuple[float, Any]]:
@@ -349,8 +357,14 @@ def compute_metrics(
         need(('flight_time_s', 'flown_path_length_m'), no_odom)
     if flight.plan is not None:
         metrics['planned_path_length_m'] = polyline_length(flight.plan)
+        # The first plan runs from the start: the figure to set beside a paper's.
+        metrics['first_planned_path_length_m'] = polyline_length(flight.plans[0][1])
+        metrics['plans'] = len(flight.plans)
     else:
-        need(('planned_path_length_m',), f'no messages on {names.PLAN}')
+        need(
+            ('planned_path_length_m', 'first_planned_path_length_m'),
+            f'no messages on {names.PLAN}',
+        )
     goal = flight.goal
     if goal is not None and have_odom:
         metrics['final_goal_error_m'] = float(np.linalg.norm(flight.odom_p[-1, :2] - goal))

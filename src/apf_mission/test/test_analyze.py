@@ -179,6 +179,8 @@ def test_metrics_match_the_known_answers(flight_bag):
     assert metrics['flight_time_s'] == pytest.approx((LEG1 + LEG2) * DT, abs=1e-9)
     assert metrics['flown_path_length_m'] == pytest.approx(4.0 + 2.9, abs=1e-9)
     assert metrics['planned_path_length_m'] == pytest.approx(7.0)  # the last plan, not the first
+    assert metrics['first_planned_path_length_m'] == pytest.approx(math.sqrt(2.0))
+    assert metrics['plans'] == 2
     assert metrics['goal'] == [5.0, 4.0]
     assert metrics['final_goal_error_m'] == pytest.approx(0.1, abs=1e-9)
     assert metrics['reached_goal'] is True
@@ -306,6 +308,15 @@ def test_scenario_supplies_field_and_obstacles(tmp_path, capsys):
     out = json.loads(capsys.readouterr().out)
     assert out['min_clearance_m'] == pytest.approx(0.3)  # passes (3, 1) below the post
     assert out['min_clearance_object'] == 'post'
+    # The scenario's goal, not the end of the last plan, when no goal_pose came.
+    assert out['goal'] == [5.0, 4.0]
+    scenario.write_text(
+        'name: t\nfield: {size: [8.0, 5.0]}\nstart: [1.0, 1.0]\ngoal: [5.0, 3.5]\n'
+    )
+    assert analyze_main([str(bag), '--json', '--scenario', str(scenario)]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out['goal'] == [5.0, 3.5]
+    assert out['final_goal_error_m'] == pytest.approx(0.4, abs=1e-9)
     scenario.write_text('name: t\nfield: {size: [-1.0, 5.0]}\nstart: [1, 1]\ngoal: [2, 2]\n')
     assert analyze_main([str(bag), '--scenario', str(scenario)]) == 2
     assert 'field.size' in capsys.readouterr().err
