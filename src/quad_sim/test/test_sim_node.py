@@ -319,13 +319,15 @@ def test_the_executable_exits_2_with_one_line_on_bad_vehicle_parameters(tmp_path
 
 
 def test_real_time_factor_paces_the_sim_never_ahead_of_the_wall_clock(context, scenario_file):
+    created = time.monotonic()  # before the pacing starts: the wall time is a bound
     sim = _sim(context, scenario_file, real_time_factor=2.0)
     probe = Probe(context)
     try:
         start = time.monotonic()
         _spin_until(context, [sim, probe], lambda: time.monotonic() - start > 1.0)
-        wall = time.monotonic() - sim._pace_wall  # the pacing's start
-        # Only the upper bound is certain on a busy machine: never ahead of 2x wall time.
+        wall = time.monotonic() - created
+        # Only the upper bound is certain on a busy machine (a slow one restarts the pacing
+        # rather than racing to catch up): never ahead of 2x wall time.
         assert 0.0 < sim.now_ns * 1e-9 <= 2.0 * wall + 0.01
     finally:
         sim.destroy_node()
