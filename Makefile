@@ -2,7 +2,8 @@
 # Each creates the virtual environment when it is missing and installs everything into
 # it; when it is up to date they go straight to work.
 SHELL := /bin/bash
-PYTHON ?= python3.11
+# The ROS 2 Jazzy wheels are built for CPython 3.11: the first of these that is 3.11.
+PYTHON ?= $(shell for p in python3.11 python3; do command -v $$p >/dev/null 2>&1 && $$p -c 'import sys; sys.exit(sys.version_info[:2] != (3, 11))' 2>/dev/null && { echo $$p; break; }; done)
 VENV ?= .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
@@ -12,7 +13,7 @@ PIP := $(BIN)/python -m pip --disable-pip-version-check --quiet
 .PHONY: setup run test lint format bench colcon-check clean
 
 $(STAMP): requirements.txt $(wildcard src/*/setup.py src/*/setup.cfg src/*/package.xml)
-	@command -v $(PYTHON) >/dev/null || { echo "error: $(PYTHON) not found (ROS 2 Jazzy wheels need CPython 3.11); set PYTHON=..." >&2; exit 2; }
+	@test -n "$(PYTHON)" && command -v $(PYTHON) >/dev/null || { echo "error: no CPython 3.11 found (the ROS 2 Jazzy wheels need it); install it or set PYTHON=..." >&2; exit 2; }
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(PIP) install -r requirements.txt
 	$(PIP) install --no-deps --no-build-isolation --use-pep517 $(addprefix -e src/,$(PACKAGES))
