@@ -7,6 +7,7 @@ import shutil
 import signal
 import subprocess
 import sys
+import time
 from collections.abc import Callable
 from pathlib import Path
 
@@ -58,9 +59,21 @@ def spin_until(
     return spin_executor_until(executor, condition, timeout, step=0.05)
 
 
-def spin_future(executor: SingleThreadedExecutor, future, timeout: float = 30.0):
-    assert spin_until(executor, future.done, timeout), 'no answer in time'
-    return future.result()
+def call_service(
+    executor: SingleThreadedExecutor, request: Callable, timeout: float = 30.0, retry: float = 5.0
+):
+    """Send ``request()`` (a service call returning a future) until it is answered.
+
+    A service can look ready to a client before the server's reply writer has matched the
+    client's reader (DDS discovery is not atomic), and that first reply is lost: resend
+    every ``retry`` seconds rather than wait for an answer that cannot come.
+    """
+    deadline = time.monotonic() + timeout
+    while True:
+        future = request()
+        if spin_until(executor, future.done, min(retry, deadline - time.monotonic())):
+            return future.result()
+        assert time.monotonic() < deadline, 'no answer in time'
 
 
 class RosProbe:
@@ -92,10 +105,10 @@ def scenario_path(name: str) -> Path:
 
 __all__ = [
     'RosProbe',
+    'call_service',
     'executable',
     'rclpy',
     'scenario_path',
-    'spin_future',
     'spin_until',
     'start',
     'stop',

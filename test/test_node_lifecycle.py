@@ -12,7 +12,7 @@ from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter_client import AsyncParameterClient
-from ros_helpers import executable, spin_future, spin_until, start, stop
+from ros_helpers import call_service, executable, spin_until, start, stop
 
 # executable, node name, a parameter it declares, its default
 NODES = [
@@ -44,7 +44,7 @@ def test_node_starts_exposes_parameters_and_exits_cleanly(probe, exe, name, para
     try:
         client = AsyncParameterClient(node, f'{ns}/{name}')
         assert spin_until(executor, lambda: client.services_are_ready(), 30.0), 'no services'
-        result = spin_future(executor, client.get_parameters([param, 'use_sim_time']))
+        result = call_service(executor, lambda: client.get_parameters([param, 'use_sim_time']))
         values = [v for v in result.values]
         assert values[0].type != 0, f'{param} is not declared'
         got = {
@@ -54,7 +54,7 @@ def test_node_starts_exposes_parameters_and_exits_cleanly(probe, exe, name, para
             4: values[0].string_value,
         }.get(values[0].type, values[0].bool_value)
         assert got == default
-        described = spin_future(executor, client.describe_parameters([param]))
+        described = call_service(executor, lambda: client.describe_parameters([param]))
         assert described.descriptors[0].description, f'{param} has no description'
     finally:
         code, output = stop(proc, sig)
