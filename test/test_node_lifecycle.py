@@ -16,7 +16,7 @@ from ros_helpers import call_service, executable, spin_until, start, stop
 
 # executable, node name, a parameter it declares, its default
 NODES = [
-    ('apf_planner_node', 'apf_planner', 'method', 'verlet'),
+    ('apf_planner_node', 'apf_planner', 'method', 'hybrid'),
     ('quad_sim_node', 'quad_sim', 'physics_step', 0.001),
     ('quad_controller_node', 'quad_controller', 'control_rate', 100.0),
 ]

@@ -1,9 +1,11 @@
-"""apf_plan: plan offline in a scenario's potential field and report (design.md contract).
+"""apf_plan: plan offline in a scenario's potential field and report (docs/planner.md).
 
-    apf_plan [SCENARIO] [--method plain|verlet] [--json] [--plot PNG]
+    apf_plan [SCENARIO] [--method hybrid|verlet|plain|navigation] [--json] [--plot PNG]
 
-Default scenario: the embedded reconstruction of the paper's (Table I, Fig. 3). A bad
-scenario gives one line naming the offending key and exit status 2.
+Default scenario: the embedded reconstruction of the paper's (Table I, Fig. 3). Exit
+status 0 when the plan reaches the goal, 1 when it does not (trapped, unreachable,
+collided, ...), 2 for a bad scenario (one line naming the offending key) or an unwritable
+plot.
 """
 
 from __future__ import annotations
@@ -29,6 +31,18 @@ def summary(result: PlanResult, scenario_name: str) -> str:
         f'(robot radius {result.robot_radius_m:g} m)',
         f'  local minima   {len(result.local_minima)}',
     ]
+    if len(result.segments) > 1 or result.fallback is not None:
+        parts = ', '.join(
+            f'{seg["method"]} {seg["from_index"]}-{seg["to_index"]}' for seg in result.segments
+        )
+        lines.append(f'  made by        {parts or "none"} (waypoint indices)')
+    if result.fallback is not None:
+        fb = result.fallback
+        lines.append(
+            f'  fallback       verlet {fb["verlet_status"]}; the navigation function took over '
+            f'at {fb["position"]} (grid {fb["grid_resolution_m"]:g} m, '
+            f'{fb["grid_levels"]} level(s))'
+        )
     for k, event in enumerate(result.local_minima, 1):
         distances = ', '.join(f'{n} {d:.4f}' for n, d in event.distances_m.items())
         lines.append(
@@ -43,6 +57,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog='apf_plan',
         description='Plan a path in a scenario with the APF field (paper sections II, IV).',
+        epilog='exit status: 0 reached, 1 the plan failed (see status), 2 bad input',
     )
     parser.add_argument(
         'scenario',
@@ -54,7 +69,9 @@ def main(argv: list[str] | None = None) -> int:
         '--method',
         choices=PLANNER_METHODS,
         default=None,
-        help="path generation method (default: the scenario's planner.method)",
+        help="path generation method (default: the scenario's planner.method, hybrid): "
+        "hybrid = the paper's verlet, then the navigation function where verlet is trapped; "
+        'verlet and plain are the paper alone; navigation is the complete method alone',
     )
     parser.add_argument('--json', action='store_true', help='print one JSON object')
     parser.add_argument('--plot', metavar='PNG', help='draw the field, the path and events')
@@ -81,7 +98,7 @@ def main(argv: list[str] | None = None) -> int:
         print(summary(result, scenario.name))
         if args.plot:
             print(f'  plot           {args.plot}')
-    return 0
+    return 0 if result.success else 1
 
 
 if __name__ == '__main__':

@@ -38,13 +38,15 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import partial
 from typing import Any
 
 import numpy as np
 
 from apf_planner.field import WALL_NAMES, LocalField, PotentialField, field_from_scenario
+from apf_planner.geometry import source_clearances
+from apf_planner.navigation import NavigationSettings, navigate
 from apf_planner.scenario import PLANNER_METHODS, Scenario
 
 STALL_WINDOW = 40  # steps
@@ -55,7 +57,7 @@ HEUN_CANCEL = 0.05  # |unit + unit| below this: the directions cancel
 AGREE_COS = math.cos(math.radians(2.0))  # directions this close: the plain step, reused
 MAX_EVENTS = 20
 FREE_STEPS = 3  # fast-forward when no boundary point is within d0 + R + this many steps
-CHECK_RESOLUTION = 0.01  # m between collision-check samples along the path
+CHECK_RESOLUTION = 0.01  # m between samples where a segment's first contact is located
 
 
 @dataclass
@@ -92,11 +94,17 @@ class PlanResult:
     iterations: int
     plan_time_s: float
     min_clearance_m: float  # from the robot's centre to the nearest obstacle or wall
-    status: str  # reached | trapped | collided | left_field | max_iterations
+    status: str  # reached | trapped | collided | left_field | max_iterations | unreachable
     failure: str | None = None
     failure_point: list[float] | None = None
     obstacle_names: tuple[str, ...] = field(default_factory=tuple)
     robot_radius_m: float = 0.0  # the clearance a path needs (0: the paper's point robot)
+    # Which method made which part of the path: [{'method', 'from_index', 'to_index'}],
+    # waypoint indices inclusive.
+    segments: list[dict[str, Any]] = field(default_factory=list)
+    # hybrid: where and why the navigation function took over from verlet (None: it
+    # did not).
+    fallback: dict[str, Any] | None = None
 
     @property
     def path_length_m(self) -> float:
@@ -121,6 +129,8 @@ class PlanResult:
             'robot_radius_m': self.robot_radius_m,
             'failure': self.failure,
             'failure_point': self.failure_point,
+            'segments': self.segments,
+            'fallback': self.fallback,
         }
 
 
@@ -221,15 +231,33 @@ def plan(
 ) -> PlanResult:
     """Plan from ``start`` (default: the scenario's) to the scenario's goal.
 
-    ``method``: ``plain`` or ``verlet`` (default: the scenario's). Deterministic: the same
+    ``method`` (default: the scenario's): ``plain`` (Khatib), ``verlet`` (the paper's
+    heuristic), ``navigation`` (the navigation function alone) or ``hybrid`` (verlet,
+    and the navigation function from where verlet is trapped). Deterministic: the same
     inputs give the same path.
     """
     t0 = time.perf_counter()
     method = method or scenario.planner.method
     if method not in PLANNER_METHODS:
         raise ValueError(f'method: expected one of {", ".join(PLANNER_METHODS)}, got {method!r}')
-    settings = scenario.planner
     fld = potential_field or field_from_scenario(scenario)
+    if method == 'navigation':
+        return _plan_navigation(scenario, fld, start, t0)
+    result = _plan_field(scenario, 'verlet' if method == 'hybrid' else method, fld, start, t0)
+    if method == 'hybrid':
+        return _hybrid(scenario, fld, result, t0)
+    return result
+
+
+def _plan_field(
+    scenario: Scenario,
+    method: str,
+    fld: PotentialField,
+    start: np.ndarray | None,
+    t0: float,
+) -> PlanResult:
+    """``plain`` or ``verlet`` path generation in the paper's field."""
+    settings = scenario.planner
     goal = np.asarray(scenario.goal, dtype=float)
     x = np.asarray(scenario.start if start is None else start, dtype=float).copy()
     step, tol = settings.step_size, settings.goal_tolerance
@@ -390,6 +418,124 @@ def plan(
         failure_point=None if where is None else [round(float(v), 4) for v in where],
         obstacle_names=fld.names[:n_obs],
         robot_radius_m=radius,
+        segments=[_segment(method, 0, len(waypoints) - 1)],
+    )
+
+
+def _segment(method: str, first: int, last: int) -> dict[str, Any]:
+    return {'method': method, 'from_index': first, 'to_index': last}
+
+
+def navigation_settings(scenario: Scenario) -> NavigationSettings:
+    """The navigation function's settings from the scenario's planner settings."""
+    s = scenario.planner
+    return NavigationSettings(
+        resolution=s.grid_resolution,
+        min_resolution=s.min_grid_resolution,
+        repulsion_weight=s.repulsion_weight,
+        clearance_margin=s.clearance_margin,
+        corner_radius=s.corner_radius,
+    )
+
+
+def _plan_navigation(
+    scenario: Scenario, fld: PotentialField, start: np.ndarray | None, t0: float
+) -> PlanResult:
+    """The navigation function alone, from ``start``."""
+    start = np.asarray(scenario.start if start is None else start, dtype=float)
+    nav = navigate(scenario, start, navigation_settings(scenario))
+    return _finish(
+        scenario,
+        fld,
+        'navigation',
+        nav.waypoints,
+        [],
+        0,
+        t0,
+        [_segment('navigation', 0, len(nav.waypoints) - 1)],
+        None if nav.reached else nav.reason,
+    )
+
+
+def _hybrid(scenario: Scenario, fld: PotentialField, verlet: PlanResult, t0: float) -> PlanResult:
+    """The paper's verlet result when it reaches the goal; otherwise its clear part, up to
+    the point chosen by the navigation function, and the navigation function's path on."""
+    if verlet.success:
+        return replace(verlet, method='hybrid', plan_time_s=time.perf_counter() - t0)
+    prefix = verlet.waypoints
+    if verlet.collided:  # the last point is where it touched: keep what came before
+        prefix = prefix[:-1]
+    if len(prefix) == 0:
+        prefix = np.asarray(verlet.waypoints[:1])
+    nav = navigate(scenario, prefix[-1], navigation_settings(scenario), prefix=prefix)
+    k = nav.takeover_index
+    if nav.reached:
+        waypoints = np.vstack([prefix[: k + 1], nav.waypoints[1:]])
+        segments = [_segment('verlet', 0, k)] if k > 0 else []
+        segments.append(_segment('navigation', k, len(waypoints) - 1))
+    else:  # no path: hold at the start rather than fly verlet's way into the trap
+        waypoints, segments = prefix[:1], []
+    fallback = {
+        'position': [round(float(v), 4) for v in prefix[k]],
+        'verlet_status': verlet.status,
+        'verlet_failure': verlet.failure,
+        'verlet_failure_point': verlet.failure_point,
+        'takeover_index': k,
+        'grid_resolution_m': nav.resolution_m,
+        'grid_levels': nav.levels,
+    }
+    events = [e for e in verlet.local_minima if e.iteration <= k]
+    result = _finish(
+        scenario,
+        fld,
+        'hybrid',
+        waypoints,
+        events,
+        verlet.iterations,
+        t0,
+        segments,
+        None if nav.reached else nav.reason,
+    )
+    result.fallback = fallback
+    return result
+
+
+def _finish(
+    scenario: Scenario,
+    fld: PotentialField,
+    method: str,
+    waypoints: np.ndarray,
+    events: list[LocalMinimum],
+    iterations: int,
+    t0: float,
+    segments: list[dict[str, Any]],
+    unreachable: str | None,
+) -> PlanResult:
+    """A navigation-made plan, checked exactly like every other."""
+    radius = fld.params.robot_radius
+    collided, clearance, hit = _check_path(fld, waypoints)
+    status, failure, where = 'reached', None, None
+    if unreachable is not None:
+        status, failure, where = 'unreachable', unreachable, waypoints[-1]
+    elif hit is not None:  # never expected: every segment was checked exactly already
+        index, point, name = hit
+        waypoints = np.vstack([waypoints[: index + 1], point])
+        status, failure, where = 'collided', f'the path comes within robot_radius of {name}', point
+    return PlanResult(
+        method=method,
+        reached=status == 'reached',
+        collided=collided,
+        waypoints=waypoints,
+        local_minima=events,
+        iterations=iterations,
+        plan_time_s=time.perf_counter() - t0,
+        min_clearance_m=clearance,
+        status=status,
+        failure=failure,
+        failure_point=None if where is None else [round(float(v), 4) for v in where],
+        obstacle_names=fld.names[: fld.n_obstacles],
+        robot_radius_m=radius,
+        segments=segments,
     )
 
 
@@ -487,32 +633,30 @@ def _segment_clears(
 def _check_path(
     fld: PotentialField, waypoints: np.ndarray
 ) -> tuple[bool, float, tuple[int, np.ndarray, str] | None]:
-    """Densely sample the segments; return (collided, min clearance, first hit or None).
+    """Check every segment exactly against the obstacles and walls (corners included);
+    return (collided, min clearance, first hit or None).
 
-    The clearance is from the robot's centre to the nearest physical boundary; a sample
-    collides when it is within the robot radius (for the point robot: on or inside). A
-    hit is (index of the segment start, the first colliding sample, what was touched).
+    The clearance is from the robot's centre to the nearest physical boundary; a segment
+    collides when it comes within the robot radius (for the point robot: touches or
+    enters). A hit is (index of the segment start, the first colliding point found along
+    the segment, what was touched).
     """
-    seg = np.diff(waypoints, axis=0)
-    if len(seg) == 0:
-        samples, seg_index = waypoints, np.zeros(1, dtype=int)
-    else:
-        n = np.maximum(1, np.ceil(np.linalg.norm(seg, axis=1) / CHECK_RESOLUTION)).astype(int)
-        seg_index = np.repeat(np.arange(len(seg)), n)
-        offsets = np.arange(len(seg_index)) - np.repeat(np.cumsum(n) - n, n)
-        t = offsets / np.repeat(n, n)
-        samples = waypoints[seg_index] + t[:, None] * seg[seg_index]
-        samples = np.vstack([samples, waypoints[-1:]])
-        seg_index = np.append(seg_index, len(seg) - 1)
-    scenario = fld.scenario
-    lx, ly = scenario.field_size
-    columns = [o.signed_distance(samples) for o in scenario.obstacles]
-    columns += [samples[:, 1], lx - samples[:, 0], ly - samples[:, 1], samples[:, 0]]
-    dist = np.column_stack(columns)
+    waypoints = np.atleast_2d(waypoints)
+    a = waypoints[:-1] if len(waypoints) > 1 else waypoints
+    b = waypoints[1:] if len(waypoints) > 1 else waypoints
+    dist = source_clearances(fld.scenario, a, b)
     clearance = float(dist.min())
     inside = dist <= fld.params.robot_radius
     if not inside.any():
         return False, clearance, None
     first = int(np.flatnonzero(inside.any(axis=1))[0])
-    name = fld.names[int(np.flatnonzero(inside[first])[0])]
-    return True, clearance, (int(seg_index[first]), samples[first], name)
+    source = int(np.flatnonzero(inside[first])[0])
+    name = fld.names[source]
+    # Where along that segment it first comes within the radius (for the report).
+    seg_a, seg_b = a[first], b[first]
+    n = max(2, math.ceil(float(np.linalg.norm(seg_b - seg_a)) / CHECK_RESOLUTION) + 1)
+    samples = seg_a + np.linspace(0.0, 1.0, n)[:, None] * (seg_b - seg_a)
+    d = source_clearances(fld.scenario, samples, samples)[:, source]
+    within = np.flatnonzero(d <= fld.params.robot_radius)
+    point = samples[within[0]] if len(within) else samples[int(np.argmin(d))]
+    return True, clearance, (first, point, name)

@@ -42,11 +42,20 @@ from apf_planner.scenario import (
     load_scenario,
 )
 
-SUMMARY = 'Plans a path with the APF field and the Verlet local-minimum escape; publishes plan.'
+SUMMARY = (
+    'Plans a path with the APF field and the Verlet local-minimum escape, with a navigation '
+    'function behind it; publishes plan.'
+)
 
 PARAMS = (
     ParamSpec('scenario_file', '', 'scenario YAML; empty: the embedded paper scenario'),
-    ParamSpec('method', 'verlet', 'path generation method', choices=PLANNER_METHODS),
+    ParamSpec(
+        'method',
+        'hybrid',
+        "path generation method: hybrid (the paper's verlet, and the navigation function "
+        'where verlet is trapped), verlet, plain or navigation',
+        choices=PLANNER_METHODS,
+    ),
     ParamSpec('frame_id', topics.MAP_FRAME, 'frame of the published path and markers'),
     ParamSpec('attractive_gain', -1.0, 'AFC; negative: the scenario value', min=-1.0, max=100.0),
     ParamSpec(
@@ -125,6 +134,28 @@ def obstacles_from_markers(
             vertices = np.array([[q.x, q.y] for q in marker.points])
             updated[index] = replace(old, vertices=vertices, center=None, radius=None)
     return tuple(updated)
+
+
+def plan_events(result: PlanResult) -> list[dict[str, Any]]:
+    """The ``planner/events`` of one plan: each local minimum (``kind`` local_minimum, made
+    by ``method`` verlet), then, when the navigation function took over, one ``fallback``
+    event with where and why, and the path's segments by method."""
+    out = [
+        {'kind': 'local_minimum', 'method': 'verlet', **event.to_dict()}
+        for event in result.local_minima
+    ]
+    if result.fallback is not None:
+        out.append(
+            {
+                'kind': 'fallback',
+                'method': 'navigation',
+                'status': result.status,
+                'failure': result.failure,
+                'segments': result.segments,
+                **result.fallback,
+            }
+        )
+    return out
 
 
 class PlannerNode(Node):
@@ -249,9 +280,8 @@ class PlannerNode(Node):
         stamp = self.get_clock().now()
         self.path_pub.publish(self.path_message(waypoints, stamp.to_msg()))
         self.marker_pub.publish(self.markers(scenario, result, stamp.to_msg()))
-        for event in result.local_minima:
-            payload = {'plan_id': self.plan_id, 'stamp': stamp.nanoseconds * 1e-9}
-            payload.update(event.to_dict())
+        for payload in plan_events(result):
+            payload.update({'plan_id': self.plan_id, 'stamp': stamp.nanoseconds * 1e-9})
             self.event_pub.publish(String(data=json.dumps(payload)))
         return result
 

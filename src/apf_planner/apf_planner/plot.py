@@ -134,17 +134,32 @@ def plot_plan(
         ax.legend(loc='lower left', fontsize=7, framealpha=0.8, ncol=2)
     ax = axes[-1]
     mesh = _field_background(ax, fld, gx, gy, u, set(), clearance)
-    colors = {'plain': 'tab:red', 'verlet': 'w'}
+    colors = {'plain': 'tab:red', 'verlet': 'w', 'navigation': 'tab:cyan'}
     for r in results:
         label = f'{r.method}: {r.status}, {r.path_length_m:.2f} m'
-        ax.plot(
-            *r.waypoints.T,
-            '-',
-            color=colors.get(r.method, 'c'),
-            lw=1.8,
-            label=label,
-            path_effects=_OUTLINE,
-        )
+        # Each part of the path in the colour of the method that made it.
+        segments = r.segments or [
+            {'method': r.method, 'from_index': 0, 'to_index': len(r.waypoints) - 1}
+        ]
+        for seg in segments:
+            part = r.waypoints[seg['from_index'] : seg['to_index'] + 1]
+            ax.plot(
+                *part.T,
+                '-',
+                color=colors.get(seg['method'], 'c'),
+                lw=1.8,
+                label=f'{label} ({seg["method"]} part)' if len(segments) > 1 else label,
+                path_effects=_OUTLINE,
+            )
+        if r.fallback is not None:
+            ax.plot(
+                *r.fallback['position'],
+                'D',
+                color='tab:cyan',
+                mec='k',
+                ms=8,
+                label=f'navigation function takes over (verlet {r.fallback["verlet_status"]})',
+            )
         if r.failure_point is not None and not r.reached:
             ax.plot(*r.failure_point, 'x', color='r', ms=12, mew=3, label=r.failure)
         for k, e in enumerate(r.local_minima, 1):

@@ -16,7 +16,9 @@ from typing import Any
 import numpy as np
 import yaml
 
-PLANNER_METHODS = ('verlet', 'plain')
+# hybrid: the paper's verlet, and the navigation function where verlet is trapped;
+# navigation: the navigation function alone (docs/planner.md).
+PLANNER_METHODS = ('hybrid', 'verlet', 'plain', 'navigation')
 
 
 class ScenarioError(ValueError):
@@ -71,7 +73,7 @@ class PlannerSettings:
     repulsive_gain: float = 1.0  # default RFC for obstacles that give none
     influence_distance: float = 0.5  # threshold distance to realize the impact
     point_spacing: float = 0.2  # spacing of the equidistant points
-    method: str = 'verlet'
+    method: str = 'hybrid'
     # Not in the paper (documented in docs/planner.md):
     attractive_threshold: float = 1.0  # d_t: attraction quadratic inside, bounded beyond, m
     step_size: float = 0.05  # length of one path step, m
@@ -80,6 +82,12 @@ class PlannerSettings:
     # The robot's radius, m: distances in the field are from its surface, and a path must
     # keep more than this from every obstacle and wall (0: the paper's point robot).
     robot_radius: float = 0.0
+    # The navigation function behind the heuristic (methods hybrid and navigation):
+    grid_resolution: float = 0.1  # m: its first grid's cell size
+    min_grid_resolution: float = 0.0125  # m: the finest grid it refines to
+    repulsion_weight: float = 0.25  # weight of the paper's U_rep in the cost of a move
+    clearance_margin: float = 0.05  # m: shortened paths keep robot_radius + this where they can
+    corner_radius: float = 0.3  # m: corners are rounded from this far before them
 
 
 @dataclass(frozen=True)
@@ -111,6 +119,8 @@ _POSITIVE_PLANNER_KEYS = {
     'attractive_threshold',
     'step_size',
     'goal_tolerance',
+    'grid_resolution',
+    'min_grid_resolution',
 }
 
 
@@ -292,6 +302,11 @@ def parse_scenario(raw: Any) -> Scenario:
         else:
             planner_values[key] = _number(value, f'planner.{key}', non_negative=True)
     planner = PlannerSettings(**planner_values)
+    if planner.min_grid_resolution > planner.grid_resolution:
+        raise ScenarioError(
+            f'planner.min_grid_resolution: {planner.min_grid_resolution:g} m is coarser than '
+            f'planner.grid_resolution {planner.grid_resolution:g} m'
+        )
     altitude = _number(raw.get('altitude', 1.0), 'altitude', positive=True)
     obstacles_raw = raw.get('obstacles', []) or []
     if not isinstance(obstacles_raw, list):

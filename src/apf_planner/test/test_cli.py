@@ -8,12 +8,12 @@ from apf_planner.plan_cli import main
 def test_summary_by_default(capsys):
     assert main([]) == 0
     out = capsys.readouterr().out
-    assert 'method verlet: reached' in out and 'local minima   2' in out
+    assert 'method hybrid: reached' in out and 'local minima   2' in out
     assert 'neglected: center' in out
 
 
 def test_json_is_one_object(capsys):
-    assert main(['--method', 'plain', '--json']) == 0
+    assert main(['--method', 'plain', '--json']) == 1  # a failed plan exits 1
     out = json.loads(capsys.readouterr().out)
     assert out['method'] == 'plain' and out['reached'] is False and out['collided'] is False
     assert out['status'] == 'trapped' and len(out['waypoints']) > 10

@@ -46,5 +46,5 @@ planner:
   repulsive_gain: 1.0
   influence_distance: 0.5
   point_spacing: 0.2
-  method: verlet
+  method: hybrid  # the paper's verlet; the navigation function only where verlet is trapped
   robot_radius: 0.37  # the 0.3216 m vehicle + a 5 cm tracking margin

@@ -1,0 +1,430 @@
+"""A numerical navigation function: the complete method behind the paper's heuristic (no ROS).
+
+The paper's field has local minima (section IV); a navigation function has none. This
+one is the cost-to-go to the goal over the free space inflated by the robot radius R,
+computed by Dijkstra on a grid, with the paper's repulsive potential (section II.B) in
+the cost of each cell, so the descent keeps away from obstacles where it can:
+
+    cost of a move = its length * (1 + repulsion_weight * U_rep)
+    U_rep(x) = sum_i RFC_i (1/s_i - 1/d0)   for every obstacle or wall i with s_i < d0,
+
+where s_i is the distance from the robot's surface to obstacle i (the obstacle as a whole,
+not its equidistant points: one exact distance per obstacle is what a grid can afford).
+Every cell reached has a neighbour of lower cost-to-go, so descending it from any
+reachable cell ends at the goal: there is no local minimum. The path is that descent,
+then shortened by line of sight (each shortcut checked exactly against the geometry,
+corners included), then rounded at its corners where the rounding stays clear.
+
+Completeness. Cell centres are ``h`` apart and each cell's exact clearance c (distance
+from its centre to the nearest obstacle boundary or wall) is computed. A cell is *safe*
+when c > R + h/sqrt(2): its whole square is clear, so every move between safe
+neighbours (8-connected) is clear. A cell is *possible* when c > R - h/sqrt(2): only such
+a square can hold a clear point. Then at each resolution:
+
+- start and goal in different 8-connected components of the possible cells: no path
+  with clearance R exists (a clear curve visits squares that are all possible and
+  consecutively adjacent). The answer is ``unreachable``, with the reason.
+- start and goal joined through safe cells: the path is found.
+- otherwise the grid is too coarse to tell; ``h`` is halved, down to the finest
+  resolution, where the answer is ``unreachable``: no passage wider than the grid.
+
+So a path is found whenever one exists with clearance R + sqrt(2) h_min, and
+``unreachable`` is a proof whenever it is not answered at the finest level.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import ndimage
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import dijkstra
+
+from apf_planner.geometry import path_clearance, segment_clearance
+from apf_planner.scenario import Scenario
+
+HALF_DIAGONAL = math.sqrt(0.5)
+MAX_COARSE_CELLS = 250_000  # the first grid is coarsened to at most this many cells
+MAX_CELLS = 4_000_000  # refinement stops here
+CONNECT_CELLS = 4  # start and goal join safe cells within this many cells (exact check)
+SHORTCUT_WINDOW = 600  # path cells looked ahead by one shortcut
+ROUND_SAMPLES = 6  # points on each rounded corner
+_EIGHT = np.ones((3, 3), dtype=bool)
+
+
+@dataclass(frozen=True)
+class NavigationSettings:
+    """Grid and shaping settings of the navigation function (not in the paper)."""
+
+    resolution: float = 0.1  # m: the first (coarsest) grid
+    min_resolution: float = 0.0125  # m: refinement stops here
+    repulsion_weight: float = 0.25  # weight of the paper's U_rep in the cost of a move
+    clearance_margin: float = 0.05  # m: shortcuts and rounding keep R + this where they can
+    corner_radius: float = 0.3  # m: how far before a corner its rounding starts
+
+
+@dataclass
+class NavigationResult:
+    """A path from the navigation function, or why there is none."""
+
+    reached: bool
+    waypoints: np.ndarray  # (N, 2), from the start to the goal; the start alone on failure
+    reason: str | None  # why there is no path (``reached`` False)
+    resolution_m: float  # the grid resolution that decided
+    cells: int  # cells of that grid
+    levels: int  # grids built (1 + refinements)
+    takeover_index: int = 0  # the prefix point where the descent begins
+
+
+class NavigationGrid:
+    """The clearance and repulsion of a scenario on a grid of cell centres ``h`` apart.
+
+    ``clearance[i, j]`` is the exact distance from the centre ((i + 1/2) h, (j + 1/2) h)
+    to the nearest obstacle boundary or wall (negative inside an obstacle); obstacles
+    farther than ``reach`` leave it at the walls' value, which is enough for every test
+    made of it. ``penalty`` is U_rep at the centre.
+    """
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        resolution: float,
+        robot_radius: float,
+        influence_distance: float,
+        wall_gain: float,
+    ) -> None:
+        h = float(resolution)
+        lx, ly = (float(v) for v in scenario.field_size)
+        self.h = h
+        self.shape = (max(1, int(lx / h)), max(1, int(ly / h)))
+        nx, ny = self.shape
+        self.xs = (np.arange(nx) + 0.5) * h
+        self.ys = (np.arange(ny) + 0.5) * h
+        radius, d0 = robot_radius, influence_distance
+        walls = (
+            self.xs[:, None] + 0.0 * self.ys[None],
+            self.ys[None] + 0.0 * self.xs[:, None],
+            lx - self.xs[:, None] + 0.0 * self.ys[None],
+            ly - self.ys[None] + 0.0 * self.xs[:, None],
+        )
+        self.clearance = np.minimum.reduce(walls)
+        self.penalty = np.zeros(self.shape)
+        for d in walls:
+            self.penalty += wall_gain * _repulsion(d - radius, d0)
+        reach = radius + d0 + 2.0 * h
+        for o in scenario.obstacles:
+            if o.is_circle:
+                lo, hi = o.center - o.radius - reach, o.center + o.radius + reach
+            else:
+                lo, hi = o.vertices.min(axis=0) - reach, o.vertices.max(axis=0) + reach
+            i0, j0 = (max(0, int(v)) for v in np.floor(lo / h))
+            i1, j1 = min(nx, math.ceil(hi[0] / h)), min(ny, math.ceil(hi[1] / h))
+            if i0 >= i1 or j0 >= j1:
+                continue
+            gx, gy = np.meshgrid(self.xs[i0:i1], self.ys[j0:j1], indexing='ij')
+            if o.is_circle:
+                d = np.hypot(gx - o.center[0], gy - o.center[1]) - o.radius
+            else:
+                d = o.signed_distance(np.column_stack([gx.ravel(), gy.ravel()])).reshape(gx.shape)
+            window = (slice(i0, i1), slice(j0, j1))
+            self.clearance[window] = np.minimum(self.clearance[window], d)
+            self.penalty[window] += o.repulsive_gain * _repulsion(d - radius, d0)
+
+    @property
+    def cells(self) -> int:
+        return self.shape[0] * self.shape[1]
+
+    def cell_of(self, p: np.ndarray) -> tuple[int, int]:
+        i = min(self.shape[0] - 1, max(0, int(p[0] / self.h)))
+        j = min(self.shape[1] - 1, max(0, int(p[1] / self.h)))
+        return i, j
+
+    def centre(self, i: int, j: int) -> np.ndarray:
+        return np.array([self.xs[i], self.ys[j]])
+
+
+def _repulsion(surface_distance: np.ndarray, d0: float) -> np.ndarray:
+    """The paper's U_rep = RFC (1/s - 1/d0) per unit RFC, zero beyond d0, large inside."""
+    s = np.maximum(surface_distance, 1e-3)
+    return np.where(surface_distance < d0, 1.0 / s - 1.0 / d0, 0.0)
+
+
+class NavigationFunction:
+    """Cost-to-go to the goal over the safe cells of one grid (Dijkstra, 8-connected)."""
+
+    def __init__(
+        self,
+        grid: NavigationGrid,
+        safe: np.ndarray,
+        goal_cell: tuple[int, int],
+        weight: float,
+    ) -> None:
+        self.grid = grid
+        nx, ny = grid.shape
+        index = np.full(grid.shape, -1, dtype=np.int64)
+        nodes = np.flatnonzero(safe.ravel())
+        index.ravel()[nodes] = np.arange(len(nodes))
+        self.index = index
+        self.nodes = nodes
+        cost = 1.0 + weight * grid.penalty
+        rows, cols, weights = [], [], []
+        h = grid.h
+        for di, dj in ((1, 0), (0, 1), (1, 1), (1, -1)):
+            a = (slice(0, nx - di), slice(max(0, -dj), ny - max(0, dj)))
+            b = (slice(di, nx), slice(max(0, dj), ny - max(0, -dj)))
+            both = safe[a] & safe[b]
+            if not both.any():
+                continue
+            rows.append(index[a][both])
+            cols.append(index[b][both])
+            length = h * math.hypot(di, dj)
+            weights.append(length * 0.5 * (cost[a][both] + cost[b][both]))
+        n = len(nodes)
+        if rows:
+            graph = coo_matrix(
+                (np.concatenate(weights), (np.concatenate(rows), np.concatenate(cols))),
+                shape=(n, n),
+            ).tocsr()
+        else:
+            graph = coo_matrix((n, n)).tocsr()
+        self.distance, self.predecessor = dijkstra(
+            graph, directed=False, indices=int(index[goal_cell]), return_predecessors=True
+        )
+        self.value = np.full(grid.shape, np.inf)  # cost-to-go per cell
+        self.value.ravel()[nodes] = self.distance
+
+    def descend(self, node: int) -> np.ndarray:
+        """Cell centres from ``node`` down the navigation function to the goal's cell."""
+        out = []
+        while node >= 0:
+            out.append(node)
+            node = int(self.predecessor[node])
+        flat = self.nodes[np.asarray(out)]
+        i, j = np.unravel_index(flat, self.grid.shape)
+        return np.column_stack([self.grid.xs[i], self.grid.ys[j]])
+
+
+def _candidates(
+    grid: NavigationGrid, safe: np.ndarray, p: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Safe cells within CONNECT_CELLS of ``p``: their (i, j) and centres."""
+    i, j = grid.cell_of(p)
+    k = CONNECT_CELLS
+    i0, i1 = max(0, i - k), min(grid.shape[0], i + k + 1)
+    j0, j1 = max(0, j - k), min(grid.shape[1], j + k + 1)
+    ii, jj = np.nonzero(safe[i0:i1, j0:j1])
+    ii, jj = ii + i0, jj + j0
+    return np.column_stack([ii, jj]), np.column_stack([grid.xs[ii], grid.ys[jj]])
+
+
+def _connect(
+    scenario: Scenario,
+    grid: NavigationGrid,
+    safe: np.ndarray,
+    p: np.ndarray,
+    radius: float,
+    score: np.ndarray | None = None,
+) -> tuple[int, int] | None:
+    """The safe cell near ``p`` joined to it by an exactly clear segment, with the lowest
+    ``score`` (the straight length plus, when given, the cell's cost-to-go); None when none."""
+    cells, centres = _candidates(grid, safe, p)
+    if len(cells) == 0:
+        return None
+    total = np.linalg.norm(centres - p, axis=1)
+    if score is not None:
+        total = total + score[cells[:, 0], cells[:, 1]]
+    finite = np.isfinite(total)
+    if not finite.any():
+        return None
+    cells, centres, total = cells[finite], centres[finite], total[finite]
+    clear = segment_clearance(scenario, p[None], centres) > radius
+    if not clear.any():
+        return None
+    k = int(np.flatnonzero(clear)[np.argmin(total[clear])])
+    return int(cells[k, 0]), int(cells[k, 1])
+
+
+def _unreachable_reason(
+    grid: NavigationGrid, possible: np.ndarray, start: np.ndarray, goal: np.ndarray
+) -> str | None:
+    """Why start and goal cannot be joined, when the possible cells prove it; else None."""
+    labels, _ = ndimage.label(possible, structure=_EIGHT)
+    ls, lg = labels[grid.cell_of(start)], labels[grid.cell_of(goal)]
+    if ls == 0:
+        return 'start enclosed: the start has no room for the robot'
+    if lg == 0:
+        return 'goal enclosed: the goal has no room for the robot'
+    if ls == lg:
+        return None
+    area = grid.h * grid.h
+    a_start = float(np.count_nonzero(labels == ls)) * area
+    a_goal = float(np.count_nonzero(labels == lg)) * area
+    if a_goal <= a_start:
+        return (
+            f'goal enclosed: the free space around the goal (about {a_goal:.2f} m^2) '
+            'is cut off from the start'
+        )
+    return (
+        f'start enclosed: the free space around the start (about {a_start:.2f} m^2) '
+        'is cut off from the goal'
+    )
+
+
+def _shortcut(scenario: Scenario, path: np.ndarray, radius: float, margin: float) -> np.ndarray:
+    """Greedy line-of-sight shortening: from each kept point, the farthest later point
+    whose straight segment keeps min(R + margin, the clearance of the stretch it
+    replaces) and more than R, checked exactly."""
+    n = len(path)
+    if n <= 2:
+        return path
+    seg = path_clearance(scenario, path)
+    keep = [0]
+    i = 0
+    while i < n - 1:
+        js = np.arange(i + 1, min(n, i + 1 + SHORTCUT_WINDOW))
+        need = np.minimum(radius + margin, np.minimum.accumulate(seg[i : js[-1]]))
+        need = np.maximum(need, np.nextafter(radius, np.inf))
+        clear = segment_clearance(scenario, path[i][None], path[js]) >= need
+        clear[0] = True  # the path's own segment
+        i = int(js[np.flatnonzero(clear)[-1]])
+        keep.append(i)
+    return path[keep]
+
+
+def _round_corners(
+    scenario: Scenario, path: np.ndarray, radius: float, margin: float, corner: float
+) -> np.ndarray:
+    """Replace each interior corner by a quadratic Bezier from ``corner`` before it to
+    ``corner`` after it (at most a third of each leg), kept only where the curve's chords
+    stay clear by min(R + margin, the corner's own clearance); halved up to twice."""
+    if len(path) <= 2:
+        return path
+    out = [path[0]]
+    t = np.linspace(0.0, 1.0, ROUND_SAMPLES + 2)[:, None]
+    for k in range(1, len(path) - 1):
+        a, v, b = out[-1], path[k], path[k + 1]
+        la, lb = np.linalg.norm(v - a), np.linalg.norm(b - v)
+        need = min(
+            radius + margin,
+            float(path_clearance(scenario, np.array([a, v, b])).min()),
+        )
+        need = max(need, float(np.nextafter(radius, np.inf)))
+        rounded = None
+        d = min(corner, la / 3.0, lb / 3.0)
+        for _ in range(3):
+            if d < 1e-3:
+                break
+            p0 = v + (a - v) * (d / la)
+            p2 = v + (b - v) * (d / lb)
+            curve = (1 - t) ** 2 * p0 + 2 * (1 - t) * t * v + t**2 * p2
+            pts = np.vstack([a, curve, b])
+            if path_clearance(scenario, pts).min() >= need:
+                rounded = curve
+                break
+            d *= 0.5
+        if rounded is None:
+            out.append(v)
+        else:
+            out.extend(rounded)
+    out.append(path[-1])
+    return np.asarray(out)
+
+
+def navigate(
+    scenario: Scenario,
+    start: np.ndarray | None = None,
+    settings: NavigationSettings | None = None,
+    prefix: np.ndarray | None = None,
+) -> NavigationResult:
+    """A path from ``start`` (default: the scenario's) to the goal down the navigation
+    function, refined until it is found or proved absent (module docstring).
+
+    ``prefix``: a clear path (K, 2) that ends at ``start`` (the part of a plan made
+    before this method took over). The descent may then begin at any of its points:
+    the one from which the prefix up to it plus the cost-to-go is least, so a prefix
+    that ran into a dead end is left where it turned into it. ``takeover_index`` of the
+    result says which point (K - 1 without a prefix: ``start``).
+    """
+    settings = settings or NavigationSettings()
+    p = scenario.planner
+    radius = p.robot_radius
+    start = np.asarray(scenario.start if start is None else start, dtype=float)
+    prefix = start[None] if prefix is None else np.asarray(prefix, dtype=float)
+    last = len(prefix) - 1
+    goal = np.asarray(scenario.goal, dtype=float)
+    lx, ly = (float(v) for v in scenario.field_size)
+    h = max(settings.resolution, math.sqrt(lx * ly / MAX_COARSE_CELLS))
+    floor = min(settings.min_resolution, h)
+
+    def failure(reason: str, cells: int = 0, levels: int = 0) -> NavigationResult:
+        return NavigationResult(False, start[None], reason, h, cells, levels, last)
+
+    start_clearance = float(segment_clearance(scenario, start, start)[0])
+    if start_clearance <= radius:
+        return failure(
+            f'start enclosed: the start is {start_clearance:.3f} m from an obstacle or wall, '
+            f'not more than the robot radius {radius:g} m'
+        )
+    if segment_clearance(scenario, start, goal)[0] > radius + settings.clearance_margin:
+        return NavigationResult(True, np.array([start, goal]), None, h, 0, 0, last)
+    levels = 0
+    while True:
+        levels += 1
+        grid = NavigationGrid(
+            scenario, h, radius, p.influence_distance, wall_gain=p.repulsive_gain
+        )
+        possible = grid.clearance > radius - HALF_DIAGONAL * h
+        safe = grid.clearance > radius + HALF_DIAGONAL * h
+        reason = _unreachable_reason(grid, possible, start, goal)
+        if reason is not None:
+            return failure(reason, grid.cells, levels)
+        found = _descend(scenario, grid, safe, prefix, goal, radius, settings.repulsion_weight)
+        if found is not None:
+            takeover, path = found
+            path = _shortcut(scenario, path, radius, settings.clearance_margin)
+            path = _round_corners(
+                scenario, path, radius, settings.clearance_margin, settings.corner_radius
+            )
+            return NavigationResult(True, path, None, h, grid.cells, levels, takeover)
+        if h * 0.5 < floor * (1.0 - 1e-9) or grid.cells * 4 > MAX_CELLS:
+            return failure(
+                f'no passage wider than the grid resolution ({h:g} m) joins start and goal',
+                grid.cells,
+                levels,
+            )
+        h *= 0.5
+
+
+def _descend(
+    scenario: Scenario,
+    grid: NavigationGrid,
+    safe: np.ndarray,
+    prefix: np.ndarray,
+    goal: np.ndarray,
+    radius: float,
+    weight: float,
+) -> tuple[int, np.ndarray] | None:
+    """(takeover index in ``prefix``, the descent from that point to the goal through the
+    safe cells), or None when this grid cannot join the prefix's end to the goal."""
+    goal_cell = _connect(scenario, grid, safe, goal, radius)
+    if goal_cell is None:
+        return None
+    fn = NavigationFunction(grid, safe, goal_cell, weight)
+    last = len(prefix) - 1
+    order = [last]
+    if last > 0:
+        # Estimated total: prefix length to each point, plus the cost-to-go of its cell.
+        along = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(prefix, axis=0), axis=1))])
+        cells = np.array([grid.cell_of(q) for q in prefix])
+        estimate = along + fn.value[cells[:, 0], cells[:, 1]]
+        best = int(np.argmin(estimate))
+        if np.isfinite(estimate[best]) and best != last:
+            order.insert(0, best)
+    for k in order:
+        start_cell = _connect(scenario, grid, safe, prefix[k], radius, score=fn.value)
+        if start_cell is not None:
+            cells = fn.descend(int(fn.index[start_cell]))
+            return k, np.vstack([prefix[k], cells, goal])
+    return None
