@@ -47,29 +47,93 @@ def segment_segment_distance(
     return np.where(crossing, 0.0, dist)
 
 
-def source_clearances(scenario: Scenario, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+class _Packed:
+    """A scenario's obstacles as flat arrays: circles, every polygon edge with its owner,
+    and each obstacle's bounding box (built once per obstacle tuple)."""
+
+    def __init__(self, scenario: Scenario) -> None:
+        obstacles = scenario.obstacles
+        self.obstacles = obstacles  # held, so the id used as the cache key stays unique
+        self.circles = np.array([k for k, o in enumerate(obstacles) if o.is_circle], dtype=int)
+        self.centres = np.array([obstacles[k].center for k in self.circles]).reshape(-1, 2)
+        self.radii = np.array([obstacles[k].radius for k in self.circles])
+        self.polygons = np.array(
+            [k for k, o in enumerate(obstacles) if not o.is_circle], dtype=int
+        )
+        verts = [obstacles[k].vertices for k in self.polygons]
+        self.edge_a = np.concatenate(verts) if verts else np.zeros((0, 2))
+        self.edge_b = (
+            np.concatenate([np.roll(v, -1, axis=0) for v in verts]) if verts else np.zeros((0, 2))
+        )
+        counts = np.array([len(v) for v in verts], dtype=int)
+        self.offsets = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(int)
+        self.edge_owner = np.repeat(np.arange(len(verts)), counts)
+        boxes = []
+        for o in obstacles:
+            if o.is_circle:
+                boxes.append([*(o.center - o.radius), *(o.center + o.radius)])
+            else:
+                boxes.append([*o.vertices.min(axis=0), *o.vertices.max(axis=0)])
+        self.boxes = np.array(boxes).reshape(-1, 4)
+
+
+_CACHE: dict[int, _Packed] = {}
+
+
+def _packed(scenario: Scenario) -> _Packed:
+    key = id(scenario.obstacles)
+    entry = _CACHE.get(key)
+    if entry is None or entry.obstacles is not scenario.obstacles:
+        if len(_CACHE) >= 16:
+            _CACHE.clear()
+        entry = _CACHE[key] = _Packed(scenario)
+    return entry
+
+
+def source_clearances(
+    scenario: Scenario, a: np.ndarray, b: np.ndarray, cap: float = np.inf
+) -> np.ndarray:
     """Distance (m) from each segment ``a[k]``-``b[k]`` (K, 2) to each source: the
     obstacles in scenario order, then the south, east, north and west walls (K, M + 4).
     Exact, corners included; <= 0 where a segment touches or enters an obstacle, or
-    reaches or leaves a wall."""
+    reaches or leaves a wall. With ``cap``, an obstacle whose bounding box is farther
+    than ``cap`` from every segment's is not measured and reads ``cap`` (a lower bound)."""
     a = np.atleast_2d(np.asarray(a, dtype=float))
     b = np.atleast_2d(np.asarray(b, dtype=float))
     a, b = np.broadcast_arrays(a, b)
-    n_obs = len(scenario.obstacles)
-    out = np.empty((len(a), n_obs + 4))
-    circles = [k for k, o in enumerate(scenario.obstacles) if o.is_circle]
-    if circles:
-        centres = np.array([scenario.obstacles[k].center for k in circles])  # (C, 2)
-        radii = np.array([scenario.obstacles[k].radius for k in circles])
-        out[:, circles] = point_segment_distance(centres[None], a[:, None], b[:, None]) - radii
-    for k, o in enumerate(scenario.obstacles):
-        if o.is_circle:
-            continue
-        v = o.vertices
-        w = np.roll(v, -1, axis=0)
-        d = segment_segment_distance(a[:, None], b[:, None], v[None], w[None]).min(axis=1)
-        # A segment that crosses no edge is either wholly outside or wholly inside.
-        out[:, k] = np.where(o.signed_distance(a) < 0.0, -d, d)
+    pk = _packed(scenario)
+    n_obs = len(pk.obstacles)
+    out = np.full((len(a), n_obs + 4), cap, dtype=float)
+    near = np.ones(n_obs, dtype=bool)
+    if np.isfinite(cap) and n_obs:
+        lo = np.minimum(a, b).min(axis=0) - cap
+        hi = np.maximum(a, b).max(axis=0) + cap
+        bx = pk.boxes
+        near = (bx[:, 0] <= hi[0]) & (bx[:, 2] >= lo[0]) & (bx[:, 1] <= hi[1]) & (bx[:, 3] >= lo[1])
+    circles = pk.circles[near[pk.circles]] if len(pk.circles) else pk.circles
+    if len(circles):
+        pick = near[pk.circles]
+        d = point_segment_distance(pk.centres[pick][None], a[:, None], b[:, None])
+        out[:, circles] = d - pk.radii[pick]
+    if len(pk.polygons) and near[pk.polygons].any():
+        used = np.flatnonzero(near[pk.polygons])  # polygon numbers
+        edges = np.isin(pk.edge_owner, used)
+        ea, eb = pk.edge_a[edges], pk.edge_b[edges]
+        owner = pk.edge_owner[edges]
+        starts = np.flatnonzero(np.r_[True, owner[1:] != owner[:-1]])
+        d = segment_segment_distance(a[:, None], b[:, None], ea[None], eb[None])
+        d = np.minimum.reduceat(d, starts, axis=1)
+        # A segment that crosses no edge is wholly outside or wholly inside: test its
+        # start by the even-odd rule over each polygon's edges.
+        y = a[:, 1][:, None]
+        crosses = (ea[None, :, 1] > y) != (eb[None, :, 1] > y)
+        dy = eb[:, 1] - ea[:, 1]
+        x_at = ea[None, :, 0] + (y - ea[None, :, 1]) * (eb[:, 0] - ea[:, 0])[None] / np.where(
+            dy == 0.0, 1.0, dy
+        )[None]
+        hits = (crosses & (a[:, 0][:, None] < x_at)).astype(np.int64)
+        inside = np.add.reduceat(hits, starts, axis=1) % 2 == 1
+        out[:, pk.polygons[used]] = np.where(inside, -d, d)
     lx, ly = (float(v) for v in scenario.field_size)
     # A wall's distance is linear along a segment: its minimum is at an end.
     out[:, n_obs] = np.minimum(a[:, 1], b[:, 1])
@@ -79,15 +143,17 @@ def source_clearances(scenario: Scenario, a: np.ndarray, b: np.ndarray) -> np.nd
     return out
 
 
-def segment_clearance(scenario: Scenario, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+def segment_clearance(
+    scenario: Scenario, a: np.ndarray, b: np.ndarray, cap: float = np.inf
+) -> np.ndarray:
     """The smallest of :func:`source_clearances` per segment (K,)."""
-    return source_clearances(scenario, a, b).min(axis=1)
+    return source_clearances(scenario, a, b, cap).min(axis=1)
 
 
-def path_clearance(scenario: Scenario, waypoints: np.ndarray) -> np.ndarray:
+def path_clearance(scenario: Scenario, waypoints: np.ndarray, cap: float = np.inf) -> np.ndarray:
     """:func:`segment_clearance` of each segment of a polyline (N - 1,); one value for a
     single point."""
     waypoints = np.atleast_2d(np.asarray(waypoints, dtype=float))
     if len(waypoints) == 1:
-        return segment_clearance(scenario, waypoints, waypoints)
-    return segment_clearance(scenario, waypoints[:-1], waypoints[1:])
+        return segment_clearance(scenario, waypoints, waypoints, cap)
+    return segment_clearance(scenario, waypoints[:-1], waypoints[1:], cap)

@@ -49,7 +49,7 @@ HALF_DIAGONAL = math.sqrt(0.5)
 MAX_COARSE_CELLS = 250_000  # the first grid is coarsened to at most this many cells
 MAX_CELLS = 4_000_000  # refinement stops here
 CONNECT_CELLS = 4  # start and goal join safe cells within this many cells (exact check)
-SHORTCUT_WINDOW = 600  # path cells looked ahead by one shortcut
+SHORTCUT_WINDOW = 300  # path cells looked ahead by one shortcut
 ROUND_SAMPLES = 6  # points on each rounded corner
 _EIGHT = np.ones((3, 3), dtype=bool)
 
@@ -239,7 +239,7 @@ def _connect(
     if not finite.any():
         return None
     cells, centres, total = cells[finite], centres[finite], total[finite]
-    clear = segment_clearance(scenario, p[None], centres) > radius
+    clear = segment_clearance(scenario, p[None], centres, cap=radius + 0.1) > radius
     if not clear.any():
         return None
     k = int(np.flatnonzero(clear)[np.argmin(total[clear])])
@@ -279,14 +279,15 @@ def _shortcut(scenario: Scenario, path: np.ndarray, radius: float, margin: float
     n = len(path)
     if n <= 2:
         return path
-    seg = path_clearance(scenario, path)
+    cap = radius + margin + 0.1  # only clearances below R + margin matter here
+    seg = path_clearance(scenario, path, cap)
     keep = [0]
     i = 0
     while i < n - 1:
         js = np.arange(i + 1, min(n, i + 1 + SHORTCUT_WINDOW))
         need = np.minimum(radius + margin, np.minimum.accumulate(seg[i : js[-1]]))
         need = np.maximum(need, np.nextafter(radius, np.inf))
-        clear = segment_clearance(scenario, path[i][None], path[js]) >= need
+        clear = segment_clearance(scenario, path[i][None], path[js], cap) >= need
         clear[0] = True  # the path's own segment
         i = int(js[np.flatnonzero(clear)[-1]])
         keep.append(i)
@@ -302,13 +303,14 @@ def _round_corners(
     if len(path) <= 2:
         return path
     out = [path[0]]
+    cap = radius + margin + 0.1  # only clearances below R + margin matter here
     t = np.linspace(0.0, 1.0, ROUND_SAMPLES + 2)[:, None]
     for k in range(1, len(path) - 1):
         a, v, b = out[-1], path[k], path[k + 1]
         la, lb = np.linalg.norm(v - a), np.linalg.norm(b - v)
         need = min(
             radius + margin,
-            float(path_clearance(scenario, np.array([a, v, b])).min()),
+            float(path_clearance(scenario, np.array([a, v, b]), cap).min()),
         )
         need = max(need, float(np.nextafter(radius, np.inf)))
         rounded = None
@@ -320,7 +322,7 @@ def _round_corners(
             p2 = v + (b - v) * (d / lb)
             curve = (1 - t) ** 2 * p0 + 2 * (1 - t) * t * v + t**2 * p2
             pts = np.vstack([a, curve, b])
-            if path_clearance(scenario, pts).min() >= need:
+            if path_clearance(scenario, pts, cap).min() >= need:
                 rounded = curve
                 break
             d *= 0.5
