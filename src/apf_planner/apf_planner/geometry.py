@@ -109,7 +109,9 @@ def source_clearances(
         lo = np.minimum(a, b).min(axis=0) - cap
         hi = np.maximum(a, b).max(axis=0) + cap
         bx = pk.boxes
-        near = (bx[:, 0] <= hi[0]) & (bx[:, 2] >= lo[0]) & (bx[:, 1] <= hi[1]) & (bx[:, 3] >= lo[1])
+        near = (
+            (bx[:, 0] <= hi[0]) & (bx[:, 2] >= lo[0]) & (bx[:, 1] <= hi[1]) & (bx[:, 3] >= lo[1])
+        )
     circles = pk.circles[near[pk.circles]] if len(pk.circles) else pk.circles
     if len(circles):
         pick = near[pk.circles]
@@ -128,9 +130,12 @@ def source_clearances(
         y = a[:, 1][:, None]
         crosses = (ea[None, :, 1] > y) != (eb[None, :, 1] > y)
         dy = eb[:, 1] - ea[:, 1]
-        x_at = ea[None, :, 0] + (y - ea[None, :, 1]) * (eb[:, 0] - ea[:, 0])[None] / np.where(
-            dy == 0.0, 1.0, dy
-        )[None]
+        x_at = (
+            ea[None, :, 0]
+            + (y - ea[None, :, 1])
+            * (eb[:, 0] - ea[:, 0])[None]
+            / np.where(dy == 0.0, 1.0, dy)[None]
+        )
         hits = (crosses & (a[:, 0][:, None] < x_at)).astype(np.int64)
         inside = np.add.reduceat(hits, starts, axis=1) % 2 == 1
         out[:, pk.polygons[used]] = np.where(inside, -d, d)

@@ -250,3 +250,25 @@ def test_an_unsolvable_field_is_never_a_success(s):
     result = plan(s)
     assert not result.success
     assert result.status == 'unreachable'
+
+
+def test_a_100_m_field_with_500_obstacles_plans():
+    rng = np.random.default_rng(7)
+    start, goal = np.array([1.0, 50.0]), np.array([99.0, 50.0])
+    corridor = np.array([start, [50.0, rng.uniform(20, 80)], goal])
+    empty = scenario([], [0.5, 0.5], [99.5, 99.5], 0.0, size=(100.0, 100.0))
+    obstacles = []
+    while len(obstacles) < 500:
+        x, y = rng.uniform(1.0, 99.0, size=2)
+        if rng.random() < 0.6:
+            o = circle(x, y, rng.uniform(0.3, 1.0), rng.uniform(0.5, 5.0))
+        else:
+            o = box(x, y, x + rng.uniform(0.3, 1.5), y + rng.uniform(0.3, 2.5))
+        o['name'] = f'o{len(obstacles)}'
+        one = replace(empty, obstacles=(_parse_obstacle(o, 0, 1.0),))
+        if source_clearances(one, corridor[:-1], corridor[1:])[:, 0].min() > 0.5:
+            obstacles.append(o)
+    s = scenario(obstacles, start, goal, 0.37, size=(100.0, 100.0))
+    result = plan(s)
+    assert result.success
+    assert path_clearance(s, result.waypoints).min() > 0.37

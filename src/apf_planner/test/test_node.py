@@ -152,3 +152,36 @@ def test_robot_radius_parameter(graph):
     # Larger than the start's clearance (0.74 m from the north wall): refused, naming it.
     with pytest.raises(ParameterError, match=r'robot_radius.*start'):
         PlannerNode(context=ctx, parameter_overrides=[Parameter('robot_radius', value=0.8)])
+
+
+U_TRAP = """
+name: u_trap
+field: {size: [14.0, 6.0]}
+start: [1.0, 3.0]
+goal: [13.0, 3.0]
+obstacles:
+  - name: U
+    polygon: [[6, 1.5], [8, 1.5], [8, 4.5], [6, 4.5], [6, 4.0], [7.6, 4.0], [7.6, 2.0], [6, 2.0]]
+    repulsive_gain: 2.0
+planner: {robot_radius: 0.37}
+"""
+
+
+def test_a_trap_is_planned_by_the_fallback_and_says_so(graph, tmp_path):
+    ctx, executor, add = graph
+    path = tmp_path / 'u.yaml'
+    path.write_text(U_TRAP)
+    probe = add(rclpy.create_node('probe', context=ctx))
+    paths, events = [], []
+    probe.create_subscription(Path, topics.PLAN, paths.append, qos.LATCHED)
+    probe.create_subscription(String, topics.PLANNER_EVENTS, events.append, qos.EVENTS)
+    add(
+        PlannerNode(context=ctx, parameter_overrides=[Parameter('scenario_file', value=str(path))])
+    )
+    assert spin_until(executor, lambda: paths and any('fallback' in e.data for e in events))
+    last = paths[-1].poses[-1].pose.position
+    assert np.hypot(last.x - 13.0, last.y - 3.0) <= 0.1 + 1e-9
+    fallback = next(json.loads(e.data) for e in events if '"fallback"' in e.data)
+    assert fallback['kind'] == 'fallback' and fallback['method'] == 'navigation'
+    assert fallback['verlet_status'] == 'trapped' and fallback['status'] == 'reached'
+    assert fallback['segments'][-1]['method'] == 'navigation'
