@@ -98,7 +98,9 @@ class NavigationGrid:
         h = float(resolution)
         lx, ly = (float(v) for v in scenario.field_size)
         self.h = h
-        self.shape = (max(1, int(lx / h)), max(1, int(ly / h)))
+        # Squares that cover the whole field (the last row and column may reach past a
+        # wall: their centres then have a negative clearance, which bounds the square's).
+        self.shape = (max(1, math.ceil(lx / h - 1e-9)), max(1, math.ceil(ly / h - 1e-9)))
         nx, ny = self.shape
         self.xs = (np.arange(nx) + 0.5) * h
         self.ys = (np.arange(ny) + 0.5) * h

@@ -272,3 +272,10 @@ def test_a_100_m_field_with_500_obstacles_plans():
     result = plan(s)
     assert result.success
     assert path_clearance(s, result.waypoints).min() > 0.37
+
+
+def test_hybrid_is_deterministic():
+    s = u_trap(0.37)
+    a, b = plan(s, 'hybrid'), plan(s, 'hybrid')
+    np.testing.assert_array_equal(a.waypoints, b.waypoints)
+    assert a.segments == b.segments and a.fallback == b.fallback
