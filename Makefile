@@ -35,8 +35,11 @@ format: setup
 	$(BIN)/ruff check --fix .
 	$(BIN)/ruff format .
 
+# The benches' own dependencies (OMPL, scikit-fmm) go into the venv only here; the modules
+# bench/planner_*.py are imported by the benches, not run.
 bench: setup
-	@for b in bench/*.py; do echo "== $$b"; $(BIN)/python $$b || exit 1; done
+	$(PIP) install -r bench/requirements.txt
+	@for b in bench/bench_*.py; do echo "== $$b"; $(BIN)/python $$b || exit 1; done
 
 colcon-check: setup
 	$(BIN)/python tools/colcon_check.py
