@@ -7,7 +7,7 @@ PYTHON ?= $(shell for p in python3.11 python3; do command -v $$p >/dev/null 2>&1
 VENV ?= .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
-PACKAGES := apf_common apf_planner quad_sim quad_controller apf_mission
+PACKAGES := apf_common apf_world quad_model apf_bag apf_planner quad_sim quad_controller apf_analysis apf_mission
 PIP := $(BIN)/python -m pip --disable-pip-version-check --quiet
 
 .PHONY: setup run test lint format bench colcon-check clean

@@ -29,8 +29,8 @@ from quad_controller.closed_loop import fly
 from quad_controller.control import NestedPDController
 from quad_controller.flight import FlightController
 from quad_controller.trajectory import TrajectoryLimits, design_trajectory
+from quad_model.vehicle import VehicleParams
 from quad_sim.dynamics import QuadrotorDynamics
-from quad_sim.vehicle import VehicleParams
 
 FALLBACK = np.array([[1.0, 1.0], [4.0, 1.5], [7.0, 2.0], [10.0, 4.6], [13.0, 5.0]])
 
@@ -38,7 +38,7 @@ FALLBACK = np.array([[1.0, 1.0], [4.0, 1.5], [7.0, 2.0], [10.0, 4.6], [13.0, 5.0
 def paper_path() -> tuple[np.ndarray, str]:
     try:
         from apf_planner.planner import plan
-        from apf_planner.scenario import load_scenario
+        from apf_world.scenario import load_scenario
     except ImportError:
         return np.column_stack([FALLBACK, np.ones(len(FALLBACK))]), 'fixed polyline (fallback)'
     scenario = load_scenario(None)

@@ -25,7 +25,7 @@ import time
 import numpy as np
 
 from apf_planner.planner import plan
-from apf_planner.scenario import Scenario, ScenarioError, paper_scenario, parse_scenario
+from apf_world.scenario import Scenario, ScenarioError, paper_scenario, parse_scenario
 
 GRID = 0.1  # m, Dijkstra resolution
 METHODS = ('plain', 'verlet')

@@ -27,9 +27,9 @@ import rclpy
 from nav_msgs.msg import Odometry
 from rclpy.serialization import serialize_message
 
+from apf_bag.bag_reader import read_bag
+from apf_bag.bag_writer import BagWriter
 from apf_common import qos, topics
-from apf_mission.bag_reader import read_bag
-from apf_mission.bag_writer import BagWriter
 
 
 def odometry(k: int, dt: float) -> Odometry:

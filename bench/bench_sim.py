@@ -23,11 +23,11 @@ import time
 
 import numpy as np
 
-from apf_planner.scenario import load_scenario
+from apf_world.scenario import load_scenario
+from apf_world.world import World
+from quad_model.vehicle import VehicleParams
 from quad_sim.dynamics import QuadrotorDynamics, QuadState
 from quad_sim.simulation import Simulation
-from quad_sim.vehicle import VehicleParams
-from quad_sim.world import World
 
 DT = 0.001
 

@@ -19,7 +19,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from apf_common import qos, topics
-from quad_sim.vehicle import load_vehicle_params
+from quad_model.vehicle import load_vehicle_params
 
 PERIOD_NS = 10_000_000  # 10 ms, the sim's default odometry period
 ODOM_TIMEOUT = 0.1

@@ -6,8 +6,8 @@ from ros_helpers import scenario_path
 
 from apf_mission.mission import MissionConfig, run_mission
 from apf_mission.mission_core import GoalCriteria, Limits, Outcome
+from quad_model.vehicle import load_vehicle_params
 from quad_sim.sim_node import PROPELLER_RADIUS
-from quad_sim.vehicle import load_vehicle_params
 
 pytestmark = pytest.mark.ros
 

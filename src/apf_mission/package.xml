@@ -3,12 +3,16 @@
 <package format="3">
   <name>apf_mission</name>
   <version>0.1.0</version>
-  <description>The mission runner (planner, controller, simulator and recorder together), the rosbag2-compatible MCAP recorder, bag analysis and replay.</description>
+  <description>The mission runner: the planner, controller, simulator and recorder together, flown to the goal and reported.</description>
   <maintainer email="maintainers@apf-quadrotor.dev">APF quadrotor maintainers</maintainer>
   <license>Apache-2.0</license>
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>apf_common</exec_depend>
+  <exec_depend>apf_world</exec_depend>
+  <exec_depend>apf_analysis</exec_depend>
+  <!-- Run as processes (never imported): the nodes and the recorder of a mission. -->
+  <exec_depend>apf_bag</exec_depend>
   <exec_depend>apf_planner</exec_depend>
   <exec_depend>quad_sim</exec_depend>
   <exec_depend>quad_controller</exec_depend>

@@ -18,14 +18,11 @@ setup(
     zip_safe=False,
     maintainer='APF quadrotor maintainers',
     maintainer_email='maintainers@apf-quadrotor.dev',
-    description='Mission runner, rosbag2-compatible MCAP recorder, bag analysis and replay',
+    description='Mission runner: every node and the recorder together, flown and reported',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
             'apf_mission = apf_mission.mission_cli:main',
-            'apf_record = apf_mission.record_cli:main',
-            'apf_analyze = apf_mission.analyze_cli:main',
-            'apf_play = apf_mission.play_cli:main',
         ],
     },
 )

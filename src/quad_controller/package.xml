@@ -9,7 +9,7 @@
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>apf_common</exec_depend>
-  <exec_depend>quad_sim</exec_depend>
+  <exec_depend>quad_model</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>nav_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
@@ -17,6 +17,8 @@
   <exec_depend>python3-numpy</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
+  <!-- The closed-loop tests fly the controller core against the simulator's dynamics. -->
+  <test_depend>quad_sim</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -9,7 +9,8 @@
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>apf_common</exec_depend>
-  <exec_depend>apf_planner</exec_depend>
+  <exec_depend>apf_world</exec_depend>
+  <exec_depend>quad_model</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>nav_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>

@@ -1,1 +1,1 @@
-"""Mission runner, MCAP recorder, bag analysis and replay."""
+"""The mission runner: every node and the recorder together, flown to the goal."""

@@ -24,7 +24,6 @@ system tests and the bench use it):
 from __future__ import annotations
 
 import contextlib
-import datetime as _dt
 import json
 import os
 import signal
@@ -33,7 +32,6 @@ import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from importlib import resources
 from pathlib import Path
 from typing import Any, TextIO
 
@@ -44,6 +42,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
+from apf_bag.recorder import default_bag_path
 from apf_common import topics
 from apf_mission.mission_core import (
     PAPER_PATH_LENGTH_M,
@@ -53,11 +52,11 @@ from apf_mission.mission_core import (
     Outcome,
     format_event,
     format_progress,
-    path_length,
 )
 from apf_mission.mission_launch import LaunchError, NodeCommand, NodeProcess, stop_processes
 from apf_mission.mission_monitor import MissionMonitor, PlanInfo
-from apf_planner.scenario import Scenario, load_scenario
+from apf_world.geometry import polyline_length
+from apf_world.scenario import Scenario, embedded_scenario_path, load_scenario
 
 RECORDER_NODE = 'apf_recorder'
 PLANNER_NODE = 'apf_planner'
@@ -189,20 +188,7 @@ def scenario_file(path: str | Path | None) -> str:
     """The file both the planner and the simulator get: the given one or the embedded one."""
     if path is not None and str(path) != '':
         return str(Path(path).resolve())
-    embedded = resources.files('apf_planner').joinpath('scenarios/paper.yaml')
-    return str(Path(str(embedded)).resolve())
-
-
-def default_bag_path(name: str, directory: str | Path = 'bags') -> Path:
-    """``<directory>/<name>_YYYYmmdd_HHMMSS.mcap``, with a suffix if taken (never overwrite)."""
-    stamp = _dt.datetime.now().strftime('%Y%m%d_%H%M%S')
-    directory = Path(directory)
-    path = directory / f'{name}_{stamp}.mcap'
-    index = 1
-    while path.exists() or report_dir_for(path).exists():
-        path = directory / f'{name}_{stamp}_{index}.mcap'
-        index += 1
-    return path
+    return str(embedded_scenario_path().resolve())
 
 
 def report_dir_for(bag: Path) -> Path:
@@ -233,7 +219,7 @@ def node_commands(config: MissionConfig, scenario_path: str, bag: Path) -> dict[
     }
     return {
         'recorder': NodeCommand(
-            'apf_record', 'apf_mission', 'apf_record', ['--output', str(bag), '--use-sim-time']
+            'apf_record', 'apf_bag', 'apf_record', ['--output', str(bag), '--use-sim-time']
         ),
         'sim': NodeCommand(
             'quad_sim', 'quad_sim', 'quad_sim_node', params=sim, params_files=files
@@ -314,16 +300,16 @@ def bag_is_finalized(path: Path) -> bool:
 def run_analysis(
     bag: Path, scenario: Scenario, goal_tolerance: float, plots_dir: Path | None
 ) -> tuple[dict | None, list[Path], str | None]:
-    """Metrics of the bag (``apf_mission.analyze``) and its plots; (metrics, plots, error)."""
+    """Metrics of the bag (``apf_analysis.analyze``) and its plots; (metrics, plots, error)."""
     try:
-        from apf_mission import analyze
+        from apf_analysis import analyze
     except ImportError as err:
         return None, [], f'analysis not available: {err}'
     try:
         metrics, flight, _ = analyze.analyze_bag(bag, scenario, goal_tolerance)
         plots: list[Path] = []
         if plots_dir is not None:
-            from apf_mission.plots import write_plots
+            from apf_analysis.plots import write_plots
 
             plots, _skipped = write_plots(flight, plots_dir)
     except KeyboardInterrupt:
@@ -399,7 +385,7 @@ class _Interrupt:
 def run_mission(config: MissionConfig | None = None) -> MissionResult:
     """Fly one mission (see the module docstring) and return what happened.
 
-    Raises :class:`apf_planner.scenario.ScenarioError` for an invalid scenario (before any
+    Raises :class:`apf_world.scenario.ScenarioError` for an invalid scenario (before any
     process starts), :class:`FileExistsError` when the bag already exists and
     :class:`MissionConflictError` when another mission's nodes are on the graph (nothing started).
     """
@@ -412,7 +398,9 @@ def run_mission(config: MissionConfig | None = None) -> MissionResult:
         if bag.exists():
             raise FileExistsError(f'{bag} exists: a bag is never overwritten')
     else:
-        bag = default_bag_path(scenario.name, config.bag_directory)
+        bag = default_bag_path(
+            scenario.name, config.bag_directory, taken=lambda p: report_dir_for(p).exists()
+        )
     report_dir = report_dir_for(bag)
     printer = _Printer(out, config.quiet)
     goal = [float(scenario.goal[0]), float(scenario.goal[1]), float(scenario.altitude)]
@@ -633,7 +621,7 @@ def format_report(result: MissionResult) -> str:
     flown = a.get('flown_path_length_m')
     flown_note = f'(paper: {PAPER_PATH_LENGTH_M:.2f} m)'
     if flown is None and len(result.odometry) > 1:  # no bag: from the monitor's samples
-        flown = path_length([p for _, p in result.odometry])
+        flown = polyline_length([p for _, p in result.odometry])
         flown_note += ', from the sampled odometry'
     replans = ''
     if len(result.plans) > 1:

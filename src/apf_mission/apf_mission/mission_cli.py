@@ -10,7 +10,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from apf_mission.mission_core import EXIT_BAD_INPUT, GoalCriteria, Limits
-from apf_planner.scenario import ScenarioError, load_scenario
+from apf_world.scenario import ScenarioError, load_scenario
 
 EPILOG = """\
 exit status: 0 goal reached; 1 collision or time limit; 2 bad input (nothing started);
@@ -194,7 +194,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             return refuse(f'{path}: no such file')
     if args.vehicle:
         try:
-            from quad_sim.vehicle import load_vehicle_params
+            from quad_model.vehicle import load_vehicle_params
 
             load_vehicle_params(args.vehicle)
         except ImportError:

@@ -281,14 +281,6 @@ def format_progress(progress: Progress) -> str:
     )
 
 
-def path_length(points: Sequence[Sequence[float]]) -> float:
-    """Length of a polyline (m)."""
-    points = np.asarray(points, dtype=float)
-    if len(points) < 2:
-        return 0.0
-    return float(np.sum(np.linalg.norm(np.diff(points, axis=0), axis=1)))
-
-
 def format_event(event: dict) -> str:
     """A local-minimum event of ``planner/events`` as one line, in the paper's terms."""
 

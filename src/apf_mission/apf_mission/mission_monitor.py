@@ -31,8 +31,8 @@ from apf_mission.mission_core import (
     Progress,
     RateMeter,
     format_event,
-    path_length,
 )
+from apf_world.geometry import polyline_length
 
 NEWEST_ONLY = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
@@ -53,7 +53,7 @@ class PlanInfo:
 
     @property
     def length(self) -> float:
-        return path_length(self.waypoints[:, :2]) if len(self.waypoints) else 0.0
+        return polyline_length(self.waypoints[:, :2]) if len(self.waypoints) else 0.0
 
 
 class MissionMonitor:

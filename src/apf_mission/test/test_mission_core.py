@@ -16,7 +16,6 @@ from apf_mission.mission_core import (
     RateMeter,
     format_event,
     format_progress,
-    path_length,
 )
 
 GOAL = (5.0, 3.0, 1.0)
@@ -196,7 +195,5 @@ def test_progress_line_and_event_line():
     assert '(2.90, 5.00)' in text and 'left 2.453 m' in text and 'neglected: center' in text
 
 
-def test_path_length():
-    assert path_length([[0, 0], [3, 4], [3, 5]]) == pytest.approx(6.0)
-    assert path_length([[1, 1]]) == 0.0
+def test_paper_path_length():
     assert PAPER_PATH_LENGTH_M == 11.5

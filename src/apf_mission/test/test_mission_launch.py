@@ -20,7 +20,7 @@ from apf_mission.mission import (
 )
 from apf_mission.mission_cli import main
 from apf_mission.mission_launch import NodeCommand, NodeProcess, format_param, stop_processes
-from apf_planner.scenario import load_scenario
+from apf_world.scenario import load_scenario
 
 
 def test_nodes_get_sim_time_and_the_same_scenario(tmp_path):
@@ -81,7 +81,7 @@ def test_bag_is_finalized_looks_at_the_closing_magic(tmp_path):
 
 
 def test_find_executable_prefers_the_running_environment():
-    path = mission_launch.find_executable('apf_mission', 'apf_record')
+    path = mission_launch.find_executable('apf_bag', 'apf_record')
     assert Path(path).parent == Path(sys.executable).parent
     with pytest.raises(mission_launch.LaunchError, match='no_such_tool'):
         mission_launch.find_executable('apf_mission', 'no_such_tool')

@@ -33,9 +33,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from apf_planner.scenario import Obstacle, Scenario
-
-WALL_NAMES = ('wall_south', 'wall_east', 'wall_north', 'wall_west')
+from apf_world.scenario import Obstacle, Scenario
+from apf_world.walls import WALL_NAMES, wall_corners, wall_gaps
 
 
 def circle_points(center: np.ndarray, radius: float, spacing: float) -> np.ndarray:
@@ -67,8 +66,7 @@ def obstacle_points(obstacle: Obstacle, spacing: float) -> np.ndarray:
 
 def wall_points(size: np.ndarray, spacing: float) -> list[np.ndarray]:
     """Points on the four walls (south, east, north, west); each corner belongs to one wall."""
-    lx, ly = float(size[0]), float(size[1])
-    corners = np.array([[0.0, 0.0], [lx, 0.0], [lx, ly], [0.0, ly]])
+    corners = wall_corners(size)
     walls = []
     for i in range(4):
         a, b = corners[i], corners[(i + 1) % 4]
@@ -191,8 +189,7 @@ class PotentialField:
         """Distance (m) from ``x`` to each source's boundary (obstacles exactly, walls)."""
         x = np.asarray(x, dtype=float)
         d = [float(o.signed_distance(x)[0]) for o in self.scenario.obstacles]
-        lx, ly = self.scenario.field_size
-        d += [x[1], lx - x[0], ly - x[1], x[0]]
+        d += wall_gaps(x[0], x[1], self.scenario.field_size)
         return np.asarray(d)
 
     def acting(

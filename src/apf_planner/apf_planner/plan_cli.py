@@ -14,7 +14,7 @@ import sys
 
 from apf_planner.field import field_from_scenario
 from apf_planner.planner import PlanResult, plan
-from apf_planner.scenario import PLANNER_METHODS, ScenarioError, load_scenario
+from apf_world.scenario import PLANNER_METHODS, ScenarioError, load_scenario
 
 
 def summary(result: PlanResult, scenario_name: str) -> str:

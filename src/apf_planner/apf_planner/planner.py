@@ -44,8 +44,10 @@ from typing import Any
 
 import numpy as np
 
-from apf_planner.field import WALL_NAMES, LocalField, PotentialField, field_from_scenario
-from apf_planner.scenario import PLANNER_METHODS, Scenario
+from apf_planner.field import LocalField, PotentialField, field_from_scenario
+from apf_world.geometry import polyline_length
+from apf_world.scenario import PLANNER_METHODS, Scenario
+from apf_world.walls import WALL_NAMES
 
 STALL_WINDOW = 40  # steps
 STALL_FRACTION = 0.1  # of STALL_WINDOW * step_size
@@ -100,7 +102,7 @@ class PlanResult:
 
     @property
     def path_length_m(self) -> float:
-        return float(np.linalg.norm(np.diff(self.waypoints, axis=0), axis=1).sum())
+        return polyline_length(self.waypoints)
 
     @property
     def success(self) -> bool:

@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 from builtin_interfaces.msg import Time as TimeMsg
-from geometry_msgs.msg import Point, PoseStamped
+from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry, Path
 from rclpy.node import Node
 from std_msgs.msg import String
@@ -33,7 +33,8 @@ from apf_common import qos, topics
 from apf_common.node_main import run_node
 from apf_common.params import ParameterError, ParamSpec, declare_parameters
 from apf_planner.planner import PlanResult, plan
-from apf_planner.scenario import (
+from apf_world.markers import obstacle_marker, obstacles_from_markers, shape_marker, walls_marker
+from apf_world.scenario import (
     PLANNER_METHODS,
     Obstacle,
     Scenario,
@@ -41,6 +42,7 @@ from apf_planner.scenario import (
     check_robot_fits,
     load_scenario,
 )
+from apf_world.world import default_obstacle_height
 
 SUMMARY = 'Plans a path with the APF field and the Verlet local-minimum escape; publishes plan.'
 
@@ -94,37 +96,6 @@ def _obstacle_offset(a: Obstacle, b: Obstacle) -> float:
     if a.vertices.shape != b.vertices.shape:
         return np.inf
     return float(np.abs(a.vertices - b.vertices).max())
-
-
-def obstacles_from_markers(
-    msg: MarkerArray, current: tuple[Obstacle, ...]
-) -> tuple[Obstacle, ...]:
-    """The scenario's obstacles with the geometry of ``world/obstacles`` markers.
-
-    A marker (ns ``obstacles``) is matched by ``id`` (the scenario index), or by its
-    ``text`` (the name) when the id does not fit; gains stay the scenario's.
-    """
-    updated = list(current)
-    by_name = {o.name: i for i, o in enumerate(current)}
-    for marker in msg.markers:
-        if marker.ns != 'obstacles' or marker.action != Marker.ADD:
-            continue
-        index = marker.id if 0 <= marker.id < len(current) else by_name.get(marker.text)
-        if index is None:
-            continue
-        old = updated[index]
-        if marker.type == Marker.CYLINDER:
-            p = marker.pose.position
-            updated[index] = replace(
-                old,
-                center=np.array([p.x, p.y]),
-                radius=float(marker.scale.x) / 2.0,
-                vertices=None,
-            )
-        elif marker.type == Marker.LINE_STRIP and len(marker.points) >= 3:
-            vertices = np.array([[q.x, q.y] for q in marker.points])
-            updated[index] = replace(old, vertices=vertices, center=None, radius=None)
-    return tuple(updated)
 
 
 class PlannerNode(Node):
@@ -280,37 +251,26 @@ class PlannerNode(Node):
         clear.header.frame_id = frame
         out.markers.append(clear)
 
-        def marker(ns: str, mid: int, mtype: int, rgba: tuple[float, ...]) -> Marker:
-            m = Marker(ns=ns, id=mid, type=mtype, action=Marker.ADD)
-            m.header.frame_id, m.header.stamp = frame, stamp
-            m.color.r, m.color.g, m.color.b, m.color.a = rgba
-            m.pose.orientation.w = 1.0
-            return m
-
-        height = 2.0 * z + 1.0
+        height = default_obstacle_height(z)
         for i, o in enumerate(scenario.obstacles):
-            if o.is_circle:
-                m = marker('obstacles', i, Marker.CYLINDER, (0.4, 0.4, 0.4, 0.8))
-                m.pose.position.x, m.pose.position.y = float(o.center[0]), float(o.center[1])
-                m.pose.position.z = height / 2.0
-                m.scale.x = m.scale.y = 2.0 * float(o.radius)
-                m.scale.z = height
-            else:
-                m = marker('obstacles', i, Marker.LINE_STRIP, (0.4, 0.4, 0.4, 1.0))
-                m.scale.x = 0.05
-                m.points = [Point(x=float(x), y=float(y), z=z) for x, y in o.vertices]
-                m.points.append(m.points[0])
-            m.text = o.name
-            out.markers.append(m)
-        lx, ly = (float(v) for v in scenario.field_size)
-        walls = marker('walls', 0, Marker.LINE_STRIP, (0.0, 0.0, 0.0, 1.0))
-        walls.scale.x = 0.05
-        walls.points = [
-            Point(x=x, y=y, z=z) for x, y in ((0, 0), (lx, 0), (lx, ly), (0, ly), (0, 0))
-        ]
-        out.markers.append(walls)
+            out.markers.append(
+                obstacle_marker(
+                    o,
+                    i,
+                    height,
+                    frame_id=frame,
+                    stamp=stamp,
+                    circle_rgba=(0.4, 0.4, 0.4, 0.8),
+                    polygon_rgba=(0.4, 0.4, 0.4, 1.0),
+                    polygon_z=z,
+                    closed=True,
+                )
+            )
+        out.markers.append(
+            walls_marker(scenario.field_size, z, (0.0, 0.0, 0.0, 1.0), frame, stamp)
+        )
         for k, event in enumerate(result.local_minima):
-            m = marker('local_minima', k, Marker.SPHERE, (1.0, 0.0, 0.0, 0.9))
+            m = shape_marker('local_minima', k, Marker.SPHERE, (1.0, 0.0, 0.0, 0.9), frame, stamp)
             m.pose.position.x, m.pose.position.y = event.predicted
             m.pose.position.z = z
             m.scale.x = m.scale.y = m.scale.z = 0.2

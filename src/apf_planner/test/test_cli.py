@@ -1,8 +1,28 @@
-"""apf_plan: summary, --json contract, --plot."""
+"""apf_plan: summary, --json contract, --plot; a bad scenario exits 2 with one line."""
 
 import json
+import subprocess
+import sys
+
+import pytest
+import yaml
 
 from apf_planner.plan_cli import main
+
+VALID = {
+    'name': 't',
+    'field': {'size': [14.0, 6.0]},
+    'start': [1.0, 1.0],
+    'goal': [13.0, 5.0],
+    'obstacles': [{'name': 'a', 'circle': {'center': [4.0, 3.0], 'radius': 0.8}}],
+}
+# A few of the invalid scenarios (all of them: apf_world's test_scenario.py).
+CASES = {
+    'unknown top key': (dict(VALID, colour='red'), 'colour'),
+    'start outside': (dict(VALID, start=[15.0, 1.0]), 'start'),
+    'goal inside obstacle': (dict(VALID, goal=[4.0, 3.0]), 'goal'),
+    'bad method': (dict(VALID, planner={'method': 'magic'}), 'planner.method'),
+}
 
 
 def test_summary_by_default(capsys):
@@ -32,3 +52,29 @@ def test_plot_writes_png(tmp_path, capsys):
     assert main(['--plot', str(png)]) == 0
     assert png.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
     assert png.stat().st_size > 20_000
+
+
+@pytest.mark.parametrize('case', sorted(CASES))
+def test_apf_plan_exits_2_with_one_line(case, tmp_path, capsys):
+    raw, key = CASES[case]
+    path = tmp_path / 's.yaml'
+    path.write_text(yaml.safe_dump(raw))
+    assert main([str(path)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert '\n' not in err and key in err and 'Traceback' not in err
+
+
+def test_apf_plan_subprocess_no_traceback(tmp_path):
+    path = tmp_path / 'bad.yaml'
+    path.write_text('field: {size: [14, 6]}\nstart: [1, 1]\ngoal: [2, 2]\nobstacles: 3\n')
+    proc = subprocess.run(
+        [sys.executable, '-m', 'apf_planner.plan_cli', str(path)], capture_output=True, text=True
+    )
+    assert proc.returncode == 2
+    assert 'obstacles' in proc.stderr and 'Traceback' not in proc.stderr
+    missing = subprocess.run(
+        [sys.executable, '-m', 'apf_planner.plan_cli', str(tmp_path / 'none.yaml')],
+        capture_output=True,
+        text=True,
+    )
+    assert missing.returncode == 2 and 'cannot read' in missing.stderr

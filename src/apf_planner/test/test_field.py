@@ -14,7 +14,7 @@ from apf_planner.field import (
     field_from_scenario,
     polyline_points,
 )
-from apf_planner.scenario import paper_scenario, parse_scenario
+from apf_world.scenario import paper_scenario, parse_scenario
 
 
 def one_point_field(gain: float = 2.0, robot_radius: float = 0.0) -> PotentialField:

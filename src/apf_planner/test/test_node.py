@@ -18,7 +18,7 @@ from apf_common.params import ParameterError
 from apf_common.testing import spin_until
 from apf_planner.planner import plan
 from apf_planner.planner_node import PlannerNode
-from apf_planner.scenario import paper_scenario
+from apf_world.scenario import paper_scenario
 
 pytestmark = pytest.mark.ros
 

@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 
 from apf_planner.field import field_from_scenario
 from apf_planner.planner import _check_path, plan
-from apf_planner.scenario import ScenarioError, paper_scenario, parse_scenario
+from apf_world.scenario import ScenarioError, paper_scenario, parse_scenario
 
 
 def test_plain_is_trapped_where_verlet_escapes():

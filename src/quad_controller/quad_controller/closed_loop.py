@@ -1,17 +1,43 @@
-"""Closed-loop runs of the controller core with the simulator's dynamics core, no ROS.
+"""Closed-loop runs of the controller core with a plant's dynamics core, no ROS.
 
-Used by the tests and bench/bench_controller.py: the same lockstep as the nodes
-(odometry every ``control_period``, the command held over it, ``physics_step`` RK4).
+Used by the tests and bench/bench_controller.py with the simulator's dynamics
+(``quad_sim.dynamics``, passed in: the controller does not import the simulator), in the
+same lockstep as the nodes (odometry every ``control_period``, the command held over it,
+``physics_step`` RK4).
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 
 from quad_controller.flight import FlightController
-from quad_sim.dynamics import QuadrotorDynamics, QuadState
+from quad_model.vehicle import VehicleParams
+
+
+class PlantState(Protocol):
+    """What the loop reads of the vehicle's state (``quad_sim.dynamics.QuadState``)."""
+
+    position: np.ndarray
+    velocity: np.ndarray
+    rotation: np.ndarray
+    body_rates: np.ndarray
+
+    @property
+    def euler(self) -> tuple[float, float, float]: ...
+
+
+class Plant(Protocol):
+    """A dynamics core (``quad_sim.dynamics.QuadrotorDynamics``)."""
+
+    params: VehicleParams
+
+    def step(
+        self, state: PlantState, rotor_speed_cmd: Sequence[float], dt: float, steps: int = 1
+    ) -> PlantState: ...
 
 
 @dataclass
@@ -38,15 +64,15 @@ class FlightLog:
 
 def fly(
     flight: FlightController,
-    dynamics: QuadrotorDynamics,
-    state: QuadState,
+    dynamics: Plant,
+    state: PlantState,
     duration: float,
     *,
     start_time: float = 0.0,
     control_period: float = 0.01,
     physics_step: float = 0.001,
     corrupt=None,
-) -> tuple[QuadState, FlightLog]:
+) -> tuple[PlantState, FlightLog]:
     """Fly ``duration`` s from ``state``; ``corrupt(t, odom) -> odom or None`` may alter
     or drop the odometry (a dict with stamp, position, velocity, rotation, body_rates)
     before the controller sees it (None: dropped, the stale check runs instead)."""

@@ -32,8 +32,8 @@ from quad_controller.control import (
 )
 from quad_controller.flight import FlightController, StepResult
 from quad_controller.trajectory import ReferencePoint, TrajectoryError, TrajectoryLimits
-from quad_sim.rotation import quaternion_from_euler_zxy, rotation_from_quaternion
-from quad_sim.vehicle import VehicleParamsError, load_vehicle_params
+from quad_model.rotation import quaternion_from_euler_zxy, rotation_from_quaternion
+from quad_model.vehicle import VehicleParamsError, load_vehicle_params
 
 SUMMARY = 'Designs a trajectory through /plan and flies it with the nested PD loops (eqs. 9-12).'
 

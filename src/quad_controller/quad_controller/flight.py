@@ -29,8 +29,8 @@ from quad_controller.trajectory import (
     design_trajectory,
     tail_from_nearest,
 )
-from quad_sim.rotation import euler_zxy
-from quad_sim.vehicle import VehicleParams
+from quad_model.rotation import euler_zxy
+from quad_model.vehicle import VehicleParams
 
 TRACKING = 'tracking'  # flying the trajectory (or holding where it ends)
 HOLDING = 'holding'  # no plan yet: holding the first good position

@@ -8,8 +8,8 @@ from quad_controller.closed_loop import fly
 from quad_controller.control import NestedPDController
 from quad_controller.flight import FAILSAFE, TRACKING, FlightController
 from quad_controller.trajectory import ReferencePoint, design_trajectory
+from quad_model.vehicle import VehicleParams
 from quad_sim.dynamics import QuadrotorDynamics
-from quad_sim.vehicle import VehicleParams
 
 PARAMS = VehicleParams()
 DYN = QuadrotorDynamics(PARAMS)

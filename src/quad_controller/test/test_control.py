@@ -15,9 +15,9 @@ from quad_controller.control import (
     desired_roll_pitch,
 )
 from quad_controller.trajectory import ReferencePoint
+from quad_model.rotation import rotation_matrix_zxy
+from quad_model.vehicle import VehicleParams
 from quad_sim.dynamics import QuadrotorDynamics
-from quad_sim.rotation import rotation_matrix_zxy
-from quad_sim.vehicle import VehicleParams
 
 PARAMS = VehicleParams()
 DYN = QuadrotorDynamics(PARAMS)

@@ -17,7 +17,7 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory
 from apf_common import qos, topics
 from apf_common.testing import spin_until
 from quad_controller.controller_node import ControllerNode
-from quad_sim.vehicle import VehicleParams
+from quad_model.vehicle import VehicleParams
 
 ODOM_PERIOD_NS = 10_000_000  # 100 Hz odometry
 CONTROL_RATE = 50.0  # decimated by 2

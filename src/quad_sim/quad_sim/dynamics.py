@@ -4,9 +4,10 @@ Model (docs/simulator.md):
 
 - eq. 2: ``m r'' = [0 0 -m g] + R [0 0 sum F_k]`` (world frame, R body-to-world);
 - eq. 4: ``F_k = kF w_k^2`` along +z_B; eq. 6: ``M_k = kM w_k^2``;
-- eq. 5: ``I w' = M - w x I w`` with ``M = [L (F2 - F4), L (F3 - F1), M1 - M2 + M3 - M4]``
-  ('+' layout: rotor 1 on +x, 2 on +y, 3 on -x, 4 on -y). ``M_y`` follows r x F; the paper
-  prints ``L (F1 - F3)`` (docs/deviations.md);
+- eq. 5: ``I w' = M - w x I w`` with ``M`` the r x F moments of the rotor geometry in the
+  vehicle parameters (:mod:`quad_model.mixer`); for the '+' layout (rotor 1 on +x, 2 on +y,
+  3 on -x, 4 on -y) ``M = [L (F2 - F4), L (F3 - F1), M1 - M2 + M3 - M4]``. ``M_y`` follows
+  r x F; the paper prints ``L (F1 - F3)`` (docs/deviations.md);
 - attitude as a unit quaternion, ``q' = q (x) [0, w] / 2``, renormalized after each step;
 - motors first order: ``w_k' = km (w_cmd,k - w_k)``, commands clipped to the speed limits.
 
@@ -24,13 +25,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from quad_sim.rotation import (
+from quad_model.mixer import rotor_wrench
+from quad_model.rotation import (
     euler_zxy,
     quaternion_from_rotation,
     rotation_from_quaternion,
     rotation_matrix_zxy,
 )
-from quad_sim.vehicle import VehicleParams
+from quad_model.vehicle import VehicleParams
 
 STATE_LAYOUT = (
     'x', 'y', 'z', 'vx', 'vy', 'vz', 'qx', 'qy', 'qz', 'qw',
@@ -127,7 +129,10 @@ class QuadrotorDynamics:
         self._mass = params.mass
         self._kf = params.thrust_coefficient
         self._km = params.moment_coefficient
-        self._arm = params.arm_length
+        xy = params.rotor_xy
+        self._rotor_x = tuple(float(v) for v in xy[:, 0])
+        self._rotor_y = tuple(float(v) for v in xy[:, 1])
+        self._directions = tuple(float(d) for d in params.rotor_directions)
         self._motor_gain = params.motor_gain
         self._ixx, self._iyy, self._izz = params.inertia
         self._w_min = params.rotor_speed_min
@@ -136,11 +141,17 @@ class QuadrotorDynamics:
 
     def _make_rates(self):
         """The rates of :meth:`derivative` as a closure over the constants (fast locals)."""
-        kf, km, arm, motor = self._kf, self._km, self._arm, self._motor_gain
+        kf, km, motor = self._kf, self._km, self._motor_gain
         inv_mass, g = 1.0 / self._mass, self.gravity
         ixx, iyy, izz = self._ixx, self._iyy, self._izz
         jx, jy, jz = (izz - iyy) / ixx, (ixx - izz) / iyy, (iyy - ixx) / izz
-        lx, ly, lz = arm * kf / ixx, arm * kf / iyy, km / izz
+        # Body moments over inertia per squared rotor speed, from the rotor geometry:
+        # Mx = kF sum y_k w_k^2, My = -kF sum x_k w_k^2, Mz = kM sum d_k w_k^2.
+        (x1, x2, x3, x4), (y1, y2, y3, y4) = self._rotor_x, self._rotor_y
+        d1, d2, d3, d4 = self._directions
+        lx1, lx2, lx3, lx4 = (kf * y / ixx for y in (y1, y2, y3, y4))
+        ly1, ly2, ly3, ly4 = (-kf * x / iyy for x in (x1, x2, x3, x4))
+        lz1, lz2, lz3, lz4 = (km * d / izz for d in (d1, d2, d3, d4))
 
         def rates(qx, qy, qz, qw, p, q, r, w1, w2, w3, w4, c1, c2, c3, c4):
             s1, s2, s3, s4 = w1 * w1, w2 * w2, w3 * w3, w4 * w4
@@ -153,9 +164,9 @@ class QuadrotorDynamics:
                 0.5 * (qw * q + qz * p - qx * r),
                 0.5 * (qw * r + qx * q - qy * p),
                 -0.5 * (qx * p + qy * q + qz * r),
-                lx * (s2 - s4) - jx * q * r,
-                ly * (s3 - s1) - jy * r * p,
-                lz * (s1 - s2 + s3 - s4) - jz * p * q,
+                lx1 * s1 + lx2 * s2 + lx3 * s3 + lx4 * s4 - jx * q * r,
+                ly1 * s1 + ly2 * s2 + ly3 * s3 + ly4 * s4 - jy * r * p,
+                lz1 * s1 + lz2 * s2 + lz3 * s3 + lz4 * s4 - jz * p * q,
                 motor * (c1 - w1),
                 motor * (c2 - w2),
                 motor * (c3 - w3),
@@ -167,16 +178,7 @@ class QuadrotorDynamics:
     # -- eqs. 4-6 -----------------------------------------------------------------------
     def rotor_wrench(self, rotor_speeds: Sequence[float]) -> tuple[float, np.ndarray]:
         """Total thrust (N, along +z_B) and body moments ``[Mx, My, Mz]`` (N m), eqs. 4-6."""
-        w1, w2, w3, w4 = (float(w) for w in rotor_speeds)
-        f1, f2, f3, f4 = (self._kf * w * w for w in (w1, w2, w3, w4))
-        moments = np.array(
-            [
-                self._arm * (f2 - f4),
-                self._arm * (f3 - f1),
-                self._km * (w1 * w1 - w2 * w2 + w3 * w3 - w4 * w4),
-            ]
-        )
-        return f1 + f2 + f3 + f4, moments
+        return rotor_wrench(self.params, rotor_speeds)
 
     def clip_command(self, rotor_speed_cmd: Sequence[float]) -> tuple[float, float, float, float]:
         lo, hi = self._w_min, self._w_max
@@ -199,11 +201,16 @@ class QuadrotorDynamics:
         dqy = 0.5 * (qw * q + qz * p - qx * r)
         dqz = 0.5 * (qw * r + qx * q - qy * p)
         dqw = -0.5 * (qx * p + qy * q + qz * r)
-        # eq. 5 with r x F moments.
-        ixx, iyy, izz, arm = self._ixx, self._iyy, self._izz, self._arm
-        mz = self._km * (w1 * w1 - w2 * w2 + w3 * w3 - w4 * w4)
-        dp = (arm * (f2 - f4) - (izz - iyy) * q * r) / ixx
-        dq = (arm * (f3 - f1) - (ixx - izz) * r * p) / iyy
+        # eq. 5 with r x F moments of the rotor geometry.
+        ixx, iyy, izz = self._ixx, self._iyy, self._izz
+        forces = (f1, f2, f3, f4)
+        mx = sum(y * f for y, f in zip(self._rotor_y, forces, strict=True))
+        my = -sum(x * f for x, f in zip(self._rotor_x, forces, strict=True))
+        mz = self._km * sum(
+            d * w * w for d, w in zip(self._directions, (w1, w2, w3, w4), strict=True)
+        )
+        dp = (mx - (izz - iyy) * q * r) / ixx
+        dq = (my - (ixx - izz) * r * p) / iyy
         dr = (mz - (iyy - ixx) * p * q) / izz
         km = self._motor_gain
         return (

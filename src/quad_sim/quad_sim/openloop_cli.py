@@ -16,9 +16,9 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from quad_model.vehicle import VehicleParamsError, load_vehicle_params
 from quad_sim.dynamics import QuadrotorDynamics, QuadState
 from quad_sim.simulation import check_rotor_command
-from quad_sim.vehicle import VehicleParamsError, load_vehicle_params
 
 INPUT_HEADER = ('t', 'w1', 'w2', 'w3', 'w4')
 OUTPUT_HEADER = (

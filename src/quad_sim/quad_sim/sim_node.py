@@ -12,7 +12,6 @@ import math
 import time
 
 from builtin_interfaces.msg import Time
-from geometry_msgs.msg import Point
 from nav_msgs.msg import Odometry
 from rclpy._rclpy_pybind11 import RCLError
 from rclpy.clock import Clock, ClockType
@@ -20,16 +19,18 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
-from visualization_msgs.msg import Marker, MarkerArray
+from visualization_msgs.msg import MarkerArray
 
 from apf_common import qos, topics
 from apf_common.node_main import run_node
 from apf_common.params import ParameterError, ParamSpec, declare_parameters
-from apf_planner.scenario import Obstacle, ScenarioError, load_scenario
+from apf_world.markers import obstacle_markers
+from apf_world.scenario import ScenarioError, load_scenario
+from apf_world.world import World
+from quad_model.rotation import world_to_body
+from quad_model.vehicle import VehicleParams, VehicleParamsError, load_vehicle_params
 from quad_sim.dynamics import QuadrotorDynamics, QuadState
 from quad_sim.simulation import Simulation, check_rotor_command
-from quad_sim.vehicle import VehicleParams, VehicleParamsError, load_vehicle_params
-from quad_sim.world import World
 
 SUMMARY = 'Simulates the quadrotor (eqs. 1-8, Table II); publishes odometry and /clock.'
 
@@ -99,34 +100,6 @@ PARAMS = (
 def _stamp(nanoseconds: int, msg: Time) -> Time:
     msg.sec, msg.nanosec = divmod(nanoseconds, 1_000_000_000)
     return msg
-
-
-def obstacle_markers(obstacles: tuple[Obstacle, ...], height: float, stamp_ns: int) -> MarkerArray:
-    """``world/obstacles`` (docs/interfaces.md): one marker per obstacle, extruded to height."""
-    markers = MarkerArray()
-    for index, obstacle in enumerate(obstacles):
-        marker = Marker()
-        marker.header.frame_id = topics.MAP_FRAME
-        _stamp(stamp_ns, marker.header.stamp)
-        marker.ns = 'obstacles'
-        marker.id = index
-        marker.text = obstacle.name
-        marker.action = Marker.ADD
-        marker.pose.orientation.w = 1.0
-        marker.color.r, marker.color.g, marker.color.b, marker.color.a = 0.5, 0.5, 0.5, 0.8
-        if obstacle.is_circle:
-            marker.type = Marker.CYLINDER
-            marker.pose.position.x = float(obstacle.center[0])
-            marker.pose.position.y = float(obstacle.center[1])
-            marker.pose.position.z = height / 2.0
-            marker.scale.x = marker.scale.y = 2.0 * float(obstacle.radius)
-            marker.scale.z = height
-        else:
-            marker.type = Marker.LINE_STRIP
-            marker.points = [Point(x=float(x), y=float(y), z=0.0) for x, y in obstacle.vertices]
-            marker.scale.x = 0.05
-        markers.markers.append(marker)
-    return markers
 
 
 class SimNode(Node):
@@ -329,20 +302,9 @@ class SimNode(Node):
         pose.position.x, pose.position.y, pose.position.z = x, y, z
         o = pose.orientation
         o.x, o.y, o.z, o.w = qx, qy, qz, qw
-        # Twist in base_link: R^T v with R from the unit quaternion.
-        r00 = 1.0 - 2.0 * (qy * qy + qz * qz)
-        r01 = 2.0 * (qx * qy - qw * qz)
-        r02 = 2.0 * (qx * qz + qw * qy)
-        r10 = 2.0 * (qx * qy + qw * qz)
-        r11 = 1.0 - 2.0 * (qx * qx + qz * qz)
-        r12 = 2.0 * (qy * qz - qw * qx)
-        r20 = 2.0 * (qx * qz - qw * qy)
-        r21 = 2.0 * (qy * qz + qw * qx)
-        r22 = 1.0 - 2.0 * (qx * qx + qy * qy)
+        # Twist in base_link: R^T v.
         twist = odom.twist.twist
-        twist.linear.x = r00 * vx + r10 * vy + r20 * vz
-        twist.linear.y = r01 * vx + r11 * vy + r21 * vz
-        twist.linear.z = r02 * vx + r12 * vy + r22 * vz
+        twist.linear.x, twist.linear.y, twist.linear.z = world_to_body(qx, qy, qz, qw, vx, vy, vz)
         twist.angular.x, twist.angular.y, twist.angular.z = p, q, r
         self.pub_odom.publish(odom)
 

@@ -9,8 +9,8 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
+from apf_world.world import Contact, World
 from quad_sim.dynamics import QuadrotorDynamics, QuadState
-from quad_sim.world import Contact, World
 
 ROTOR_COUNT = 4
 

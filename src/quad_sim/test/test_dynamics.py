@@ -6,9 +6,9 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from quad_model.rotation import rotation_matrix_zxy
+from quad_model.vehicle import VehicleParams, VehicleParamsError
 from quad_sim.dynamics import STATE_SIZE, QuadrotorDynamics, QuadState
-from quad_sim.rotation import rotation_matrix_zxy
-from quad_sim.vehicle import VehicleParams, VehicleParamsError
 
 PARAMS = VehicleParams()
 DT = 0.001
@@ -208,12 +208,17 @@ def test_unrolled_rk4_matches_the_textbook_rk4():
     assert fast[14] == PARAMS.rotor_speed_max and fast[16] == 0.0
 
 
-def test_the_shipped_vehicle_file_is_table_ii():
-    from pathlib import Path
-
-    from quad_sim.vehicle import load_vehicle_params
-
-    path = Path(__file__).parents[1] / 'config' / 'vehicle_table_ii.yaml'
-    loaded = load_vehicle_params(path)
-    for key, value in PARAMS.to_dict().items():
-        assert getattr(loaded, key) == pytest.approx(value, rel=1e-3), key
+def test_the_dynamics_follow_the_rotor_geometry_of_the_parameters():
+    """An 'x' layout (rotors between the axes): rotors 1 and 2 (the front pair) up and 3
+    and 4 down balance about x, where a '+' vehicle (rotor 2 up, 4 down) rolls."""
+    d = PARAMS.arm_length / math.sqrt(2.0)
+    x_layout = replace(PARAMS, rotor_positions=((d, -d), (d, d), (-d, d), (-d, -d)))
+    w = PARAMS.hover_rotor_speed
+    speeds = [w * 1.05, w * 1.05, w * 0.95, w * 0.95]
+    start = QuadState.hover([0.0, 0.0, 5.0], PARAMS)
+    start.rotor_speeds = np.array(speeds)
+    x_end = QuadrotorDynamics(x_layout).step(start, speeds, DT, steps=100)
+    plus_end = QuadrotorDynamics(PARAMS).step(start, speeds, DT, steps=100)
+    assert plus_end.body_rates[0] > 0.1  # Mx = L (F2 - F4) > 0
+    assert abs(x_end.body_rates[0]) < 1e-9  # Mx = kF sum y_k w_k^2 = 0
+    assert x_end.body_rates[1] < -0.1  # My = -kF sum x_k w_k^2 < 0

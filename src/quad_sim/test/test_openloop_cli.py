@@ -8,8 +8,8 @@ from pathlib import Path
 
 import pytest
 
+from quad_model.vehicle import VehicleParams
 from quad_sim.openloop_cli import OUTPUT_HEADER, main
-from quad_sim.vehicle import VehicleParams
 
 PARAMS = VehicleParams()
 

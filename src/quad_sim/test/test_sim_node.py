@@ -25,9 +25,9 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from apf_common import qos, topics
 from apf_common.params import ParameterError
-from quad_sim.rotation import euler_zxy, rotation_from_quaternion
+from quad_model.rotation import euler_zxy, rotation_from_quaternion
+from quad_model.vehicle import VehicleParams
 from quad_sim.sim_node import SimNode
-from quad_sim.vehicle import VehicleParams
 
 pytestmark = pytest.mark.ros
 

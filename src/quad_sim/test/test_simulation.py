@@ -5,11 +5,11 @@ import math
 import numpy as np
 import pytest
 
-from apf_planner.scenario import parse_scenario
+from apf_world.scenario import parse_scenario
+from apf_world.world import World
+from quad_model.vehicle import VehicleParams
 from quad_sim.dynamics import QuadrotorDynamics, QuadState
 from quad_sim.simulation import Simulation, check_rotor_command
-from quad_sim.vehicle import VehicleParams
-from quad_sim.world import World
 
 PARAMS = VehicleParams()
 NAMES = ('rotor_1', 'rotor_2', 'rotor_3', 'rotor_4')

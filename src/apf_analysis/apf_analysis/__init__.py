@@ -1,0 +1,1 @@
+"""Flight metrics and plots from a recorded bag."""

@@ -1,0 +1,99 @@
+"""apf_analyze: flight metrics and plots from a recorded bag."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from collections.abc import Sequence
+
+from apf_analysis.analyze import DEFAULT_GOAL_TOLERANCE, AnalysisError, analyze_bag, format_summary
+from apf_bag.bag_writer import BagError
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog='apf_analyze',
+        description=(
+            'Metrics (flight time, path lengths, goal error, tracking RMSE, clearance, '
+            'collision, local minima, message counts) and PNG plots from a bag recorded by '
+            'apf_record or apf_mission. A bag cut short by a killed recorder is read up to '
+            'its last complete chunk.'
+        ),
+    )
+    parser.add_argument('bag', help='the .mcap bag')
+    parser.add_argument('--json', action='store_true', help='print one JSON object')
+    parser.add_argument('--plots', metavar='DIR', help='write PNG figures into DIR')
+    parser.add_argument(
+        '--scenario',
+        metavar='YAML',
+        help='scenario file: field walls and obstacles when the bag lacks them',
+    )
+    parser.add_argument(
+        '--goal-tolerance',
+        type=float,
+        default=DEFAULT_GOAL_TOLERANCE,
+        metavar='M',
+        help='goal reached within this distance (default %(default)s m)',
+    )
+    return parser
+
+
+def _clean(value):
+    """JSON without NaN/inf (not valid JSON): they become null."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: _clean(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_clean(v) for v in value]
+    return value
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    if not (args.goal_tolerance > 0 and math.isfinite(args.goal_tolerance)):
+        print('apf_analyze: --goal-tolerance must be a positive number', file=sys.stderr)
+        return 2
+    scenario = None
+    if args.scenario:
+        from apf_world.scenario import ScenarioError, load_scenario
+
+        try:
+            scenario = load_scenario(args.scenario)
+        except ScenarioError as err:
+            print(f'apf_analyze: {err}', file=sys.stderr)
+            return 2
+    try:
+        metrics, flight, _ = analyze_bag(args.bag, scenario, args.goal_tolerance)
+    except (BagError, AnalysisError) as err:
+        print(f'apf_analyze: {err}', file=sys.stderr)
+        return 2
+    if not metrics['bag']['complete']:
+        print(f'apf_analyze: warning: {args.bag}: {metrics["bag"]["problem"]}', file=sys.stderr)
+    if args.plots:
+        from apf_analysis.plots import write_plots
+
+        try:
+            written, skipped = write_plots(flight, args.plots)
+        except OSError as err:
+            print(
+                f'apf_analyze: cannot write plots to {args.plots}: {err.strerror or err}',
+                file=sys.stderr,
+            )
+            return 2
+        metrics['plots'] = [str(p) for p in written]
+        for reason in skipped:
+            print(f'apf_analyze: plot skipped: {reason}', file=sys.stderr)
+    if args.json:
+        print(json.dumps(_clean(metrics), indent=2))
+    else:
+        print(format_summary(metrics))
+        for plot in metrics.get('plots', []):
+            print(f'plot: {plot}')
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -1,0 +1,242 @@
+"""PNG figures of a flight (``apf_analyze --plots DIR``), drawn with matplotlib's Agg."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use('Agg')  # files only, never a window
+
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.patches import Circle, Polygon, Rectangle
+
+from apf_analysis.analyze import FlightData, tracking_errors
+
+
+def _save(fig, path: Path) -> Path:
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def plot_field(flight: FlightData, path: Path) -> Path:
+    """The field from above: walls, obstacles, planned path, flown track, local minima."""
+    fig, ax = plt.subplots(figsize=(10, 5))
+    if flight.field_bounds is not None:
+        xmin, ymin, xmax, ymax = flight.field_bounds
+        ax.add_patch(
+            Rectangle(
+                (xmin, ymin),
+                xmax - xmin,
+                ymax - ymin,
+                fill=False,
+                edgecolor='black',
+                linewidth=2.0,
+                label='walls',
+            )
+        )
+    labelled = False
+    if flight.obstacles:
+        first, last = flight.obstacles[0][1], flight.obstacles[-1][1]
+        for obstacle in last:
+            label = None if labelled else 'obstacles'
+            labelled = True
+            if obstacle.is_circle:
+                patch = Circle(
+                    obstacle.center, obstacle.radius, color='tab:gray', alpha=0.6, label=label
+                )
+            else:
+                patch = Polygon(
+                    obstacle.vertices, closed=True, color='tab:gray', alpha=0.6, label=label
+                )
+            ax.add_patch(patch)
+            ax.annotate(obstacle.name, obstacle.centroid(), ha='center', va='center', fontsize=8)
+        moved = [
+            o
+            for o, n in zip(first, last, strict=False)
+            if not np.allclose(o.centroid(), n.centroid())
+        ]
+        for i, obstacle in enumerate(moved):
+            label = 'obstacles at start (moving)' if i == 0 else None
+            if obstacle.is_circle:
+                ax.add_patch(
+                    Circle(
+                        obstacle.center,
+                        obstacle.radius,
+                        fill=False,
+                        linestyle='--',
+                        edgecolor='tab:gray',
+                        label=label,
+                    )
+                )
+            else:
+                ax.add_patch(
+                    Polygon(
+                        obstacle.vertices,
+                        closed=True,
+                        fill=False,
+                        linestyle='--',
+                        edgecolor='tab:gray',
+                        label=label,
+                    )
+                )
+    for i, (_, plan) in enumerate(flight.plans[:-1]):
+        ax.plot(
+            plan[:, 0],
+            plan[:, 1],
+            color='tab:blue',
+            alpha=0.3,
+            linewidth=1,
+            label='earlier plans' if i == 0 else None,
+        )
+    if flight.plan is not None:
+        # Waypoint dots only when few: the planner's dense paths would hide the track.
+        style = '.--' if len(flight.plan) <= 40 else '--'
+        ax.plot(
+            flight.plan[:, 0],
+            flight.plan[:, 1],
+            style,
+            color='tab:blue',
+            markersize=4,
+            linewidth=1.2,
+            zorder=4,
+            label='planned path (last plan)',
+        )
+    if len(flight.odom_p):
+        ax.plot(
+            flight.odom_p[:, 0],
+            flight.odom_p[:, 1],
+            color='tab:orange',
+            linewidth=2.5,
+            alpha=0.85,
+            zorder=3,
+            label='flown track',
+        )
+        ax.plot(*flight.odom_p[0, :2], 'o', color='tab:green', zorder=5, label='start')
+    hits = [s for s in flight.statuses if s.get('collided') and _is_xy(s.get('position'))]
+    if hits:
+        x, y = hits[0]['position'][:2]
+        ax.plot(
+            x,
+            y,
+            'X',
+            color='black',
+            markersize=12,
+            zorder=6,
+            label=f'collision ({hits[0].get("object")})',
+        )
+    goal = flight.goal
+    if goal is not None:
+        ax.plot(*goal, '*', color='tab:red', markersize=14, label='goal')
+    predicted = [e['predicted'] for e in flight.events if _is_xy(e.get('predicted'))]
+    positions = [e['position'] for e in flight.events if _is_xy(e.get('position'))]
+    if predicted:
+        p = np.array(predicted, dtype=float)
+        ax.plot(
+            p[:, 0],
+            p[:, 1],
+            'x',
+            color='tab:purple',
+            markersize=9,
+            mew=2,
+            label='local minimum (predicted)',
+        )
+    if positions:
+        p = np.array(positions, dtype=float)
+        ax.plot(
+            p[:, 0],
+            p[:, 1],
+            's',
+            color='tab:purple',
+            fillstyle='none',
+            markersize=8,
+            label='local minimum (waypoint)',
+        )
+    ax.set_aspect('equal')
+    ax.autoscale_view()
+    ax.set_xlabel('x [m]')
+    ax.set_ylabel('y [m]')
+    ax.set_title('Field from above: planned path and flown track')
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc='upper left', bbox_to_anchor=(1.01, 1.0), fontsize=8)
+    return _save(fig, path)
+
+
+def _is_xy(value) -> bool:
+    return isinstance(value, list | tuple) and len(value) >= 2
+
+
+def plot_position_error(flight: FlightData, path: Path) -> Path:
+    t, errors = tracking_errors(flight)
+    fig, ax = plt.subplots(figsize=(9, 4))
+    ax.plot(t - flight.t0, errors, color='tab:red', label='|reference - position|')
+    if len(errors):
+        rmse = float(np.sqrt(np.mean(errors**2)))
+        ax.axhline(rmse, color='gray', linestyle='--', label=f'RMSE {rmse:.3f} m')
+    ax.set_xlabel('time since the first odometry [s]')
+    ax.set_ylabel('position error [m]')
+    ax.set_title('Tracking error: reference vs. odometry')
+    ax.grid(True, alpha=0.3)
+    ax.legend()
+    return _save(fig, path)
+
+
+def plot_altitude(flight: FlightData, path: Path) -> Path:
+    fig, ax = plt.subplots(figsize=(9, 4))
+    ax.plot(flight.odom_t - flight.t0, flight.odom_p[:, 2], label='altitude (odometry)')
+    if len(flight.reference_t):
+        ax.plot(
+            flight.reference_t - flight.t0,
+            flight.reference_p[:, 2],
+            '--',
+            label='reference altitude',
+        )
+    ax.set_xlabel('time since the first odometry [s]')
+    ax.set_ylabel('z [m]')
+    ax.set_title('Altitude over time')
+    ax.grid(True, alpha=0.3)
+    ax.legend()
+    return _save(fig, path)
+
+
+def plot_rotor_speeds(flight: FlightData, path: Path) -> Path:
+    fig, ax = plt.subplots(figsize=(9, 4))
+    for k in range(flight.rotor_w.shape[1]):
+        ax.plot(
+            flight.rotor_t - flight.t0, flight.rotor_w[:, k], linewidth=1, label=f'rotor {k + 1}'
+        )
+    ax.set_xlabel('time since the first odometry [s]')
+    ax.set_ylabel('rotor speed [rad/s]')
+    ax.set_title('Actual rotor speeds')
+    ax.grid(True, alpha=0.3)
+    ax.legend()
+    return _save(fig, path)
+
+
+def write_plots(flight: FlightData, directory: str | Path) -> tuple[list[Path], list[str]]:
+    """Write every figure the data allows; returns (written files, skipped with reason)."""
+    directory = Path(directory)
+    directory.mkdir(parents=True, exist_ok=True)
+    written: list[Path] = []
+    skipped: list[str] = []
+    have_odom = len(flight.odom_t) > 0
+    if have_odom or flight.plans or flight.obstacles:
+        written.append(plot_field(flight, directory / 'field.png'))
+    else:
+        skipped.append('field.png: no odometry, plan or obstacles')
+    if len(tracking_errors(flight)[1]):
+        written.append(plot_position_error(flight, directory / 'position_error.png'))
+    else:
+        skipped.append('position_error.png: no reference within the odometry')
+    if have_odom:
+        written.append(plot_altitude(flight, directory / 'altitude.png'))
+    else:
+        skipped.append('altitude.png: no odometry')
+    if len(flight.rotor_t):
+        written.append(plot_rotor_speeds(flight, directory / 'rotor_speeds.png'))
+    else:
+        skipped.append('rotor_speeds.png: no rotor speeds')
+    return written, skipped

@@ -1,0 +1,196 @@
+"""apf_play: republish a bag's messages on their topics, with their QoS and timing.
+
+Each topic gets a publisher with the QoS recorded in its channel (the first offered
+profile, as ``ros2 bag play`` does); messages go out in the order they were recorded,
+spaced as their ``log_time`` values divided by ``--rate``. ``/clock``, when the bag holds
+it, is republished like any topic, so nodes with ``use_sim_time`` follow the bag's time;
+``--clock`` makes one from the log times for a bag without it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+import time
+from collections.abc import Sequence
+from typing import Any
+
+import rclpy
+from builtin_interfaces.msg import Time
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+
+from apf_bag.bag_reader import Bag, BagChannel, read_bag
+from apf_bag.bag_writer import BagError
+from apf_bag.msg_definitions import message_class
+from apf_common import qos, topics
+
+# Recorded publisher QoS has no history depth (DDS does not announce it): keep enough
+# that a latched topic still hands late joiners what it published.
+UNKNOWN_DEPTH = 100
+
+
+def qos_from_recorded(channel: BagChannel) -> QoSProfile:
+    """The publisher QoS for a recorded channel (reliability, durability, depth)."""
+    profile: dict[str, Any] = channel.qos_profiles[0] if channel.qos_profiles else {}
+    reliability = (
+        ReliabilityPolicy.BEST_EFFORT
+        if profile.get('reliability') == 'best_effort'
+        else ReliabilityPolicy.RELIABLE
+    )
+    durability = (
+        DurabilityPolicy.TRANSIENT_LOCAL
+        if profile.get('durability') == 'transient_local'
+        else DurabilityPolicy.VOLATILE
+    )
+    depth = profile.get('depth')
+    if profile.get('history') != 'keep_last' or not isinstance(depth, int) or depth <= 0:
+        depth = UNKNOWN_DEPTH
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=depth,
+        reliability=reliability,
+        durability=durability,
+    )
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog='apf_play',
+        description=(
+            'Republish the messages of an MCAP bag on their topics with their recorded QoS '
+            'and timing (/clock too, when recorded). ROS arguments go after --ros-args.'
+        ),
+    )
+    parser.add_argument('bag', help='the .mcap bag')
+    parser.add_argument(
+        '--rate',
+        type=float,
+        default=1.0,
+        help='playback speed factor (default 1.0; 2 plays twice as fast)',
+    )
+    parser.add_argument('--topics', nargs='+', metavar='TOPIC', help='play only these topics')
+    parser.add_argument(
+        '--delay',
+        type=float,
+        default=0.5,
+        metavar='S',
+        help='wait S seconds after creating publishers (discovery; default 0.5)',
+    )
+    parser.add_argument(
+        '--clock',
+        action='store_true',
+        help='bags without /clock: publish /clock from the log time of each message',
+    )
+    parser.add_argument(
+        '--wait-subscribers',
+        type=float,
+        default=0.0,
+        metavar='S',
+        help='wait up to S seconds until every topic has a subscriber',
+    )
+    return parser
+
+
+def _selected(bag: Bag, wanted: Sequence[str] | None) -> dict[str, BagChannel]:
+    if not wanted:
+        return dict(bag.channels)
+    chosen = {}
+    for name in wanted:
+        topic = bag.find_topic(name)
+        if topic is None:
+            raise BagError(
+                f'{bag.path}: topic {name!r} is not in the bag '
+                f'(it has {", ".join(sorted(bag.channels)) or "none"})'
+            )
+        chosen[topic] = bag.channels[topic]
+    return chosen
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    ros_args: list[str] = []
+    if '--ros-args' in argv:
+        index = argv.index('--ros-args')
+        argv, ros_args = argv[:index], argv[index:]
+    args = build_parser().parse_args(argv)
+    if not args.rate > 0 or args.delay < 0 or args.wait_subscribers < 0:
+        print(
+            'apf_play: --rate must be positive, --delay and --wait-subscribers >= 0',
+            file=sys.stderr,
+        )
+        return 2
+    try:
+        bag = read_bag(args.bag)
+        channels = _selected(bag, args.topics)
+        classes = {t: message_class(c.type_name) for t, c in channels.items()}
+    except (BagError, ValueError) as err:
+        print(f'apf_play: {err}', file=sys.stderr)
+        return 2
+    if bag.truncated:
+        print(f'apf_play: warning: {args.bag}: {bag.problem}', file=sys.stderr)
+    messages = [m for m in bag.messages if m.topic in channels]
+    stop: list[int] = []
+    context = rclpy.context.Context()
+    try:
+        rclpy.init(args=['apf_play', *ros_args], context=context)
+    except Exception as err:  # rcl refuses malformed --ros-args
+        print(f'apf_play: bad ROS arguments {" ".join(ros_args)}: {err}', file=sys.stderr)
+        return 2
+    signal.signal(signal.SIGINT, lambda signum, _: stop.append(signum))
+    signal.signal(signal.SIGTERM, lambda signum, _: stop.append(signum))
+    node = None
+    published = 0
+    try:
+        node = rclpy.create_node('apf_player', context=context)
+        publishers = {
+            topic: node.create_publisher(classes[topic], topic, qos_from_recorded(channel))
+            for topic, channel in channels.items()
+        }
+        clock_publisher = None
+        if args.clock and topics.CLOCK not in bag.channels:
+            clock_publisher = node.create_publisher(Clock, topics.CLOCK, qos.CONTROL)
+        waiting = [*publishers.values(), *([clock_publisher] if clock_publisher else [])]
+        deadline = time.monotonic() + args.wait_subscribers
+        while (
+            not stop
+            and time.monotonic() < deadline
+            and any(p.get_subscription_count() == 0 for p in waiting)
+        ):
+            time.sleep(0.05)
+        _sleep_until(time.monotonic() + args.delay, stop)
+        node.get_logger().info(f'playing {len(messages)} messages on {len(publishers)} topics')
+        start_wall = time.monotonic()
+        first = messages[0].log_time if messages else 0
+        for message in messages:
+            due = start_wall + (message.log_time - first) * 1e-9 / args.rate
+            if not _sleep_until(due, stop):
+                break
+            if clock_publisher is not None:
+                ns = message.log_time
+                clock_publisher.publish(Clock(clock=Time(sec=ns // 10**9, nanosec=ns % 10**9)))
+            publishers[message.topic].publish(message.data)
+            published += 1
+        # Reliable samples still in flight are lost if the publisher goes away at once.
+        _sleep_until(time.monotonic() + 0.5, stop)
+        node.get_logger().info(f'published {published} of {len(messages)} messages')
+    finally:
+        if node is not None:
+            node.destroy_node()
+        context.try_shutdown()
+    return 0
+
+
+def _sleep_until(due: float, stop: list[int]) -> bool:
+    """Sleep until ``due`` (monotonic) unless a stop signal came; False when stopped."""
+    while not stop:
+        left = due - time.monotonic()
+        if left <= 0:
+            return True
+        time.sleep(min(left, 0.05))
+    return False
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

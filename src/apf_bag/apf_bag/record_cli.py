@@ -1,0 +1,178 @@
+"""apf_record: record every topic (or the named ones) to a rosbag2-compatible MCAP bag."""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.parameter import Parameter
+
+from apf_bag.bag_writer import DEFAULT_CHUNK_SIZE, DEFAULT_FLUSH_INTERVAL, BagError
+from apf_bag.recorder import RecorderNode
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog='apf_record',
+        description=(
+            'Record every topic (or the TOPICS named) to an MCAP bag that rosbag2 (ros2 bag), '
+            'Foxglove and rosbags read. SIGINT/SIGTERM finish the file; after SIGKILL it is '
+            'readable up to its last complete chunk. ROS arguments go after --ros-args.'
+        ),
+    )
+    parser.add_argument('topics', nargs='*', help='topics to record (default: all)')
+    parser.add_argument(
+        '-o', '--output', help='bag file (default bags/apf_<date>_<time>.mcap); never overwritten'
+    )
+    parser.add_argument(
+        '--compression',
+        choices=('zstd', 'lz4', 'none'),
+        default='zstd',
+        help='chunk compression (default zstd)',
+    )
+    parser.add_argument(
+        '--chunk-size',
+        type=int,
+        default=DEFAULT_CHUNK_SIZE // 1024,
+        metavar='KIB',
+        help='chunk size in KiB (default %(default)s)',
+    )
+    parser.add_argument(
+        '--flush-interval',
+        type=float,
+        default=DEFAULT_FLUSH_INTERVAL,
+        metavar='S',
+        help='close a chunk at least this often (default %(default)s s)',
+    )
+    parser.add_argument(
+        '--use-sim-time',
+        action='store_true',
+        help='log time from /clock (same as --ros-args -p use_sim_time:=true)',
+    )
+    parser.add_argument(
+        '--duration',
+        type=float,
+        default=0.0,
+        metavar='S',
+        help='stop after S wall seconds (default: until SIGINT/SIGTERM)',
+    )
+    parser.add_argument(
+        '--stop-grace',
+        type=float,
+        default=0.5,
+        metavar='S',
+        help='after SIGINT/SIGTERM, keep receiving for S seconds before closing (default 0.5)',
+    )
+    parser.add_argument(
+        '--recover',
+        metavar='BAG',
+        help='do not record: rewrite the readable part of BAG (a killed '
+        "recorder's) as a complete bag at --output (default BAG.recovered.mcap)",
+    )
+    return parser
+
+
+def recover(source: str, output: str | None) -> int:
+    from apf_bag.bag_reader import recover_bag
+
+    target = output or str(Path(source).with_suffix('')) + '.recovered.mcap'
+    try:
+        bag = recover_bag(source, target)
+    except BagError as err:
+        print(f'apf_record: {err}', file=sys.stderr)
+        return 2
+    state = 'was complete' if bag.complete else f'was cut short: {bag.problem}'
+    print(
+        f'{target}: {len(bag.messages)} messages on {len(bag.channels)} topics ({source} {state})'
+    )
+    return 0
+
+
+def split_ros_args(argv: Sequence[str]) -> tuple[list[str], list[str]]:
+    """(own arguments, ROS arguments starting at --ros-args)."""
+    argv = list(argv)
+    if '--ros-args' in argv:
+        index = argv.index('--ros-args')
+        return argv[:index], argv[index:]
+    return argv, []
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    own, ros_args = split_ros_args(argv)
+    args = build_parser().parse_args(own)
+    if args.recover:
+        return recover(args.recover, args.output)
+    if args.chunk_size <= 0 or args.flush_interval <= 0:
+        print('apf_record: --chunk-size and --flush-interval must be positive', file=sys.stderr)
+        return 2
+    if args.duration < 0 or args.stop_grace < 0:
+        print('apf_record: --duration and --stop-grace must not be negative', file=sys.stderr)
+        return 2
+    context = rclpy.context.Context()
+    try:
+        rclpy.init(args=['apf_record', *ros_args], context=context)
+    except Exception as err:  # rcl refuses malformed --ros-args
+        print(f'apf_record: bad ROS arguments {" ".join(ros_args)}: {err}', file=sys.stderr)
+        return 2
+    stop_requested: list[int] = []
+
+    def request_stop(signum: int, _frame: object) -> None:
+        stop_requested.append(signum)
+
+    # Our own handlers: the loop below finishes the bag on SIGINT and SIGTERM alike.
+    signal.signal(signal.SIGINT, request_stop)
+    signal.signal(signal.SIGTERM, request_stop)
+    node = None
+    status = 0
+    try:
+        overrides = [Parameter('use_sim_time', value=True)] if args.use_sim_time else []
+        node = RecorderNode(
+            args.output,
+            args.topics,
+            compression=args.compression,
+            chunk_size=args.chunk_size * 1024,
+            flush_interval=args.flush_interval,
+            context=context,
+            parameter_overrides=overrides,
+        )
+        executor = SingleThreadedExecutor(context=context)
+        executor.add_node(node)
+        deadline = time.monotonic() + args.duration if args.duration else None
+        while context.ok() and node.failed is None and not stop_requested:
+            executor.spin_once(timeout_sec=0.1)
+            if deadline is not None and time.monotonic() >= deadline:
+                break
+        if stop_requested and node.failed is None and args.stop_grace > 0:
+            # Take what is already on its way: messages queued in the readers, and latched
+            # messages of publishers discovered at the last moment.
+            node.discover()
+            end = time.monotonic() + args.stop_grace
+            while time.monotonic() < end and context.ok():
+                executor.spin_once(timeout_sec=0.05)
+        if node.failed:
+            status = 1
+    except BagError as err:
+        print(f'apf_record: {err}', file=sys.stderr)
+        status = 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.close()
+            if node.failed:
+                print(f'apf_record: {node.failed}', file=sys.stderr)
+                status = 1
+            node.destroy_node()
+        context.try_shutdown()
+    return status
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

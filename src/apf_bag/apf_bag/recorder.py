@@ -1,0 +1,263 @@
+"""The MCAP recorder node: every topic (or the named ones), serialized, into one bag.
+
+:class:`RecorderNode` is an ordinary rclpy node, so the mission runner can add it to its
+own executor beside the other nodes; ``apf_record`` (``record_cli``) runs it alone.
+
+Like ``ros2 bag record``: topics are discovered periodically while it runs; each is
+subscribed with ``raw=True`` (bytes, no deserialization) and a QoS adapted to the
+publishers that offer it (reliable only if all publishers are, transient local only if
+all are, so best-effort and latched publishers are both received); the offered QoS and
+the type hash come from ``get_publishers_info_by_topic``. ``log_time`` is the node's
+clock at reception (sim time under ``use_sim_time``); ``publish_time`` the publisher's
+source timestamp.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from apf_bag.bag_writer import BagError, BagWriter
+from apf_bag.msg_definitions import MessageDefinitionError, full_definition, message_class
+
+DEFAULT_DIRECTORY = 'bags'
+# Deep enough that a burst at 1 kHz waits in the reader's history instead of being lost
+# while the executor is busy with another callback (reliable QoS does not protect a
+# subscriber whose own history is full).
+SUBSCRIPTION_DEPTH = 1000
+
+
+def default_bag_path(
+    name: str = 'apf',
+    directory: str | Path = DEFAULT_DIRECTORY,
+    taken: Callable[[Path], bool] | None = None,
+) -> Path:
+    """``<directory>/<name>_YYYYmmdd_HHMMSS.mcap``, with a suffix if that name is taken:
+    the file exists, or ``taken(path)`` says so (never overwrite)."""
+    stamp = _dt.datetime.now().strftime('%Y%m%d_%H%M%S')
+    directory = Path(directory)
+    path = directory / f'{name}_{stamp}.mcap'
+    index = 1
+    while path.exists() or (taken is not None and taken(path)):
+        path = directory / f'{name}_{stamp}_{index}.mcap'
+        index += 1
+    return path
+
+
+def _duration(duration: Any) -> dict[str, int]:
+    nanoseconds = int(duration.nanoseconds)
+    return {'sec': nanoseconds // 1_000_000_000, 'nsec': nanoseconds % 1_000_000_000}
+
+
+def qos_to_dict(qos: QoSProfile) -> dict[str, Any]:
+    """An rclpy QoS profile in rosbag2's ``offered_qos_profiles`` form."""
+    return {
+        'history': qos.history.name.lower(),
+        'depth': int(qos.depth),
+        'reliability': qos.reliability.name.lower(),
+        'durability': qos.durability.name.lower(),
+        'deadline': _duration(qos.deadline),
+        'lifespan': _duration(qos.lifespan),
+        'liveliness': qos.liveliness.name.lower(),
+        'liveliness_lease_duration': _duration(qos.liveliness_lease_duration),
+        'avoid_ros_namespace_conventions': bool(qos.avoid_ros_namespace_conventions),
+    }
+
+
+def adapted_qos(offered: Sequence[QoSProfile]) -> QoSProfile:
+    """A subscription QoS compatible with every offered profile (rosbag2's adaptation)."""
+    reliable = bool(offered) and all(q.reliability == ReliabilityPolicy.RELIABLE for q in offered)
+    latched = bool(offered) and all(
+        q.durability == DurabilityPolicy.TRANSIENT_LOCAL for q in offered
+    )
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=SUBSCRIPTION_DEPTH,
+        reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
+    )
+
+
+def _is_hidden(topic: str) -> bool:
+    return any(part.startswith('_') for part in topic.split('/') if part)
+
+
+class RecorderNode(Node):
+    """Records topics to a rosbag2-compatible MCAP file until :meth:`close`.
+
+    ``topics`` empty: every topic that has a publisher (hidden ``_`` topics excepted);
+    otherwise only those (relative names resolve in the node's namespace). Extra keyword
+    arguments go to :class:`rclpy.node.Node` (``context``, ``namespace``,
+    ``parameter_overrides`` such as ``use_sim_time``). Raises :class:`BagError` when the
+    bag cannot be created. After a write error (disk full) recording stops and
+    :attr:`failed` holds the message.
+    """
+
+    def __init__(
+        self,
+        output: str | Path | None = None,
+        topics: Sequence[str] = (),
+        *,
+        node_name: str = 'apf_recorder',
+        discovery_period: float = 0.2,
+        progress_period: float = 5.0,
+        compression: str = 'zstd',
+        chunk_size: int | None = None,
+        flush_interval: float | None = None,
+        **node_kwargs: Any,
+    ) -> None:
+        super().__init__(node_name, **node_kwargs)
+        self.path = Path(output) if output else default_bag_path()
+        options: dict[str, Any] = {'compression': compression}
+        if chunk_size is not None:
+            options['chunk_size'] = chunk_size
+        if flush_interval is not None:
+            options['flush_interval'] = flush_interval
+        try:
+            self._bag = BagWriter(self.path, **options)
+        except BagError:
+            super().destroy_node()  # no half-made node left in the caller's context
+            raise
+        self._wanted_topics = {self.resolve_topic_name(t) for t in topics}
+        self._recorded: dict[str, Any] = {}
+        self._skipped_topics: set[str] = set()
+        self.failed: str | None = None
+        self._bag_closed = False
+        self.discover()
+        # Wall-clock timers: discovery and flushing must go on while sim time stands still.
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._discovery_timer = self.create_timer(discovery_period, self.discover, clock=steady)
+        self._flush_timer = self.create_timer(0.25, self._flush_if_due, clock=steady)
+        self._progress_timer = self.create_timer(progress_period, self._log_progress, clock=steady)
+        what = ', '.join(sorted(self._wanted_topics)) if self._wanted_topics else 'all topics'
+        self.get_logger().info(f'recording {what} to {self.path}')
+
+    # -- discovery -----------------------------------------------------------------------
+
+    @property
+    def recorded_topics(self) -> list[str]:
+        return sorted(self._recorded)
+
+    @property
+    def topic_counts(self) -> dict[str, int]:
+        """Messages written per topic so far."""
+        return dict(self._bag.statistics.topics)
+
+    @property
+    def message_count(self) -> int:
+        return self._bag.statistics.message_count
+
+    def discover(self) -> None:
+        """Subscribe to the topics that appeared since the last call."""
+        if self._bag_closed or self.failed:
+            return
+        for topic, types in self.get_topic_names_and_types():
+            if topic in self._recorded or topic in self._skipped_topics:
+                continue
+            if self._wanted_topics and topic not in self._wanted_topics:
+                continue
+            if not self._wanted_topics and _is_hidden(topic):
+                continue
+            publishers = self.get_publishers_info_by_topic(topic)
+            if not publishers:
+                continue  # QoS is adapted to the publishers: wait for one
+            self._subscribe(topic, types[0], publishers)
+            if len(types) > 1:
+                self.get_logger().warning(
+                    f'{topic} has several types {types}: recording {types[0]}'
+                )
+
+    def _subscribe(self, topic: str, type_name: str, publishers: Sequence[Any]) -> None:
+        try:
+            msg_type = message_class(type_name)
+            definition = full_definition(type_name)
+        except (ValueError, MessageDefinitionError) as err:
+            self.get_logger().warning(f'not recording {topic}: {err}')
+            self._skipped_topics.add(topic)
+            return
+        offered = [p.qos_profile for p in publishers]
+        type_hash = next((str(p.topic_type_hash) for p in publishers), '')
+        if not type_hash.startswith('RIHS'):
+            type_hash = ''
+        try:
+            self._bag.add_topic(
+                topic, type_name, [qos_to_dict(q) for q in offered], type_hash, definition
+            )
+        except BagError as err:
+            self._fail(err)
+            return
+
+        def on_message(data: bytes, info: dict) -> None:
+            self._on_message(topic, data, info)
+
+        self._recorded[topic] = self.create_subscription(
+            msg_type, topic, on_message, adapted_qos(offered), raw=True
+        )
+        self.get_logger().info(f'subscribed to {topic} [{type_name}]')
+
+    # -- recording -----------------------------------------------------------------------
+
+    def _on_message(self, topic: str, data: bytes, info: dict) -> None:
+        if self._bag_closed or self.failed:
+            return
+        log_time = self.get_clock().now().nanoseconds
+        publish_time = int(info.get('source_timestamp', 0) or 0) if info else 0
+        try:
+            self._bag.write(topic, data, log_time, publish_time or log_time)
+        except BagError as err:
+            self._fail(err)
+
+    def _flush_if_due(self) -> None:
+        if self._bag_closed or self.failed:
+            return
+        try:
+            self._bag.flush_if_due()
+        except BagError as err:
+            self._fail(err)
+
+    def _fail(self, err: Exception) -> None:
+        if self.failed is None:
+            self.failed = str(err)
+            self.get_logger().error(f'recording stopped: {err}')
+        for subscription in self._recorded.values():
+            self.destroy_subscription(subscription)
+        self._recorded.clear()
+
+    def _log_progress(self) -> None:
+        if self._bag_closed or self.failed:
+            return
+        stats = self._bag.statistics
+        self.get_logger().info(
+            f'{stats.message_count} messages on {len(self._recorded)} topics, '
+            f'{stats.bytes_received / 1e6:.2f} MB received'
+        )
+
+    def close(self) -> None:
+        """Finish the bag (metadata and summary) and stop recording. Idempotent."""
+        if self._bag_closed:
+            return
+        self._bag_closed = True
+        for timer in (self._discovery_timer, self._flush_timer, self._progress_timer):
+            timer.cancel()
+        try:
+            self._bag.close()
+        except BagError as err:
+            self.failed = self.failed or str(err)
+        if self.failed:
+            self.get_logger().error(f'bag {self.path} is incomplete: {self.failed}')
+            return
+        stats = self._bag.statistics
+        per_topic = ', '.join(f'{t} {n}' for t, n in sorted(stats.topics.items()))
+        self.get_logger().info(
+            f'bag closed: {self.path} ({stats.message_count} messages; {per_topic or "no topics"})'
+        )
+
+    def destroy_node(self) -> None:
+        self.close()
+        super().destroy_node()

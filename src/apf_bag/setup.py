@@ -1,0 +1,26 @@
+from setuptools import find_packages, setup
+
+package_name = 'apf_bag'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    package_data={},
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=False,
+    maintainer='APF quadrotor maintainers',
+    maintainer_email='maintainers@apf-quadrotor.dev',
+    description='rosbag2-compatible MCAP recorder, writer, reader, recovery and replay',
+    license='Apache-2.0',
+    entry_points={
+        'console_scripts': [
+            'apf_record = apf_bag.record_cli:main',
+            'apf_play = apf_bag.play_cli:main',
+        ],
+    },
+)

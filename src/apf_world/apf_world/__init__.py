@@ -1,0 +1,1 @@
+"""The model of the world shared by every package: scenarios, obstacles, walls, markers."""

@@ -1,0 +1,184 @@
+"""Obstacles and walls to and from visualization_msgs markers (docs/interfaces.md).
+
+- ``world/obstacles`` (simulator): one marker per obstacle, ``ns = "obstacles"``, ``id`` =
+  index in the scenario, ``text`` = name. Circle: ``CYLINDER`` at the centre (z = half
+  height), ``scale.x = scale.y`` = diameter, ``scale.z`` = height. Polygon: ``LINE_STRIP``,
+  identity pose, ``points`` = the vertices, ``scale.x`` = line width.
+- ``planner/markers`` (planner) draws the same obstacles (polygons at the flight altitude,
+  closed) and the field's outline in the ``walls`` namespace.
+
+Reading back: :func:`obstacles_from_markers` updates known obstacles (the planner follows
+the simulator's moving obstacles); :func:`markers_to_obstacles` builds new ones and
+collects wall points (the analysis, which has no scenario).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import replace
+
+import numpy as np
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import Point
+from visualization_msgs.msg import Marker, MarkerArray
+
+from apf_common import topics
+from apf_world.scenario import Obstacle
+from apf_world.walls import wall_corners
+
+OBSTACLES_NS = 'obstacles'
+WALLS_NS = 'walls'
+LINE_WIDTH = 0.05  # m
+WORLD_COLOR = (0.5, 0.5, 0.5, 0.8)  # world/obstacles
+
+
+def stamp_from_ns(nanoseconds: int) -> Time:
+    sec, nanosec = divmod(int(nanoseconds), 1_000_000_000)
+    return Time(sec=sec, nanosec=nanosec)
+
+
+def shape_marker(
+    ns: str,
+    marker_id: int,
+    marker_type: int,
+    rgba: Sequence[float],
+    frame_id: str = topics.MAP_FRAME,
+    stamp: Time | None = None,
+) -> Marker:
+    """An ADD marker with identity orientation, in ``frame_id``."""
+    marker = Marker(ns=ns, id=marker_id, type=marker_type, action=Marker.ADD)
+    marker.header.frame_id = frame_id
+    if stamp is not None:
+        marker.header.stamp = stamp
+    marker.color.r, marker.color.g, marker.color.b, marker.color.a = rgba
+    marker.pose.orientation.w = 1.0
+    return marker
+
+
+def obstacle_marker(
+    obstacle: Obstacle,
+    index: int,
+    height: float,
+    *,
+    frame_id: str = topics.MAP_FRAME,
+    stamp: Time | None = None,
+    circle_rgba: Sequence[float] = WORLD_COLOR,
+    polygon_rgba: Sequence[float] = WORLD_COLOR,
+    polygon_z: float = 0.0,
+    closed: bool = False,
+) -> Marker:
+    """One obstacle as a marker: a cylinder of ``height`` or the polygon's line strip (at
+    ``polygon_z``, repeating the first vertex at the end when ``closed``)."""
+    if obstacle.is_circle:
+        marker = shape_marker(OBSTACLES_NS, index, Marker.CYLINDER, circle_rgba, frame_id, stamp)
+        marker.pose.position.x = float(obstacle.center[0])
+        marker.pose.position.y = float(obstacle.center[1])
+        marker.pose.position.z = height / 2.0
+        marker.scale.x = marker.scale.y = 2.0 * float(obstacle.radius)
+        marker.scale.z = height
+    else:
+        marker = shape_marker(
+            OBSTACLES_NS, index, Marker.LINE_STRIP, polygon_rgba, frame_id, stamp
+        )
+        marker.scale.x = LINE_WIDTH
+        marker.points = [
+            Point(x=float(x), y=float(y), z=float(polygon_z)) for x, y in obstacle.vertices
+        ]
+        if closed:
+            marker.points.append(marker.points[0])
+    marker.text = obstacle.name
+    return marker
+
+
+def obstacle_markers(obstacles: Sequence[Obstacle], height: float, stamp_ns: int) -> MarkerArray:
+    """``world/obstacles``: one marker per obstacle, extruded to ``height``, stamped."""
+    stamp = stamp_from_ns(stamp_ns)
+    return MarkerArray(
+        markers=[obstacle_marker(o, i, height, stamp=stamp) for i, o in enumerate(obstacles)]
+    )
+
+
+def walls_marker(
+    field_size: Sequence[float],
+    z: float,
+    rgba: Sequence[float],
+    frame_id: str = topics.MAP_FRAME,
+    stamp: Time | None = None,
+) -> Marker:
+    """The field's outline (the four walls) as one closed line strip at height ``z``."""
+    marker = shape_marker(WALLS_NS, 0, Marker.LINE_STRIP, rgba, frame_id, stamp)
+    marker.scale.x = LINE_WIDTH
+    corners = wall_corners(field_size)
+    marker.points = [Point(x=float(x), y=float(y), z=float(z)) for x, y in (*corners, corners[0])]
+    return marker
+
+
+def obstacles_from_markers(
+    msg: MarkerArray, current: tuple[Obstacle, ...]
+) -> tuple[Obstacle, ...]:
+    """``current`` obstacles with the geometry of ``world/obstacles`` markers.
+
+    A marker (ns ``obstacles``) is matched by ``id`` (the scenario index), or by its
+    ``text`` (the name) when the id does not fit; gains stay the scenario's.
+    """
+    updated = list(current)
+    by_name = {o.name: i for i, o in enumerate(current)}
+    for marker in msg.markers:
+        if marker.ns != OBSTACLES_NS or marker.action != Marker.ADD:
+            continue
+        index = marker.id if 0 <= marker.id < len(current) else by_name.get(marker.text)
+        if index is None:
+            continue
+        old = updated[index]
+        if marker.type == Marker.CYLINDER:
+            p = marker.pose.position
+            updated[index] = replace(
+                old,
+                center=np.array([p.x, p.y]),
+                radius=float(marker.scale.x) / 2.0,
+                vertices=None,
+            )
+        elif marker.type == Marker.LINE_STRIP and len(marker.points) >= 3:
+            vertices = np.array([[q.x, q.y] for q in marker.points])
+            updated[index] = replace(old, vertices=vertices, center=None, radius=None)
+    return tuple(updated)
+
+
+def markers_to_obstacles(markers: MarkerArray) -> tuple[list[Obstacle], list[np.ndarray]]:
+    """New obstacles (circles, polygons; gain 0) and wall points from a MarkerArray.
+
+    Reads the markers of either topic: a closed line strip loses its repeated vertex;
+    any namespace containing ``wall`` gives wall points (line points or a cube's corners).
+    """
+    obstacles: list[Obstacle] = []
+    wall_points: list[np.ndarray] = []
+    for marker in markers.markers:
+        if marker.action != Marker.ADD:  # only ADD/MODIFY describe a shape
+            continue
+        points = np.array([[p.x, p.y] for p in marker.points]) if marker.points else None
+        if 'wall' in marker.ns:
+            if points is not None:
+                wall_points.append(points)
+            elif marker.type == Marker.CUBE:
+                c = np.array([marker.pose.position.x, marker.pose.position.y])
+                half = np.array([marker.scale.x, marker.scale.y]) / 2.0
+                wall_points.append(np.array([c - half, c + half]))
+            continue
+        if marker.ns != OBSTACLES_NS:
+            continue
+        name = marker.text or f'obstacle_{marker.id}'
+        if marker.type == Marker.CYLINDER and marker.scale.x > 0.0:
+            center = np.array([marker.pose.position.x, marker.pose.position.y])
+            obstacles.append(Obstacle(name, 0.0, center=center, radius=marker.scale.x / 2.0))
+        elif (
+            marker.type in (Marker.LINE_STRIP, Marker.LINE_LIST)
+            and points is not None
+            and len(points) >= 3
+        ):
+            offset = np.array([marker.pose.position.x, marker.pose.position.y])
+            vertices = points + offset
+            if np.allclose(vertices[0], vertices[-1]):
+                vertices = vertices[:-1]
+            if len(vertices) >= 3:
+                obstacles.append(Obstacle(name, 0.0, vertices=vertices))
+    return obstacles, wall_points

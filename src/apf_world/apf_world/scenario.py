@@ -1,0 +1,305 @@
+"""Scenario files: the field, start and goal, obstacles and planner settings.
+
+The format is the contract of docs/scenarios.md. Lengths are in metres.
+Everything is validated where it is loaded, so that a bad scenario is refused before
+anything plans or flies: :class:`ScenarioError` names the offending key.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from apf_world.geometry import polygon_is_simple, polygon_signed_distance
+from apf_world.walls import WALL_NAMES, wall_gaps
+
+PLANNER_METHODS = ('verlet', 'plain')
+
+
+class ScenarioError(ValueError):
+    """A scenario is invalid; the message names the key (for example ``obstacles[1].circle``)."""
+
+
+@dataclass(frozen=True)
+class Obstacle:
+    """One obstacle: a circle (``radius`` set) or a polygon (``vertices`` set).
+
+    ``repulsive_gain`` is the paper's RFC for this obstacle; ``velocity`` (m/s) is zero for
+    a static obstacle.
+    """
+
+    name: str
+    repulsive_gain: float
+    center: np.ndarray | None = None
+    radius: float | None = None
+    vertices: np.ndarray | None = None
+    velocity: np.ndarray = field(default_factory=lambda: np.zeros(2))
+
+    @property
+    def is_circle(self) -> bool:
+        return self.radius is not None
+
+    @property
+    def is_moving(self) -> bool:
+        return bool(np.any(self.velocity != 0.0))
+
+    def centroid(self) -> np.ndarray:
+        return self.center if self.is_circle else self.vertices.mean(axis=0)
+
+    def translated(self, offset: np.ndarray) -> Obstacle:
+        """The same obstacle moved by ``offset`` (m)."""
+        if self.is_circle:
+            return replace(self, center=self.center + offset)
+        return replace(self, vertices=self.vertices + offset)
+
+    def signed_distance(self, points: np.ndarray) -> np.ndarray:
+        """Signed distance (m) from each of ``points`` (N, 2) to the boundary; < 0 inside."""
+        points = np.atleast_2d(points)
+        if self.is_circle:
+            return np.linalg.norm(points - self.center, axis=1) - self.radius
+        return polygon_signed_distance(self.vertices, points)
+
+
+@dataclass(frozen=True)
+class PlannerSettings:
+    """Planner settings of the scenario; defaults are the paper's Table I."""
+
+    attractive_gain: float = 0.8  # AFC
+    repulsive_gain: float = 1.0  # default RFC for obstacles that give none
+    influence_distance: float = 0.5  # threshold distance to realize the impact
+    point_spacing: float = 0.2  # spacing of the equidistant points
+    method: str = 'verlet'
+    # Not in the paper (documented in docs/planner.md):
+    attractive_threshold: float = 1.0  # d_t: attraction quadratic inside, bounded beyond, m
+    step_size: float = 0.05  # length of one path step, m
+    goal_tolerance: float = 0.1  # the goal is reached within this distance, m
+    max_iterations: int = 4000  # bound on path steps
+    # The robot's radius, m: distances in the field are from its surface, and a path must
+    # keep more than this from every obstacle and wall (0: the paper's point robot).
+    robot_radius: float = 0.0
+
+
+@dataclass(frozen=True)
+class Scenario:
+    name: str
+    field_size: np.ndarray  # [length x, width y]
+    start: np.ndarray
+    goal: np.ndarray
+    altitude: float
+    obstacles: tuple[Obstacle, ...]
+    planner: PlannerSettings
+
+    def with_goal(self, goal: np.ndarray) -> Scenario:
+        return replace(self, goal=np.asarray(goal, dtype=float))
+
+    def with_start(self, start: np.ndarray) -> Scenario:
+        return replace(self, start=np.asarray(start, dtype=float))
+
+    def with_obstacles(self, obstacles: tuple[Obstacle, ...]) -> Scenario:
+        return replace(self, obstacles=tuple(obstacles))
+
+
+_TOP_KEYS = {'name', 'field', 'start', 'goal', 'altitude', 'obstacles', 'planner'}
+_OBSTACLE_KEYS = {'name', 'circle', 'polygon', 'repulsive_gain', 'velocity'}
+_PLANNER_KEYS = set(PlannerSettings.__dataclass_fields__)
+_POSITIVE_PLANNER_KEYS = {
+    'influence_distance',
+    'point_spacing',
+    'attractive_threshold',
+    'step_size',
+    'goal_tolerance',
+}
+
+
+def _number(value: Any, key: str, *, positive: bool = False, non_negative: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise ScenarioError(f'{key}: expected a number, got {value!r}')
+    value = float(value)
+    if not math.isfinite(value):
+        raise ScenarioError(f'{key}: must be finite, got {value}')
+    if positive and value <= 0.0:
+        raise ScenarioError(f'{key}: must be positive, got {value}')
+    if non_negative and value < 0.0:
+        raise ScenarioError(f'{key}: must not be negative, got {value}')
+    return value
+
+
+def _vector(value: Any, key: str, *, positive: bool = False) -> np.ndarray:
+    if not isinstance(value, list | tuple) or len(value) != 2:
+        raise ScenarioError(f'{key}: expected [x, y], got {value!r}')
+    return np.array([_number(v, f'{key}[{i}]', positive=positive) for i, v in enumerate(value)])
+
+
+def _mapping(value: Any, key: str, allowed: set[str]) -> dict:
+    if not isinstance(value, dict):
+        raise ScenarioError(f'{key or "scenario"}: expected a mapping, got {value!r}')
+    unknown = sorted(set(map(str, value)) - allowed)
+    if unknown:
+        prefix = f'{key}.' if key else ''
+        raise ScenarioError(
+            f'{prefix}{unknown[0]}: unknown key (allowed: {", ".join(sorted(allowed))})'
+        )
+    return value
+
+
+def _parse_obstacle(raw: Any, index: int, default_gain: float) -> Obstacle:
+    key = f'obstacles[{index}]'
+    raw = _mapping(raw, key, _OBSTACLE_KEYS)
+    name = raw.get('name', f'obstacle_{index}')
+    if not isinstance(name, str) or not name:
+        raise ScenarioError(f'{key}.name: expected a non-empty string, got {name!r}')
+    gain = default_gain
+    if 'repulsive_gain' in raw:
+        gain = _number(raw['repulsive_gain'], f'{key}.repulsive_gain', non_negative=True)
+    velocity = np.zeros(2)
+    if 'velocity' in raw:
+        velocity = _vector(raw['velocity'], f'{key}.velocity')
+    has_circle, has_polygon = 'circle' in raw, 'polygon' in raw
+    if has_circle == has_polygon:
+        raise ScenarioError(f'{key}: give exactly one of circle or polygon')
+    if has_circle:
+        circle = _mapping(raw['circle'], f'{key}.circle', {'center', 'radius'})
+        for sub in ('center', 'radius'):
+            if sub not in circle:
+                raise ScenarioError(f'{key}.circle.{sub}: missing')
+        center = _vector(circle['center'], f'{key}.circle.center')
+        radius = _number(circle['radius'], f'{key}.circle.radius', positive=True)
+        return Obstacle(name, gain, center=center, radius=radius, velocity=velocity)
+    polygon = raw['polygon']
+    if not isinstance(polygon, list) or len(polygon) < 3:
+        raise ScenarioError(f'{key}.polygon: needs at least 3 vertices [[x, y], ...]')
+    vertices = np.array([_vector(v, f'{key}.polygon[{i}]') for i, v in enumerate(polygon)])
+    if not polygon_is_simple(vertices):
+        raise ScenarioError(f'{key}.polygon: intersects itself (or has zero area)')
+    return Obstacle(name, gain, vertices=vertices, velocity=velocity)
+
+
+def check_robot_fits(
+    key: str,
+    point: np.ndarray,
+    size: np.ndarray,
+    obstacles: tuple[Obstacle, ...],
+    robot_radius: float,
+) -> None:
+    """Refuse a ``point`` (the ``key`` start or goal) closer than ``robot_radius`` to an
+    obstacle or wall (no check for the point robot, ``robot_radius`` 0)."""
+    if robot_radius <= 0.0:
+        return
+    point = np.asarray(point, dtype=float)
+    for i, obstacle in enumerate(obstacles):
+        d = float(obstacle.signed_distance(point)[0])
+        if d <= robot_radius:
+            raise ScenarioError(
+                f'{key}: {point.tolist()} is {d:.3f} m from obstacles[{i}] ({obstacle.name}), '
+                f'not more than planner.robot_radius {robot_radius:g} m'
+            )
+    for wall, d in zip(WALL_NAMES, wall_gaps(point[0], point[1], size), strict=True):
+        if d <= robot_radius:
+            raise ScenarioError(
+                f'{key}: {point.tolist()} is {d:.3f} m from {wall}, '
+                f'not more than planner.robot_radius {robot_radius:g} m'
+            )
+
+
+def parse_scenario(raw: Any) -> Scenario:
+    """Validate a scenario mapping (as loaded from YAML) and build a :class:`Scenario`."""
+    raw = _mapping(raw, '', _TOP_KEYS)
+    for required in ('field', 'start', 'goal'):
+        if required not in raw:
+            raise ScenarioError(f'{required}: missing')
+    name = raw.get('name', 'scenario')
+    if not isinstance(name, str) or not name:
+        raise ScenarioError(f'name: expected a non-empty string, got {name!r}')
+    field_raw = _mapping(raw['field'], 'field', {'size'})
+    if 'size' not in field_raw:
+        raise ScenarioError('field.size: missing')
+    size = _vector(field_raw['size'], 'field.size', positive=True)
+    planner_raw = _mapping(raw.get('planner', {}) or {}, 'planner', _PLANNER_KEYS)
+    planner_values: dict[str, Any] = {}
+    for key, value in planner_raw.items():
+        if key == 'method':
+            if value not in PLANNER_METHODS:
+                raise ScenarioError(
+                    f'planner.method: expected one of {", ".join(PLANNER_METHODS)}, got {value!r}'
+                )
+            planner_values[key] = value
+        elif key == 'max_iterations':
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise ScenarioError(
+                    f'planner.max_iterations: expected a positive integer, got {value!r}'
+                )
+            planner_values[key] = value
+        elif key in _POSITIVE_PLANNER_KEYS:
+            planner_values[key] = _number(value, f'planner.{key}', positive=True)
+        else:
+            planner_values[key] = _number(value, f'planner.{key}', non_negative=True)
+    planner = PlannerSettings(**planner_values)
+    altitude = _number(raw.get('altitude', 1.0), 'altitude', positive=True)
+    obstacles_raw = raw.get('obstacles', []) or []
+    if not isinstance(obstacles_raw, list):
+        raise ScenarioError(f'obstacles: expected a list, got {obstacles_raw!r}')
+    obstacles = tuple(
+        _parse_obstacle(o, i, planner.repulsive_gain) for i, o in enumerate(obstacles_raw)
+    )
+    names = [o.name for o in obstacles]
+    duplicated = sorted({n for n in names if names.count(n) > 1})
+    if duplicated:
+        raise ScenarioError(f'obstacles: duplicate name {duplicated[0]!r}')
+    for key in ('start', 'goal'):
+        point = _vector(raw[key], key)
+        if np.any(point <= 0.0) or np.any(point >= size):
+            raise ScenarioError(
+                f'{key}: {point.tolist()} is outside the field [0, {size[0]}] x [0, {size[1]}]'
+            )
+        for i, obstacle in enumerate(obstacles):
+            if obstacle.signed_distance(point)[0] <= 0.0:
+                raise ScenarioError(
+                    f'{key}: {point.tolist()} is inside obstacles[{i}] ({obstacle.name})'
+                )
+        check_robot_fits(key, point, size, obstacles, planner.robot_radius)
+    return Scenario(
+        name=name,
+        field_size=size,
+        start=_vector(raw['start'], 'start'),
+        goal=_vector(raw['goal'], 'goal'),
+        altitude=altitude,
+        obstacles=obstacles,
+        planner=planner,
+    )
+
+
+def embedded_scenario_path() -> Path:
+    """The installed file of the paper's scenario (what ``load_scenario(None)`` loads)."""
+    return Path(str(resources.files('apf_world').joinpath('scenarios/paper.yaml')))
+
+
+def load_scenario(path: str | Path | None = None) -> Scenario:
+    """Load and validate a scenario file; ``None`` or ``''`` gives the paper's scenario."""
+    if path is None or str(path) == '':
+        text = embedded_scenario_path().read_text()
+        source = 'paper.yaml (embedded)'
+    else:
+        source = str(path)
+        try:
+            text = Path(path).read_text()
+        except OSError as err:
+            raise ScenarioError(f'{source}: cannot read: {err.strerror}') from None
+    try:
+        raw = yaml.safe_load(text)
+    except yaml.YAMLError as err:
+        raise ScenarioError(f'{source}: not valid YAML: {err}') from None
+    try:
+        return parse_scenario(raw)
+    except ScenarioError as err:
+        raise ScenarioError(f'{source}: {err}') from None
+
+
+def paper_scenario() -> Scenario:
+    """The embedded reconstruction of the paper's scenario (Table I, Fig. 3)."""
+    return load_scenario(None)

@@ -1,0 +1,104 @@
+"""Vehicle parameters with the rotor geometry as data; the mixer and its inverse."""
+
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from quad_model.mixer import EQ9_MATRIX, Mixer, allocation_matrix, rotor_wrench
+from quad_model.vehicle import (
+    PLUS_DIRECTIONS,
+    VehicleParams,
+    VehicleParamsError,
+    load_vehicle_params,
+    plus_layout,
+    vehicle_params_from_dict,
+)
+
+PARAMS = VehicleParams()
+CONFIG = Path(__file__).parents[1] / 'config' / 'vehicle_table_ii.yaml'
+
+
+def test_the_shipped_vehicle_file_is_table_ii():
+    shipped = load_vehicle_params(CONFIG).to_dict()
+    for key, value in PARAMS.to_dict().items():
+        np.testing.assert_allclose(shipped[key], value, rtol=1e-3, err_msg=key)
+
+
+def test_the_default_geometry_is_the_plus_layout_at_the_arm_length():
+    L = PARAMS.arm_length
+    np.testing.assert_array_equal(PARAMS.rotor_xy, [[L, 0], [0, L], [-L, 0], [0, -L]])
+    assert PARAMS.rotor_directions == PLUS_DIRECTIONS == (1, -1, 1, -1)
+    longer = replace(PARAMS, arm_length=0.3)
+    np.testing.assert_array_equal(longer.rotor_xy, plus_layout(0.3))
+
+
+def test_plus_allocation_is_the_interfaces_formula():
+    kf, km, L = PARAMS.thrust_coefficient, PARAMS.moment_coefficient, PARAMS.arm_length
+    expected = [
+        [kf, kf, kf, kf],
+        [0.0, L * kf, 0.0, -L * kf],  # Mx = L (F2 - F4)
+        [-L * kf, 0.0, L * kf, 0.0],  # My = L (F3 - F1)
+        [km, -km, km, -km],  # Mz = M1 - M2 + M3 - M4
+    ]
+    np.testing.assert_array_equal(allocation_matrix(PARAMS), expected)
+
+
+def _x_layout(arm: float) -> VehicleParams:
+    d = arm / np.sqrt(2.0)
+    positions = ((d, -d), (d, d), (-d, d), (-d, -d))
+    return replace(PARAMS, rotor_positions=positions, rotor_directions=(1, -1, 1, -1)).validated()
+
+
+@pytest.mark.parametrize('params', [PARAMS, _x_layout(0.22)])
+def test_the_mixer_inverts_the_rotor_wrench(params):
+    mixer = Mixer(params)
+    hover_thrust = params.mass * params.gravity
+    wrench = np.array([hover_thrust * 1.1, 0.05, -0.03, 0.01])
+    speeds = mixer.speeds_from_wrench(wrench)
+    thrust, moments = rotor_wrench(params, speeds)
+    assert thrust == pytest.approx(wrench[0], rel=1e-9)
+    np.testing.assert_allclose(moments, wrench[1:], rtol=1e-9, atol=1e-12)
+
+
+def test_a_different_geometry_gives_a_different_mix():
+    speeds = [700.0, 700.0, 650.0, 650.0]  # the front pair (rotors 1 and 2 of 'x') faster
+    _, plus = rotor_wrench(PARAMS, speeds)
+    _, x = rotor_wrench(_x_layout(0.22), speeds)
+    assert plus[0] > 1e-3  # '+': rotor 2 (+y) above rotor 4 (-y) rolls
+    assert x[0] == pytest.approx(0.0, abs=1e-12)  # 'x': left and right balance
+
+
+def test_eq9_as_printed_matches_the_exact_mixer_to_first_order():
+    mixer = Mixer(PARAMS)
+    small = np.array([0.5, 0.3, -0.2, 0.1])
+    np.testing.assert_allclose(mixer.speeds(small), mixer.speeds_linear(small), atol=1e-3)
+    assert EQ9_MATRIX.shape == (4, 4)
+
+
+@pytest.mark.parametrize(
+    ('raw', 'key'),
+    [
+        ({'rotor_positions': [[0.2, 0.0], [0.0, 0.2], [-0.2, 0.0]]}, 'rotor_positions'),
+        ({'rotor_positions': [[0.2, 0.0], [0.2, 0.0], [0.2, 0.0], [0.2, 0.0]]}, 'singular'),
+        ({'rotor_directions': [1, 1, 1, 2]}, 'rotor_directions'),
+        ({'rotor_directions': [1, 1, 1, 1]}, 'singular'),
+        ({'rotor_positions': 'plus'}, 'rotor_positions'),
+        ({'mass': -1.0}, 'mass'),
+    ],
+)
+def test_bad_geometry_is_refused_naming_the_key(raw, key):
+    with pytest.raises(VehicleParamsError, match=key):
+        vehicle_params_from_dict(raw)
+
+
+def test_the_geometry_round_trips_through_a_file(tmp_path):
+    params = _x_layout(0.25)
+    path = tmp_path / 'x.yaml'
+    import yaml
+
+    path.write_text(yaml.safe_dump(params.to_dict()))
+    loaded = load_vehicle_params(path)
+    np.testing.assert_allclose(loaded.rotor_xy, params.rotor_xy)
+    assert loaded.rotor_directions == params.rotor_directions
