@@ -10,6 +10,7 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>apf_common</exec_depend>
   <exec_depend>apf_world</exec_depend>
+  <exec_depend>quad_model</exec_depend>
   <exec_depend>apf_analysis</exec_depend>
   <!-- Run as processes (never imported): the nodes and the recorder of a mission. -->
   <exec_depend>apf_bag</exec_depend>

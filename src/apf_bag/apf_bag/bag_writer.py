@@ -1,6 +1,6 @@
 """MCAP bags in rosbag2's layout (Jazzy MCAP storage), on top of the ``mcap`` writer.
 
-What goes in the file (design.md, 'Bags'): header profile ``ros2``; one ``ros2msg``
+What goes in the file (docs/bags.md): header profile ``ros2``; one ``ros2msg``
 schema per type with the full definition text; one ``cdr`` channel per topic whose
 metadata holds ``offered_qos_profiles`` (rosbag2's YAML) and ``topic_type_hash``;
 messages with ``log_time`` (receive time), ``publish_time`` and ``sequence`` 0; at the

@@ -1,4 +1,4 @@
-"""Topic names of the graph (design.md, 'The graph'); relative so namespaces apply."""
+"""Topic names of the graph (docs/interfaces.md, 'Topics'); relative so namespaces apply."""
 
 PLAN = 'plan'  # nav_msgs/Path, frame map, transient local
 GOAL_POSE = 'goal_pose'  # geometry_msgs/PoseStamped

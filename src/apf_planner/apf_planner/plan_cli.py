@@ -1,4 +1,4 @@
-"""apf_plan: plan offline in a scenario's potential field and report (design.md contract).
+"""apf_plan: plan offline in a scenario's potential field and report (docs/planner.md).
 
     apf_plan [SCENARIO] [--method plain|verlet] [--json] [--plot PNG]
 

@@ -164,7 +164,8 @@ def trajectory_point(ref: ReferencePoint, time_from_start: float) -> MultiDOFJoi
 class ControllerNode(Node):
     def __init__(self, **node_kwargs: Any) -> None:
         super().__init__('quad_controller', **node_kwargs)
-        # Every node runs on /clock (design.md) unless told otherwise on the command line.
+        # Every node but the simulator runs on /clock (docs/interfaces.md, 'Time') unless
+        # told otherwise on the command line.
         if 'use_sim_time' not in getattr(self, '_parameter_overrides', {}):
             self.set_parameters([Parameter('use_sim_time', Parameter.Type.BOOL, True)])
         self.params = p = declare_parameters(self, PARAMS)

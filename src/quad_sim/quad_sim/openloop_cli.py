@@ -1,4 +1,4 @@
-"""quad_sim_openloop: open-loop dynamics from a rotor-speed schedule (design.md contract).
+"""quad_sim_openloop: open-loop dynamics from a rotor-speed schedule (docs/simulator.md).
 
 Reads a CSV with header ``t,w1,w2,w3,w4`` (s, commanded rotor speeds in rad/s, each row held
 until the next) and writes one row per step with header

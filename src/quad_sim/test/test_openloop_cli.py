@@ -1,4 +1,4 @@
-"""quad_sim_openloop: the CSV contract of design.md, and one-line errors with exit status 2."""
+"""quad_sim_openloop: the CSV contract of docs/simulator.md; one-line errors, exit status 2."""
 
 import csv
 import math
