@@ -3,12 +3,23 @@
 A node lists its parameters as :class:`ParamSpec` rows. The same table declares them on
 the node (descriptions, ranges, read-only flags, allowed choices), validates every later
 ``set_parameters`` call, and prints ``--help`` without starting ROS.
+
+A parameter set at run time either takes effect or is refused, never accepted and
+ignored (docs/interfaces.md, 'Parameters'):
+
+- a ``dynamic`` parameter is applied by a post-set callback (rclpy's
+  ``add_post_set_parameters_callback``): the live values returned by
+  :func:`declare_parameters` are updated and the node's ``on_change`` is called with the
+  parameters that changed, after rclpy has stored them;
+- every other parameter is declared read-only (``ParameterDescriptor.read_only``), so
+  ``set_parameters`` refuses it with a reason; it can still be given at start-up
+  (``-p NAME:=VALUE``, ``--params-file``).
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -29,7 +40,11 @@ class ParameterError(ValueError):
 
 @dataclass(frozen=True)
 class ParamSpec:
-    """One parameter: its name, default (which fixes its type), meaning and limits."""
+    """One parameter: its name, default (which fixes its type), meaning and limits.
+
+    ``dynamic``: it may change while the node runs, and the node applies the change;
+    otherwise it is read-only once declared.
+    """
 
     name: str
     default: Any
@@ -37,8 +52,12 @@ class ParamSpec:
     min: float | None = None
     max: float | None = None
     choices: Sequence[str] | None = None
-    read_only: bool = False
+    dynamic: bool = False
     unit: str = ''
+
+    @property
+    def read_only(self) -> bool:
+        return not self.dynamic
 
     def descriptor(self) -> ParameterDescriptor:
         text = self.description + (f' [{self.unit}]' if self.unit else '')
@@ -91,14 +110,23 @@ class ParamSpec:
         return float(value) if isinstance(self.default, float) else value
 
 
-def declare_parameters(node: Node, specs: Iterable[ParamSpec]) -> dict[str, Any]:
-    """Declare ``specs`` on ``node`` and return their values.
+OnChange = Callable[[dict[str, Any]], None]
+
+
+def declare_parameters(
+    node: Node, specs: Iterable[ParamSpec], on_change: OnChange | None = None
+) -> dict[str, Any]:
+    """Declare ``specs`` on ``node`` and return their values, kept current.
 
     Raises :class:`ParameterError` naming the parameter when a value given on the command
     line or in a parameter file has the wrong type, is out of range or is not an allowed
     choice. Later ``set_parameters`` calls are checked the same way and refused with the
-    reason (the node keeps running with the old value). Read a float parameter's current
-    value with :func:`param_value`, which converts an accepted integer.
+    reason (the node keeps running with the old value); a read-only parameter is refused
+    by rclpy. When a ``dynamic`` parameter is set, the returned mapping is updated and
+    ``on_change({name: value, ...})`` is called with what changed (converted like the
+    start-up values), from rclpy's post-set callback. A table with a dynamic parameter
+    needs ``on_change``, or the node reads that parameter from the mapping where it uses
+    it (``on_change`` may then be a no-op: say so where it is passed).
     """
     specs = list(specs)
     by_name = {spec.name: spec for spec in specs}
@@ -131,6 +159,18 @@ def declare_parameters(node: Node, specs: Iterable[ParamSpec]) -> dict[str, Any]
         return SetParametersResult(successful=True)
 
     node.add_on_set_parameters_callback(on_set)
+
+    dynamic = {spec.name for spec in specs if spec.dynamic}
+    if dynamic and on_change is None:
+        raise ValueError(f'dynamic parameters {sorted(dynamic)} need an on_change callback')
+
+    def on_post_set(params: list[Parameter]) -> None:
+        changed = {p.name: by_name[p.name].convert(p.value) for p in params if p.name in dynamic}
+        if changed:
+            values.update(changed)
+            on_change(changed)
+
+    node.add_post_set_parameters_callback(on_post_set)
     return values
 
 
@@ -149,8 +189,7 @@ def format_help(executable: str, summary: str, specs: Iterable[ParamSpec]) -> st
             limits.append(f'range [{spec.min}, {spec.max}]')
         if spec.choices:
             limits.append('one of ' + '|'.join(spec.choices))
-        if spec.read_only:
-            limits.append('read-only')
+        limits.append('read-only' if spec.read_only else 'settable at run time')
         unit = f' {spec.unit}' if spec.unit else ''
         extra = f' ({"; ".join(limits)})' if limits else ''
         lines.append(f'  {spec.name} (default {spec.default!r}{unit}){extra}')

@@ -1,4 +1,5 @@
-"""Declared parameters: ranges, choices and types are enforced at start-up and at run time."""
+"""Declared parameters: ranges, choices and types are enforced at start-up and at run time;
+a parameter set at run time is applied (dynamic) or refused (read-only)."""
 
 import pytest
 import rclpy
@@ -10,11 +11,21 @@ from apf_common.node_main import wants_help
 from apf_common.params import ParameterError, ParamSpec, declare_parameters, format_help
 
 SPECS = (
-    ParamSpec('rate', 100.0, 'loop rate', min=1.0, max=1000.0, unit='Hz'),
+    ParamSpec('rate', 100.0, 'loop rate', min=1.0, max=1000.0, unit='Hz', dynamic=True),
     ParamSpec('count', 3, 'how many', min=1, max=10),
-    ParamSpec('method', 'verlet', 'planner method', choices=('verlet', 'plain')),
+    ParamSpec('method', 'verlet', 'planner method', choices=('verlet', 'plain'), dynamic=True),
     ParamSpec('enabled', True, 'a flag'),
 )
+
+
+class Recorder:
+    """An ``on_change`` that remembers what it was given."""
+
+    def __init__(self) -> None:
+        self.calls: list[dict] = []
+
+    def __call__(self, changed: dict) -> None:
+        self.calls.append(changed)
 
 
 @pytest.fixture
@@ -32,7 +43,7 @@ def make_node(context, overrides):
 
 def test_defaults_are_declared_with_descriptions_and_ranges(context):
     node = make_node(context, {})
-    values = declare_parameters(node, SPECS)
+    values = declare_parameters(node, SPECS, Recorder())
     assert values == {'rate': 100.0, 'count': 3, 'method': 'verlet', 'enabled': True}
     descriptor = node.describe_parameter('rate')
     assert 'loop rate' in descriptor.description and 'Hz' in descriptor.description
@@ -44,7 +55,7 @@ def test_defaults_are_declared_with_descriptions_and_ranges(context):
 
 def test_integer_given_for_a_float_parameter_is_accepted_as_float(context):
     node = make_node(context, {'rate': 50})
-    values = declare_parameters(node, SPECS)
+    values = declare_parameters(node, SPECS, Recorder())
     assert values['rate'] == 50.0 and isinstance(values['rate'], float)
     node.destroy_node()
 
@@ -63,13 +74,14 @@ def test_integer_given_for_a_float_parameter_is_accepted_as_float(context):
 def test_bad_start_up_values_are_refused_naming_the_parameter(context, overrides, expected):
     node = make_node(context, overrides)
     with pytest.raises(ParameterError, match=expected):
-        declare_parameters(node, SPECS)
+        declare_parameters(node, SPECS, Recorder())
     node.destroy_node()
 
 
 def test_bad_values_at_run_time_are_refused_and_the_old_value_kept(context):
     node = make_node(context, {})
-    declare_parameters(node, SPECS)
+    changes = Recorder()
+    declare_parameters(node, SPECS, changes)
     results = node.set_parameters(
         [
             Parameter('rate', value=0.5),
@@ -82,8 +94,46 @@ def test_bad_values_at_run_time_are_refused_and_the_old_value_kept(context):
     assert 'astar' in results[1].reason
     assert node.get_parameter('rate').value == 100.0
     assert node.get_parameter('method').value == 'verlet'
+    assert changes.calls == []
     ok = node.set_parameters([Parameter('rate', value=200.0)])
     assert ok[0].successful and node.get_parameter('rate').value == 200.0
+    node.destroy_node()
+
+
+def test_a_dynamic_parameter_is_applied_after_it_is_set(context):
+    node = make_node(context, {})
+    changes = Recorder()
+    values = declare_parameters(node, SPECS, changes)
+    assert node.set_parameters([Parameter('rate', value=20)])[0].successful
+    # converted like at start-up (an integer for a float), in the live values too
+    assert changes.calls == [{'rate': 20.0}] and isinstance(changes.calls[0]['rate'], float)
+    assert values['rate'] == 20.0
+    node.set_parameters_atomically(
+        [Parameter('rate', value=30.0), Parameter('method', value='plain')]
+    )
+    assert changes.calls[-1] == {'rate': 30.0, 'method': 'plain'}
+    assert values['method'] == 'plain'
+    node.destroy_node()
+
+
+def test_a_read_only_parameter_is_refused_with_a_reason(context):
+    node = make_node(context, {'count': 5})
+    changes = Recorder()
+    values = declare_parameters(node, SPECS, changes)
+    assert values['count'] == 5  # given at start-up: fine
+    assert node.describe_parameter('count').read_only
+    assert not node.describe_parameter('rate').read_only
+    result = node.set_parameters([Parameter('count', value=7)])[0]
+    assert not result.successful and 'read-only' in result.reason
+    assert node.get_parameter('count').value == 5 and values['count'] == 5
+    assert changes.calls == []
+    node.destroy_node()
+
+
+def test_dynamic_parameters_need_a_callback(context):
+    node = make_node(context, {})
+    with pytest.raises(ValueError, match='rate'):
+        declare_parameters(node, SPECS)
     node.destroy_node()
 
 
@@ -93,6 +143,8 @@ def test_help_lists_every_parameter_with_its_limits():
     for spec in SPECS:
         assert spec.name in text and spec.description in text
     assert 'range [1.0, 1000.0]' in text and 'one of verlet|plain' in text
+    assert 'count (default 3) (range [1, 10]; read-only)' in text
+    assert 'settable at run time' in text
 
 
 def test_help_flag_only_counts_before_ros_args():

@@ -48,7 +48,13 @@ SUMMARY = 'Plans a path with the APF field and the Verlet local-minimum escape; 
 
 PARAMS = (
     ParamSpec('scenario_file', '', 'scenario YAML; empty: the embedded paper scenario'),
-    ParamSpec('method', 'verlet', 'path generation method', choices=PLANNER_METHODS),
+    ParamSpec(
+        'method',
+        'verlet',
+        'path generation method; set at run time: replans at once',
+        choices=PLANNER_METHODS,
+        dynamic=True,
+    ),
     ParamSpec('frame_id', topics.MAP_FRAME, 'frame of the published path and markers'),
     ParamSpec('attractive_gain', -1.0, 'AFC; negative: the scenario value', min=-1.0, max=100.0),
     ParamSpec(
@@ -101,7 +107,7 @@ def _obstacle_offset(a: Obstacle, b: Obstacle) -> float:
 class PlannerNode(Node):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__('apf_planner', **kwargs)
-        self.params = declare_parameters(self, PARAMS)
+        self.params = declare_parameters(self, PARAMS, self.on_parameters)
         try:
             scenario = load_scenario(self.params['scenario_file'] or None)
         except ScenarioError as err:
@@ -170,6 +176,11 @@ class PlannerNode(Node):
 
     def on_world(self, msg: MarkerArray) -> None:
         self.world = obstacles_from_markers(msg, self.world)
+
+    def on_parameters(self, changed: dict[str, Any]) -> None:
+        """Run-time parameter changes (``method``, the only dynamic one): replan now."""
+        if 'method' in changed:
+            self.replan(f'method {changed["method"]}')
 
     def on_timer(self) -> None:
         newly_known = self.update_known()

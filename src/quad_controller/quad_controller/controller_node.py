@@ -46,12 +46,23 @@ PARAMS = (
         max=1000.0,
         unit='Hz',
     ),
-    ParamSpec('wait_for_plan', True, 'send no command before the first plan'),
-    ParamSpec('max_speed', 1.0, 'trajectory speed limit', min=0.05, max=20.0, unit='m/s'),
+    ParamSpec('wait_for_plan', True, 'send no command before the first plan', dynamic=True),
+    # The trajectory limits: set at run time, a trajectory in flight is replanned with them.
     ParamSpec(
-        'max_acceleration', 1.0, 'trajectory acceleration limit', min=0.05, max=20.0, unit='m/s^2'
+        'max_speed', 1.0, 'trajectory speed limit', min=0.05, max=20.0, unit='m/s', dynamic=True
     ),
-    ParamSpec('max_jerk', 5.0, 'trajectory jerk limit', min=0.1, max=500.0, unit='m/s^3'),
+    ParamSpec(
+        'max_acceleration',
+        1.0,
+        'trajectory acceleration limit',
+        min=0.05,
+        max=20.0,
+        unit='m/s^2',
+        dynamic=True,
+    ),
+    ParamSpec(
+        'max_jerk', 5.0, 'trajectory jerk limit', min=0.1, max=500.0, unit='m/s^3', dynamic=True
+    ),
     ParamSpec(
         'corner_tolerance',
         0.1,
@@ -59,6 +70,7 @@ PARAMS = (
         min=0.005,
         max=2.0,
         unit='m',
+        dynamic=True,
     ),
     ParamSpec(
         'position_kp_xy',
@@ -119,9 +131,13 @@ PARAMS = (
         min=0.001,
         max=10.0,
         unit='s',
+        dynamic=True,
     ),
     ParamSpec('vehicle_file', '', 'vehicle parameter YAML; empty: Table II'),
 )
+
+
+LIMIT_PARAMS = frozenset(('max_speed', 'max_acceleration', 'max_jerk', 'corner_tolerance'))
 
 
 def _seconds(stamp: Any) -> float:
@@ -168,16 +184,13 @@ class ControllerNode(Node):
         # told otherwise on the command line.
         if 'use_sim_time' not in getattr(self, '_parameter_overrides', {}):
             self.set_parameters([Parameter('use_sim_time', Parameter.Type.BOOL, True)])
-        self.params = p = declare_parameters(self, PARAMS)
+        self.params = p = declare_parameters(self, PARAMS, self._on_parameters)
         try:
             vehicle = load_vehicle_params(p['vehicle_file'])
         except VehicleParamsError as err:
             raise ParameterError(f'parameter vehicle_file: {err}') from None
         try:
-            limits = TrajectoryLimits(
-                max_speed=p['max_speed'], max_acceleration=p['max_acceleration'],
-                max_jerk=p['max_jerk'], corner_tolerance=p['corner_tolerance'],
-            ).validated()  # fmt: skip
+            limits = self._limits()
             attitude = attitude_gains_from_poles(
                 vehicle, p['attitude_bandwidth'], p['attitude_damping'], p['yaw_bandwidth']
             )
@@ -223,6 +236,25 @@ class ControllerNode(Node):
             f'{tuple(round(float(v), 1) for v in attitude.kp)} kd '
             f'{tuple(round(float(v), 1) for v in attitude.kd)}'
         )
+
+    def _limits(self) -> TrajectoryLimits:
+        p = self.params
+        return TrajectoryLimits(
+            max_speed=p['max_speed'], max_acceleration=p['max_acceleration'],
+            max_jerk=p['max_jerk'], corner_tolerance=p['corner_tolerance'],
+        ).validated()  # fmt: skip
+
+    def _on_parameters(self, changed: dict[str, Any]) -> None:
+        """Run-time changes: new trajectory limits replan the flight now; wait_for_plan and
+        trajectory_sample_period are read from ``self.params`` where they are used."""
+        if LIMIT_PARAMS & changed.keys():
+            t = self._last_control_stamp if self._last_control_stamp is not None else self._now()
+            self.core.set_limits(self._limits(), t)
+            self.get_logger().info(
+                'trajectory limits: '
+                + ', '.join(f'{name} {self.params[name]:g}' for name in sorted(LIMIT_PARAMS))
+            )
+            self._publish_trajectory()
 
     def _now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9

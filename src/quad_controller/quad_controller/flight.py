@@ -99,6 +99,15 @@ class FlightController:
             self.replans += 1
         return self.trajectory
 
+    def set_limits(self, limits: TrajectoryLimits, now: float) -> Trajectory | None:
+        """New trajectory limits (set at run time): a trajectory in flight is replanned
+        with them from ``now`` (position and velocity continuous); the next design uses
+        them in any case."""
+        self.limits = limits.validated()
+        if self.trajectory is not None and self.plan is not None and not self.in_failsafe:
+            self.trajectory = self.trajectory.replanned(self.plan, now, self.limits)
+        return self.trajectory
+
     def reference(self, now: float) -> ReferencePoint:
         """The reference at ``now``: the trajectory, or the hold position."""
         if self.trajectory is not None and not self.in_failsafe:

@@ -340,14 +340,23 @@ class Trajectory:
         return self._raw_start + dt * self._raw[:k].sum(axis=0)
 
     # -- replanning ---------------------------------------------------------------------
-    def replanned(self, waypoints: np.ndarray, t: float) -> Trajectory:
+    def replanned(
+        self, waypoints: np.ndarray, t: float, limits: TrajectoryLimits | None = None
+    ) -> Trajectory:
         """A trajectory that equals this one up to ``t`` and then follows ``waypoints``.
 
         The raw motion continues from where it is at ``t`` (its current speed kept) to the
         point of the new polyline nearest to it, then along the rest of the polyline; the
         filters keep their memory, so the reference has no jump in position, velocity or
         acceleration at ``t``, and the limits still hold.
+
+        With new ``limits`` (the controller's limits set at run time) the filters change
+        length, so their memory cannot be kept: they restart full of the reference's
+        velocity at ``t``. Position and velocity stay continuous, the acceleration may
+        step once, and the new limits hold from ``t`` on.
         """
+        if limits is not None and limits != self.limits:
+            return self._replanned_with(waypoints, t, limits.validated())
         points = clean_waypoints(waypoints)
         dt = self.limits.sample_period
         k = math.floor(max(t - self.start_time, 0.0) / dt + 1e-9)
@@ -367,6 +376,32 @@ class Trajectory:
             self.start_time + k * dt, self._position[min(k, len(self._position) - 1)],
             motion, history, self.limits, self.yaw, points,
         )  # fmt: skip
+
+    def _replanned_with(
+        self, waypoints: np.ndarray, t: float, limits: TrajectoryLimits
+    ) -> Trajectory:
+        points = clean_waypoints(waypoints)
+        old_dt = self.limits.sample_period
+        k = math.floor(max(t - self.start_time, 0.0) / old_dt + 1e-9)
+        k = min(k, len(self._position) - 1)
+        position = self._position[k]
+        # The reference's velocity on the grid interval that ends at t (0 at rest).
+        velocity = (position - self._position[k - 1]) / old_dt if k > 0 else np.zeros(3)
+        if self.finished(self.start_time + k * old_dt):
+            velocity = np.zeros(3)
+        n1, n2 = limits.filter_lengths
+        dt = limits.sample_period
+        # Filters full of a constant velocity lag their input by (n1 + n2 - 2) / 2 samples:
+        # the raw motion starts that far ahead, so that the reference ends at the goal.
+        raw_here = position + velocity * dt * (n1 + n2 - 2) / 2.0
+        path = np.vstack([raw_here, tail_from_nearest(points, raw_here)])
+        motion = _raw_motion(
+            clean_waypoints(path), limits, float(np.linalg.norm(velocity)), velocity
+        )
+        history = np.tile(velocity, (n1 + n2, 1))
+        return Trajectory(
+            self.start_time + k * old_dt, position, motion, history, limits, self.yaw, points
+        )
 
 
 def tail_from_nearest(points: np.ndarray, p: np.ndarray) -> np.ndarray:

@@ -43,14 +43,10 @@ FAST_BATCH = 0.005  # wall s of integration per timer callback when real_time_fa
 MAX_CATCH_UP = 10  # odometry periods one paced callback may integrate to catch up
 
 
-def _param(*args, **kwargs) -> ParamSpec:
-    # Read at start only: a later change would be accepted and silently ignored.
-    return ParamSpec(*args, read_only=True, **kwargs)
-
-
+# All read at start-up, so all read-only (set_parameters refuses them, with the reason).
 PARAMS = (
-    _param('physics_step', 0.001, 'fixed RK4 step', min=1e-5, max=0.01, unit='s'),
-    _param(
+    ParamSpec('physics_step', 0.001, 'fixed RK4 step', min=1e-5, max=0.01, unit='s'),
+    ParamSpec(
         'odom_rate',
         100.0,
         'odometry (and lockstep control) rate; the period is a whole number of physics steps',
@@ -58,19 +54,19 @@ PARAMS = (
         max=1000.0,
         unit='Hz',
     ),
-    _param(
+    ParamSpec(
         'real_time_factor',
         1.0,
         'sim seconds per wall second; 0: as fast as possible',
         min=0.0,
         max=1000.0,
     ),
-    _param(
+    ParamSpec(
         'lockstep',
         False,
         'advance an odometry period only when its command arrived (or lockstep_timeout)',
     ),
-    _param(
+    ParamSpec(
         'lockstep_timeout',
         1.0,
         'wall time to wait for the command of a period before holding the last one',
@@ -78,15 +74,15 @@ PARAMS = (
         max=3600.0,
         unit='s',
     ),
-    _param('initial_x', -1.0, 'initial x; negative: the scenario start', unit='m'),
-    _param('initial_y', -1.0, 'initial y; negative: the scenario start', unit='m'),
-    _param('initial_z', -1.0, 'initial z; negative: the scenario altitude', unit='m'),
-    _param(
+    ParamSpec('initial_x', -1.0, 'initial x; negative: the scenario start', unit='m'),
+    ParamSpec('initial_y', -1.0, 'initial y; negative: the scenario start', unit='m'),
+    ParamSpec('initial_z', -1.0, 'initial z; negative: the scenario altitude', unit='m'),
+    ParamSpec(
         'initial_yaw', 0.0, 'initial heading (Z-X-Y yaw)', min=-math.pi, max=math.pi, unit='rad'
     ),
-    _param('vehicle_file', '', 'vehicle parameter YAML (SI); empty: Table II'),
-    _param('scenario_file', '', 'scenario YAML (world); empty: the paper scenario'),
-    _param(
+    ParamSpec('vehicle_file', '', 'vehicle parameter YAML (SI); empty: Table II'),
+    ParamSpec('scenario_file', '', 'scenario YAML (world); empty: the paper scenario'),
+    ParamSpec(
         'vehicle_radius',
         0.0,
         'collision sphere radius; 0: arm_length + propeller radius (0.1016 m)',

@@ -27,7 +27,7 @@ from apf_common import qos, topics
 from apf_common.params import ParameterError
 from quad_model.rotation import euler_zxy, rotation_from_quaternion
 from quad_model.vehicle import VehicleParams
-from quad_sim.sim_node import SimNode
+from quad_sim.sim_node import PARAMS, SimNode
 
 pytestmark = pytest.mark.ros
 
@@ -365,3 +365,21 @@ def test_moving_obstacles_are_republished_as_they_move(context, tmp_path):
     finally:
         sim.destroy_node()
         probe.destroy_node()
+
+
+@pytest.mark.parametrize('spec', PARAMS, ids=lambda s: s.name)
+def test_every_parameter_is_read_only_and_refused_at_run_time(context, scenario_file, spec):
+    """All are read at start-up: set_parameters refuses each, with the reason, rather
+    than accepting a value the simulator would not use."""
+    assert spec.read_only
+    sim = _sim(context, scenario_file, real_time_factor=0.0)
+    try:
+        before = sim.get_parameter(spec.name).value
+        value = {bool: not spec.default, str: 'other.yaml', float: (spec.min or 0.0) + 0.5}[
+            type(spec.default)
+        ]
+        result = sim.set_parameters([Parameter(spec.name, value=value)])[0]
+        assert not result.successful and 'read-only' in result.reason
+        assert sim.get_parameter(spec.name).value == before
+    finally:
+        sim.destroy_node()

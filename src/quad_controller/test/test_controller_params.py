@@ -1,0 +1,159 @@
+"""quad_controller_node's parameters at run time: each is applied (the node's behaviour
+changes) or refused as read-only. Callbacks are driven directly, in sim time."""
+
+import numpy as np
+import pytest
+import rclpy
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Odometry, Path
+from rclpy.context import Context
+from rclpy.parameter import Parameter
+
+from apf_common import topics
+from quad_controller.controller_node import PARAMS, ControllerNode
+
+
+@pytest.fixture
+def controller():
+    context = Context()
+    rclpy.init(context=context)
+    node = ControllerNode(
+        context=context, parameter_overrides=[Parameter('use_sim_time', value=True)]
+    )
+    node.trajectories = []
+    node._traj_pub.publish = node.trajectories.append  # what the node publishes
+    yield node
+    node.destroy_node()
+    context.try_shutdown()
+
+
+def plan(node, points):
+    msg = Path()
+    for x, y, z in points:
+        pose = PoseStamped()
+        pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = x, y, z
+        pose.pose.orientation.w = 1.0
+        msg.poses.append(pose)
+    node._on_plan(msg)
+
+
+def odometry(node, t, position=(0.0, 0.0, 1.0)):
+    msg = Odometry()
+    msg.header.frame_id = topics.MAP_FRAME
+    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(round(t * 1e9), 1_000_000_000)
+    msg.pose.pose.position.x, msg.pose.pose.position.y, msg.pose.pose.position.z = position
+    msg.pose.pose.orientation.w = 1.0
+    node._on_odom(msg)
+
+
+def flying(node, points=((0.0, 0.0, 1.0), (30.0, 0.0, 1.0))):
+    """A plan and the first odometry: a trajectory designed at t = 0."""
+    plan(node, points)
+    odometry(node, 0.0, points[0])
+    assert node.core.trajectory is not None
+    return node.core.trajectory
+
+
+def profile(trajectory, t0=0.0):
+    times = np.arange(t0, trajectory.end_time, 0.01)
+    position, velocity, acceleration = trajectory.sample_many(times)
+    return times, position, velocity, acceleration
+
+
+def set_ok(node, name, value):
+    result = node.set_parameters([Parameter(name, value=value)])[0]
+    assert result.successful, result.reason
+
+
+def applies_max_speed(node):
+    before = flying(node).duration
+    set_ok(node, 'max_speed', 3.0)
+    assert node.core.limits.max_speed == 3.0
+    after = node.core.trajectory
+    _, _, velocity, _ = profile(after)
+    assert np.linalg.norm(velocity, axis=1).max() > 1.5  # the old limit was 1 m/s
+    assert after.duration < before - 5.0
+    assert node.trajectories[-1] is not None  # the new trajectory went out
+
+
+def applies_max_acceleration(node):
+    _, _, _, acc = profile(flying(node))
+    assert np.linalg.norm(acc, axis=1).max() > 0.5
+    set_ok(node, 'max_acceleration', 0.2)
+    _, _, _, acc = profile(node.core.trajectory)
+    assert np.linalg.norm(acc, axis=1).max() <= 0.2 + 1e-6
+
+
+def applies_max_jerk(node):
+    def max_jerk(trajectory):
+        times, _, _, acc = profile(trajectory, 0.05)
+        return (np.linalg.norm(np.diff(acc, axis=0), axis=1) / np.diff(times)).max()
+
+    assert max_jerk(flying(node)) > 0.3
+    set_ok(node, 'max_jerk', 0.1)
+    assert max_jerk(node.core.trajectory) <= 0.1 + 1e-3
+
+
+def applies_corner_tolerance(node):
+    corner = np.array([10.0, 0.0, 1.0])
+    points = ((0.0, 0.0, 1.0), tuple(corner), (10.0, 10.0, 1.0))
+
+    def cut(trajectory):
+        return np.linalg.norm(profile(trajectory)[1] - corner, axis=1).min()
+
+    set_ok(node, 'max_speed', 2.0)  # fast enough for the corner to be cut
+    wide = cut(flying(node, points))
+    set_ok(node, 'corner_tolerance', 0.01)
+    assert cut(node.core.trajectory) < wide / 2
+
+
+def applies_wait_for_plan(node):
+    odometry(node, 0.0)
+    assert node.commands_sent == 0  # waits for a plan
+    set_ok(node, 'wait_for_plan', False)
+    odometry(node, 0.02)
+    assert node.commands_sent == 1  # holds where it is without one
+
+
+def applies_trajectory_sample_period(node):
+    flying(node)
+    set_ok(node, 'trajectory_sample_period', 0.5)
+    plan(node, ((0.0, 0.0, 1.0), (5.0, 0.0, 1.0)))
+    times = [
+        p.time_from_start.sec + p.time_from_start.nanosec * 1e-9
+        for p in node.trajectories[-1].points
+    ]
+    assert np.diff(times)[:-1] == pytest.approx(0.5)
+
+
+APPLIED = {
+    'max_speed': applies_max_speed,
+    'max_acceleration': applies_max_acceleration,
+    'max_jerk': applies_max_jerk,
+    'corner_tolerance': applies_corner_tolerance,
+    'wait_for_plan': applies_wait_for_plan,
+    'trajectory_sample_period': applies_trajectory_sample_period,
+}
+READ_ONLY = sorted(spec.name for spec in PARAMS if spec.read_only)
+
+
+def test_every_parameter_is_applied_or_read_only():
+    dynamic = {spec.name for spec in PARAMS if spec.dynamic}
+    assert dynamic == set(APPLIED)
+    assert set(READ_ONLY) | dynamic == {spec.name for spec in PARAMS}
+
+
+@pytest.mark.parametrize('name', sorted(APPLIED))
+def test_a_dynamic_parameter_changes_what_the_node_does(controller, name):
+    APPLIED[name](controller)
+
+
+@pytest.mark.parametrize('name', READ_ONLY)
+def test_a_read_only_parameter_is_refused_with_the_reason(controller, name):
+    spec = next(s for s in PARAMS if s.name == name)
+    value = {bool: not spec.default, str: 'other.yaml', float: (spec.min or 0.0) + 0.5}[
+        type(spec.default)
+    ]
+    result = controller.set_parameters([Parameter(name, value=value)])[0]
+    assert not result.successful and 'read-only' in result.reason
+    assert controller.get_parameter(name).value == spec.default
