@@ -2,10 +2,11 @@
 """Build the workspace with colcon in a temporary folder and check what `ros2 run` needs.
 
 For every package under src/: package.xml is valid for catkin_pkg (format 3,
-ament_python); after `colcon build`, the package is in the ament index and each of its
-console scripts is an executable file in install/<package>/lib/<package>/ (where
-`ros2 run` looks); each answers `--help` with status 0, and each node (`*_node`) starts
-from the colcon install and exits with status 0 on SIGINT. Exit status 0 when all hold.
+ament_python), with its resource marker and setup.cfg; after `colcon build`, the package
+is in the ament index and its console scripts are the commands of EXECUTABLES, each an
+executable file in install/<package>/lib/<package>/ (where `ros2 run` looks); each
+answers `--help` with status 0, and each node (`*_node`) starts from the colcon install
+and exits with status 0 on SIGINT. Exit status 0 when all hold.
 """
 
 from __future__ import annotations
@@ -23,6 +24,18 @@ from pathlib import Path
 from catkin_pkg.package import parse_package
 
 ROOT = Path(__file__).resolve().parents[1]
+# The commands of the README ('Using the commands'), by package; library packages have none.
+EXECUTABLES = {
+    'apf_common': [],
+    'apf_world': [],
+    'quad_model': [],
+    'apf_bag': ['apf_play', 'apf_record'],
+    'apf_planner': ['apf_plan', 'apf_planner_node'],
+    'quad_sim': ['quad_sim_node', 'quad_sim_openloop'],
+    'quad_controller': ['quad_controller_node'],
+    'apf_analysis': ['apf_analyze'],
+    'apf_mission': ['apf_mission'],
+}
 
 
 def fail(message: str) -> None:
@@ -74,11 +87,19 @@ def main() -> int:
     parser.add_argument('--keep', action='store_true', help='keep the build folder')
     args = parser.parse_args()
     packages = sorted(p.parent.name for p in (ROOT / 'src').glob('*/package.xml'))
+    if packages != sorted(EXECUTABLES):
+        fail(f'packages {packages} are not those of EXECUTABLES {sorted(EXECUTABLES)}')
     for name in packages:
         pkg = parse_package(str(ROOT / 'src' / name / 'package.xml'))
         pkg.validate()
         if pkg.package_format != 3 or pkg.get_build_type() != 'ament_python':
             fail(f'{name}: package.xml must be format 3 with build_type ament_python')
+        if not (ROOT / 'src' / name / 'resource' / name).is_file():
+            fail(f'{name}: no resource marker resource/{name}')
+        cfg = configparser.ConfigParser()
+        cfg.read(ROOT / 'src' / name / 'setup.cfg')
+        if cfg.get('install', 'install_scripts', fallback='') != f'$base/lib/{name}':
+            fail(f'{name}: setup.cfg must install scripts to $base/lib/{name}')
     work = Path(tempfile.mkdtemp(prefix='colcon-check-'))
     print(f'colcon build in {work}')
     build = subprocess.run(
@@ -111,7 +132,10 @@ def main() -> int:
             fail(f'{name}: not on AMENT_PREFIX_PATH after sourcing install/setup.bash')
         if not (install / name / 'share/ament_index/resource_index/packages' / name).exists():
             fail(f'{name}: missing from the ament index')
-        for script in entry_points(install, name):
+        scripts = entry_points(install, name)
+        if scripts != EXECUTABLES[name]:
+            fail(f'{name}: installs {scripts}, expected {EXECUTABLES[name]}')
+        for script in scripts:
             exe = install / name / 'lib' / name / script
             if not (exe.is_file() and os.access(exe, os.X_OK)):
                 fail(f'{name}: {exe} is not an installed executable')

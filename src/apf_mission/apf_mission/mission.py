@@ -1,24 +1,28 @@
 """The mission: planner, controller, simulator and recorder together, flown to the goal.
 
 :func:`run_mission` does what ``apf_mission`` does, as a library call (the CLI, the
-system tests and the bench use it):
+system tests and the bench use it), in the phases of :class:`Mission`:
 
-1. check that no other mission's nodes are on the graph (their topics would mix);
-2. start the recorder (``apf_record --use-sim-time``) and wait until it is up;
-3. start the simulator (``lockstep:=true``, ``real_time_factor:=0`` by default: as fast as
-   the machine allows), the planner (same scenario file; ``plan`` remapped to
-   ``planner/plan``) and the controller; every node but the simulator (the clock source)
-   gets ``use_sim_time:=true``. Wait until each is subscribed to what it needs and the
-   recorder to every flight topic;
-4. open the gate: the monitor passes the planner's plans on to ``plan``. In lockstep
-   nothing moves before the controller has a plan, so the flight starts now, with every
-   node matched (discovery once the loop runs flat out can take longer than a flight), and
-   the bag starts at t = 0;
-5. watch with an in-process monitor node until the vehicle hovers at the goal, crashes,
-   a limit passes, a node dies, or Ctrl-C;
-6. stop the simulator, then the controller and the planner (SIGINT, then SIGTERM and
-   SIGKILL after a grace), then the recorder; check that the bag was finalized, run the
-   analysis and write the report, the plots and the node logs into a folder beside the bag.
+1. validate (:func:`validate`): the scenario, the bag path and the command lines, before
+   anything starts;
+2. launch (:meth:`Mission.check_graph`, :meth:`Mission.launch`): check that no other
+   mission's nodes are on the graph (their topics would mix); start the recorder
+   (``apf_record --use-sim-time``) and wait until it is up; start the simulator
+   (``lockstep:=true``, ``real_time_factor:=0`` by default: as fast as the machine
+   allows), the planner (same scenario file; ``plan`` remapped to ``planner/plan``) and
+   the controller; every node but the simulator (the clock source) gets
+   ``use_sim_time:=true``;
+3. start gate (:meth:`Mission.start_gate`): wait until each node is subscribed to what it
+   needs and the recorder to every flight topic, then open the gate: the monitor passes
+   the planner's plans on to ``plan``. In lockstep nothing moves before the controller has
+   a plan, so the flight starts now, with every node matched (discovery once the loop
+   runs flat out can take longer than a flight), and the bag starts at t = 0;
+4. fly (:meth:`Mission.fly`): watch with an in-process monitor node until the vehicle
+   hovers at the goal, crashes, a limit passes, a node dies, or Ctrl-C;
+5. stop (:meth:`Mission.stop`): the simulator, then the controller and the planner
+   (SIGINT, then SIGTERM and SIGKILL after a grace), then the recorder;
+6. report (:meth:`Mission.report`): check that the bag was finalized, run the analysis and
+   write the report, the plots and the node logs into a folder beside the bag.
 """
 
 from __future__ import annotations
@@ -382,15 +386,26 @@ class _Interrupt:
             signal.signal(sig, handler)
 
 
-def run_mission(config: MissionConfig | None = None) -> MissionResult:
-    """Fly one mission (see the module docstring) and return what happened.
+@dataclass
+class MissionSetup:
+    """What :func:`validate` settled before anything starts: the scenario, the files, the
+    goal and the four processes' command lines."""
 
-    Raises :class:`apf_world.scenario.ScenarioError` for an invalid scenario (before any
-    process starts), :class:`FileExistsError` when the bag already exists and
-    :class:`MissionConflictError` when another mission's nodes are on the graph (nothing started).
+    config: MissionConfig
+    scenario: Scenario
+    scenario_path: str
+    bag: Path
+    report_dir: Path
+    goal: list[float]
+    commands: dict[str, NodeCommand]
+
+
+def validate(config: MissionConfig) -> MissionSetup:
+    """Phase 1: check the scenario and the bag path, and build the command lines.
+
+    Raises :class:`apf_world.scenario.ScenarioError` for an invalid scenario and
+    :class:`FileExistsError` when the bag already exists (nothing has started).
     """
-    config = config or MissionConfig()
-    out = config.out or sys.stdout
     scenario = load_scenario(config.scenario_path)
     scenario_path = scenario_file(config.scenario_path)
     if config.bag is not None:
@@ -401,98 +416,81 @@ def run_mission(config: MissionConfig | None = None) -> MissionResult:
         bag = default_bag_path(
             scenario.name, config.bag_directory, taken=lambda p: report_dir_for(p).exists()
         )
-    report_dir = report_dir_for(bag)
-    printer = _Printer(out, config.quiet)
     goal = [float(scenario.goal[0]), float(scenario.goal[1]), float(scenario.altitude)]
-    judge = MissionJudge(goal, config.criteria, config.limits)
-    commands = node_commands(config, scenario_path, bag)
-    context = Context()
-    rclpy.init(args=[], context=context, signal_handler_options=SignalHandlerOptions.NO)
-    monitor = MissionMonitor(context, judge, on_text=printer.note, plan_gate=PLANNER_PLAN)
-    executor = SingleThreadedExecutor(context=context)
-    executor.add_node(monitor.node)
-    if config.check_graph:
-        try:
-            conflict = graph_conflict(monitor.node, executor, config.graph_wait)
-        except BaseException:
-            conflict = 'interrupted'
-            raise
-        finally:
-            if conflict:
-                executor.shutdown()
-                monitor.destroy()
-                context.try_shutdown()
-        if conflict:
-            raise MissionConflictError(conflict)
-    flight: list[NodeProcess] = []
-    recorder: NodeProcess | None = None
-    started = time.monotonic()
-    codes: dict[str, int] = {}
-    printer.note(
-        f'apf_mission: scenario {scenario.name} ({scenario_path}), goal '
-        f'({goal[0]:.2f}, {goal[1]:.2f}) at {goal[2]:.2f} m'
-        + (f'; recording to {bag}' if config.record else '; not recording')
+    return MissionSetup(
+        config=config,
+        scenario=scenario,
+        scenario_path=scenario_path,
+        bag=bag,
+        report_dir=report_dir_for(bag),
+        goal=goal,
+        commands=node_commands(config, scenario_path, bag),
     )
 
-    def spin_tick() -> None:
-        tick_end = time.monotonic() + TICK
-        for _ in range(8):  # drain what arrived (odometry keeps only the newest)
-            executor.spin_once(timeout_sec=0.0)
-        if config.on_tick is not None:
-            config.on_tick(
-                monitor, {p.name: p for p in [*flight, *([recorder] if recorder else [])]}
-            )
-        rest = tick_end - time.monotonic()
-        if rest > 0:
-            time.sleep(rest)
 
-    exited: set[str] = set()
+class Mission:
+    """One mission, phase by phase: :meth:`check_graph`, :meth:`launch`,
+    :meth:`start_gate`, :meth:`fly`, :meth:`stop`, :meth:`report` (after :func:`validate`).
 
-    def check_processes() -> None:
-        for proc in [*flight, *([recorder] if recorder else [])]:
-            code = proc.poll()
-            if code is not None and proc.name not in exited:
-                exited.add(proc.name)
-                judge.on_process_exit(proc.name, code)
-                printer.note(
-                    f'{proc.name} exited with status {code}; its log ends:\n' + proc.log_tail()
-                )
+    :func:`run_mission` runs them in that order; each is a method a test can drive. The
+    monitor node, its executor and the judge live from construction until :meth:`stop`.
+    """
 
-    def wait_for(condition: Callable[[], bool], timeout: float, what: str) -> bool:
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            if condition():
-                return True
-            spin_tick()
-            check_processes()
-            if interrupt.signum is not None or judge.verdict(monitor.wall()) is not None:
-                return False
-        printer.note(f'apf_mission: warning: {what} not seen within {timeout:g} s; going on')
-        return False
+    def __init__(self, setup: MissionSetup, interrupt: _Interrupt | None = None) -> None:
+        self.setup = setup
+        self.config = config = setup.config
+        self.printer = _Printer(config.out or sys.stdout, config.quiet)
+        self.judge = MissionJudge(setup.goal, config.criteria, config.limits)
+        self.interrupt = interrupt or _Interrupt()
+        self.context = Context()
+        rclpy.init(args=[], context=self.context, signal_handler_options=SignalHandlerOptions.NO)
+        self.monitor = MissionMonitor(
+            self.context, self.judge, on_text=self.printer.note, plan_gate=PLANNER_PLAN
+        )
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.monitor.node)
+        self.flight: list[NodeProcess] = []
+        self.recorder: NodeProcess | None = None
+        self.codes: dict[str, int] = {}
+        self.started = time.monotonic()
+        self.wall_time: float | None = None
+        self.flight_rate: float | None = None
+        self._exited: set[str] = set()
+        self._closed = False
 
-    def subscribed(topic: str, node_name: str) -> bool:
-        infos = monitor.node.get_subscriptions_info_by_topic(topic)
-        return any(info.node_name == node_name for info in infos)
+    # -- phases ---------------------------------------------------------------------------
+    def check_graph(self) -> None:
+        """Phase 2a: refuse to start beside another mission's nodes (their topics would
+        mix): :class:`MissionConflictError`, with the monitor shut down."""
+        if not self.config.check_graph:
+            return
+        try:
+            conflict = graph_conflict(self.monitor.node, self.executor, self.config.graph_wait)
+        except BaseException:
+            self._close_ros()
+            raise
+        if conflict:
+            self._close_ros()
+            raise MissionConflictError(conflict)
 
-    def start(key: str) -> NodeProcess:
-        cmd = commands[key]
-        proc = NodeProcess(cmd, report_dir / 'logs' / f'{cmd.name}.log')
-        printer.note(f'started {cmd.name} (pid {proc.pid})')
-        return proc
-
-    def stopped() -> bool:
-        return interrupt.signum is not None or judge.verdict(monitor.wall()) is not None
-
-    def startup() -> None:
-        nonlocal recorder
-        if config.record:
-            recorder = start('recorder')
-            wait_for(
-                lambda: RECORDER_NODE in monitor.node.get_node_names(),
-                config.limits.startup,
+    def launch(self) -> None:
+        """Phase 2b: start the recorder (and wait until it is on the graph), then the
+        simulator, the planner and the controller."""
+        setup = self.setup
+        self.started = time.monotonic()
+        self.printer.note(
+            f'apf_mission: scenario {setup.scenario.name} ({setup.scenario_path}), goal '
+            f'({setup.goal[0]:.2f}, {setup.goal[1]:.2f}) at {setup.goal[2]:.2f} m'
+            + (f'; recording to {setup.bag}' if self.config.record else '; not recording')
+        )
+        if self.config.record:
+            self.recorder = self._start('recorder')
+            self.wait_for(
+                lambda: RECORDER_NODE in self.monitor.node.get_node_names(),
+                self.config.limits.startup,
                 'the recorder',
             )
-            if stopped():
+            if self.stopped():
                 return
         # Every node is started and matched with the others while the graph is quiet;
         # then the monitor lets the first plan through, and the flight starts (in
@@ -500,9 +498,16 @@ def run_mission(config: MissionConfig | None = None) -> MissionResult:
         # happen once the loop runs flat out can take longer than the whole flight on a
         # loaded machine: a recorder that never saw the controller, a planner that never
         # saw an obstacle move.
-        flight.append(start('sim'))
-        flight.append(start('planner'))
-        flight.append(start('controller'))
+        self.flight.append(self._start('sim'))
+        self.flight.append(self._start('planner'))
+        self.flight.append(self._start('controller'))
+
+    def start_gate(self) -> None:
+        """Phase 3: wait for the first plan and for every node (and the recorder) to be
+        subscribed to what it needs, let discovery settle, then open the gate: the
+        monitor passes the planner's plans on to ``plan`` and the flight begins."""
+        if self.stopped():
+            return
         needed = [
             (topics.ODOM, PLANNER_NODE),
             (topics.WORLD_OBSTACLES, PLANNER_NODE),
@@ -511,97 +516,191 @@ def run_mission(config: MissionConfig | None = None) -> MissionResult:
             (topics.PLAN, CONTROLLER_NODE),
             (topics.ROTOR_SPEED_CMD, SIM_NODE),
         ]
-        if config.record:
+        if self.config.record:
             needed += [(t, RECORDER_NODE) for t in RECORDED_BEFORE_START]
-        wait_for(
-            lambda: bool(monitor.plans) and all(subscribed(t, n) for t, n in needed),
-            min(config.limits.startup, DISCOVERY_WAIT),
+        self.wait_for(
+            lambda: bool(self.monitor.plans) and all(self._subscribed(t, n) for t, n in needed),
+            min(self.config.limits.startup, DISCOVERY_WAIT),
             'the first plan, and every node subscribed to what it needs',
         )
         settle = time.monotonic() + SETTLE
-        wait_for(lambda: time.monotonic() > settle, SETTLE + 1.0, 'settling')
-        if not stopped():
-            monitor.open_gate()
+        self.wait_for(lambda: time.monotonic() > settle, SETTLE + 1.0, 'settling')
+        if not self.stopped():
+            self.monitor.open_gate()
 
-    with _Interrupt() as interrupt:
-        try:
-            startup()
-            while True:
-                spin_tick()
-                check_processes()
-                if interrupt.signum is not None:
-                    judge.interrupt(f'stopped by {signal.Signals(interrupt.signum).name}')
-                verdict = judge.verdict(monitor.wall())
-                printer.progress(format_progress(monitor.progress()), monitor.wall())
-                if verdict is not None:
-                    break
-        except LaunchError as err:
-            judge.fail(Outcome.NODE_FAILED, str(err))
-        finally:
-            printer.progress(format_progress(monitor.progress()), monitor.wall(), force=True)
-            printer.end()
-            wall_time = time.monotonic() - started
-            # The flight's rate, before the shutdown drains late odometry into the meter.
-            flight_rate = monitor.rate.factor
-            # The simulator first: with it the lockstep traffic stops, so the other nodes
-            # get their SIGINT while idle (a node interrupted in the middle of taking a
-            # message can fail in rclpy instead of exiting cleanly).
-            sim = [p for p in flight if p.command is commands['sim']]
-            codes.update(stop_processes(sim, grace=config.stop_grace))
-            rest = [p for p in flight if p.command is not commands['sim']]
-            codes.update(stop_processes(rest, grace=config.stop_grace))
-            if recorder is not None:
-                codes.update(stop_processes([recorder], grace=max(config.stop_grace, 20.0)))
-            # Late messages (the last plan, events) still in the queue.
-            for _ in range(20):
-                executor.spin_once(timeout_sec=0.0)
-            executor.shutdown()
-            monitor.destroy()
-            context.try_shutdown()
+    def fly(self) -> None:
+        """Phase 4: watch until there is a verdict (at the goal, crashed, a limit passed,
+        a node died, or a signal)."""
+        while True:
+            self.tick()
+            self.check_processes()
+            if self.interrupt.signum is not None:
+                self.judge.interrupt(f'stopped by {signal.Signals(self.interrupt.signum).name}')
+            verdict = self.judge.verdict(self.monitor.wall())
+            self.printer.progress(format_progress(self.monitor.progress()), self.monitor.wall())
+            if verdict is not None:
+                return
 
-    verdict = judge.verdict(wall_time)
-    if verdict is None:  # only when an exception escaped above
-        verdict_outcome, verdict_reason = Outcome.INTERRUPTED, 'stopped'
-    else:
-        verdict_outcome, verdict_reason = verdict.outcome, verdict.reason
-    finalized = config.record and bag_is_finalized(bag)
-    analysis = analysis_error = None
-    plots: list[Path] = []
-    if config.record and not finalized:
-        printer.note(f'apf_mission: warning: the bag {bag} was not finalized by the recorder')
-    if config.record and config.analyze and bag.exists():
-        analysis, plots, analysis_error = run_analysis(
-            bag,
-            scenario,
-            config.criteria.tolerance,
-            report_dir / 'plots' if config.plots else None,
+    def stop(self) -> None:
+        """Phase 5: stop the simulator first (the lockstep traffic ends, so the other
+        nodes get their SIGINT while idle), then the controller and the planner, then
+        the recorder; drain late messages and shut the monitor down."""
+        if self._closed:
+            return
+        monitor = self.monitor
+        self.printer.progress(format_progress(monitor.progress()), monitor.wall(), force=True)
+        self.printer.end()
+        self.wall_time = time.monotonic() - self.started
+        # The flight's rate, before the shutdown drains late odometry into the meter.
+        self.flight_rate = monitor.rate.factor
+        commands, grace = self.setup.commands, self.config.stop_grace
+        sim = [p for p in self.flight if p.command is commands['sim']]
+        self.codes.update(stop_processes(sim, grace=grace))
+        rest = [p for p in self.flight if p.command is not commands['sim']]
+        self.codes.update(stop_processes(rest, grace=grace))
+        if self.recorder is not None:
+            self.codes.update(stop_processes([self.recorder], grace=max(grace, 20.0)))
+        # Late messages (the last plan, events) still in the queue.
+        for _ in range(20):
+            self.executor.spin_once(timeout_sec=0.0)
+        self._close_ros()
+
+    def report(self) -> MissionResult:
+        """Phase 6: the verdict, the bag checked and analysed, plots, ``report.json``."""
+        setup, config, judge, monitor = self.setup, self.config, self.judge, self.monitor
+        bag, report_dir = setup.bag, setup.report_dir
+        wall_time = self.wall_time if self.wall_time is not None else 0.0
+        verdict = judge.verdict(wall_time)
+        if verdict is None:  # only when an exception escaped the flight
+            outcome, reason = Outcome.INTERRUPTED, 'stopped'
+        else:
+            outcome, reason = verdict.outcome, verdict.reason
+        finalized = config.record and bag_is_finalized(bag)
+        analysis = analysis_error = None
+        plots: list[Path] = []
+        if config.record and not finalized:
+            self.printer.note(
+                f'apf_mission: warning: the bag {bag} was not finalized by the recorder'
+            )
+        if config.record and config.analyze and bag.exists():
+            analysis, plots, analysis_error = run_analysis(
+                bag,
+                setup.scenario,
+                config.criteria.tolerance,
+                report_dir / 'plots' if config.plots else None,
+            )
+        result = MissionResult(
+            outcome=outcome,
+            reason=reason,
+            scenario=setup.scenario,
+            sim_time=judge.sim_time,
+            wall_time=wall_time,
+            real_time_factor=self.flight_rate,
+            final_position=judge.position.tolist() if judge.position is not None else None,
+            goal=judge.goal.tolist(),
+            bag=bag if config.record else None,
+            bag_finalized=bool(finalized),
+            report_dir=report_dir,
+            analysis=analysis,
+            analysis_error=analysis_error,
+            plots=plots,
+            plans=monitor.plans,
+            events=monitor.events,
+            statuses=monitor.statuses,
+            node_exit_codes=self.codes,
+            odometry=monitor.odometry,
         )
-    position = judge.position.tolist() if judge.position is not None else None
-    result = MissionResult(
-        outcome=verdict_outcome,
-        reason=verdict_reason,
-        scenario=scenario,
-        sim_time=judge.sim_time,
-        wall_time=wall_time,
-        real_time_factor=flight_rate,
-        final_position=position,
-        goal=judge.goal.tolist(),
-        bag=bag if config.record else None,
-        bag_finalized=bool(finalized),
-        report_dir=report_dir,
-        analysis=analysis,
-        analysis_error=analysis_error,
-        plots=plots,
-        plans=monitor.plans,
-        events=monitor.events,
-        statuses=monitor.statuses,
-        node_exit_codes=codes,
-        odometry=monitor.odometry,
-    )
-    with contextlib.suppress(OSError, TypeError, ValueError):
-        report_dir.mkdir(parents=True, exist_ok=True)
-        (report_dir / 'report.json').write_text(json.dumps(result.summary(), indent=2) + '\n')
-    return result
+        with contextlib.suppress(OSError, TypeError, ValueError):
+            report_dir.mkdir(parents=True, exist_ok=True)
+            (report_dir / 'report.json').write_text(json.dumps(result.summary(), indent=2) + '\n')
+        return result
+
+    # -- the loop's parts -----------------------------------------------------------------
+    @property
+    def processes(self) -> list[NodeProcess]:
+        return [*self.flight, *([self.recorder] if self.recorder else [])]
+
+    def tick(self) -> None:
+        """One look at the graph: drain what arrived, call ``on_tick``, sleep out TICK."""
+        tick_end = time.monotonic() + TICK
+        for _ in range(8):  # drain what arrived (odometry keeps only the newest)
+            self.executor.spin_once(timeout_sec=0.0)
+        if self.config.on_tick is not None:
+            self.config.on_tick(self.monitor, {p.name: p for p in self.processes})
+        rest = tick_end - time.monotonic()
+        if rest > 0:
+            time.sleep(rest)
+
+    def check_processes(self) -> None:
+        """Tell the judge about every process that exited (once each)."""
+        for proc in self.processes:
+            code = proc.poll()
+            if code is not None and proc.name not in self._exited:
+                self._exited.add(proc.name)
+                self.judge.on_process_exit(proc.name, code)
+                self.printer.note(
+                    f'{proc.name} exited with status {code}; its log ends:\n' + proc.log_tail()
+                )
+
+    def stopped(self) -> bool:
+        """A signal came or the judge has a verdict: the mission is over."""
+        return (
+            self.interrupt.signum is not None
+            or self.judge.verdict(self.monitor.wall()) is not None
+        )
+
+    def wait_for(self, condition: Callable[[], bool], timeout: float, what: str) -> bool:
+        """Tick until ``condition()``; False when it did not come (the mission was
+        stopped, or ``timeout`` wall seconds passed: then say so and go on)."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if condition():
+                return True
+            self.tick()
+            self.check_processes()
+            if self.stopped():
+                return False
+        self.printer.note(f'apf_mission: warning: {what} not seen within {timeout:g} s; going on')
+        return False
+
+    def _subscribed(self, topic: str, node_name: str) -> bool:
+        infos = self.monitor.node.get_subscriptions_info_by_topic(topic)
+        return any(info.node_name == node_name for info in infos)
+
+    def _start(self, key: str) -> NodeProcess:
+        cmd = self.setup.commands[key]
+        proc = NodeProcess(cmd, self.setup.report_dir / 'logs' / f'{cmd.name}.log')
+        self.printer.note(f'started {cmd.name} (pid {proc.pid})')
+        return proc
+
+    def _close_ros(self) -> None:
+        if not self._closed:
+            self._closed = True
+            self.executor.shutdown()
+            self.monitor.destroy()
+            self.context.try_shutdown()
+
+
+def run_mission(config: MissionConfig | None = None) -> MissionResult:
+    """Fly one mission (see the module docstring) and return what happened.
+
+    Raises :class:`apf_world.scenario.ScenarioError` for an invalid scenario (before any
+    process starts), :class:`FileExistsError` when the bag already exists and
+    :class:`MissionConflictError` when another mission's nodes are on the graph (nothing started).
+    """
+    setup = validate(config or MissionConfig())
+    mission = Mission(setup)
+    mission.check_graph()
+    with mission.interrupt:  # from here SIGINT and SIGTERM end the flight, not the process
+        try:
+            mission.launch()
+            mission.start_gate()
+            mission.fly()
+        except LaunchError as err:
+            mission.judge.fail(Outcome.NODE_FAILED, str(err))
+        finally:
+            mission.stop()
+    return mission.report()
 
 
 def _fmt(value: Any, unit: str = '', digits: int = 2) -> str:

@@ -13,10 +13,10 @@ from apf_mission.mission import (
     MCAP_MAGIC,
     MissionConfig,
     bag_is_finalized,
-    default_bag_path,
     node_commands,
     report_dir_for,
     scenario_file,
+    validate,
 )
 from apf_mission.mission_cli import main
 from apf_mission.mission_launch import NodeCommand, NodeProcess, format_param, stop_processes
@@ -62,13 +62,17 @@ def test_default_scenario_is_the_embedded_paper_file():
 
 
 def test_default_bag_path_never_reuses_a_name(tmp_path):
-    first = default_bag_path('paper', tmp_path)
+    first = validate(MissionConfig(bag_directory=tmp_path)).bag
     assert first.parent == tmp_path and first.name.startswith('paper_')
     assert first.suffix == '.mcap'
     first.write_bytes(b'')
-    second = default_bag_path('paper', tmp_path)
+    second = validate(MissionConfig(bag_directory=tmp_path)).bag
     assert second != first and not second.exists()
     assert report_dir_for(first) == tmp_path / (first.stem + '_report')
+    # a report folder left without its bag also keeps the name taken
+    report_dir_for(second).mkdir()
+    third = validate(MissionConfig(bag_directory=tmp_path)).bag
+    assert third not in (first, second)
 
 
 def test_bag_is_finalized_looks_at_the_closing_magic(tmp_path):

@@ -1,0 +1,73 @@
+"""The runner's phases, each driven on its own: validate, then a mission that is stopped
+before it launches anything (stop, report), and the start gate and flight loop ending at
+once on a signal."""
+
+import json
+import signal
+
+import pytest
+
+from apf_mission.mission import (
+    PLANNER_PLAN,
+    Mission,
+    MissionConfig,
+    validate,
+)
+from apf_mission.mission_core import Outcome
+from apf_world.scenario import ScenarioError
+
+
+def test_validate_refuses_a_bad_scenario_and_an_existing_bag(tmp_path):
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text('field: {size: [4, 4]}\nstart: [1, 1]\ngoal: [9, 1]\n')
+    with pytest.raises(ScenarioError, match='goal'):
+        validate(MissionConfig(scenario_path=bad))
+    taken = tmp_path / 'taken.mcap'
+    taken.write_bytes(b'')
+    with pytest.raises(FileExistsError, match='never overwritten'):
+        validate(MissionConfig(bag=taken))
+
+
+def test_validate_settles_the_files_the_goal_and_the_commands(tmp_path):
+    setup = validate(MissionConfig(bag=tmp_path / 'b.mcap'))
+    assert setup.scenario.name == 'paper'
+    assert setup.goal == [float(setup.scenario.goal[0]), float(setup.scenario.goal[1]),
+                          float(setup.scenario.altitude)]  # fmt: skip
+    assert setup.report_dir == tmp_path / 'b_report'
+    assert set(setup.commands) == {'recorder', 'sim', 'planner', 'controller'}
+    assert setup.commands['recorder'].package == 'apf_bag'
+    assert setup.commands['planner'].remaps == {'plan': PLANNER_PLAN}
+    assert setup.commands['sim'].params['scenario_file'] == setup.scenario_path
+
+
+def quiet_mission(tmp_path, **config):
+    config = MissionConfig(
+        bag=tmp_path / 'm.mcap', record=False, check_graph=False, quiet=True, **config
+    )
+    return Mission(validate(config))
+
+
+def test_a_mission_stopped_before_launch_reports_and_starts_nothing(tmp_path):
+    mission = quiet_mission(tmp_path)
+    mission.judge.interrupt('stopped by test')
+    mission.stop()
+    mission.stop()  # idempotent: the monitor is already shut down
+    result = mission.report()
+    assert result.outcome is Outcome.INTERRUPTED and result.reason == 'stopped by test'
+    assert result.node_exit_codes == {} and result.bag is None and not result.bag_finalized
+    report = json.loads((tmp_path / 'm_report' / 'report.json').read_text())
+    assert report['outcome'] == 'interrupted' and report['exit_code'] == result.exit_code
+
+
+def test_on_a_signal_the_gate_stays_shut_and_the_flight_ends(tmp_path):
+    mission = quiet_mission(tmp_path)
+    try:
+        mission.interrupt.signum = signal.SIGINT  # as the handler would set it
+        assert mission.stopped()
+        mission.start_gate()  # returns at once: nothing to wait for
+        assert not mission.monitor.gate_open
+        mission.fly()
+        assert mission.judge.verdict(0.0).reason == 'stopped by SIGINT'
+    finally:
+        mission.stop()
+    assert mission.report().outcome is Outcome.INTERRUPTED
