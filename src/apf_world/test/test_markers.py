@@ -1,0 +1,79 @@
+"""Obstacles to markers and back (docs/interfaces.md, 'world/obstacles markers')."""
+
+import numpy as np
+from visualization_msgs.msg import Marker, MarkerArray
+
+from apf_world.markers import (
+    markers_to_obstacles,
+    obstacle_marker,
+    obstacle_markers,
+    obstacles_from_markers,
+    walls_marker,
+)
+from apf_world.scenario import parse_scenario
+from apf_world.world import default_obstacle_height
+
+SCENARIO = parse_scenario(
+    {
+        'field': {'size': [10.0, 6.0]},
+        'start': [1.0, 1.0],
+        'goal': [9.0, 5.0],
+        'altitude': 1.5,
+        'obstacles': [
+            {'name': 'pillar', 'circle': {'center': [4.0, 3.0], 'radius': 0.5}},
+            {'name': 'block', 'polygon': [[6.0, 1.0], [7.0, 1.0], [7.0, 2.0], [6.0, 2.0]]},
+        ],
+    }
+)
+HEIGHT = default_obstacle_height(SCENARIO.altitude)
+
+
+def test_world_obstacles_follow_the_interface():
+    msg = obstacle_markers(SCENARIO.obstacles, HEIGHT, stamp_ns=2_500_000_000)
+    pillar, block = msg.markers
+    assert (pillar.ns, pillar.id, pillar.text, pillar.type) == (
+        'obstacles',
+        0,
+        'pillar',
+        Marker.CYLINDER,
+    )
+    assert pillar.header.frame_id == 'map'
+    assert (pillar.header.stamp.sec, pillar.header.stamp.nanosec) == (2, 500_000_000)
+    assert pillar.scale.x == pillar.scale.y == 1.0 and pillar.scale.z == HEIGHT == 4.0
+    assert pillar.pose.position.z == HEIGHT / 2
+    assert block.type == Marker.LINE_STRIP and len(block.points) == 4  # not closed
+    assert block.pose.orientation.w == 1.0
+
+
+def test_markers_round_trip_to_obstacles():
+    for closed in (False, True):
+        msg = MarkerArray(
+            markers=[
+                obstacle_marker(o, i, HEIGHT, polygon_z=1.5, closed=closed)
+                for i, o in enumerate(SCENARIO.obstacles)
+            ]
+        )
+        obstacles, walls = markers_to_obstacles(msg)
+        assert [o.name for o in obstacles] == ['pillar', 'block'] and walls == []
+        np.testing.assert_allclose(obstacles[0].center, [4.0, 3.0])
+        assert obstacles[0].radius == 0.5
+        np.testing.assert_allclose(obstacles[1].vertices, SCENARIO.obstacles[1].vertices)
+
+
+def test_known_obstacles_take_the_markers_geometry_and_keep_their_gains():
+    moved = [o.translated(np.array([0.5, -0.25])) for o in SCENARIO.obstacles]
+    msg = obstacle_markers(moved, HEIGHT, 0)
+    updated = obstacles_from_markers(msg, SCENARIO.obstacles)
+    np.testing.assert_allclose(updated[0].center, [4.5, 2.75])
+    shift = np.array([0.5, -0.25])
+    np.testing.assert_allclose(updated[1].vertices, SCENARIO.obstacles[1].vertices + shift)
+    assert [o.repulsive_gain for o in updated] == [o.repulsive_gain for o in SCENARIO.obstacles]
+
+
+def test_the_walls_marker_gives_the_field():
+    marker = walls_marker(SCENARIO.field_size, 1.5, (0.0, 0.0, 0.0, 1.0))
+    assert marker.ns == 'walls' and len(marker.points) == 5
+    _, walls = markers_to_obstacles(MarkerArray(markers=[marker]))
+    points = np.vstack(walls)
+    np.testing.assert_allclose(points.min(axis=0), [0.0, 0.0])
+    np.testing.assert_allclose(points.max(axis=0), [10.0, 6.0])
