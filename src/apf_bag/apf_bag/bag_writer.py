@@ -40,7 +40,7 @@ METADATA_KEY = 'serialized_metadata'
 BAG_VERSION = 9
 DEFAULT_CHUNK_SIZE = 512 * 1024
 DEFAULT_FLUSH_INTERVAL = 1.0
-LIBRARY = 'apf_mission bag_writer (rosbag2 mcap layout)'
+LIBRARY = 'apf_bag bag_writer (rosbag2 mcap layout)'
 
 # rosbag2 writes an infinite duration as the largest rmw_time_t it can express.
 INFINITE_DURATION = {'sec': 9223372036, 'nsec': 854775807}
