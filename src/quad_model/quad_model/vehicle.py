@@ -66,6 +66,13 @@ class VehicleParams:
     rotor_directions: tuple[int, ...] = PLUS_DIRECTIONS
 
     @property
+    def is_plus_layout(self) -> bool:
+        """The '+' layout at arm_length with its spin directions (the paper's vehicle)."""
+        return tuple(self.rotor_directions) == PLUS_DIRECTIONS and bool(
+            np.array_equal(self.rotor_xy, plus_layout(self.arm_length))
+        )
+
+    @property
     def rotor_xy(self) -> np.ndarray:
         """(4, 2) rotor positions in the body frame, m (the '+' layout when not given)."""
         if self.rotor_positions is None:

@@ -139,12 +139,43 @@ class QuadrotorDynamics:
         self._w_max = params.rotor_speed_max
         self._rates = self._make_rates()
 
-    def _make_rates(self):
-        """The rates of :meth:`derivative` as a closure over the constants (fast locals)."""
+    def _make_rates(self, plus: bool | None = None):
+        """The rates of :meth:`derivative` as a closure over the constants (fast locals).
+
+        ``plus`` (default: whether the vehicle has the '+' layout) selects the closure
+        written out for that layout, ``M = [L (F2 - F4), L (F3 - F1), M1 - M2 + M3 - M4]``,
+        which is also the fastest; any other geometry takes the general one. Both give the
+        same rates for the '+' layout (to rounding; ``test_dynamics.py``).
+        """
         kf, km, motor = self._kf, self._km, self._motor_gain
         inv_mass, g = 1.0 / self._mass, self.gravity
         ixx, iyy, izz = self._ixx, self._iyy, self._izz
         jx, jy, jz = (izz - iyy) / ixx, (ixx - izz) / iyy, (iyy - ixx) / izz
+        if self.params.is_plus_layout if plus is None else plus:
+            arm = self.params.arm_length
+            lx, ly, lz = arm * kf / ixx, arm * kf / iyy, km / izz
+
+            def plus_rates(qx, qy, qz, qw, p, q, r, w1, w2, w3, w4, c1, c2, c3, c4):
+                s1, s2, s3, s4 = w1 * w1, w2 * w2, w3 * w3, w4 * w4
+                a = 2.0 * kf * (s1 + s2 + s3 + s4) * inv_mass
+                return (
+                    a * (qx * qz + qw * qy),
+                    a * (qy * qz - qw * qx),
+                    0.5 * a * (1.0 - 2.0 * (qx * qx + qy * qy)) - g,
+                    0.5 * (qw * p + qy * r - qz * q),
+                    0.5 * (qw * q + qz * p - qx * r),
+                    0.5 * (qw * r + qx * q - qy * p),
+                    -0.5 * (qx * p + qy * q + qz * r),
+                    lx * (s2 - s4) - jx * q * r,
+                    ly * (s3 - s1) - jy * r * p,
+                    lz * (s1 - s2 + s3 - s4) - jz * p * q,
+                    motor * (c1 - w1),
+                    motor * (c2 - w2),
+                    motor * (c3 - w3),
+                    motor * (c4 - w4),
+                )
+
+            return plus_rates
         # Body moments over inertia per squared rotor speed, from the rotor geometry:
         # Mx = kF sum y_k w_k^2, My = -kF sum x_k w_k^2, Mz = kM sum d_k w_k^2.
         (x1, x2, x3, x4), (y1, y2, y3, y4) = self._rotor_x, self._rotor_y
@@ -203,12 +234,11 @@ class QuadrotorDynamics:
         dqw = -0.5 * (qx * p + qy * q + qz * r)
         # eq. 5 with r x F moments of the rotor geometry.
         ixx, iyy, izz = self._ixx, self._iyy, self._izz
-        forces = (f1, f2, f3, f4)
-        mx = sum(y * f for y, f in zip(self._rotor_y, forces, strict=True))
-        my = -sum(x * f for x, f in zip(self._rotor_x, forces, strict=True))
-        mz = self._km * sum(
-            d * w * w for d, w in zip(self._directions, (w1, w2, w3, w4), strict=True)
-        )
+        (x1, x2, x3, x4), (y1, y2, y3, y4) = self._rotor_x, self._rotor_y
+        d1, d2, d3, d4 = self._directions
+        mx = y1 * f1 + y2 * f2 + y3 * f3 + y4 * f4
+        my = -(x1 * f1 + x2 * f2 + x3 * f3 + x4 * f4)
+        mz = self._km * (d1 * w1 * w1 + d2 * w2 * w2 + d3 * w3 * w3 + d4 * w4 * w4)
         dp = (mx - (izz - iyy) * q * r) / ixx
         dq = (my - (ixx - izz) * r * p) / iyy
         dr = (mz - (iyy - ixx) * p * q) / izz

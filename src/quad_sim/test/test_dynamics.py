@@ -222,3 +222,16 @@ def test_the_dynamics_follow_the_rotor_geometry_of_the_parameters():
     assert plus_end.body_rates[0] > 0.1  # Mx = L (F2 - F4) > 0
     assert abs(x_end.body_rates[0]) < 1e-9  # Mx = kF sum y_k w_k^2 = 0
     assert x_end.body_rates[1] < -0.1  # My = -kF sum x_k w_k^2 < 0
+
+
+def test_the_plus_layout_closure_and_the_general_one_agree():
+    dynamics = QuadrotorDynamics(PARAMS)
+    assert PARAMS.is_plus_layout
+    plus, general = dynamics._make_rates(plus=True), dynamics._make_rates(plus=False)
+    rng = np.random.default_rng(7)
+    for _ in range(50):
+        args = rng.normal(size=15)
+        args[7:] = rng.uniform(0.0, 1500.0, size=8)
+        np.testing.assert_allclose(plus(*args), general(*args), rtol=1e-12, atol=1e-9)
+    d = PARAMS.arm_length / math.sqrt(2.0)
+    assert not replace(PARAMS, rotor_positions=((d, -d), (d, d), (-d, d), (-d, -d))).is_plus_layout
