@@ -44,14 +44,19 @@ from apf_world.scenario import (
 )
 from apf_world.world import default_obstacle_height
 
-SUMMARY = 'Plans a path with the APF field and the Verlet local-minimum escape; publishes plan.'
+SUMMARY = (
+    'Plans a path with the APF field and the Verlet local-minimum escape, with a navigation '
+    'function behind it; publishes plan.'
+)
 
 PARAMS = (
     ParamSpec('scenario_file', '', 'scenario YAML; empty: the embedded paper scenario'),
     ParamSpec(
         'method',
-        'verlet',
-        'path generation method; set at run time: replans at once',
+        'hybrid',
+        "path generation method: hybrid (the paper's verlet, and the navigation function "
+        'where verlet is trapped), verlet, plain or navigation; set at run time: replans at '
+        'once',
         choices=PLANNER_METHODS,
         dynamic=True,
     ),
@@ -102,6 +107,28 @@ def _obstacle_offset(a: Obstacle, b: Obstacle) -> float:
     if a.vertices.shape != b.vertices.shape:
         return np.inf
     return float(np.abs(a.vertices - b.vertices).max())
+
+
+def plan_events(result: PlanResult) -> list[dict[str, Any]]:
+    """The ``planner/events`` of one plan: each local minimum (``kind`` local_minimum, made
+    by ``method`` verlet), then, when the navigation function took over, one ``fallback``
+    event with where and why, and the path's segments by method."""
+    out = [
+        {'kind': 'local_minimum', 'method': 'verlet', **event.to_dict()}
+        for event in result.local_minima
+    ]
+    if result.fallback is not None:
+        out.append(
+            {
+                'kind': 'fallback',
+                'method': 'navigation',
+                'status': result.status,
+                'failure': result.failure,
+                'segments': result.segments,
+                **result.fallback,
+            }
+        )
+    return out
 
 
 class PlannerNode(Node):
@@ -231,9 +258,8 @@ class PlannerNode(Node):
         stamp = self.get_clock().now()
         self.path_pub.publish(self.path_message(waypoints, stamp.to_msg()))
         self.marker_pub.publish(self.markers(scenario, result, stamp.to_msg()))
-        for event in result.local_minima:
-            payload = {'plan_id': self.plan_id, 'stamp': stamp.nanoseconds * 1e-9}
-            payload.update(event.to_dict())
+        for payload in plan_events(result):
+            payload.update({'plan_id': self.plan_id, 'stamp': stamp.nanoseconds * 1e-9})
             self.event_pub.publish(String(data=json.dumps(payload)))
         return result
 

@@ -25,9 +25,10 @@ def planner():
 
 
 def applies_method(node):
-    # The paper's scenario: the Verlet heuristic escapes both local minima, the plain APF
+    # The paper's scenario: the hybrid's Verlet heuristic escapes both local minima, the plain APF
     # is trapped at the first (docs/planner.md).
-    assert node.last_result.method == 'verlet' and node.last_result.success
+    assert node.last_result.method == 'hybrid' and node.last_result.success
+    assert node.last_result.fallback is None  # verlet alone reached the goal
     first = node.plan_id
     result = node.set_parameters([Parameter('method', value='plain')])[0]
     assert result.successful, result.reason
