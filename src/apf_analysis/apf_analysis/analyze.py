@@ -24,7 +24,9 @@ Definitions (all lengths in metres, times in seconds of the odometry header stam
   wall of the field (when the field is known); negative means inside.
 - ``collided``: a ``quad/status`` message with ``collided`` true (without that topic:
   whether the clearance went negative, when obstacles are known).
-- ``local_minima_events``: the number of ``planner/events`` messages.
+- ``local_minima_events``: the number of local-minimum ``planner/events`` messages
+  (``local_minima``: those events); ``fallbacks``: the events of plans that the navigation
+  function took over (docs/planner.md).
 - ``topics``: message count per recorded topic.
 
 A metric whose topics are absent is ``None`` and listed in ``missing`` with the reason.
@@ -43,6 +45,7 @@ import numpy as np
 
 from apf_bag.bag_reader import Bag, read_bag
 from apf_common import topics as names
+from apf_common.planner_events import FALLBACK, event_kind
 from apf_world.geometry import polyline_length
 from apf_world.markers import markers_to_obstacles
 from apf_world.scenario import Obstacle, Scenario
@@ -78,7 +81,8 @@ class FlightData:
     reference_t: np.ndarray = field(default_factory=lambda: np.zeros(0))
     reference_p: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     statuses: list[dict[str, Any]] = field(default_factory=list)
-    events: list[dict[str, Any]] = field(default_factory=list)
+    events: list[dict[str, Any]] = field(default_factory=list)  # local minima
+    fallbacks: list[dict[str, Any]] = field(default_factory=list)
     obstacles: list[tuple[float, tuple[Obstacle, ...]]] = field(default_factory=list)
     field_bounds: tuple[float, float, float, float] | None = None  # xmin, ymin, xmax, ymax
     rotor_t: np.ndarray = field(default_factory=lambda: np.zeros(0))
@@ -198,7 +202,10 @@ def load_flight(bag: Bag | str | Path, scenario: Scenario | None = None) -> Flig
             flight.warnings.append(f'{names.PLANNER_EVENTS}: a message is not JSON')
             parsed = {}
         parsed.setdefault('stamp', t)
-        flight.events.append(parsed)
+        if event_kind(parsed) == FALLBACK:
+            flight.fallbacks.append(parsed)
+        else:
+            flight.events.append(parsed)
     wall_points: list[np.ndarray] = []
     for t, markers in messages(names.WORLD_OBSTACLES):
         obstacles, walls = markers_to_obstacles(markers)
@@ -370,6 +377,7 @@ def compute_metrics(
     if names.PLANNER_EVENTS in flight.present:
         metrics['local_minima_events'] = len(flight.events)
         metrics['local_minima'] = flight.events
+        metrics['fallbacks'] = flight.fallbacks
     else:
         need(('local_minima_events',), f'{names.PLANNER_EVENTS} is not in the bag')
     metrics['goal'] = None if goal is None else [float(v) for v in goal]

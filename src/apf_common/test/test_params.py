@@ -152,3 +152,11 @@ def test_help_flag_only_counts_before_ros_args():
     assert wants_help(['x', '-h', '--ros-args'])
     assert not wants_help(['x', '--ros-args', '-p', 'a:=1', '--help'])
     assert not wants_help(['x'])
+
+
+def test_planner_event_kinds():
+    from apf_common.planner_events import FALLBACK, LOCAL_MINIMUM, event_kind
+
+    assert event_kind({'predicted': [1, 2]}) == LOCAL_MINIMUM  # recorded before kinds
+    assert event_kind({'kind': 'fallback'}) == FALLBACK
+    assert event_kind({'kind': 3}) == LOCAL_MINIMUM

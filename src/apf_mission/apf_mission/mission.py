@@ -140,10 +140,11 @@ class MissionResult:
     analysis_error: str | None
     plots: list[Path]
     plans: list[PlanInfo]
-    events: list[dict]
+    events: list[dict]  # local minima
     statuses: list[dict]
     node_exit_codes: dict[str, int]
     odometry: list[tuple[float, np.ndarray]] = field(repr=False, default_factory=list)
+    fallbacks: list[dict] = field(default_factory=list)  # plans the navigation function made
 
     @property
     def exit_code(self) -> int:
@@ -177,6 +178,7 @@ class MissionResult:
             'plans': len(self.plans),
             'first_plan_length_m': first_plan,
             'local_minima_events': len(self.events),
+            'fallbacks': len(self.fallbacks),
             'paper_path_length_m': PAPER_PATH_LENGTH_M,
             'bag': str(self.bag) if self.bag else None,
             'bag_finalized': self.bag_finalized,
@@ -609,6 +611,7 @@ class Mission:
             statuses=monitor.statuses,
             node_exit_codes=self.codes,
             odometry=monitor.odometry,
+            fallbacks=monitor.fallbacks,
         )
         with contextlib.suppress(OSError, TypeError, ValueError):
             report_dir.mkdir(parents=True, exist_ok=True)
@@ -743,6 +746,9 @@ def format_report(result: MissionResult) -> str:
     ]
     if result.events:
         lines += [f'    {i + 1}. {format_event(e)}' for i, e in enumerate(result.events)]
+    if result.fallbacks:
+        lines.append(f'  navigation fallbacks   {len(result.fallbacks)}')
+        lines += [f'    {i + 1}. {format_event(e)}' for i, e in enumerate(result.fallbacks)]
     if result.bag is not None:
         state = (
             'finalized'

@@ -14,6 +14,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from apf_common.planner_events import FALLBACK, event_kind
+
 PAPER_PATH_LENGTH_M = 11.50  # section V: "the total path length ... is 11.50 m"
 
 
@@ -282,7 +284,8 @@ def format_progress(progress: Progress) -> str:
 
 
 def format_event(event: dict) -> str:
-    """A local-minimum event of ``planner/events`` as one line, in the paper's terms."""
+    """A ``planner/events`` event as one line: a local minimum in the paper's terms, or
+    where the navigation function took over."""
 
     def xy(key: str) -> str:
         value = event.get(key)
@@ -290,6 +293,11 @@ def format_event(event: dict) -> str:
             return f'({float(value[0]):.2f}, {float(value[1]):.2f})'
         return '?'
 
+    if event_kind(event) == FALLBACK:
+        return (
+            f'verlet {event.get("verlet_status", "?")}: the navigation function took over at '
+            f'{xy("position")} (plan {event.get("status", "?")})'
+        )
     distances = event.get('distances_m') or {}
     dist = ', '.join(f'{name} {float(d):.3f} m' for name, d in distances.items())
     neglected = ', '.join(event.get('neglected') or []) or 'none'

@@ -26,6 +26,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from std_msgs.msg import String
 
 from apf_common import qos, topics
+from apf_common.planner_events import FALLBACK, event_kind
 from apf_mission.mission_core import (
     MissionJudge,
     Progress,
@@ -75,7 +76,8 @@ class MissionMonitor:
         self.judge = judge
         self.rate = RateMeter()
         self.on_text = on_text or (lambda text: None)
-        self.events: list[dict] = []
+        self.events: list[dict] = []  # local minima
+        self.fallbacks: list[dict] = []  # plans the navigation function took over
         self.plans: list[PlanInfo] = []
         self.statuses: list[dict] = []
         self.odometry: list[tuple[float, np.ndarray]] = []  # thinned samples (t, xyz)
@@ -133,7 +135,10 @@ class MissionMonitor:
             return
         if not isinstance(event, dict):
             return
-        self.events.append(event)
+        if event_kind(event) == FALLBACK:
+            self.fallbacks.append(event)
+        else:
+            self.events.append(event)
         self.on_text(format_event(event))
 
     def _on_plan(self, msg: Path) -> None:

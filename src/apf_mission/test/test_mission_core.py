@@ -193,6 +193,15 @@ def test_progress_line_and_event_line():
         }
     )
     assert '(2.90, 5.00)' in text and 'left 2.453 m' in text and 'neglected: center' in text
+    text = format_event(
+        {
+            'kind': 'fallback',
+            'verlet_status': 'trapped',
+            'position': [6.0, 3.0],
+            'status': 'reached',
+        }
+    )
+    assert 'verlet trapped' in text and 'navigation function took over at (6.00, 3.00)' in text
 
 
 def test_paper_path_length():

@@ -29,7 +29,7 @@ from rclpy.node import Node
 from std_msgs.msg import String
 from visualization_msgs.msg import Marker, MarkerArray
 
-from apf_common import qos, topics
+from apf_common import planner_events, qos, topics
 from apf_common.node_main import run_node
 from apf_common.params import ParameterError, ParamSpec, declare_parameters
 from apf_planner.planner import PlanResult, plan
@@ -114,13 +114,13 @@ def plan_events(result: PlanResult) -> list[dict[str, Any]]:
     by ``method`` verlet), then, when the navigation function took over, one ``fallback``
     event with where and why, and the path's segments by method."""
     out = [
-        {'kind': 'local_minimum', 'method': 'verlet', **event.to_dict()}
+        {'kind': planner_events.LOCAL_MINIMUM, 'method': 'verlet', **event.to_dict()}
         for event in result.local_minima
     ]
     if result.fallback is not None:
         out.append(
             {
-                'kind': 'fallback',
+                'kind': planner_events.FALLBACK,
                 'method': 'navigation',
                 'status': result.status,
                 'failure': result.failure,
