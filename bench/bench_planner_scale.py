@@ -32,7 +32,7 @@ import numpy as np
 
 from apf_planner.navigation import HALF_DIAGONAL, NavigationFunction, NavigationGrid
 from apf_planner.planner import plan
-from apf_planner.scenario import Scenario, _parse_obstacle, parse_scenario
+from apf_world.scenario import Scenario, _parse_obstacle, parse_scenario
 
 RADIUS = 0.37
 

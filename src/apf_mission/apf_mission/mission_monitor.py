@@ -26,13 +26,14 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from std_msgs.msg import String
 
 from apf_common import qos, topics
+from apf_common.planner_events import FALLBACK, event_kind
 from apf_mission.mission_core import (
     MissionJudge,
     Progress,
     RateMeter,
     format_event,
-    path_length,
 )
+from apf_world.geometry import polyline_length
 
 NEWEST_ONLY = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
@@ -53,7 +54,7 @@ class PlanInfo:
 
     @property
     def length(self) -> float:
-        return path_length(self.waypoints[:, :2]) if len(self.waypoints) else 0.0
+        return polyline_length(self.waypoints[:, :2]) if len(self.waypoints) else 0.0
 
 
 class MissionMonitor:
@@ -75,7 +76,8 @@ class MissionMonitor:
         self.judge = judge
         self.rate = RateMeter()
         self.on_text = on_text or (lambda text: None)
-        self.events: list[dict] = []
+        self.events: list[dict] = []  # local minima
+        self.fallbacks: list[dict] = []  # plans the navigation function took over
         self.plans: list[PlanInfo] = []
         self.statuses: list[dict] = []
         self.odometry: list[tuple[float, np.ndarray]] = []  # thinned samples (t, xyz)
@@ -133,7 +135,10 @@ class MissionMonitor:
             return
         if not isinstance(event, dict):
             return
-        self.events.append(event)
+        if event_kind(event) == FALLBACK:
+            self.fallbacks.append(event)
+        else:
+            self.events.append(event)
         self.on_text(format_event(event))
 
     def _on_plan(self, msg: Path) -> None:

@@ -42,8 +42,8 @@ from scipy import ndimage
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
-from apf_planner.geometry import path_clearance, segment_clearance
-from apf_planner.scenario import Scenario
+from apf_world.clearance import path_clearance, segment_clearance
+from apf_world.scenario import Scenario
 
 HALF_DIAGONAL = math.sqrt(0.5)
 MAX_COARSE_CELLS = 250_000  # the first grid is coarsened to at most this many cells

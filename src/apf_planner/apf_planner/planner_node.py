@@ -23,17 +23,18 @@ from typing import Any
 
 import numpy as np
 from builtin_interfaces.msg import Time as TimeMsg
-from geometry_msgs.msg import Point, PoseStamped
+from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry, Path
 from rclpy.node import Node
 from std_msgs.msg import String
 from visualization_msgs.msg import Marker, MarkerArray
 
-from apf_common import qos, topics
+from apf_common import planner_events, qos, topics
 from apf_common.node_main import run_node
 from apf_common.params import ParameterError, ParamSpec, declare_parameters
 from apf_planner.planner import PlanResult, plan
-from apf_planner.scenario import (
+from apf_world.markers import obstacle_marker, obstacles_from_markers, shape_marker, walls_marker
+from apf_world.scenario import (
     PLANNER_METHODS,
     Obstacle,
     Scenario,
@@ -41,6 +42,7 @@ from apf_planner.scenario import (
     check_robot_fits,
     load_scenario,
 )
+from apf_world.world import default_obstacle_height
 
 SUMMARY = (
     'Plans a path with the APF field and the Verlet local-minimum escape, with a navigation '
@@ -53,8 +55,10 @@ PARAMS = (
         'method',
         'hybrid',
         "path generation method: hybrid (the paper's verlet, and the navigation function "
-        'where verlet is trapped), verlet, plain or navigation',
+        'where verlet is trapped), verlet, plain or navigation; set at run time: replans at '
+        'once',
         choices=PLANNER_METHODS,
+        dynamic=True,
     ),
     ParamSpec('frame_id', topics.MAP_FRAME, 'frame of the published path and markers'),
     ParamSpec('attractive_gain', -1.0, 'AFC; negative: the scenario value', min=-1.0, max=100.0),
@@ -105,49 +109,18 @@ def _obstacle_offset(a: Obstacle, b: Obstacle) -> float:
     return float(np.abs(a.vertices - b.vertices).max())
 
 
-def obstacles_from_markers(
-    msg: MarkerArray, current: tuple[Obstacle, ...]
-) -> tuple[Obstacle, ...]:
-    """The scenario's obstacles with the geometry of ``world/obstacles`` markers.
-
-    A marker (ns ``obstacles``) is matched by ``id`` (the scenario index), or by its
-    ``text`` (the name) when the id does not fit; gains stay the scenario's.
-    """
-    updated = list(current)
-    by_name = {o.name: i for i, o in enumerate(current)}
-    for marker in msg.markers:
-        if marker.ns != 'obstacles' or marker.action != Marker.ADD:
-            continue
-        index = marker.id if 0 <= marker.id < len(current) else by_name.get(marker.text)
-        if index is None:
-            continue
-        old = updated[index]
-        if marker.type == Marker.CYLINDER:
-            p = marker.pose.position
-            updated[index] = replace(
-                old,
-                center=np.array([p.x, p.y]),
-                radius=float(marker.scale.x) / 2.0,
-                vertices=None,
-            )
-        elif marker.type == Marker.LINE_STRIP and len(marker.points) >= 3:
-            vertices = np.array([[q.x, q.y] for q in marker.points])
-            updated[index] = replace(old, vertices=vertices, center=None, radius=None)
-    return tuple(updated)
-
-
 def plan_events(result: PlanResult) -> list[dict[str, Any]]:
     """The ``planner/events`` of one plan: each local minimum (``kind`` local_minimum, made
     by ``method`` verlet), then, when the navigation function took over, one ``fallback``
     event with where and why, and the path's segments by method."""
     out = [
-        {'kind': 'local_minimum', 'method': 'verlet', **event.to_dict()}
+        {'kind': planner_events.LOCAL_MINIMUM, 'method': 'verlet', **event.to_dict()}
         for event in result.local_minima
     ]
     if result.fallback is not None:
         out.append(
             {
-                'kind': 'fallback',
+                'kind': planner_events.FALLBACK,
                 'method': 'navigation',
                 'status': result.status,
                 'failure': result.failure,
@@ -161,7 +134,7 @@ def plan_events(result: PlanResult) -> list[dict[str, Any]]:
 class PlannerNode(Node):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__('apf_planner', **kwargs)
-        self.params = declare_parameters(self, PARAMS)
+        self.params = declare_parameters(self, PARAMS, self.on_parameters)
         try:
             scenario = load_scenario(self.params['scenario_file'] or None)
         except ScenarioError as err:
@@ -230,6 +203,11 @@ class PlannerNode(Node):
 
     def on_world(self, msg: MarkerArray) -> None:
         self.world = obstacles_from_markers(msg, self.world)
+
+    def on_parameters(self, changed: dict[str, Any]) -> None:
+        """Run-time parameter changes (``method``, the only dynamic one): replan now."""
+        if 'method' in changed:
+            self.replan(f'method {changed["method"]}')
 
     def on_timer(self) -> None:
         newly_known = self.update_known()
@@ -310,37 +288,26 @@ class PlannerNode(Node):
         clear.header.frame_id = frame
         out.markers.append(clear)
 
-        def marker(ns: str, mid: int, mtype: int, rgba: tuple[float, ...]) -> Marker:
-            m = Marker(ns=ns, id=mid, type=mtype, action=Marker.ADD)
-            m.header.frame_id, m.header.stamp = frame, stamp
-            m.color.r, m.color.g, m.color.b, m.color.a = rgba
-            m.pose.orientation.w = 1.0
-            return m
-
-        height = 2.0 * z + 1.0
+        height = default_obstacle_height(z)
         for i, o in enumerate(scenario.obstacles):
-            if o.is_circle:
-                m = marker('obstacles', i, Marker.CYLINDER, (0.4, 0.4, 0.4, 0.8))
-                m.pose.position.x, m.pose.position.y = float(o.center[0]), float(o.center[1])
-                m.pose.position.z = height / 2.0
-                m.scale.x = m.scale.y = 2.0 * float(o.radius)
-                m.scale.z = height
-            else:
-                m = marker('obstacles', i, Marker.LINE_STRIP, (0.4, 0.4, 0.4, 1.0))
-                m.scale.x = 0.05
-                m.points = [Point(x=float(x), y=float(y), z=z) for x, y in o.vertices]
-                m.points.append(m.points[0])
-            m.text = o.name
-            out.markers.append(m)
-        lx, ly = (float(v) for v in scenario.field_size)
-        walls = marker('walls', 0, Marker.LINE_STRIP, (0.0, 0.0, 0.0, 1.0))
-        walls.scale.x = 0.05
-        walls.points = [
-            Point(x=x, y=y, z=z) for x, y in ((0, 0), (lx, 0), (lx, ly), (0, ly), (0, 0))
-        ]
-        out.markers.append(walls)
+            out.markers.append(
+                obstacle_marker(
+                    o,
+                    i,
+                    height,
+                    frame_id=frame,
+                    stamp=stamp,
+                    circle_rgba=(0.4, 0.4, 0.4, 0.8),
+                    polygon_rgba=(0.4, 0.4, 0.4, 1.0),
+                    polygon_z=z,
+                    closed=True,
+                )
+            )
+        out.markers.append(
+            walls_marker(scenario.field_size, z, (0.0, 0.0, 0.0, 1.0), frame, stamp)
+        )
         for k, event in enumerate(result.local_minima):
-            m = marker('local_minima', k, Marker.SPHERE, (1.0, 0.0, 0.0, 0.9))
+            m = shape_marker('local_minima', k, Marker.SPHERE, (1.0, 0.0, 0.0, 0.9), frame, stamp)
             m.pose.position.x, m.pose.position.y = event.predicted
             m.pose.position.z = z
             m.scale.x = m.scale.y = m.scale.z = 0.2

@@ -9,10 +9,10 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from apf_planner.field import field_from_scenario
-from apf_planner.geometry import path_clearance, segment_clearance, source_clearances
 from apf_planner.navigation import navigate
 from apf_planner.planner import _check_path, plan
-from apf_planner.scenario import _parse_obstacle, paper_scenario, parse_scenario
+from apf_world.clearance import path_clearance, source_clearances
+from apf_world.scenario import _parse_obstacle, paper_scenario, parse_scenario
 
 
 def scenario(obstacles, start, goal, radius=0.0, size=(14.0, 6.0), **planner):
@@ -42,28 +42,13 @@ def u_trap(radius):
     return scenario([{'polygon': u, 'repulsive_gain': 2.0}], [1, 3], [13, 3], radius)
 
 
-# --- exact geometry -------------------------------------------------------------------
-
-
-def test_segment_clearance_matches_hand_values():
-    s = scenario([circle(5, 3, 1.0), box(9, 2, 10, 4)], [1, 1], [13, 1])
-    # Passing 2 m above the circle's centre: clearance 1 m from it; 2 m below the box.
-    # The walls: the segment runs at y = 5, 1 m from the north wall.
-    c = source_clearances(s, np.array([[2.0, 5.0]]), np.array([[12.0, 5.0]]))[0]
-    np.testing.assert_allclose(c[:2], [1.0, 1.0])
-    np.testing.assert_allclose(c[2:], [5.0, 2.0, 1.0, 2.0])  # south, east, north, west
-    # Crossing the box: zero; wholly inside it: negative.
-    assert segment_clearance(s, [8.0, 3.0], [11.0, 3.0])[0] == 0.0
-    assert segment_clearance(s, [9.2, 3.0], [9.8, 3.0])[0] == pytest.approx(-0.2)
+# --- the exact path check -------------------------------------------------------------------
 
 
 def test_a_corner_clipped_by_a_millimetre_is_a_collision():
     # The line x + y = 6.002 cuts 1.4 mm deep into the box's corner (3, 3), over 2.8 mm.
     s = scenario([box(3, 3, 4, 4)], [1, 1], [13, 1])
     a, b = np.array([2.0, 4.002]), np.array([4.002, 2.0])
-    samples = a + np.linspace(0.0, 1.0, 284)[:, None] * (b - a)  # every 1 cm
-    assert s.obstacles[0].signed_distance(samples).min() > 0.0  # sampling misses it
-    assert segment_clearance(s, a, b)[0] <= 0.0
     collided, _, hit = _check_path(field_from_scenario(s), np.array([a, b]))
     assert collided and hit[2] == s.obstacles[0].name
 

@@ -29,8 +29,8 @@ from quad_controller.trajectory import (
     design_trajectory,
     tail_from_nearest,
 )
-from quad_sim.rotation import euler_zxy
-from quad_sim.vehicle import VehicleParams
+from quad_model.rotation import euler_zxy
+from quad_model.vehicle import VehicleParams
 
 TRACKING = 'tracking'  # flying the trajectory (or holding where it ends)
 HOLDING = 'holding'  # no plan yet: holding the first good position
@@ -97,6 +97,15 @@ class FlightController:
         else:
             self.trajectory = self.trajectory.replanned(self.plan, now)
             self.replans += 1
+        return self.trajectory
+
+    def set_limits(self, limits: TrajectoryLimits, now: float) -> Trajectory | None:
+        """New trajectory limits (set at run time): a trajectory in flight is replanned
+        with them from ``now`` (position and velocity continuous); the next design uses
+        them in any case."""
+        self.limits = limits.validated()
+        if self.trajectory is not None and self.plan is not None and not self.in_failsafe:
+            self.trajectory = self.trajectory.replanned(self.plan, now, self.limits)
         return self.trajectory
 
     def reference(self, now: float) -> ReferencePoint:

@@ -1,4 +1,4 @@
-"""quad_sim_openloop: open-loop dynamics from a rotor-speed schedule (design.md contract).
+"""quad_sim_openloop: open-loop dynamics from a rotor-speed schedule (docs/simulator.md).
 
 Reads a CSV with header ``t,w1,w2,w3,w4`` (s, commanded rotor speeds in rad/s, each row held
 until the next) and writes one row per step with header
@@ -16,9 +16,9 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from quad_model.vehicle import VehicleParamsError, load_vehicle_params
 from quad_sim.dynamics import QuadrotorDynamics, QuadState
 from quad_sim.simulation import check_rotor_command
-from quad_sim.vehicle import VehicleParamsError, load_vehicle_params
 
 INPUT_HEADER = ('t', 'w1', 'w2', 'w3', 'w4')
 OUTPUT_HEADER = (

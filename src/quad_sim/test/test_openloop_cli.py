@@ -1,4 +1,4 @@
-"""quad_sim_openloop: the CSV contract of design.md, and one-line errors with exit status 2."""
+"""quad_sim_openloop: the CSV contract of docs/simulator.md; one-line errors, exit status 2."""
 
 import csv
 import math
@@ -8,8 +8,8 @@ from pathlib import Path
 
 import pytest
 
+from quad_model.vehicle import VehicleParams
 from quad_sim.openloop_cli import OUTPUT_HEADER, main
-from quad_sim.vehicle import VehicleParams
 
 PARAMS = VehicleParams()
 
