@@ -47,7 +47,10 @@ from apf_world.scenario import Scenario
 
 HALF_DIAGONAL = math.sqrt(0.5)
 MAX_COARSE_CELLS = 250_000  # the first grid is coarsened to at most this many cells
-MAX_CELLS = 4_000_000  # refinement stops here
+MAX_FIELD_CELLS = 40_000  # the whole field's grid is refined up to this many cells
+REFINE = 4  # a narrow stretch's window grid is this many times finer than its parent
+MAX_ROUTES = 8  # routes tried through narrow passages before giving up
+AMBIGUOUS_COST = 25.0  # a route's extra cost per unit length through cells not safe
 CONNECT_CELLS = 4  # start and goal join safe cells within this many cells (exact check)
 SHORTCUT_WINDOW = 300  # path cells looked ahead by one shortcut
 ROUND_SAMPLES = 6  # points on each rounded corner
@@ -59,7 +62,7 @@ class NavigationSettings:
     """Grid and shaping settings of the navigation function (not in the paper)."""
 
     resolution: float = 0.1  # m: the first (coarsest) grid
-    min_resolution: float = 0.0125  # m: refinement stops here
+    min_resolution: float = 0.0005  # m: the finest window grid around narrow passages
     repulsion_weight: float = 0.25  # weight of the paper's U_rep in the cost of a move
     clearance_margin: float = 0.05  # m: shortcuts and rounding keep R + this where they can
     corner_radius: float = 0.3  # m: how far before a corner its rounding starts
@@ -94,16 +97,22 @@ class NavigationGrid:
         robot_radius: float,
         influence_distance: float,
         wall_gain: float,
+        window: tuple[float, float, float, float] | None = None,
     ) -> None:
         h = float(resolution)
         lx, ly = (float(v) for v in scenario.field_size)
+        x0, y0, x1, y1 = window if window is not None else (0.0, 0.0, lx, ly)
         self.h = h
-        # Squares that cover the whole field (the last row and column may reach past a
+        self.origin = (x0, y0)
+        # Squares that cover the whole window (the last row and column may reach past a
         # wall: their centres then have a negative clearance, which bounds the square's).
-        self.shape = (max(1, math.ceil(lx / h - 1e-9)), max(1, math.ceil(ly / h - 1e-9)))
+        self.shape = (
+            max(1, math.ceil((x1 - x0) / h - 1e-9)),
+            max(1, math.ceil((y1 - y0) / h - 1e-9)),
+        )
         nx, ny = self.shape
-        self.xs = (np.arange(nx) + 0.5) * h
-        self.ys = (np.arange(ny) + 0.5) * h
+        self.xs = x0 + (np.arange(nx) + 0.5) * h
+        self.ys = y0 + (np.arange(ny) + 0.5) * h
         radius, d0 = robot_radius, influence_distance
         walls = (
             self.xs[:, None] + 0.0 * self.ys[None],
@@ -121,8 +130,10 @@ class NavigationGrid:
                 lo, hi = o.center - o.radius - reach, o.center + o.radius + reach
             else:
                 lo, hi = o.vertices.min(axis=0) - reach, o.vertices.max(axis=0) + reach
-            i0, j0 = (max(0, int(v)) for v in np.floor(lo / h))
-            i1, j1 = min(nx, math.ceil(hi[0] / h)), min(ny, math.ceil(hi[1] / h))
+            i0 = max(0, math.floor((lo[0] - x0) / h))
+            j0 = max(0, math.floor((lo[1] - y0) / h))
+            i1 = min(nx, math.ceil((hi[0] - x0) / h))
+            j1 = min(ny, math.ceil((hi[1] - y0) / h))
             if i0 >= i1 or j0 >= j1:
                 continue
             gx, gy = np.meshgrid(self.xs[i0:i1], self.ys[j0:j1], indexing='ij')
@@ -139,8 +150,8 @@ class NavigationGrid:
         return self.shape[0] * self.shape[1]
 
     def cell_of(self, p: np.ndarray) -> tuple[int, int]:
-        i = min(self.shape[0] - 1, max(0, int(p[0] / self.h)))
-        j = min(self.shape[1] - 1, max(0, int(p[1] / self.h)))
+        i = min(self.shape[0] - 1, max(0, int((p[0] - self.origin[0]) / self.h)))
+        j = min(self.shape[1] - 1, max(0, int((p[1] - self.origin[1]) / self.h)))
         return i, j
 
     def centre(self, i: int, j: int) -> np.ndarray:
@@ -162,6 +173,7 @@ class NavigationFunction:
         safe: np.ndarray,
         goal_cell: tuple[int, int],
         weight: float,
+        extra_cost: np.ndarray | float = 0.0,
     ) -> None:
         self.grid = grid
         nx, ny = grid.shape
@@ -170,7 +182,7 @@ class NavigationFunction:
         index.ravel()[nodes] = np.arange(len(nodes))
         self.index = index
         self.nodes = nodes
-        cost = 1.0 + weight * grid.penalty
+        cost = 1.0 + weight * grid.penalty + extra_cost
         rows, cols, weights = [], [], []
         h = grid.h
         for di, dj in ((1, 0), (0, 1), (1, 1), (1, -1)):
@@ -194,17 +206,21 @@ class NavigationFunction:
         self.distance, self.predecessor = dijkstra(
             graph, directed=False, indices=int(index[goal_cell]), return_predecessors=True
         )
+        self.cost = cost  # of a unit move, per cell
         self.value = np.full(grid.shape, np.inf)  # cost-to-go per cell
         self.value.ravel()[nodes] = self.distance
 
-    def descend(self, node: int) -> np.ndarray:
-        """Cell centres from ``node`` down the navigation function to the goal's cell."""
+    def descend_cells(self, node: int) -> tuple[np.ndarray, np.ndarray]:
+        """The cells (i, j) from ``node`` down the navigation function to the goal's."""
         out = []
         while node >= 0:
             out.append(node)
             node = int(self.predecessor[node])
-        flat = self.nodes[np.asarray(out)]
-        i, j = np.unravel_index(flat, self.grid.shape)
+        return np.unravel_index(self.nodes[np.asarray(out)], self.grid.shape)
+
+    def descend(self, node: int) -> np.ndarray:
+        """Cell centres from ``node`` down the navigation function to the goal's cell."""
+        i, j = self.descend_cells(node)
         return np.column_stack([self.grid.xs[i], self.grid.ys[j]])
 
 
@@ -360,7 +376,6 @@ def navigate(
     goal = np.asarray(scenario.goal, dtype=float)
     lx, ly = (float(v) for v in scenario.field_size)
     h = max(settings.resolution, math.sqrt(lx * ly / MAX_COARSE_CELLS))
-    floor = min(settings.min_resolution, h)
 
     def failure(reason: str, cells: int = 0, levels: int = 0) -> NavigationResult:
         return NavigationResult(False, start[None], reason, h, cells, levels, last)
@@ -379,26 +394,132 @@ def navigate(
         grid = NavigationGrid(
             scenario, h, radius, p.influence_distance, wall_gain=p.repulsive_gain
         )
-        possible = grid.clearance > radius - HALF_DIAGONAL * h
-        safe = grid.clearance > radius + HALF_DIAGONAL * h
+        possible, safe = _classify(grid, radius)
         reason = _unreachable_reason(grid, possible, start, goal)
         if reason is not None:
             return failure(reason, grid.cells, levels)
         found = _descend(scenario, grid, safe, prefix, goal, radius, settings.repulsion_weight)
-        if found is not None:
-            takeover, path = found
-            path = _shortcut(scenario, path, radius, settings.clearance_margin)
-            path = _round_corners(
-                scenario, path, radius, settings.clearance_margin, settings.corner_radius
-            )
-            return NavigationResult(True, path, None, h, grid.cells, levels, takeover)
-        if h * 0.5 < floor * (1.0 - 1e-9) or grid.cells * 4 > MAX_CELLS:
-            return failure(
-                f'no passage wider than the grid resolution ({h:g} m) joins start and goal',
-                grid.cells,
-                levels,
-            )
-        h *= 0.5
+        if found is None and grid.cells * 4 <= MAX_FIELD_CELLS:
+            h *= 0.5  # the whole field, finer
+            continue
+        if found is None:
+            # Only the narrow stretches of a route, finer, in windows around them.
+            path, blocked = _through(scenario, grid, possible, safe, start, goal, settings)
+            if path is None:
+                reason = _unreachable_reason(grid, possible & ~blocked, start, goal) or (
+                    'no passage for the robot found'
+                )
+                return failure(
+                    f'{reason} (narrow passages tried down to a {settings.min_resolution:g} m '
+                    'grid)',
+                    grid.cells,
+                    levels,
+                )
+            found = (last, path)
+        takeover, path = found
+        path = _shortcut(scenario, path, radius, settings.clearance_margin)
+        path = _round_corners(
+            scenario, path, radius, settings.clearance_margin, settings.corner_radius
+        )
+        return NavigationResult(True, path, None, h, grid.cells, levels, takeover)
+
+
+def _classify(grid: NavigationGrid, radius: float) -> tuple[np.ndarray, np.ndarray]:
+    """(possible, safe) cells: a possible square may hold a clear point, a safe one is
+    clear throughout (module docstring)."""
+    reach = HALF_DIAGONAL * grid.h
+    return grid.clearance > radius - reach, grid.clearance > radius + reach
+
+
+def _route(
+    grid: NavigationGrid, passable: np.ndarray, safe: np.ndarray, a: np.ndarray, b: np.ndarray
+) -> tuple[np.ndarray, np.ndarray] | None:
+    """The cells (i, j) of a route from ``a``'s cell to ``b``'s through ``passable`` cells,
+    through as few that are not safe as it can; None when there is none."""
+    ca, cb = grid.cell_of(a), grid.cell_of(b)
+    if not (passable[ca] and passable[cb]):
+        return None
+    extra = np.where(safe, 0.0, AMBIGUOUS_COST)
+    fn = NavigationFunction(grid, passable, cb, 0.0, extra_cost=extra)
+    node = int(fn.index[ca])
+    if not math.isfinite(fn.distance[node]):
+        return None
+    return fn.descend_cells(node)
+
+
+def _through(
+    scenario: Scenario,
+    grid: NavigationGrid,
+    possible: np.ndarray,
+    safe: np.ndarray,
+    a: np.ndarray,
+    b: np.ndarray,
+    settings: NavigationSettings,
+) -> tuple[np.ndarray | None, np.ndarray]:
+    """A clear path from ``a`` to ``b`` along a route of this grid's possible cells: the
+    safe cells' centres as they are, and each narrow stretch (cells not safe) solved
+    again on a grid REFINE times finer, in a window around it. A stretch that cannot be
+    passed is blocked and another route tried, MAX_ROUTES at most. Returns (the path or
+    None, the blocked cells)."""
+    blocked = np.zeros_like(possible)
+    for _ in range(MAX_ROUTES):
+        route = _route(grid, possible & ~blocked, safe, a, b)
+        if route is None:
+            return None, blocked
+        ii, jj = route
+        clear = safe[ii, jj]
+        points = [a]
+        k, n = 0, len(ii)
+        while k < n:
+            if clear[k]:
+                points.append(grid.centre(ii[k], jj[k]))
+                k += 1
+                continue
+            m = k
+            while m < n and not clear[m]:
+                m += 1
+            exit_point = grid.centre(ii[m], jj[m]) if m < n else b
+            sub = _stretch(scenario, grid, ii[k:m], jj[k:m], points[-1], exit_point, settings)
+            if sub is None:
+                blocked[ii[k:m], jj[k:m]] = True
+                break
+            points.extend(sub[1:-1])
+            k = m
+        else:
+            points.append(b)
+            return np.asarray(points), blocked
+    return None, blocked
+
+
+def _stretch(
+    scenario: Scenario,
+    grid: NavigationGrid,
+    ii: np.ndarray,
+    jj: np.ndarray,
+    a: np.ndarray,
+    b: np.ndarray,
+    settings: NavigationSettings,
+) -> np.ndarray | None:
+    """A clear path from ``a`` to ``b`` through the narrow stretch of cells (ii, jj), on a
+    finer grid over a window around them (None when none is found)."""
+    h = grid.h / REFINE
+    if h < settings.min_resolution * (1.0 - 1e-9):
+        return None
+    xs = np.concatenate([grid.xs[ii], [a[0], b[0]]])
+    ys = np.concatenate([grid.ys[jj], [a[1], b[1]]])
+    margin = 2.0 * grid.h
+    window = (xs.min() - margin, ys.min() - margin, xs.max() + margin, ys.max() + margin)
+    p = scenario.planner
+    fine = NavigationGrid(
+        scenario, h, p.robot_radius, p.influence_distance, p.repulsive_gain, window
+    )
+    possible, safe = _classify(fine, p.robot_radius)
+    if _unreachable_reason(fine, possible, a, b) is not None:
+        return None
+    found = _descend(scenario, fine, safe, a[None], b, p.robot_radius, settings.repulsion_weight)
+    if found is not None:
+        return found[1]
+    return _through(scenario, fine, possible, safe, a, b, settings)[0]
 
 
 def _descend(
@@ -419,9 +540,11 @@ def _descend(
     last = len(prefix) - 1
     order = [last]
     if last > 0:
-        # Estimated total: prefix length to each point, plus the cost-to-go of its cell.
-        along = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(prefix, axis=0), axis=1))])
+        # Estimated total: the prefix's cost to each point (its length weighted by the
+        # same cost as the grid's moves), plus the cost-to-go of the point's cell.
         cells = np.array([grid.cell_of(q) for q in prefix])
+        lengths = np.linalg.norm(np.diff(prefix, axis=0), axis=1)
+        along = np.concatenate([[0.0], np.cumsum(lengths * fn.cost[cells[1:, 0], cells[1:, 1]])])
         estimate = along + fn.value[cells[:, 0], cells[:, 1]]
         best = int(np.argmin(estimate))
         if np.isfinite(estimate[best]) and best != last:

@@ -87,7 +87,7 @@ class PlannerSettings:
     robot_radius: float = 0.0
     # The navigation function behind the heuristic (methods hybrid and navigation):
     grid_resolution: float = 0.1  # m: its first grid's cell size
-    min_grid_resolution: float = 0.0125  # m: the finest grid it refines to
+    min_grid_resolution: float = 0.0005  # m: the finest grid around narrow passages
     repulsion_weight: float = 0.25  # weight of the paper's U_rep in the cost of a move
     clearance_margin: float = 0.05  # m: shortened paths keep robot_radius + this where they can
     corner_radius: float = 0.3  # m: corners are rounded from this far before them
