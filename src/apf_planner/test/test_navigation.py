@@ -264,3 +264,25 @@ def test_hybrid_is_deterministic():
     a, b = plan(s, 'hybrid'), plan(s, 'hybrid')
     np.testing.assert_array_equal(a.waypoints, b.waypoints)
     assert a.segments == b.segments and a.fallback == b.fallback
+
+
+@pytest.mark.parametrize('extra', [0.004, 0.02])
+def test_a_passage_a_few_millimetres_wider_than_the_robot_is_found(extra):
+    # A slanted channel 2 R + extra wide (across it) between two blocks, as a narrow
+    # passage in a real field: its vertical half-width is half / cos(slope).
+    half = (0.37 + extra / 2.0) / math.cos(math.atan(0.3))
+    upper = {'polygon': [[6.0, 3.0 + half], [7.0, 3.3 + half], [7.0, 5.99], [6.0, 5.99]]}
+    lower = {'polygon': [[6.0, 0.01], [7.0, 0.01], [7.0, 3.3 - half], [6.0, 3.0 - half]]}
+    s = scenario([upper, lower], [1, 3], [13, 3], 0.37)
+    result = plan(s)
+    assert result.success, result.failure
+    assert path_clearance(s, result.waypoints).min() > 0.37
+
+
+def test_a_passage_a_few_millimetres_narrower_than_the_robot_is_unreachable():
+    half = 0.37 - 0.002
+    upper = box(6.0, 3.0 + half, 7.0, 5.99)
+    lower = box(6.0, 0.01, 7.0, 3.0 - half)
+    result = plan(scenario([upper, lower], [1, 3], [13, 3], 0.37))
+    assert result.status == 'unreachable'
+    assert 'cut off' in result.failure or 'no passage' in result.failure
