@@ -12,7 +12,9 @@ TRAJECTORY = 'quad/trajectory'  # trajectory_msgs/MultiDOFJointTrajectory (Rotor
 REFERENCE = 'quad/reference'  # trajectory_msgs/MultiDOFJointTrajectory, one point: now
 WORLD_OBSTACLES = 'world/obstacles'  # visualization_msgs/MarkerArray from the simulator
 CLOCK = '/clock'  # rosgraph_msgs/Clock (absolute: the clock is global)
+MISSION_STATUS = 'mission/status'  # diagnostic_msgs/DiagnosticStatus, latched (mission_status)
 
 ROTOR_NAMES = ('rotor_1', 'rotor_2', 'rotor_3', 'rotor_4')
 MAP_FRAME = 'map'
+ODOM_FRAME = 'odom'  # REP 105: the odometry's frame, child of map (identity here)
 BODY_FRAME = 'base_link'

@@ -160,3 +160,26 @@ def test_planner_event_kinds():
     assert event_kind({'predicted': [1, 2]}) == LOCAL_MINIMUM  # recorded before kinds
     assert event_kind({'kind': 'fallback'}) == FALLBACK
     assert event_kind({'kind': 3}) == LOCAL_MINIMUM
+
+
+def test_mission_status_round_trip():
+    from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+
+    from apf_common.mission_status import REACHED, MissionStatus, parse_status, status_fields
+
+    status = MissionStatus(
+        REACHED, 'hovering at the goal', (12.0, 2.4, 1.0), 0.07, 19.1, 0.0, 19.1, '/uav1'
+    )
+    fields = status_fields(status)
+    msg = DiagnosticStatus(
+        level=bytes([fields['level']]),
+        name=fields['name'],
+        message=fields['message'],
+        hardware_id=fields['hardware_id'],
+        values=[KeyValue(key=k, value=v) for k, v in fields['values']],
+    )
+    assert parse_status(msg) == status and parse_status(msg).terminal
+    assert parse_status(DiagnosticStatus(name='other')) is None
+    msg.values[0].value = 'bogus'
+    msg.message = 'bogus'
+    assert parse_status(msg) is None
