@@ -80,6 +80,7 @@ def test_small_scenario_is_flown_to_its_goal_without_collision(flight):
         'quad_controller': 0,
         'apf_planner': 0,
         'apf_record': 0,
+        'mission_monitor': 0,
     }, logs(flight)
     a = flight.analysis
     assert a is not None, flight.analysis_error

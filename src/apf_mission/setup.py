@@ -13,6 +13,7 @@ setup(
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
         ('share/' + package_name + '/config', glob('config/*.yaml')),
+        ('share/' + package_name + '/launch', glob('launch/*.launch.py')),
     ],
     install_requires=['setuptools'],
     zip_safe=False,
@@ -23,6 +24,7 @@ setup(
     entry_points={
         'console_scripts': [
             'apf_mission = apf_mission.mission_cli:main',
+            'mission_monitor_node = apf_mission.monitor_node:main',
         ],
     },
 )

@@ -67,7 +67,8 @@ def run_node(
     """Create the node, spin it until SIGINT/SIGTERM, and return the exit status.
 
     0 on a clean stop (SIGINT or SIGTERM); 2 when a parameter is refused at start-up,
-    with a one-line message that names it (no traceback).
+    with a one-line message that names it (no traceback). A node that sets its
+    ``exit_code`` attribute (not None) ends the spin and exits with that status.
     """
     argv = list(sys.argv if argv is None else argv)
     if wants_help(argv):
@@ -81,8 +82,11 @@ def run_node(
             node = make_node()
             executor = make_executor()
             executor.add_node(node)
-            while not stop and rclpy.ok():
+            while not stop and rclpy.ok() and getattr(node, 'exit_code', None) is None:
                 executor.spin_once(timeout_sec=SPIN_SLICE)
+            code = getattr(node, 'exit_code', None)
+            if code is not None:
+                return int(code)
         except ParameterError as err:
             print(f'{executable}: {err}', file=sys.stderr)
             return 2

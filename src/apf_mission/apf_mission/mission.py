@@ -9,16 +9,17 @@ system tests and the bench use it), in the phases of :class:`Mission`:
    mission's nodes are on the graph (their topics would mix); start the recorder
    (``apf_record --use-sim-time``) and wait until it is up; start the simulator
    (``lockstep:=true``, ``real_time_factor:=0`` by default: as fast as the machine
-   allows), the planner (same scenario file; ``plan`` remapped to ``planner/plan``) and
-   the controller; every node but the simulator (the clock source) gets
-   ``use_sim_time:=true``;
-3. start gate (:meth:`Mission.start_gate`): wait until each node is subscribed to what it
-   needs and the recorder to every flight topic, then open the gate: the monitor passes
-   the planner's plans on to ``plan``. In lockstep nothing moves before the controller has
-   a plan, so the flight starts now, with every node matched (discovery once the loop
-   runs flat out can take longer than a flight), and the bag starts at t = 0;
-4. fly (:meth:`Mission.fly`): watch with an in-process monitor node until the vehicle
-   hovers at the goal, crashes, a limit passes, a node dies, or Ctrl-C;
+   allows), the planner (same scenario file), the controller and the mission monitor
+   node (the judge); every node but the simulator (the clock source) gets
+   ``use_sim_time:=true``. :func:`node_commands` is what ``mission.launch.py`` starts too;
+3. start gate (:meth:`Mission.start_gate`): the simulator holds sim time at 0 until every
+   node is subscribed to what it needs and the recorder to every flight topic (its
+   ``start_gate`` parameter, :func:`start_gate_spec`), so the flight starts with every
+   node matched (discovery once the loop runs flat out can take longer than a flight)
+   and the bag holds it from t = 0; this phase waits until sim time moves;
+4. fly (:meth:`Mission.fly`): watch with an in-process monitor node until the mission
+   monitor node's verdict on ``mission/status`` (at the goal, crashed, a limit passed),
+   a node dies, the flight stalls, or Ctrl-C;
 5. stop (:meth:`Mission.stop`): the simulator, then the controller and the planner
    (SIGINT, then SIGTERM and SIGKILL after a grace), then the recorder;
 6. report (:meth:`Mission.report`): check that the bag was finalized, run the analysis and
@@ -66,9 +67,7 @@ RECORDER_NODE = 'apf_recorder'
 PLANNER_NODE = 'apf_planner'
 CONTROLLER_NODE = 'quad_controller'
 SIM_NODE = 'quad_sim'
-# The planner's own output in a mission; the monitor passes it on to `plan` once every node
-# is matched (the start signal).
-PLANNER_PLAN = 'planner/plan'
+MONITOR_NODE = 'mission_monitor'
 LOCKSTEP_TIMEOUT = 5.0  # wall s (the simulator's default is 1 s)
 DISCOVERY_WAIT = 30.0  # wall s for the graph to connect before the flight; then go on
 GRAPH_WAIT = 1.0  # wall s of discovery before looking for another mission's nodes
@@ -83,8 +82,8 @@ RECORDED_BEFORE_START = (
     topics.SIM_STATUS,
     topics.WORLD_OBSTACLES,
     topics.PLANNER_EVENTS,
+    topics.MISSION_STATUS,
 )
-SETTLE = 0.5  # wall s for the last discovery replies before the flight can start
 MCAP_MAGIC = b'\x89MCAP0\r\n'
 TICK = 0.02  # wall s between looks at the graph: the monitor never competes for the CPU
 
@@ -202,8 +201,29 @@ def report_dir_for(bag: Path) -> Path:
     return bag.with_name(bag.name.removesuffix('.mcap') + '_report')
 
 
-def node_commands(config: MissionConfig, scenario_path: str, bag: Path) -> dict[str, NodeCommand]:
-    """The four processes, with their parameters (what a launch file would say)."""
+def start_gate_spec(record: bool) -> str:
+    """The simulator's ``start_gate``: who must be subscribed to what before sim time
+    starts (the controller to its inputs, the planner to the vehicle and the world, the
+    judge to the vehicle and the collisions, and, when recording, the recorder to every
+    flight topic)."""
+    pairs = [
+        (CONTROLLER_NODE, topics.ODOM),
+        (CONTROLLER_NODE, topics.PLAN),
+        (PLANNER_NODE, topics.ODOM),
+        (PLANNER_NODE, topics.WORLD_OBSTACLES),
+        (MONITOR_NODE, topics.ODOM),
+        (MONITOR_NODE, topics.SIM_STATUS),
+    ]
+    if record:
+        pairs += [(RECORDER_NODE, t) for t in RECORDED_BEFORE_START]
+    return ' '.join(f'{node}:{topic}' for node, topic in pairs)
+
+
+def node_commands(
+    config: MissionConfig, scenario_path: str, bag: Path | None
+) -> dict[str, NodeCommand]:
+    """The processes with their parameters: what ``apf_mission`` starts and what
+    ``mission.launch.py`` starts (``recorder`` only when ``config.record``)."""
     common: dict[str, Any] = {'use_sim_time': True}
     extra = config.node_params
     files = list(config.params_files)
@@ -220,13 +240,13 @@ def node_commands(config: MissionConfig, scenario_path: str, bag: Path) -> dict[
         'lockstep_timeout': LOCKSTEP_TIMEOUT,
         'real_time_factor': float(config.real_time_factor),
         'odom_rate': float(config.control_rate),
+        'start_gate': start_gate_spec(config.record),
+        'start_gate_timeout': DISCOVERY_WAIT,
         **vehicle,
         **extra.get('sim', {}),
     }
-    return {
-        'recorder': NodeCommand(
-            'apf_record', 'apf_bag', 'apf_record', ['--output', str(bag), '--use-sim-time']
-        ),
+    limits, criteria = config.limits, config.criteria
+    commands = {
         'sim': NodeCommand(
             'quad_sim', 'quad_sim', 'quad_sim_node', params=sim, params_files=files
         ),
@@ -248,9 +268,31 @@ def node_commands(config: MissionConfig, scenario_path: str, bag: Path) -> dict[
             'apf_planner_node',
             params={**common, 'scenario_file': scenario_path, **extra.get('planner', {})},
             params_files=files,
-            remaps={topics.PLAN: PLANNER_PLAN},  # through the monitor's gate to `plan`
+        ),
+        'monitor': NodeCommand(
+            'mission_monitor',
+            'apf_mission',
+            'mission_monitor_node',
+            params={
+                **common,
+                'scenario_file': scenario_path,
+                'goal_tolerance': criteria.tolerance,
+                'hold_speed': criteria.max_speed,
+                'hold_time': criteria.hold_time,
+                'sim_time_limit': limits.sim_time,
+                'wall_time_limit': limits.wall_time,
+                # apf_mission stops every node itself, in order, after the verdict.
+                'exit_on_verdict': False,
+                **extra.get('monitor', {}),
+            },
+            params_files=files,
         ),
     }
+    if config.record and bag is not None:
+        commands['recorder'] = NodeCommand(
+            'apf_record', 'apf_bag', 'apf_record', ['--output', str(bag), '--use-sim-time']
+        )
+    return commands
 
 
 class MissionConflictError(RuntimeError):
@@ -442,13 +484,11 @@ class Mission:
         self.setup = setup
         self.config = config = setup.config
         self.printer = _Printer(config.out or sys.stdout, config.quiet)
-        self.judge = MissionJudge(setup.goal, config.criteria, config.limits)
+        self.judge = MissionJudge(setup.goal, config.criteria, config.limits, external=True)
         self.interrupt = interrupt or _Interrupt()
         self.context = Context()
         rclpy.init(args=[], context=self.context, signal_handler_options=SignalHandlerOptions.NO)
-        self.monitor = MissionMonitor(
-            self.context, self.judge, on_text=self.printer.note, plan_gate=PLANNER_PLAN
-        )
+        self.monitor = MissionMonitor(self.context, self.judge, on_text=self.printer.note)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.monitor.node)
         self.flight: list[NodeProcess] = []
@@ -503,32 +543,26 @@ class Mission:
         self.flight.append(self._start('sim'))
         self.flight.append(self._start('planner'))
         self.flight.append(self._start('controller'))
+        self.flight.append(self._start('monitor'))
 
     def start_gate(self) -> None:
-        """Phase 3: wait for the first plan and for every node (and the recorder) to be
-        subscribed to what it needs, let discovery settle, then open the gate: the
-        monitor passes the planner's plans on to ``plan`` and the flight begins."""
+        """Phase 3: wait until sim time moves: the simulator's start gate has seen every
+        node subscribed to what it needs (its log names what is missing) and the
+        controller has answered t = 0. A flight that does not start within the start-up
+        limit is a failed node."""
         if self.stopped():
             return
-        needed = [
-            (topics.ODOM, PLANNER_NODE),
-            (topics.WORLD_OBSTACLES, PLANNER_NODE),
-            (topics.GOAL_POSE, PLANNER_NODE),
-            (topics.ODOM, CONTROLLER_NODE),
-            (topics.PLAN, CONTROLLER_NODE),
-            (topics.ROTOR_SPEED_CMD, SIM_NODE),
-        ]
-        if self.config.record:
-            needed += [(t, RECORDER_NODE) for t in RECORDED_BEFORE_START]
-        self.wait_for(
-            lambda: bool(self.monitor.plans) and all(self._subscribed(t, n) for t, n in needed),
-            min(self.config.limits.startup, DISCOVERY_WAIT),
-            'the first plan, and every node subscribed to what it needs',
+        started = self.wait_for(
+            lambda: self.judge.sim_time is not None and self.judge.sim_time > 0.0,
+            self.config.limits.startup,
+            'the flight to start (the simulator holds t = 0 until its start gate opens)',
         )
-        settle = time.monotonic() + SETTLE
-        self.wait_for(lambda: time.monotonic() > settle, SETTLE + 1.0, 'settling')
-        if not self.stopped():
-            self.monitor.open_gate()
+        if not started and not self.stopped():
+            self.judge.fail(
+                Outcome.NODE_FAILED,
+                f'the flight did not start within {self.config.limits.startup:g} s '
+                "(the simulator's log names what its start gate waited for)",
+            )
 
     def fly(self) -> None:
         """Phase 4: watch until there is a verdict (at the goal, crashed, a limit passed,
@@ -665,10 +699,6 @@ class Mission:
                 return False
         self.printer.note(f'apf_mission: warning: {what} not seen within {timeout:g} s; going on')
         return False
-
-    def _subscribed(self, topic: str, node_name: str) -> bool:
-        infos = self.monitor.node.get_subscriptions_info_by_topic(topic)
-        return any(info.node_name == node_name for info in infos)
 
     def _start(self, key: str) -> NodeProcess:
         cmd = self.setup.commands[key]

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from apf_common.mission_status import COLLIDED, REACHED, MissionStatus
 from apf_common.planner_events import FALLBACK, event_kind
 
 PAPER_PATH_LENGTH_M = 11.50  # section V: "the total path length ... is 11.50 m"
@@ -127,7 +128,12 @@ class MissionJudge:
         goal: Sequence[float],
         criteria: GoalCriteria | None = None,
         limits: Limits | None = None,
+        external: bool = False,
     ) -> None:
+        # external: the goal and the limits are judged by the mission monitor node (its
+        # mission/status verdict, :meth:`on_mission_status`); this judge keeps only the
+        # process-level watchdogs (start-up, stall, a node that exits, a signal).
+        self.external = external
         self.goal = np.asarray(goal, dtype=float)
         self.detector = HoverDetector(criteria)
         self.limits = limits or Limits()
@@ -162,6 +168,18 @@ class MissionJudge:
 
     def on_plan(self) -> None:
         self.plans += 1
+
+    def on_mission_status(self, status: MissionStatus) -> None:
+        """The mission monitor node's status: its verdict ends the mission."""
+        if status.goal is not None:
+            self.goal = np.asarray(status.goal, dtype=float)
+        if not status.terminal or self._verdict is not None:
+            return
+        outcome = {REACHED: Outcome.REACHED, COLLIDED: Outcome.COLLIDED}.get(
+            status.phase, Outcome.TIMEOUT
+        )
+        sim_time = status.verdict_time_s if status.verdict_time_s is not None else self.sim_time
+        self._verdict = Verdict(outcome, status.reason or status.phase, sim_time)
 
     def on_status(self, status: dict) -> None:
         if status.get('collided') and self._verdict is None:
@@ -200,7 +218,9 @@ class MissionJudge:
         if self._verdict is not None:
             return self._verdict
         lim = self.limits
-        if self._reached:
+        if self.external or self.first_sim_time is None:
+            self._watchdogs(wall)
+        elif self._reached:
             error = self.distance_to_goal()
             hold = self.detector.criteria.hold_time
             self._verdict = Verdict(
@@ -208,12 +228,6 @@ class MissionJudge:
                 f'hovering at the goal ({error:.3f} m off, for {hold:g} s)',
                 self.sim_time,
             )
-        elif self.first_sim_time is None:
-            if wall > lim.startup:
-                self._verdict = Verdict(
-                    Outcome.NODE_FAILED,
-                    f'no odometry from the simulator within {lim.startup:g} s',
-                )
         elif self.sim_time - self.first_sim_time > lim.sim_time:
             self._verdict = Verdict(
                 Outcome.TIMEOUT,
@@ -226,6 +240,19 @@ class MissionJudge:
                 f'wall-clock limit of {lim.wall_time:g} s passed before the goal was reached',
                 self.sim_time,
             )
+        else:
+            self._watchdogs(wall)
+        return self._verdict
+
+    def _watchdogs(self, wall: float) -> None:
+        """No odometry within the start-up limit, or sim time stalled."""
+        lim = self.limits
+        if self.first_sim_time is None:
+            if wall > lim.startup:
+                self._verdict = Verdict(
+                    Outcome.NODE_FAILED,
+                    f'no odometry from the simulator within {lim.startup:g} s',
+                )
         elif wall - self._last_advance_wall > lim.stall:
             cause = 'no plan from the planner' if self.plans == 0 else 'no rotor commands?'
             self._verdict = Verdict(
@@ -233,7 +260,6 @@ class MissionJudge:
                 f'sim time stalled at {self.sim_time:.2f} s for {lim.stall:g} s ({cause})',
                 self.sim_time,
             )
-        return self._verdict
 
 
 class RateMeter:

@@ -1,8 +1,9 @@
 """The mission's in-process watcher: odometry, status, events and plans into the judge.
 
-A small rclpy node in ``apf_mission``'s own process. It listens, publishes a new goal on
-request, and can hold the planner's plans behind a gate (the mission's start signal: in
-lockstep nothing moves before the controller has a plan); the decisions are
+A small rclpy node in ``apf_mission``'s own process. It listens and publishes a new goal
+on request; the verdict comes from the mission monitor node's ``mission/status`` (the
+graph's judge, shared with the launch file), and the process-level watchdogs (a node
+that died, a flight that never starts or stalls) are
 :class:`apf_mission.mission_core.MissionJudge`'s.
 Odometry is taken with a history of one: the monitor looks at the newest state when it
 gets to it and never slows the lockstep loop, whose messages it does not need all of
@@ -18,6 +19,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry, Path
 from rclpy.context import Context
@@ -26,6 +28,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from std_msgs.msg import String
 
 from apf_common import qos, topics
+from apf_common.mission_status import MissionStatus, parse_status
 from apf_common.planner_events import FALLBACK, event_kind
 from apf_mission.mission_core import (
     MissionJudge,
@@ -70,7 +73,6 @@ class MissionMonitor:
         judge: MissionJudge,
         on_text: Callable[[str], None] | None = None,
         node_name: str = 'apf_mission',
-        plan_gate: str | None = None,
     ) -> None:
         self.node = Node(node_name, context=context)
         self.judge = judge
@@ -87,15 +89,11 @@ class MissionMonitor:
         node.create_subscription(Odometry, topics.ODOM, self._on_odom, NEWEST_ONLY)
         node.create_subscription(String, topics.SIM_STATUS, self._on_status, qos.LATCHED)
         node.create_subscription(String, topics.PLANNER_EVENTS, self._on_event, qos.EVENTS)
-        # With a gate, the planner publishes on ``plan_gate`` and the monitor passes each
-        # plan on to ``plan`` once the gate is open (see :meth:`open_gate`).
-        self._gate_topic = plan_gate
-        self._gate_open = plan_gate is None
-        self._held: Path | None = None
-        self._relay = None
-        if plan_gate is not None:
-            self._relay = node.create_publisher(Path, topics.PLAN, qos.LATCHED)
-        node.create_subscription(Path, plan_gate or topics.PLAN, self._on_plan, qos.LATCHED)
+        node.create_subscription(Path, topics.PLAN, self._on_plan, qos.LATCHED)
+        node.create_subscription(
+            DiagnosticStatus, topics.MISSION_STATUS, self._on_mission_status, qos.LATCHED
+        )
+        self.mission_status: MissionStatus | None = None
         node.create_subscription(PoseStamped, topics.GOAL_POSE, self._on_goal, qos.CONTROL)
         self._goal_pub = node.create_publisher(PoseStamped, topics.GOAL_POSE, qos.CONTROL)
 
@@ -141,12 +139,14 @@ class MissionMonitor:
             self.events.append(event)
         self.on_text(format_event(event))
 
+    def _on_mission_status(self, msg: DiagnosticStatus) -> None:
+        status = parse_status(msg)
+        if status is None:
+            return
+        self.mission_status = status
+        self.judge.on_mission_status(status)
+
     def _on_plan(self, msg: Path) -> None:
-        if self._relay is not None:
-            if self._gate_open:
-                self._relay.publish(msg)
-            else:
-                self._held = msg
         waypoints = np.array(
             [[p.pose.position.x, p.pose.position.y, p.pose.position.z] for p in msg.poses]
         ).reshape(-1, 3)
@@ -168,17 +168,6 @@ class MissionMonitor:
         self.on_text(f'new goal: ({goal[0]:.2f}, {goal[1]:.2f})')
 
     # -- actions --------------------------------------------------------------------------
-
-    @property
-    def gate_open(self) -> bool:
-        return self._gate_open
-
-    def open_gate(self) -> None:
-        """Let the plans through to ``plan`` (the held one first): the flight can start."""
-        self._gate_open = True
-        if self._relay is not None and self._held is not None:
-            self._relay.publish(self._held)
-            self._held = None
 
     def publish_goal(self, x: float, y: float) -> None:
         """Send a new goal to the planner (as RViz's '2D Goal Pose' would)."""

@@ -41,9 +41,10 @@ def test_nodes_get_sim_time_and_the_same_scenario(tmp_path):
     argv = sim.argv('/bin/quad_sim_node')
     assert argv[:2] == ['/bin/quad_sim_node', '--ros-args']
     assert '-p' in argv and 'lockstep:=true' in argv and 'real_time_factor:=0.0' in argv
-    # The planner's plans reach `plan` through the monitor's gate (the start signal).
-    planner_argv = plan.argv('/bin/apf_planner_node')
-    assert planner_argv[planner_argv.index('-r') + 1] == 'plan:=planner/plan'
+    assert '-r' not in plan.argv('/bin/apf_planner_node')  # the plan goes to `plan`
+    monitor = commands['monitor']
+    assert monitor.executable == 'mission_monitor_node'
+    assert monitor.params['exit_on_verdict'] is False  # apf_mission stops the nodes
     rec = commands['recorder'].argv('/bin/apf_record')
     assert rec == ['/bin/apf_record', '--output', str(tmp_path / 'b.mcap'), '--use-sim-time']
 

@@ -7,12 +7,7 @@ import signal
 
 import pytest
 
-from apf_mission.mission import (
-    PLANNER_PLAN,
-    Mission,
-    MissionConfig,
-    validate,
-)
+from apf_mission.mission import Mission, MissionConfig, start_gate_spec, validate
 from apf_mission.mission_core import Outcome
 from apf_world.scenario import ScenarioError
 
@@ -34,10 +29,16 @@ def test_validate_settles_the_files_the_goal_and_the_commands(tmp_path):
     assert setup.goal == [float(setup.scenario.goal[0]), float(setup.scenario.goal[1]),
                           float(setup.scenario.altitude)]  # fmt: skip
     assert setup.report_dir == tmp_path / 'b_report'
-    assert set(setup.commands) == {'recorder', 'sim', 'planner', 'controller'}
+    assert set(setup.commands) == {'recorder', 'sim', 'planner', 'controller', 'monitor'}
     assert setup.commands['recorder'].package == 'apf_bag'
-    assert setup.commands['planner'].remaps == {'plan': PLANNER_PLAN}
+    assert setup.commands['planner'].remaps == {}  # the plan goes straight to `plan`
     assert setup.commands['sim'].params['scenario_file'] == setup.scenario_path
+    assert setup.commands['monitor'].params['scenario_file'] == setup.scenario_path
+    # The simulator's start gate waits for the recorder too, when recording.
+    gate = setup.commands['sim'].params['start_gate']
+    assert gate == start_gate_spec(True) and 'apf_recorder:quad/odom' in gate
+    assert 'apf_recorder' not in start_gate_spec(False)
+    assert 'quad_controller:plan' in gate and 'mission_monitor:quad/odom' in gate
 
 
 def quiet_mission(tmp_path, **config):
@@ -59,13 +60,13 @@ def test_a_mission_stopped_before_launch_reports_and_starts_nothing(tmp_path):
     assert report['outcome'] == 'interrupted' and report['exit_code'] == result.exit_code
 
 
-def test_on_a_signal_the_gate_stays_shut_and_the_flight_ends(tmp_path):
+def test_on_a_signal_the_start_gate_phase_and_the_flight_end_at_once(tmp_path):
     mission = quiet_mission(tmp_path)
     try:
         mission.interrupt.signum = signal.SIGINT  # as the handler would set it
         assert mission.stopped()
         mission.start_gate()  # returns at once: nothing to wait for
-        assert not mission.monitor.gate_open
+        assert mission.judge.sim_time is None
         mission.fly()
         assert mission.judge.verdict(0.0).reason == 'stopped by SIGINT'
     finally:

@@ -12,6 +12,7 @@ import math
 import time
 
 from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticStatus
 from nav_msgs.msg import Odometry
 from rclpy._rclpy_pybind11 import RCLError
 from rclpy.clock import Clock, ClockType
@@ -22,6 +23,7 @@ from std_msgs.msg import String
 from visualization_msgs.msg import MarkerArray
 
 from apf_common import qos, topics
+from apf_common.mission_status import parse_status
 from apf_common.node_main import run_node
 from apf_common.params import ParameterError, ParamSpec, declare_parameters
 from apf_world.markers import obstacle_markers
@@ -82,6 +84,21 @@ PARAMS = (
     ),
     ParamSpec('vehicle_file', '', 'vehicle parameter YAML (SI); empty: Table II'),
     ParamSpec('scenario_file', '', 'scenario YAML (world); empty: the paper scenario'),
+    ParamSpec(
+        'start_gate',
+        '',
+        'hold sim time at 0 until these subscribers are matched: "node:topic" entries, '
+        "blank- or comma-separated (relative names in this node's namespace); empty: no gate",
+    ),
+    ParamSpec(
+        'start_gate_timeout',
+        60.0,
+        'wall time the start gate waits; then it logs what is missing and starts anyway '
+        '(0: wait for ever)',
+        min=0.0,
+        max=3600.0,
+        unit='s',
+    ),
     ParamSpec(
         'vehicle_radius',
         0.0,
@@ -151,6 +168,12 @@ class SimNode(Node):
         self.pub_status = self.create_publisher(String, topics.SIM_STATUS, qos.LATCHED)
         self.pub_world = self.create_publisher(MarkerArray, topics.WORLD_OBSTACLES, qos.LATCHED)
         self.create_subscription(JointState, topics.ROTOR_SPEED_CMD, self._on_command, qos.CONTROL)
+        # The mission's verdict stops the flight: sim time holds, the graph can shut down.
+        self.create_subscription(
+            DiagnosticStatus, topics.MISSION_STATUS, self._on_mission_status, qos.LATCHED
+        )
+        self.held: str | None = None  # why sim time holds (the verdict), None while flying
+        self.gate = StartGate(self, p['start_gate'], p['start_gate_timeout'])
         # Messages are built once and refilled: rclpy serializes at publish time.
         self._odom = Odometry()
         self._odom.header.frame_id = topics.MAP_FRAME
@@ -161,6 +184,7 @@ class SimNode(Node):
 
         self.periods = 0  # odometry periods integrated
         self.rejected = 0
+        self.stale = 0  # lockstep: commands answering an earlier period, ignored
         self.timeouts = 0
         self._command_for_now = False  # lockstep: the command stamped t_k has arrived
         self._started = not self.lockstep
@@ -218,6 +242,12 @@ class SimNode(Node):
 
     # -- commands -------------------------------------------------------------------------
     def _on_command(self, msg: JointState) -> None:
+        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        if self.lockstep and stamp < self.now_ns:
+            # A late answer to an earlier period (the start-up's t_0 is published more
+            # than once): applying it would make the flight depend on the timing.
+            self.stale += 1
+            return
         command, reason = check_rotor_command(msg.velocity, msg.name, topics.ROTOR_NAMES)
         if command is None:
             self.rejected += 1
@@ -230,16 +260,43 @@ class SimNode(Node):
             self.sim.command = command
         if not self.lockstep:
             return
-        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
-        if stamp >= self.now_ns:
-            self._command_for_now = True
-            self._started = True
-            self._try_lockstep()
+        self._command_for_now = True
+        self._started = True
+        self._try_lockstep()
+
+    def _on_mission_status(self, msg: DiagnosticStatus) -> None:
+        status = parse_status(msg)
+        if status is None or not status.terminal or self.held is not None:
+            return
+        self.held = status.phase
+        self.get_logger().info(
+            f'mission {status.phase}: sim time holds at t = {self.now_ns * 1e-9:.3f} s'
+            + (f' ({status.reason})' if status.reason else '')
+        )
+
+    def _may_advance(self) -> bool:
+        """False while the start gate is closed or after the mission's verdict."""
+        if self.held is not None:
+            return False
+        if not self.gate.open:
+            if not self.gate.check():
+                return False
+            # Open now: t_0 once more, for the subscribers that just matched (so a bag
+            # holds the flight from t = 0; the controller has answered t_0 already, or
+            # answers this one), and the pacing starts now.
+            self._wall_published = time.monotonic()
+            self._pace_wall, self._pace_sim = self._wall_published, self.now_ns
+            self._publish_state()
+        return True
 
     # -- timers ---------------------------------------------------------------------------
     def _on_lockstep_tick(self) -> None:
         now = time.monotonic()
-        if not self._started:
+        if self.held is not None:
+            return
+        if not self._may_advance() or not self._started:
+            # Waiting at t_0 (for the gate, or the first command): keep t_0 on the wire
+            # for late subscribers and for a controller that just got its plan.
             if now - self._wall_republished >= STARTUP_REPUBLISH:
                 self._wall_republished = now
                 self._publish_state()
@@ -247,6 +304,8 @@ class SimNode(Node):
         self._try_lockstep()
 
     def _try_lockstep(self) -> None:
+        if not self._may_advance():
+            return
         now = time.monotonic()
         if not self._command_for_now:
             if now - self._wall_published < self.timeout:
@@ -274,12 +333,16 @@ class SimNode(Node):
         return False
 
     def _on_paced_tick(self) -> None:
+        if not self._may_advance():
+            return
         for _ in range(MAX_CATCH_UP):
             if not self._due(time.monotonic()):
                 return
             self._advance_period()
 
     def _on_fast_tick(self) -> None:
+        if not self._may_advance():
+            return
         deadline = time.monotonic() + FAST_BATCH
         while time.monotonic() < deadline and self.context.ok():
             self._advance_period()
@@ -328,11 +391,86 @@ class SimNode(Node):
         )
 
     def destroy_node(self) -> None:
-        if self.rejected or self.timeouts:
+        if self.rejected or self.timeouts or self.stale:
             self.get_logger().info(
-                f'{self.rejected} rotor commands rejected, {self.timeouts} lockstep timeouts'
+                f'{self.rejected} rotor commands rejected, {self.timeouts} lockstep timeouts, '
+                f'{self.stale} late commands ignored'
             )
         super().destroy_node()
+
+
+class StartGate:
+    """Sim time stays at 0 until every ``node:topic`` pair of ``spec`` is matched: the
+    node subscribes to the topic (names relative to the simulator's namespace). So a bag,
+    a controller and a planner started in any order all see the flight from t = 0. After
+    ``timeout`` wall seconds (0: never) it logs what is missing and opens anyway."""
+
+    CHECK_PERIOD = 0.05  # wall s between looks at the graph
+
+    def __init__(self, node: Node, spec: str, timeout: float) -> None:
+        self.node = node
+        self.pairs = parse_start_gate(spec, node.get_namespace())
+        self.timeout = timeout
+        self.open = not self.pairs
+        self._since = time.monotonic()
+        self._checked = -math.inf
+        if self.pairs:
+            names = ', '.join(f'{n} on {t}' for n, t in self.pairs)
+            node.get_logger().info(f'start gate: sim time holds at 0 until {names}')
+
+    def missing(self) -> list[tuple[str, str]]:
+        subscribers: dict[str, set[str]] = {}
+        out = []
+        for node_name, topic in self.pairs:
+            if topic not in subscribers:
+                subscribers[topic] = {
+                    _join(i.node_namespace, i.node_name)
+                    for i in self.node.get_subscriptions_info_by_topic(topic)
+                }
+            if node_name not in subscribers[topic]:
+                out.append((node_name, topic))
+        return out
+
+    def check(self) -> bool:
+        """True once open (then it stays open)."""
+        if self.open:
+            return True
+        now = time.monotonic()
+        if now - self._checked < self.CHECK_PERIOD:
+            return False
+        self._checked = now
+        missing = self.missing()
+        log = self.node.get_logger()
+        if not missing:
+            log.info(f'start gate open after {now - self._since:.2f} s: the flight starts')
+            self.open = True
+        elif self.timeout > 0.0 and now - self._since > self.timeout:
+            names = ', '.join(f'{n} on {t}' for n, t in missing)
+            log.error(
+                f'start gate: after {self.timeout:g} s still no subscription from {names}; '
+                'starting without them'
+            )
+            self.open = True
+        return self.open
+
+
+def _join(namespace: str, name: str) -> str:
+    return name if name.startswith('/') else f'{namespace.rstrip("/")}/{name}'
+
+
+def parse_start_gate(spec: str, namespace: str = '/') -> list[tuple[str, str]]:
+    """``'quad_controller:quad/odom, apf_recorder:/clock'`` as fully qualified (node,
+    topic) pairs in ``namespace``; raises ParameterError naming a malformed entry."""
+    pairs = []
+    for entry in spec.replace(',', ' ').split():
+        node_name, sep, topic = entry.partition(':')
+        if not sep or not node_name or not topic or ':' in topic:
+            raise ParameterError(
+                f'parameter start_gate: {entry!r} is not "node:topic" (for example '
+                '"quad_controller:quad/odom")'
+            )
+        pairs.append((_join(namespace, node_name), _join(namespace, topic)))
+    return pairs
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -1,0 +1,237 @@
+"""mission_monitor_node: the mission's judge on the graph; publishes ``mission/status``.
+
+The same judge as ``apf_mission``'s (:class:`apf_mission.mission_core.MissionJudge`: at
+the goal and slow for long enough, a collision reported by the simulator, a sim-time or
+wall-clock limit), as a node, so that a launch file, ``ros2 run`` and ``apf_mission`` fly
+the same graph (docs/mission.md). It publishes the phase latched on ``mission/status``
+(``diagnostic_msgs/DiagnosticStatus``, contract in docs/interfaces.md): ``waiting`` until
+sim time moves, ``flying``, then the verdict, ``reached``, ``collided`` or ``timed_out``.
+At the verdict it logs it on /rosout; the simulator, which listens, holds its clock, and
+the node exits (``exit_on_verdict``) with status 0 when the goal was reached and 1
+otherwise, which ends a launch.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from typing import Any
+
+from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Odometry
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from std_msgs.msg import String
+
+from apf_common import mission_status as ms
+from apf_common import qos, topics
+from apf_common.node_main import run_node
+from apf_common.params import ParameterError, ParamSpec, declare_parameters
+from apf_mission.mission_core import GoalCriteria, Limits, MissionJudge, Outcome
+from apf_mission.mission_monitor import NEWEST_ONLY, stamp_seconds
+from apf_world.scenario import ScenarioError, check_robot_fits, load_scenario
+
+SUMMARY = 'Judges the mission (at the goal, collided, timed out); publishes mission/status.'
+
+TICK = 0.1  # wall s between looks at the wall-clock limit
+EXIT_GRACE = 0.5  # wall s between the verdict and the exit, for the status to go out
+
+PARAMS = (
+    ParamSpec('scenario_file', '', 'scenario YAML (the goal); empty: the paper scenario'),
+    ParamSpec(
+        'goal_tolerance',
+        0.25,
+        'reached within this 3-D distance of the goal (at the scenario altitude)',
+        min=0.001,
+        max=100.0,
+        unit='m',
+    ),
+    ParamSpec(
+        'hold_speed', 0.1, 'reached only slower than this', min=0.001, max=100.0, unit='m/s'
+    ),
+    ParamSpec(
+        'hold_time', 1.0, 'reached after this long near the goal', min=0.0, max=600.0, unit='s'
+    ),
+    ParamSpec(
+        'sim_time_limit',
+        120.0,
+        'timed out after this much sim time of flight',
+        min=0.1,
+        max=1e6,
+        unit='s',
+    ),
+    ParamSpec(
+        'wall_time_limit',
+        900.0,
+        'timed out after this much wall time since the flight began',
+        min=0.1,
+        max=1e6,
+        unit='s',
+    ),
+    ParamSpec(
+        'status_period',
+        1.0,
+        'wall time between status messages while flying (a change of phase: at once)',
+        min=0.05,
+        max=60.0,
+        unit='s',
+    ),
+    ParamSpec('exit_on_verdict', True, 'exit after the verdict (0 reached, 1 not)'),
+)
+
+PHASE_OF = {
+    Outcome.REACHED: ms.REACHED,
+    Outcome.COLLIDED: ms.COLLIDED,
+    Outcome.TIMEOUT: ms.TIMED_OUT,
+}
+
+
+class MonitorNode(Node):
+    """``**node_options`` go to :class:`rclpy.node.Node` (tests pass a context, overrides)."""
+
+    def __init__(self, **node_options: Any) -> None:
+        super().__init__('mission_monitor', **node_options)
+        p = declare_parameters(self, PARAMS)
+        self.params = p
+        try:
+            scenario = load_scenario(p['scenario_file'] or None)
+        except ScenarioError as err:
+            raise ParameterError(f'parameter scenario_file: {err}') from None
+        self.scenario = scenario
+        criteria = GoalCriteria(p['goal_tolerance'], p['hold_speed'], p['hold_time'])
+        # Start-up and stalls are the launcher's to watch (apf_mission does); the judge
+        # here only says whether the flight reached its goal.
+        limits = Limits(p['sim_time_limit'], p['wall_time_limit'], math.inf, math.inf)
+        goal = [float(scenario.goal[0]), float(scenario.goal[1]), float(scenario.altitude)]
+        self.judge = MissionJudge(goal, criteria, limits)
+        self.phase = ms.WAITING
+        self.reason = 'waiting for sim time to start'
+        self.flight_start: float | None = None  # sim s of the first odometry
+        self._flying_since: float | None = None  # wall s when sim time first moved
+        self._verdict_wall: float | None = None
+        self._last_status = -math.inf
+        self.exit_code: int | None = None  # set: the node's main loop ends (run_node)
+        self.vehicle = self.get_namespace()
+        self.pub = self.create_publisher(DiagnosticStatus, topics.MISSION_STATUS, qos.LATCHED)
+        self._msg = DiagnosticStatus(name=ms.NAME, hardware_id=self.vehicle)
+        self.create_subscription(Odometry, topics.ODOM, self._on_odom, NEWEST_ONLY)
+        self.create_subscription(String, topics.SIM_STATUS, self._on_sim_status, qos.LATCHED)
+        self.create_subscription(PoseStamped, topics.GOAL_POSE, self._on_goal, qos.CONTROL)
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(TICK, self._on_tick, clock=steady)
+        self.publish_status()
+        self.get_logger().info(
+            f'mission monitor up: scenario {scenario.name}, goal ({goal[0]:.2f}, {goal[1]:.2f}, '
+            f'{goal[2]:.2f}), reached within {criteria.tolerance:g} m for {criteria.hold_time:g} s'
+        )
+
+    # -- inputs ---------------------------------------------------------------------------
+    def _wall(self) -> float:
+        return time.monotonic()
+
+    def _on_odom(self, msg: Odometry) -> None:
+        t = stamp_seconds(msg.header.stamp)
+        p, v = msg.pose.pose.position, msg.twist.twist.linear
+        speed = math.sqrt(v.x * v.x + v.y * v.y + v.z * v.z)  # body frame: same norm
+        if self.flight_start is None:
+            self.flight_start = t
+        self.judge.on_odometry(t, (p.x, p.y, p.z), speed, self._wall())
+        if self.phase == ms.WAITING and t > self.flight_start:
+            self._flying_since = self._wall()
+            self._set_phase(ms.FLYING, 'sim time is running')
+        self._judge()
+
+    def _on_sim_status(self, msg: String) -> None:
+        try:
+            status = json.loads(msg.data)
+        except ValueError:
+            return
+        if isinstance(status, dict):
+            self.judge.on_status(status)
+            self._judge()
+
+    def _on_goal(self, msg: PoseStamped) -> None:
+        x, y = msg.pose.position.x, msg.pose.position.y
+        s = self.scenario
+        try:
+            if not (math.isfinite(x) and math.isfinite(y)):
+                raise ScenarioError(f'goal [{x}, {y}] is not finite')
+            if not (0.0 < x < s.field_size[0] and 0.0 < y < s.field_size[1]):
+                raise ScenarioError(f'goal [{x:g}, {y:g}] is outside the field')
+            check_robot_fits('goal', (x, y), s.field_size, s.obstacles, s.planner.robot_radius)
+        except ScenarioError as err:  # the planner refuses it too: keep the old goal
+            self.get_logger().warning(
+                f'{err}: not a goal for the mission', throttle_duration_sec=5.0
+            )
+            return
+        self.judge.set_goal((x, y))
+        self.get_logger().info(f'new goal ({x:.2f}, {y:.2f})')
+        self.publish_status()
+
+    def _on_tick(self) -> None:
+        now = self._wall()
+        if self._verdict_wall is not None:
+            if self.params['exit_on_verdict'] and now - self._verdict_wall >= EXIT_GRACE:
+                self.exit_code = 0 if self.phase == ms.REACHED else 1
+            return
+        self._judge()
+        if self.phase == ms.FLYING and now - self._last_status >= self.params['status_period']:
+            self.publish_status()
+
+    # -- the verdict ------------------------------------------------------------------------
+    def _judge(self) -> None:
+        if self._verdict_wall is not None:
+            return
+        # The wall-clock limit counts from the first motion of sim time.
+        wall = 0.0 if self._flying_since is None else self._wall() - self._flying_since
+        verdict = self.judge.verdict(wall)
+        if verdict is None:
+            return
+        phase = PHASE_OF.get(verdict.outcome, ms.TIMED_OUT)
+        self._verdict_wall = self._wall()
+        self._set_phase(phase, verdict.reason)
+        log = self.get_logger()
+        text = f'mission {phase}: {verdict.reason}'
+        if phase == ms.REACHED:
+            log.info(text)
+        elif phase == ms.COLLIDED:
+            log.error(text)
+        else:
+            log.warning(text)
+
+    def _set_phase(self, phase: str, reason: str) -> None:
+        self.phase, self.reason = phase, reason
+        self.publish_status()
+
+    def status(self) -> ms.MissionStatus:
+        judge = self.judge
+        verdict = judge.verdict(0.0) if self._verdict_wall is not None else None
+        return ms.MissionStatus(
+            phase=self.phase,
+            reason=self.reason,
+            goal=tuple(float(v) for v in judge.goal),
+            distance_to_goal_m=judge.distance_to_goal(),
+            sim_time_s=judge.sim_time,
+            flight_start_s=self.flight_start,
+            verdict_time_s=None if verdict is None else verdict.sim_time,
+            vehicle=self.vehicle,
+        )
+
+    def publish_status(self) -> None:
+        fields = ms.status_fields(self.status())
+        msg = self._msg
+        msg.level = bytes([fields['level']])
+        msg.message = fields['message']
+        msg.values = [KeyValue(key=k, value=v) for k, v in fields['values']]
+        self.pub.publish(msg)
+        self._last_status = self._wall()
+
+
+def main(argv: list[str] | None = None) -> int:
+    return run_node(MonitorNode, 'mission_monitor_node', SUMMARY, PARAMS, argv)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
