@@ -190,3 +190,26 @@ def test_find_executable_uses_the_ament_index_under_a_colcon_install(tmp_path, m
     monkeypatch.setenv('AMENT_PREFIX_PATH', str(prefix))
     monkeypatch.setattr(sys, 'executable', str(tmp_path / 'elsewhere' / 'python3'))
     assert mission_launch.find_executable('quad_sim', 'quad_sim_node') == str(exe)
+
+
+def test_the_parameter_file_is_what_apf_mission_and_the_launch_file_give():
+    import yaml
+
+    from apf_mission.mission import MissionConfig
+
+    path = Path(__file__).resolve().parents[1] / 'config' / 'mission.yaml'
+    sections = yaml.safe_load(path.read_text())
+    everyone = sections.pop('/**')['ros__parameters']
+    assert everyone == {'use_sim_time': True}
+    commands = node_commands(MissionConfig(), '', Path('b.mcap'))
+    by_node = {f'/**/{c.name}': c for c in commands.values() if c.package != 'apf_bag'}
+    assert set(sections) == set(by_node)  # namespace-proof keys, one per node
+    for key, command in by_node.items():
+        given = {**everyone, **sections[key]['ros__parameters']}
+        expected = {'use_sim_time': True, **command.params}
+        if command.name == 'quad_sim':
+            expected['use_sim_time'] = False
+            given['start_gate'] = ' '.join(given['start_gate'].split())
+        if command.name == 'mission_monitor':
+            expected['exit_on_verdict'] = True  # by hand, the monitor ends the flight
+        assert given == expected, key

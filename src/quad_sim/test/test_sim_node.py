@@ -383,3 +383,89 @@ def test_every_parameter_is_read_only_and_refused_at_run_time(context, scenario_
         assert sim.get_parameter(spec.name).value == before
     finally:
         sim.destroy_node()
+
+
+def _hover(_odom):
+    return [HOVER] * 4
+
+
+def test_start_gate_holds_sim_time_until_the_named_subscriber_is_matched(context, scenario_file):
+    from quad_sim.sim_node import parse_start_gate
+
+    assert parse_start_gate('quad_controller:quad/odom, rec:/clock', '/uav1') == [
+        ('/uav1/quad_controller', '/uav1/quad/odom'),
+        ('/uav1/rec', '/clock'),
+    ]
+    with pytest.raises(ParameterError, match='"node:topic"'):
+        parse_start_gate('quad_controller', '/')
+    sim = _sim(
+        context, scenario_file, lockstep=True, real_time_factor=0.0, start_gate='late:quad/odom'
+    )
+    probe = Probe(context, _hover)  # answers every odometry: lockstep would run now
+    late = None
+    try:
+        _spin_until(context, [sim, probe], lambda: len(probe.odom) >= 5)
+        # The controller answers, but nobody named "late" listens: t stays 0.
+        assert {_stamp_s(m.header.stamp) for m in probe.odom} == {0.0}
+        assert not sim.gate.open and sim.gate.missing() == [('/late', '/quad/odom')]
+        late = Node('late', context=context)
+        seen = []
+        late.create_subscription(Odometry, topics.ODOM, seen.append, qos.CONTROL)
+        _spin_until(context, [sim, probe, late], lambda: len(_unique_odometry(probe)) > 10)
+        assert sim.gate.open
+        # The late subscriber got the flight from t = 0 (t_0 is sent again at the opening).
+        assert _stamp_s(seen[0].header.stamp) == 0.0
+    finally:
+        for node in (sim, probe, late):
+            if node is not None:
+                node.destroy_node()
+
+
+def test_a_mission_verdict_holds_sim_time(context, scenario_file):
+    from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+
+    from apf_common.mission_status import REACHED, MissionStatus, status_fields
+
+    sim = _sim(context, scenario_file, lockstep=True, real_time_factor=0.0)
+    probe = Probe(context, _hover)
+    judge = Node('judge', context=context)
+    pub = judge.create_publisher(DiagnosticStatus, topics.MISSION_STATUS, qos.LATCHED)
+    try:
+        _spin_until(context, [sim, probe, judge], lambda: len(_unique_odometry(probe)) > 20)
+        fields = status_fields(MissionStatus(REACHED, 'test verdict', (8.0, 6.0, 1.5)))
+        msg = DiagnosticStatus(
+            level=bytes([fields['level']]),
+            name=fields['name'],
+            message=fields['message'],
+            values=[KeyValue(key=k, value=v) for k, v in fields['values']],
+        )
+        pub.publish(msg)
+        _spin_until(context, [sim, probe, judge], lambda: sim.held is not None)
+        held_at = sim.now_ns
+        deadline = time.monotonic() + 0.5
+        executor = SingleThreadedExecutor(context=context)
+        for node in (sim, probe, judge):
+            executor.add_node(node)
+        while time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.02)
+        executor.shutdown()
+        assert sim.held == REACHED and sim.now_ns == held_at
+        # Nothing later on the wire (the probe's answers change nothing): the graph idles.
+        assert max(_stamp_s(m.header.stamp) for m in probe.odom) <= held_at * 1e-9
+    finally:
+        for node in (sim, probe, judge):
+            node.destroy_node()
+
+
+def test_in_lockstep_a_late_command_for_an_earlier_period_is_ignored(context, scenario_file):
+    sim = _sim(context, scenario_file, lockstep=True, real_time_factor=0.0)
+    probe = Probe(context, _hover)
+    try:
+        _spin_until(context, [sim, probe], lambda: len(_unique_odometry(probe)) > 5)
+        before = list(sim.sim.command)
+        probe.send([HOVER * 1.5] * 4, stamp=Odometry().header.stamp)  # t = 0: stale
+        _spin_until(context, [sim, probe], lambda: sim.stale >= 1)
+        assert list(sim.sim.command) == before
+    finally:
+        sim.destroy_node()
+        probe.destroy_node()

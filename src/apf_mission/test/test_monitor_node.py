@@ -1,0 +1,116 @@
+"""mission_monitor_node in an executor: waiting -> flying -> the verdict on mission/status."""
+
+import json
+import time
+
+import pytest
+import rclpy
+from diagnostic_msgs.msg import DiagnosticStatus
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Odometry
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from std_msgs.msg import String
+
+from apf_common import qos, topics
+from apf_common.mission_status import parse_status
+from apf_mission.monitor_node import MonitorNode
+
+pytestmark = pytest.mark.ros
+
+SCENARIO = """
+name: monitor_test
+field: {size: [6.0, 4.0]}
+start: [1.0, 1.0]
+goal: [5.0, 3.0]
+altitude: 1.0
+"""
+
+
+@pytest.fixture
+def graph(tmp_path):
+    path = tmp_path / 's.yaml'
+    path.write_text(SCENARIO)
+    ctx = Context()
+    rclpy.init(context=ctx)
+    monitor = MonitorNode(
+        context=ctx, parameter_overrides=[Parameter('scenario_file', value=str(path))]
+    )
+    sim = Node('fake_sim', context=ctx)
+    statuses = []
+    sim.create_subscription(
+        DiagnosticStatus,
+        topics.MISSION_STATUS,
+        lambda m: statuses.append(parse_status(m)),
+        qos.LATCHED,
+    )
+    executor = SingleThreadedExecutor(context=ctx)
+    executor.add_node(monitor)
+    executor.add_node(sim)
+    yield monitor, sim, executor, statuses
+    executor.shutdown()
+    monitor.destroy_node()
+    sim.destroy_node()
+    rclpy.try_shutdown(context=ctx)
+
+
+def spin(executor, seconds=0.3, until=None):
+    deadline = time.monotonic() + seconds
+    while time.monotonic() < deadline and not (until and until()):
+        executor.spin_once(timeout_sec=0.02)
+
+
+def odometry(t, x, y, z=1.0):
+    msg = Odometry()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = int(t), round((t % 1) * 1e9)
+    msg.pose.pose.position.x, msg.pose.pose.position.y, msg.pose.pose.position.z = x, y, z
+    return msg
+
+
+def test_waiting_flying_reached_and_the_exit(graph):
+    monitor, sim, executor, statuses = graph
+    odom = sim.create_publisher(Odometry, topics.ODOM, qos.CONTROL)
+    spin(executor, 2.0, until=lambda: statuses and odom.get_subscription_count())
+    assert statuses[-1].phase == 'waiting' and statuses[-1].goal == (5.0, 3.0, 1.0)
+    odom.publish(odometry(0.0, 1.0, 1.0))
+    spin(executor)
+    assert statuses[-1].phase == 'waiting'  # t_0 again and again is not a flight
+    odom.publish(odometry(0.02, 1.0, 1.0))
+    spin(executor, 2.0, until=lambda: statuses[-1].phase == 'flying')
+    assert statuses[-1].flight_start_s == 0.0
+    for k in range(80):  # at the goal, at rest, for 1.6 s of sim time
+        odom.publish(odometry(1.0 + 0.02 * k, 5.0, 3.0))
+        spin(executor, 0.01)
+    spin(executor, 2.0, until=lambda: statuses[-1].terminal)
+    final = statuses[-1]
+    assert final.phase == 'reached' and 'hovering at the goal' in final.reason
+    assert final.verdict_time_s == pytest.approx(2.0, abs=0.1)
+    assert [s.phase for s in statuses].index('flying') < len(statuses) - 1
+    spin(executor, 2.0, until=lambda: monitor.exit_code is not None)
+    assert monitor.exit_code == 0  # after the verdict went out
+
+
+def test_a_collision_is_the_verdict_and_exits_1(graph):
+    monitor, sim, executor, statuses = graph
+    status = sim.create_publisher(String, topics.SIM_STATUS, qos.LATCHED)
+    status.publish(
+        String(data=json.dumps({'collided': True, 'object': 'wall_north', 'time': 3.2}))
+    )
+    spin(executor, 2.0, until=lambda: statuses and statuses[-1].terminal)
+    assert statuses[-1].phase == 'collided' and 'wall_north' in statuses[-1].reason
+    spin(executor, 2.0, until=lambda: monitor.exit_code is not None)
+    assert monitor.exit_code == 1
+
+
+def test_a_goal_outside_the_field_is_not_the_missions(graph):
+    monitor, sim, executor, _ = graph
+    goals = sim.create_publisher(PoseStamped, topics.GOAL_POSE, qos.CONTROL)
+    spin(executor, 2.0, until=lambda: goals.get_subscription_count() > 0)
+    for x, y in ((50.0, 2.0), (3.0, 2.0)):
+        msg = PoseStamped()
+        msg.pose.position.x, msg.pose.position.y = x, y
+        goals.publish(msg)
+        spin(executor, 0.3)
+    assert tuple(monitor.judge.goal) == (3.0, 2.0, 1.0)  # the second one only
