@@ -68,6 +68,7 @@ PLANNER_NODE = 'apf_planner'
 CONTROLLER_NODE = 'quad_controller'
 SIM_NODE = 'quad_sim'
 MONITOR_NODE = 'mission_monitor'
+RUNNER_NODE = 'apf_mission'  # the runner's in-process monitor
 LOCKSTEP_TIMEOUT = 5.0  # wall s (the simulator's default is 1 s)
 DISCOVERY_WAIT = 30.0  # wall s for the graph to connect before the flight; then go on
 GRAPH_WAIT = 1.0  # wall s of discovery before looking for another mission's nodes
@@ -114,6 +115,9 @@ class MissionConfig:
     node_params: dict[str, dict[str, Any]] = field(default_factory=dict)
     stop_grace: float = 10.0
     check_graph: bool = True  # refuse to start beside another mission's nodes
+    # The runner's own in-process monitor (node apf_mission) is in the start gate too, so
+    # it sees the flight from t = 0; a launch file, which has no such node, sets False.
+    watch_in_process: bool = True
     graph_wait: float = GRAPH_WAIT  # wall s of discovery before that look
     out: TextIO | None = None  # progress and report; None: sys.stdout
     quiet: bool = False  # no progress lines (the report is still returned)
@@ -201,11 +205,11 @@ def report_dir_for(bag: Path) -> Path:
     return bag.with_name(bag.name.removesuffix('.mcap') + '_report')
 
 
-def start_gate_spec(record: bool) -> str:
+def start_gate_spec(record: bool, watcher: str | None = None) -> str:
     """The simulator's ``start_gate``: who must be subscribed to what before sim time
     starts (the controller to its inputs, the planner to the vehicle and the world, the
     judge to the vehicle and the collisions, and, when recording, the recorder to every
-    flight topic)."""
+    flight topic; ``watcher``: one more node on ``quad/odom``)."""
     pairs = [
         (CONTROLLER_NODE, topics.ODOM),
         (CONTROLLER_NODE, topics.PLAN),
@@ -216,6 +220,8 @@ def start_gate_spec(record: bool) -> str:
     ]
     if record:
         pairs += [(RECORDER_NODE, t) for t in RECORDED_BEFORE_START]
+    if watcher:
+        pairs.append((watcher, topics.ODOM))
     return ' '.join(f'{node}:{topic}' for node, topic in pairs)
 
 
@@ -240,7 +246,9 @@ def node_commands(
         'lockstep_timeout': LOCKSTEP_TIMEOUT,
         'real_time_factor': float(config.real_time_factor),
         'odom_rate': float(config.control_rate),
-        'start_gate': start_gate_spec(config.record),
+        'start_gate': start_gate_spec(
+            config.record, RUNNER_NODE if config.watch_in_process else None
+        ),
         'start_gate_timeout': DISCOVERY_WAIT,
         **vehicle,
         **extra.get('sim', {}),

@@ -60,6 +60,7 @@ def _nodes(context):
         record=record,
         lockstep=_flag(context, 'use_lockstep'),
         real_time_factor=rate,
+        watch_in_process=False,  # no apf_mission process here: its monitor is not awaited
     )
     setup = validate(config)  # a bad scenario or an existing bag: nothing starts
     actions = [LogInfo(msg=f'mission {setup.scenario.name}: {setup.scenario_path}')]

@@ -201,7 +201,7 @@ def test_the_parameter_file_is_what_apf_mission_and_the_launch_file_give():
     sections = yaml.safe_load(path.read_text())
     everyone = sections.pop('/**')['ros__parameters']
     assert everyone == {'use_sim_time': True}
-    commands = node_commands(MissionConfig(), '', Path('b.mcap'))
+    commands = node_commands(MissionConfig(watch_in_process=False), '', Path('b.mcap'))
     by_node = {f'/**/{c.name}': c for c in commands.values() if c.package != 'apf_bag'}
     assert set(sections) == set(by_node)  # namespace-proof keys, one per node
     for key, command in by_node.items():
