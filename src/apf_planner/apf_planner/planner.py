@@ -403,12 +403,32 @@ def _plan_field(
             status, failure, where = 'left_field', f'the path leaves the field ({name})', point
         else:
             status, failure, where = 'collided', f'the path enters obstacle {name}', point
-    reached = status == 'reached'
     if status == 'max_iterations':
         failure, where = 'iteration bound reached before the goal', x
+    return _result(
+        fld, method, waypoints, events, iterations, t0, (status, failure, where),
+        (collided, clearance), [_segment(method, 0, len(waypoints) - 1)],
+    )  # fmt: skip
+
+
+def _result(
+    fld: PotentialField,
+    method: str,
+    waypoints: np.ndarray,
+    events: list[LocalMinimum],
+    iterations: int,
+    t0: float,
+    outcome: tuple[str, str | None, np.ndarray | None],
+    check: tuple[bool, float],
+    segments: list[dict[str, Any]],
+) -> PlanResult:
+    """The PlanResult of a checked path: ``outcome`` (status, failure, where) and
+    ``check`` (collided, min clearance) as :func:`_check_path` and the method found them."""
+    status, failure, where = outcome
+    collided, clearance = check
     return PlanResult(
         method=method,
-        reached=reached,
+        reached=status == 'reached',
         collided=collided,
         waypoints=waypoints,
         local_minima=events,
@@ -418,9 +438,9 @@ def _plan_field(
         status=status,
         failure=failure,
         failure_point=None if where is None else [round(float(v), 4) for v in where],
-        obstacle_names=fld.names[:n_obs],
-        robot_radius_m=radius,
-        segments=[_segment(method, 0, len(waypoints) - 1)],
+        obstacle_names=fld.names[: fld.n_obstacles],
+        robot_radius_m=fld.params.robot_radius,
+        segments=segments,
     )
 
 
@@ -514,7 +534,6 @@ def _finish(
     unreachable: str | None,
 ) -> PlanResult:
     """A navigation-made plan, checked exactly like every other."""
-    radius = fld.params.robot_radius
     collided, clearance, hit = _check_path(fld, waypoints)
     status, failure, where = 'reached', None, None
     if unreachable is not None:
@@ -523,22 +542,10 @@ def _finish(
         index, point, name = hit
         waypoints = np.vstack([waypoints[: index + 1], point])
         status, failure, where = 'collided', f'the path comes within robot_radius of {name}', point
-    return PlanResult(
-        method=method,
-        reached=status == 'reached',
-        collided=collided,
-        waypoints=waypoints,
-        local_minima=events,
-        iterations=iterations,
-        plan_time_s=time.perf_counter() - t0,
-        min_clearance_m=clearance,
-        status=status,
-        failure=failure,
-        failure_point=None if where is None else [round(float(v), 4) for v in where],
-        obstacle_names=fld.names[: fld.n_obstacles],
-        robot_radius_m=radius,
-        segments=segments,
-    )
+    return _result(
+        fld, method, waypoints, events, iterations, t0, (status, failure, where),
+        (collided, clearance), segments,
+    )  # fmt: skip
 
 
 def _escape(
