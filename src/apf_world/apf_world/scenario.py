@@ -14,14 +14,32 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
+from apf_common.safe_yaml import MAX_BYTES, YamlError, excerpt, load_yaml
 from apf_world.geometry import polygon_is_simple, polygon_signed_distance
 from apf_world.walls import WALL_NAMES, wall_gaps
 
 # hybrid: the paper's verlet, and the navigation function where verlet is trapped;
 # navigation: the navigation function alone (docs/planner.md).
 PLANNER_METHODS = ('hybrid', 'verlet', 'plain', 'navigation')
+
+
+# Limits on what a scenario may ask for, checked before anything plans or flies: each is
+# far beyond a real mission and far below what would exhaust this machine.
+MAX_FIELD_SIDE = 10_000.0  # m
+MAX_OBSTACLES = 5_000
+MAX_VERTICES = 1_000  # per polygon
+MAX_ITERATIONS = 1_000_000  # path steps
+MAX_BOUNDARY_POINTS = 2_000_000  # equidistant points on the walls and obstacles
+MIN_LENGTH = 1e-4  # m: the finest step, spacing, tolerance or grid
+MAX_NAME = 200  # characters
+_RESOLUTION_KEYS = (
+    'point_spacing',
+    'step_size',
+    'goal_tolerance',
+    'grid_resolution',
+    'min_grid_resolution',
+)
 
 
 class ScenarioError(ValueError):
@@ -129,7 +147,7 @@ _POSITIVE_PLANNER_KEYS = {
 
 def _number(value: Any, key: str, *, positive: bool = False, non_negative: bool = False) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float):
-        raise ScenarioError(f'{key}: expected a number, got {value!r}')
+        raise ScenarioError(f'{key}: expected a number, got {excerpt(value)}')
     value = float(value)
     if not math.isfinite(value):
         raise ScenarioError(f'{key}: must be finite, got {value}')
@@ -142,13 +160,13 @@ def _number(value: Any, key: str, *, positive: bool = False, non_negative: bool 
 
 def _vector(value: Any, key: str, *, positive: bool = False) -> np.ndarray:
     if not isinstance(value, list | tuple) or len(value) != 2:
-        raise ScenarioError(f'{key}: expected [x, y], got {value!r}')
+        raise ScenarioError(f'{key}: expected [x, y], got {excerpt(value)}')
     return np.array([_number(v, f'{key}[{i}]', positive=positive) for i, v in enumerate(value)])
 
 
 def _mapping(value: Any, key: str, allowed: set[str]) -> dict:
     if not isinstance(value, dict):
-        raise ScenarioError(f'{key or "scenario"}: expected a mapping, got {value!r}')
+        raise ScenarioError(f'{key or "scenario"}: expected a mapping, got {excerpt(value)}')
     unknown = sorted(set(map(str, value)) - allowed)
     if unknown:
         prefix = f'{key}.' if key else ''
@@ -162,8 +180,8 @@ def _parse_obstacle(raw: Any, index: int, default_gain: float) -> Obstacle:
     key = f'obstacles[{index}]'
     raw = _mapping(raw, key, _OBSTACLE_KEYS)
     name = raw.get('name', f'obstacle_{index}')
-    if not isinstance(name, str) or not name:
-        raise ScenarioError(f'{key}.name: expected a non-empty string, got {name!r}')
+    if not isinstance(name, str) or not name or len(name) > MAX_NAME:
+        raise ScenarioError(f'{key}.name: expected a non-empty string, got {excerpt(name)}')
     gain = default_gain
     if 'repulsive_gain' in raw:
         gain = _number(raw['repulsive_gain'], f'{key}.repulsive_gain', non_negative=True)
@@ -184,6 +202,8 @@ def _parse_obstacle(raw: Any, index: int, default_gain: float) -> Obstacle:
     polygon = raw['polygon']
     if not isinstance(polygon, list) or len(polygon) < 3:
         raise ScenarioError(f'{key}.polygon: needs at least 3 vertices [[x, y], ...]')
+    if len(polygon) > MAX_VERTICES:
+        raise ScenarioError(f'{key}.polygon: {len(polygon)} vertices, more than {MAX_VERTICES}')
     vertices = np.array([_vector(v, f'{key}.polygon[{i}]') for i, v in enumerate(polygon)])
     if not polygon_is_simple(vertices):
         raise ScenarioError(f'{key}.polygon: intersects itself (or has zero area)')
@@ -217,6 +237,24 @@ def check_robot_fits(
             )
 
 
+def _check_points(size: np.ndarray, obstacles: tuple[Obstacle, ...], spacing: float) -> None:
+    """Refuse a field whose equidistant boundary points (section II) would be too many."""
+    perimeter = 2.0 * float(size[0] + size[1])
+    for o in obstacles:
+        if o.is_circle:
+            perimeter += 2.0 * math.pi * o.radius
+        else:
+            perimeter += float(
+                np.linalg.norm(np.diff(o.vertices, axis=0, append=o.vertices[:1]), axis=1).sum()
+            )
+    points = perimeter / spacing
+    if points > MAX_BOUNDARY_POINTS:
+        raise ScenarioError(
+            f'planner.point_spacing: {spacing:g} m gives {points:.3g} boundary points on the '
+            f'walls and obstacles, more than {MAX_BOUNDARY_POINTS:g}'
+        )
+
+
 def parse_scenario(raw: Any) -> Scenario:
     """Validate a scenario mapping (as loaded from YAML) and build a :class:`Scenario`."""
     raw = _mapping(raw, '', _TOP_KEYS)
@@ -224,25 +262,35 @@ def parse_scenario(raw: Any) -> Scenario:
         if required not in raw:
             raise ScenarioError(f'{required}: missing')
     name = raw.get('name', 'scenario')
-    if not isinstance(name, str) or not name:
-        raise ScenarioError(f'name: expected a non-empty string, got {name!r}')
+    if not isinstance(name, str) or not name or len(name) > MAX_NAME:
+        raise ScenarioError(f'name: expected a non-empty string, got {excerpt(name)}')
     field_raw = _mapping(raw['field'], 'field', {'size'})
     if 'size' not in field_raw:
         raise ScenarioError('field.size: missing')
     size = _vector(field_raw['size'], 'field.size', positive=True)
+    if size.max() > MAX_FIELD_SIDE:
+        raise ScenarioError(
+            f'field.size: {size.tolist()} m: a side longer than {MAX_FIELD_SIDE:g} m'
+        )
     planner_raw = _mapping(raw.get('planner', {}) or {}, 'planner', _PLANNER_KEYS)
     planner_values: dict[str, Any] = {}
     for key, value in planner_raw.items():
         if key == 'method':
             if value not in PLANNER_METHODS:
                 raise ScenarioError(
-                    f'planner.method: expected one of {", ".join(PLANNER_METHODS)}, got {value!r}'
+                    f'planner.method: expected one of {", ".join(PLANNER_METHODS)}, '
+                    f'got {excerpt(value)}'
                 )
             planner_values[key] = value
         elif key == 'max_iterations':
-            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+            if (
+                isinstance(value, bool)
+                or not isinstance(value, int)
+                or not 1 <= value <= MAX_ITERATIONS
+            ):
                 raise ScenarioError(
-                    f'planner.max_iterations: expected a positive integer, got {value!r}'
+                    f'planner.max_iterations: expected an integer in [1, {MAX_ITERATIONS}], '
+                    f'got {excerpt(value)}'
                 )
             planner_values[key] = value
         elif key in _POSITIVE_PLANNER_KEYS:
@@ -255,13 +303,27 @@ def parse_scenario(raw: Any) -> Scenario:
             f'planner.min_grid_resolution: {planner.min_grid_resolution:g} m is coarser than '
             f'planner.grid_resolution {planner.grid_resolution:g} m'
         )
+    for key in _RESOLUTION_KEYS:
+        value = getattr(planner, key)
+        if value < MIN_LENGTH:
+            raise ScenarioError(
+                f'planner.{key}: {value:g} m is finer than {MIN_LENGTH:g} m (the planner would '
+                'need more memory and time than any field is worth)'
+            )
     altitude = _number(raw.get('altitude', 1.0), 'altitude', positive=True)
+    if altitude > MAX_FIELD_SIDE:
+        raise ScenarioError(f'altitude: {altitude:g} m, higher than {MAX_FIELD_SIDE:g} m')
     obstacles_raw = raw.get('obstacles', []) or []
     if not isinstance(obstacles_raw, list):
-        raise ScenarioError(f'obstacles: expected a list, got {obstacles_raw!r}')
+        raise ScenarioError(f'obstacles: expected a list, got {excerpt(obstacles_raw)}')
+    if len(obstacles_raw) > MAX_OBSTACLES:
+        raise ScenarioError(
+            f'obstacles: {len(obstacles_raw)} obstacles, more than {MAX_OBSTACLES}'
+        )
     obstacles = tuple(
         _parse_obstacle(o, i, planner.repulsive_gain) for i, o in enumerate(obstacles_raw)
     )
+    _check_points(size, obstacles, planner.point_spacing)
     names = [o.name for o in obstacles]
     duplicated = sorted({n for n in names if names.count(n) > 1})
     if duplicated:
@@ -295,24 +357,36 @@ def embedded_scenario_path() -> Path:
 
 
 def load_scenario(path: str | Path | None = None) -> Scenario:
-    """Load and validate a scenario file; ``None`` or ``''`` gives the paper's scenario."""
+    """Load and validate a scenario file; ``None`` or ``''`` gives the paper's scenario.
+
+    The file is read as strict UTF-8 of at most 1 MB and parsed with a bounded YAML
+    loader (:mod:`apf_world.safe_yaml`: no duplicate keys, a few aliases, limited
+    nesting); every refusal is one :class:`ScenarioError` line that names the file.
+    """
     if path is None or str(path) == '':
-        text = embedded_scenario_path().read_text()
+        file = embedded_scenario_path()
         source = 'paper.yaml (embedded)'
     else:
+        file = Path(path)
         source = str(path)
-        try:
-            text = Path(path).read_text()
-        except OSError as err:
-            raise ScenarioError(f'{source}: cannot read: {err.strerror}') from None
     try:
-        raw = yaml.safe_load(text)
-    except yaml.YAMLError as err:
-        raise ScenarioError(f'{source}: not valid YAML: {err}') from None
+        if file.stat().st_size > MAX_BYTES:
+            raise ScenarioError(
+                f'{source}: {file.stat().st_size} bytes: larger than {MAX_BYTES} bytes'
+            )
+        data = file.read_bytes()
+    except OSError as err:
+        raise ScenarioError(f'{source}: cannot read: {err.strerror or err}') from None
+    try:
+        raw = load_yaml(data)
+    except YamlError as err:
+        raise ScenarioError(f'{source}: {err}') from None
     try:
         return parse_scenario(raw)
     except ScenarioError as err:
         raise ScenarioError(f'{source}: {err}') from None
+    except RecursionError:
+        raise ScenarioError(f'{source}: nested too deeply') from None
 
 
 def paper_scenario() -> Scenario:

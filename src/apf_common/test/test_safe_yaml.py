@@ -1,0 +1,37 @@
+"""The bounded YAML loader: what it refuses, in one line, and what it reads as YAML 1.2."""
+
+import pytest
+
+from apf_common.safe_yaml import MAX_ALIASES, MAX_DEPTH, YamlError, excerpt, load_yaml
+
+
+def test_it_reads_ordinary_documents_and_yaml_12_floats():
+    assert load_yaml(b'a: [1.0e9, 1e-7, 2, .5]\nb: {c: x}\n') == {
+        'a': [1e9, 1e-7, 2, 0.5],
+        'b': {'c': 'x'},
+    }
+
+
+@pytest.mark.parametrize(
+    ('text', 'reason'),
+    [
+        (b'a: 1\na: 2\n', "duplicate key 'a' (line 2)"),
+        (b'a: \xff', 'not UTF-8'),
+        ('a: [' + '[' * MAX_DEPTH + ']' * MAX_DEPTH + ']', f'more than {MAX_DEPTH} levels'),
+        ('a: &x 1\nb: [' + ', '.join(['*x'] * (MAX_ALIASES + 1)) + ']', 'aliases'),
+        ('a: ' + '1' * 5000, 'cannot convert'),
+        ('a: !!python/name:os.system', 'not valid YAML'),
+        ('a: \x00', 'NUL'),
+        (b'x' * 1_000_001, 'larger than'),
+    ],
+)
+def test_it_refuses_in_one_line(text, reason):
+    with pytest.raises(YamlError) as err:
+        load_yaml(text)
+    message = str(err.value)
+    assert reason in message and '\n' not in message and len(message) < 300
+
+
+def test_an_excerpt_is_short_and_never_built_whole():
+    huge = [list(range(1000))] * 1000  # a million elements by reference, as an alias bomb
+    assert len(excerpt(huge)) <= 40 and len(excerpt('x' * 10**6)) <= 40
