@@ -282,6 +282,12 @@ class ControllerNode(Node):
         if self.params['wait_for_plan'] and self.core.plan is None:
             return
         stamp = _seconds(msg.header.stamp)
+        if stamp == self._last_control_stamp and self.commands_sent:
+            # The same period again (the simulator republishes t_0 while it waits at its
+            # start gate): the same answer again, for subscribers that came since.
+            self._cmd_pub.publish(self._cmd_msg)
+            self._ref_pub.publish(self._ref_msg)
+            return
         if (
             self._last_control_stamp is not None
             and stamp - self._last_control_stamp < self._control_period - 1e-6
