@@ -166,3 +166,80 @@ def test_the_same_mission_twice_ends_in_the_same_state(flight, tmp_path):
     assert np.linalg.norm(first[common[-1]] - second[common[-1]]) <= 1e-9
     # And the vehicle did move: the comparison is not between two vehicles at rest.
     assert np.linalg.norm(first[common[-1]] - first[0]) > 4.0
+
+
+def cut_bag(source: Path, output: Path, start_s: float) -> Path:
+    """The bag as a recorder started ``start_s`` seconds into the flight would have it:
+    every message stamped from then on, and the latched (transient local) topics' messages
+    from before, which a late subscriber still receives.
+
+    A message's time is its header stamp (its ``/clock`` time for the clock), else its log
+    time: the recorder logs on the sim time it has received, which can lag the stamps by
+    seconds on a loaded machine (its queues hold what it has not taken yet)."""
+    from rclpy.serialization import deserialize_message
+
+    from apf_bag.bag_reader import read_bag
+    from apf_bag.bag_writer import BagWriter
+    from apf_bag.msg_definitions import message_class
+
+    bag = read_bag(source)
+    start_ns = round(start_s * 1e9)
+    latched = {
+        topic
+        for topic, channel in bag.channels.items()
+        if any(p.get('durability') == 'transient_local' for p in channel.qos_profiles)
+    }
+
+    def sim_time_ns(message) -> int:
+        msg = deserialize_message(message.data, message_class(message.channel.type_name))
+        stamp = getattr(getattr(msg, 'header', None), 'stamp', None) or getattr(msg, 'clock', None)
+        return message.log_time if stamp is None else stamp.sec * 10**9 + stamp.nanosec
+
+    with BagWriter(output) as writer:
+        for topic, channel in bag.channels.items():
+            writer.add_topic(
+                topic,
+                channel.type_name,
+                channel.qos_profiles,
+                channel.type_hash,
+                definition=channel.definition,
+            )
+        for message in bag.messages:
+            t = sim_time_ns(message)
+            if t >= start_ns or message.topic in latched:
+                log_time = max(message.log_time, start_ns)
+                writer.write(message.topic, message.data, log_time, message.publish_time)
+    return output
+
+
+def analyze_json(bag: Path) -> dict:
+    run = subprocess.run(
+        [executable('apf_analyze'), str(bag), '--json', '--scenario', str(scenario_path('small'))],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert run.returncode == 0, run.stdout + run.stderr
+    return json.loads(run.stdout)
+
+
+def test_apf_analyze_flags_the_mission_bag_cut_to_start_mid_flight(flight, tmp_path):
+    """The real mission's bag is complete: it starts at t = 0, at rest, and the flight ends
+    at the verdict; rewritten from t = 5 s on (a recorder started late), apf_analyze says
+    the bag misses the start, and why."""
+    assert flight.outcome is Outcome.REACHED, flight.reason
+    original = analyze_json(flight.bag)
+    assert original['complete_start'] is True and 'start' not in original['missing']
+    assert original['flight_start_s'] == 0.0
+    assert original['flight_end'] in ('mission status verdict', 'hover at the goal')
+    assert original['flight_time_s'] > 6.0  # the cut below is in the middle of the flight
+    assert original['reached_goal'] is True
+
+    cut = analyze_json(cut_bag(flight.bag, tmp_path / 'cut.mcap', 5.0))
+    assert cut['complete_start'] is False
+    reason = cut['missing']['start']
+    assert 'the first odometry is at t = 5.0' in reason, reason
+    assert 'not within one period (0.02 s) of t = 0' in reason
+    assert 'misses the start of the flight' in reason
+    assert cut['flight_start_s'] >= 5.0
+    assert cut['flown_path_length_m'] < original['flown_path_length_m'] - 1.0

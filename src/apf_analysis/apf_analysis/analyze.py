@@ -6,24 +6,42 @@ a :class:`FlightData` of numpy arrays (it needs the message classes and
 
 Definitions (all lengths in metres, times in seconds of the odometry header stamps):
 
-- ``flight_time_s``: last minus first ``quad/odom`` stamp.
-- ``flown_path_length_m``: length of the polyline of odometry positions (3-D).
+- the vehicle: with ``namespace`` given, the topics ``NS/quad/odom`` etc. (``/clock`` is
+  global); without, the one vehicle of the bag (:func:`vehicle_namespaces`; several are
+  an :class:`AnalysisError` naming them).
+- the flight starts at the first ``quad/odom`` (t = 0 in a complete bag). ``complete_start``
+  is false, with the reason under ``missing['start']``, when that first odometry is later
+  than one odometry period (the median interval between stamps) after t = 0, or the
+  vehicle moves faster than :data:`REST_SPEED` there: the bag misses the start of the
+  flight. The metrics are still those of the recorded part (flagged, not hidden).
+- the flight ends at the verdict (``flight_end`` says which one): the ``verdict_time_s`` of
+  a terminal ``mission/status`` when the bag has one; else the first collision
+  (``quad/status``); else the moment the vehicle has hovered at the goal (within
+  ``goal_tolerance_m`` horizontally, slower than 0.1 m/s, for 1 s of sim time:
+  :class:`apf_common.hover.HoverDetector`, the mission judge's rule); else the last
+  odometry. Everything recorded after the verdict (a graph left hovering until Ctrl-C)
+  is left out of the flight metrics below.
+- ``flight_time_s``: the flight's end minus its start.
+- ``flown_path_length_m``: length of the polyline of odometry positions (3-D) in the flight.
 - ``planned_path_length_m``: length of the last ``plan`` (3-D polyline of its poses).
 - ``first_planned_path_length_m``: length of the first ``plan`` (from the start); ``plans``:
   how many plans came.
-- goal: the last ``goal_pose`` if one was sent, else the scenario's goal when a scenario
-  is given, else the last pose of the last plan.
-- ``final_goal_error_m``: horizontal (x, y) distance from the last odometry position to the
-  goal; ``reached_goal``: that error is at most ``goal_tolerance_m`` and no collision.
+- goal (``goal_source`` says which): the last ``goal_pose`` if one was sent, else the
+  scenario's goal when a scenario is given, else the goal of the recorded
+  ``mission/status``, else none (``reached_goal`` is then null). Never the end of a plan:
+  a plan ends wherever the planner stopped, which is not where the vehicle was sent.
+- ``final_goal_error_m``: horizontal (x, y) distance from the position at the flight's end
+  to the goal; ``reached_goal``: that error is at most ``goal_tolerance_m`` and no
+  collision.
 - ``tracking_rmse_m`` / ``max_tracking_error_m``: 3-D distance between each
   ``quad/reference`` position and the odometry position at the reference's stamp
-  (linear interpolation between odometry samples); references outside the odometry's
-  time span are left out.
+  (linear interpolation between odometry samples); references outside the flight are
+  left out.
 - ``min_clearance_m``: smallest horizontal signed distance from the vehicle's centre to an
   obstacle (``world/obstacles`` as it was at that time, moving obstacles included) or a
-  wall of the field (when the field is known); negative means inside.
-- ``collided``: a ``quad/status`` message with ``collided`` true (without that topic:
-  whether the clearance went negative, when obstacles are known).
+  wall of the field (when the field is known), over the flight; negative means inside.
+- ``collided``: a ``quad/status`` message with ``collided`` true up to the flight's end
+  (without that topic: whether the clearance went negative, when obstacles are known).
 - ``local_minima_events``: the number of local-minimum ``planner/events`` messages
   (``local_minima``: those events); ``fallbacks``: the events of plans that the navigation
   function took over (docs/planner.md).
@@ -36,7 +54,7 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -44,7 +62,10 @@ from typing import Any
 import numpy as np
 
 from apf_bag.bag_reader import Bag, read_bag
+from apf_common import mission_status
 from apf_common import topics as names
+from apf_common.hover import GoalCriteria, HoverDetector
+from apf_common.mission_status import MissionStatus, parse_status
 from apf_common.planner_events import FALLBACK, event_kind
 from apf_world.geometry import polyline_length
 from apf_world.markers import markers_to_obstacles
@@ -52,6 +73,12 @@ from apf_world.scenario import Obstacle, Scenario
 from apf_world.walls import WALL_NAMES, wall_gaps
 
 DEFAULT_GOAL_TOLERANCE = 0.2  # m
+# Faster than this at the first odometry, the vehicle was already flying: a flight starts
+# at rest (the simulator starts every vehicle hovering in place).
+REST_SPEED = 0.05  # m/s
+# The hover rule's speed and hold time (the mission judge's defaults); the distance is the
+# analysis's own goal tolerance, horizontal like final_goal_error_m.
+HOVER = GoalCriteria()
 METRIC_KEYS = (
     'flight_time_s',
     'flown_path_length_m',
@@ -65,6 +92,34 @@ METRIC_KEYS = (
     'local_minima_events',
 )
 
+# Where a flight ends (``flight_end``), in the order they are looked for.
+END_VERDICT = 'mission status verdict'
+END_COLLISION = 'collision'
+END_HOVER = 'hover at the goal'
+END_RECORDING = 'end of the recording'
+
+# Topics that only a vehicle has: the namespaces holding one of them are the bag's vehicles.
+# Names such as ``plan`` do not tell vehicles apart: apf_mission records the planner's own
+# output remapped to ``planner/plan``, which would look like a vehicle ``/planner``.
+VEHICLE_TOPICS = (
+    names.ODOM,
+    names.REFERENCE,
+    names.ROTOR_SPEEDS,
+    names.ROTOR_SPEED_CMD,
+    names.SIM_STATUS,
+    names.TRAJECTORY,
+)
+FLIGHT_TOPICS = (
+    names.ODOM,
+    names.PLAN,
+    names.REFERENCE,
+    names.SIM_STATUS,
+    names.PLANNER_EVENTS,
+    names.WORLD_OBSTACLES,
+    names.ROTOR_SPEEDS,
+    names.MISSION_STATUS,
+)
+
 
 class AnalysisError(ValueError):
     """The bag cannot be analysed at all (not a bag, nothing of a flight in it)."""
@@ -76,11 +131,14 @@ class FlightData:
 
     odom_t: np.ndarray = field(default_factory=lambda: np.zeros(0))
     odom_p: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    odom_speed: np.ndarray = field(default_factory=lambda: np.zeros(0))  # |twist.linear|
     plans: list[tuple[float, np.ndarray]] = field(default_factory=list)  # (t, (M, 3))
     goal_poses: list[tuple[float, np.ndarray]] = field(default_factory=list)  # (t, [x, y])
     reference_t: np.ndarray = field(default_factory=lambda: np.zeros(0))
     reference_p: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     statuses: list[dict[str, Any]] = field(default_factory=list)
+    status_t: list[float] = field(default_factory=list)  # sim time of each of statuses
+    mission_statuses: list[tuple[float, MissionStatus]] = field(default_factory=list)
     events: list[dict[str, Any]] = field(default_factory=list)  # local minima
     fallbacks: list[dict[str, Any]] = field(default_factory=list)
     obstacles: list[tuple[float, tuple[Obstacle, ...]]] = field(default_factory=list)
@@ -89,6 +147,7 @@ class FlightData:
     rotor_w: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))
     topics: dict[str, int] = field(default_factory=dict)
     present: set[str] = field(default_factory=set)  # relative names of topics in the bag
+    namespace: str | None = None  # the vehicle analysed ('/' the root); None: not known
     scenario_goal: np.ndarray | None = None  # [x, y], when a scenario was given
     warnings: list[str] = field(default_factory=list)
 
@@ -97,18 +156,96 @@ class FlightData:
         return self.plans[-1][1] if self.plans else None
 
     @property
-    def goal(self) -> np.ndarray | None:
+    def goal_and_source(self) -> tuple[np.ndarray | None, str | None]:
+        """The goal (x, y) and where it came from: ``goal_pose``, ``scenario``,
+        ``mission status``, or (None, None)."""
         if self.goal_poses:
-            return self.goal_poses[-1][1]
+            return self.goal_poses[-1][1], 'goal_pose'
         if self.scenario_goal is not None:
-            return self.scenario_goal
-        if self.plans and len(self.plans[-1][1]):
-            return self.plans[-1][1][-1, :2]
+            return self.scenario_goal, 'scenario'
+        for _, status in reversed(self.mission_statuses):
+            if status.goal is not None:
+                return np.array(status.goal[:2], dtype=float), 'mission status'
+        return None, None
+
+    @property
+    def goal(self) -> np.ndarray | None:
+        return self.goal_and_source[0]
+
+    @property
+    def verdict(self) -> MissionStatus | None:
+        """The first terminal ``mission/status`` that gives its verdict time."""
+        for _, status in self.mission_statuses:
+            if status.terminal and status.verdict_time_s is not None:
+                return status
         return None
 
     @property
     def t0(self) -> float:
         return float(self.odom_t[0]) if len(self.odom_t) else 0.0
+
+
+# -- which vehicle -------------------------------------------------------------------------
+
+
+def _namespace_of(topic: str, name: str) -> str | None:
+    """The namespace (``''`` for the root) in which ``topic`` is the relative ``name``."""
+    suffix = '/' + name
+    if topic == suffix:
+        return ''
+    if topic.endswith(suffix):
+        return topic[: -len(suffix)]
+    return None
+
+
+def normalize_namespace(namespace: str) -> str:
+    """``/uav1`` for ``uav1``, ``/uav1/`` or ``/uav1``; ``/`` for the root (``''``, ``/``)."""
+    return '/' + '/'.join(part for part in namespace.split('/') if part)
+
+
+def vehicle_namespaces(topic_names: Iterable[str]) -> list[str]:
+    """The vehicles of a bag: the namespaces (``/`` for the root) that hold one of the
+    vehicle's own topics (:data:`VEHICLE_TOPICS`), sorted."""
+    found = set()
+    for topic in topic_names:
+        for name in VEHICLE_TOPICS:
+            namespace = _namespace_of(topic, name)
+            if namespace is not None:
+                found.add(namespace or '/')
+    return sorted(found)
+
+
+def resolve_namespace(bag: Bag, namespace: str | None = None) -> str | None:
+    """The vehicle to analyse: ``namespace`` normalized, or the bag's only vehicle, or None
+    when the bag has no vehicle topic at all (then any one namespace is accepted per topic).
+
+    Raises :class:`AnalysisError` when ``namespace`` is None and the bag holds several
+    vehicles, or when the namespace given has none of the flight topics.
+    """
+    vehicles = vehicle_namespaces(bag.channels)
+    if namespace is not None:
+        chosen = normalize_namespace(namespace)
+        if not any(_topic_in(bag, name, chosen) for name in FLIGHT_TOPICS):
+            found = ', '.join(vehicles) if vehicles else 'none'
+            raise AnalysisError(
+                f'{bag.path}: no flight topic under the namespace {chosen} '
+                f'(the vehicles in the bag: {found})'
+            )
+        return chosen
+    if len(vehicles) > 1:
+        raise AnalysisError(
+            f'{bag.path}: the bag holds {len(vehicles)} vehicles ({", ".join(vehicles)}): '
+            'choose one with --namespace'
+        )
+    return vehicles[0] if vehicles else None
+
+
+def _topic_in(bag: Bag, name: str, namespace: str | None) -> str | None:
+    """The recorded topic of the relative ``name`` for the vehicle in ``namespace``."""
+    if namespace is None:
+        return bag.find_topic(name)
+    topic = ('' if namespace == '/' else namespace) + '/' + name
+    return topic if topic in bag.channels else None
 
 
 # -- decoding ------------------------------------------------------------------------------
@@ -137,30 +274,40 @@ def _decoder():
     return decode
 
 
-def load_flight(bag: Bag | str | Path, scenario: Scenario | None = None) -> FlightData:
-    """Decode a bag's flight topics (relative names of docs/interfaces.md, any namespace)."""
+def load_flight(
+    bag: Bag | str | Path, scenario: Scenario | None = None, namespace: str | None = None
+) -> FlightData:
+    """Decode one vehicle's flight topics (relative names of docs/interfaces.md) from a bag.
+
+    ``namespace`` selects the vehicle (``/uav1``: ``/uav1/quad/odom`` ...); without it the
+    bag's only vehicle (:func:`resolve_namespace`, which raises when there are several).
+    """
     if not isinstance(bag, Bag):
         bag = read_bag(bag)
+    vehicle = resolve_namespace(bag, namespace)
     decode = _decoder()
-    flight = FlightData(topics=bag.counts())
+    flight = FlightData(topics=bag.counts(), namespace=vehicle)
     if scenario is not None:
         flight.scenario_goal = np.asarray(scenario.goal, dtype=float)
     undecodable = 0
 
-    def messages(name: str) -> list[tuple[float, Any]]:
+    def decoded(topic: str) -> list[tuple[float, Any]]:
         nonlocal undecodable
-        topic = bag.find_topic(name)
+        out = []
+        for message in bag.on(topic):
+            msg = decode(message)
+            if msg is None:
+                undecodable += 1
+                continue
+            out.append((message.log_time * 1e-9, msg))
+        return out
+
+    def messages(name: str) -> list[tuple[float, Any]]:
+        topic = _topic_in(bag, name, vehicle)
         if topic is None:
             return []
         flight.present.add(name)
-        out = []
-        for message in bag.on(topic):
-            decoded = decode(message)
-            if decoded is None:
-                undecodable += 1
-                continue
-            out.append((message.log_time * 1e-9, decoded))
-        return out
+        return decoded(topic)
 
     odom = messages(names.ODOM)
     if odom:
@@ -171,8 +318,20 @@ def load_flight(bag: Bag | str | Path, scenario: Scenario | None = None) -> Flig
                 for _, m in odom
             ]
         )
+        # Body-frame velocity (docs/interfaces.md): its norm is the speed all the same.
+        flight.odom_speed = np.array(
+            [
+                math.sqrt(
+                    m.twist.twist.linear.x**2
+                    + m.twist.twist.linear.y**2
+                    + m.twist.twist.linear.z**2
+                )
+                for _, m in odom
+            ]
+        )
         order = np.argsort(flight.odom_t, kind='stable')
         flight.odom_t, flight.odom_p = flight.odom_t[order], flight.odom_p[order]
+        flight.odom_speed = flight.odom_speed[order]
     for t, path in messages(names.PLAN):
         poses = np.array(
             [[p.pose.position.x, p.pose.position.y, p.pose.position.z] for p in path.poses]
@@ -190,12 +349,15 @@ def load_flight(bag: Bag | str | Path, scenario: Scenario | None = None) -> Flig
     if reference:
         flight.reference_t = np.array([t for t, _ in reference])
         flight.reference_p = np.array([[v.x, v.y, v.z] for _, v in reference])
-    for _, status in messages(names.SIM_STATUS):
+    for t, status in messages(names.SIM_STATUS):
         parsed = _json(status.data)
         if parsed is not None:
             flight.statuses.append(parsed)
+            when = parsed.get('time')
+            flight.status_t.append(float(when) if isinstance(when, int | float) else t)
         else:
             flight.warnings.append(f'{names.SIM_STATUS}: a message is not JSON')
+    _load_mission_statuses(bag, flight, vehicle, messages, decoded)
     for t, event in messages(names.PLANNER_EVENTS):
         parsed = _json(event.data)
         if parsed is None:
@@ -242,6 +404,32 @@ def load_flight(bag: Bag | str | Path, scenario: Scenario | None = None) -> Flig
     return flight
 
 
+def _load_mission_statuses(bag: Bag, flight: FlightData, vehicle, messages, decoded) -> None:
+    """The vehicle's ``mission/status`` messages, in the order recorded: those on its own
+    topic, else those on any other ``mission/status`` topic naming it in ``hardware_id``."""
+    own = messages(names.MISSION_STATUS)
+    if own:
+        candidates = own
+    elif vehicle is not None:
+        candidates = [
+            item
+            for topic in sorted(bag.channels)
+            if _namespace_of(topic, names.MISSION_STATUS) is not None
+            for item in decoded(topic)
+        ]
+    else:
+        candidates = []
+    for t, msg in candidates:
+        status = parse_status(msg)
+        if status is None:
+            continue
+        if not own and normalize_namespace(status.vehicle) != vehicle:
+            continue
+        flight.mission_statuses.append((t, status))
+    if not own and flight.mission_statuses:
+        flight.present.add(names.MISSION_STATUS)
+
+
 def _json(text: str) -> dict[str, Any] | None:
     try:
         value = json.loads(text)
@@ -250,14 +438,125 @@ def _json(text: str) -> dict[str, Any] | None:
     return value if isinstance(value, dict) else None
 
 
+# -- the flight's start and end ------------------------------------------------------------
+
+
+def odometry_period(t: np.ndarray) -> float | None:
+    """The odometry period: the median interval between distinct stamps (a lockstep
+    simulator republishes its first stamp while it waits for the controller); None with
+    fewer than two distinct stamps."""
+    steps = np.diff(np.unique(np.asarray(t, dtype=float)))
+    steps = steps[steps > 0.0]
+    return float(np.median(steps)) if len(steps) else None
+
+
+def missed_start(t: np.ndarray, speed: np.ndarray, rest_speed: float = REST_SPEED) -> str | None:
+    """Why the odometry ``t`` (sorted stamps) and ``speed`` do not begin at the start of a
+    flight, or None when they do.
+
+    A flight starts at t = 0 at rest (sim time starts with the simulator, and it starts
+    the vehicle hovering in place). A first stamp later than one odometry period after
+    0, or a vehicle already moving faster than ``rest_speed`` at the first sample, means the
+    recorder started after the flight did (a recorder started late by hand, a bag cut).
+    """
+    if not len(t):
+        return None
+    first = float(t[0])
+    period = odometry_period(t)
+    reasons = []
+    if period is None:
+        if first > 0.0:
+            reasons.append(f'the only odometry stamp is t = {first:.2f} s, not t = 0')
+    elif first > period * (1.0 + 1e-6):
+        reasons.append(
+            f'the first odometry is at t = {first:.2f} s, not within one period '
+            f'({period:.3g} s) of t = 0'
+        )
+    if len(speed) and float(speed[0]) > rest_speed:
+        reasons.append(
+            f'the vehicle moves at {float(speed[0]):.2f} m/s at the first odometry '
+            f'(at rest: at most {rest_speed:g} m/s)'
+        )
+    if not reasons:
+        return None
+    return '; '.join(reasons) + ': the bag misses the start of the flight'
+
+
+def hover_time(
+    t: np.ndarray,
+    xy: np.ndarray,
+    speed: np.ndarray,
+    goal: Sequence[float],
+    tolerance: float,
+    since: float = -math.inf,
+) -> float | None:
+    """The stamp at which the vehicle has hovered at ``goal`` (x, y) for the hold time: the
+    mission judge's rule (:class:`apf_common.hover.HoverDetector`) with a horizontal
+    ``tolerance``, over the samples from ``since`` on; None when it never does."""
+    detector = HoverDetector(GoalCriteria(tolerance, HOVER.max_speed, HOVER.hold_time))
+    goal = (float(goal[0]), float(goal[1]))
+    for k in np.nonzero(np.asarray(t) >= since)[0]:
+        if detector.update(float(t[k]), xy[k, :2], float(speed[k]), goal):
+            return float(t[k])
+    return None
+
+
+def flight_end(flight: FlightData, goal_tolerance: float) -> tuple[float | None, str | None]:
+    """When the flight ended and by which rule (``END_*``): the verdict of a terminal
+    mission status; else the first collision or the hover at the goal, whichever came
+    first; else the last odometry. (None, None) without odometry."""
+    if not len(flight.odom_t):
+        return None, None
+    first, last = float(flight.odom_t[0]), float(flight.odom_t[-1])
+    verdict = flight.verdict
+    if verdict is not None:
+        t = float(verdict.verdict_time_s)
+        period = odometry_period(flight.odom_t) or 0.0
+        if t > last + period:
+            flight.warnings.append(
+                f'the mission status verdict ({verdict.phase}, t = {t:.2f} s) is after the '
+                f'last odometry (t = {last:.2f} s): the flight is measured to the latter'
+            )
+            return last, END_RECORDING
+        if t < first:
+            flight.warnings.append(
+                f'the mission status verdict ({verdict.phase}, t = {t:.2f} s) is before the '
+                f'first odometry (t = {first:.2f} s): the bag holds no part of the flight'
+            )
+            return first, END_VERDICT
+        return min(t, last), END_VERDICT
+    ends = [
+        (t, END_COLLISION)
+        for t, status in zip(flight.status_t, flight.statuses, strict=True)
+        if status.get('collided')
+    ]
+    goal = flight.goal
+    if goal is not None:
+        # A goal sent during the flight applies from the moment it came.
+        since = flight.goal_poses[-1][0] if flight.goal_poses else -math.inf
+        t = hover_time(
+            flight.odom_t, flight.odom_p, flight.odom_speed, goal, goal_tolerance, since
+        )
+        if t is not None:
+            ends.append((t, END_HOVER))
+    if ends:
+        t, how = min(ends, key=lambda end: end[0])
+        return min(max(t, first), last), how
+    return last, END_RECORDING
+
+
 # -- metrics -------------------------------------------------------------------------------
 
 
-def tracking_errors(flight: FlightData) -> tuple[np.ndarray, np.ndarray]:
-    """(times, 3-D errors) of each reference inside the odometry's time span."""
+def tracking_errors(
+    flight: FlightData, until: float | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """(times, 3-D errors) of each reference inside the odometry's time span (and not after
+    ``until`` when given)."""
     if len(flight.odom_t) < 2 or not len(flight.reference_t):
         return np.zeros(0), np.zeros(0)
-    inside = (flight.reference_t >= flight.odom_t[0]) & (flight.reference_t <= flight.odom_t[-1])
+    end = flight.odom_t[-1] if until is None else min(until, flight.odom_t[-1])
+    inside = (flight.reference_t >= flight.odom_t[0]) & (flight.reference_t <= end)
     t = flight.reference_t[inside]
     actual = np.column_stack(
         [np.interp(t, flight.odom_t, flight.odom_p[:, axis]) for axis in range(3)]
@@ -302,7 +601,8 @@ def clearances(flight: FlightData) -> tuple[np.ndarray, list[str]]:
 def compute_metrics(
     flight: FlightData, goal_tolerance: float = DEFAULT_GOAL_TOLERANCE
 ) -> dict[str, Any]:
-    """The metrics of the contract, ``None`` for each one the bag cannot give."""
+    """The metrics of the contract over the flight (its start to its verdict), ``None`` for
+    each one the bag cannot give."""
     metrics: dict[str, Any] = dict.fromkeys(METRIC_KEYS)
     missing: dict[str, str] = {}
     have_odom = len(flight.odom_t) > 0
@@ -312,11 +612,34 @@ def compute_metrics(
             missing.setdefault(key, reason)
 
     no_odom = f'no messages on {names.ODOM}'
+    goal, goal_source = flight.goal_and_source
+    t_end, end_rule = flight_end(flight, goal_tolerance)
+    start_problem = missed_start(flight.odom_t, flight.odom_speed)
+    metrics['namespace'] = flight.namespace
+    metrics['complete_start'] = None if not have_odom else start_problem is None
+    metrics['flight_start_s'] = flight.t0 if have_odom else None
+    metrics['flight_end_s'] = t_end
+    metrics['flight_end'] = end_rule
+    metrics['odometry_period_s'] = odometry_period(flight.odom_t)
+    verdict = flight.verdict
+    metrics['mission_status'] = (
+        None
+        if verdict is None
+        else {
+            'phase': verdict.phase,
+            'reason': verdict.reason,
+            'verdict_time_s': verdict.verdict_time_s,
+        }
+    )
+    # The samples of the flight: from the first odometry up to the verdict.
+    end = 0
     if have_odom:
-        metrics['flight_time_s'] = float(flight.odom_t[-1] - flight.odom_t[0])
-        metrics['flown_path_length_m'] = polyline_length(flight.odom_p)
+        end = max(1, int(np.searchsorted(flight.odom_t, t_end + 1e-9, side='right')))
+        metrics['flight_time_s'] = float(t_end - flight.odom_t[0])
+        metrics['flown_path_length_m'] = polyline_length(flight.odom_p[:end])
+        metrics['recorded_after_flight_s'] = float(flight.odom_t[-1] - t_end)
     else:
-        need(('flight_time_s', 'flown_path_length_m'), no_odom)
+        need(('flight_time_s', 'flown_path_length_m', 'complete_start', 'flight_end'), no_odom)
     if flight.plan is not None:
         metrics['planned_path_length_m'] = polyline_length(flight.plan)
         # The first plan runs from the start: the figure to set beside a paper's.
@@ -327,26 +650,29 @@ def compute_metrics(
             ('planned_path_length_m', 'first_planned_path_length_m'),
             f'no messages on {names.PLAN}',
         )
-    goal = flight.goal
     if goal is not None and have_odom:
-        metrics['final_goal_error_m'] = float(np.linalg.norm(flight.odom_p[-1, :2] - goal))
+        metrics['final_goal_error_m'] = float(np.linalg.norm(flight.odom_p[end - 1, :2] - goal))
     else:
         need(
-            ('final_goal_error_m', 'reached_goal'),
-            no_odom if not have_odom else f'no goal: no {names.PLAN} and no {names.GOAL_POSE}',
+            ('final_goal_error_m', 'reached_goal', 'goal'),
+            no_odom
+            if not have_odom
+            else (
+                f'no goal: no {names.GOAL_POSE}, no scenario (--scenario) and no goal in '
+                f'{names.MISSION_STATUS}'
+            ),
         )
-    _, errors = tracking_errors(flight)
+    _, errors = tracking_errors(flight, t_end)
     if len(errors):
         metrics['tracking_rmse_m'] = float(np.sqrt(np.mean(errors**2)))
         metrics['max_tracking_error_m'] = float(np.max(errors))
     else:
         need(
             ('tracking_rmse_m', 'max_tracking_error_m'),
-            no_odom
-            if not have_odom
-            else f'no {names.REFERENCE} messages within the odometry time span',
+            no_odom if not have_odom else f'no {names.REFERENCE} messages within the flight',
         )
     clearance, what = clearances(flight)
+    clearance, what = clearance[:end], what[:end]
     if have_odom and np.isfinite(clearance).any():
         row = int(np.argmin(clearance))
         metrics['min_clearance_m'] = float(clearance[row])
@@ -359,13 +685,24 @@ def compute_metrics(
             else f'no obstacles or walls: no {names.WORLD_OBSTACLES} and no scenario',
         )
     if flight.statuses:
-        metrics['collided'] = any(bool(s.get('collided')) for s in flight.statuses)
-        hits = [s for s in flight.statuses if s.get('collided')]
+        # Collisions up to the flight's end (the verdict); one period of slack for a
+        # verdict stamped by a monitor that saw the collision a sample late.
+        slack = metrics['odometry_period_s'] or 0.0
+        limit = math.inf if t_end is None else t_end + slack
+        hits = [
+            s
+            for t, s in zip(flight.status_t, flight.statuses, strict=True)
+            if s.get('collided') and t <= limit
+        ]
+        metrics['collided'] = bool(hits)
         if hits:
             metrics['collision'] = {k: hits[0].get(k) for k in ('object', 'kind', 'time')}
+    elif verdict is not None:
+        metrics['collided'] = verdict.phase == mission_status.COLLIDED
+        metrics['collided_from'] = f'{names.MISSION_STATUS} (no {names.SIM_STATUS} in the bag)'
     elif metrics['min_clearance_m'] is not None:
         metrics['collided'] = metrics['min_clearance_m'] < 0.0
-        metrics['collided_from'] = 'clearance (no quad/status in the bag)'
+        metrics['collided_from'] = f'clearance (no {names.SIM_STATUS} in the bag)'
     else:
         need(('collided',), f'no messages on {names.SIM_STATUS} and no clearance')
     if metrics['final_goal_error_m'] is not None and metrics['collided'] is not None:
@@ -381,9 +718,14 @@ def compute_metrics(
     else:
         need(('local_minima_events',), f'{names.PLANNER_EVENTS} is not in the bag')
     metrics['goal'] = None if goal is None else [float(v) for v in goal]
+    metrics['goal_source'] = goal_source
     metrics['goal_tolerance_m'] = goal_tolerance
     metrics['topics'] = dict(flight.topics)
     metrics['missing'] = {k: v for k, v in missing.items() if metrics.get(k) is None}
+    if start_problem is not None:
+        # Not a missing metric but a missing part of the bag: the metrics above cover only
+        # what was recorded, so say so where every reader of `missing` looks.
+        metrics['missing']['start'] = start_problem
     if flight.warnings:
         metrics['warnings'] = list(flight.warnings)
     return metrics
@@ -393,25 +735,19 @@ def analyze_bag(
     path: str | Path,
     scenario: Scenario | None = None,
     goal_tolerance: float = DEFAULT_GOAL_TOLERANCE,
+    namespace: str | None = None,
 ) -> tuple[dict[str, Any], FlightData, Bag]:
-    """Read, decode and measure a bag. Raises BagError / AnalysisError on unusable input."""
+    """Read, decode and measure one vehicle's flight in a bag (``namespace``: which one;
+    without it the bag's only vehicle). Raises BagError / AnalysisError on unusable input."""
     bag = read_bag(path)
-    flight_topics = (
-        names.ODOM,
-        names.PLAN,
-        names.REFERENCE,
-        names.SIM_STATUS,
-        names.PLANNER_EVENTS,
-        names.WORLD_OBSTACLES,
-        names.ROTOR_SPEEDS,
-    )
-    if not any(bag.find_topic(name) for name in flight_topics):
+    vehicle = resolve_namespace(bag, namespace)
+    if not any(_topic_in(bag, name, vehicle) for name in FLIGHT_TOPICS):
         found = ', '.join(sorted(bag.channels)) or 'no topics at all'
         raise AnalysisError(
-            f'{path}: none of the flight topics ({", ".join(flight_topics)}) is in the bag '
+            f'{path}: none of the flight topics ({", ".join(FLIGHT_TOPICS)}) is in the bag '
             f'(it has {found})'
         )
-    flight = load_flight(bag, scenario)
+    flight = load_flight(bag, scenario, vehicle)
     metrics = compute_metrics(flight, goal_tolerance)
     metrics['bag'] = {'path': str(path), 'complete': bag.complete, 'problem': bag.problem}
     return metrics, flight, bag
@@ -428,6 +764,34 @@ _UNITS = {
 }
 
 
+def _flight_lines(metrics: dict[str, Any]) -> list[str]:
+    """The report's lines on the vehicle, the flight's start and end, and the goal."""
+    lines = []
+    if metrics.get('namespace') not in (None, '/'):
+        lines.append(f'{"vehicle":24s} {metrics["namespace"]}')
+    missing = metrics.get('missing', {})
+    if metrics.get('complete_start') is False:
+        lines.append(f'{"start":24s} INCOMPLETE: {missing.get("start")}')
+    elif metrics.get('complete_start'):
+        lines.append(
+            f'{"start":24s} complete (first odometry at t = {metrics["flight_start_s"]:.2f} s)'
+        )
+    if metrics.get('flight_end') is not None:
+        text = f'{metrics["flight_end"]} (t = {metrics["flight_end_s"]:.2f} s)'
+        after = metrics.get('recorded_after_flight_s') or 0.0
+        if after > 0.0:
+            text += f'; {after:.2f} s recorded after it are left out'
+        lines.append(f'{"flight end":24s} {text}')
+    goal = metrics.get('goal')
+    if goal is not None:
+        lines.append(
+            f'{"goal":24s} ({goal[0]:.2f}, {goal[1]:.2f}) from {metrics.get("goal_source")}'
+        )
+    else:
+        lines.append(f'{"goal":24s} missing: {missing.get("goal", "not known")}')
+    return lines
+
+
 def format_summary(metrics: dict[str, Any]) -> str:
     """The human-readable report of ``apf_analyze``."""
     lines = []
@@ -435,6 +799,7 @@ def format_summary(metrics: dict[str, Any]) -> str:
     if bag:
         state = 'complete' if bag.get('complete') else f'INCOMPLETE ({bag.get("problem")})'
         lines.append(f'bag: {bag.get("path")} [{state}]')
+    lines += _flight_lines(metrics)
     for key in METRIC_KEYS:
         value = metrics.get(key)
         if value is None:

@@ -18,8 +18,11 @@ def build_parser() -> argparse.ArgumentParser:
         description=(
             'Metrics (flight time, path lengths, goal error, tracking RMSE, clearance, '
             'collision, local minima, message counts) and PNG plots from a bag recorded by '
-            'apf_record or apf_mission. A bag cut short by a killed recorder is read up to '
-            'its last complete chunk.'
+            'apf_record or apf_mission. The flight is measured from its first odometry to '
+            'its verdict (a terminal mission/status, else a collision or 1 s of hovering at '
+            'the goal, else the last odometry); a bag that misses the start of the flight is '
+            'flagged (complete_start, missing.start). A bag cut short by a killed recorder is '
+            'read up to its last complete chunk.'
         ),
     )
     parser.add_argument('bag', help='the .mcap bag')
@@ -28,7 +31,18 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument(
         '--scenario',
         metavar='YAML',
-        help='scenario file: field walls and obstacles when the bag lacks them',
+        help=(
+            'scenario file: field walls and obstacles when the bag lacks them, and the goal '
+            'unless a goal_pose was sent'
+        ),
+    )
+    parser.add_argument(
+        '--namespace',
+        metavar='NS',
+        help=(
+            'the vehicle to analyse: its topics are NS/quad/odom etc. (/clock stays '
+            "global); default: the bag's only vehicle ('/' for the root namespace)"
+        ),
     )
     parser.add_argument(
         '--goal-tolerance',
@@ -66,7 +80,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f'apf_analyze: {err}', file=sys.stderr)
             return 2
     try:
-        metrics, flight, _ = analyze_bag(args.bag, scenario, args.goal_tolerance)
+        metrics, flight, _ = analyze_bag(
+            args.bag, scenario, args.goal_tolerance, namespace=args.namespace
+        )
     except (BagError, AnalysisError) as err:
         print(f'apf_analyze: {err}', file=sys.stderr)
         return 2

@@ -1,5 +1,6 @@
-"""apf_analyze on a synthetic flight bag whose answers are known by construction, and on
-bad input (not MCAP, empty, truncated, topics missing)."""
+"""apf_analyze on synthetic flight bags whose answers are known by construction, and on
+bad input (not MCAP, empty, truncated, topics missing); bags that miss the start of the
+flight, hover on after the verdict, carry a mission status, or hold several vehicles."""
 
 from __future__ import annotations
 
@@ -10,6 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Point, PoseStamped, Transform
 from nav_msgs.msg import Odometry
 from nav_msgs.msg import Path as PathMsg
@@ -19,18 +21,32 @@ from std_msgs.msg import String
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 from visualization_msgs.msg import Marker, MarkerArray
 
-from apf_analysis.analyze import analyze_bag
+from apf_analysis.analyze import (
+    END_COLLISION,
+    END_HOVER,
+    END_RECORDING,
+    END_VERDICT,
+    AnalysisError,
+    analyze_bag,
+    format_summary,
+    missed_start,
+    odometry_period,
+)
 from apf_analysis.analyze_cli import main as analyze_main
 from apf_bag.bag_writer import BagWriter
 from apf_common import topics
+from apf_common.mission_status import MissionStatus, status_fields
 
-T0 = 10.0  # s, sim time of the first odometry
 DT = 0.01  # s
 LEG1 = 400  # samples (4 s at 1 m/s): (1, 1) -> (5, 1)
 LEG2 = 290  # samples (2.9 s at 1 m/s): (5, 1) -> (5, 3.9)
+N = LEG1 + LEG2  # the last sample of the motion; the vehicle stops there
 DZ = 0.3  # m: reference error on the first REF_OFF references
 REF_OFF = 100
-MOVE_AT = 11.0  # s: the obstacle 'left' jumps away at this time
+MOVE_AT = 1.0  # s: the obstacle 'left' jumps away at this time
+JITTER = 1e-4  # m: the hover after the motion wobbles by this much in x
+HOVER_SPEED = 0.02  # m/s: its speed (slow: a hover)
+GOAL = (5.0, 4.0, 1.0)  # the mission status's goal: 0.1 m beyond where the vehicle stops
 
 
 def stamp(t: float) -> Time:
@@ -41,16 +57,32 @@ def stamp(t: float) -> Time:
 def position(k: int) -> np.ndarray:
     if k <= LEG1:
         return np.array([1.0 + k * DT, 1.0, 1.0])
-    return np.array([5.0, 1.0 + (k - LEG1) * DT, 1.0])
+    if k <= N:
+        return np.array([5.0, 1.0 + (k - LEG1) * DT, 1.0])
+    return np.array([5.0 + JITTER * (-1) ** k, 3.9, 1.0])  # hovering on
 
 
-def odometry(k: int) -> Odometry:
+def speed(k: int) -> float:
+    """At rest at the start and where it stops, 1 m/s in between, slow while hovering."""
+    if k == 0 or k == N:
+        return 0.0
+    return 1.0 if k < N else HOVER_SPEED
+
+
+def path_length(k_last: int, k_first: int = 0) -> float:
+    points = np.array([position(k) for k in range(k_first, k_last + 1)])
+    return float(np.linalg.norm(np.diff(points, axis=0), axis=1).sum())
+
+
+def odometry(k: int, t0: float = 0.0, moving: bool = False) -> Odometry:
     msg = Odometry()
-    msg.header.stamp = stamp(T0 + k * DT)
+    msg.header.stamp = stamp(t0 + k * DT)
     msg.header.frame_id = 'map'
+    msg.child_frame_id = 'base_link'
     p = position(k)
     msg.pose.pose.position.x, msg.pose.pose.position.y, msg.pose.pose.position.z = map(float, p)
     msg.pose.pose.orientation.w = 1.0
+    msg.twist.twist.linear.x = 1.0 if moving else speed(k)  # body frame: only the norm counts
     return msg
 
 
@@ -101,6 +133,25 @@ def world(t: float, circle_center) -> MarkerArray:
     return MarkerArray(markers=[circle, square, walls])
 
 
+def mission_status_msg(phase: str, t: float, goal=GOAL, verdict: float | None = None):
+    status = MissionStatus(
+        phase=phase,
+        reason='test',
+        goal=goal,
+        sim_time_s=t,
+        flight_start_s=0.0,
+        verdict_time_s=verdict,
+    )
+    fields = status_fields(status)
+    return DiagnosticStatus(
+        level=fields['level'],
+        name=fields['name'],
+        message=fields['message'],
+        hardware_id=fields['hardware_id'],
+        values=[KeyValue(key=k, value=v) for k, v in fields['values']],
+    )
+
+
 TYPES = {
     topics.ODOM: 'nav_msgs/msg/Odometry',
     topics.PLAN: 'nav_msgs/msg/Path',
@@ -110,49 +161,81 @@ TYPES = {
     topics.WORLD_OBSTACLES: 'visualization_msgs/msg/MarkerArray',
     topics.ROTOR_SPEEDS: 'sensor_msgs/msg/JointState',
     topics.GOAL_POSE: 'geometry_msgs/msg/PoseStamped',
+    topics.MISSION_STATUS: 'diagnostic_msgs/msg/DiagnosticStatus',
 }
 
 
-def write_flight(path: Path, *, skip=(), goal_pose=None) -> Path:
-    """The synthetic flight: messages in time order, log time = sim time."""
+def write_flight(
+    path: Path,
+    *,
+    skip=(),
+    goal_pose=None,
+    first_k: int = 0,
+    t0: float = 0.0,
+    hover_s: float = 0.0,
+    verdict: tuple[str, float] | None = None,
+    collision_at: float | None = None,
+    moving: bool = False,
+) -> Path:
+    """The synthetic flight: messages in time order, log time = sim time.
+
+    ``first_k``: the first odometry sample recorded (a recorder started late); ``t0``: the
+    stamp of sample 0; ``hover_s``: seconds of hovering on after the motion;
+    ``verdict``: a terminal mission status (phase, verdict time); ``collision_at``: a
+    ``quad/status`` collision at that time; ``moving``: every sample says 1 m/s.
+    """
+    last = N + round(hover_s / DT)
+    t_last = t0 + last * DT
+    pre = max(0.0, t0 + first_k * DT - 0.1)  # the latched messages, before the odometry
     timeline: list[tuple[float, str, object]] = [
-        (T0 - 0.5, topics.PLAN, plan([(1.0, 1.0), (2.0, 2.0)])),  # replaced below
-        (T0 - 0.4, topics.PLAN, plan([(1.0, 1.0), (3.0, 1.0), (5.0, 1.0), (5.0, 4.0)])),
-        (T0 - 0.3, topics.SIM_STATUS, String(data=json.dumps({'collided': False}))),
-        (T0, topics.WORLD_OBSTACLES, world(T0, (3.0, 1.3))),
-        (MOVE_AT, topics.WORLD_OBSTACLES, world(MOVE_AT, (3.0, 2.5))),
+        (pre, topics.PLAN, plan([(1.0, 1.0), (2.0, 2.0)])),  # replaced below
+        (pre, topics.PLAN, plan([(1.0, 1.0), (3.0, 1.0), (5.0, 1.0), (5.0, 4.0)])),
+        (pre, topics.SIM_STATUS, String(data=json.dumps({'collided': False, 'time': 0.0}))),
+        (pre, topics.MISSION_STATUS, mission_status_msg('waiting', pre)),
+        (t0, topics.MISSION_STATUS, mission_status_msg('flying', t0)),
+        (t0, topics.WORLD_OBSTACLES, world(t0, (3.0, 1.3))),
+        (t0 + MOVE_AT, topics.WORLD_OBSTACLES, world(t0 + MOVE_AT, (3.0, 2.5))),
         (
-            T0 + 1.5,
+            t0 + 1.5,
             topics.PLANNER_EVENTS,
             String(
                 data=json.dumps({'plan_id': 1, 'predicted': [2.9, 5.0], 'position': [2.8, 4.9]})
             ),
         ),
         (
-            T0 + 2.5,
+            t0 + 2.5,
             topics.PLANNER_EVENTS,
             String(
                 data=json.dumps({'plan_id': 1, 'predicted': [4.0, 2.0], 'position': [4.1, 2.0]})
             ),
         ),
-        # Outside the odometry's time span: must not count.
-        (T0 - 0.2, topics.REFERENCE, reference(T0 - 0.2, np.array([50.0, 50.0, 50.0]))),
+        # After the last odometry: must not count.
+        (t_last + 0.2, topics.REFERENCE, reference(t_last + 0.2, np.array([50.0, 50.0, 50.0]))),
     ]
     if goal_pose is not None:
         goal = PoseStamped()
         goal.pose.position.x, goal.pose.position.y = goal_pose
-        timeline.append((T0 - 0.1, topics.GOAL_POSE, goal))
-    for k in range(LEG1 + LEG2 + 1):
-        t = T0 + k * DT
-        timeline.append((t, topics.ODOM, odometry(k)))
+        timeline.append((pre, topics.GOAL_POSE, goal))
+    if verdict is not None:
+        phase, at = verdict
+        timeline.append((at, topics.MISSION_STATUS, mission_status_msg(phase, at, verdict=at)))
+    if collision_at is not None:
+        hit = {'collided': True, 'object': 'block', 'kind': 'obstacle', 'time': collision_at}
+        timeline.append((collision_at, topics.SIM_STATUS, String(data=json.dumps(hit))))
+    for k in range(first_k, last + 1):
+        t = t0 + k * DT
+        timeline.append((t, topics.ODOM, odometry(k, t0, moving)))
         if k % 2 == 0:
-            offset = np.array([0.0, 0.0, DZ if k // 2 < REF_OFF else 0.0])
+            # References: off by DZ at first; off by 0.5 m from 1.5 s into the hover on (after
+            # the hover rule's verdict at 1 s).
+            late = k > N + round(1.5 / DT)
+            offset = np.array([0.0, 0.0, DZ if k // 2 < REF_OFF else 0.5 if late else 0.0])
             timeline.append((t, topics.REFERENCE, reference(t, position(k) + offset)))
         if k % 10 == 0:
             rotors = JointState(name=list(topics.ROTOR_NAMES), velocity=[600.0 + k] * 4)
             rotors.header.stamp = stamp(t)
             timeline.append((t, topics.ROTOR_SPEEDS, rotors))
-    timeline.sort(key=lambda item: item[0])
+    timeline.sort(key=lambda item: item[0])  # stable: the latched messages stay first
     with BagWriter(path) as bag:
         for topic, type_name in TYPES.items():
             if topic not in skip and (topic != topics.GOAL_POSE or goal_pose is not None):
@@ -181,7 +264,9 @@ def test_metrics_match_the_known_answers(flight_bag):
     assert metrics['planned_path_length_m'] == pytest.approx(7.0)  # the last plan, not the first
     assert metrics['first_planned_path_length_m'] == pytest.approx(math.sqrt(2.0))
     assert metrics['plans'] == 2
-    assert metrics['goal'] == [5.0, 4.0]
+    # No scenario, no goal_pose: the mission status's goal (the plan also ends there, but
+    # a plan's end is never taken for the goal).
+    assert metrics['goal'] == [5.0, 4.0] and metrics['goal_source'] == 'mission status'
     assert metrics['final_goal_error_m'] == pytest.approx(0.1, abs=1e-9)
     assert metrics['reached_goal'] is True
     assert metrics['tracking_rmse_m'] == pytest.approx(expected_rmse(), rel=1e-9)
@@ -196,12 +281,18 @@ def test_metrics_match_the_known_answers(flight_bag):
     assert counts['/' + topics.ODOM] == LEG1 + LEG2 + 1
     assert counts['/' + topics.REFERENCE] == (LEG1 + LEG2) // 2 + 2
     assert metrics['missing'] == {}
+    # From t = 0 at rest; no verdict and no 1 s hover: the flight ends with the recording.
+    assert metrics['complete_start'] is True and metrics['flight_start_s'] == 0.0
+    assert metrics['odometry_period_s'] == pytest.approx(DT)
+    assert metrics['flight_end'] == END_RECORDING
+    assert metrics['flight_end_s'] == pytest.approx(N * DT)
+    assert metrics['namespace'] == '/' and metrics['mission_status'] is None
 
 
-def test_goal_pose_overrides_the_plan_end(tmp_path):
+def test_goal_pose_overrides_the_mission_status_goal(tmp_path):
     bag = write_flight(tmp_path / 'goal.mcap', goal_pose=(5.0, 4.5))
     metrics, _, _ = analyze_bag(bag)
-    assert metrics['goal'] == [5.0, 4.5]
+    assert metrics['goal'] == [5.0, 4.5] and metrics['goal_source'] == 'goal_pose'
     assert metrics['final_goal_error_m'] == pytest.approx(0.6)
     assert metrics['reached_goal'] is False
 
@@ -209,7 +300,13 @@ def test_goal_pose_overrides_the_plan_end(tmp_path):
 def test_missing_topics_are_marked_not_guessed(tmp_path):
     bag = write_flight(
         tmp_path / 'partial.mcap',
-        skip=(topics.PLAN, topics.REFERENCE, topics.WORLD_OBSTACLES, topics.PLANNER_EVENTS),
+        skip=(
+            topics.PLAN,
+            topics.REFERENCE,
+            topics.WORLD_OBSTACLES,
+            topics.PLANNER_EVENTS,
+            topics.MISSION_STATUS,
+        ),
     )
     metrics, _, _ = analyze_bag(bag)
     assert metrics['flown_path_length_m'] == pytest.approx(6.9)
@@ -224,6 +321,7 @@ def test_missing_topics_are_marked_not_guessed(tmp_path):
         assert metrics[key] is None
         assert key in metrics['missing']
     assert 'plan' in metrics['missing']['planned_path_length_m']
+    assert metrics['goal'] is None and 'no goal' in metrics['missing']['reached_goal']
     assert metrics['collided'] is False  # quad/status is there
 
 
@@ -309,13 +407,14 @@ def test_scenario_supplies_field_and_obstacles(tmp_path, capsys):
     assert out['min_clearance_m'] == pytest.approx(0.3)  # passes (3, 1) below the post
     assert out['min_clearance_object'] == 'post'
     # The scenario's goal, not the end of the last plan, when no goal_pose came.
-    assert out['goal'] == [5.0, 4.0]
+    assert out['goal'] == [5.0, 4.0] and out['goal_source'] == 'scenario'
     scenario.write_text(
         'name: t\nfield: {size: [8.0, 5.0]}\nstart: [1.0, 1.0]\ngoal: [5.0, 3.5]\n'
     )
     assert analyze_main([str(bag), '--json', '--scenario', str(scenario)]) == 0
     out = json.loads(capsys.readouterr().out)
-    assert out['goal'] == [5.0, 3.5]
+    # Above the mission status's goal (5, 4) too.
+    assert out['goal'] == [5.0, 3.5] and out['goal_source'] == 'scenario'
     assert out['final_goal_error_m'] == pytest.approx(0.4, abs=1e-9)
     scenario.write_text('name: t\nfield: {size: [-1.0, 5.0]}\nstart: [1, 1]\ngoal: [2, 2]\n')
     assert analyze_main([str(bag), '--scenario', str(scenario)]) == 2
@@ -331,3 +430,221 @@ def test_topics_under_a_namespace_are_found(tmp_path):
     metrics, _, _ = analyze_bag(path)
     assert metrics['flown_path_length_m'] == pytest.approx(0.1)
     assert metrics['flight_time_s'] == pytest.approx(0.1)
+
+
+# -- the start of the flight ---------------------------------------------------------------
+
+
+def test_a_bag_that_starts_mid_flight_is_flagged(tmp_path, capsys):
+    bag = write_flight(tmp_path / 'late.mcap', first_k=300)  # recorder started at t = 3 s
+    metrics, _, _ = analyze_bag(bag)
+    assert metrics['complete_start'] is False
+    reason = metrics['missing']['start']
+    assert 'the first odometry is at t = 3.00 s, not within one period (0.01 s) of t = 0' in reason
+    assert 'moves at 1.00 m/s' in reason and 'misses the start of the flight' in reason
+    # The metrics are kept, of what was recorded: flagged, not hidden.
+    assert metrics['flight_start_s'] == pytest.approx(3.0)
+    assert metrics['flight_time_s'] == pytest.approx((N - 300) * DT)
+    assert metrics['flown_path_length_m'] == pytest.approx(path_length(N, 300))
+    assert analyze_main([str(bag)]) == 0
+    out = capsys.readouterr().out
+    assert 'start                    INCOMPLETE: the first odometry is at t = 3.00 s' in out
+    assert analyze_main([str(bag), '--json']) == 0
+    assert json.loads(capsys.readouterr().out)['missing']['start'] == reason
+
+
+def test_a_recording_of_the_hover_only_is_flagged_not_a_complete_flight(tmp_path):
+    """The case of a recorder started by hand long after the flight: 2 s of hovering at
+    the goal from t = 30.7 s. reached_goal is what the bag shows (the vehicle is at the
+    goal), but the bag says it misses the start, with the first stamp and the period."""
+    bag = write_flight(tmp_path / 'hover.mcap', first_k=N + 1, t0=30.7 - (N + 1) * DT, hover_s=2.0)
+    metrics, _, _ = analyze_bag(bag)
+    assert metrics['complete_start'] is False
+    assert metrics['missing']['start'] == (
+        'the first odometry is at t = 30.70 s, not within one period (0.01 s) of t = 0: '
+        'the bag misses the start of the flight'
+    )
+    assert metrics['reached_goal'] is True
+    assert metrics['flight_end'] == END_HOVER
+    assert metrics['flight_end_s'] == pytest.approx(31.7, abs=DT + 1e-9)
+    text = format_summary(metrics)
+    assert 'INCOMPLETE' in text and 'misses the start' in text
+
+
+def test_a_start_from_rest_at_t_0_is_complete_and_a_moving_one_is_not(tmp_path):
+    t = np.arange(0.0, 1.0, 0.02)
+    assert odometry_period(np.concatenate([[0.0, 0.0, 0.0], t])) == pytest.approx(0.02)
+    assert missed_start(t, np.zeros(len(t))) is None
+    assert missed_start(t + 0.02, np.zeros(len(t))) is None  # within one period
+    assert 'not within one period' in missed_start(t + 0.05, np.zeros(len(t)))
+    assert missed_start(t, np.full(len(t), 0.04)) is None  # at rest: at most 0.05 m/s
+    assert 'moves at 0.06 m/s' in missed_start(t, np.full(len(t), 0.06))
+    moving = write_flight(tmp_path / 'moving.mcap', moving=True)
+    metrics, _, _ = analyze_bag(moving)
+    assert metrics['complete_start'] is False
+    assert 'moves at 1.00 m/s at the first odometry' in metrics['missing']['start']
+    assert 'not within one period' not in metrics['missing']['start']
+
+
+# -- the end of the flight -----------------------------------------------------------------
+
+
+def test_hovering_on_after_the_hover_verdict_does_not_count(tmp_path, flight_bag):
+    """5 s of hovering on (as a `ros2 run` graph does until Ctrl-C), wobbling, with the
+    references 0.5 m off: the flight ends 1 s into the hover (the hover rule), and nothing
+    after it changes a metric."""
+    bag = write_flight(tmp_path / 'hover.mcap', hover_s=5.0)
+    metrics, _, _ = analyze_bag(bag)
+    base, _, _ = analyze_bag(flight_bag)
+    assert metrics['flight_end'] == END_HOVER
+    # The hold starts where the vehicle stops (sample N, 0.1 m from the goal, at rest).
+    assert metrics['flight_end_s'] == pytest.approx(N * DT + 1.0, abs=DT + 1e-9)
+    assert metrics['flight_time_s'] == pytest.approx(metrics['flight_end_s'])
+    assert metrics['recorded_after_flight_s'] == pytest.approx(4.0, abs=DT + 1e-9)
+    k_end = round(metrics['flight_end_s'] / DT)
+    assert metrics['flown_path_length_m'] == pytest.approx(path_length(k_end), abs=1e-9)
+    assert metrics['flown_path_length_m'] < path_length(N + 500) - 0.07  # 4 s of wobble out
+    assert metrics['max_tracking_error_m'] == pytest.approx(base['max_tracking_error_m'])
+    assert metrics['final_goal_error_m'] == pytest.approx(0.1, abs=2 * JITTER)
+    assert metrics['reached_goal'] is True
+    assert 'hover at the goal' in format_summary(metrics)
+
+
+def test_a_mission_status_verdict_bounds_the_flight(tmp_path):
+    """A terminal mission status's verdict time is the end, before the analysis's own hover
+    rule would end it (1 s into the hover) and long before the recording ends."""
+    at = N * DT + 0.5
+    bag = write_flight(tmp_path / 'verdict.mcap', hover_s=5.0, verdict=('reached', at))
+    metrics, flight, _ = analyze_bag(bag)
+    assert flight.verdict is not None and flight.verdict.phase == 'reached'
+    assert metrics['flight_end'] == END_VERDICT
+    assert metrics['flight_end_s'] == pytest.approx(at)
+    assert metrics['flight_time_s'] == pytest.approx(at)
+    assert metrics['flown_path_length_m'] == pytest.approx(path_length(round(at / DT)), abs=1e-9)
+    assert metrics['mission_status'] == {
+        'phase': 'reached',
+        'reason': 'test',
+        'verdict_time_s': at,
+    }
+    assert metrics['reached_goal'] is True
+    # A verdict in the middle of the motion: the flight is measured to it, whatever came after.
+    early = write_flight(tmp_path / 'early.mcap', hover_s=5.0, verdict=('timed_out', 2.0))
+    metrics, _, _ = analyze_bag(early)
+    assert metrics['flight_time_s'] == pytest.approx(2.0)
+    assert metrics['flown_path_length_m'] == pytest.approx(2.0, abs=1e-9)
+    assert metrics['final_goal_error_m'] == pytest.approx(math.hypot(2.0, 3.0))
+    assert metrics['reached_goal'] is False
+
+
+def test_a_collision_ends_the_flight_and_one_after_the_verdict_does_not_count(tmp_path):
+    bag = write_flight(tmp_path / 'hit.mcap', hover_s=2.0, collision_at=3.0)
+    metrics, _, _ = analyze_bag(bag)
+    assert metrics['flight_end'] == END_COLLISION and metrics['flight_end_s'] == pytest.approx(3.0)
+    assert metrics['collided'] is True and metrics['reached_goal'] is False
+    assert metrics['flown_path_length_m'] == pytest.approx(3.0, abs=1e-9)
+    late = write_flight(
+        tmp_path / 'late_hit.mcap',
+        hover_s=5.0,
+        verdict=('reached', N * DT + 1.0),
+        collision_at=9.0,
+    )
+    metrics, _, _ = analyze_bag(late)
+    assert metrics['flight_end'] == END_VERDICT
+    assert metrics['collided'] is False and metrics['reached_goal'] is True
+
+
+# -- the goal ------------------------------------------------------------------------------
+
+
+def test_goal_precedence_goal_pose_then_scenario_then_mission_status(tmp_path, capsys):
+    scenario = tmp_path / 'field.yaml'
+    scenario.write_text(
+        'name: t\nfield: {size: [8.0, 5.0]}\nstart: [1.0, 1.0]\ngoal: [5.0, 3.7]\n'
+    )
+    both = write_flight(tmp_path / 'both.mcap', goal_pose=(5.0, 4.5))
+    assert analyze_main([str(both), '--json', '--scenario', str(scenario)]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert (out['goal'], out['goal_source']) == ([5.0, 4.5], 'goal_pose')
+    plain = write_flight(tmp_path / 'plain.mcap')
+    assert analyze_main([str(plain), '--json', '--scenario', str(scenario)]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert (out['goal'], out['goal_source']) == ([5.0, 3.7], 'scenario')
+    assert analyze_main([str(plain), '--json']) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert (out['goal'], out['goal_source']) == ([5.0, 4.0], 'mission status')
+    # Neither: no goal, even though the last plan ends at (5, 4).
+    bare = write_flight(tmp_path / 'bare.mcap', skip=(topics.MISSION_STATUS,))
+    assert analyze_main([str(bare), '--json']) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out['goal'] is None and out['goal_source'] is None
+    assert out['reached_goal'] is None and out['final_goal_error_m'] is None
+    assert 'no goal' in out['missing']['reached_goal'] and 'no goal' in out['missing']['goal']
+    assert out['flight_end'] == END_RECORDING  # no goal, no hover rule
+
+
+# -- namespaces ----------------------------------------------------------------------------
+
+
+def write_vehicles(path: Path, vehicles: dict[str, int], extra: tuple[str, ...] = ()) -> Path:
+    """One bag with several vehicles: namespace -> how many odometry samples (each flies
+    along leg 1 from t = 0); ``extra`` topics get one empty path each."""
+    with BagWriter(path) as bag:
+        bag.add_topic(topics.CLOCK, 'rosgraph_msgs/msg/Clock')
+        for topic in extra:
+            bag.add_topic(topic, TYPES[topics.PLAN])
+            bag.write(topic, serialize_message(plan([(1.0, 1.0), (2.0, 1.0)])), 0)
+        for namespace, samples in vehicles.items():
+            prefix = namespace.rstrip('/')
+            bag.add_topic(f'{prefix}/{topics.ODOM}', TYPES[topics.ODOM])
+            bag.add_topic(f'{prefix}/{topics.MISSION_STATUS}', TYPES[topics.MISSION_STATUS])
+            status = mission_status_msg('flying', 0.0, goal=(float(samples), 7.0, 1.0))
+            bag.write(f'{prefix}/{topics.MISSION_STATUS}', serialize_message(status), 0)
+            for k in range(samples):
+                bag.write(f'{prefix}/{topics.ODOM}', serialize_message(odometry(k)), k)
+    return path
+
+
+def test_a_bag_of_one_namespaced_vehicle_is_analysed_as_that_vehicle(tmp_path, capsys):
+    bag = write_vehicles(tmp_path / 'one.mcap', {'/uav1': 21})
+    metrics, flight, _ = analyze_bag(bag)
+    assert flight.namespace == metrics['namespace'] == '/uav1'
+    assert metrics['flown_path_length_m'] == pytest.approx(0.2)
+    assert metrics['goal'] == [21.0, 7.0]  # its own mission status
+    assert analyze_main([str(bag), '--namespace', 'uav1', '--json']) == 0
+    assert json.loads(capsys.readouterr().out)['namespace'] == '/uav1'
+    assert analyze_main([str(bag)]) == 0
+    assert 'vehicle                  /uav1' in capsys.readouterr().out
+
+
+def test_several_vehicles_need_a_namespace(tmp_path, capsys):
+    bag = write_vehicles(tmp_path / 'two.mcap', {'/uav1': 21, '/uav2': 41})
+    with pytest.raises(AnalysisError, match=r'2 vehicles \(/uav1, /uav2\).*--namespace'):
+        analyze_bag(bag)
+    assert analyze_main([str(bag)]) == 2
+    err = capsys.readouterr().err
+    assert '/uav1, /uav2' in err and '--namespace' in err and 'Traceback' not in err
+    for namespace, samples in (('/uav2', 41), ('uav1/', 21)):
+        assert analyze_main([str(bag), '--json', '--namespace', namespace]) == 0
+        out = json.loads(capsys.readouterr().out)
+        assert out['flown_path_length_m'] == pytest.approx((samples - 1) * DT)
+        assert out['goal'] == [float(samples), 7.0]
+        assert out['namespace'] == '/' + namespace.strip('/')
+    assert analyze_main([str(bag), '--namespace', '/uav3']) == 2
+    err = capsys.readouterr().err
+    assert 'no flight topic under the namespace /uav3' in err and '/uav1, /uav2' in err
+
+
+def test_a_root_vehicle_and_a_namespaced_one_are_two_vehicles(tmp_path, capsys):
+    bag = write_vehicles(tmp_path / 'mixed.mcap', {'/': 11, '/uav1': 21})
+    assert analyze_main([str(bag)]) == 2
+    assert '(/, /uav1)' in capsys.readouterr().err
+    assert analyze_main([str(bag), '--json', '--namespace', '/']) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out['namespace'] == '/' and out['flown_path_length_m'] == pytest.approx(0.1)
+
+
+def test_a_remapped_planner_topic_is_not_a_vehicle(tmp_path):
+    """apf_mission records the planner's output as planner/plan beside plan: one vehicle."""
+    bag = write_vehicles(tmp_path / 'mission.mcap', {'/': 11}, extra=('/plan', '/planner/plan'))
+    metrics, _, _ = analyze_bag(bag)
+    assert metrics['namespace'] == '/' and metrics['plans'] == 1

@@ -8,13 +8,16 @@ monitor node (``mission_monitor``) only feeds it odometry, status and events, an
 from __future__ import annotations
 
 import enum
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
+from apf_common.hover import GoalCriteria, HoverDetector
 from apf_common.planner_events import FALLBACK, event_kind
+
+# The hover-at-goal rule (GoalCriteria, HoverDetector) lives in apf_common, since
+# apf_analyze applies it to bags too; the mission's callers still find it here.
 
 PAPER_PATH_LENGTH_M = 11.50  # section V: "the total path length ... is 11.50 m"
 
@@ -51,57 +54,6 @@ class Verdict:
     outcome: Outcome
     reason: str
     sim_time: float | None = None
-
-
-@dataclass(frozen=True)
-class GoalCriteria:
-    """When the vehicle counts as arrived: close, slow, and for long enough (sim time)."""
-
-    tolerance: float = 0.25  # m, 3-D distance to (goal x, goal y, altitude)
-    max_speed: float = 0.1  # m/s
-    hold_time: float = 1.0  # s of sim time
-
-    def __post_init__(self) -> None:
-        for name in ('tolerance', 'max_speed'):
-            value = getattr(self, name)
-            if not math.isfinite(value) or value <= 0.0:
-                raise ValueError(f'{name} must be positive, got {value}')
-        if not math.isfinite(self.hold_time) or self.hold_time < 0.0:
-            raise ValueError(f'hold_time must not be negative, got {self.hold_time}')
-
-
-class HoverDetector:
-    """True once the vehicle has hovered at the goal for ``hold_time`` of sim time.
-
-    Each :meth:`update` gives one odometry sample. The hold starts at the first sample that
-    is inside the tolerance and slower than ``max_speed`` and restarts whenever a sample is
-    not; a change of goal restarts it too. Samples may be sparse (the monitor thins
-    odometry): the hold is measured between sample stamps, not counted in samples.
-    """
-
-    def __init__(self, criteria: GoalCriteria | None = None) -> None:
-        self.criteria = criteria or GoalCriteria()
-        self.holding_since: float | None = None
-        self._goal: np.ndarray | None = None
-
-    def reset(self) -> None:
-        self.holding_since = None
-
-    def update(
-        self, t: float, position: Sequence[float], speed: float, goal: Sequence[float]
-    ) -> bool:
-        goal = np.asarray(goal, dtype=float)
-        if self._goal is None or not np.array_equal(goal, self._goal):
-            self._goal = goal.copy()
-            self.holding_since = None
-        distance = float(np.linalg.norm(np.asarray(position, dtype=float) - goal))
-        close = distance <= self.criteria.tolerance and speed <= self.criteria.max_speed
-        if not (close and math.isfinite(distance) and math.isfinite(speed)):
-            self.holding_since = None
-            return False
-        if self.holding_since is None or t < self.holding_since:
-            self.holding_since = t
-        return t - self.holding_since >= self.criteria.hold_time
 
 
 @dataclass(frozen=True)
