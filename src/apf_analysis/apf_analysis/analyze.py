@@ -501,30 +501,35 @@ def hover_time(
     return None
 
 
-def flight_end(flight: FlightData, goal_tolerance: float) -> tuple[float | None, str | None]:
-    """When the flight ended and by which rule (``END_*``): the verdict of a terminal
-    mission status; else the first collision or the hover at the goal, whichever came
-    first; else the last odometry. (None, None) without odometry."""
+def flight_end(
+    flight: FlightData, goal_tolerance: float
+) -> tuple[float | None, str | None, str | None]:
+    """When the flight ended, by which rule (``END_*``), and a note when the bag and the
+    verdict disagree: the verdict of a terminal mission status; else the first collision
+    or the hover at the goal, whichever came first; else the last odometry. (None, None,
+    None) without odometry."""
     if not len(flight.odom_t):
-        return None, None
+        return None, None, None
     first, last = float(flight.odom_t[0]), float(flight.odom_t[-1])
     verdict = flight.verdict
     if verdict is not None:
         t = float(verdict.verdict_time_s)
         period = odometry_period(flight.odom_t) or 0.0
         if t > last + period:
-            flight.warnings.append(
+            return (
+                last,
+                END_RECORDING,
                 f'the mission status verdict ({verdict.phase}, t = {t:.2f} s) is after the '
-                f'last odometry (t = {last:.2f} s): the flight is measured to the latter'
+                f'last odometry (t = {last:.2f} s): the flight is measured to the latter',
             )
-            return last, END_RECORDING
         if t < first:
-            flight.warnings.append(
+            return (
+                first,
+                END_VERDICT,
                 f'the mission status verdict ({verdict.phase}, t = {t:.2f} s) is before the '
-                f'first odometry (t = {first:.2f} s): the bag holds no part of the flight'
+                f'first odometry (t = {first:.2f} s): the bag holds no part of the flight',
             )
-            return first, END_VERDICT
-        return min(t, last), END_VERDICT
+        return min(t, last), END_VERDICT, None
     ends = [
         (t, END_COLLISION)
         for t, status in zip(flight.status_t, flight.statuses, strict=True)
@@ -541,8 +546,8 @@ def flight_end(flight: FlightData, goal_tolerance: float) -> tuple[float | None,
             ends.append((t, END_HOVER))
     if ends:
         t, how = min(ends, key=lambda end: end[0])
-        return min(max(t, first), last), how
-    return last, END_RECORDING
+        return min(max(t, first), last), how, None
+    return last, END_RECORDING, None
 
 
 # -- metrics -------------------------------------------------------------------------------
@@ -613,7 +618,7 @@ def compute_metrics(
 
     no_odom = f'no messages on {names.ODOM}'
     goal, goal_source = flight.goal_and_source
-    t_end, end_rule = flight_end(flight, goal_tolerance)
+    t_end, end_rule, end_note = flight_end(flight, goal_tolerance)
     start_problem = missed_start(flight.odom_t, flight.odom_speed)
     metrics['namespace'] = flight.namespace
     metrics['complete_start'] = None if not have_odom else start_problem is None
@@ -726,8 +731,9 @@ def compute_metrics(
         # Not a missing metric but a missing part of the bag: the metrics above cover only
         # what was recorded, so say so where every reader of `missing` looks.
         metrics['missing']['start'] = start_problem
-    if flight.warnings:
-        metrics['warnings'] = list(flight.warnings)
+    warnings = list(flight.warnings) + ([end_note] if end_note else [])
+    if warnings:
+        metrics['warnings'] = warnings
     return metrics
 
 

@@ -648,3 +648,18 @@ def test_a_remapped_planner_topic_is_not_a_vehicle(tmp_path):
     bag = write_vehicles(tmp_path / 'mission.mcap', {'/': 11}, extra=('/plan', '/planner/plan'))
     metrics, _, _ = analyze_bag(bag)
     assert metrics['namespace'] == '/' and metrics['plans'] == 1
+
+
+def test_a_verdict_after_the_recording_and_a_collided_verdict_without_sim_status(tmp_path):
+    cut_short = write_flight(tmp_path / 'short.mcap', verdict=('reached', N * DT + 3.0))
+    metrics, _, _ = analyze_bag(cut_short)
+    assert metrics['flight_end'] == END_RECORDING
+    assert metrics['flight_time_s'] == pytest.approx(N * DT)
+    assert any('after the last odometry' in w for w in metrics['warnings'])
+    hit = write_flight(
+        tmp_path / 'hit.mcap', hover_s=1.0, verdict=('collided', 3.0), skip=(topics.SIM_STATUS,)
+    )
+    metrics, _, _ = analyze_bag(hit)
+    assert metrics['flight_end'] == END_VERDICT and metrics['flight_time_s'] == pytest.approx(3.0)
+    assert metrics['collided'] is True and 'mission/status' in metrics['collided_from']
+    assert metrics['reached_goal'] is False
