@@ -237,9 +237,12 @@ def test_apf_analyze_flags_the_mission_bag_cut_to_start_mid_flight(flight, tmp_p
 
     cut = analyze_json(cut_bag(flight.bag, tmp_path / 'cut.mcap', 5.0))
     assert cut['complete_start'] is False
+    # The first odometry the original has from t = 5 s on (5.00 s, unless the recorder
+    # lost that stretch of a loaded machine's odometry).
+    first = min(t for t in odometry_by_stamp(flight.bag) if t >= 5 * 10**9) * 1e-9
     reason = cut['missing']['start']
-    assert 'the first odometry is at t = 5.0' in reason, reason
+    assert f'the first odometry is at t = {first:.2f} s' in reason, reason
     assert 'not within one period (0.02 s) of t = 0' in reason
     assert 'misses the start of the flight' in reason
-    assert cut['flight_start_s'] >= 5.0
+    assert cut['flight_start_s'] == pytest.approx(first)
     assert cut['flown_path_length_m'] < original['flown_path_length_m'] - 1.0

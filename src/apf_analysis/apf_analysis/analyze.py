@@ -20,7 +20,8 @@ Definitions (all lengths in metres, times in seconds of the odometry header stam
   ``goal_tolerance_m`` horizontally, slower than 0.1 m/s, for 1 s of sim time:
   :class:`apf_common.hover.HoverDetector`, the mission judge's rule); else the last
   odometry. Everything recorded after the verdict (a graph left hovering until Ctrl-C)
-  is left out of the flight metrics below.
+  is left out of the flight metrics below. ``odometry_gaps``: stretches of the flight
+  longer than two periods without odometry (a warning: the bag lost them).
 - ``flight_time_s``: the flight's end minus its start.
 - ``flown_path_length_m``: length of the polyline of odometry positions (3-D) in the flight.
 - ``planned_path_length_m``: length of the last ``plan`` (3-D polyline of its poses).
@@ -482,6 +483,16 @@ def missed_start(t: np.ndarray, speed: np.ndarray, rest_speed: float = REST_SPEE
     return '; '.join(reasons) + ': the bag misses the start of the flight'
 
 
+def odometry_gaps(t: np.ndarray, period: float | None) -> list[tuple[float, float]]:
+    """The stretches (from, to) between consecutive odometry stamps longer than two
+    periods: odometry the bag lost (a recorder that fell behind, a dropped link)."""
+    if period is None or len(t) < 2:
+        return []
+    t = np.unique(np.asarray(t, dtype=float))
+    steps = np.diff(t)
+    return [(float(t[k]), float(t[k + 1])) for k in np.nonzero(steps > 2.0 * period)[0]]
+
+
 def hover_time(
     t: np.ndarray,
     xy: np.ndarray,
@@ -638,11 +649,21 @@ def compute_metrics(
     )
     # The samples of the flight: from the first odometry up to the verdict.
     end = 0
+    gap_notes: list[str] = []
     if have_odom:
         end = max(1, int(np.searchsorted(flight.odom_t, t_end + 1e-9, side='right')))
         metrics['flight_time_s'] = float(t_end - flight.odom_t[0])
         metrics['flown_path_length_m'] = polyline_length(flight.odom_p[:end])
         metrics['recorded_after_flight_s'] = float(flight.odom_t[-1] - t_end)
+        gaps = odometry_gaps(flight.odom_t[:end], metrics['odometry_period_s'])
+        metrics['odometry_gaps'] = [list(gap) for gap in gaps]
+        if gaps:
+            longest = max(gaps, key=lambda gap: gap[1] - gap[0])
+            gap_notes.append(
+                f'{len(gaps)} gap(s) in the odometry of the flight, the longest '
+                f'{longest[1] - longest[0]:.2f} s after t = {longest[0]:.2f} s: the bag lost '
+                'those messages (the metrics interpolate across)'
+            )
     else:
         need(('flight_time_s', 'flown_path_length_m', 'complete_start', 'flight_end'), no_odom)
     if flight.plan is not None:
@@ -731,7 +752,7 @@ def compute_metrics(
         # Not a missing metric but a missing part of the bag: the metrics above cover only
         # what was recorded, so say so where every reader of `missing` looks.
         metrics['missing']['start'] = start_problem
-    warnings = list(flight.warnings) + ([end_note] if end_note else [])
+    warnings = list(flight.warnings) + ([end_note] if end_note else []) + gap_notes
     if warnings:
         metrics['warnings'] = warnings
     return metrics

@@ -33,6 +33,7 @@ from apf_analysis.analyze import (
     odometry_period,
 )
 from apf_analysis.analyze_cli import main as analyze_main
+from apf_bag.bag_reader import read_bag
 from apf_bag.bag_writer import BagWriter
 from apf_common import topics
 from apf_common.mission_status import MissionStatus, status_fields
@@ -287,6 +288,7 @@ def test_metrics_match_the_known_answers(flight_bag):
     assert metrics['flight_end'] == END_RECORDING
     assert metrics['flight_end_s'] == pytest.approx(N * DT)
     assert metrics['namespace'] == '/' and metrics['mission_status'] is None
+    assert metrics['odometry_gaps'] == [] and 'warnings' not in metrics
 
 
 def test_goal_pose_overrides_the_mission_status_goal(tmp_path):
@@ -663,3 +665,20 @@ def test_a_verdict_after_the_recording_and_a_collided_verdict_without_sim_status
     assert metrics['flight_end'] == END_VERDICT and metrics['flight_time_s'] == pytest.approx(3.0)
     assert metrics['collided'] is True and 'mission/status' in metrics['collided_from']
     assert metrics['reached_goal'] is False
+
+
+def test_odometry_lost_inside_the_flight_is_a_warning(tmp_path):
+    full = write_flight(tmp_path / 'full.mcap')
+    holed = tmp_path / 'holed.mcap'
+    source = read_bag(full)
+    with BagWriter(holed) as writer:
+        for topic, channel in source.channels.items():
+            writer.add_topic(topic, channel.type_name, definition=channel.definition)
+        for m in source.messages:  # the odometry from 2 s to 3 s (log time = stamp) lost
+            if not (m.topic == '/' + topics.ODOM and 2.0e9 < m.log_time < 3.0e9):
+                writer.write(m.topic, m.data, m.log_time, m.publish_time)
+    metrics, _, _ = analyze_bag(holed)
+    assert metrics['odometry_gaps'] == [[pytest.approx(2.0), pytest.approx(3.0)]]
+    assert any('the longest 1.00 s after t = 2.00 s' in w for w in metrics['warnings'])
+    assert metrics['complete_start'] is True
+    assert metrics['flown_path_length_m'] == pytest.approx(6.9)  # straight across the hole
