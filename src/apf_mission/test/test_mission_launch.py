@@ -41,9 +41,10 @@ def test_nodes_get_sim_time_and_the_same_scenario(tmp_path):
     argv = sim.argv('/bin/quad_sim_node')
     assert argv[:2] == ['/bin/quad_sim_node', '--ros-args']
     assert '-p' in argv and 'lockstep:=true' in argv and 'real_time_factor:=0.0' in argv
-    # The planner's plans reach `plan` through the monitor's gate (the start signal).
-    planner_argv = plan.argv('/bin/apf_planner_node')
-    assert planner_argv[planner_argv.index('-r') + 1] == 'plan:=planner/plan'
+    assert '-r' not in plan.argv('/bin/apf_planner_node')  # the plan goes to `plan`
+    monitor = commands['monitor']
+    assert monitor.executable == 'mission_monitor_node'
+    assert monitor.params['exit_on_verdict'] is False  # apf_mission stops the nodes
     rec = commands['recorder'].argv('/bin/apf_record')
     assert rec == ['/bin/apf_record', '--output', str(tmp_path / 'b.mcap'), '--use-sim-time']
 
@@ -189,3 +190,26 @@ def test_find_executable_uses_the_ament_index_under_a_colcon_install(tmp_path, m
     monkeypatch.setenv('AMENT_PREFIX_PATH', str(prefix))
     monkeypatch.setattr(sys, 'executable', str(tmp_path / 'elsewhere' / 'python3'))
     assert mission_launch.find_executable('quad_sim', 'quad_sim_node') == str(exe)
+
+
+def test_the_parameter_file_is_what_apf_mission_and_the_launch_file_give():
+    import yaml
+
+    from apf_mission.mission import MissionConfig
+
+    path = Path(__file__).resolve().parents[1] / 'config' / 'mission.yaml'
+    sections = yaml.safe_load(path.read_text())
+    everyone = sections.pop('/**')['ros__parameters']
+    assert everyone == {'use_sim_time': True}
+    commands = node_commands(MissionConfig(), '', Path('b.mcap'))
+    by_node = {f'/**/{c.name}': c for c in commands.values() if c.package != 'apf_bag'}
+    assert set(sections) == set(by_node)  # namespace-proof keys, one per node
+    for key, command in by_node.items():
+        given = {**everyone, **sections[key]['ros__parameters']}
+        expected = {'use_sim_time': True, **command.params}
+        if command.name == 'quad_sim':
+            expected['use_sim_time'] = False
+            given['start_gate'] = ' '.join(given['start_gate'].split())
+        if command.name == 'mission_monitor':
+            expected['exit_on_verdict'] = True  # by hand, the monitor ends the flight
+        assert given == expected, key
