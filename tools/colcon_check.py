@@ -34,7 +34,7 @@ EXECUTABLES = {
     'quad_sim': ['quad_sim_node', 'quad_sim_openloop'],
     'quad_controller': ['quad_controller_node'],
     'apf_analysis': ['apf_analyze'],
-    'apf_mission': ['apf_mission'],
+    'apf_mission': ['apf_mission', 'mission_monitor_node'],
 }
 
 
