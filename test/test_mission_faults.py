@@ -113,3 +113,33 @@ def test_a_mission_refuses_to_start_beside_another_missions_nodes(tmp_path):
     assert code == 0, output
     assert not (tmp_path / 'no.mcap').exists()
     assert not (tmp_path / 'no_report').exists()
+
+
+def test_two_missions_started_a_tenth_of_a_second_apart_never_both_fly(tmp_path):
+    def mission(name: str) -> subprocess.Popen:
+        return subprocess.Popen(
+            [
+                executable('apf_mission'),
+                str(scenario_path('small')),
+                '--bag',
+                str(tmp_path / f'{name}.mcap'),
+                '--no-plots',
+            ],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+        )
+
+    first = mission('first')
+    time.sleep(0.1)
+    second = mission('second')
+    outputs = {}
+    for name, proc in (('first', first), ('second', second)):
+        out, _ = proc.communicate(timeout=240)
+        outputs[name] = (proc.returncode, out)
+    codes = sorted(code for code, _ in outputs.values())
+    assert codes == [0, 2], outputs  # one flew to its goal, the other was refused
+    refused = next(out for code, out in outputs.values() if code == 2)
+    assert 'another mission' in refused and 'ROS_DOMAIN_ID' in refused
+    flown = [name for name, (code, _) in outputs.items() if code == 0]
+    assert len(flown) == 1 and (tmp_path / f'{flown[0]}.mcap').exists()

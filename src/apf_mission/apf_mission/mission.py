@@ -29,10 +29,12 @@ system tests and the bench use it), in the phases of :class:`Mission`:
 from __future__ import annotations
 
 import contextlib
+import fcntl
 import json
 import os
 import signal
 import sys
+import tempfile
 import threading
 import time
 from collections.abc import Callable
@@ -307,6 +309,31 @@ class MissionConflictError(RuntimeError):
     """Another mission's nodes are on the graph: their topics would mix with this one's."""
 
 
+def domain_lock(domain: str) -> TextIO:
+    """This machine's lock of ROS domain ``domain`` for one mission (an exclusive
+    ``flock`` on a file in the temporary folder; the kernel releases it when the process
+    ends, however it ends). Raises :class:`MissionConflictError` when another mission
+    holds it."""
+    path = Path(tempfile.gettempdir()) / f'apf_mission-domain-{domain}.lock'
+    handle = open(path, 'a+')  # noqa: SIM115 - held open for the mission's life
+    try:
+        fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        handle.seek(0)
+        holder = handle.read().strip() or 'another process'
+        handle.close()
+        raise MissionConflictError(
+            f'another mission ({holder}) is flying in ROS_DOMAIN_ID={domain} on this '
+            'machine: its topics would mix with this one\'s; wait for it or set '
+            'ROS_DOMAIN_ID to a free domain'
+        ) from None
+    handle.seek(0)
+    handle.truncate()
+    handle.write(f'pid {os.getpid()}\n')
+    handle.flush()
+    return handle
+
+
 FLIGHT_NODES = ('quad_sim', 'quad_controller', 'apf_planner')
 
 
@@ -507,14 +534,19 @@ class Mission:
         self.flight_rate: float | None = None
         self._exited: set[str] = set()
         self._closed = False
+        self._lock: TextIO | None = None
 
     # -- phases ---------------------------------------------------------------------------
     def check_graph(self) -> None:
-        """Phase 2a: refuse to start beside another mission's nodes (their topics would
-        mix): :class:`MissionConflictError`, with the monitor shut down."""
+        """Phase 2a: refuse to start beside another mission (their topics would mix):
+        :class:`MissionConflictError`, with the monitor shut down. Two checks: this
+        machine's lock for the ROS domain (held until the process ends, so two missions
+        started at the same moment cannot both pass), then a look at the graph (a
+        mission on another host, or nodes started by hand)."""
         if not self.config.check_graph:
             return
         try:
+            self._lock = domain_lock(os.environ.get('ROS_DOMAIN_ID', '0'))
             conflict = graph_conflict(self.monitor.node, self.executor, self.config.graph_wait)
         except BaseException:
             self._close_ros()
@@ -720,6 +752,9 @@ class Mission:
             self.executor.shutdown()
             self.monitor.destroy()
             self.context.try_shutdown()
+            if self._lock is not None:
+                self._lock.close()  # releases the domain for the next mission
+                self._lock = None
 
 
 def run_mission(config: MissionConfig | None = None) -> MissionResult:
