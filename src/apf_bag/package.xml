@@ -14,6 +14,8 @@
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>rosidl_runtime_py</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <!-- The mcap Python library (writer, reader) has no rosdep key in Jazzy's index: it is
+       installed with pip from requirements.txt (pinned), like the rest of the venv. -->
 
   <test_depend>python3-pytest</test_depend>
 
