@@ -37,7 +37,7 @@ def odometry(k: int, dt: float) -> Odometry:
     t = k * dt
     msg.header.stamp.sec = int(t)
     msg.header.stamp.nanosec = int((t - int(t)) * 1e9)
-    msg.header.frame_id = topics.MAP_FRAME
+    msg.header.frame_id = topics.ODOM_FRAME
     msg.child_frame_id = topics.BODY_FRAME
     msg.pose.pose.position.x = 1.0 + 0.001 * k
     msg.pose.pose.position.y = 1.0 + 0.0005 * k

@@ -72,7 +72,7 @@ def test_controller_failsafe_engages_on_stale_odometry_and_clears(probe):
             60.0,
         )
         clock, odom = Clock(), Odometry()
-        odom.header.frame_id = topics.MAP_FRAME
+        odom.header.frame_id = topics.ODOM_FRAME
         odom.child_frame_id = topics.BODY_FRAME
         odom.pose.pose.position.x, odom.pose.pose.position.y = 1.0, 1.0
         odom.pose.pose.position.z = 1.0

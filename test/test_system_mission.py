@@ -120,7 +120,7 @@ def test_the_bag_decodes_fully_with_independent_readers(flight):
     assert counts == {t: n for t, n in expected.items() if n > 0}
     # Every node was matched before the vehicle moved: the bag starts at t = 0 ...
     assert first_odom.header.stamp.sec == 0 and first_odom.header.stamp.nanosec == 0
-    assert first_odom.header.frame_id == 'map' and first_odom.child_frame_id == 'base_link'
+    assert first_odom.header.frame_id == 'odom' and first_odom.child_frame_id == 'base_link'
     # ... and the controller's commands too, from the first one (the one answering t = 0).
     assert first_command.header.stamp.sec == 0 and first_command.header.stamp.nanosec == 0
     assert first_command.name == ['rotor_1', 'rotor_2', 'rotor_3', 'rotor_4']

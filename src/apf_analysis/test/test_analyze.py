@@ -47,7 +47,8 @@ def position(k: int) -> np.ndarray:
 def odometry(k: int) -> Odometry:
     msg = Odometry()
     msg.header.stamp = stamp(T0 + k * DT)
-    msg.header.frame_id = 'map'
+    msg.header.frame_id = 'odom'
+    msg.child_frame_id = 'base_link'
     p = position(k)
     msg.pose.pose.position.x, msg.pose.pose.position.y, msg.pose.pose.position.z = map(float, p)
     msg.pose.pose.orientation.w = 1.0

@@ -101,7 +101,7 @@ def test_unknown_type_is_a_clear_error():
 
 def odometry(k: int) -> bytes:
     msg = Odometry()
-    msg.header.frame_id = 'map'
+    msg.header.frame_id = 'odom'
     msg.pose.pose.position.x = float(k)
     return serialize_message(msg)
 

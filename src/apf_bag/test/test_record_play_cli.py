@@ -45,7 +45,7 @@ def start(name: str, *args: str) -> subprocess.Popen:
 def odometry(k: int) -> Odometry:
     msg = Odometry()
     msg.header.stamp = Time(sec=k // 100, nanosec=(k % 100) * 10_000_000)
-    msg.header.frame_id = 'map'
+    msg.header.frame_id = 'odom'
     msg.pose.pose.position.x = 1.0 + 0.01 * k
     msg.pose.pose.position.y = 1.0
     msg.pose.pose.position.z = 1.0

@@ -45,7 +45,7 @@ BEST_EFFORT = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
 def odometry(i: int) -> Odometry:
     msg = Odometry()
     msg.header.stamp = Time(sec=SIM_START + i, nanosec=250_000_000)
-    msg.header.frame_id = topics.MAP_FRAME
+    msg.header.frame_id = topics.ODOM_FRAME
     msg.child_frame_id = topics.BODY_FRAME
     msg.pose.pose.position.x = 1.0 + i
     msg.pose.pose.position.y = -2.5 * i

@@ -7,6 +7,8 @@
   because only the newest state matters.
   Telemetry that analysis needs complete (actual rotor speeds, the reference) uses it
   too.
+- ``TF`` and ``TF_STATIC``: those of tf2_ros's ``TransformBroadcaster`` and
+  ``StaticTransformBroadcaster``, so every tf2 listener matches them.
 """
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -30,4 +32,19 @@ CONTROL = QoSProfile(
     depth=10,
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
+)
+
+# tf2_ros.DynamicBroadcasterQoS and StaticBroadcasterQoS.
+TF = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=100,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
+
+TF_STATIC = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )

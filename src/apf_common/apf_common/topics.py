@@ -4,7 +4,7 @@ PLAN = 'plan'  # nav_msgs/Path, frame map, transient local
 GOAL_POSE = 'goal_pose'  # geometry_msgs/PoseStamped
 PLANNER_MARKERS = 'planner/markers'  # visualization_msgs/MarkerArray
 PLANNER_EVENTS = 'planner/events'  # std_msgs/String, one JSON object per local-minimum event
-ODOM = 'quad/odom'  # nav_msgs/Odometry: pose in map, twist in base_link
+ODOM = 'quad/odom'  # nav_msgs/Odometry: pose in odom, twist in base_link
 ROTOR_SPEED_CMD = 'quad/rotor_speed_cmd'  # sensor_msgs/JointState, velocity in rad/s
 ROTOR_SPEEDS = 'quad/rotor_speeds'  # sensor_msgs/JointState, actual rotor speeds, rad/s
 SIM_STATUS = 'quad/status'  # std_msgs/String, JSON: collision flag and reason
@@ -13,6 +13,9 @@ REFERENCE = 'quad/reference'  # trajectory_msgs/MultiDOFJointTrajectory, one poi
 WORLD_OBSTACLES = 'world/obstacles'  # visualization_msgs/MarkerArray from the simulator
 CLOCK = '/clock'  # rosgraph_msgs/Clock (absolute: the clock is global)
 MISSION_STATUS = 'mission/status'  # diagnostic_msgs/DiagnosticStatus, latched (mission_status)
+# tf2's topics (absolute, as tf2_ros has them); published only where tf2_msgs is installed.
+TF = '/tf'  # tf2_msgs/TFMessage: odom -> base_link, with each odometry
+TF_STATIC = '/tf_static'  # tf2_msgs/TFMessage: map -> odom (the identity), once
 
 ROTOR_NAMES = ('rotor_1', 'rotor_2', 'rotor_3', 'rotor_4')
 MAP_FRAME = 'map'

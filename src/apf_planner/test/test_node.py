@@ -125,7 +125,7 @@ def test_an_obstacle_coming_within_sensing_range_triggers_a_replan(graph):
     odom_pub = probe.create_publisher(Odometry, topics.ODOM, qos.CONTROL)
     assert spin_until(executor, lambda: len(paths) >= 1 and odom_pub.get_subscription_count())
     odom = Odometry()
-    odom.header.frame_id = 'map'
+    odom.header.frame_id = 'odom'
     odom.pose.pose.position.x, odom.pose.pose.position.y = 2.9, 4.5
     odom_pub.publish(odom)
     assert spin_until(executor, lambda: len(paths) >= 2)

@@ -5,6 +5,11 @@ A thin map of topics, parameters and a timer onto :class:`FlightController`
 odometry message (decimated to ``control_rate``) gives one ``quad/rotor_speed_cmd``
 stamped with the odometry's stamp, and one ``quad/reference``. A sim-time timer engages
 the failsafe when odometry stops.
+
+Frames (REP 105): the plan comes in ``map``, the odometry in ``odom`` with its twist in
+``base_link``. ``map -> odom`` is the identity here (the simulator's odometry is drift-free
+ground truth), so both are used as they are; a message in another frame is used as is too,
+with one warning per frame it comes in.
 """
 
 from __future__ import annotations
@@ -134,6 +139,22 @@ PARAMS = (
         dynamic=True,
     ),
     ParamSpec('vehicle_file', '', 'vehicle parameter YAML; empty: Table II'),
+    ParamSpec(
+        'plan_frame',
+        topics.MAP_FRAME,
+        'frame expected of the plan; quad/trajectory and quad/reference are given in it',
+    ),
+    ParamSpec(
+        'odom_frame',
+        topics.ODOM_FRAME,
+        'frame expected of the odometry pose (header.frame_id); taken to be the plan frame '
+        '(map -> odom is the identity)',
+    ),
+    ParamSpec(
+        'base_frame',
+        topics.BODY_FRAME,
+        "frame expected of the odometry twist (child_frame_id); the trajectory's joint name",
+    ),
 )
 
 
@@ -142,6 +163,25 @@ LIMIT_PARAMS = frozenset(('max_speed', 'max_acceleration', 'max_jerk', 'corner_t
 
 def _seconds(stamp: Any) -> float:
     return stamp.sec + stamp.nanosec * 1e-9
+
+
+class FrameCheck:
+    """Which frames a topic came in that were not the expected one: each is reported once,
+    so a publisher in the wrong frame gives one line, not one per message."""
+
+    def __init__(self, topic: str, field: str, expected: str) -> None:
+        self.topic, self.field, self.expected = topic, field, expected
+        self.seen: set[str] = set()
+
+    def check(self, frame: str) -> str | None:
+        """The warning to log for a message in ``frame`` the first time; None otherwise."""
+        if frame == self.expected or frame in self.seen:
+            return None
+        self.seen.add(frame)
+        return (
+            f'{self.topic} has {self.field} {frame!r}, expected {self.expected!r}: used as is '
+            '(map -> odom is taken as the identity; warned once per frame)'
+        )
 
 
 def _duration(seconds: float) -> Duration:
@@ -207,13 +247,18 @@ class ControllerNode(Node):
         self._published_trajectory = None
         self.commands_sent = 0
         self.odometry_received = 0
+        self._frame_checks = (
+            FrameCheck(topics.PLAN, 'header.frame_id', p['plan_frame']),
+            FrameCheck(topics.ODOM, 'header.frame_id', p['odom_frame']),
+            FrameCheck(topics.ODOM, 'child_frame_id', p['base_frame']),
+        )
 
         self._cmd_msg = JointState()
-        self._cmd_msg.header.frame_id = topics.BODY_FRAME
+        self._cmd_msg.header.frame_id = p['base_frame']
         self._cmd_msg.name = list(topics.ROTOR_NAMES)
         self._ref_msg = MultiDOFJointTrajectory()
-        self._ref_msg.header.frame_id = topics.MAP_FRAME
-        self._ref_msg.joint_names = [topics.BODY_FRAME]
+        self._ref_msg.header.frame_id = p['plan_frame']
+        self._ref_msg.joint_names = [p['base_frame']]
         self._ref_msg.points = [
             MultiDOFJointTrajectoryPoint(
                 transforms=[Transform()], velocities=[Twist()], accelerations=[Twist()]
@@ -260,7 +305,14 @@ class ControllerNode(Node):
         return self.get_clock().now().nanoseconds * 1e-9
 
     # -- callbacks ----------------------------------------------------------------------
+    def _check_frame(self, check: FrameCheck, frame: str) -> None:
+        if frame != check.expected:  # the common case costs one comparison
+            warning = check.check(frame)
+            if warning is not None:
+                self.get_logger().warning(warning)
+
     def _on_plan(self, msg: Path) -> None:
+        self._check_frame(self._frame_checks[0], msg.header.frame_id)
         points = np.array(
             [[ps.pose.position.x, ps.pose.position.y, ps.pose.position.z] for ps in msg.poses],
             dtype=float,
@@ -279,6 +331,8 @@ class ControllerNode(Node):
 
     def _on_odom(self, msg: Odometry) -> None:
         self.odometry_received += 1
+        self._check_frame(self._frame_checks[1], msg.header.frame_id)
+        self._check_frame(self._frame_checks[2], msg.child_frame_id)
         if self.params['wait_for_plan'] and self.core.plan is None:
             return
         stamp = _seconds(msg.header.stamp)
@@ -344,8 +398,8 @@ class ControllerNode(Node):
         times = np.append(np.arange(0.0, trajectory.duration, period), trajectory.duration)
         msg = MultiDOFJointTrajectory()
         msg.header.stamp = Time(nanoseconds=round(trajectory.start_time * 1e9)).to_msg()
-        msg.header.frame_id = topics.MAP_FRAME
-        msg.joint_names = [topics.BODY_FRAME]
+        msg.header.frame_id = self.params['plan_frame']
+        msg.joint_names = [self.params['base_frame']]
         msg.points = [
             trajectory_point(trajectory.sample(trajectory.start_time + t), float(t)) for t in times
         ]

@@ -77,7 +77,7 @@ def test_plan_and_odometry_give_commands_at_the_control_rate(graph):
     assert spin_until(executor, lambda: pub_odom.get_subscription_count() >= 1)
 
     odom = Odometry()
-    odom.header.frame_id = topics.MAP_FRAME
+    odom.header.frame_id = topics.ODOM_FRAME
     odom.child_frame_id = topics.BODY_FRAME
     odom.pose.pose.position.x, odom.pose.pose.position.y, odom.pose.pose.position.z = (
         1.0,

@@ -27,8 +27,9 @@ def controller():
     context.try_shutdown()
 
 
-def plan(node, points):
+def plan(node, points, frame=topics.MAP_FRAME):
     msg = Path()
+    msg.header.frame_id = frame
     for x, y, z in points:
         pose = PoseStamped()
         pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = x, y, z
@@ -37,9 +38,10 @@ def plan(node, points):
     node._on_plan(msg)
 
 
-def odometry(node, t, position=(0.0, 0.0, 1.0)):
+def odometry(node, t, position=(0.0, 0.0, 1.0), frame=topics.ODOM_FRAME, child=topics.BODY_FRAME):
     msg = Odometry()
-    msg.header.frame_id = topics.MAP_FRAME
+    msg.header.frame_id = frame
+    msg.child_frame_id = child
     msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(round(t * 1e9), 1_000_000_000)
     msg.pose.pose.position.x, msg.pose.pose.position.y, msg.pose.pose.position.z = position
     msg.pose.pose.orientation.w = 1.0
@@ -157,3 +159,65 @@ def test_a_read_only_parameter_is_refused_with_the_reason(controller, name):
     result = controller.set_parameters([Parameter(name, value=value)])[0]
     assert not result.successful and 'read-only' in result.reason
     assert controller.get_parameter(name).value == spec.default
+
+
+class _Recorder:
+    """Stands in for the node's logger: records (level, message)."""
+
+    def __init__(self, records):
+        self.records = records
+
+    def __getattr__(self, level):
+        return lambda message, **_: self.records.append((level, message))
+
+
+def test_messages_in_unexpected_frames_are_used_as_they_are_and_warned_once(controller):
+    records = []
+    controller.get_logger = lambda: _Recorder(records)
+    warnings = lambda: [m for level, m in records if level == 'warning']  # noqa: E731
+    # The expected frames (plan in map, odometry in odom, twist in base_link): silent.
+    plan(controller, ((0.0, 0.0, 1.0), (5.0, 0.0, 1.0)))
+    odometry(controller, 0.0)
+    assert warnings() == []
+    # A plan in odom and odometry in map: used (map -> odom is the identity), one line each.
+    for k in range(3):
+        plan(controller, ((0.0, 0.0, 1.0), (6.0, 0.0, 1.0)), frame='odom')
+        odometry(controller, 0.02 * (k + 1), frame='map')
+    assert controller.core.plan[-1].tolist() == [6.0, 0.0, 1.0]
+    assert controller.commands_sent == 4
+    assert warnings() == [
+        "plan has header.frame_id 'odom', expected 'map': used as is "
+        '(map -> odom is taken as the identity; warned once per frame)',
+        "quad/odom has header.frame_id 'map', expected 'odom': used as is "
+        '(map -> odom is taken as the identity; warned once per frame)',
+    ]
+    # Another wrong frame is another line; an empty child frame too.
+    odometry(controller, 0.1, frame='world', child='')
+    odometry(controller, 0.12, frame='world', child='')
+    assert len(warnings()) == 4
+    assert "header.frame_id 'world'" in warnings()[2] and "child_frame_id ''" in warnings()[3]
+
+
+def test_the_expected_frames_are_parameters():
+    context = Context()
+    rclpy.init(context=context)
+    node = ControllerNode(
+        context=context,
+        parameter_overrides=[
+            Parameter('use_sim_time', value=True),
+            Parameter('plan_frame', value='world'),
+            Parameter('odom_frame', value='world'),
+            Parameter('base_frame', value='uav1/base_link'),
+        ],
+    )
+    try:
+        records = []
+        node.get_logger = lambda: _Recorder(records)
+        plan(node, ((0.0, 0.0, 1.0), (5.0, 0.0, 1.0)), frame='world')
+        odometry(node, 0.0, frame='world', child='uav1/base_link')
+        assert [r for r in records if r[0] == 'warning'] == []
+        assert node._ref_msg.header.frame_id == 'world'
+        assert list(node._ref_msg.joint_names) == ['uav1/base_link']
+    finally:
+        node.destroy_node()
+        context.try_shutdown()

@@ -2,7 +2,9 @@
 
 The node maps parameters, topics and wall timers onto :class:`quad_sim.simulation.Simulation`
 (docs/simulator.md; the lockstep protocol of docs/interfaces.md). It is the clock source,
-so its own timers run on the steady wall clock, never on sim time.
+so its own timers run on the steady wall clock, never on sim time. Frames are REP 105's:
+odometry in ``odom``, which is ``map`` (the identity: the odometry is ground truth); where
+tf2_msgs is installed, ``map -> odom`` goes on /tf_static and ``odom -> base_link`` on /tf.
 """
 
 from __future__ import annotations
@@ -10,8 +12,10 @@ from __future__ import annotations
 import json
 import math
 import time
+from collections.abc import Sequence
 
 from builtin_interfaces.msg import Time
+from geometry_msgs.msg import TransformStamped
 from nav_msgs.msg import Odometry
 from rclpy._rclpy_pybind11 import RCLError
 from rclpy.clock import Clock, ClockType
@@ -31,6 +35,11 @@ from quad_model.rotation import world_to_body
 from quad_model.vehicle import VehicleParams, VehicleParamsError, load_vehicle_params
 from quad_sim.dynamics import QuadrotorDynamics, QuadState
 from quad_sim.simulation import Simulation, check_rotor_command
+
+try:  # not among the ROS 2 PyPI wheels; a full ROS install has it
+    from tf2_msgs.msg import TFMessage
+except ImportError:
+    TFMessage = None
 
 SUMMARY = 'Simulates the quadrotor (eqs. 1-8, Table II); publishes odometry and /clock.'
 
@@ -90,12 +99,63 @@ PARAMS = (
         max=5.0,
         unit='m',
     ),
+    ParamSpec(
+        'publish_tf',
+        True,
+        'publish map -> odom on /tf_static and odom -> base_link on /tf (needs tf2_msgs)',
+    ),
 )
 
 
 def _stamp(nanoseconds: int, msg: Time) -> Time:
     msg.sec, msg.nanosec = divmod(nanoseconds, 1_000_000_000)
     return msg
+
+
+# The state is Simulation.vector: x, y, z, vx, vy, vz (world), qx, qy, qz, qw
+# (body to world), p, q, r (body), w1..w4. The fill functions refill a message in place,
+# because building messages anew every period costs more than the physics.
+
+
+def fill_odometry(odom: Odometry, stamp_ns: int, state: Sequence[float]) -> Odometry:
+    """Pose of base_link in the odometry frame, twist in base_link (REP 105)."""
+    x, y, z, vx, vy, vz, qx, qy, qz, qw, p, q, r = state[:13]
+    _stamp(stamp_ns, odom.header.stamp)
+    pose = odom.pose.pose
+    pose.position.x, pose.position.y, pose.position.z = x, y, z
+    o = pose.orientation
+    o.x, o.y, o.z, o.w = qx, qy, qz, qw
+    twist = odom.twist.twist
+    twist.linear.x, twist.linear.y, twist.linear.z = world_to_body(qx, qy, qz, qw, vx, vy, vz)
+    twist.angular.x, twist.angular.y, twist.angular.z = p, q, r
+    return odom
+
+
+def fill_body_transform(
+    transform: TransformStamped, stamp_ns: int, state: Sequence[float]
+) -> TransformStamped:
+    """odom -> base_link: the odometry's pose as a transform, with the odometry's stamp."""
+    _stamp(stamp_ns, transform.header.stamp)
+    t = transform.transform.translation
+    t.x, t.y, t.z = state[0], state[1], state[2]
+    r = transform.transform.rotation
+    r.x, r.y, r.z, r.w = state[6], state[7], state[8], state[9]
+    return transform
+
+
+def identity_transform(parent: str, child: str, stamp_ns: int = 0) -> TransformStamped:
+    """``parent -> child`` as the identity (map -> odom here: the odometry does not drift)."""
+    transform = TransformStamped()
+    transform.header.frame_id, transform.child_frame_id = parent, child
+    _stamp(stamp_ns, transform.header.stamp)
+    transform.transform.rotation.w = 1.0
+    return transform
+
+
+TF_UNAVAILABLE = (
+    '/tf and /tf_static are not published: tf2_msgs cannot be imported (it is not among '
+    'the ROS 2 PyPI wheels; a full ROS install has it)'
+)
 
 
 class SimNode(Node):
@@ -153,8 +213,19 @@ class SimNode(Node):
         self.create_subscription(JointState, topics.ROTOR_SPEED_CMD, self._on_command, qos.CONTROL)
         # Messages are built once and refilled: rclpy serializes at publish time.
         self._odom = Odometry()
-        self._odom.header.frame_id = topics.MAP_FRAME
+        self._odom.header.frame_id = topics.ODOM_FRAME
         self._odom.child_frame_id = topics.BODY_FRAME
+        self.pub_tf = None
+        if p['publish_tf'] and TFMessage is None:
+            log.info(TF_UNAVAILABLE)
+        elif p['publish_tf']:
+            self._body_tf = identity_transform(topics.ODOM_FRAME, topics.BODY_FRAME)
+            self._tf = TFMessage(transforms=[self._body_tf])
+            self._tf_stamp_ns = -1  # the stamp last sent on /tf
+            self.pub_tf = self.create_publisher(TFMessage, topics.TF, qos.TF)
+            self.pub_tf_static = self.create_publisher(TFMessage, topics.TF_STATIC, qos.TF_STATIC)
+            static = identity_transform(topics.MAP_FRAME, topics.ODOM_FRAME, self.now_ns)
+            self.pub_tf_static.publish(TFMessage(transforms=[static]))
         self._clock = ClockMsg()
         self._rotors = JointState()
         self._rotors.name = list(topics.ROTOR_NAMES)
@@ -288,24 +359,19 @@ class SimNode(Node):
     def _publish_state(self) -> None:
         stamp_ns = self.now_ns
         s = self.sim.vector
-        x, y, z, vx, vy, vz, qx, qy, qz, qw, p, q, r, w1, w2, w3, w4 = s
         _stamp(stamp_ns, self._clock.clock)
         self.pub_clock.publish(self._clock)
 
-        odom = self._odom
-        _stamp(stamp_ns, odom.header.stamp)
-        pose = odom.pose.pose
-        pose.position.x, pose.position.y, pose.position.z = x, y, z
-        o = pose.orientation
-        o.x, o.y, o.z, o.w = qx, qy, qz, qw
-        # Twist in base_link: R^T v.
-        twist = odom.twist.twist
-        twist.linear.x, twist.linear.y, twist.linear.z = world_to_body(qx, qy, qz, qw, vx, vy, vz)
-        twist.angular.x, twist.angular.y, twist.angular.z = p, q, r
-        self.pub_odom.publish(odom)
+        self.pub_odom.publish(fill_odometry(self._odom, stamp_ns, s))
+        # A stamp once only: lockstep republishes t_0 while it waits, and tf2 listeners
+        # warn about (and drop) a transform repeated with the same stamp.
+        if self.pub_tf is not None and stamp_ns != self._tf_stamp_ns:
+            self._tf_stamp_ns = stamp_ns
+            fill_body_transform(self._body_tf, stamp_ns, s)
+            self.pub_tf.publish(self._tf)
 
         _stamp(stamp_ns, self._rotors.header.stamp)
-        self._rotors.velocity = [w1, w2, w3, w4]
+        self._rotors.velocity = s[13:17]
         self.pub_rotors.publish(self._rotors)
 
     def _publish_status(self) -> None:

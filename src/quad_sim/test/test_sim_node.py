@@ -143,7 +143,7 @@ def test_free_running_hover_publishes_odometry_clock_status_and_world(context, s
             context, [sim, probe], lambda: len(probe.odom) > 50 and probe.status and probe.world
         )
         odom = probe.odom[-1]
-        assert odom.header.frame_id == 'map' and odom.child_frame_id == 'base_link'
+        assert odom.header.frame_id == 'odom' and odom.child_frame_id == 'base_link'
         p = odom.pose.pose.position
         # Starts at the scenario's start at its altitude, and hovers there.
         assert (p.x, p.y, p.z) == pytest.approx((2.0, 2.0, 1.5), abs=1e-6)
