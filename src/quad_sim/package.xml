@@ -18,6 +18,9 @@
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
+  <!-- /tf and /tf_static; not among the PyPI wheels, so the node publishes them only where
+       it can be imported (a full ROS install has it). -->
+  <exec_depend>tf2_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
 
