@@ -4,7 +4,8 @@
 For every package under src/: package.xml is valid for catkin_pkg (format 3,
 ament_python), with its resource marker and setup.cfg; after `colcon build`, the package
 is in the ament index and its console scripts are the commands of EXECUTABLES, each an
-executable file in install/<package>/lib/<package>/ (where `ros2 run` looks); each
+executable file in install/<package>/lib/<package>/ (where `ros2 run` looks), and the
+files of SHARED are installed in its share/ folder (where `ros2 pkg prefix` leads); each
 answers `--help` with status 0, and each node (`*_node`) starts from the colcon install
 and exits with status 0 on SIGINT. Exit status 0 when all hold.
 """
@@ -35,6 +36,11 @@ EXECUTABLES = {
     'quad_controller': ['quad_controller_node'],
     'apf_analysis': ['apf_analyze'],
     'apf_mission': ['apf_mission'],
+}
+# Installed data files the documentation points to, under share/<package>/.
+SHARED = {
+    'apf_mission': ['config/mission.yaml', 'rviz/mission.rviz'],
+    'quad_model': ['config/vehicle_table_ii.yaml'],
 }
 
 
@@ -132,6 +138,9 @@ def main() -> int:
             fail(f'{name}: not on AMENT_PREFIX_PATH after sourcing install/setup.bash')
         if not (install / name / 'share/ament_index/resource_index/packages' / name).exists():
             fail(f'{name}: missing from the ament index')
+        for relative in SHARED.get(name, []):
+            if not (install / name / 'share' / name / relative).is_file():
+                fail(f'{name}: share/{name}/{relative} is not installed')
         scripts = entry_points(install, name)
         if scripts != EXECUTABLES[name]:
             fail(f'{name}: installs {scripts}, expected {EXECUTABLES[name]}')
