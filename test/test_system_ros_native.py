@@ -94,8 +94,10 @@ def start_recorder(bag: Path):
     from ros_helpers import executable
 
     return subprocess.Popen(
-        [executable('apf_record'), '--output', str(bag), '--use-sim-time', '--ros-args']
-        + ['-r', f'__ns:={NS}'],
+        [
+            *(executable('apf_record'), '--output', str(bag), '--use-sim-time'),
+            *('--ros-args', '-r', f'__ns:={NS}'),
+        ],
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,
         text=True,
