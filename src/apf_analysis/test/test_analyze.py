@@ -78,7 +78,7 @@ def path_length(k_last: int, k_first: int = 0) -> float:
 def odometry(k: int, t0: float = 0.0, moving: bool = False) -> Odometry:
     msg = Odometry()
     msg.header.stamp = stamp(t0 + k * DT)
-    msg.header.frame_id = 'map'
+    msg.header.frame_id = 'odom'
     msg.child_frame_id = 'base_link'
     p = position(k)
     msg.pose.pose.position.x, msg.pose.pose.position.y, msg.pose.pose.position.z = map(float, p)
