@@ -324,7 +324,7 @@ def domain_lock(domain: str) -> TextIO:
         handle.close()
         raise MissionConflictError(
             f'another mission ({holder}) is flying in ROS_DOMAIN_ID={domain} on this '
-            'machine: its topics would mix with this one\'s; wait for it or set '
+            "machine: its topics would mix with this one's; wait for it or set "
             'ROS_DOMAIN_ID to a free domain'
         ) from None
     handle.seek(0)
