@@ -145,7 +145,17 @@ def test_without_tf2_msgs_there_is_no_tf_and_one_line_says_why(
 def test_tf_follows_the_odometry_where_tf2_msgs_is_installed(context, scenario_file):
     """On a full ROS install: map -> odom once (latched, so a late subscriber gets it),
     odom -> base_link with each odometry, same stamp and pose, never a stamp twice."""
-    tf2_msgs = pytest.importorskip('tf2_msgs.msg')
+    try:
+        import tf2_msgs.msg as tf2_msgs
+    except ImportError:  # the PyPI wheels: no /tf at all (the full check needs a ROS install)
+        sim = _sim(context, scenario_file, lockstep=True, real_time_factor=0.0)
+        try:
+            assert not sim.count_publishers(topics.TF) and not sim.count_publishers(
+                topics.TF_STATIC
+            )
+        finally:
+            sim.destroy_node()
+        return
     sim = _sim(context, scenario_file, lockstep=True, real_time_factor=0.0)
     probe = Node('frames_probe', context=context)
     odoms, tfs, statics = [], [], []
