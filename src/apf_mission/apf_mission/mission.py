@@ -211,7 +211,7 @@ def start_gate_spec(record: bool, watcher: str | None = None) -> str:
     """The simulator's ``start_gate``: who must be subscribed to what before sim time
     starts (the controller to its inputs, the planner to the vehicle and the world, the
     judge to the vehicle and the collisions, and, when recording, the recorder to every
-    flight topic; ``watcher``: one more node on ``quad/odom``)."""
+    flight topic; ``watcher``: one more node, on ``quad/odom`` and ``plan``)."""
     pairs = [
         (CONTROLLER_NODE, topics.ODOM),
         (CONTROLLER_NODE, topics.PLAN),
@@ -223,7 +223,7 @@ def start_gate_spec(record: bool, watcher: str | None = None) -> str:
     if record:
         pairs += [(RECORDER_NODE, t) for t in RECORDED_BEFORE_START]
     if watcher:
-        pairs.append((watcher, topics.ODOM))
+        pairs += [(watcher, topics.ODOM), (watcher, topics.PLAN)]
     return ' '.join(f'{node}:{topic}' for node, topic in pairs)
 
 
@@ -702,6 +702,7 @@ class Mission:
         tick_end = time.monotonic() + TICK
         for _ in range(8):  # drain what arrived (odometry keeps only the newest)
             self.executor.spin_once(timeout_sec=0.0)
+        self.monitor.flush_goal()
         if self.config.on_tick is not None:
             self.config.on_tick(self.monitor, {p.name: p for p in self.processes})
         rest = tick_end - time.monotonic()

@@ -73,6 +73,7 @@ class MissionMonitor:
         judge: MissionJudge,
         on_text: Callable[[str], None] | None = None,
         node_name: str = 'apf_mission',
+        goal_listeners: tuple[str, ...] = ('apf_planner', 'mission_monitor'),
     ) -> None:
         self.node = Node(node_name, context=context)
         self.judge = judge
@@ -96,6 +97,9 @@ class MissionMonitor:
         self.mission_status: MissionStatus | None = None
         node.create_subscription(PoseStamped, topics.GOAL_POSE, self._on_goal, qos.CONTROL)
         self._goal_pub = node.create_publisher(PoseStamped, topics.GOAL_POSE, qos.CONTROL)
+        self._pending_goal: PoseStamped | None = None
+        # A new goal goes out once these nodes read goal_pose (and every reader is matched).
+        self.goal_listeners = set(goal_listeners)
 
     def wall(self) -> float:
         return time.monotonic() - self._t0
@@ -170,7 +174,10 @@ class MissionMonitor:
     # -- actions --------------------------------------------------------------------------
 
     def publish_goal(self, x: float, y: float) -> None:
-        """Send a new goal to the planner (as RViz's '2D Goal Pose' would)."""
+        """Send a new goal to the planner and the mission monitor node (as RViz's '2D Goal
+        Pose' would), as soon as every subscriber of ``goal_pose`` on the graph is
+        matched (:meth:`flush_goal`): a goal the monitor node missed would keep it
+        judging the old one."""
         msg = PoseStamped()
         msg.header.frame_id = topics.MAP_FRAME
         msg.header.stamp = (
@@ -181,7 +188,23 @@ class MissionMonitor:
         msg.pose.position.z = float(self.judge.goal[2])
         msg.pose.orientation.w = 1.0
         self.judge.set_goal((x, y))
-        self._goal_pub.publish(msg)
+        self._pending_goal = msg
+        self.flush_goal()
+
+    def flush_goal(self) -> bool:
+        """Publish the pending goal once every subscriber on the graph is matched; True
+        when nothing is pending."""
+        if self._pending_goal is None:
+            return True
+        readers = self.node.get_subscriptions_info_by_topic(topics.GOAL_POSE)
+        names = {info.node_name for info in readers}
+        if not self.goal_listeners <= names:
+            return False  # the planner or the mission monitor node not discovered yet
+        if self._goal_pub.get_subscription_count() < len(readers):
+            return False
+        self._goal_pub.publish(self._pending_goal)
+        self._pending_goal = None
+        return True
 
     def progress(self) -> Progress:
         return Progress(

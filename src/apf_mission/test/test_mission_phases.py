@@ -37,7 +37,7 @@ def test_validate_settles_the_files_the_goal_and_the_commands(tmp_path):
     # The simulator's start gate waits for the recorder too, when recording.
     gate = setup.commands['sim'].params['start_gate']
     assert gate == start_gate_spec(True, 'apf_mission') and 'apf_recorder:quad/odom' in gate
-    assert gate.endswith('apf_mission:quad/odom')  # the runner's own monitor, from t = 0
+    assert gate.endswith('apf_mission:quad/odom apf_mission:plan')  # the runner's monitor
     assert 'apf_recorder' not in start_gate_spec(False)
     assert 'quad_controller:plan' in gate and 'mission_monitor:quad/odom' in gate
 
