@@ -284,7 +284,9 @@ def node_commands(
             'apf_mission',
             'mission_monitor_node',
             params={
-                **common,
+                # Its sim time is the odometry's stamps and its timers are steady: on
+                # /clock it would only take one more message per period.
+                'use_sim_time': False,
                 'scenario_file': scenario_path,
                 'goal_tolerance': criteria.tolerance,
                 'hold_speed': criteria.max_speed,

@@ -42,6 +42,7 @@
 
 /**/mission_monitor:
   ros__parameters:
+    use_sim_time: false       # its sim time is the odometry's stamps; its timers are steady
     scenario_file: ''
     goal_tolerance: 0.25      # m: reached within this of the goal,
     hold_speed: 0.1           # m/s: slower than this,

@@ -211,5 +211,6 @@ def test_the_parameter_file_is_what_apf_mission_and_the_launch_file_give():
             expected['use_sim_time'] = False
             given['start_gate'] = ' '.join(given['start_gate'].split())
         if command.name == 'mission_monitor':
+            expected['use_sim_time'] = False
             expected['exit_on_verdict'] = True  # by hand, the monitor ends the flight
         assert given == expected, key
