@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import signal
 import sys
 from collections.abc import Callable, Iterable, Sequence
@@ -94,6 +95,13 @@ def run_node(
             pass
         finally:
             if executor is not None:
+                if node is not None:
+                    # First take the node's entities off the executor: the EventsExecutor
+                    # sets a listener on each, which DDS may still call (a peer vanishing
+                    # at the same moment) while the node is destroyed; seen as a
+                    # segmentation fault in destroy_node.
+                    with contextlib.suppress(Exception):
+                        executor.remove_node(node)
                 executor.shutdown()
             if node is not None:
                 node.destroy_node()
