@@ -100,8 +100,9 @@ END_HOVER = 'hover at the goal'
 END_RECORDING = 'end of the recording'
 
 # Topics that only a vehicle has: the namespaces holding one of them are the bag's vehicles.
-# Names such as ``plan`` do not tell vehicles apart: apf_mission records the planner's own
-# output remapped to ``planner/plan``, which would look like a vehicle ``/planner``.
+# Names such as ``plan`` do not tell vehicles apart: bags of earlier apf_mission versions
+# hold the planner's own output remapped to ``planner/plan``, which would look like a
+# vehicle ``/planner``.
 VEHICLE_TOPICS = (
     names.ODOM,
     names.REFERENCE,

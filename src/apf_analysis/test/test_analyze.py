@@ -646,7 +646,8 @@ def test_a_root_vehicle_and_a_namespaced_one_are_two_vehicles(tmp_path, capsys):
 
 
 def test_a_remapped_planner_topic_is_not_a_vehicle(tmp_path):
-    """apf_mission records the planner's output as planner/plan beside plan: one vehicle."""
+    """Earlier apf_mission bags hold the planner's output as planner/plan beside plan: one
+    vehicle."""
     bag = write_vehicles(tmp_path / 'mission.mcap', {'/': 11}, extra=('/plan', '/planner/plan'))
     metrics, _, _ = analyze_bag(bag)
     assert metrics['namespace'] == '/' and metrics['plans'] == 1
