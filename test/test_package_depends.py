@@ -9,12 +9,12 @@ The first-party packages are checked against docs/interfaces.md by test_package_
 
 from __future__ import annotations
 
-import ast
 import sys
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import pytest
+from source_imports import imported_modules
 
 ROOT = Path(__file__).resolve().parents[1]
 SRC = ROOT / 'src'
@@ -49,17 +49,6 @@ PYTHON_KEYS = {
 # Libraries with no rosdep key: the package.xml must say so in a comment naming them
 # (how they are installed instead), rather than declare a key that does not resolve.
 NO_ROSDEP_KEY = frozenset(('mcap',))
-
-
-def imported_modules(source: str) -> set[str]:
-    """The top-level names of every absolute import of a module, wherever it stands."""
-    found: set[str] = set()
-    for node in ast.walk(ast.parse(source)):
-        if isinstance(node, ast.Import):
-            found |= {alias.name.split('.')[0] for alias in node.names}
-        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
-            found.add(node.module.split('.')[0])
-    return found
 
 
 def rosdep_key(module: str, first_party: set[str]) -> str | None:

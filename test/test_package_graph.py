@@ -3,12 +3,12 @@ import'): the import statements of src/*/**.py, parsed with ast, against that ta
 
 from __future__ import annotations
 
-import ast
 import re
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import pytest
+from source_imports import imported_modules
 
 ROOT = Path(__file__).resolve().parents[1]
 SRC = ROOT / 'src'
@@ -34,13 +34,7 @@ def allowed_graph(text: str) -> dict[str, tuple[set[str], set[str]]]:
 
 def imported_packages(source: str, first_party: set[str]) -> set[str]:
     """The first-party packages a module imports (top-level, nested or lazy imports alike)."""
-    found: set[str] = set()
-    for node in ast.walk(ast.parse(source)):
-        if isinstance(node, ast.Import):
-            found |= {alias.name.split('.')[0] for alias in node.names}
-        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
-            found.add(node.module.split('.')[0])
-    return found & first_party
+    return imported_modules(source) & first_party
 
 
 def violations(

@@ -197,14 +197,7 @@ def cut_bag(source: Path, output: Path, start_s: float) -> Path:
         return message.log_time if stamp is None else stamp.sec * 10**9 + stamp.nanosec
 
     with BagWriter(output) as writer:
-        for topic, channel in bag.channels.items():
-            writer.add_topic(
-                topic,
-                channel.type_name,
-                channel.qos_profiles,
-                channel.type_hash,
-                definition=channel.definition,
-            )
+        writer.add_topics_of(bag)
         for message in bag.messages:
             t = sim_time_ns(message)
             if t >= start_ns or message.topic in latched:

@@ -199,14 +199,7 @@ def recover_bag(source: str | os.PathLike, output: str | os.PathLike) -> Bag:
 
     bag = read_bag(source)
     with BagWriter(output) as writer:
-        for topic, channel in bag.channels.items():
-            writer.add_topic(
-                topic,
-                channel.type_name,
-                channel.qos_profiles,
-                channel.type_hash,
-                definition=channel.definition,
-            )
+        writer.add_topics_of(bag)
         for message in bag.messages:
             writer.write(message.topic, message.data, message.log_time, message.publish_time)
     return bag

@@ -222,6 +222,18 @@ class BagWriter:
         """Topic name -> type name of the topics added so far."""
         return {name: t.type_name for name, t in self._topics.items()}
 
+    def add_topics_of(self, bag: Any) -> None:
+        """Register every topic of a read bag (:class:`apf_bag.bag_reader.Bag`) as it was
+        recorded: type, QoS, type hash and definition (for copies and rewrites of it)."""
+        for topic, channel in bag.channels.items():
+            self.add_topic(
+                topic,
+                channel.type_name,
+                channel.qos_profiles,
+                channel.type_hash,
+                definition=channel.definition,
+            )
+
     def add_topic(
         self,
         topic: str,

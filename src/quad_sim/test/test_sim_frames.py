@@ -5,9 +5,7 @@
 import math
 
 import pytest
-import rclpy
 from nav_msgs.msg import Odometry
-from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -91,14 +89,6 @@ class _Recorder:
 
     def __getattr__(self, level):
         return lambda message, **_: self.records.append((level, message))
-
-
-@pytest.fixture
-def context():
-    ctx = Context()
-    rclpy.init(context=ctx)
-    yield ctx
-    rclpy.try_shutdown(context=ctx)
 
 
 @pytest.fixture

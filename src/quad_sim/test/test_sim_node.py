@@ -12,9 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import rclpy
 from nav_msgs.msg import Odometry
-from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -44,14 +42,6 @@ obstacles:
   - name: block
     polygon: [[7.0, 1.0], [8.0, 1.0], [8.0, 2.0], [7.0, 2.0]]
 """
-
-
-@pytest.fixture
-def context():
-    ctx = Context()
-    rclpy.init(context=ctx)
-    yield ctx
-    rclpy.try_shutdown(context=ctx)
 
 
 @pytest.fixture
