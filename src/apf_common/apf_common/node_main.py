@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import faulthandler
 import signal
 import sys
 from collections.abc import Callable, Iterable, Sequence
@@ -75,6 +76,9 @@ def run_node(
     if wants_help(argv):
         print(format_help(executable, summary, specs))
         return 0
+    # A crash inside the C layers (DDS, the executor) prints the Python stack to stderr,
+    # which is the node's log.
+    faulthandler.enable()
     with StopFlag() as stop:
         rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
         node = None
