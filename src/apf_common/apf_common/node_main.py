@@ -77,8 +77,10 @@ def run_node(
         print(format_help(executable, summary, specs))
         return 0
     # A crash inside the C layers (DDS, the executor) prints the Python stack to stderr,
-    # which is the node's log.
-    faulthandler.enable()
+    # which is the node's log. A stderr with no file behind it (pytest's capture) has
+    # nowhere for it to go.
+    with contextlib.suppress(ValueError, OSError):  # io.UnsupportedOperation is both
+        faulthandler.enable()
     with StopFlag() as stop:
         rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
         node = None
