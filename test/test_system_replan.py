@@ -6,8 +6,7 @@ from ros_helpers import scenario_path
 
 from apf_mission.mission import MissionConfig, run_mission
 from apf_mission.mission_core import GoalCriteria, Limits, Outcome
-from quad_model.vehicle import load_vehicle_params
-from quad_sim.sim_node import PROPELLER_RADIUS
+from quad_model.vehicle import load_vehicle_params, vehicle_radius
 
 pytestmark = pytest.mark.ros
 
@@ -78,4 +77,4 @@ def test_a_moving_obstacle_forces_a_replan_and_the_flight_stays_collision_free(t
     assert a['collided'] is False
     # The vehicle's centre against the obstacles where they were at each moment
     # (world/obstacles): farther than the vehicle's own radius.
-    assert a['min_clearance_m'] > load_vehicle_params('').arm_length + PROPELLER_RADIUS
+    assert a['min_clearance_m'] > vehicle_radius(load_vehicle_params(''))

@@ -25,6 +25,9 @@ TABLE_II_MOMENT_COEFFICIENT_RPM = 1.5e-9  # kM, N m/rpm^2
 ROTOR_COUNT = 4
 PLUS_DIRECTIONS = (1, -1, 1, -1)
 
+PROPELLER_RADIUS = 0.1016
+"""m: an 8-inch propeller, the size that matches Table II's kF at hover (docs/simulator.md)."""
+
 
 def plus_layout(arm_length: float) -> np.ndarray:
     """The '+' layout's rotor positions (4, 2): rotor 1 on +x, 2 on +y, 3 on -x, 4 on -y at
@@ -157,6 +160,12 @@ class VehicleParams:
                 f'(hover needs {self.hover_rotor_speed:.1f} rad/s)'
             )
         return self
+
+
+def vehicle_radius(params: VehicleParams, radius: float = 0.0) -> float:
+    """The vehicle as a sphere around its centre of mass, m: ``radius`` when positive,
+    else the arm plus a propeller (the simulator's collision sphere, docs/simulator.md)."""
+    return float(radius) if radius > 0.0 else params.arm_length + PROPELLER_RADIUS
 
 
 def vehicle_params_from_dict(raw: Any) -> VehicleParams:

@@ -34,7 +34,13 @@ from apf_world.markers import obstacle_markers
 from apf_world.scenario import ScenarioError, load_scenario
 from apf_world.world import World
 from quad_model.rotation import world_to_body
-from quad_model.vehicle import VehicleParams, VehicleParamsError, load_vehicle_params
+from quad_model.vehicle import (
+    PROPELLER_RADIUS,
+    VehicleParams,
+    VehicleParamsError,
+    load_vehicle_params,
+    vehicle_radius,
+)
 from quad_sim.dynamics import QuadrotorDynamics, QuadState
 from quad_sim.simulation import Simulation, check_rotor_command
 
@@ -44,9 +50,6 @@ except ImportError:
     TFMessage = None
 
 SUMMARY = 'Simulates the quadrotor (eqs. 1-8, Table II); publishes odometry and /clock.'
-
-PROPELLER_RADIUS = 0.1016
-"""m: an 8-inch propeller, the size that matches Table II's kF at hover (docs/simulator.md)."""
 
 WORLD_PERIOD = 0.1  # s of sim time between world/obstacles updates when obstacles move
 STARTUP_REPUBLISH = 0.1  # wall s between republications of t_0 while waiting (lockstep)
@@ -111,7 +114,7 @@ PARAMS = (
     ParamSpec(
         'vehicle_radius',
         0.0,
-        'collision sphere radius; 0: arm_length + propeller radius (0.1016 m)',
+        f'collision sphere radius; 0: arm_length + propeller radius ({PROPELLER_RADIUS} m)',
         min=0.0,
         max=5.0,
         unit='m',
@@ -191,7 +194,7 @@ class SimNode(Node):
             scenario = load_scenario(p['scenario_file'])
         except ScenarioError as err:
             raise ParameterError(f'scenario_file: {err}') from None
-        radius = p['vehicle_radius'] or vehicle.arm_length + PROPELLER_RADIUS
+        radius = vehicle_radius(vehicle, p['vehicle_radius'])
         world = World(scenario, radius)
 
         x = p['initial_x'] if p['initial_x'] >= 0.0 else float(scenario.start[0])
