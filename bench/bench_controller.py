@@ -12,6 +12,10 @@ Run: .venv/bin/python bench/bench_controller.py [--repeats N]
 2. Step time: FlightController.on_odometry (reference sample + eqs. 10-12 + mixer) against
    two baselines measured here: the bare eq. 11 arithmetic in numpy, and the simulator's
    cost of one control period (10 RK4 steps), which the controller runs beside.
+3. Plans from the graph (docs/controller.md, 'Plans from the graph'): the cost of the
+   checks on the paper's plan and on 100,000 waypoints in its field, of designing a
+   plan at the default length limit (1000 m), and the time and peak memory of refusing
+   the design of a plan to (1e9, 1e9).
 """
 
 from __future__ import annotations
@@ -22,14 +26,16 @@ import os
 import platform
 import sys
 import time
+import tracemalloc
 
 import numpy as np
 
 from quad_controller.closed_loop import fly
 from quad_controller.control import NestedPDController
 from quad_controller.flight import FlightController
-from quad_controller.trajectory import TrajectoryLimits, design_trajectory
-from quad_model.vehicle import VehicleParams
+from quad_controller.plan_check import KnownWorld, PlanLimits, checked_waypoints
+from quad_controller.trajectory import TrajectoryError, TrajectoryLimits, design_trajectory
+from quad_model.vehicle import VehicleParams, vehicle_radius
 from quad_sim.dynamics import QuadrotorDynamics
 
 FALLBACK = np.array([[1.0, 1.0], [4.0, 1.5], [7.0, 2.0], [10.0, 4.6], [13.0, 5.0]])
@@ -157,7 +163,41 @@ def main(argv: list[str] | None = None) -> int:
     print(f'{"trajectory design, paper path":44} {t_design * 1e6:9.0f} {t_design / t_ctrl:7.0f}')
     print(f'{"replan mid-flight, paper path":44} {t_replan * 1e6:9.0f} {t_replan / t_ctrl:7.0f}')
     print(f'\ncontrol budget at 100 Hz: {t_ctrl / 0.01 * 100:.2f} % of a core')
+    plan_checks(params, path)
     return 0
+
+
+def plan_checks(params: VehicleParams, path: np.ndarray) -> None:
+    from apf_world.scenario import paper_scenario
+
+    world = KnownWorld(paper_scenario(), vehicle_radius(params))
+    limits = PlanLimits()
+    n = limits.max_waypoints  # a straight line along the field, clear of everything
+    many = np.column_stack([np.linspace(0.5, 13.5, n), np.full(n, 1.2), np.ones(n)])
+    far = np.array([[0.0, 0.0, 1.0], [1e9, 1e9, 1.0]])
+    long = np.column_stack([np.linspace(0.0, limits.max_length, 20001), np.zeros((20001, 2))])
+
+    def refuse_far() -> None:
+        try:
+            design_trajectory(far)
+        except TrajectoryError:
+            return
+        raise AssertionError('the design of a 1.4e9 m path was not refused')
+
+    t_paper = time_per_call(lambda: world.check(checked_waypoints(path, limits)), 20)
+    t_many = time_per_call(lambda: world.check(checked_waypoints(many, limits)), 3)
+    t_long = time_per_call(lambda: design_trajectory(long), 3)
+    t_far = time_per_call(refuse_far, 20)
+    tracemalloc.start()
+    refuse_far()
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    print(f'\n{"plans from the graph":44} {"ms/call":>9}')
+    print(f'{f"checks, paper plan ({len(path)} waypoints)":44} {t_paper * 1e3:9.2f}')
+    print(f'{f"checks, {n} waypoints":44} {t_many * 1e3:9.1f}')
+    print(f'{f"design, a {limits.max_length:g} m plan":44} {t_long * 1e3:9.0f}')
+    print(f'{"design refused, a plan to (1e9, 1e9)":44} {t_far * 1e3:9.2f}   '
+          f'(peak {peak / 1e3:.0f} kB)')  # fmt: skip
 
 
 if __name__ == '__main__':

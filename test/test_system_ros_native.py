@@ -43,6 +43,7 @@ def test_a_namespaced_graph_started_by_hand_records_from_t0_and_ends_at_the_verd
         '/**/quad_sim:\n  ros__parameters:\n    scenario_file: ' + scenario + '\n'
         '/**/apf_planner:\n  ros__parameters:\n    scenario_file: ' + scenario + '\n'
         '/**/mission_monitor:\n  ros__parameters:\n    scenario_file: ' + scenario + '\n'
+        '/**/quad_controller:\n  ros__parameters:\n    scenario_file: ' + scenario + '\n'
     )
     files = [*common, '--params-file', str(override)]
     procs = {}

@@ -9,6 +9,7 @@
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>apf_common</exec_depend>
+  <exec_depend>apf_world</exec_depend>
   <exec_depend>quad_model</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>

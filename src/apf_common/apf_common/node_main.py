@@ -18,6 +18,10 @@ from apf_common.executors import make_executor
 from apf_common.params import ParameterError, ParamSpec, format_help
 
 SPIN_SLICE = 0.1  # s: how long one spin_once may block before the stop flag is looked at
+# Wall s between two lines of a warning that a peer on the graph can trigger at will (a bad
+# plan, goal or command): rclpy's ``throttle_duration_sec``, so a flood gives one line per
+# period, with the count so far in it, not one per message.
+WARN_THROTTLE_S = 5.0
 
 
 def wants_help(argv: Sequence[str]) -> bool:

@@ -196,7 +196,7 @@ class MissionResult:
 
 
 def scenario_file(path: str | Path | None) -> str:
-    """The file both the planner and the simulator get: the given one or the embedded one."""
+    """The file every node but the recorder gets: the given one or the embedded one."""
     if path is not None and str(path) != '':
         return str(Path(path).resolve())
     return str(embedded_scenario_path().resolve())
@@ -267,6 +267,8 @@ def node_commands(
             params={
                 **common,
                 'control_rate': float(config.control_rate),
+                # Plans are checked against the field and the obstacles (docs/security.md).
+                'scenario_file': scenario_path,
                 **vehicle,
                 **extra.get('controller', {}),
             },

@@ -6,7 +6,7 @@
 # (`-r __ns:=/uav1`); `/**` applies to all. They are node-specific, so they win over
 # `-p name:=value` on the same command line: to change one, edit a copy of this file, or
 # give a second file after it. An empty scenario_file is the embedded paper scenario:
-# give the planner, the simulator and the monitor the same file.
+# give the planner, the simulator, the controller and the monitor the same file.
 /**:
   ros__parameters:
     use_sim_time: true        # every node on /clock from the simulator
@@ -39,6 +39,7 @@
 /**/quad_controller:
   ros__parameters:
     control_rate: 50.0        # equal to the simulator's odom_rate in lockstep
+    scenario_file: ''         # plans must keep clear of its field and static obstacles
 
 /**/mission_monitor:
   ros__parameters:

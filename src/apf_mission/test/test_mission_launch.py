@@ -35,6 +35,7 @@ def test_nodes_get_sim_time_and_the_same_scenario(tmp_path):
         assert cmd.params['use_sim_time'] is True
     assert 'use_sim_time' not in sim.params  # the clock source itself
     assert sim.params['scenario_file'] == plan.params['scenario_file'] == '/s.yaml'
+    assert ctrl.params['scenario_file'] == '/s.yaml'  # it checks plans against the world
     assert sim.params['lockstep'] is True and sim.params['real_time_factor'] == 0.0
     assert sim.params['vehicle_file'] == ctrl.params['vehicle_file'] == '/v.yaml'
     assert ctrl.params['max_speed'] == 1.5

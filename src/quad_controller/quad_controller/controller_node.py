@@ -10,6 +10,11 @@ Frames (REP 105): the plan comes in ``map``, the odometry in ``odom`` with its t
 ``base_link``. ``map -> odom`` is the identity here (the simulator's odometry is drift-free
 ground truth), so both are used as they are; a message in another frame is used as is too,
 with one warning per frame it comes in.
+
+Plans come from anyone on the graph (docs/security.md): each passes the core's checks
+(:mod:`quad_controller.plan_check`) against the limits and the scenario's field and static
+obstacles before it is flown; a refused one leaves the flight as it was and gives one
+throttled warning naming the reason.
 """
 
 from __future__ import annotations
@@ -28,17 +33,24 @@ from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
 from apf_common import qos, topics
-from apf_common.node_main import run_node
+from apf_common.node_main import WARN_THROTTLE_S, run_node
 from apf_common.params import ParameterError, ParamSpec, declare_parameters
+from apf_world.scenario import ScenarioError, load_scenario
 from quad_controller.control import (
     NestedPDController,
     PositionGains,
     attitude_gains_from_poles,
 )
 from quad_controller.flight import FlightController, StepResult
+from quad_controller.plan_check import TOO_LONG, KnownWorld, PlanLimits, PlanRefusedError
 from quad_controller.trajectory import ReferencePoint, TrajectoryError, TrajectoryLimits
 from quad_model.rotation import quaternion_from_euler_zxy, rotation_from_quaternion
-from quad_model.vehicle import VehicleParamsError, load_vehicle_params
+from quad_model.vehicle import (
+    PROPELLER_RADIUS,
+    VehicleParamsError,
+    load_vehicle_params,
+    vehicle_radius,
+)
 
 SUMMARY = 'Designs a trajectory through /plan and flies it with the nested PD loops (eqs. 9-12).'
 
@@ -139,6 +151,52 @@ PARAMS = (
         dynamic=True,
     ),
     ParamSpec('vehicle_file', '', 'vehicle parameter YAML; empty: Table II'),
+    # What a plan may be (docs/controller.md, 'Plans from the graph').
+    ParamSpec(
+        'scenario_file',
+        '',
+        'scenario YAML whose field and static obstacles plans must keep clear of; empty: '
+        "the paper's",
+    ),
+    ParamSpec(
+        'plan_world_check',
+        True,
+        'refuse plans that leave the field or pass within vehicle_radius of a static '
+        'obstacle or wall of scenario_file',
+    ),
+    ParamSpec(
+        'vehicle_radius',
+        0.0,
+        'the vehicle as a sphere, for plan_world_check; 0: arm_length + propeller radius '
+        f'({PROPELLER_RADIUS} m), as the simulator',
+        min=0.0,
+        max=5.0,
+        unit='m',
+    ),
+    ParamSpec(
+        'max_plan_waypoints',
+        100_000,
+        'plans with more waypoints are refused',
+        min=1,
+        max=1_000_000,
+    ),
+    ParamSpec(
+        'max_plan_length',
+        1000.0,
+        'plans longer than this (polyline length) are refused',
+        min=0.1,
+        max=100_000.0,
+        unit='m',
+    ),
+    ParamSpec(
+        'min_waypoint_spacing',
+        1e-4,
+        'plans with consecutive waypoints closer than this (once exact repeats are '
+        'dropped) are refused',
+        min=0.0,
+        max=1.0,
+        unit='m',
+    ),
     ParamSpec(
         'plan_frame',
         topics.MAP_FRAME,
@@ -159,6 +217,7 @@ PARAMS = (
 
 
 LIMIT_PARAMS = frozenset(('max_speed', 'max_acceleration', 'max_jerk', 'corner_tolerance'))
+MAX_TRAJECTORY_POINTS = 10_000  # points of one quad/trajectory message
 
 
 def _seconds(stamp: Any) -> float:
@@ -167,7 +226,11 @@ def _seconds(stamp: Any) -> float:
 
 class FrameCheck:
     """Which frames a topic came in that were not the expected one: each is reported once,
-    so a publisher in the wrong frame gives one line, not one per message."""
+    so a publisher in the wrong frame gives one line, not one per message. A peer sending
+    a new frame id with every message gets :attr:`MAX_FRAMES` lines, then silence: the
+    set of frames seen stays bounded."""
+
+    MAX_FRAMES = 8
 
     def __init__(self, topic: str, field: str, expected: str) -> None:
         self.topic, self.field, self.expected = topic, field, expected
@@ -175,12 +238,14 @@ class FrameCheck:
 
     def check(self, frame: str) -> str | None:
         """The warning to log for a message in ``frame`` the first time; None otherwise."""
-        if frame == self.expected or frame in self.seen:
+        if frame == self.expected or frame in self.seen or len(self.seen) >= self.MAX_FRAMES:
             return None
         self.seen.add(frame)
+        last = len(self.seen) == self.MAX_FRAMES
         return (
-            f'{self.topic} has {self.field} {frame!r}, expected {self.expected!r}: used as is '
-            '(map -> odom is taken as the identity; warned once per frame)'
+            f'{self.topic} has {self.field} {frame[:100]!r}, expected {self.expected!r}: used '
+            'as is (map -> odom is taken as the identity; warned once per frame'
+            + (f', and this is the last: {self.MAX_FRAMES} frames seen)' if last else ')')
         )
 
 
@@ -241,7 +306,20 @@ class ControllerNode(Node):
             kd=(p['position_kd_xy'], p['position_kd_xy'], p['position_kd_z']),
         )
         controller = NestedPDController(vehicle, position, attitude, max_tilt=p['max_tilt'])
-        self.core = FlightController(vehicle, limits, controller, p['odom_timeout'])
+        plan_limits = PlanLimits(
+            max_waypoints=p['max_plan_waypoints'], max_length=p['max_plan_length'],
+            min_spacing=p['min_waypoint_spacing'],
+        )  # fmt: skip
+        world = None
+        if p['plan_world_check']:
+            try:
+                scenario = load_scenario(p['scenario_file'] or None)
+            except ScenarioError as err:
+                raise ParameterError(f'parameter scenario_file: {err}') from None
+            world = KnownWorld(scenario, vehicle_radius(vehicle, p['vehicle_radius']))
+        self.core = FlightController(
+            vehicle, limits, controller, p['odom_timeout'], plan_limits, world
+        )
         self._control_period = 1.0 / p['control_rate']
         self._last_control_stamp: float | None = None
         self._published_trajectory = None
@@ -276,10 +354,16 @@ class ControllerNode(Node):
         # The stale-odometry check, on the node's clock (sim time): it fires while /clock
         # advances, also when odometry has stopped.
         self.create_timer(max(p['odom_timeout'] / 2.0, 0.001), self._on_timer)
+        checks = (
+            f'plans checked against scenario {world.name} (vehicle radius {world.radius:.3f} m'
+            + (f'; {world.moving} moving obstacles not checked)' if world.moving else ')')
+            if world is not None
+            else 'plans not checked against a world (plan_world_check false)'
+        )
         self.get_logger().info(
             f'quad_controller up: gains kp {position.kp} kd {position.kd}, attitude kp '
             f'{tuple(round(float(v), 1) for v in attitude.kp)} kd '
-            f'{tuple(round(float(v), 1) for v in attitude.kd)}'
+            f'{tuple(round(float(v), 1) for v in attitude.kd)}; {checks}'
         )
 
     def _limits(self) -> TrajectoryLimits:
@@ -294,7 +378,11 @@ class ControllerNode(Node):
         trajectory_sample_period are read from ``self.params`` where they are used."""
         if LIMIT_PARAMS & changed.keys():
             t = self._last_control_stamp if self._last_control_stamp is not None else self._now()
-            self.core.set_limits(self._limits(), t)
+            try:
+                self.core.set_limits(self._limits(), t)
+            except TrajectoryError as err:
+                # The limits hold from the next plan; the trajectory in flight is kept.
+                self.get_logger().warning(f'trajectory not replanned with the new limits: {err}')
             self.get_logger().info(
                 'trajectory limits: '
                 + ', '.join(f'{name} {self.params[name]:g}' for name in sorted(LIMIT_PARAMS))
@@ -313,6 +401,15 @@ class ControllerNode(Node):
 
     def _on_plan(self, msg: Path) -> None:
         self._check_frame(self._frame_checks[0], msg.header.frame_id)
+        limit = self.core.plan_limits.max_waypoints
+        if len(msg.poses) > limit:  # refused before any work that grows with it
+            self._refused(
+                PlanRefusedError(
+                    TOO_LONG, f'{len(msg.poses)} waypoints, more than max_plan_waypoints {limit}'
+                ),
+                count=True,
+            )
+            return
         points = np.array(
             [[ps.pose.position.x, ps.pose.position.y, ps.pose.position.z] for ps in msg.poses],
             dtype=float,
@@ -320,20 +417,39 @@ class ControllerNode(Node):
         t = self._last_control_stamp if self._last_control_stamp is not None else self._now()
         try:
             trajectory = self.core.set_plan(points, t)
-        except TrajectoryError as err:
-            self.get_logger().warning(f'plan refused: {err}')
+        except PlanRefusedError as err:
+            self._refused(err)
             return
         self.get_logger().info(
             f'plan of {len(points)} waypoints'
-            + (f', trajectory {trajectory.duration:.1f} s' if trajectory is not None else '')
+            + (f', trajectory {trajectory.duration:.1f} s' if trajectory is not None else ''),
+            throttle_duration_sec=1.0,  # a planner replans at most a few times a second
         )
         self._publish_trajectory()
+
+    def _refused(self, err: PlanRefusedError, count: bool = False) -> None:
+        """One warning per WARN_THROTTLE_S however many plans are refused, with the count."""
+        core = self.core
+        if count:
+            core.count_refusal(err)
+        doing = 'flying the previous plan' if core.trajectory is not None else 'holding position'
+        self.get_logger().warning(
+            f'plan refused ({core.plans_refused} so far): {err}; {doing}',
+            throttle_duration_sec=WARN_THROTTLE_S,
+        )
+
+    def _waiting_for_plan(self) -> bool:
+        """wait_for_plan: no command until a plan came; a refused one counts, so the
+        vehicle holds its position (closed loop) rather than wait for ever."""
+        return (
+            self.params['wait_for_plan'] and self.core.plan is None and not self.core.plans_refused
+        )
 
     def _on_odom(self, msg: Odometry) -> None:
         self.odometry_received += 1
         self._check_frame(self._frame_checks[1], msg.header.frame_id)
         self._check_frame(self._frame_checks[2], msg.child_frame_id)
-        if self.params['wait_for_plan'] and self.core.plan is None:
+        if self._waiting_for_plan():
             return
         stamp = _seconds(msg.header.stamp)
         if stamp == self._last_control_stamp and self.commands_sent:
@@ -365,7 +481,7 @@ class ControllerNode(Node):
         self._publish(result, msg.header.stamp)
 
     def _on_timer(self) -> None:
-        if self.params['wait_for_plan'] and self.core.plan is None:
+        if self._waiting_for_plan():
             return
         now = self._now()
         result = self.core.on_timer(now)
@@ -375,10 +491,20 @@ class ControllerNode(Node):
     # -- output -------------------------------------------------------------------------
     def _publish(self, result: StepResult, stamp: Any) -> None:
         if result.event is not None:
+            # Throttled: a peer alternating bad and good odometry would otherwise give two
+            # lines per message.
             if result.event == 'resumed':
-                self.get_logger().info('odometry good again: failsafe cleared, flying on')
+                self.get_logger().info(
+                    'odometry good again: failsafe cleared, flying on',
+                    throttle_duration_sec=WARN_THROTTLE_S,
+                )
             else:
-                self.get_logger().warning(f'{result.event}: holding hover (m g, no moment)')
+                self.get_logger().warning(
+                    f'{result.event}: holding hover (m g, no moment)',
+                    throttle_duration_sec=WARN_THROTTLE_S,
+                )
+        if result.refused is not None:
+            self._refused(result.refused)
         speeds = np.asarray(result.rotor_speeds, dtype=float)
         if not np.all(np.isfinite(speeds)):  # never reached: the core guards it
             speeds = self.core.controller.hover_output().rotor_speeds
@@ -400,7 +526,10 @@ class ControllerNode(Node):
         if trajectory is None or trajectory is self._published_trajectory:
             return
         self._published_trajectory = trajectory
-        period = self.params['trajectory_sample_period']
+        # At most MAX_TRAJECTORY_POINTS points: a long flight is sampled more coarsely.
+        period = max(
+            self.params['trajectory_sample_period'], trajectory.duration / MAX_TRAJECTORY_POINTS
+        )
         times = np.append(np.arange(0.0, trajectory.duration, period), trajectory.duration)
         msg = MultiDOFJointTrajectory()
         msg.header.stamp = Time(nanoseconds=round(trajectory.start_time * 1e9)).to_msg()
@@ -410,6 +539,13 @@ class ControllerNode(Node):
             trajectory_point(trajectory.sample(trajectory.start_time + t), float(t)) for t in times
         ]
         self._traj_pub.publish(msg)
+
+    def destroy_node(self) -> None:
+        core = self.core
+        if core.plans_refused:
+            kinds = ', '.join(f'{kind} {n}' for kind, n in sorted(core.refusals.items()))
+            self.get_logger().info(f'plans refused: {core.plans_refused} ({kinds})')
+        super().destroy_node()
 
 
 def main(argv: list[str] | None = None) -> int:

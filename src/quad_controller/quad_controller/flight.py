@@ -11,6 +11,13 @@ rotor at the hover speed (eq. 8): exactly m g of thrust and no moment, open loop
 there is no trustworthy state to close a loop on. The reference is held at the last good
 position. When good odometry returns, a trajectory from that hold position (at rest)
 through the rest of the plan takes over, so the reference does not jump.
+
+Plans: every plan passes :mod:`quad_controller.plan_check` (limits, and the known world
+when one is given, including the straight link from the vehicle's motion onto the plan)
+and must give a trajectory within the design's sample caps. A refused plan changes
+nothing: the vehicle flies on along the previous plan, or holds its position when there
+is none; :attr:`FlightController.plans_refused` counts them (per kind in
+:attr:`FlightController.refusals`).
 """
 
 from __future__ import annotations
@@ -21,11 +28,18 @@ from dataclasses import dataclass
 import numpy as np
 
 from quad_controller.control import ControlOutput, NestedPDController
+from quad_controller.plan_check import (
+    UNFLYABLE,
+    KnownWorld,
+    PlanLimits,
+    PlanRefusedError,
+    checked_waypoints,
+)
 from quad_controller.trajectory import (
     ReferencePoint,
     Trajectory,
+    TrajectoryError,
     TrajectoryLimits,
-    clean_waypoints,
     design_trajectory,
     tail_from_nearest,
 )
@@ -39,14 +53,16 @@ FAILSAFE = 'failsafe'  # odometry unusable: open-loop hover
 
 @dataclass(frozen=True)
 class StepResult:
-    """What to publish: rotor speeds (rad/s), the reference now, the mode, and an event
-    (``'failsafe: <reason>'`` when the failsafe engages, ``'resumed'`` when it clears)."""
+    """What to publish: rotor speeds (rad/s), the reference now, the mode, an event
+    (``'failsafe: <reason>'`` when the failsafe engages, ``'resumed'`` when it clears),
+    and the plan dropped at this step when its trajectory could not be made."""
 
     rotor_speeds: np.ndarray
     reference: ReferencePoint
     mode: str
     output: ControlOutput
     event: str | None = None
+    refused: PlanRefusedError | None = None
 
 
 def state_is_finite(
@@ -64,11 +80,17 @@ class FlightController:
         limits: TrajectoryLimits | None = None,
         controller: NestedPDController | None = None,
         odom_timeout: float = 0.1,
+        plan_limits: PlanLimits | None = None,
+        world: KnownWorld | None = None,
     ) -> None:
         self.params = params.validated()
         self.limits = (limits or TrajectoryLimits()).validated()
         self.controller = controller or NestedPDController(self.params)
         self.odom_timeout = float(odom_timeout)
+        self.plan_limits = plan_limits or PlanLimits()
+        self.world = world
+        self.plans_refused = 0
+        self.refusals: dict[str, int] = {}  # refusal kind -> count
         self.plan: np.ndarray | None = None
         self.trajectory: Trajectory | None = None
         self.yaw: float | None = None
@@ -85,19 +107,69 @@ class FlightController:
     # -- plan ---------------------------------------------------------------------------
     def set_plan(self, waypoints: np.ndarray, now: float) -> Trajectory | None:
         """Take a new plan (N, 3). In flight the trajectory is replanned from the current
-        reference (no jump); before the first good odometry it waits for it."""
-        self.plan = clean_waypoints(waypoints)
-        if self.last_position is None or self.in_failsafe:
-            return None  # designed when good odometry comes (on_odometry)
-        if self.trajectory is None:
-            self.trajectory = design_trajectory(
-                self.plan, self.limits, start_position=self.hold_position,
-                start_time=now, yaw=self.yaw,
-            )  # fmt: skip
-        else:
-            self.trajectory = self.trajectory.replanned(self.plan, now)
-            self.replans += 1
-        return self.trajectory
+        reference (no jump); before the first good odometry it waits for it.
+
+        Raises :class:`PlanRefusedError` (counted) and keeps the plan and trajectory it had.
+        """
+        try:
+            points = checked_waypoints(waypoints, self.plan_limits)
+            if self.world is not None:
+                self.world.check(points)
+            if self.last_position is None or self.in_failsafe:
+                trajectory = None  # designed when good odometry comes (on_odometry)
+            elif self.trajectory is None:
+                trajectory = self._design(points, self.hold_position, now)
+            else:
+                trajectory = self._replan(points, now)
+        except PlanRefusedError as err:
+            self.count_refusal(err)
+            raise
+        self.plan = points
+        if trajectory is not None:
+            if self.trajectory is not None:
+                self.replans += 1
+            self.trajectory = trajectory
+        return trajectory
+
+    def count_refusal(self, err: PlanRefusedError) -> None:
+        self.plans_refused += 1
+        self.refusals[err.kind] = self.refusals.get(err.kind, 0) + 1
+
+    def _design(self, points: np.ndarray, start: np.ndarray, now: float) -> Trajectory:
+        """A trajectory from rest at ``start`` through ``points``, or :class:`PlanRefusedError`
+        (the link onto the plan crosses something, or the design exceeds its caps)."""
+        if self.world is not None:
+            self.world.check_link(start, points[0])
+        try:
+            return design_trajectory(
+                points, self.limits, start_position=start, start_time=now, yaw=self.yaw
+            )
+        except TrajectoryError as err:
+            raise PlanRefusedError(UNFLYABLE, str(err)) from None
+
+    def _replan(self, points: np.ndarray, now: float) -> Trajectory:
+        if self.world is not None:
+            # The raw motion leaves for the plan's nearest point from where it is now.
+            here = self.trajectory.raw_position(now)
+            self.world.check_link(here, tail_from_nearest(points, here)[0])
+        try:
+            return self.trajectory.replanned(points, now)
+        except TrajectoryError as err:
+            raise PlanRefusedError(UNFLYABLE, str(err)) from None
+
+    def _design_or_drop(
+        self, points: np.ndarray, start: np.ndarray, now: float
+    ) -> PlanRefusedError | None:
+        """Design the trajectory of the current plan from ``start``; when that is refused,
+        drop the plan (the vehicle holds) and return why."""
+        try:
+            self.trajectory = self._design(points, start, now)
+        except PlanRefusedError as err:
+            self.count_refusal(err)
+            self.plan = None
+            self.trajectory = None
+            return err
+        return None
 
     def set_limits(self, limits: TrajectoryLimits, now: float) -> Trajectory | None:
         """New trajectory limits (set at run time): a trajectory in flight is replanned
@@ -137,7 +209,7 @@ class FlightController:
             return self._failsafe(now, 'non-finite odometry')
         if now - stamp > self.odom_timeout:
             return self._failsafe(now, f'stale odometry ({now - stamp:.3f} s old)')
-        event = None
+        event = refused = None
         position = np.asarray(position, dtype=float)
         if self.in_failsafe:
             event = 'resumed'
@@ -146,23 +218,18 @@ class FlightController:
             if self.plan is not None:
                 # From the hold position at rest through what is left of the plan.
                 tail = tail_from_nearest(self.plan, self.hold_position)
-                self.trajectory = design_trajectory(
-                    tail, self.limits, start_position=self.hold_position, start_time=stamp,
-                    yaw=self.yaw,
-                )  # fmt: skip
+                refused = self._design_or_drop(tail, self.hold_position, stamp)
         if self.last_position is None:
             self.yaw = euler_zxy(rotation)[2]
             self.hold_position = position.copy()
         self.last_good_stamp = stamp
         self.last_position = position.copy()
         if self.trajectory is None and self.plan is not None:
-            self.trajectory = design_trajectory(
-                self.plan, self.limits, start_position=position, start_time=stamp, yaw=self.yaw
-            )
+            refused = self._design_or_drop(self.plan, position, stamp)
         ref = self.reference(stamp)
         out = self.controller.compute(ref, position, velocity, rotation, body_rates)
         mode = TRACKING if self.trajectory is not None else HOLDING
-        return StepResult(out.rotor_speeds, ref, mode, out, event)
+        return StepResult(out.rotor_speeds, ref, mode, out, event, refused)
 
     def on_timer(self, now: float) -> StepResult | None:
         """The stale-odometry check: a failsafe command when no good odometry came for

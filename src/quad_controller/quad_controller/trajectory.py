@@ -28,6 +28,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+# Bounds on what one design may allocate, whatever the waypoints: a plan 1e9 m long once
+# asked for a terabyte. The time grid of 500,000 samples is 83 min of flight at 10 ms
+# (about 120 MB at the peak of a design); the arc-length grid of 1,000,000 nodes is
+# 10 km at 1 cm.
+MAX_SAMPLES = 500_000
+MAX_ARC_NODES = 1_000_000
+
 
 class TrajectoryError(ValueError):
     """Waypoints or limits that cannot make a trajectory (the message says why)."""
@@ -87,9 +94,12 @@ def clean_waypoints(waypoints: np.ndarray, min_spacing: float = 1e-3) -> np.ndar
         raise TrajectoryError(f'waypoints must be an (N, 3) array with N >= 1, got {points.shape}')
     if not np.all(np.isfinite(points)):
         raise TrajectoryError('waypoints must be finite')
+    if len(points) < 2 or np.linalg.norm(np.diff(points, axis=0), axis=1).min() > min_spacing:
+        return points  # the common case, without a loop over the waypoints
+    rows = points.tolist()
     keep = [0]
-    for i in range(1, len(points)):
-        if np.linalg.norm(points[i] - points[keep[-1]]) > min_spacing:
+    for i in range(1, len(rows)):
+        if math.dist(rows[i], rows[keep[-1]]) > min_spacing:
             keep.append(i)
     return points[keep]
 
@@ -202,7 +212,12 @@ def _raw_motion(
     vertex_s = np.concatenate(([0.0], np.cumsum(seg_len)))
     total = vertex_s[-1]
     ds = min(0.01, total / 4.0)
-    s = np.linspace(0.0, total, max(2, math.ceil(total / ds) + 1))
+    if not total / ds < MAX_ARC_NODES:  # also an infinite length
+        raise TrajectoryError(
+            f'a path of {total:.4g} m needs more than {MAX_ARC_NODES} arc-length nodes of {ds:g} m'
+        )
+    nodes = max(2, math.ceil(total / ds) + 1)
+    s = np.linspace(0.0, total, nodes)
     ds = s[1] - s[0]
     cap = np.full(len(s), limits.max_speed)
     n1, n2 = limits.filter_lengths
@@ -228,6 +243,11 @@ def _raw_motion(
     cell_speed = np.maximum(0.5 * (v[:-1] + v[1:]), 1e-9)
     t_of_s = np.concatenate(([0.0], np.cumsum(ds / cell_speed)))
     steps = max(1, math.ceil(t_of_s[-1] / dt))
+    if steps > MAX_SAMPLES:
+        raise TrajectoryError(
+            f'the motion takes {t_of_s[-1]:.4g} s, {steps:.3g} samples of {dt:g} s, more than '
+            f'{MAX_SAMPLES}'
+        )
     s_of_t = np.interp(np.arange(steps + 1) * dt, t_of_s, s)
     s_of_t[-1] = total
     positions = np.column_stack([np.interp(s_of_t, vertex_s, points[:, k]) for k in range(3)])

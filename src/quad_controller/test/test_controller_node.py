@@ -23,8 +23,7 @@ ODOM_PERIOD_NS = 10_000_000  # 100 Hz odometry
 CONTROL_RATE = 50.0  # decimated by 2
 
 
-@pytest.fixture
-def graph():
+def make_graph(**params):
     context = Context()
     rclpy.init(context=context)
     controller = ControllerNode(
@@ -32,17 +31,38 @@ def graph():
         parameter_overrides=[
             Parameter('use_sim_time', value=True),
             Parameter('control_rate', value=CONTROL_RATE),
+            *(Parameter(name, value=value) for name, value in params.items()),
         ],
     )
     probe = Node('controller_probe', context=context)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(controller)
     executor.add_node(probe)
-    yield controller, probe, executor
+    return context, (controller, probe, executor)
+
+
+def close_graph(context, nodes):
+    controller, probe, executor = nodes
     executor.shutdown()
     probe.destroy_node()
     controller.destroy_node()
     context.try_shutdown()
+
+
+@pytest.fixture
+def graph():
+    # These plans lie in no scenario: only the checks that need no world apply.
+    context, nodes = make_graph(plan_world_check=False)
+    yield nodes
+    close_graph(context, nodes)
+
+
+@pytest.fixture
+def paper_graph():
+    """The controller checking plans against the paper's scenario (the default)."""
+    context, nodes = make_graph()
+    yield nodes
+    close_graph(context, nodes)
 
 
 def path_message(points):
@@ -208,3 +228,82 @@ def test_odometry_that_stops_engages_the_failsafe_on_sim_time(graph):
     assert late and min(to_ns(c.header.stamp) for c in late) > 200_000_000  # after the timeout
     for c in late:
         assert list(c.velocity) == pytest.approx([hover] * 4, abs=1e-9)
+
+
+def odometry_at(x, y, z):
+    odom = Odometry()
+    odom.header.frame_id = topics.ODOM_FRAME
+    odom.child_frame_id = topics.BODY_FRAME
+    odom.pose.pose.position.x, odom.pose.pose.position.y, odom.pose.pose.position.z = x, y, z
+    odom.pose.pose.orientation.w = 1.0
+    return odom
+
+
+def test_a_flood_of_refused_plans_gives_one_warning_and_the_vehicle_holds(paper_graph, capfd):
+    controller, probe, executor = paper_graph
+    commands = []
+    probe.create_subscription(JointState, topics.ROTOR_SPEED_CMD, commands.append, qos.CONTROL)
+    pub_clock = probe.create_publisher(Clock, topics.CLOCK, qos.CONTROL)
+    pub_odom = probe.create_publisher(Odometry, topics.ODOM, qos.CONTROL)
+    pub_plan = probe.create_publisher(Path, topics.PLAN, qos.LATCHED)
+    assert spin_until(executor, lambda: pub_plan.get_subscription_count() >= 1)
+    # The paper's start, at rest (no plan yet: wait_for_plan sends nothing).
+    odom, clock = odometry_at(0.98, 5.26, 1.0), Clock()
+
+    def send(ns):
+        clock.clock.sec, clock.clock.nanosec = divmod(ns, 1_000_000_000)
+        odom.header.stamp = clock.clock
+        pub_clock.publish(clock)
+        pub_odom.publish(odom)
+
+    send(0)
+    spin_until(executor, lambda: False, 0.2)
+    assert not commands
+    for k in range(1, 51):  # each one taken (the subscription keeps the newest only)
+        pub_plan.publish(path_message([(1e9, 1e9, 1.0)]))
+        assert spin_until(executor, lambda n=k: controller.core.plans_refused == n)
+    assert controller.core.plan is None and controller.core.refusals == {'out_of_bounds': 50}
+    # A refused plan still ends the wait: the vehicle holds where it is, in closed loop.
+    for k in range(1, 11):
+        send(k * ODOM_PERIOD_NS)
+        assert spin_until(executor, lambda n=k: controller.odometry_received == n + 1)
+    assert spin_until(executor, lambda: len(commands) >= 5)
+    assert controller.core.trajectory is None
+    assert controller.core.reference(0.1).position.tolist() == [0.98, 5.26, 1.0]
+    hover = VehicleParams().hover_rotor_speed
+    assert commands[-1].velocity.tolist() == pytest.approx([hover] * 4, abs=1.0)
+    warnings = [line for line in capfd.readouterr().err.splitlines() if 'plan refused' in line]
+    assert len(warnings) == 1, warnings
+    assert (
+        'outside the field [0, 14] x [0, 6]' in warnings[0] and 'holding position' in warnings[0]
+    )
+
+
+def test_a_plan_through_an_obstacle_is_refused_and_the_previous_plan_flown(paper_graph):
+    controller, probe, executor = paper_graph
+    trajectories = []
+    probe.create_subscription(
+        MultiDOFJointTrajectory, topics.TRAJECTORY, trajectories.append, qos.LATCHED
+    )
+    pub_clock = probe.create_publisher(Clock, topics.CLOCK, qos.CONTROL)
+    pub_odom = probe.create_publisher(Odometry, topics.ODOM, qos.CONTROL)
+    pub_plan = probe.create_publisher(Path, topics.PLAN, qos.LATCHED)
+    assert spin_until(executor, lambda: pub_odom.get_subscription_count() >= 1)
+    odom, clock = odometry_at(1.0, 1.0, 1.0), Clock()
+    clock.clock.sec = 0
+    odom.header.stamp = clock.clock
+    pub_clock.publish(clock)
+    pub_odom.publish(odom)
+    # Clear of every obstacle of the paper's field: flown.
+    pub_plan.publish(path_message([(1.0, 1.0, 1.0), (5.0, 1.0, 1.0)]))
+    assert spin_until(executor, lambda: controller.core.trajectory is not None)
+    assert spin_until(executor, lambda: trajectories)
+    flown = controller.core.trajectory
+    # Straight through the obstacle 'left' (centre (2.97, 2.97), radius 0.7): refused.
+    pub_plan.publish(path_message([(1.0, 1.0, 1.0), (2.97, 2.97, 1.0), (5.0, 4.0, 1.0)]))
+    assert spin_until(executor, lambda: controller.core.plans_refused == 1)
+    assert controller.core.refusals == {'obstacle': 1}
+    assert controller.core.trajectory is flown
+    assert controller.core.plan[-1].tolist() == [5.0, 1.0, 1.0]
+    spin_until(executor, lambda: False, 0.2)
+    assert len(trajectories) == 1  # no new trajectory went out

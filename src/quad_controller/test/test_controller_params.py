@@ -17,8 +17,13 @@ from quad_controller.controller_node import PARAMS, ControllerNode
 def controller():
     context = Context()
     rclpy.init(context=context)
+    # These plans lie in no scenario: only the checks that need no world apply.
     node = ControllerNode(
-        context=context, parameter_overrides=[Parameter('use_sim_time', value=True)]
+        context=context,
+        parameter_overrides=[
+            Parameter('use_sim_time', value=True),
+            Parameter('plan_world_check', value=False),
+        ],
     )
     node.trajectories = []
     node._traj_pub.publish = node.trajectories.append  # what the node publishes
@@ -153,12 +158,16 @@ def test_a_dynamic_parameter_changes_what_the_node_does(controller, name):
 @pytest.mark.parametrize('name', READ_ONLY)
 def test_a_read_only_parameter_is_refused_with_the_reason(controller, name):
     spec = next(s for s in PARAMS if s.name == name)
-    value = {bool: not spec.default, str: 'other.yaml', float: (spec.min or 0.0) + 0.5}[
-        type(spec.default)
-    ]
+    before = controller.get_parameter(name).value
+    value = {
+        bool: not before,
+        str: 'other.yaml',
+        float: (spec.min or 0.0) + 0.5,
+        int: int(spec.min or 0) + 1,
+    }[type(spec.default)]
     result = controller.set_parameters([Parameter(name, value=value)])[0]
     assert not result.successful and 'read-only' in result.reason
-    assert controller.get_parameter(name).value == spec.default
+    assert controller.get_parameter(name).value == before
 
 
 class _Recorder:
@@ -205,6 +214,7 @@ def test_the_expected_frames_are_parameters():
         context=context,
         parameter_overrides=[
             Parameter('use_sim_time', value=True),
+            Parameter('plan_world_check', value=False),
             Parameter('plan_frame', value='world'),
             Parameter('odom_frame', value='world'),
             Parameter('base_frame', value='uav1/base_link'),
