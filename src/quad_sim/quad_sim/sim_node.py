@@ -28,8 +28,9 @@ from visualization_msgs.msg import MarkerArray
 
 from apf_common import qos, topics
 from apf_common.mission_status import parse_status
-from apf_common.node_main import run_node
+from apf_common.node_main import WARN_THROTTLE_S, run_node
 from apf_common.params import ParameterError, ParamSpec, declare_parameters
+from apf_common.sim_status import FUTURE, REJECTED, SATURATED
 from apf_world.markers import obstacle_markers
 from apf_world.scenario import ScenarioError, load_scenario
 from apf_world.world import World
@@ -42,7 +43,7 @@ from quad_model.vehicle import (
     vehicle_radius,
 )
 from quad_sim.dynamics import QuadrotorDynamics, QuadState
-from quad_sim.simulation import Simulation, check_rotor_command
+from quad_sim.simulation import Simulation, beyond_limits, check_rotor_command
 
 try:  # not among the ROS 2 PyPI wheels; a full ROS install has it
     from tf2_msgs.msg import TFMessage
@@ -55,6 +56,7 @@ WORLD_PERIOD = 0.1  # s of sim time between world/obstacles updates when obstacl
 STARTUP_REPUBLISH = 0.1  # wall s between republications of t_0 while waiting (lockstep)
 FAST_BATCH = 0.005  # wall s of integration per timer callback when real_time_factor = 0
 MAX_CATCH_UP = 10  # odometry periods one paced callback may integrate to catch up
+STATUS_PERIOD = 1.0  # wall s: quad/status goes out at most this often for new command counts
 
 
 # All read at start-up, so all read-only (set_parameters refuses them, with the reason).
@@ -257,9 +259,12 @@ class SimNode(Node):
         self._rotors.name = list(topics.ROTOR_NAMES)
 
         self.periods = 0  # odometry periods integrated
-        self.rejected = 0
+        self.rejected = 0  # invalid commands (not finite, negative, wrong size or names)
+        self.saturated = 0  # valid commands beyond the rotor limits, clipped and applied
         self.stale = 0  # lockstep: commands answering an earlier period, ignored
+        self.future = 0  # lockstep: commands stamped for a period not reached, ignored
         self.timeouts = 0
+        self._status_counts = self._command_counts()  # the counts quad/status last had
         self._command_for_now = False  # lockstep: the command stamped t_k has arrived
         self._started = not self.lockstep
         self._wall_published = time.monotonic()
@@ -276,6 +281,7 @@ class SimNode(Node):
             self.create_timer(self.period / self.rtf, self._on_paced_tick, clock=steady)
         else:
             self.create_timer(0.0005, self._on_fast_tick, clock=steady)
+        self.create_timer(STATUS_PERIOD, self._on_status_tick, clock=steady)
 
         self._publish_status()
         self._publish_world()
@@ -322,21 +328,57 @@ class SimNode(Node):
             # than once): applying it would make the flight depend on the timing.
             self.stale += 1
             return
+        if self.lockstep and stamp > self.now_ns:
+            # Not an answer to this period: taken, it would step the simulation for
+            # whoever sent it and make the controller's answer late (docs/security.md).
+            self.future += 1
+            self.get_logger().warning(
+                f'rotor command stamped t = {stamp * 1e-9:.3f} s, ahead of the period '
+                f't = {self.now_ns * 1e-9:.3f} s: ignored ({self.future} so far)',
+                throttle_duration_sec=WARN_THROTTLE_S,
+            )
+            self._status_on_first(self.future)
+            return
         command, reason = check_rotor_command(msg.velocity, msg.name, topics.ROTOR_NAMES)
         if command is None:
             self.rejected += 1
-            if self.rejected == 1:
-                self.get_logger().warning(
-                    f'rotor command rejected ({reason}); keeping the last valid command '
-                    '(further rejections are counted, not logged)'
-                )
+            self.get_logger().warning(
+                f'rotor command rejected ({reason}); keeping the last valid command '
+                f'({self.rejected} so far)',
+                throttle_duration_sec=WARN_THROTTLE_S,
+            )
+            self._status_on_first(self.rejected)
         else:
+            limits = self.vehicle.rotor_speed_min, self.vehicle.rotor_speed_max
+            beyond = beyond_limits(command, *limits)
+            if beyond is not None:
+                self.saturated += 1
+                self.get_logger().warning(
+                    f'rotor command beyond the rotor limits ({beyond}): clipped to '
+                    f'[{limits[0]:g}, {limits[1]:g}] rad/s ({self.saturated} so far)',
+                    throttle_duration_sec=WARN_THROTTLE_S,
+                )
+                self._status_on_first(self.saturated)
             self.sim.command = command
         if not self.lockstep:
             return
         self._command_for_now = True
         self._started = True
         self._try_lockstep()
+
+    # -- command counts on quad/status ----------------------------------------------------
+    def _command_counts(self) -> tuple[int, int, int]:
+        return self.saturated, self.rejected, self.future
+
+    def _status_on_first(self, count: int) -> None:
+        """The first command of a kind is on quad/status at once; later ones within
+        STATUS_PERIOD (a flood) go out with the next status tick."""
+        if count == 1:
+            self._publish_status()
+
+    def _on_status_tick(self) -> None:
+        if self._command_counts() != self._status_counts:
+            self._publish_status()
 
     def _on_mission_status(self, msg: DiagnosticStatus) -> None:
         status = parse_status(msg)
@@ -347,6 +389,7 @@ class SimNode(Node):
             f'mission {status.phase}: sim time holds at t = {self.now_ns * 1e-9:.3f} s'
             + (f' ({status.reason})' if status.reason else '')
         )
+        self._on_status_tick()  # the counts of the flight, before the graph is stopped
 
     def _may_advance(self) -> bool:
         """False while the start gate is closed or after the mission's verdict."""
@@ -452,6 +495,8 @@ class SimNode(Node):
                 'time': self.now_ns * 1e-9,
                 'position': list(self.sim.vector[0:3]),
             }
+        self._status_counts = self._command_counts()
+        status.update({SATURATED: self.saturated, REJECTED: self.rejected, FUTURE: self.future})
         self.pub_status.publish(String(data=json.dumps(status)))
 
     def _publish_world(self) -> None:
@@ -460,10 +505,11 @@ class SimNode(Node):
         )
 
     def destroy_node(self) -> None:
-        if self.rejected or self.timeouts or self.stale:
+        if self.rejected or self.saturated or self.future or self.timeouts or self.stale:
             self.get_logger().info(
-                f'{self.rejected} rotor commands rejected, {self.timeouts} lockstep timeouts, '
-                f'{self.stale} late commands ignored'
+                f'{self.rejected} rotor commands rejected, {self.saturated} beyond the rotor '
+                f'limits (clipped), {self.future} stamped ahead ignored, {self.timeouts} '
+                f'lockstep timeouts, {self.stale} late commands ignored'
             )
         super().destroy_node()
 

@@ -43,6 +43,22 @@ def check_rotor_command(
     return (c1, c2, c3, c4), None
 
 
+# Relative slack before a speed counts as beyond a limit: the controller's mixer clips to
+# the limit exactly, up to the rounding of a square root.
+LIMIT_SLACK = 1e-9
+
+
+def beyond_limits(command: Sequence[float], low: float, high: float) -> str | None:
+    """Why a valid command lies outside the rotor limits [``low``, ``high``] (rad/s), which
+    the motor model then clips it to; None when it is within them."""
+    for index, value in enumerate(command):
+        if value > high * (1.0 + LIMIT_SLACK):
+            return f'rotor {index + 1}: {value:.4g} rad/s, above the limit {high:g} rad/s'
+        if value < low * (1.0 - LIMIT_SLACK):
+            return f'rotor {index + 1}: {value:.4g} rad/s, below the minimum {low:g} rad/s'
+    return None
+
+
 class Simulation:
     """One vehicle in one world, advanced in fixed physics steps under a held command.
 

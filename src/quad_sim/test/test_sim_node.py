@@ -153,6 +153,9 @@ def test_free_running_hover_publishes_odometry_clock_status_and_world(context, s
             'kind': None,
             'time': 0.0,
             'position': [2.0, 2.0, 1.5],
+            'saturated_commands': 0,
+            'rejected_commands': 0,
+            'future_commands': 0,
         }
         markers = probe.world[-1].markers
         assert [m.text for m in markers] == ['pillar', 'block']
@@ -456,6 +459,51 @@ def test_in_lockstep_a_late_command_for_an_earlier_period_is_ignored(context, sc
         probe.send([HOVER * 1.5] * 4, stamp=Odometry().header.stamp)  # t = 0: stale
         _spin_until(context, [sim, probe], lambda: sim.stale >= 1)
         assert list(sim.sim.command) == before
+    finally:
+        sim.destroy_node()
+        probe.destroy_node()
+
+
+def test_commands_beyond_the_rotor_limits_are_clipped_counted_and_warned_once(
+    context, scenario_file, capfd
+):
+    limit = VehicleParams().rotor_speed_max
+    sim = _sim(context, scenario_file, lockstep=True, real_time_factor=0.0)
+    probe = Probe(context, lambda odom: [1e12] * 4)
+    try:
+        _spin_until(context, [sim, probe], lambda: sim.saturated >= 20)
+        assert list(sim.sim.command) == [limit] * 4  # applied, clipped to the limit
+        assert sim.rejected == 0 and sim.future == 0
+        # Every applied period was one such command (the periods before them were none).
+        assert sim.saturated == sim.periods or sim.saturated == sim.periods + 1
+        _spin_until(
+            context,
+            [sim, probe],
+            lambda: probe.status and probe.status[-1]['saturated_commands'] >= 20,
+            timeout=10.0,
+        )
+        assert probe.status[-1]['saturated_commands'] <= sim.saturated
+    finally:
+        sim.destroy_node()
+        probe.destroy_node()
+    err = capfd.readouterr().err.splitlines()
+    lines = [line for line in err if 'WARN' in line and 'beyond the rotor' in line]
+    assert len(lines) == 1, lines
+    assert 'rotor 1: 1e+12 rad/s, above the limit 1500 rad/s' in lines[0]
+
+
+def test_in_lockstep_a_command_stamped_ahead_of_the_period_is_ignored(context, scenario_file):
+    sim = _sim(context, scenario_file, lockstep=True, real_time_factor=0.0)
+    probe = Probe(context)
+    try:
+        _spin_until(context, [sim, probe], lambda: probe.status and probe.odom)
+        ahead = Odometry().header.stamp
+        ahead.sec = 3600
+        probe.send([HOVER * 1.5] * 4, stamp=ahead)
+        _spin_until(context, [sim, probe], lambda: sim.future == 1)
+        # Neither taken nor allowed to step the simulation.
+        assert list(sim.sim.command) == [HOVER] * 4 and sim.now_ns == 0
+        _spin_until(context, [sim, probe], lambda: probe.status[-1]['future_commands'] == 1)
     finally:
         sim.destroy_node()
         probe.destroy_node()

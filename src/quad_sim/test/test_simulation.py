@@ -9,7 +9,7 @@ from apf_world.scenario import parse_scenario
 from apf_world.world import World
 from quad_model.vehicle import VehicleParams
 from quad_sim.dynamics import QuadrotorDynamics, QuadState
-from quad_sim.simulation import Simulation, check_rotor_command
+from quad_sim.simulation import Simulation, beyond_limits, check_rotor_command
 
 PARAMS = VehicleParams()
 NAMES = ('rotor_1', 'rotor_2', 'rotor_3', 'rotor_4')
@@ -156,3 +156,13 @@ def test_budgeted_collision_checks_find_the_same_step_as_checking_every_step(see
     assert sim.contact is not None
     assert sim.contact.time == pytest.approx(expected_step * 0.001, abs=1e-12)
     assert sim.contact.name == expected_name
+
+
+def test_commands_beyond_the_rotor_limits_are_named_and_those_at_them_are_not():
+    assert beyond_limits((1500.0, 0.0, 700.0, 1500.0), 0.0, 1500.0) is None
+    assert beyond_limits((700.0, 1e12, 700.0, 700.0), 0.0, 1500.0) == (
+        'rotor 2: 1e+12 rad/s, above the limit 1500 rad/s'
+    )
+    assert beyond_limits((700.0, 700.0, 700.0, 50.0), 100.0, 1500.0) == (
+        'rotor 4: 50 rad/s, below the minimum 100 rad/s'
+    )
