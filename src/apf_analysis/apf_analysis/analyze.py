@@ -43,6 +43,10 @@ Definitions (all lengths in metres, times in seconds of the odometry header stam
   wall of the field (when the field is known), over the flight; negative means inside.
 - ``collided``: a ``quad/status`` message with ``collided`` true up to the flight's end
   (without that topic: whether the clearance went negative, when obstacles are known).
+- ``rotor_commands``: the simulator's counts of rotor commands this controller never sends
+  (``saturated_commands`` beyond the rotor limits, clipped and applied;
+  ``rejected_commands``; ``future_commands``: :mod:`apf_common.sim_status`), the highest
+  each ``quad/status`` in the bag gave; None when no status has them. Any makes a warning.
 - ``local_minima_events``: the number of local-minimum ``planner/events`` messages
   (``local_minima``: those events); ``fallbacks``: the events of plans that the navigation
   function took over (docs/planner.md).
@@ -68,6 +72,7 @@ from apf_common import topics as names
 from apf_common.hover import GoalCriteria, HoverDetector
 from apf_common.mission_status import MissionStatus, parse_status
 from apf_common.planner_events import FALLBACK, event_kind
+from apf_common.sim_status import command_counts, command_warning
 from apf_world.geometry import polyline_length
 from apf_world.markers import markers_to_obstacles
 from apf_world.scenario import Obstacle, Scenario
@@ -744,6 +749,8 @@ def compute_metrics(
         metrics['fallbacks'] = flight.fallbacks
     else:
         need(('local_minima_events',), f'{names.PLANNER_EVENTS} is not in the bag')
+    metrics['rotor_commands'] = command_counts(flight.statuses)
+    command_note = command_warning(metrics['rotor_commands'])
     metrics['goal'] = None if goal is None else [float(v) for v in goal]
     metrics['goal_source'] = goal_source
     metrics['goal_tolerance_m'] = goal_tolerance
@@ -754,6 +761,7 @@ def compute_metrics(
         # what was recorded, so say so where every reader of `missing` looks.
         metrics['missing']['start'] = start_problem
     warnings = list(flight.warnings) + ([end_note] if end_note else []) + gap_notes
+    warnings += [command_note] if command_note else []
     if warnings:
         metrics['warnings'] = warnings
     return metrics

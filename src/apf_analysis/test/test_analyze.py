@@ -177,13 +177,15 @@ def write_flight(
     verdict: tuple[str, float] | None = None,
     collision_at: float | None = None,
     moving: bool = False,
+    sim_statuses: tuple[tuple[float, dict], ...] = (),
 ) -> Path:
     """The synthetic flight: messages in time order, log time = sim time.
 
     ``first_k``: the first odometry sample recorded (a recorder started late); ``t0``: the
     stamp of sample 0; ``hover_s``: seconds of hovering on after the motion;
     ``verdict``: a terminal mission status (phase, verdict time); ``collision_at``: a
-    ``quad/status`` collision at that time; ``moving``: every sample says 1 m/s.
+    ``quad/status`` collision at that time; ``moving``: every sample says 1 m/s;
+    ``sim_statuses``: more ``quad/status`` messages (time, content).
     """
     last = N + round(hover_s / DT)
     t_last = t0 + last * DT
@@ -223,6 +225,8 @@ def write_flight(
     if collision_at is not None:
         hit = {'collided': True, 'object': 'block', 'kind': 'obstacle', 'time': collision_at}
         timeline.append((collision_at, topics.SIM_STATUS, String(data=json.dumps(hit))))
+    for at, status in sim_statuses:
+        timeline.append((at, topics.SIM_STATUS, String(data=json.dumps(status))))
     for k in range(first_k, last + 1):
         t = t0 + k * DT
         timeline.append((t, topics.ODOM, odometry(k, t0, moving)))
@@ -289,6 +293,7 @@ def test_metrics_match_the_known_answers(flight_bag):
     assert metrics['flight_end_s'] == pytest.approx(N * DT)
     assert metrics['namespace'] == '/' and metrics['mission_status'] is None
     assert metrics['odometry_gaps'] == [] and 'warnings' not in metrics
+    assert metrics['rotor_commands'] is None  # its quad/status has no counts
 
 
 def test_goal_pose_overrides_the_mission_status_goal(tmp_path):
@@ -683,3 +688,23 @@ def test_odometry_lost_inside_the_flight_is_a_warning(tmp_path):
     assert any('the longest 1.00 s after t = 2.00 s' in w for w in metrics['warnings'])
     assert metrics['complete_start'] is True
     assert metrics['flown_path_length_m'] == pytest.approx(6.9)  # straight across the hole
+
+
+def test_rotor_commands_this_controller_never_sends_are_counted_and_warned(tmp_path, capsys):
+    counts = {'saturated_commands': 3, 'rejected_commands': 0, 'future_commands': 1}
+    clean = {'collided': False, 'time': 0.0, **dict.fromkeys(counts, 0)}
+    bag = write_flight(
+        tmp_path / 'hostile.mcap',
+        sim_statuses=((0.5, clean), (2.0, {**clean, 'time': 2.0, **counts})),
+    )
+    metrics, _, _ = analyze_bag(bag)
+    assert metrics['rotor_commands'] == counts
+    assert metrics['reached_goal'] is not None  # the verdict is not changed by them
+    (warning,) = [w for w in metrics['warnings'] if 'rotor commands' in w]
+    assert '3 beyond the rotor limits (clipped and applied)' in warning
+    assert '1 stamped ahead of the lockstep period (ignored)' in warning
+    assert 'invalid' not in warning  # no rejected ones
+    assert f'warning: {warning}' in format_summary(metrics)
+    quiet = write_flight(tmp_path / 'quiet.mcap', sim_statuses=((0.5, clean),))
+    metrics, _, _ = analyze_bag(quiet)
+    assert metrics['rotor_commands'] == dict.fromkeys(counts, 0) and 'warnings' not in metrics

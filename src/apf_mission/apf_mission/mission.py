@@ -51,6 +51,7 @@ from rclpy.signals import SignalHandlerOptions
 
 from apf_bag.recorder import default_bag_path
 from apf_common import topics
+from apf_common.sim_status import command_counts, command_warning
 from apf_mission.mission_core import (
     PAPER_PATH_LENGTH_M,
     GoalCriteria,
@@ -166,6 +167,18 @@ class MissionResult:
     def reached(self) -> bool:
         return self.outcome is Outcome.REACHED
 
+    @property
+    def rotor_commands(self) -> dict[str, int] | None:
+        """The simulator's counts of rotor commands this controller never sends
+        (:mod:`apf_common.sim_status`), from every ``quad/status`` the monitor saw."""
+        return command_counts(self.statuses)
+
+    @property
+    def warnings(self) -> list[str]:
+        """What the verdict does not say but the reader must know (docs/mission.md)."""
+        note = command_warning(self.rotor_commands)
+        return [note] if note else []
+
     def summary(self) -> dict:
         """The report as JSON-able data (also written as ``report.json``)."""
         first_plan = self.plans[0].length if self.plans else None
@@ -184,6 +197,8 @@ class MissionResult:
             'first_plan_length_m': first_plan,
             'local_minima_events': len(self.events),
             'fallbacks': len(self.fallbacks),
+            'rotor_commands': self.rotor_commands,
+            'warnings': self.warnings,
             'paper_path_length_m': PAPER_PATH_LENGTH_M,
             'bag': str(self.bag) if self.bag else None,
             'bag_finalized': self.bag_finalized,
@@ -810,6 +825,8 @@ def format_report(result: MissionResult) -> str:
         )
     lines = [
         f'== mission {result.scenario.name}: {result.outcome.value.upper()} ({result.reason})',
+        # Right under the verdict: it does not change it, but it must not be missed.
+        *(f'  WARNING                {note}' for note in result.warnings),
         f'  flown path length      {_fmt(flown, "m")}   {flown_note}',
         f'  planned path length    {_fmt(first_plan, "m")}{replans}',
         f'  flight time (sim)      {_fmt(a.get("flight_time_s", result.sim_time), "s")}',
