@@ -25,6 +25,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from apf_bag.bag_writer import BagError, BagWriter
 from apf_bag.msg_definitions import MessageDefinitionError, full_definition, message_class
+from apf_common.node_main import WARN_THROTTLE_S
 
 DEFAULT_DIRECTORY = 'bags'
 # Deep enough that a burst at 1 kHz waits in the reader's history instead of being lost
@@ -169,8 +170,10 @@ class RecorderNode(Node):
                 continue  # QoS is adapted to the publishers: wait for one
             self._subscribe(topic, types[0], publishers)
             if len(types) > 1:
+                # Throttled, as below: any peer can make topics, as many as it likes.
                 self.get_logger().warning(
-                    f'{topic} has several types {types}: recording {types[0]}'
+                    f'{topic} has several types {types}: recording {types[0]}',
+                    throttle_duration_sec=WARN_THROTTLE_S,
                 )
 
     def _subscribe(self, topic: str, type_name: str, publishers: Sequence[Any]) -> None:
@@ -178,8 +181,12 @@ class RecorderNode(Node):
             msg_type = message_class(type_name)
             definition = full_definition(type_name)
         except (ValueError, MessageDefinitionError) as err:
-            self.get_logger().warning(f'not recording {topic}: {err}')
             self._skipped_topics.add(topic)
+            self.get_logger().warning(
+                f'not recording {topic}: {err} ({len(self._skipped_topics)} topics not '
+                'recorded so far)',
+                throttle_duration_sec=WARN_THROTTLE_S,
+            )
             return
         offered = [p.qos_profile for p in publishers]
         type_hash = next((str(p.topic_type_hash) for p in publishers), '')

@@ -84,6 +84,7 @@ class MissionMonitor:
         self.plans: list[PlanInfo] = []
         self.statuses: list[dict] = []
         self.odometry: list[tuple[float, np.ndarray]] = []  # thinned samples (t, xyz)
+        self.not_json: dict[str, int] = {}  # topic -> messages that were not JSON objects
         self.last_odometry: Odometry | None = None
         self._t0 = time.monotonic()
         node = self.node
@@ -118,24 +119,30 @@ class MissionMonitor:
         self.rate.update(t, wall)
         self.judge.on_odometry(t, position, speed, wall)
 
-    def _on_status(self, msg: String) -> None:
+    def _json_object(self, topic: str, data: str) -> dict | None:
+        """The message as a JSON object; None (said once per topic, then counted) if not:
+        anyone can publish on these topics."""
         try:
-            status = json.loads(msg.data)
+            value = json.loads(data)
         except ValueError:
-            self.on_text(f'quad/status is not JSON: {msg.data!r}')
-            return
-        if not isinstance(status, dict):
+            value = None
+        if isinstance(value, dict):
+            return value
+        count = self.not_json[topic] = self.not_json.get(topic, 0) + 1
+        if count == 1:
+            self.on_text(f'{topic} is not a JSON object: {data[:200]!r} (further ones counted)')
+        return None
+
+    def _on_status(self, msg: String) -> None:
+        status = self._json_object(topics.SIM_STATUS, msg.data)
+        if status is None:
             return
         self.statuses.append(status)
         self.judge.on_status(status)
 
     def _on_event(self, msg: String) -> None:
-        try:
-            event = json.loads(msg.data)
-        except ValueError:
-            self.on_text(f'planner/events is not JSON: {msg.data!r}')
-            return
-        if not isinstance(event, dict):
+        event = self._json_object(topics.PLANNER_EVENTS, msg.data)
+        if event is None:
             return
         if event_kind(event) == FALLBACK:
             self.fallbacks.append(event)

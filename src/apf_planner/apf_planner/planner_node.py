@@ -30,7 +30,7 @@ from std_msgs.msg import String
 from visualization_msgs.msg import Marker, MarkerArray
 
 from apf_common import planner_events, qos, topics
-from apf_common.node_main import run_node
+from apf_common.node_main import WARN_THROTTLE_S, run_node
 from apf_common.params import ParameterError, ParamSpec, declare_parameters
 from apf_planner.planner import PlanResult, plan
 from apf_world.markers import obstacle_marker, obstacles_from_markers, shape_marker, walls_marker
@@ -163,6 +163,7 @@ class PlannerNode(Node):
         self.position = np.asarray(scenario.start, dtype=float)
         self.goal = np.asarray(scenario.goal, dtype=float)
         self.plan_id = 0
+        self.goals_refused = 0
         self.last_result: PlanResult | None = None
         self.path_pub = self.create_publisher(Path, topics.PLAN, qos.LATCHED)
         self.marker_pub = self.create_publisher(MarkerArray, topics.PLANNER_MARKERS, qos.LATCHED)
@@ -186,20 +187,29 @@ class PlannerNode(Node):
         goal = np.array([msg.pose.position.x, msg.pose.position.y])
         lx, ly = self.scenario.field_size
         if not (0.0 < goal[0] < lx and 0.0 < goal[1] < ly):
-            self.get_logger().warning(f'goal {goal.tolist()} is outside the field: ignored')
+            self.refuse_goal(f'goal {goal.tolist()} is outside the field')
             return
         for o in self.world:
             if o.signed_distance(goal)[0] <= 0.0:
-                self.get_logger().warning(f'goal {goal.tolist()} is inside {o.name}: ignored')
+                self.refuse_goal(f'goal {goal.tolist()} is inside {o.name}')
                 return
         try:
             radius = self.scenario.planner.robot_radius
             check_robot_fits('goal', goal, self.scenario.field_size, self.world, radius)
         except ScenarioError as err:
-            self.get_logger().warning(f'{err}: ignored')
+            self.refuse_goal(str(err))
             return
         self.goal = goal
         self.replan('new goal')
+
+    def refuse_goal(self, reason: str) -> None:
+        """Anyone can publish goal_pose: a flood of bad goals gives one line per
+        WARN_THROTTLE_S, with the count."""
+        self.goals_refused += 1
+        self.get_logger().warning(
+            f'{reason}: ignored ({self.goals_refused} goals refused so far)',
+            throttle_duration_sec=WARN_THROTTLE_S,
+        )
 
     def on_world(self, msg: MarkerArray) -> None:
         self.world = obstacles_from_markers(msg, self.world)
@@ -254,7 +264,8 @@ class PlannerNode(Node):
         if result.success:
             self.get_logger().info(text)
         else:
-            self.get_logger().warning(text)
+            # Throttled: every new goal replans, and goals come from anyone.
+            self.get_logger().warning(text, throttle_duration_sec=WARN_THROTTLE_S)
         stamp = self.get_clock().now()
         self.path_pub.publish(self.path_message(waypoints, stamp.to_msg()))
         self.marker_pub.publish(self.markers(scenario, result, stamp.to_msg()))

@@ -185,3 +185,20 @@ def test_a_trap_is_planned_by_the_fallback_and_says_so(graph, tmp_path):
     assert fallback['kind'] == 'fallback' and fallback['method'] == 'navigation'
     assert fallback['verlet_status'] == 'trapped' and fallback['status'] == 'reached'
     assert fallback['segments'][-1]['method'] == 'navigation'
+
+
+def test_a_flood_of_bad_goals_is_refused_with_one_warning_and_no_replan(graph, capfd):
+    ctx, executor, add = graph
+    planner = add(PlannerNode(context=ctx))
+    probe = add(rclpy.create_node('probe', context=ctx))
+    goal_pub = probe.create_publisher(PoseStamped, topics.GOAL_POSE, qos.CONTROL)
+    assert spin_until(executor, lambda: goal_pub.get_subscription_count() > 0)
+    goal = PoseStamped()
+    for k in range(1, 31):  # outside the field, inside an obstacle, not finite
+        x, y = [(1e9, 1e9), (2.97, 2.97), (float('nan'), 1.0)][k % 3]
+        goal.pose.position.x, goal.pose.position.y = x, y
+        goal_pub.publish(goal)
+        assert spin_until(executor, lambda n=k: planner.goals_refused == n)
+    assert planner.plan_id == 1  # the start-up plan only
+    warnings = [line for line in capfd.readouterr().err.splitlines() if 'WARN' in line]
+    assert len(warnings) == 1 and '(1 goals refused so far)' in warnings[0], warnings
