@@ -150,6 +150,12 @@ def declare_parameters(
 
     def on_set(params: list[Parameter]) -> SetParametersResult:
         for param in params:
+            if param.name == 'use_sim_time':
+                # rclpy's own, and settable by any peer: switched in flight, the node's
+                # clock would jump between sim and wall time (docs/security.md).
+                return SetParametersResult(
+                    successful=False, reason='use_sim_time is fixed once the node has started'
+                )
             spec = by_name.get(param.name)
             if spec is None:
                 continue

@@ -130,6 +130,16 @@ def test_a_read_only_parameter_is_refused_with_a_reason(context):
     node.destroy_node()
 
 
+def test_use_sim_time_is_refused_at_run_time(context):
+    node = make_node(context, {'use_sim_time': 'true'})
+    declare_parameters(node, SPECS, Recorder())
+    result = node.set_parameters([Parameter('use_sim_time', value=False)])[0]
+    assert not result.successful and 'fixed once the node has started' in result.reason
+    assert node.get_parameter('use_sim_time').value is True
+    assert node.get_clock().ros_time_is_active
+    node.destroy_node()
+
+
 def test_dynamic_parameters_need_a_callback(context):
     node = make_node(context, {})
     with pytest.raises(ValueError, match='rate'):
