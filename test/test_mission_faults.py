@@ -34,6 +34,9 @@ def test_a_node_that_dies_mid_flight_ends_the_mission_and_the_bag_is_kept(tmp_pa
             plots=False,
             quiet=True,
             on_tick=kill_sim,
+            # Paced: unpaced, the whole flight can pass within one stall of this process
+            # on a loaded machine, and the goal is reached before the kill.
+            real_time_factor=2.0,
             limits=Limits(sim_time=60.0, wall_time=240.0),
         )
     )
@@ -46,7 +49,8 @@ def test_a_node_that_dies_mid_flight_ends_the_mission_and_the_bag_is_kept(tmp_pa
     assert codes['apf_record'] == 0
     assert result.bag_finalized and result.bag.read_bytes().endswith(MCAP_MAGIC)
     assert result.analysis is not None, result.analysis_error
-    assert result.analysis['flight_time_s'] >= 1.0
+    # The bag holds the flight up to the kill (odometry every 20 ms, flushed on close).
+    assert result.analysis['flight_time_s'] >= killed['at'] - 0.1
 
 
 def test_ctrl_c_stops_every_node_and_keeps_the_bag(tmp_path):

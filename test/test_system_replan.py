@@ -24,7 +24,7 @@ def test_a_new_goal_pose_mid_flight_is_replanned_and_reached(tmp_path):
 
     def change_goal(monitor, _processes) -> None:
         t = monitor.judge.sim_time
-        if 'at' not in sent and monitor.plans and t is not None and t >= 2.0:
+        if 'at' not in sent and monitor.plans and t is not None and t >= 1.0:
             monitor.publish_goal(*new_goal)
             sent['at'] = t
             sent['plans_before'] = len(monitor.plans)
@@ -36,6 +36,10 @@ def test_a_new_goal_pose_mid_flight_is_replanned_and_reached(tmp_path):
             record=False,
             quiet=True,
             on_tick=change_goal,
+            # Paced at real time: unpaced, the whole flight can pass within one stall of
+            # this process on a loaded machine (8 s of sim time in 0.7 s of wall time),
+            # and the old goal is reached before the new one is sent.
+            real_time_factor=1.0,
             limits=Limits(sim_time=60.0, wall_time=240.0),
         )
     )
