@@ -1,4 +1,12 @@
-"""The entry point every node executable shares: --help, spin, clean exit."""
+"""The entry point every node executable shares: --help, the command line checked before
+ROS starts, spin, clean exit.
+
+Exit status: 0 on a clean stop (SIGINT or SIGTERM) and after ``--help`` or a
+``--check-params`` that found nothing wrong; 2 when the command line is refused (a
+malformed ``--ros-args`` section, an unreadable parameter file, a parameter the node
+does not declare, a value of the wrong type or out of its range), with one line on
+stderr that names it and nothing started; or the status a node sets in ``exit_code``.
+"""
 
 from __future__ import annotations
 
@@ -10,14 +18,18 @@ from collections.abc import Callable, Iterable, Sequence
 from types import FrameType
 
 import rclpy
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
 from apf_common.executors import make_executor
-from apf_common.params import ParameterError, ParamSpec, format_help
+from apf_common.params import ParameterError, ParamSpec, check_overrides, format_help
+from apf_common.ros_args import NodeArguments, RosArgsError, parse_node_arguments
 
 SPIN_SLICE = 0.1  # s: how long one spin_once may block before the stop flag is looked at
+EXIT_BAD_INPUT = 2
+CHECK_PARAMS = '--check-params'
 
 
 def wants_help(argv: Sequence[str]) -> bool:
@@ -28,6 +40,42 @@ def wants_help(argv: Sequence[str]) -> bool:
         if arg in ('-h', '--help'):
             return True
     return False
+
+
+def check_command_line(
+    argv: Sequence[str], node_name: str, specs: Iterable[ParamSpec]
+) -> NodeArguments:
+    """Read ``argv`` (with the program name) as rcl will, and check every parameter it
+    gives node ``node_name`` against ``specs``: unknown names, types, ranges, choices.
+
+    Raises :class:`RosArgsError` or :class:`ParameterError` with one line; nothing of ROS
+    is started, so this is what ``--check-params`` runs (``apf_mission`` uses it to check
+    a node's command line before it starts anything).
+    """
+    arguments = parse_node_arguments(argv[1:])
+    check_overrides(node_name, specs, arguments.overrides(node_name))
+    return arguments
+
+
+def _check_only(own: Sequence[str]) -> bool:
+    """True for ``--check-params``; any other argument outside --ros-args is refused."""
+    for arg in own:
+        if arg != CHECK_PARAMS:
+            raise RosArgsError(
+                f'unknown argument {arg!r}: a node takes --help, {CHECK_PARAMS} and '
+                '--ros-args -p NAME:=VALUE --params-file FILE -r FROM:=TO'
+            )
+    return CHECK_PARAMS in own
+
+
+_active_stop: StopFlag | None = None
+
+
+def stop_requested() -> bool:
+    """True once SIGINT or SIGTERM reached the running :func:`run_node`: a long
+    computation inside a callback (a plan) checks it to give up early, since the spin
+    loop only sees the flag between callbacks."""
+    return bool(_active_stop)
 
 
 class StopFlag:
@@ -42,16 +90,22 @@ class StopFlag:
     def __init__(self) -> None:
         self.signum: int | None = None
         self._previous: dict[int, object] = {}
+        self._outer: StopFlag | None = None
 
     def __enter__(self) -> StopFlag:
+        global _active_stop
         for sig in (signal.SIGINT, signal.SIGTERM):
             self._previous[sig] = signal.signal(sig, self._handle)
+        self._outer = _active_stop
+        _active_stop = self
         return self
 
     def _handle(self, signum: int, _frame: FrameType | None) -> None:
         self.signum = signum
 
     def __exit__(self, *_exc: object) -> None:
+        global _active_stop
+        _active_stop = self._outer
         for sig, handler in self._previous.items():
             signal.signal(sig, handler)
 
@@ -65,22 +119,40 @@ def run_node(
     summary: str,
     specs: Iterable[ParamSpec],
     argv: Sequence[str] | None = None,
+    *,
+    node_name: str,
 ) -> int:
-    """Create the node, spin it until SIGINT/SIGTERM, and return the exit status.
+    """Check the command line, create the node, spin it until SIGINT/SIGTERM, and return
+    the exit status (module docstring).
 
-    0 on a clean stop (SIGINT or SIGTERM); 2 when a parameter is refused at start-up,
-    with a one-line message that names it (no traceback). A node that sets its
+    ``node_name``: the name ``make_node`` gives the node, before any ``__node`` remap
+    (the parameter file sections that apply to it are found with it). The command line is
+    checked (:func:`check_command_line`) before ROS starts: a refusal is one line on
+    stderr naming what is wrong and status 2 (no traceback); so is a parameter the node
+    itself refuses at start-up (:class:`ParameterError`). A node that sets its
     ``exit_code`` attribute (not None) ends the spin and exits with that status.
     """
     argv = list(sys.argv if argv is None else argv)
+    specs = list(specs)
     if wants_help(argv):
         print(format_help(executable, summary, specs))
+        return 0
+    try:
+        check_only = _check_only(check_command_line(argv, node_name, specs).own)
+    except (RosArgsError, ParameterError) as err:
+        print(f'{executable}: {err}', file=sys.stderr)
+        return EXIT_BAD_INPUT
+    if check_only:
         return 0
     # A crash inside the C layers (DDS, the executor) prints the Python stack to stderr,
     # which is the node's log.
     faulthandler.enable()
     with StopFlag() as stop:
-        rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+        try:
+            rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+        except Exception as err:  # what rcl refuses that the check above let through
+            print(f'{executable}: ROS refused the command line: {_one_line(err)}', file=sys.stderr)
+            return EXIT_BAD_INPUT
         node = None
         executor = None
         try:
@@ -94,7 +166,10 @@ def run_node(
                 return int(code)
         except ParameterError as err:
             print(f'{executable}: {err}', file=sys.stderr)
-            return 2
+            return EXIT_BAD_INPUT
+        except (InvalidParameterTypeException, InvalidParameterValueException) as err:
+            print(f'{executable}: parameter refused by rclpy: {_one_line(err)}', file=sys.stderr)
+            return EXIT_BAD_INPUT
         except ExternalShutdownException:
             pass
         finally:
@@ -111,3 +186,8 @@ def run_node(
                 node.destroy_node()
             rclpy.try_shutdown()
     return 0
+
+
+def _one_line(err: Exception) -> str:
+    text = ' '.join(str(err).split())
+    return text if len(text) <= 300 else text[:297] + '...'

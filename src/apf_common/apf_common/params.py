@@ -18,6 +18,7 @@ ignored (docs/interfaces.md, 'Parameters'):
 
 from __future__ import annotations
 
+import difflib
 import math
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
@@ -32,6 +33,8 @@ from rcl_interfaces.msg import (
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+
+from apf_common.ros_args import Override
 
 
 class ParameterError(ValueError):
@@ -91,6 +94,9 @@ class ParamSpec:
 
     def check(self, value: Any) -> str | None:
         """Return why ``value`` is refused, or None."""
+        wrong_type = self._wrong_type(value)
+        if wrong_type:
+            return f'{self.name} must be {wrong_type}, got {value!r}'
         if isinstance(self.default, float):
             if isinstance(value, bool) or not isinstance(value, int | float):
                 return f'{self.name} must be a number, got {value!r}'
@@ -106,8 +112,45 @@ class ParamSpec:
             return f'{self.name} must be one of {", ".join(self.choices)}, got {value!r}'
         return None
 
+    def _wrong_type(self, value: Any) -> str | None:
+        """What ``value`` should have been when its type is not the default's (a float
+        parameter also takes an integer)."""
+        if isinstance(self.default, bool):
+            return None if isinstance(value, bool) else 'true or false'
+        if isinstance(self.default, int):
+            return None if isinstance(value, int) and not isinstance(value, bool) else 'an integer'
+        if isinstance(self.default, str):
+            return None if isinstance(value, str) else 'a string (quote a value like "1")'
+        return None
+
     def convert(self, value: Any) -> Any:
         return float(value) if isinstance(self.default, float) else value
+
+
+# Declared by rclpy itself on every node: always accepted, checked like the node's own.
+STANDARD_PARAMS = (
+    ParamSpec('use_sim_time', False, "rclpy's: the node's clock follows /clock"),
+    ParamSpec('start_type_description_service', True, "rclpy's: serve ~/get_type_description"),
+)
+
+
+def check_overrides(node: str, specs: Iterable[ParamSpec], overrides: Iterable[Override]) -> None:
+    """Refuse, with one :class:`ParameterError` line, the first value given to ``node``
+    that names no parameter of ``specs`` (nor of :data:`STANDARD_PARAMS`), or that
+    ``check`` refuses; each message says where the value was given."""
+    known = {spec.name: spec for spec in (*STANDARD_PARAMS, *specs)}
+    for override in overrides:
+        spec = known.get(override.name)
+        if spec is None:
+            close = difflib.get_close_matches(override.name, known, n=1)
+            hint = f'; did you mean {close[0]}?' if close else ''
+            raise ParameterError(
+                f'unknown parameter {override.name!r} ({override.source}): {node} has no '
+                f'such parameter{hint} (--help lists them)'
+            )
+        reason = spec.check(override.value)
+        if reason:
+            raise ParameterError(f'parameter {reason} ({override.source})')
 
 
 OnChange = Callable[[dict[str, Any]], None]

@@ -13,11 +13,12 @@ from __future__ import annotations
 import contextlib
 import re
 import reprlib
+from collections.abc import Callable
 from typing import Any
 
 import yaml
 from yaml.events import AliasEvent, MappingStartEvent, SequenceStartEvent
-from yaml.nodes import MappingNode
+from yaml.nodes import MappingNode, Node, ScalarNode, SequenceNode
 
 MAX_BYTES = 1_000_000  # a scenario is a few kB; 1 MB leaves room for generated ones
 MAX_DEPTH = 32  # nesting of mappings and lists
@@ -110,6 +111,29 @@ _BoundedLoader.add_implicit_resolver(
 def load_yaml(data: bytes | str) -> Any:
     """The document in ``data`` (bytes: strict UTF-8), within the budget above; raises
     :class:`YamlError` with one line saying what is wrong."""
+    loader = _BoundedLoader(_text(data))
+    try:
+        return _guarded(loader.get_single_data)
+    finally:
+        loader.dispose()
+
+
+def compose_yaml(data: bytes | str) -> Node | None:
+    """The node tree of the document in ``data`` (None for an empty one), within the same
+    budget as :func:`load_yaml`, for a reader that needs what the values are written as
+    (plain or quoted) rather than what PyYAML makes of them. An alias is refused (each
+    node of the tree appears once), as are duplicate keys and oversized values."""
+    loader = _BoundedLoader(_text(data))
+    try:
+        root = _guarded(loader.get_single_node)
+    finally:
+        loader.dispose()
+    if root is not None:
+        _check_tree(root)
+    return root
+
+
+def _text(data: bytes | str) -> str:
     if len(data) > MAX_BYTES:
         raise YamlError(f'{len(data)} bytes: larger than {MAX_BYTES} bytes')
     if isinstance(data, bytes):
@@ -120,9 +144,13 @@ def load_yaml(data: bytes | str) -> Any:
             raise YamlError(f'not UTF-8 text (byte {err.start}: {bad})') from None
     if '\x00' in data:
         raise YamlError('not text: it has a NUL character')
-    loader = _BoundedLoader(data)
+    return data
+
+
+def _guarded(read: Callable[[], Any]) -> Any:
+    """``read()``, with every failure of PyYAML turned into one :class:`YamlError` line."""
     try:
-        return loader.get_single_data()
+        return read()
     except YamlError:
         raise
     except yaml.YAMLError as err:
@@ -131,8 +159,35 @@ def load_yaml(data: bytes | str) -> Any:
         raise YamlError(f'a value YAML cannot convert: {_one_line(err)}') from None
     except RecursionError:
         raise YamlError(f'nested too deeply (more than {MAX_DEPTH} levels)') from None
-    finally:
-        loader.dispose()
+
+
+def _check_tree(root: Node) -> None:
+    """What :class:`_BoundedLoader` checks while it constructs, on a composed tree."""
+    seen: set[int] = set()
+    pending = [root]
+    while pending:
+        node = pending.pop()
+        if id(node) in seen:
+            raise YamlError(f'an alias (*name) at line {node.start_mark.line + 1}: refused')
+        seen.add(id(node))
+        if isinstance(node, ScalarNode):
+            if len(node.value) > MAX_SCALAR_CHARS:
+                raise YamlError(
+                    f'a value of {len(node.value)} characters (line {node.start_mark.line + 1})'
+                    f': more than {MAX_SCALAR_CHARS}'
+                )
+        elif isinstance(node, SequenceNode):
+            pending.extend(node.value)
+        elif isinstance(node, MappingNode):
+            keys: set[str] = set()
+            for key, value in node.value:
+                if isinstance(key, ScalarNode):
+                    if key.value in keys:
+                        raise YamlError(
+                            f'duplicate key {excerpt(key.value)} (line {key.start_mark.line + 1})'
+                        )
+                    keys.add(key.value)
+                pending.extend((key, value))
 
 
 def _one_line(err: Exception) -> str:

@@ -33,6 +33,7 @@ from apf_mission.mission_core import GoalCriteria, Limits, MissionJudge, Outcome
 from apf_mission.mission_monitor import NEWEST_ONLY, stamp_seconds
 from apf_world.scenario import ScenarioError, check_robot_fits, load_scenario
 
+NODE_NAME = 'mission_monitor'
 SUMMARY = 'Judges the mission (at the goal, collided, timed out); publishes mission/status.'
 
 TICK = 0.1  # wall s between looks at the wall-clock limit
@@ -92,7 +93,7 @@ class MonitorNode(Node):
     """``**node_options`` go to :class:`rclpy.node.Node` (tests pass a context, overrides)."""
 
     def __init__(self, **node_options: Any) -> None:
-        super().__init__('mission_monitor', **node_options)
+        super().__init__(NODE_NAME, **node_options)
         p = declare_parameters(self, PARAMS)
         self.params = p
         try:
@@ -230,7 +231,9 @@ class MonitorNode(Node):
 
 
 def main(argv: list[str] | None = None) -> int:
-    return run_node(MonitorNode, 'mission_monitor_node', SUMMARY, PARAMS, argv)
+    return run_node(
+        MonitorNode, 'mission_monitor_node', SUMMARY, PARAMS, argv, node_name=NODE_NAME
+    )
 
 
 if __name__ == '__main__':

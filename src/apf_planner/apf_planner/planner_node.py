@@ -44,6 +44,7 @@ from apf_world.scenario import (
 )
 from apf_world.world import default_obstacle_height
 
+NODE_NAME = 'apf_planner'
 SUMMARY = (
     'Plans a path with the APF field and the Verlet local-minimum escape, with a navigation '
     'function behind it; publishes plan.'
@@ -133,7 +134,7 @@ def plan_events(result: PlanResult) -> list[dict[str, Any]]:
 
 class PlannerNode(Node):
     def __init__(self, **kwargs: Any) -> None:
-        super().__init__('apf_planner', **kwargs)
+        super().__init__(NODE_NAME, **kwargs)
         self.params = declare_parameters(self, PARAMS, self.on_parameters)
         try:
             scenario = load_scenario(self.params['scenario_file'] or None)
@@ -317,7 +318,7 @@ class PlannerNode(Node):
 
 
 def main(argv: list[str] | None = None) -> int:
-    return run_node(PlannerNode, 'apf_planner_node', SUMMARY, PARAMS, argv)
+    return run_node(PlannerNode, 'apf_planner_node', SUMMARY, PARAMS, argv, node_name=NODE_NAME)
 
 
 if __name__ == '__main__':

@@ -40,6 +40,7 @@ from quad_controller.trajectory import ReferencePoint, TrajectoryError, Trajecto
 from quad_model.rotation import quaternion_from_euler_zxy, rotation_from_quaternion
 from quad_model.vehicle import VehicleParamsError, load_vehicle_params
 
+NODE_NAME = 'quad_controller'
 SUMMARY = 'Designs a trajectory through /plan and flies it with the nested PD loops (eqs. 9-12).'
 
 PARAMS = (
@@ -219,7 +220,7 @@ def trajectory_point(ref: ReferencePoint, time_from_start: float) -> MultiDOFJoi
 
 class ControllerNode(Node):
     def __init__(self, **node_kwargs: Any) -> None:
-        super().__init__('quad_controller', **node_kwargs)
+        super().__init__(NODE_NAME, **node_kwargs)
         # Every node but the simulator runs on /clock (docs/interfaces.md, 'Time') unless
         # told otherwise on the command line.
         if 'use_sim_time' not in getattr(self, '_parameter_overrides', {}):
@@ -413,7 +414,9 @@ class ControllerNode(Node):
 
 
 def main(argv: list[str] | None = None) -> int:
-    return run_node(ControllerNode, 'quad_controller_node', SUMMARY, PARAMS, argv)
+    return run_node(
+        ControllerNode, 'quad_controller_node', SUMMARY, PARAMS, argv, node_name=NODE_NAME
+    )
 
 
 if __name__ == '__main__':

@@ -43,6 +43,7 @@ try:  # not among the ROS 2 PyPI wheels; a full ROS install has it
 except ImportError:
     TFMessage = None
 
+NODE_NAME = 'quad_sim'
 SUMMARY = 'Simulates the quadrotor (eqs. 1-8, Table II); publishes odometry and /clock.'
 
 PROPELLER_RADIUS = 0.1016
@@ -179,7 +180,7 @@ class SimNode(Node):
     """``**node_options`` go to :class:`rclpy.node.Node` (tests pass a context, overrides)."""
 
     def __init__(self, **node_options) -> None:
-        super().__init__('quad_sim', **node_options)
+        super().__init__(NODE_NAME, **node_options)
         p = declare_parameters(self, PARAMS)
         self.params = p
         log = self.get_logger()
@@ -540,7 +541,7 @@ def parse_start_gate(spec: str, namespace: str = '/') -> list[tuple[str, str]]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    return run_node(SimNode, 'quad_sim_node', SUMMARY, PARAMS, argv)
+    return run_node(SimNode, 'quad_sim_node', SUMMARY, PARAMS, argv, node_name=NODE_NAME)
 
 
 if __name__ == '__main__':
