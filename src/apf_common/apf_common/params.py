@@ -138,7 +138,9 @@ def check_overrides(node: str, specs: Iterable[ParamSpec], overrides: Iterable[O
     """Refuse, with one :class:`ParameterError` line, the first value given to ``node``
     that names no parameter of ``specs`` (nor of :data:`STANDARD_PARAMS`), or that
     ``check`` refuses; each message says where the value was given."""
-    known = {spec.name: spec for spec in (*STANDARD_PARAMS, *specs)}
+    own = list(specs)
+    known = {spec.name: spec for spec in (*STANDARD_PARAMS, *own)}
+    listed = ' (--help lists them)' if own else ''
     for override in overrides:
         spec = known.get(override.name)
         if spec is None:
@@ -146,7 +148,7 @@ def check_overrides(node: str, specs: Iterable[ParamSpec], overrides: Iterable[O
             hint = f'; did you mean {close[0]}?' if close else ''
             raise ParameterError(
                 f'unknown parameter {override.name!r} ({override.source}): {node} has no '
-                f'such parameter{hint} (--help lists them)'
+                f'such parameter{hint}{listed}'
             )
         reason = spec.check(override.value)
         if reason:
