@@ -20,11 +20,11 @@ import argparse
 import itertools
 import os
 import platform
-import sys
 import time
 
 import numpy as np
 
+from apf_common.argtypes import positive_int
 from quad_controller.closed_loop import fly
 from quad_controller.control import NestedPDController
 from quad_controller.flight import FlightController
@@ -95,11 +95,8 @@ def time_per_call(fn, repeats: int) -> float:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
-    parser.add_argument('--repeats', type=int, default=2000, help='calls per timing run')
+    parser.add_argument('--repeats', type=positive_int, default=2000, help='calls per timing run')
     args = parser.parse_args(argv)
-    if args.repeats < 1:
-        print('bench_controller: --repeats must be >= 1', file=sys.stderr)
-        return 2
     params = VehicleParams()
     path, source = paper_path()
     print(f'machine: {platform.machine()}, {os.cpu_count()} cores, '

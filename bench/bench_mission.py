@@ -22,11 +22,11 @@ import argparse
 import os
 import platform
 import statistics
-import sys
 import tempfile
 import time
 from pathlib import Path
 
+from apf_common.argtypes import positive_int
 from apf_mission.mission import MissionConfig, run_mission
 from apf_mission.mission_core import Limits
 
@@ -78,12 +78,9 @@ def fly(scenario: str | None, record: bool, params: dict, out: Path) -> dict:
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
-    parser.add_argument('--runs', type=int, default=1, help='runs per configuration')
+    parser.add_argument('--runs', type=positive_int, default=1, help='runs per configuration')
     parser.add_argument('--scenario', default=None, help="scenario YAML (default: the paper's)")
     args = parser.parse_args()
-    if args.runs < 1:
-        print('bench_mission: --runs must be at least 1', file=sys.stderr)
-        return 2
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     load = os.getloadavg()
     print(

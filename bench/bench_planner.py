@@ -70,6 +70,7 @@ import scipy
 from planner_fields import CLASSES, allocate, make_field
 from planner_geometry import Geometry, Grid, check_path, tangent_shortest
 
+from apf_common.argtypes import float_in, non_negative_float, positive_float, positive_int
 from apf_planner.planner import plan
 from apf_world.scenario import (
     PLANNER_METHODS,
@@ -442,21 +443,27 @@ def build_pairs(args: argparse.Namespace) -> list[Pair]:
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument('--fields', type=int, default=500, help='fields (default 500)')
+    parser.add_argument('--fields', type=positive_int, default=500, help='fields (default 500)')
     parser.add_argument('--seed', type=int, default=2021, help='seed (default 2021)')
     parser.add_argument('--no-ompl', action='store_true', help='skip OMPL')
     parser.add_argument(
-        '--budgets', type=float, nargs='+', default=[0.05, 0.2, 1.0], help='OMPL budgets, s'
+        '--budgets',
+        type=positive_float,
+        nargs='+',
+        default=[0.05, 0.2, 1.0],
+        help='OMPL budgets, s',
     )
     parser.add_argument(
         '--subsample',
-        type=float,
+        type=float_in(0.0, 1.0),
         default=0.5,
         help=f'share of the field-radius pairs for BIT* budgets above {LONG_BUDGET:g} s '
         '(default 0.5)',
     )
     parser.add_argument('--classes', nargs='+', default=list(CLASSES), choices=CLASSES)
-    parser.add_argument('--radii', type=float, nargs='+', default=[0.0, 0.37], help='m')
+    parser.add_argument(
+        '--radii', type=non_negative_float, nargs='+', default=[0.0, 0.37], help='m'
+    )
     parser.add_argument('--json', metavar='PATH', help='write per-field rows as JSON')
     args = parser.parse_args(argv)
     args.budgets = sorted(set(args.budgets))

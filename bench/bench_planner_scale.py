@@ -30,6 +30,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from apf_common.argtypes import positive_int
 from apf_planner.navigation import HALF_DIAGONAL, NavigationFunction, NavigationGrid
 from apf_planner.planner import plan
 from apf_world.scenario import Scenario, _parse_obstacle, parse_scenario
@@ -164,7 +165,7 @@ def replans(seeds: int) -> None:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument('--seeds', type=int, default=5, help='fields per configuration')
+    parser.add_argument('--seeds', type=positive_int, default=5, help='fields per configuration')
     args = parser.parse_args()
     machine = f'{platform.machine()}, {os.cpu_count()} cores'
     print(f'machine: {machine}, Python {platform.python_version()}')

@@ -30,6 +30,7 @@ from rclpy.serialization import serialize_message
 from apf_bag.bag_reader import read_bag
 from apf_bag.bag_writer import BagWriter
 from apf_common import qos, topics
+from apf_common.argtypes import positive_float
 
 
 def odometry(k: int, dt: float) -> Odometry:
@@ -111,8 +112,8 @@ def record_run(directory: Path, rate: float, seconds: float) -> dict:
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument('--rate', type=float, default=1000.0, help='publish rate, Hz')
-    parser.add_argument('--seconds', type=float, default=5.0, help='how long to publish')
+    parser.add_argument('--rate', type=positive_float, default=1000.0, help='publish rate, Hz')
+    parser.add_argument('--seconds', type=positive_float, default=5.0, help='how long to publish')
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         directory = Path(tmp)

@@ -23,6 +23,7 @@ import time
 
 import numpy as np
 
+from apf_common.argtypes import positive_float
 from apf_world.scenario import load_scenario
 from apf_world.world import World
 from quad_model.vehicle import VehicleParams
@@ -238,7 +239,7 @@ def bench_node(seconds: float) -> list[tuple[str, float, str]]:
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument('--seconds', type=float, default=5.0, help='wall time per figure')
+    parser.add_argument('--seconds', type=positive_float, default=5.0, help='wall time per figure')
     parser.add_argument('--core-only', action='store_true', help='skip the node figures')
     args = parser.parse_args()
     print(

@@ -10,6 +10,7 @@ from collections.abc import Sequence
 
 from apf_analysis.analyze import DEFAULT_GOAL_TOLERANCE, AnalysisError, analyze_bag, format_summary
 from apf_bag.bag_writer import BagError
+from apf_common.argtypes import positive_float
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -46,7 +47,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument(
         '--goal-tolerance',
-        type=float,
+        type=positive_float,
         default=DEFAULT_GOAL_TOLERANCE,
         metavar='M',
         help='goal reached within this distance (default %(default)s m)',
@@ -67,9 +68,6 @@ def _clean(value):
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    if not (args.goal_tolerance > 0 and math.isfinite(args.goal_tolerance)):
-        print('apf_analyze: --goal-tolerance must be a positive number', file=sys.stderr)
-        return 2
     scenario = None
     if args.scenario:
         from apf_world.scenario import ScenarioError, load_scenario

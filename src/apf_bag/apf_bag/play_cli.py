@@ -25,10 +25,15 @@ from apf_bag.bag_reader import Bag, BagChannel, read_bag
 from apf_bag.bag_writer import BagError
 from apf_bag.msg_definitions import message_class
 from apf_common import qos, topics
+from apf_common.argtypes import non_negative_float, positive_float
+from apf_common.node_main import check_command_line
+from apf_common.params import ParameterError
+from apf_common.ros_args import RosArgsError
 
 # Recorded publisher QoS has no history depth (DDS does not announce it): keep enough
 # that a latched topic still hands late joiners what it published.
 UNKNOWN_DEPTH = 100
+PLAYER_NAME = 'apf_player'
 
 
 def qos_from_recorded(channel: BagChannel) -> QoSProfile:
@@ -66,14 +71,14 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument('bag', help='the .mcap bag')
     parser.add_argument(
         '--rate',
-        type=float,
+        type=positive_float,
         default=1.0,
         help='playback speed factor (default 1.0; 2 plays twice as fast)',
     )
     parser.add_argument('--topics', nargs='+', metavar='TOPIC', help='play only these topics')
     parser.add_argument(
         '--delay',
-        type=float,
+        type=non_negative_float,
         default=0.5,
         metavar='S',
         help='wait S seconds after creating publishers (discovery; default 0.5)',
@@ -85,7 +90,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument(
         '--wait-subscribers',
-        type=float,
+        type=non_negative_float,
         default=0.0,
         metavar='S',
         help='wait up to S seconds until every topic has a subscriber',
@@ -115,11 +120,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         index = argv.index('--ros-args')
         argv, ros_args = argv[:index], argv[index:]
     args = build_parser().parse_args(argv)
-    if not args.rate > 0 or args.delay < 0 or args.wait_subscribers < 0:
-        print(
-            'apf_play: --rate must be positive, --delay and --wait-subscribers >= 0',
-            file=sys.stderr,
-        )
+    try:
+        check_command_line(['apf_play', *ros_args], PLAYER_NAME, ())
+    except (RosArgsError, ParameterError) as err:
+        print(f'apf_play: {err}', file=sys.stderr)
         return 2
     try:
         bag = read_bag(args.bag)
@@ -135,15 +139,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     context = rclpy.context.Context()
     try:
         rclpy.init(args=['apf_play', *ros_args], context=context)
-    except Exception as err:  # rcl refuses malformed --ros-args
-        print(f'apf_play: bad ROS arguments {" ".join(ros_args)}: {err}', file=sys.stderr)
+    except Exception as err:  # what rcl refuses that the check above let through
+        print(f'apf_play: bad ROS arguments: {" ".join(str(err).split())}', file=sys.stderr)
         return 2
     signal.signal(signal.SIGINT, lambda signum, _: stop.append(signum))
     signal.signal(signal.SIGTERM, lambda signum, _: stop.append(signum))
     node = None
     published = 0
     try:
-        node = rclpy.create_node('apf_player', context=context)
+        node = rclpy.create_node(PLAYER_NAME, context=context)
         publishers = {
             topic: node.create_publisher(classes[topic], topic, qos_from_recorded(channel))
             for topic, channel in channels.items()

@@ -15,6 +15,12 @@ from rclpy.parameter import Parameter
 
 from apf_bag.bag_writer import DEFAULT_CHUNK_SIZE, DEFAULT_FLUSH_INTERVAL, BagError
 from apf_bag.recorder import RecorderNode
+from apf_common.argtypes import non_negative_float, positive_float, positive_int
+from apf_common.node_main import check_command_line
+from apf_common.params import ParameterError
+from apf_common.ros_args import RosArgsError
+
+RECORDER_NAME = 'apf_recorder'  # RecorderNode's default name
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -38,14 +44,14 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument(
         '--chunk-size',
-        type=int,
+        type=positive_int,
         default=DEFAULT_CHUNK_SIZE // 1024,
         metavar='KIB',
         help='chunk size in KiB (default %(default)s)',
     )
     parser.add_argument(
         '--flush-interval',
-        type=float,
+        type=positive_float,
         default=DEFAULT_FLUSH_INTERVAL,
         metavar='S',
         help='close a chunk at least this often (default %(default)s s)',
@@ -57,14 +63,14 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument(
         '--duration',
-        type=float,
+        type=non_negative_float,
         default=0.0,
         metavar='S',
         help='stop after S wall seconds (default: until SIGINT/SIGTERM)',
     )
     parser.add_argument(
         '--stop-grace',
-        type=float,
+        type=non_negative_float,
         default=0.5,
         metavar='S',
         help='after SIGINT/SIGTERM, keep receiving for S seconds before closing (default 0.5)',
@@ -109,17 +115,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(own)
     if args.recover:
         return recover(args.recover, args.output)
-    if args.chunk_size <= 0 or args.flush_interval <= 0:
-        print('apf_record: --chunk-size and --flush-interval must be positive', file=sys.stderr)
-        return 2
-    if args.duration < 0 or args.stop_grace < 0:
-        print('apf_record: --duration and --stop-grace must not be negative', file=sys.stderr)
+    try:
+        check_command_line(['apf_record', *ros_args], RECORDER_NAME, ())
+    except (RosArgsError, ParameterError) as err:
+        print(f'apf_record: {err}', file=sys.stderr)
         return 2
     context = rclpy.context.Context()
     try:
         rclpy.init(args=['apf_record', *ros_args], context=context)
-    except Exception as err:  # rcl refuses malformed --ros-args
-        print(f'apf_record: bad ROS arguments {" ".join(ros_args)}: {err}', file=sys.stderr)
+    except Exception as err:  # what rcl refuses that the check above let through
+        print(f'apf_record: bad ROS arguments: {" ".join(str(err).split())}', file=sys.stderr)
         return 2
     stop_requested: list[int] = []
 

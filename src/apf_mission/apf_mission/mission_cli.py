@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from apf_common.argtypes import non_negative_float, positive_float
 from apf_mission.mission_core import EXIT_BAD_INPUT, GoalCriteria, Limits
 from apf_world.scenario import ScenarioError, load_scenario
 
@@ -21,26 +21,6 @@ Every node runs as its own process with use_sim_time:=true; the simulator in loc
 (each control period waits for its command), so a run gives the same flight on a busy
 machine. Node logs, report.json and the plots go to <bag>_report/ beside the bag.
 """
-
-
-def _positive(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f'expected a number, got {text!r}') from None
-    if not math.isfinite(value) or value <= 0.0:
-        raise argparse.ArgumentTypeError(f'must be a positive number, got {text!r}')
-    return value
-
-
-def _non_negative(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f'expected a number, got {text!r}') from None
-    if not math.isfinite(value) or value < 0.0:
-        raise argparse.ArgumentTypeError(f'must be a number >= 0, got {text!r}')
-    return value
 
 
 def _node_param(text: str) -> tuple[str, str, str]:
@@ -80,49 +60,49 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument(
         '--timeout',
-        type=_positive,
+        type=positive_float,
         default=Limits.sim_time,
         metavar='S',
         help='sim-time limit of the flight (default %(default)g s)',
     )
     parser.add_argument(
         '--wall-timeout',
-        type=_positive,
+        type=positive_float,
         default=Limits.wall_time,
         metavar='S',
         help='wall-clock limit of the flight (default %(default)g s)',
     )
     parser.add_argument(
         '--goal-tolerance',
-        type=_positive,
+        type=positive_float,
         default=GoalCriteria.tolerance,
         metavar='M',
         help='arrived within this distance of the goal (default %(default)g m)',
     )
     parser.add_argument(
         '--hover-speed',
-        type=_positive,
+        type=positive_float,
         default=GoalCriteria.max_speed,
         metavar='M_S',
         help='... and slower than this (default %(default)g m/s)',
     )
     parser.add_argument(
         '--hold-time',
-        type=_non_negative,
+        type=non_negative_float,
         default=GoalCriteria.hold_time,
         metavar='S',
         help='... for this long in sim time (default %(default)g s)',
     )
     parser.add_argument(
         '--realtime-factor',
-        type=_non_negative,
+        type=non_negative_float,
         default=0.0,
         metavar='R',
         help="the simulator's real_time_factor (default 0: as fast as possible)",
     )
     parser.add_argument(
         '--control-rate',
-        type=_positive,
+        type=positive_float,
         default=50.0,
         metavar='HZ',
         help='lockstep rate: odometry and control, one round trip each (default 50 Hz)',

@@ -16,6 +16,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from apf_common.argtypes import float_in, positive_float
 from quad_model.vehicle import VehicleParamsError, load_vehicle_params
 from quad_sim.dynamics import QuadrotorDynamics, QuadState
 from quad_sim.simulation import check_rotor_command
@@ -118,18 +119,19 @@ def main(argv: Sequence[str] | None = None) -> int:
         '--params', type=Path, default=None, help='vehicle parameter YAML (SI); default: Table II'
     )
     parser.add_argument(
-        '--dt', type=float, default=0.001, help='RK4 step and output interval, s (default 0.001)'
+        '--dt',
+        type=float_in(0.0, 0.1, 's'),
+        default=0.001,
+        help='RK4 step and output interval, s (default 0.001)',
     )
     parser.add_argument(
         '--duration',
-        type=float,
+        type=positive_float,
         default=None,
         help="simulated time, s (default: the last row's t)",
     )
     args = parser.parse_args(argv)
     try:
-        if not math.isfinite(args.dt) or not 0.0 < args.dt <= 0.1:
-            raise InputError(f'--dt: must be in (0, 0.1] s, got {args.dt}')
         try:
             params = load_vehicle_params(args.params)
         except VehicleParamsError as err:

@@ -84,8 +84,12 @@ def test_bad_params_and_dt(tmp_path, capsys):
     base = ['--commands', str(commands), '--out', str(tmp_path / 'o.csv')]
     assert main([*base, '--params', str(params)]) == 2
     assert 'inertia' in capsys.readouterr().err
-    assert main([*base, '--dt', '0']) == 2
-    assert '--dt' in capsys.readouterr().err
+    for dt in ('0', 'nan', 'inf', '0.5'):
+        with pytest.raises(SystemExit) as stop:  # argparse refuses it: usage, one error line
+            main([*base, '--dt', dt])
+        assert stop.value.code == 2
+        error = capsys.readouterr().err.splitlines()[-1]
+        assert error.startswith('quad_sim_openloop: error: argument --dt: ') and repr(dt) in error
     assert main(['--commands', str(tmp_path / 'missing.csv'), '--out', 'o.csv']) == 2
     assert 'cannot read' in capsys.readouterr().err
 
