@@ -7,8 +7,8 @@
   <maintainer email="maintainers@apf-quadrotor.dev">APF quadrotor maintainers</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>apf_common</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
-  <exec_depend>python3-yaml</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

@@ -360,7 +360,7 @@ def load_scenario(path: str | Path | None = None) -> Scenario:
     """Load and validate a scenario file; ``None`` or ``''`` gives the paper's scenario.
 
     The file is read as strict UTF-8 of at most 1 MB and parsed with a bounded YAML
-    loader (:mod:`apf_world.safe_yaml`: no duplicate keys, a few aliases, limited
+    loader (:mod:`apf_common.safe_yaml`: no duplicate keys, a few aliases, limited
     nesting); every refusal is one :class:`ScenarioError` line that names the file.
     """
     if path is None or str(path) == '':

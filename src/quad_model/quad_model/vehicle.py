@@ -13,7 +13,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
+
+from apf_common.safe_yaml import MAX_BYTES, YamlError, excerpt, load_yaml
 
 RPM_SQUARED_TO_RAD_PER_S_SQUARED = (60.0 / (2.0 * math.pi)) ** 2
 """Multiply a constant per rpm^2 by this to get it per (rad/s)^2."""
@@ -164,7 +165,7 @@ def vehicle_params_from_dict(raw: Any) -> VehicleParams:
     if raw is None:
         raw = {}
     if not isinstance(raw, dict):
-        raise VehicleParamsError(f'expected a mapping of vehicle parameters, got {raw!r}')
+        raise VehicleParamsError(f'expected a mapping of vehicle parameters, got {excerpt(raw)}')
     known = {f.name for f in fields(VehicleParams)}
     unknown = sorted(set(raw) - known)
     if unknown:
@@ -175,10 +176,12 @@ def vehicle_params_from_dict(raw: Any) -> VehicleParams:
     for key, value in raw.items():
         if key == 'inertia':
             if not isinstance(value, list | tuple) or len(value) != 3:
-                raise VehicleParamsError(f'inertia: expected [Ixx, Iyy, Izz], got {value!r}')
+                raise VehicleParamsError(
+                    f'inertia: expected [Ixx, Iyy, Izz], got {excerpt(value)}'
+                )
             for v in value:
                 if isinstance(v, bool) or not isinstance(v, int | float):
-                    raise VehicleParamsError(f'inertia: expected numbers, got {value!r}')
+                    raise VehicleParamsError(f'inertia: expected numbers, got {excerpt(value)}')
             values[key] = tuple(float(v) for v in value)
         elif key == 'rotor_positions':
             if value is None:
@@ -189,31 +192,43 @@ def vehicle_params_from_dict(raw: Any) -> VehicleParams:
                 and all(isinstance(v, int | float) and not isinstance(v, bool) for v in xy)
                 for xy in value
             ):
-                raise VehicleParamsError(f'rotor_positions: expected [[x, y], ...], got {value!r}')
+                raise VehicleParamsError(
+                    f'rotor_positions: expected [[x, y], ...], got {excerpt(value)}'
+                )
             values[key] = tuple((float(x), float(y)) for x, y in value)
         elif key == 'rotor_directions':
             if not isinstance(value, list | tuple) or not all(
                 isinstance(v, int) and not isinstance(v, bool) for v in value
             ):
-                raise VehicleParamsError(f'rotor_directions: expected [1, -1, ...], got {value!r}')
+                raise VehicleParamsError(
+                    f'rotor_directions: expected [1, -1, ...], got {excerpt(value)}'
+                )
             values[key] = tuple(value)
         else:
             if isinstance(value, bool) or not isinstance(value, int | float):
-                raise VehicleParamsError(f'{key}: expected a number, got {value!r}')
+                raise VehicleParamsError(f'{key}: expected a number, got {excerpt(value)}')
             values[key] = float(value)
     return replace(VehicleParams(), **values).validated()
 
 
 def load_vehicle_params(path: str | Path | None = None) -> VehicleParams:
-    """Load a vehicle parameter file (YAML, SI); ``None`` or ``''`` gives Table II."""
+    """Load a vehicle parameter file (YAML, SI); ``None`` or ``''`` gives Table II.
+
+    Read like a scenario file: strict UTF-8 of at most 1 MB, parsed with the bounded
+    loader (:mod:`apf_common.safe_yaml`: no duplicate keys, a few aliases, limited
+    nesting); every refusal is one :class:`VehicleParamsError` line naming the file.
+    """
     if path is None or str(path) == '':
         return VehicleParams().validated()
+    file = Path(path)
     try:
-        raw = yaml.safe_load(Path(path).read_text())
+        if file.stat().st_size > MAX_BYTES:
+            raise VehicleParamsError(f'{path}: larger than {MAX_BYTES} bytes')
+        raw = load_yaml(file.read_bytes())
     except OSError as err:
-        raise VehicleParamsError(f'{path}: cannot read: {err.strerror}') from None
-    except yaml.YAMLError as err:
-        raise VehicleParamsError(f'{path}: not valid YAML: {err}') from None
+        raise VehicleParamsError(f'{path}: cannot read: {err.strerror or err}') from None
+    except YamlError as err:
+        raise VehicleParamsError(f'{path}: {err}') from None
     try:
         return vehicle_params_from_dict(raw)
     except VehicleParamsError as err:

@@ -102,3 +102,33 @@ def test_the_geometry_round_trips_through_a_file(tmp_path):
     loaded = load_vehicle_params(path)
     np.testing.assert_allclose(loaded.rotor_xy, params.rotor_xy)
     assert loaded.rotor_directions == params.rotor_directions
+
+
+@pytest.mark.parametrize(
+    ('data', 'reason'),
+    [
+        (b'mass: 1.0\nmass: 2.0\n', "duplicate key 'mass'"),
+        (b'mass: \xff\xfe\n', 'not UTF-8'),
+        (bytes(range(256)), 'not UTF-8'),
+        (b'inertia: ' + b'[' * 100 + b']' * 100 + b'\n', 'nested'),
+        (b'a: &a [1, 1]\nb: [' + b', '.join([b'*a'] * 100) + b']\n', 'aliases'),
+        (b'mass: !!python/object/apply:os.system [echo]\n', 'not valid YAML'),
+        (b'mass: [1.0\n', 'not valid YAML'),
+        (b'mass: ' + b'9' * 5000 + b'\n', 'cannot convert'),
+        (b'- 1\n- 2\n', 'expected a mapping'),
+        (b'#' + b'x' * 1_100_000 + b'\n', 'larger than'),
+    ],
+)
+def test_a_hostile_vehicle_file_is_refused_in_one_line(tmp_path, data, reason):
+    path = tmp_path / 'vehicle.yaml'
+    path.write_bytes(data)
+    with pytest.raises(VehicleParamsError) as err:
+        load_vehicle_params(path)
+    message = str(err.value)
+    assert message.startswith(f'{path}: ') and reason in message
+    assert '\n' not in message and len(message) < 300
+
+
+def test_a_missing_vehicle_file_is_refused(tmp_path):
+    with pytest.raises(VehicleParamsError, match='cannot read'):
+        load_vehicle_params(tmp_path / 'none.yaml')
