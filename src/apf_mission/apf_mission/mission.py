@@ -60,12 +60,19 @@ from apf_mission.mission_core import (
     format_event,
     format_progress,
 )
-from apf_mission.mission_launch import LaunchError, NodeCommand, NodeProcess, stop_processes
+from apf_mission.mission_launch import (
+    LaunchError,
+    NodeCommand,
+    NodeProcess,
+    check_commands,
+    stop_processes,
+)
 from apf_mission.mission_monitor import MissionMonitor, PlanInfo
 from apf_world.geometry import polyline_length
 from apf_world.scenario import Scenario, embedded_scenario_path, load_scenario
 
 RECORDER_NODE = 'apf_recorder'
+NODE_KEYS = ('sim', 'planner', 'controller', 'monitor')  # node_params keys; each a ROS node
 PLANNER_NODE = 'apf_planner'
 CONTROLLER_NODE = 'quad_controller'
 SIM_NODE = 'quad_sim'
@@ -307,6 +314,25 @@ def node_commands(
     return commands
 
 
+class NodeParameterError(ValueError):
+    """A node refuses the parameters the mission would start it with (its one line)."""
+
+
+def check_node_parameters(config: MissionConfig, commands: dict[str, NodeCommand]) -> None:
+    """Phase 1, the nodes' part: every node given parameters by the user (``node_params``,
+    ``params_files``) checks its whole command line against its own parameter table
+    (:func:`apf_mission.mission_launch.check_commands`), before anything starts. Raises
+    :class:`NodeParameterError` with the first refusal; the mission's own parameters,
+    alone, are known good (tests keep them so) and cost no check."""
+    keys = set(config.node_params) | (set(NODE_KEYS) if config.params_files else set())
+    chosen = [commands[key] for key in NODE_KEYS if key in keys and key in commands]
+    if not chosen:
+        return
+    for result in check_commands(chosen):
+        if result.refusal is not None:
+            raise NodeParameterError(result.refusal)
+
+
 class MissionConflictError(RuntimeError):
     """Another mission's nodes are on the graph: their topics would mix with this one's."""
 
@@ -482,10 +508,12 @@ class MissionSetup:
 
 
 def validate(config: MissionConfig) -> MissionSetup:
-    """Phase 1: check the scenario and the bag path, and build the command lines.
+    """Phase 1: check the scenario and the bag path, build the command lines and have
+    the nodes check the parameters given to them (:func:`check_node_parameters`).
 
-    Raises :class:`apf_world.scenario.ScenarioError` for an invalid scenario and
-    :class:`FileExistsError` when the bag already exists (nothing has started).
+    Raises :class:`apf_world.scenario.ScenarioError` for an invalid scenario,
+    :class:`FileExistsError` when the bag already exists and :class:`NodeParameterError`
+    when a node refuses its parameters (nothing has started).
     """
     scenario = load_scenario(config.scenario_path)
     scenario_path = scenario_file(config.scenario_path)
@@ -498,6 +526,8 @@ def validate(config: MissionConfig) -> MissionSetup:
             scenario.name, config.bag_directory, taken=lambda p: report_dir_for(p).exists()
         )
     goal = [float(scenario.goal[0]), float(scenario.goal[1]), float(scenario.altitude)]
+    commands = node_commands(config, scenario_path, bag)
+    check_node_parameters(config, commands)
     return MissionSetup(
         config=config,
         scenario=scenario,
@@ -505,7 +535,7 @@ def validate(config: MissionConfig) -> MissionSetup:
         bag=bag,
         report_dir=report_dir_for(bag),
         goal=goal,
-        commands=node_commands(config, scenario_path, bag),
+        commands=commands,
     )
 
 
@@ -764,8 +794,10 @@ def run_mission(config: MissionConfig | None = None) -> MissionResult:
     """Fly one mission (see the module docstring) and return what happened.
 
     Raises :class:`apf_world.scenario.ScenarioError` for an invalid scenario (before any
-    process starts), :class:`FileExistsError` when the bag already exists and
-    :class:`MissionConflictError` when another mission's nodes are on the graph (nothing started).
+    process starts), :class:`FileExistsError` when the bag already exists,
+    :class:`NodeParameterError` when a node refuses its parameters and
+    :class:`MissionConflictError` when another mission's nodes are on the graph (nothing
+    started).
     """
     setup = validate(config or MissionConfig())
     mission = Mission(setup)

@@ -9,7 +9,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from apf_common.argtypes import non_negative_float, positive_float
-from apf_mission.mission_core import EXIT_BAD_INPUT, GoalCriteria, Limits
+from apf_mission.mission_core import EXIT_BAD_INPUT, GoalCriteria, Limits, Outcome
 from apf_world.scenario import ScenarioError, load_scenario
 
 EPILOG = """\
@@ -185,7 +185,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     for node, name, value in args.param:
         node_params.setdefault(node, {})[name] = _parse_value(value)
 
-    from apf_mission.mission import MissionConfig, MissionConflictError, format_report, run_mission
+    from apf_mission.mission import (
+        MissionConfig,
+        MissionConflictError,
+        NodeParameterError,
+        format_report,
+        run_mission,
+    )
+    from apf_mission.mission_launch import LaunchError
 
     config = MissionConfig(
         scenario_path=args.scenario,
@@ -206,8 +213,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:  # a Ctrl-C before the nodes were started or after the report
         print('apf_mission: interrupted', file=sys.stderr)
         return 130
-    except (ScenarioError, FileExistsError, MissionConflictError) as err:
+    except (ScenarioError, FileExistsError, MissionConflictError, NodeParameterError) as err:
         return refuse(str(err))
+    except LaunchError as err:  # a node executable to check the parameters is missing
+        print(f'apf_mission: {err}', file=sys.stderr)
+        return Outcome.NODE_FAILED.exit_code
     except OSError as err:
         return refuse(f'cannot write the bag or the report: {err}')
     if args.json:

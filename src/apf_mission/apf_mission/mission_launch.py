@@ -81,7 +81,64 @@ def format_param(value: object) -> str:
         return 'true' if value else 'false'
     if isinstance(value, float):
         return repr(value)  # keeps the '.', so the value stays a double
+    if value == '':
+        return "''"  # rcl refuses -p name:= with nothing after it
     return str(value)
+
+
+CHECK_PARAMS = '--check-params'  # apf_common.node_main: check the command line, start nothing
+CHECK_TIMEOUT = 60.0  # wall s for one check (an interpreter start and a parse)
+
+
+@dataclass
+class CheckResult:
+    """What a node executable said of its command line: ``refusal`` is its one line
+    (None: accepted); ``status`` is its exit status (2: refused)."""
+
+    command: NodeCommand
+    status: int
+    refusal: str | None
+
+
+def check_commands(commands: Sequence[NodeCommand]) -> list[CheckResult]:
+    """Ask each node executable whether it takes the command line it would be started
+    with (``EXECUTABLE --check-params --ros-args ...``: the same check of the ROS
+    arguments and parameters as at start-up, against the node's own parameter table,
+    without ROS; docs/interfaces.md, 'Parameters'). All run at once; nothing joins the
+    graph. Raises :class:`LaunchError` when an executable cannot be found or started.
+    """
+    running = []
+    for command in commands:
+        argv = command.argv(find_executable(command.package, command.executable))
+        argv.insert(1, CHECK_PARAMS)
+        try:
+            proc = subprocess.Popen(
+                argv,
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.PIPE,
+                stdin=subprocess.DEVNULL,
+                text=True,
+                errors='replace',
+            )
+        except OSError as err:
+            for _, other in running:
+                other.kill()
+            raise LaunchError(f'cannot start {command.executable}: {err}') from None
+        running.append((command, proc))
+    results = []
+    for command, proc in running:
+        try:
+            _, err = proc.communicate(timeout=CHECK_TIMEOUT)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            _, err = proc.communicate()
+        lines = [line for line in err.splitlines() if line.strip()]
+        status = proc.returncode
+        refusal = None
+        if status != 0:
+            refusal = lines[-1] if lines else f'{command.executable} exited with status {status}'
+        results.append(CheckResult(command, status, refusal))
+    return results
 
 
 class NodeProcess:

@@ -12,6 +12,7 @@ from apf_mission import mission_launch
 from apf_mission.mission import (
     MCAP_MAGIC,
     MissionConfig,
+    NodeParameterError,
     bag_is_finalized,
     node_commands,
     report_dir_for,
@@ -19,7 +20,13 @@ from apf_mission.mission import (
     validate,
 )
 from apf_mission.mission_cli import main
-from apf_mission.mission_launch import NodeCommand, NodeProcess, format_param, stop_processes
+from apf_mission.mission_launch import (
+    NodeCommand,
+    NodeProcess,
+    check_commands,
+    format_param,
+    stop_processes,
+)
 from apf_world.scenario import load_scenario
 
 
@@ -54,6 +61,7 @@ def test_format_param_keeps_types():
     assert format_param(2.0) == '2.0'  # a double, not the integer 2
     assert format_param(3) == '3'
     assert format_param('x.yaml') == 'x.yaml'
+    assert format_param('') == "''"  # rcl refuses -p name:= with nothing after it
 
 
 def test_default_scenario_is_the_embedded_paper_file():
@@ -214,3 +222,34 @@ def test_the_parameter_file_is_what_apf_mission_and_the_launch_file_give():
             expected['use_sim_time'] = False
             expected['exit_on_verdict'] = True  # by hand, the monitor ends the flight
         assert given == expected, key
+
+
+def test_every_node_takes_the_command_line_the_mission_gives_it(tmp_path):
+    """Each node executable checks its mission command line (--check-params) and accepts
+    it, with the installed parameter file and an empty string among the values."""
+    config_file = Path(__file__).resolve().parents[1] / 'config' / 'mission.yaml'
+    config = MissionConfig(
+        params_files=[str(config_file)],
+        node_params={'planner': {'frame_id': 'map', 'scenario_file': ''}},
+    )
+    commands = node_commands(config, scenario_file(None), tmp_path / 'b.mcap')
+    flight = [c for c in commands.values() if c.package != 'apf_bag']
+    results = check_commands(flight)
+    assert [(r.command.name, r.status, r.refusal) for r in results] == [
+        (c.name, 0, None) for c in flight
+    ]
+
+
+@pytest.mark.parametrize(
+    ('config', 'named'),
+    [
+        ({'node_params': {'controller': {'max_sped': 2.0}}}, "unknown parameter 'max_sped'"),
+        ({'node_params': {'sim': {'odom_rate': 'fast'}}}, 'odom_rate must be a number'),
+    ],
+)
+def test_a_parameter_a_node_refuses_stops_the_mission_before_it_starts(tmp_path, config, named):
+    bag = tmp_path / 'bags' / 'b.mcap'
+    with pytest.raises(NodeParameterError) as err:
+        validate(MissionConfig(bag=bag, **config))
+    assert named in str(err.value) and '\n' not in str(err.value)
+    assert not (tmp_path / 'bags').exists()
