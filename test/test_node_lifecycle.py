@@ -5,6 +5,8 @@ These run the installed console scripts (what `ros2 run` starts after `colcon bu
 
 import signal
 import subprocess
+import time
+from pathlib import Path
 
 import pytest
 import rclpy
@@ -85,3 +87,40 @@ def test_help_lists_parameters(exe):
     )
     assert result.returncode == 0
     assert 'usage:' in result.stdout and 'parameters:' in result.stdout
+
+
+def slalom_scenario(path: Path) -> Path:
+    """A 300 m square field with 586 posts along its diagonal and boundary points every
+    2 mm: the planner takes several seconds over one plan (most of it checking its
+    84,000-step path against the posts)."""
+    lines = ['name: slalom', 'field: {size: [300.0, 300.0]}', 'start: [1.0, 1.0]']
+    lines += ['goal: [299.0, 299.0]', 'obstacles:']
+    for i in range(4, 297):
+        for k, (x, y) in enumerate(((i - 0.6, i + 0.6), (i + 0.6, i - 0.6))):
+            if min(x, y) > 3.0 and max(x, y) < 297.0:
+                lines.append(
+                    f'  - {{name: p{i}_{k}, circle: {{center: [{x}, {y}], radius: 0.3}}}}'
+                )
+    lines += ['planner: {point_spacing: 0.002, step_size: 0.005, max_iterations: 1000000}']
+    path.write_text('\n'.join(lines) + '\n')
+    return path
+
+
+def test_a_long_plan_is_given_up_at_sigint_and_the_node_exits_0(probe, tmp_path):
+    """The plan runs inside the node (its start-up plan); SIGINT only sets a flag, which
+    the planner reads at every step: the node gives the plan up and exits at once."""
+    node, executor = probe
+    ns = '/long_plan'
+    scenario = slalom_scenario(tmp_path / 'slalom.yaml')
+    proc = start('apf_planner_node', '-r', f'__ns:={ns}', '-p', f'scenario_file:={scenario}')
+    try:
+        up = spin_until(
+            executor, lambda: ('apf_planner', ns) in node.get_node_names_and_namespaces(), 60.0
+        )
+        assert up, 'the planner never came up'
+        time.sleep(1.0)  # the start-up plan is under way
+    finally:
+        code, output = stop(proc, signal.SIGINT, timeout=15.0)
+    assert code == 0, output
+    assert 'plan 1 (start-up) given up: stopping' in output, output
+    assert 'Traceback' not in output

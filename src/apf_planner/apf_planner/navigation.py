@@ -35,6 +35,7 @@ So a path is found whenever one exists with clearance R + sqrt(2) h_min, and
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -55,6 +56,18 @@ CONNECT_CELLS = 4  # start and goal join safe cells within this many cells (exac
 SHORTCUT_WINDOW = 300  # path cells looked ahead by one shortcut
 ROUND_SAMPLES = 6  # points on each rounded corner
 _EIGHT = np.ones((3, 3), dtype=bool)
+
+ShouldStop = Callable[[], bool] | None  # asked between steps: True gives the plan up
+
+
+class PlanCancelled(Exception):  # noqa: N818 - a request, not an error
+    """``should_stop()`` answered True: the plan was given up, there is no result."""
+
+
+def check_stop(should_stop: ShouldStop) -> None:
+    """Raise :class:`PlanCancelled` when ``should_stop`` says so (None: never)."""
+    if should_stop is not None and should_stop():
+        raise PlanCancelled('the plan was given up (a stop was requested)')
 
 
 @dataclass(frozen=True)
@@ -357,6 +370,7 @@ def navigate(
     start: np.ndarray | None = None,
     settings: NavigationSettings | None = None,
     prefix: np.ndarray | None = None,
+    should_stop: ShouldStop = None,
 ) -> NavigationResult:
     """A path from ``start`` (default: the scenario's) to the goal down the navigation
     function, refined until it is found or proved absent (module docstring).
@@ -366,6 +380,9 @@ def navigate(
     the one from which the prefix up to it plus the cost-to-go is least, so a prefix
     that ran into a dead end is left where it turned into it. ``takeover_index`` of the
     result says which point (K - 1 without a prefix: ``start``).
+
+    ``should_stop``: asked before each grid and each narrow stretch is solved; when it
+    answers True, :class:`PlanCancelled` is raised (one grid's Dijkstra is not cut short).
     """
     settings = settings or NavigationSettings()
     p = scenario.planner
@@ -390,6 +407,7 @@ def navigate(
         return NavigationResult(True, np.array([start, goal]), None, h, 0, 0, last)
     levels = 0
     while True:
+        check_stop(should_stop)
         levels += 1
         grid = NavigationGrid(
             scenario, h, radius, p.influence_distance, wall_gain=p.repulsive_gain
@@ -404,7 +422,9 @@ def navigate(
             continue
         if found is None:
             # Only the narrow stretches of a route, finer, in windows around them.
-            path, blocked = _through(scenario, grid, possible, safe, start, goal, settings)
+            path, blocked = _through(
+                scenario, grid, possible, safe, start, goal, settings, should_stop
+            )
             if path is None:
                 reason = _unreachable_reason(grid, possible & ~blocked, start, goal) or (
                     'no passage for the robot found'
@@ -455,6 +475,7 @@ def _through(
     a: np.ndarray,
     b: np.ndarray,
     settings: NavigationSettings,
+    should_stop: ShouldStop = None,
 ) -> tuple[np.ndarray | None, np.ndarray]:
     """A clear path from ``a`` to ``b`` along a route of this grid's possible cells: the
     safe cells' centres as they are, and each narrow stretch (cells not safe) solved
@@ -463,6 +484,7 @@ def _through(
     None, the blocked cells)."""
     blocked = np.zeros_like(possible)
     for _ in range(MAX_ROUTES):
+        check_stop(should_stop)
         route = _route(grid, possible & ~blocked, safe, a, b)
         if route is None:
             return None, blocked
@@ -479,7 +501,9 @@ def _through(
             while m < n and not clear[m]:
                 m += 1
             exit_point = grid.centre(ii[m], jj[m]) if m < n else b
-            sub = _stretch(scenario, grid, ii[k:m], jj[k:m], points[-1], exit_point, settings)
+            sub = _stretch(
+                scenario, grid, ii[k:m], jj[k:m], points[-1], exit_point, settings, should_stop
+            )
             if sub is None:
                 blocked[ii[k:m], jj[k:m]] = True
                 break
@@ -499,9 +523,11 @@ def _stretch(
     a: np.ndarray,
     b: np.ndarray,
     settings: NavigationSettings,
+    should_stop: ShouldStop = None,
 ) -> np.ndarray | None:
     """A clear path from ``a`` to ``b`` through the narrow stretch of cells (ii, jj), on a
     finer grid over a window around them (None when none is found)."""
+    check_stop(should_stop)
     h = grid.h / REFINE
     if h < settings.min_resolution * (1.0 - 1e-9):
         return None
@@ -519,7 +545,7 @@ def _stretch(
     found = _descend(scenario, fine, safe, a[None], b, p.robot_radius, settings.repulsion_weight)
     if found is not None:
         return found[1]
-    return _through(scenario, fine, possible, safe, a, b, settings)[0]
+    return _through(scenario, fine, possible, safe, a, b, settings, should_stop)[0]
 
 
 def _descend(

@@ -45,7 +45,13 @@ from typing import Any
 import numpy as np
 
 from apf_planner.field import LocalField, PotentialField, field_from_scenario
-from apf_planner.navigation import NavigationSettings, navigate
+from apf_planner.navigation import (  # PlanCancelled: what plan() raises, for callers
+    NavigationSettings,
+    PlanCancelled,  # noqa: F401
+    ShouldStop,
+    check_stop,
+    navigate,
+)
 from apf_world.clearance import source_clearances
 from apf_world.geometry import polyline_length
 from apf_world.scenario import PLANNER_METHODS, Scenario
@@ -58,6 +64,7 @@ SAFETY_STEPS = 2.0  # a neglected obstacle is restored when the path comes this 
 HEUN_CANCEL = 0.05  # |unit + unit| below this: the directions cancel
 AGREE_COS = math.cos(math.radians(2.0))  # directions this close: the plain step, reused
 MAX_EVENTS = 20
+CHECK_CHUNK = 2048  # path segments checked at once: bounded memory, a stop seen between
 FREE_STEPS = 3  # fast-forward when no boundary point is within d0 + R + this many steps
 CHECK_RESOLUTION = 0.01  # m between samples where a segment's first contact is located
 
@@ -230,6 +237,7 @@ def plan(
     method: str | None = None,
     start: np.ndarray | None = None,
     potential_field: PotentialField | None = None,
+    should_stop: ShouldStop = None,
 ) -> PlanResult:
     """Plan from ``start`` (default: the scenario's) to the scenario's goal.
 
@@ -237,17 +245,23 @@ def plan(
     heuristic), ``navigation`` (the navigation function alone) or ``hybrid`` (verlet,
     and the navigation function from where verlet is trapped). Deterministic: the same
     inputs give the same path.
+
+    ``should_stop``: asked at every step of the field descent, at every grid of the
+    navigation function and between chunks of the path check; when it answers True the
+    plan is given up and :class:`PlanCancelled` raised (a node being stopped asks it).
     """
     t0 = time.perf_counter()
     method = method or scenario.planner.method
     if method not in PLANNER_METHODS:
         raise ValueError(f'method: expected one of {", ".join(PLANNER_METHODS)}, got {method!r}')
+    check_stop(should_stop)
     fld = potential_field or field_from_scenario(scenario)
     if method == 'navigation':
-        return _plan_navigation(scenario, fld, start, t0)
-    result = _plan_field(scenario, 'verlet' if method == 'hybrid' else method, fld, start, t0)
+        return _plan_navigation(scenario, fld, start, t0, should_stop)
+    field_method = 'verlet' if method == 'hybrid' else method
+    result = _plan_field(scenario, field_method, fld, start, t0, should_stop)
     if method == 'hybrid':
-        return _hybrid(scenario, fld, result, t0)
+        return _hybrid(scenario, fld, result, t0, should_stop)
     return result
 
 
@@ -257,6 +271,7 @@ def _plan_field(
     fld: PotentialField,
     start: np.ndarray | None,
     t0: float,
+    should_stop: ShouldStop = None,
 ) -> PlanResult:
     """``plain`` or ``verlet`` path generation in the paper's field."""
     settings = scenario.planner
@@ -285,6 +300,7 @@ def _plan_field(
     iterations = 0
     budget = settings.max_iterations
     while iterations < budget:
+        check_stop(should_stop)
         iterations += 1
         to_goal = math.hypot(goal[0] - x[0], goal[1] - x[1])
         if to_goal <= tol:
@@ -391,7 +407,7 @@ def _plan_field(
             force, reach = local.force_and_reach(x, x[None])
             force = force[0]
     waypoints = np.asarray(path)
-    collided, clearance, hit = _check_path(fld, waypoints)
+    collided, clearance, hit = _check_path(fld, waypoints, should_stop)
     if hit is not None:
         index, point, name = hit
         waypoints = np.vstack([waypoints[: index + 1], point])
@@ -461,11 +477,15 @@ def navigation_settings(scenario: Scenario) -> NavigationSettings:
 
 
 def _plan_navigation(
-    scenario: Scenario, fld: PotentialField, start: np.ndarray | None, t0: float
+    scenario: Scenario,
+    fld: PotentialField,
+    start: np.ndarray | None,
+    t0: float,
+    should_stop: ShouldStop = None,
 ) -> PlanResult:
     """The navigation function alone, from ``start``."""
     start = np.asarray(scenario.start if start is None else start, dtype=float)
-    nav = navigate(scenario, start, navigation_settings(scenario))
+    nav = navigate(scenario, start, navigation_settings(scenario), should_stop=should_stop)
     return _finish(
         scenario,
         fld,
@@ -476,10 +496,17 @@ def _plan_navigation(
         t0,
         [_segment('navigation', 0, len(nav.waypoints) - 1)],
         None if nav.reached else nav.reason,
+        should_stop,
     )
 
 
-def _hybrid(scenario: Scenario, fld: PotentialField, verlet: PlanResult, t0: float) -> PlanResult:
+def _hybrid(
+    scenario: Scenario,
+    fld: PotentialField,
+    verlet: PlanResult,
+    t0: float,
+    should_stop: ShouldStop = None,
+) -> PlanResult:
     """The paper's verlet result when it reaches the goal; otherwise its clear part, up to
     the point chosen by the navigation function, and the navigation function's path on."""
     if verlet.success:
@@ -489,7 +516,9 @@ def _hybrid(scenario: Scenario, fld: PotentialField, verlet: PlanResult, t0: flo
         prefix = prefix[:-1]
     if len(prefix) == 0:
         prefix = np.asarray(verlet.waypoints[:1])
-    nav = navigate(scenario, prefix[-1], navigation_settings(scenario), prefix=prefix)
+    nav = navigate(
+        scenario, prefix[-1], navigation_settings(scenario), prefix=prefix, should_stop=should_stop
+    )
     k = nav.takeover_index
     if nav.reached:
         waypoints = np.vstack([prefix[: k + 1], nav.waypoints[1:]])
@@ -517,6 +546,7 @@ def _hybrid(scenario: Scenario, fld: PotentialField, verlet: PlanResult, t0: flo
         t0,
         segments,
         None if nav.reached else nav.reason,
+        should_stop,
     )
     result.fallback = fallback
     return result
@@ -532,9 +562,10 @@ def _finish(
     t0: float,
     segments: list[dict[str, Any]],
     unreachable: str | None,
+    should_stop: ShouldStop = None,
 ) -> PlanResult:
     """A navigation-made plan, checked exactly like every other."""
-    collided, clearance, hit = _check_path(fld, waypoints)
+    collided, clearance, hit = _check_path(fld, waypoints, should_stop)
     status, failure, where = 'reached', None, None
     if unreachable is not None:
         status, failure, where = 'unreachable', unreachable, waypoints[-1]
@@ -640,7 +671,7 @@ def _segment_clears(
 
 
 def _check_path(
-    fld: PotentialField, waypoints: np.ndarray
+    fld: PotentialField, waypoints: np.ndarray, should_stop: ShouldStop = None
 ) -> tuple[bool, float, tuple[int, np.ndarray, str] | None]:
     """Check every segment exactly against the obstacles and walls (corners included);
     return (collided, min clearance, first hit or None).
@@ -648,18 +679,25 @@ def _check_path(
     The clearance is from the robot's centre to the nearest physical boundary; a segment
     collides when it comes within the robot radius (for the point robot: touches or
     enters). A hit is (index of the segment start, the first colliding point found along
-    the segment, what was touched).
+    the segment, what was touched). Checked CHECK_CHUNK segments at a time: the work
+    arrays stay small on a path of 100,000 steps, and ``should_stop`` is asked between.
     """
     waypoints = np.atleast_2d(waypoints)
     a = waypoints[:-1] if len(waypoints) > 1 else waypoints
     b = waypoints[1:] if len(waypoints) > 1 else waypoints
-    dist = source_clearances(fld.scenario, a, b)
-    clearance = float(dist.min())
-    inside = dist <= fld.params.robot_radius
-    if not inside.any():
+    clearance = math.inf
+    hit_at: tuple[int, int] | None = None  # (segment, source) of the first hit
+    for lo in range(0, len(a), CHECK_CHUNK):
+        check_stop(should_stop)
+        dist = source_clearances(fld.scenario, a[lo : lo + CHECK_CHUNK], b[lo : lo + CHECK_CHUNK])
+        clearance = min(clearance, float(dist.min()))
+        inside = dist <= fld.params.robot_radius
+        if hit_at is None and inside.any():
+            row = int(np.flatnonzero(inside.any(axis=1))[0])
+            hit_at = (lo + row, int(np.flatnonzero(inside[row])[0]))
+    if hit_at is None:
         return False, clearance, None
-    first = int(np.flatnonzero(inside.any(axis=1))[0])
-    source = int(np.flatnonzero(inside[first])[0])
+    first, source = hit_at
     name = fld.names[source]
     # Where along that segment it first comes within the radius (for the report).
     seg_a, seg_b = a[first], b[first]

@@ -30,9 +30,9 @@ from std_msgs.msg import String
 from visualization_msgs.msg import Marker, MarkerArray
 
 from apf_common import planner_events, qos, topics
-from apf_common.node_main import run_node
+from apf_common.node_main import run_node, stop_requested
 from apf_common.params import ParameterError, ParamSpec, declare_parameters
-from apf_planner.planner import PlanResult, plan
+from apf_planner.planner import PlanCancelled, PlanResult, plan
 from apf_world.markers import obstacle_marker, obstacles_from_markers, shape_marker, walls_marker
 from apf_world.scenario import (
     PLANNER_METHODS,
@@ -173,10 +173,10 @@ class PlannerNode(Node):
         self.create_subscription(MarkerArray, topics.WORLD_OBSTACLES, self.on_world, qos.LATCHED)
         self.create_timer(self.params['replan_period'], self.on_timer)
         self.update_known()
-        self.replan('start-up')
-        self.get_logger().info(
-            f'apf_planner up: scenario {scenario.name}, method {self.params["method"]}'
-        )
+        if self.replan('start-up') is not None:
+            self.get_logger().info(
+                f'apf_planner up: scenario {scenario.name}, method {self.params["method"]}'
+            )
 
     # --- inputs -------------------------------------------------------------------------
     def on_odom(self, msg: Odometry) -> None:
@@ -238,9 +238,17 @@ class PlannerNode(Node):
             self.scenario, obstacles=known, start=self.position.copy(), goal=self.goal.copy()
         )
 
-    def replan(self, reason: str) -> PlanResult:
+    def replan(self, reason: str) -> PlanResult | None:
+        """Plan now and publish it; None when a stop (SIGINT/SIGTERM) came during the plan:
+        the plan is given up at its next step, so the node stops promptly."""
         scenario = self.current_scenario()
-        result = plan(scenario, self.params['method'], start=self.position)
+        try:
+            result = plan(
+                scenario, self.params['method'], start=self.position, should_stop=stop_requested
+            )
+        except PlanCancelled:
+            self.get_logger().info(f'plan {self.plan_id + 1} ({reason}) given up: stopping')
+            return None
         self.planned_world = self.world
         self.plan_id += 1
         self.last_result = result

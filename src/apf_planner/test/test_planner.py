@@ -7,8 +7,9 @@ import pytest
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
+from apf_planner import planner as planner_module
 from apf_planner.field import field_from_scenario
-from apf_planner.planner import _check_path, plan
+from apf_planner.planner import PlanCancelled, _check_path, plan
 from apf_world.scenario import ScenarioError, paper_scenario, parse_scenario
 
 
@@ -231,3 +232,44 @@ def test_no_returned_success_enters_an_obstacle_or_leaves(
     else:
         assert result.failure and result.failure_point is not None
         assert not (result.reached and result.collided)
+
+
+class Countdown:
+    """A ``should_stop`` that answers True after ``n`` calls."""
+
+    def __init__(self, n: int) -> None:
+        self.n = n
+        self.calls = 0
+
+    def __call__(self) -> bool:
+        self.calls += 1
+        return self.calls > self.n
+
+
+@pytest.mark.parametrize('method', ['plain', 'verlet', 'navigation', 'hybrid'])
+def test_a_plan_asked_to_stop_is_given_up_at_once(method):
+    scenario = paper_scenario()
+    never = Countdown(10**9)
+    full = plan(scenario, method, should_stop=never)
+    assert never.calls >= 3  # asked at the start, as it goes and at the check
+    for n in (0, never.calls // 2, never.calls - 1):
+        stop = Countdown(n)
+        with pytest.raises(PlanCancelled):
+            plan(scenario, method, should_stop=stop)
+        assert stop.calls == n + 1  # nothing more was done once it said stop
+    again = plan(scenario, method, should_stop=Countdown(never.calls))
+    np.testing.assert_array_equal(again.waypoints, full.waypoints)
+
+
+def test_the_path_check_in_chunks_finds_what_the_whole_check_finds(monkeypatch):
+    scenario = paper_scenario()
+    fld = field_from_scenario(scenario)
+    # Through the left obstacle and on: the first hit is in a later chunk.
+    waypoints = np.column_stack([np.linspace(1.0, 12.0, 400), np.full(400, 3.0)])
+    whole = _check_path(fld, waypoints)
+    monkeypatch.setattr(planner_module, 'CHECK_CHUNK', 7)
+    chunked = _check_path(fld, waypoints)
+    assert whole[0] and chunked[0]
+    assert chunked[1] == whole[1]
+    assert chunked[2][0] == whole[2][0] and chunked[2][2] == whole[2][2]
+    np.testing.assert_array_equal(chunked[2][1], whole[2][1])
