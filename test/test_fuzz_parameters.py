@@ -1,0 +1,200 @@
+"""Malformed ROS arguments and parameters, given to every node executable and to
+apf_mission: each is refused with exit status 2 and one line on stderr that names what is
+wrong, before anything of ROS starts (no traceback, no node on the graph, no bag).
+
+Each case is a process (a node start costs about a second), so the cases run together
+on a few threads once per module, and each test only reads its case's result.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+
+import pytest
+from ros_helpers import executable
+
+ROOT = Path(__file__).resolve().parents[1]
+MISSION_YAML = ROOT / 'src' / 'apf_mission' / 'config' / 'mission.yaml'
+WORKERS = 4
+TIMEOUT = 120.0
+
+FILES: dict[str, bytes] = {
+    'binary.yaml': bytes(range(256)) * 8,
+    'deep.yaml': (
+        'quad_sim:\n  ros__parameters:\n    a: ' + '{b: ' * 60 + '1' + '}' * 60 + '\n'
+    ).encode(),
+    'bomb.yaml': (
+        'a: &a [x, x, x, x, x, x, x, x, x, x]\nb: &b [' + ', '.join(['*a'] * 10) + ']\n'
+        'c: &c [' + ', '.join(['*b'] * 10) + ']\nd: [' + ', '.join(['*c'] * 60) + ']\n'
+    ).encode(),
+    'duplicate.yaml': (
+        b'/**/quad_sim:\n  ros__parameters:\n    lockstep: true\n    lockstep: false\n'
+    ),
+    'unknown_sim.yaml': b'/**/quad_sim:\n  ros__parameters:\n    warp_speed: 9.0\n',
+    'unknown_everyone.yaml': b'/**:\n  ros__parameters:\n    bogus_everywhere: 1\n',
+    'not_a_mapping.yaml': b'/**/mission_monitor:\n  ros__parameters: [1, 2]\n',
+    'value_first.yaml': b'apf_planner:\n  method: plain\n',
+    'other_node_only.yaml': b'/**/some_other_node:\n  ros__parameters:\n    anything: 1\n',
+    'wrong_type.yaml': b'/**/quad_controller:\n  ros__parameters:\n    max_speed: fast\n',
+}
+
+
+@dataclass(frozen=True)
+class Case:
+    program: str
+    args: tuple[str, ...]
+    named: tuple[str, ...]  # what the one line must name
+    status: int = 2
+
+
+def node(exe: str, *ros_args: str, named: tuple[str, ...] | str, status: int = 2) -> Case:
+    named = (named,) if isinstance(named, str) else named
+    return Case(exe, ('--ros-args', *ros_args), named, status)
+
+
+def mission(*args: str, named: tuple[str, ...] | str) -> Case:
+    named = (named,) if isinstance(named, str) else named
+    # If a case got through, the flight would be short and leave nothing behind.
+    return Case('apf_mission', ('--no-bag', '--wall-timeout', '5', *args), named)
+
+
+PLANNER, SIM, CONTROLLER = 'apf_planner_node', 'quad_sim_node', 'quad_controller_node'
+MONITOR = 'mission_monitor_node'
+
+CASES: dict[str, Case] = {
+    # malformed --ros-args
+    '-p with nothing after': node(PLANNER, '-p', named='-p needs NAME:=VALUE'),
+    '-p without :=': node(SIM, '-p', 'foo', named=("'foo'", 'NAME:=VALUE')),
+    '-p with no value': node(CONTROLLER, '-p', 'control_rate:=', named='no value'),
+    '-p a bad name': node(MONITOR, '-p', 'hold-time:=1.0', named='hold-time'),
+    '-r garbage': node(PLANNER, '-r', 'garbage', named="'garbage'"),
+    '-r relative namespace': node(CONTROLLER, '-r', '__ns:=uav1', named=('__ns', 'absolute')),
+    'unknown ROS flag': node(SIM, '--bogus-flag', named='--bogus-flag'),
+    'bad log level': node(MONITOR, '--log-level', 'loud', named='loud'),
+    'unknown own argument': Case(PLANNER, ('--verbose',), ('--verbose',)),
+    # parameter files
+    'params file missing': node(SIM, '--params-file', '/nonexistent/p.yaml', named='/nonexistent'),
+    'params file binary': node(CONTROLLER, '--params-file', 'binary.yaml', named='not UTF-8'),
+    'params file nested deep': node(SIM, '--params-file', 'deep.yaml', named='nested'),
+    'params file alias bomb': node(PLANNER, '--params-file', 'bomb.yaml', named='aliases'),
+    'params file duplicate key': node(SIM, '--params-file', 'duplicate.yaml', named='duplicate'),
+    'params file not a mapping': node(
+        MONITOR, '--params-file', 'not_a_mapping.yaml', named='not a mapping'
+    ),
+    'params file value first': node(PLANNER, '--params-file', 'value_first.yaml', named='method'),
+    # wrong types and ranges
+    'use_sim_time not a bool': node(PLANNER, '-p', 'use_sim_time:=abc', named='use_sim_time'),
+    'a string for a float': node(SIM, '-p', 'physics_step:=fast', named='physics_step'),
+    'a float out of range': node(CONTROLLER, '-p', 'max_speed:=1e9', named='max_speed'),
+    'nan for a float': node(SIM, '-p', 'odom_rate:=nan', named=('odom_rate', 'finite')),
+    'negative hold time': node(MONITOR, '-p', 'hold_time:=-1.0', named='hold_time'),
+    'not one of the choices': node(PLANNER, '-p', 'method:=astar', named='method'),
+    'a number for a bool': node(CONTROLLER, '-p', 'wait_for_plan:=2', named='wait_for_plan'),
+    'a list for a string': node(PLANNER, '-p', 'frame_id:=[1, 2]', named='frame_id'),
+    'a list of two types': node(SIM, '-p', 'initial_x:=[1.0, x]', named=('initial_x', 'one type')),
+    'wrong type in a file': node(
+        CONTROLLER, '--params-file', 'wrong_type.yaml', named=('max_speed', 'wrong_type.yaml')
+    ),
+    # names the node does not declare
+    'unknown -p': node(CONTROLLER, '-p', 'max_sped:=2.0', named=("'max_sped'", 'max_speed')),
+    'unknown in its file section': node(
+        SIM, '--params-file', 'unknown_sim.yaml', named=("'warp_speed'", 'unknown_sim.yaml')
+    ),
+    'unknown in the /** section': node(
+        MONITOR, '--params-file', 'unknown_everyone.yaml', named="'bogus_everywhere'"
+    ),
+    'unknown for the recorder': Case(
+        'apf_record', ('--ros-args', '-p', 'max_speed:=1.0'), ("'max_speed'",)
+    ),
+    'garbage remap for the player': Case(
+        'apf_play', ('any.mcap', '--ros-args', '-r', 'garbage'), ("'garbage'",)
+    ),
+    # through apf_mission: checked before any process of the mission starts
+    'mission: unknown -p': mission('-p', 'controller:max_sped=2', named="'max_sped'"),
+    'mission: nan for a float': mission('-p', 'sim:odom_rate=nan', named='odom_rate'),
+    'mission: not a choice': mission('-p', 'planner:method=astar', named='method'),
+    'mission: unknown in a file': mission(
+        '--params-file', 'unknown_sim.yaml', named=("'warp_speed'", 'quad_sim_node')
+    ),
+    'mission: binary file': mission('--params-file', 'binary.yaml', named='not UTF-8'),
+    'mission: deep file': mission('--params-file', 'deep.yaml', named='nested'),
+    'mission: out of range with its own file': mission(
+        '--params-file', str(MISSION_YAML), '-p', 'controller:max_speed=30', named='max_speed'
+    ),
+}
+
+ACCEPTED: dict[str, Case] = {
+    # a section for another node is not this node's business
+    'another node section': node(SIM, '--params-file', 'other_node_only.yaml', named=(), status=0),
+    # the installed file, under a namespace, with use_sim_time from /**
+    'mission.yaml in a namespace': node(
+        CONTROLLER, '-r', '__ns:=/uav1', '--params-file', str(MISSION_YAML), named=(), status=0
+    ),
+}
+
+
+@dataclass(frozen=True)
+class Run:
+    status: int
+    stdout: str
+    stderr: str
+
+
+def run(case: Case, cwd: Path) -> Run:
+    args = list(case.args)
+    if case.status == 0:  # accepted: check only, start nothing
+        args.insert(0, '--check-params')
+    result = subprocess.run(
+        [executable(case.program), *args],
+        cwd=cwd,
+        capture_output=True,
+        text=True,
+        errors='replace',
+        timeout=TIMEOUT,
+        env=dict(os.environ),
+    )
+    return Run(result.returncode, result.stdout, result.stderr)
+
+
+@pytest.fixture(scope='module')
+def results(tmp_path_factory) -> dict[str, Run]:
+    cwd = tmp_path_factory.mktemp('fuzz_parameters')
+    for name, data in FILES.items():
+        (cwd / name).write_bytes(data)
+    every = {**CASES, **ACCEPTED}
+    with ThreadPoolExecutor(max_workers=WORKERS) as pool:
+        futures = {name: pool.submit(run, case, cwd) for name, case in every.items()}
+        out = {name: future.result() for name, future in futures.items()}
+    assert not list(cwd.glob('bags')) and not list(cwd.glob('*.mcap')), 'something was recorded'
+    return out
+
+
+def test_there_are_enough_cases():
+    assert len(CASES) >= 20
+    programs = {case.program for case in CASES.values()}
+    assert {PLANNER, SIM, CONTROLLER, MONITOR, 'apf_mission'} <= programs
+
+
+@pytest.mark.parametrize('name', sorted(CASES))
+def test_refused_in_one_line_with_status_2(results, name):
+    case, got = CASES[name], results[name]
+    assert got.status == 2, f'{name}: status {got.status}\n{got.stderr}{got.stdout}'
+    lines = got.stderr.splitlines()
+    assert len(lines) == 1, f'{name}: expected one line on stderr, got:\n{got.stderr}'
+    line = lines[0]
+    assert line.startswith(f'{case.program}: '), line
+    for what in case.named:
+        assert what in line, f'{name}: {what!r} not named in: {line}'
+    assert 'Traceback' not in got.stderr + got.stdout
+    assert len(line) < 400
+
+
+@pytest.mark.parametrize('name', sorted(ACCEPTED))
+def test_good_command_lines_pass_the_check(results, name):
+    got = results[name]
+    assert got.status == 0, got.stderr
+    assert got.stderr == ''
