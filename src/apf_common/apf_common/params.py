@@ -14,6 +14,11 @@ ignored (docs/interfaces.md, 'Parameters'):
 - every other parameter is declared read-only (``ParameterDescriptor.read_only``), so
   ``set_parameters`` refuses it with a reason; it can still be given at start-up
   (``-p NAME:=VALUE``, ``--params-file``).
+
+Before the node exists, :func:`check_overrides` checks what the command line gives it
+(:mod:`apf_common.ros_args`) against the same table: a name it does not declare (nor
+rclpy: :data:`STANDARD_PARAMS`), a wrong type, a value out of range is refused in one
+line (docs/interfaces.md, 'Command lines: checked before ROS starts').
 """
 
 from __future__ import annotations
