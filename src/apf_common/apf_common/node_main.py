@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import contextlib
 import faulthandler
+import io
 import signal
 import sys
 from collections.abc import Callable, Iterable, Sequence
@@ -145,8 +146,10 @@ def run_node(
     if check_only:
         return 0
     # A crash inside the C layers (DDS, the executor) prints the Python stack to stderr,
-    # which is the node's log.
-    faulthandler.enable()
+    # which is the node's log. A stderr with no file descriptor (a test capturing it)
+    # cannot take it.
+    with contextlib.suppress(io.UnsupportedOperation):
+        faulthandler.enable()
     with StopFlag() as stop:
         try:
             rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
