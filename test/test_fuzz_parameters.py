@@ -20,7 +20,7 @@ from ros_helpers import executable
 ROOT = Path(__file__).resolve().parents[1]
 MISSION_YAML = ROOT / 'src' / 'apf_mission' / 'config' / 'mission.yaml'
 WORKERS = 4
-TIMEOUT = 120.0
+TIMEOUT = 60.0  # a refusal takes a second or two; a node that started runs on
 
 FILES: dict[str, bytes] = {
     'binary.yaml': bytes(range(256)) * 8,
@@ -35,7 +35,8 @@ FILES: dict[str, bytes] = {
         b'/**/quad_sim:\n  ros__parameters:\n    lockstep: true\n    lockstep: false\n'
     ),
     'unknown_sim.yaml': b'/**/quad_sim:\n  ros__parameters:\n    warp_speed: 9.0\n',
-    'unknown_everyone.yaml': b'/**:\n  ros__parameters:\n    bogus_everywhere: 1\n',
+    'shared.yaml': b'/**:\n  ros__parameters:\n    scenario_file: x.yaml\n',
+    'bad_everyone.yaml': b'/**:\n  ros__parameters:\n    use_sim_time: sometimes\n',
     'not_a_mapping.yaml': b'/**/mission_monitor:\n  ros__parameters: [1, 2]\n',
     'value_first.yaml': b'apf_planner:\n  method: plain\n',
     'other_node_only.yaml': b'/**/some_other_node:\n  ros__parameters:\n    anything: 1\n',
@@ -104,8 +105,8 @@ CASES: dict[str, Case] = {
     'unknown in its file section': node(
         SIM, '--params-file', 'unknown_sim.yaml', named=("'warp_speed'", 'unknown_sim.yaml')
     ),
-    'unknown in the /** section': node(
-        MONITOR, '--params-file', 'unknown_everyone.yaml', named="'bogus_everywhere'"
+    'a bad type in the /** section': node(
+        MONITOR, '--params-file', 'bad_everyone.yaml', named=('use_sim_time', 'section /**')
     ),
     'unknown for the recorder': Case(
         'apf_record', ('--ros-args', '-p', 'max_speed:=1.0'), ("'max_speed'",)
@@ -130,6 +131,8 @@ CASES: dict[str, Case] = {
 ACCEPTED: dict[str, Case] = {
     # a section for another node is not this node's business
     'another node section': node(SIM, '--params-file', 'other_node_only.yaml', named=(), status=0),
+    # /** is every node's: a parameter of some of them (not the controller's) is fine
+    'a shared section': node(CONTROLLER, '--params-file', 'shared.yaml', named=(), status=0),
     # the installed file, under a namespace, with use_sim_time from /**
     'mission.yaml in a namespace': node(
         CONTROLLER, '-r', '__ns:=/uav1', '--params-file', str(MISSION_YAML), named=(), status=0
@@ -148,15 +151,18 @@ def run(case: Case, cwd: Path) -> Run:
     args = list(case.args)
     if case.status == 0:  # accepted: check only, start nothing
         args.insert(0, '--check-params')
-    result = subprocess.run(
-        [executable(case.program), *args],
-        cwd=cwd,
-        capture_output=True,
-        text=True,
-        errors='replace',
-        timeout=TIMEOUT,
-        env=dict(os.environ),
-    )
+    try:
+        result = subprocess.run(
+            [executable(case.program), *args],
+            cwd=cwd,
+            capture_output=True,
+            text=True,
+            errors='replace',
+            timeout=TIMEOUT,
+            env=dict(os.environ),
+        )
+    except subprocess.TimeoutExpired:  # it started instead of refusing: killed
+        return Run(-1, '', f'still running after {TIMEOUT:g} s: not refused\n')
     return Run(result.returncode, result.stdout, result.stderr)
 
 

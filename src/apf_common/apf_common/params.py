@@ -142,12 +142,16 @@ STANDARD_PARAMS = (
 def check_overrides(node: str, specs: Iterable[ParamSpec], overrides: Iterable[Override]) -> None:
     """Refuse, with one :class:`ParameterError` line, the first value given to ``node``
     that names no parameter of ``specs`` (nor of :data:`STANDARD_PARAMS`), or that
-    ``check`` refuses; each message says where the value was given."""
+    ``check`` refuses; each message says where the value was given. A name from a shared
+    file section (``/**``: every node) that this node does not declare is another node's
+    and passes; its values of this node's parameters are checked like any."""
     own = list(specs)
     known = {spec.name: spec for spec in (*STANDARD_PARAMS, *own)}
     listed = ' (--help lists them)' if own else ''
     for override in overrides:
         spec = known.get(override.name)
+        if spec is None and override.shared:
+            continue
         if spec is None:
             close = difflib.get_close_matches(override.name, known, n=1)
             hint = f'; did you mean {close[0]}?' if close else ''

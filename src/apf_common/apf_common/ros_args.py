@@ -18,7 +18,8 @@ rclpy's own reading):
   type; without ``NODE:`` it applies to every node;
 - ``--params-file FILE``: a mapping of node sections (``/ns/node``, nested keys, or
   wildcards: ``*`` one token, ``**`` any number, ``/**`` every node) holding
-  ``ros__parameters``, whose nested mappings are dotted parameter names;
+  ``ros__parameters``, whose nested mappings are dotted parameter names; a section
+  whose key ends in a wildcard is shared by the nodes it matches;
 - ``-r``/``--remap [NODE:]FROM:=TO``, ``__ns``/``__node`` (``__name``) among them; the
   first rule that matches wins;
 - ``--log-level [LOGGER:=]LEVEL``, ``-e``/``--enclave /NAME``, ``--log-file-name NAME``,
@@ -87,21 +88,26 @@ class RosArgsError(ValueError):
 @dataclass(frozen=True)
 class Override:
     """One parameter value given to a node: its name, its value as rcl types it, and
-    where it was given (``-p NAME:=VALUE``, or a file and its section)."""
+    where it was given (``-p NAME:=VALUE``, or a file and its section). ``shared``: it
+    comes from a file section for every node that matches (a key ending in a wildcard,
+    ``/**``), so a node that does not declare it leaves it to the others."""
 
     name: str
     value: Any
     source: str
+    shared: bool = False
 
 
 @dataclass(frozen=True)
 class Section:
     """The parameters one section of a parameter file (or one ``-p``) gives: ``key`` is
-    the node pattern it applies to (``/**`` for every node)."""
+    the node pattern it applies to (``/**`` for every node); ``shared``: a file section
+    whose key ends in a wildcard, so it does not name one node (see :class:`Override`)."""
 
     key: str
     params: dict[str, Any]
     source: str
+    shared: bool = False
 
     def applies_to(self, fully_qualified_name: str) -> bool:
         return section_pattern(self.key).fullmatch(fully_qualified_name) is not None
@@ -143,7 +149,7 @@ class NodeArguments:
         for section in self.sections:
             if section.applies_to(fqn):
                 for key, value in section.params.items():
-                    yield Override(key, value, section.source)
+                    yield Override(key, value, section.source, section.shared)
 
 
 def parse_node_arguments(argv: Sequence[str]) -> NodeArguments:
@@ -310,7 +316,8 @@ def _node_sections(node: MappingNode, parts: list[str], out: list[Section], path
                 raise _FormatError(
                     f'{section}: {PARAMETERS_KEY} is not a mapping, line {_line(value)}'
                 )
-            out.append(Section(section, params, f'{path}, section {section}'))
+            shared = section.rsplit('/', 1)[-1] in ('*', '**')
+            out.append(Section(section, params, f'{path}, section {section}', shared))
         elif isinstance(value, MappingNode):
             _node_sections(value, [*parts, key], out, path)
         else:

@@ -272,6 +272,25 @@ def test_good_values_and_rclpys_own_parameters_pass():
     check_overrides('quad', SPECS, given)
 
 
+def test_a_shared_section_may_hold_other_nodes_parameters(tmp_path):
+    """``/**`` (and any key ending in a wildcard) is for every node it matches: a name
+    this node does not declare is another node's; its own parameters are checked."""
+    path = tmp_path / 'p.yaml'
+    path.write_text(
+        '/**:\n  ros__parameters:\n    scenario_file: x.yaml\n    use_sim_time: true\n'
+        '/*:\n  ros__parameters:\n    other_thing: 1\n'
+    )
+    check_command_line(['quad', '--ros-args', '--params-file', str(path)], 'quad', SPECS)
+    path.write_text('/**:\n  ros__parameters:\n    use_sim_time: abc\n')
+    with pytest.raises(ParameterError, match='use_sim_time must be true or false'):
+        check_command_line(['quad', '--ros-args', '--params-file', str(path)], 'quad', SPECS)
+    path.write_text('/**/quad:\n  ros__parameters:\n    scenario_file: x.yaml\n')
+    with pytest.raises(ParameterError, match="unknown parameter 'scenario_file'"):
+        check_command_line(['quad', '--ros-args', '--params-file', str(path)], 'quad', SPECS)
+    with pytest.raises(ParameterError, match="unknown parameter 'scenario_file'"):
+        check_command_line(['quad', '--ros-args', '-p', 'scenario_file:=x'], 'quad', SPECS)
+
+
 def test_a_section_for_another_node_is_not_checked(tmp_path):
     path = tmp_path / 'p.yaml'
     path.write_text('/**/other:\n  ros__parameters:\n    anything: 1\n')
