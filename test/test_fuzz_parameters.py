@@ -80,6 +80,7 @@ CASES: dict[str, Case] = {
     # parameter files
     'params file missing': node(SIM, '--params-file', '/nonexistent/p.yaml', named='/nonexistent'),
     'params file binary': node(CONTROLLER, '--params-file', 'binary.yaml', named='not UTF-8'),
+    'params file endless': node(MONITOR, '--params-file', '/dev/zero', named='not a regular file'),
     'params file nested deep': node(SIM, '--params-file', 'deep.yaml', named='nested'),
     'params file alias bomb': node(PLANNER, '--params-file', 'bomb.yaml', named='aliases'),
     'params file duplicate key': node(SIM, '--params-file', 'duplicate.yaml', named='duplicate'),

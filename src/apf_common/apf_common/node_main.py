@@ -27,6 +27,7 @@ from rclpy.signals import SignalHandlerOptions
 from apf_common.executors import make_executor
 from apf_common.params import ParameterError, ParamSpec, check_overrides, format_help
 from apf_common.ros_args import NodeArguments, RosArgsError, parse_node_arguments
+from apf_common.safe_yaml import excerpt
 
 SPIN_SLICE = 0.1  # s: how long one spin_once may block before the stop flag is looked at
 EXIT_BAD_INPUT = 2
@@ -63,7 +64,7 @@ def _check_only(own: Sequence[str]) -> bool:
     for arg in own:
         if arg != CHECK_PARAMS:
             raise RosArgsError(
-                f'unknown argument {arg!r}: a node takes --help, {CHECK_PARAMS} and '
+                f'unknown argument {excerpt(arg)}: a node takes --help, {CHECK_PARAMS} and '
                 '--ros-args -p NAME:=VALUE --params-file FILE -r FROM:=TO'
             )
     return CHECK_PARAMS in own

@@ -37,12 +37,11 @@ import math
 import re
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 from yaml.nodes import MappingNode, Node, ScalarNode, SequenceNode
 
-from apf_common.safe_yaml import MAX_BYTES, YamlError, compose_yaml, excerpt
+from apf_common.safe_yaml import YamlError, compose_yaml, excerpt, read_file
 
 ROS_ARGS = '--ros-args'
 END_OF_ROS_ARGS = '--'
@@ -273,15 +272,10 @@ def read_params_file(path: str) -> list[Section]:
     """The node sections of a ROS 2 parameter file; raises :class:`RosArgsError` naming
     the file (and the key) for anything rcl would refuse or misread."""
     shown = f'--params-file {path}'
-    file = Path(path)
     try:
-        if file.stat().st_size > MAX_BYTES:
-            raise RosArgsError(f'{shown}: larger than {MAX_BYTES} bytes')
-        data = file.read_bytes()
+        root = compose_yaml(read_file(path))
     except OSError as err:
         raise RosArgsError(f'{shown}: cannot read: {err.strerror or err}') from None
-    try:
-        root = compose_yaml(data)
     except YamlError as err:
         raise RosArgsError(f'{shown}: {err}') from None
     if root is None:

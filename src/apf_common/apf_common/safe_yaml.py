@@ -11,9 +11,12 @@ document is built.
 from __future__ import annotations
 
 import contextlib
+import os
 import re
 import reprlib
+import stat
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import yaml
@@ -106,6 +109,23 @@ _BoundedLoader.add_implicit_resolver(
     re.compile(r'^[-+]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)[eE][-+]?[0-9]+$'),
     list('-+0123456789.'),
 )
+
+
+def read_file(path: str | Path) -> bytes:
+    """The bytes of the regular file ``path``, at most :data:`MAX_BYTES` of them: a larger
+    file, a device (``/dev/zero`` never ends) or a pipe is refused with
+    :class:`YamlError`; an unreadable one raises ``OSError``."""
+    # Non-blocking, so that opening a pipe with no writer does not wait for one.
+    with os.fdopen(os.open(path, os.O_RDONLY | os.O_NONBLOCK), 'rb') as f:
+        info = os.fstat(f.fileno())
+        if not stat.S_ISREG(info.st_mode):
+            raise YamlError('not a regular file')
+        if info.st_size > MAX_BYTES:
+            raise YamlError(f'{info.st_size} bytes: larger than {MAX_BYTES} bytes')
+        data = f.read(MAX_BYTES + 1)
+    if len(data) > MAX_BYTES:  # it grew while being read
+        raise YamlError(f'more than {MAX_BYTES} bytes')
+    return data
 
 
 def load_yaml(data: bytes | str) -> Any:

@@ -1,5 +1,7 @@
 """The bounded YAML loader: what it refuses, in one line, and what it reads as YAML 1.2."""
 
+import os
+
 import pytest
 
 from apf_common.safe_yaml import MAX_ALIASES, MAX_DEPTH, YamlError, excerpt, load_yaml
@@ -35,3 +37,20 @@ def test_it_refuses_in_one_line(text, reason):
 def test_an_excerpt_is_short_and_never_built_whole():
     huge = [list(range(1000))] * 1000  # a million elements by reference, as an alias bomb
     assert len(excerpt(huge)) <= 40 and len(excerpt('x' * 10**6)) <= 40
+
+
+def test_a_file_is_read_only_when_regular_and_small(tmp_path):
+    from apf_common.safe_yaml import MAX_BYTES, read_file
+
+    small = tmp_path / 'small.yaml'
+    small.write_bytes(b'a: 1\n')
+    assert read_file(small) == b'a: 1\n'
+    big = tmp_path / 'big.yaml'
+    big.write_bytes(b'#' * (MAX_BYTES + 1))
+    fifo = tmp_path / 'fifo'
+    os.mkfifo(fifo)  # no writer: opening it must not wait for one
+    for path, reason in ((big, 'larger than'), ('/dev/zero', 'not a regular'), (fifo, 'regular')):
+        with pytest.raises(YamlError, match=reason):
+            read_file(path)
+    with pytest.raises(OSError):
+        read_file(tmp_path / 'missing.yaml')

@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from apf_common.safe_yaml import MAX_BYTES, YamlError, excerpt, load_yaml
+from apf_common.safe_yaml import YamlError, excerpt, load_yaml, read_file
 from apf_world.geometry import polygon_is_simple, polygon_signed_distance
 from apf_world.walls import WALL_NAMES, wall_gaps
 
@@ -370,15 +370,9 @@ def load_scenario(path: str | Path | None = None) -> Scenario:
         file = Path(path)
         source = str(path)
     try:
-        if file.stat().st_size > MAX_BYTES:
-            raise ScenarioError(
-                f'{source}: {file.stat().st_size} bytes: larger than {MAX_BYTES} bytes'
-            )
-        data = file.read_bytes()
+        raw = load_yaml(read_file(file))
     except OSError as err:
         raise ScenarioError(f'{source}: cannot read: {err.strerror or err}') from None
-    try:
-        raw = load_yaml(data)
     except YamlError as err:
         raise ScenarioError(f'{source}: {err}') from None
     try:

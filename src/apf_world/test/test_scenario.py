@@ -144,3 +144,10 @@ def test_paper_scenario_matches_table_one():
         walls = [point[0], point[1], lx - point[0], ly - point[1]]
         assert min(walls + [o.signed_distance(point)[0] for o in s.obstacles]) >= 0.6
     assert load_scenario('').name == 'paper'
+
+
+def test_a_device_or_a_missing_file_is_refused_in_one_line(tmp_path):
+    with pytest.raises(ScenarioError, match=r'^/dev/zero: not a regular file$'):
+        load_scenario('/dev/zero')  # it never ends: never read
+    with pytest.raises(ScenarioError, match='cannot read'):
+        load_scenario(tmp_path / 'missing.yaml')

@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from apf_common.safe_yaml import MAX_BYTES, YamlError, excerpt, load_yaml
+from apf_common.safe_yaml import YamlError, excerpt, load_yaml, read_file
 
 RPM_SQUARED_TO_RAD_PER_S_SQUARED = (60.0 / (2.0 * math.pi)) ** 2
 """Multiply a constant per rpm^2 by this to get it per (rad/s)^2."""
@@ -220,11 +220,8 @@ def load_vehicle_params(path: str | Path | None = None) -> VehicleParams:
     """
     if path is None or str(path) == '':
         return VehicleParams().validated()
-    file = Path(path)
     try:
-        if file.stat().st_size > MAX_BYTES:
-            raise VehicleParamsError(f'{path}: larger than {MAX_BYTES} bytes')
-        raw = load_yaml(file.read_bytes())
+        raw = load_yaml(read_file(path))
     except OSError as err:
         raise VehicleParamsError(f'{path}: cannot read: {err.strerror or err}') from None
     except YamlError as err:

@@ -129,6 +129,8 @@ def test_a_hostile_vehicle_file_is_refused_in_one_line(tmp_path, data, reason):
     assert '\n' not in message and len(message) < 300
 
 
-def test_a_missing_vehicle_file_is_refused(tmp_path):
+def test_a_missing_or_endless_vehicle_file_is_refused(tmp_path):
     with pytest.raises(VehicleParamsError, match='cannot read'):
         load_vehicle_params(tmp_path / 'none.yaml')
+    with pytest.raises(VehicleParamsError, match='not a regular file'):
+        load_vehicle_params('/dev/zero')
