@@ -64,7 +64,9 @@ SAFETY_STEPS = 2.0  # a neglected obstacle is restored when the path comes this 
 HEUN_CANCEL = 0.05  # |unit + unit| below this: the directions cancel
 AGREE_COS = math.cos(math.radians(2.0))  # directions this close: the plain step, reused
 MAX_EVENTS = 20
-CHECK_CHUNK = 2048  # path segments checked at once: bounded memory, a stop seen between
+# Segment-boundary pairs (a circle or a polygon edge, and the walls) the exact path check
+# measures at once: its work arrays stay a few MB, and a stop is seen between chunks.
+CHECK_PAIRS = 200_000
 FREE_STEPS = 3  # fast-forward when no boundary point is within d0 + R + this many steps
 CHECK_RESOLUTION = 0.01  # m between samples where a segment's first contact is located
 
@@ -679,17 +681,20 @@ def _check_path(
     The clearance is from the robot's centre to the nearest physical boundary; a segment
     collides when it comes within the robot radius (for the point robot: touches or
     enters). A hit is (index of the segment start, the first colliding point found along
-    the segment, what was touched). Checked CHECK_CHUNK segments at a time: the work
-    arrays stay small on a path of 100,000 steps, and ``should_stop`` is asked between.
+    the segment, what was touched). Checked in chunks of CHECK_PAIRS segment-boundary
+    pairs: the work arrays stay small on a path of 100,000 steps among hundreds of
+    obstacles, and ``should_stop`` is asked between chunks.
     """
     waypoints = np.atleast_2d(waypoints)
     a = waypoints[:-1] if len(waypoints) > 1 else waypoints
     b = waypoints[1:] if len(waypoints) > 1 else waypoints
     clearance = math.inf
     hit_at: tuple[int, int] | None = None  # (segment, source) of the first hit
-    for lo in range(0, len(a), CHECK_CHUNK):
+    boundaries = 4 + sum(1 if o.is_circle else len(o.vertices) for o in fld.scenario.obstacles)
+    chunk = max(1, CHECK_PAIRS // boundaries)
+    for lo in range(0, len(a), chunk):
         check_stop(should_stop)
-        dist = source_clearances(fld.scenario, a[lo : lo + CHECK_CHUNK], b[lo : lo + CHECK_CHUNK])
+        dist = source_clearances(fld.scenario, a[lo : lo + chunk], b[lo : lo + chunk])
         clearance = min(clearance, float(dist.min()))
         inside = dist <= fld.params.robot_radius
         if hit_at is None and inside.any():

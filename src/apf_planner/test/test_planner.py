@@ -267,7 +267,7 @@ def test_the_path_check_in_chunks_finds_what_the_whole_check_finds(monkeypatch):
     # Through the left obstacle and on: the first hit is in a later chunk.
     waypoints = np.column_stack([np.linspace(1.0, 12.0, 400), np.full(400, 3.0)])
     whole = _check_path(fld, waypoints)
-    monkeypatch.setattr(planner_module, 'CHECK_CHUNK', 7)
+    monkeypatch.setattr(planner_module, 'CHECK_PAIRS', 7 * 20)  # a few segments a chunk
     chunked = _check_path(fld, waypoints)
     assert whole[0] and chunked[0]
     assert chunked[1] == whole[1]
