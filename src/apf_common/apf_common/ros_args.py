@@ -235,9 +235,7 @@ def _param_rule(flag: str, rule: str) -> Section:
         raise RosArgsError(f'{shown}: no value after :=')
     try:
         value = _value(compose_yaml(text), name, lines=False)
-    except YamlError as err:
-        raise RosArgsError(f'{shown}: {err}') from None
-    except _FormatError as err:
+    except (YamlError, _FormatError) as err:
         raise RosArgsError(f'{shown}: {err}') from None
     return Section(node if colon else EVERY_NODE, {name: value}, shown)
 
