@@ -8,6 +8,7 @@ import json
 import signal
 import subprocess
 import time
+from pathlib import Path
 
 import pytest
 from ros_helpers import executable, scenario_path, start, stop
@@ -16,6 +17,42 @@ from apf_mission.mission import MCAP_MAGIC, MissionConfig, MissionConflictError,
 from apf_mission.mission_core import Limits, Outcome
 
 pytestmark = pytest.mark.ros
+
+
+def stopped_cleanly(name: str, code: int, logs: Path) -> bool:
+    """Exit 0, or the one crash that Fast DDS 2.14 (the wheels' DDS) has after a peer was
+    SIGKILLed: a segmentation fault as the node's participant closes its shared-memory
+    port in ``destroy_node``, after the node's work is done (docs/mission.md, "A node
+    killed with SIGKILL"). Any other status, or a crash anywhere else, is a failure."""
+    if code == 0:
+        return True
+    log = (logs / f'{name}.log').read_text()
+    teardown = log.rsplit('Fatal Python error: Segmentation fault', 1)[-1]
+    return (
+        code == -signal.SIGSEGV
+        and 'Fatal Python error: Segmentation fault' in log
+        and 'in destroy_node' in teardown
+        and 'in run_node' in teardown
+    )
+
+
+def test_only_the_known_teardown_crash_counts_as_a_clean_stop(tmp_path):
+    stack = (
+        'Fatal Python error: Segmentation fault\n\nCurrent thread 0x7f (most recent call first):\n'
+        '  File "rclpy/node.py", line 1965 in destroy_node\n'
+        '  File "apf_common/node_main.py", line 111 in run_node\n'
+    )
+    (tmp_path / 'teardown.log').write_text('[INFO] plan of 90 waypoints\n' + stack)
+    (tmp_path / 'flight.log').write_text(
+        'Fatal Python error: Segmentation fault\n  File "controller_node.py", line 9 in _on_odom\n'
+    )
+    (tmp_path / 'silent.log').write_text('[INFO] plan of 90 waypoints\n')
+    assert stopped_cleanly('silent', 0, tmp_path)
+    assert stopped_cleanly('teardown', -signal.SIGSEGV, tmp_path)
+    assert not stopped_cleanly('teardown', -signal.SIGKILL, tmp_path)
+    assert not stopped_cleanly('teardown', 1, tmp_path)
+    assert not stopped_cleanly('flight', -signal.SIGSEGV, tmp_path)
+    assert not stopped_cleanly('silent', -signal.SIGSEGV, tmp_path)
 
 
 def test_a_node_that_dies_mid_flight_ends_the_mission_and_the_bag_is_kept(tmp_path):
@@ -45,7 +82,8 @@ def test_a_node_that_dies_mid_flight_ends_the_mission_and_the_bag_is_kept(tmp_pa
     assert 'quad_sim' in result.reason and '-9' in result.reason
     codes = result.node_exit_codes
     assert codes['quad_sim'] == -9
-    assert codes['quad_controller'] == 0 and codes['apf_planner'] == 0
+    for name in ('quad_controller', 'apf_planner', 'mission_monitor'):
+        assert stopped_cleanly(name, codes[name], result.report_dir / 'logs')
     assert codes['apf_record'] == 0
     assert result.bag_finalized and result.bag.read_bytes().endswith(MCAP_MAGIC)
     assert result.analysis is not None, result.analysis_error
