@@ -72,7 +72,10 @@ def test_a_namespaced_graph_started_by_hand_records_from_t0_and_ends_at_the_verd
     assert odom and stamp(odom[0]) == 0.0  # the recorder came last, the bag starts at 0
     statuses = [parse_status(m) for m in decoded(recorded, f'{NS}/mission/status', Status)]
     phases = [s.phase for s in statuses if s is not None]
-    assert phases[0] == 'waiting' and 'flying' in phases and phases[-1] == 'reached'
+    # 'waiting' is latched before the recorder starts; the gate opens once the recorder's
+    # reader is matched, which can be before that sample has reached it (then a newer
+    # 'flying' replaces it in the writer's history of one).
+    assert phases[0] in ('waiting', 'flying') and 'flying' in phases and phases[-1] == 'reached'
     assert phases.index('flying') < phases.index('reached')
     verdict = statuses[-1].verdict_time_s
     # After the verdict sim time stopped: the last odometry is at the verdict.
