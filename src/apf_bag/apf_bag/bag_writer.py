@@ -7,14 +7,22 @@ messages with ``log_time`` (receive time), ``publish_time`` and ``sequence`` 0; 
 end a Metadata record ``rosbag2`` / ``serialized_metadata`` (the bag metadata YAML),
 then the summary (schemas, channels, Statistics, chunk and metadata indexes).
 
+Every CRC MCAP has is written: each chunk's, the data section's (in DataEnd) and the
+summary's (in the Footer), so ``bag_reader.read_bag`` can tell a damaged bag.
+
 Fault safety: messages are gathered in chunks of at most ``chunk_size`` bytes
-(uncompressed) and a chunk is also closed every ``flush_interval`` seconds by
-:meth:`BagWriter.flush_if_due`. Each closed chunk and its message indexes go to the file
-with unbuffered writes, so a process killed with SIGKILL leaves every closed chunk
-complete on disk: it loses at most the chunk it was filling (at most ``chunk_size``
-bytes of messages, at most ``flush_interval`` seconds of them) plus the summary, which
-readers that scan the data section (``bag_reader.read_bag``, the mcap stream reader)
-do without.
+(uncompressed); a chunk is also closed when the messages' log time has advanced
+``flush_log_interval`` seconds since the last close (sim time under ``use_sim_time``: a
+mission flown at 15x real time still closes one every 0.2 s of its time), and every
+``flush_interval`` seconds of wall time by :meth:`BagWriter.flush_if_due` (sim time can
+stand still). Each closed chunk and its message indexes go to the file with unbuffered
+writes, so a process killed with SIGKILL leaves every closed chunk complete on disk: it
+loses at most the chunk it was filling (at most ``chunk_size`` bytes of messages, less
+than ``flush_log_interval`` seconds of log time and ``flush_interval`` seconds of wall
+time) plus the summary, which readers that scan the data section
+(``bag_reader.read_bag``, the mcap stream reader) do without. A write that fails (disk
+full) leaves the file cut after its last complete record, or no file at all when not one
+message had reached the disk.
 """
 
 from __future__ import annotations
@@ -39,7 +47,10 @@ METADATA_NAME = 'rosbag2'
 METADATA_KEY = 'serialized_metadata'
 BAG_VERSION = 9
 DEFAULT_CHUNK_SIZE = 512 * 1024
-DEFAULT_FLUSH_INTERVAL = 1.0
+DEFAULT_FLUSH_INTERVAL = 1.0  # s of wall time
+# s of log time: a killed recorder loses less than this of the recording, whatever the
+# real-time factor of the sim time it records.
+DEFAULT_FLUSH_LOG_INTERVAL = 0.1
 LIBRARY = 'apf_bag bag_writer (rosbag2 mcap layout)'
 
 # rosbag2 writes an infinite duration as the largest rmw_time_t it can express.
@@ -115,6 +126,11 @@ class _UnbufferedFile:
     def fileno(self) -> int:
         return self._fd
 
+    def cut(self, size: int) -> None:
+        """Drop what a failed write left after ``size`` bytes (half a record)."""
+        os.ftruncate(self._fd, size)
+        self._position = size
+
     def close(self) -> None:
         if self._fd >= 0:
             os.close(self._fd)
@@ -167,6 +183,7 @@ class BagWriter:
         compression: str = 'zstd',
         chunk_size: int = DEFAULT_CHUNK_SIZE,
         flush_interval: float = DEFAULT_FLUSH_INTERVAL,
+        flush_log_interval: float = DEFAULT_FLUSH_LOG_INTERVAL,
         ros_distro: str = 'jazzy',
     ) -> None:
         self.path = Path(path)
@@ -174,6 +191,7 @@ class BagWriter:
             raise BagError(f'unknown compression {compression!r} (zstd, lz4 or none)')
         self.compression = '' if compression == 'none' else compression
         self.flush_interval = flush_interval
+        self._flush_log_ns = int(flush_log_interval * 1e9)
         self.ros_distro = ros_distro
         if self.path.exists():
             raise BagError(f'{self.path}: exists already; not overwriting a bag')
@@ -193,12 +211,18 @@ class BagWriter:
             'lz4': CompressionType.LZ4,
             '': CompressionType.NONE,
         }[self.compression]
-        self._writer = Writer(self._file, chunk_size=chunk_size, compression=kind)
+        self._writer = Writer(
+            self._file, chunk_size=chunk_size, compression=kind, enable_data_crcs=True
+        )
         self._topics: dict[str, _Topic] = {}
         self._schemas: dict[str, int] = {}
         self._start_ns: int | None = None
         self._end_ns = 0
         self._last_flush = time.monotonic()
+        self._last_flush_log: int | None = None  # log (or marked) time at the last flush, ns
+        self._marked = False  # mark_time() gives the times to flush by
+        self._unflushed = 0  # messages not yet in a chunk on disk
+        self._on_disk = 0  # messages in chunks on disk
         self._closed = False
         self.statistics = BagStatistics()
         self._guarded(lambda: self._writer.start(profile=PROFILE, library=LIBRARY))
@@ -208,11 +232,11 @@ class BagWriter:
     def _guarded(self, action):
         if self._closed:
             raise BagError(f'{self.path}: bag is closed')
+        start = self._file.tell()
         try:
             return action()
         except OSError as err:
-            self._abort()
-            raise BagError(_describe_os_error(err, self.path)) from None
+            raise BagError(f'{_describe_os_error(err, self.path)}; {self._abort(start)}') from None
 
     def has_topic(self, topic: str) -> bool:
         return topic in self._topics
@@ -280,6 +304,7 @@ class BagWriter:
             raise BagError(f'{self.path}: topic {topic!r} was not added')
         log_time_ns = max(0, int(log_time_ns))
         publish = log_time_ns if publish_time_ns is None else max(0, int(publish_time_ns))
+        before = self._file.tell()
         self._guarded(
             lambda: self._writer.add_message(
                 channel_id=entry.channel_id,
@@ -289,6 +314,9 @@ class BagWriter:
                 sequence=0,
             )
         )
+        self._unflushed += 1
+        if self._file.tell() != before:  # the chunk was full: the writer closed it
+            self._chunk_written()
         entry.message_count += 1
         self.statistics.message_count += 1
         self.statistics.bytes_received += len(data)
@@ -297,11 +325,36 @@ class BagWriter:
             log_time_ns if self._start_ns is None else min(self._start_ns, log_time_ns)
         )
         self._end_ns = max(self._end_ns, log_time_ns)
+        if not self._marked:
+            self._flush_at(log_time_ns)
+
+    def mark_time(self, time_ns: int) -> None:
+        """The recording's own time is ``time_ns`` now (a ``/clock`` message was written):
+        from the first call on, chunks are closed every ``flush_log_interval`` of these
+        times instead of the log times. A recorder under load takes its topics late,
+        while its clock (the newest ``/clock``) is current; times from the stream itself
+        make everything up to the flush durable, however late it was taken."""
+        self._marked = True
+        self._flush_at(int(time_ns))
+
+    def _flush_at(self, time_ns: int) -> None:
+        if self._last_flush_log is None or time_ns < self._last_flush_log:
+            self._last_flush_log = time_ns  # the first time, or time went back
+        elif time_ns - self._last_flush_log >= self._flush_log_ns:
+            self.flush()
+            self._last_flush_log = time_ns
 
     def flush(self) -> None:
         """Close the chunk being filled and put it on disk (costs some compression)."""
+        before = self._file.tell()
         self._guarded(self._writer.flush)
         self._last_flush = time.monotonic()
+        if self._file.tell() != before:
+            self._chunk_written()
+
+    def _chunk_written(self) -> None:
+        self._on_disk += self._unflushed
+        self._unflushed = 0
 
     def flush_if_due(self) -> bool:
         """:meth:`flush` when ``flush_interval`` seconds passed since the last one."""
@@ -367,10 +420,23 @@ class BagWriter:
         self._closed = True
         self._file.close()
 
-    def _abort(self) -> None:
-        """After a write error: stop writing, keep what is on disk."""
+    def _abort(self, good_size: int) -> str:
+        """After a write error: stop writing and keep what is on disk up to the last
+        complete record (``good_size`` bytes), or remove the file when not one message
+        had reached it. Says which of the two."""
         self._closed = True
-        self._file.close()
+        kept = self._on_disk
+        try:
+            if kept == 0:
+                self._file.close()
+                self.path.unlink(missing_ok=True)
+                return 'not one message had reached the disk: the file is removed'
+            self._file.cut(good_size)
+        except OSError:
+            pass
+        finally:
+            self._file.close()
+        return f'the bag keeps the {kept} messages already on disk (readable up to there)'
 
     @property
     def closed(self) -> bool:

@@ -13,7 +13,12 @@ import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.parameter import Parameter
 
-from apf_bag.bag_writer import DEFAULT_CHUNK_SIZE, DEFAULT_FLUSH_INTERVAL, BagError
+from apf_bag.bag_writer import (
+    DEFAULT_CHUNK_SIZE,
+    DEFAULT_FLUSH_INTERVAL,
+    DEFAULT_FLUSH_LOG_INTERVAL,
+    BagError,
+)
 from apf_bag.recorder import RecorderNode
 
 
@@ -48,7 +53,16 @@ def build_parser() -> argparse.ArgumentParser:
         type=float,
         default=DEFAULT_FLUSH_INTERVAL,
         metavar='S',
-        help='close a chunk at least this often (default %(default)s s)',
+        help='close a chunk at least every S seconds of wall time (default %(default)s s)',
+    )
+    parser.add_argument(
+        '--flush-log-interval',
+        type=float,
+        default=DEFAULT_FLUSH_LOG_INTERVAL,
+        metavar='S',
+        help='and every S seconds of log time (sim time with --use-sim-time), so a killed '
+        'recorder loses less than S of the recording at any real-time factor '
+        '(default %(default)s s)',
     )
     parser.add_argument(
         '--use-sim-time',
@@ -72,8 +86,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument(
         '--recover',
         metavar='BAG',
-        help='do not record: rewrite the readable part of BAG (a killed '
-        "recorder's) as a complete bag at --output (default BAG.recovered.mcap)",
+        help="do not record: rewrite what verified of BAG (a killed recorder's, or a "
+        'damaged one) as a complete bag at --output (default BAG.recovered.mcap)',
     )
     return parser
 
@@ -87,7 +101,12 @@ def recover(source: str, output: str | None) -> int:
     except BagError as err:
         print(f'apf_record: {err}', file=sys.stderr)
         return 2
-    state = 'was complete' if bag.complete else f'was cut short: {bag.problem}'
+    if bag.complete:
+        state = 'was complete'
+    elif bag.damaged:
+        state = f'is damaged; the copy holds what verified: {bag.problem}'
+    else:
+        state = f'was cut short: {bag.problem}'
     print(
         f'{target}: {len(bag.messages)} messages on {len(bag.channels)} topics ({source} {state})'
     )
@@ -109,8 +128,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(own)
     if args.recover:
         return recover(args.recover, args.output)
-    if args.chunk_size <= 0 or args.flush_interval <= 0:
-        print('apf_record: --chunk-size and --flush-interval must be positive', file=sys.stderr)
+    if args.chunk_size <= 0 or not args.flush_interval > 0 or not args.flush_log_interval > 0:
+        print(
+            'apf_record: --chunk-size, --flush-interval and --flush-log-interval must be positive',
+            file=sys.stderr,
+        )
         return 2
     if args.duration < 0 or args.stop_grace < 0:
         print('apf_record: --duration and --stop-grace must not be negative', file=sys.stderr)
@@ -139,6 +161,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             compression=args.compression,
             chunk_size=args.chunk_size * 1024,
             flush_interval=args.flush_interval,
+            flush_log_interval=args.flush_log_interval,
             context=context,
             parameter_overrides=overrides,
         )

@@ -15,22 +15,28 @@ source timestamp.
 from __future__ import annotations
 
 import datetime as _dt
+import struct
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
 from rclpy.clock import Clock, ClockType
+from rclpy.exceptions import InvalidHandle
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from apf_bag.bag_writer import BagError, BagWriter
 from apf_bag.msg_definitions import MessageDefinitionError, full_definition, message_class
+from apf_common.topics import CLOCK
 
 DEFAULT_DIRECTORY = 'bags'
 # Deep enough that a burst at 1 kHz waits in the reader's history instead of being lost
 # while the executor is busy with another callback (reliable QoS does not protect a
 # subscriber whose own history is full).
 SUBSCRIPTION_DEPTH = 1000
+# Messages taken per topic per executor wake-up beyond the first (RecorderNode._on_message):
+# bounded, so that one wake-up stays short when a topic floods.
+DRAIN_LIMIT = 100
 
 
 def default_bag_path(
@@ -84,6 +90,21 @@ def adapted_qos(offered: Sequence[QoSProfile]) -> QoSProfile:
     )
 
 
+def clock_time_ns(data: bytes) -> int | None:
+    """The time in a serialized ``rosgraph_msgs/Clock`` (CDR: a 4-byte encapsulation
+    header, then ``int32 sec`` and ``uint32 nanosec``); None if it is not one."""
+    if len(data) < 12 or data[0] != 0 or data[1] not in (0, 1):
+        return None
+    order = '<' if data[1] == 1 else '>'
+    sec, nanosec = struct.unpack_from(order + 'iI', data, 4)
+    return sec * 1_000_000_000 + nanosec
+
+
+def _received(info: dict | None) -> int:
+    """When DDS received a message (ns, wall), 0 when not known."""
+    return int(info.get('received_timestamp', 0) or 0) if info else 0
+
+
 def _is_hidden(topic: str) -> bool:
     return any(part.startswith('_') for part in topic.split('/') if part)
 
@@ -110,6 +131,7 @@ class RecorderNode(Node):
         compression: str = 'zstd',
         chunk_size: int | None = None,
         flush_interval: float | None = None,
+        flush_log_interval: float | None = None,
         **node_kwargs: Any,
     ) -> None:
         super().__init__(node_name, **node_kwargs)
@@ -119,13 +141,17 @@ class RecorderNode(Node):
             options['chunk_size'] = chunk_size
         if flush_interval is not None:
             options['flush_interval'] = flush_interval
+        if flush_log_interval is not None:
+            options['flush_log_interval'] = flush_log_interval
         try:
             self._bag = BagWriter(self.path, **options)
         except BagError:
             super().destroy_node()  # no half-made node left in the caller's context
             raise
         self._wanted_topics = {self.resolve_topic_name(t) for t in topics}
+        self._clock_topic = self.resolve_topic_name(CLOCK)
         self._recorded: dict[str, Any] = {}
+        self._types: dict[str, type] = {}
         self._skipped_topics: set[str] = set()
         self.failed: str | None = None
         self._bag_closed = False
@@ -196,20 +222,59 @@ class RecorderNode(Node):
         def on_message(data: bytes, info: dict) -> None:
             self._on_message(topic, data, info)
 
-        self._recorded[topic] = self.create_subscription(
+        subscription = self.create_subscription(
             msg_type, topic, on_message, adapted_qos(offered), raw=True
         )
+        self._recorded[topic] = subscription
+        self._types[topic] = msg_type
         self.get_logger().info(f'subscribed to {topic} [{type_name}]')
 
     # -- recording -----------------------------------------------------------------------
 
     def _on_message(self, topic: str, data: bytes, info: dict) -> None:
+        """One message from the executor: write it with everything else already queued on
+        the recorded topics, in the order they arrived.
+
+        The executor takes one message per subscription per wake-up, and a wake-up costs
+        far more than a message: at a mission's 10-15x real time the recorder fell
+        seconds of sim time behind the flight that way, and a kill lost all of that
+        backlog. Taking what is queued in one go keeps up; sorting it by the time DDS
+        received each message keeps the order across topics, so that a flush on a
+        ``/clock`` message has everything that came before it on disk.
+        """
+        batch = [(_received(info), 0, topic, data, info), *self._take_queued()]
+        batch.sort(key=lambda item: (item[0], item[1]))
+        for _, _, name, payload, details in batch:
+            if self._bag_closed or self.failed:
+                return
+            self._write(name, payload, details)
+
+    def _take_queued(self) -> list[tuple[int, int, str, bytes, dict]]:
+        taken_all = []
+        for topic, subscription in list(self._recorded.items()):
+            try:
+                with subscription.handle:
+                    for _ in range(DRAIN_LIMIT):
+                        taken = subscription.handle.take_message(self._types[topic], True)
+                        if taken is None:
+                            break
+                        data, info = taken
+                        taken_all.append((_received(info), len(taken_all) + 1, topic, data, info))
+            except InvalidHandle:  # destroyed meanwhile (after a failure)
+                continue
+        return taken_all
+
+    def _write(self, topic: str, data: bytes, info: dict) -> None:
         if self._bag_closed or self.failed:
             return
         log_time = self.get_clock().now().nanoseconds
         publish_time = int(info.get('source_timestamp', 0) or 0) if info else 0
         try:
             self._bag.write(topic, data, log_time, publish_time or log_time)
+            if topic == self._clock_topic:
+                stamp = clock_time_ns(data)
+                if stamp is not None:
+                    self._bag.mark_time(stamp)
         except BagError as err:
             self._fail(err)
 
