@@ -5,6 +5,11 @@ profile, as ``ros2 bag play`` does); messages go out in the order they were reco
 spaced as their ``log_time`` values divided by ``--rate``. ``/clock``, when the bag holds
 it, is republished like any topic, so nodes with ``use_sim_time`` follow the bag's time;
 ``--clock`` makes one from the log times for a bag without it.
+
+A damaged bag (a CRC that does not match, a record that cannot be read: its messages
+would be wrong or missing in the middle) is refused with exit status 3, unless
+``--skip-damaged`` asks for the part that verified, played with a warning. A bag that is
+only cut short (a killed recorder's) is played up to its cut, with a warning.
 """
 
 from __future__ import annotations
@@ -29,6 +34,8 @@ from apf_common import qos, topics
 # Recorded publisher QoS has no history depth (DDS does not announce it): keep enough
 # that a latched topic still hands late joiners what it published.
 UNKNOWN_DEPTH = 100
+EXIT_BAD_INPUT = 2
+EXIT_DAMAGED = 3
 
 
 def qos_from_recorded(channel: BagChannel) -> QoSProfile:
@@ -90,6 +97,12 @@ def build_parser() -> argparse.ArgumentParser:
         metavar='S',
         help='wait up to S seconds until every topic has a subscriber',
     )
+    parser.add_argument(
+        '--skip-damaged',
+        action='store_true',
+        help='play a damaged bag: only the messages that verified, with a warning '
+        '(without it a damaged bag is refused with exit status 3)',
+    )
     return parser
 
 
@@ -120,15 +133,22 @@ def main(argv: Sequence[str] | None = None) -> int:
             'apf_play: --rate must be positive, --delay and --wait-subscribers >= 0',
             file=sys.stderr,
         )
-        return 2
+        return EXIT_BAD_INPUT
     try:
         bag = read_bag(args.bag)
         channels = _selected(bag, args.topics)
         classes = {t: message_class(c.type_name) for t, c in channels.items()}
     except (BagError, ValueError) as err:
         print(f'apf_play: {err}', file=sys.stderr)
-        return 2
-    if bag.truncated:
+        return EXIT_BAD_INPUT
+    if bag.damaged and not args.skip_damaged:
+        print(
+            f'apf_play: {args.bag}: damaged, not played (--skip-damaged plays what '
+            f'verified): {bag.problem}',
+            file=sys.stderr,
+        )
+        return EXIT_DAMAGED
+    if not bag.complete:
         print(f'apf_play: warning: {args.bag}: {bag.problem}', file=sys.stderr)
     messages = [m for m in bag.messages if m.topic in channels]
     stop: list[int] = []
@@ -137,7 +157,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         rclpy.init(args=['apf_play', *ros_args], context=context)
     except Exception as err:  # rcl refuses malformed --ros-args
         print(f'apf_play: bad ROS arguments {" ".join(ros_args)}: {err}', file=sys.stderr)
-        return 2
+        return EXIT_BAD_INPUT
     signal.signal(signal.SIGINT, lambda signum, _: stop.append(signum))
     signal.signal(signal.SIGTERM, lambda signum, _: stop.append(signum))
     node = None

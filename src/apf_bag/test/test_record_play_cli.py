@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import signal
+import struct
 import subprocess
 import sys
 import time
@@ -244,3 +245,40 @@ def test_refusals_exit_2_with_a_message(tmp_path):
             command(tool, '--help'), capture_output=True, text=True, timeout=60
         )
         assert result.returncode == 0 and 'usage:' in result.stdout
+
+
+def test_a_damaged_bag_is_refused_by_play_unless_asked_and_recovered_in_part(tmp_path):
+    source = write_replay_source(tmp_path / 'source.mcap')
+    data = bytearray(source.read_bytes())
+    first_chunk = 8 + 9 + struct.unpack_from('<Q', data, 9)[0]
+    assert data[first_chunk] == 0x06
+    data[first_chunk + 200] ^= 0x01  # the only chunk with the topics' channels
+    damaged = tmp_path / 'damaged.mcap'
+    damaged.write_bytes(bytes(data))
+    refused = subprocess.run(
+        command('apf_play', str(damaged)), capture_output=True, text=True, timeout=60
+    )
+    assert refused.returncode == 3
+    (line,) = refused.stderr.strip().splitlines()
+    assert 'damaged, not played' in line and 'CRC mismatch' in line
+    verified = read_bag(damaged)
+    played = subprocess.run(
+        command('apf_play', str(damaged), '--skip-damaged', '--delay', '0', '--rate', '10'),
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert played.returncode == 0, played.stderr
+    assert 'warning' in played.stderr and 'Traceback' not in played.stderr
+    n = len(verified.messages)
+    assert f'published {n} of {n}' in played.stderr and n < 25
+    fixed = tmp_path / 'fixed.mcap'
+    recovered = subprocess.run(
+        command('apf_record', '--recover', str(damaged), '-o', str(fixed)),
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert recovered.returncode == 0, recovered.stderr
+    assert 'is damaged' in recovered.stdout and read_bag(fixed).complete
+    assert len(read_bag(fixed).messages) == n
