@@ -771,14 +771,30 @@ def analyze_bag(
     vehicle = resolve_namespace(bag, namespace)
     if not any(_topic_in(bag, name, vehicle) for name in FLIGHT_TOPICS):
         found = ', '.join(sorted(bag.channels)) or 'no topics at all'
+        damage = f'; the bag is damaged: {bag.problem}' if bag.damaged else ''
         raise AnalysisError(
             f'{path}: none of the flight topics ({", ".join(FLIGHT_TOPICS)}) is in the bag '
-            f'(it has {found})'
+            f'(it has {found}){damage}'
         )
     flight = load_flight(bag, scenario, vehicle)
     metrics = compute_metrics(flight, goal_tolerance)
-    metrics['bag'] = {'path': str(path), 'complete': bag.complete, 'problem': bag.problem}
+    metrics['bag'] = bag_state(bag)
+    metrics['bag']['path'] = str(path)
     return metrics, flight, bag
+
+
+def bag_state(bag: Bag) -> dict[str, Any]:
+    """What ``apf_analyze`` reports of the bag itself: whether it verified, and if not,
+    what is damaged or cut and the messages lost (the metrics cover what verified)."""
+    return {
+        'path': str(bag.path),
+        'complete': bag.complete,
+        'problem': bag.problem,
+        'truncated': bag.truncated,
+        'damage': [d.describe() for d in bag.damage],
+        'messages_lost': bag.messages_lost,
+        'lost': None if bag.lost is None else dict(bag.lost),
+    }
 
 
 _UNITS = {

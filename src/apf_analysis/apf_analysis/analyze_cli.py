@@ -11,6 +11,15 @@ from collections.abc import Sequence
 from apf_analysis.analyze import DEFAULT_GOAL_TOLERANCE, AnalysisError, analyze_bag, format_summary
 from apf_bag.bag_writer import BagError
 
+EXIT_BAD_INPUT = 2
+EXIT_NOTHING_PLOTTED = 3
+EPILOG = """\
+exit status: 0 analysed (check bag.complete: a cut or damaged bag is analysed over what
+verified); 2 bad input (not a readable bag, no flight topic, several vehicles without
+--namespace, a bad option or scenario, a plot folder that cannot be written); 3 --plots
+was given and not one figure could be drawn (the report is still printed).
+"""
+
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
@@ -21,9 +30,12 @@ def build_parser() -> argparse.ArgumentParser:
             'apf_record or apf_mission. The flight is measured from its first odometry to '
             'its verdict (a terminal mission/status, else a collision or 1 s of hovering at '
             'the goal, else the last odometry); a bag that misses the start of the flight is '
-            'flagged (complete_start, missing.start). A bag cut short by a killed recorder is '
-            'read up to its last complete chunk.'
+            'flagged (complete_start, missing.start). Every CRC of the bag is checked: a bag '
+            'cut short (a killed recorder) is read up to its last complete chunk, a damaged '
+            'one without its damaged chunks; either is reported (bag.complete false, the '
+            'reason and the messages lost) and the metrics cover what verified.'
         ),
+        epilog=EPILOG,
     )
     parser.add_argument('bag', help='the .mcap bag')
     parser.add_argument('--json', action='store_true', help='print one JSON object')
@@ -69,7 +81,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     if not (args.goal_tolerance > 0 and math.isfinite(args.goal_tolerance)):
         print('apf_analyze: --goal-tolerance must be a positive number', file=sys.stderr)
-        return 2
+        return EXIT_BAD_INPUT
     scenario = None
     if args.scenario:
         from apf_world.scenario import ScenarioError, load_scenario
@@ -78,16 +90,17 @@ def main(argv: Sequence[str] | None = None) -> int:
             scenario = load_scenario(args.scenario)
         except ScenarioError as err:
             print(f'apf_analyze: {err}', file=sys.stderr)
-            return 2
+            return EXIT_BAD_INPUT
     try:
         metrics, flight, _ = analyze_bag(
             args.bag, scenario, args.goal_tolerance, namespace=args.namespace
         )
     except (BagError, AnalysisError) as err:
         print(f'apf_analyze: {err}', file=sys.stderr)
-        return 2
+        return EXIT_BAD_INPUT
     if not metrics['bag']['complete']:
         print(f'apf_analyze: warning: {args.bag}: {metrics["bag"]["problem"]}', file=sys.stderr)
+    status = 0
     if args.plots:
         from apf_analysis.plots import write_plots
 
@@ -98,17 +111,21 @@ def main(argv: Sequence[str] | None = None) -> int:
                 f'apf_analyze: cannot write plots to {args.plots}: {err.strerror or err}',
                 file=sys.stderr,
             )
-            return 2
+            return EXIT_BAD_INPUT
         metrics['plots'] = [str(p) for p in written]
         for reason in skipped:
             print(f'apf_analyze: plot skipped: {reason}', file=sys.stderr)
+        if not written:
+            status = EXIT_NOTHING_PLOTTED
     if args.json:
         print(json.dumps(_clean(metrics), indent=2))
     else:
         print(format_summary(metrics))
         for plot in metrics.get('plots', []):
             print(f'plot: {plot}')
-    return 0
+    if status == EXIT_NOTHING_PLOTTED:
+        print(f'apf_analyze: {args.bag}: nothing to plot', file=sys.stderr)
+    return status
 
 
 if __name__ == '__main__':

@@ -217,26 +217,43 @@ def plot_rotor_speeds(flight: FlightData, path: Path) -> Path:
 
 
 def write_plots(flight: FlightData, directory: str | Path) -> tuple[list[Path], list[str]]:
-    """Write every figure the data allows; returns (written files, skipped with reason)."""
+    """Write every figure the data allows; returns (written files, skipped with reason).
+
+    A figure that cannot be drawn from what the bag holds (values a damaged or foreign
+    bag makes unplottable) is skipped with the reason, never raised; an OSError (the
+    folder cannot be written) is raised.
+    """
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
     written: list[Path] = []
     skipped: list[str] = []
     have_odom = len(flight.odom_t) > 0
-    if have_odom or flight.plans or flight.obstacles:
-        written.append(plot_field(flight, directory / 'field.png'))
-    else:
-        skipped.append('field.png: no odometry, plan or obstacles')
-    if len(tracking_errors(flight)[1]):
-        written.append(plot_position_error(flight, directory / 'position_error.png'))
-    else:
-        skipped.append('position_error.png: no reference within the odometry')
-    if have_odom:
-        written.append(plot_altitude(flight, directory / 'altitude.png'))
-    else:
-        skipped.append('altitude.png: no odometry')
-    if len(flight.rotor_t):
-        written.append(plot_rotor_speeds(flight, directory / 'rotor_speeds.png'))
-    else:
-        skipped.append('rotor_speeds.png: no rotor speeds')
+    figures = (
+        (
+            'field.png',
+            plot_field,
+            have_odom or bool(flight.plans) or bool(flight.obstacles),
+            'no odometry, plan or obstacles',
+        ),
+        (
+            'position_error.png',
+            plot_position_error,
+            len(tracking_errors(flight)[1]) > 0,
+            'no reference within the odometry',
+        ),
+        ('altitude.png', plot_altitude, have_odom, 'no odometry'),
+        ('rotor_speeds.png', plot_rotor_speeds, len(flight.rotor_t) > 0, 'no rotor speeds'),
+    )
+    for name, draw, possible, missing in figures:
+        if not possible:
+            skipped.append(f'{name}: {missing}')
+            continue
+        try:
+            written.append(draw(flight, directory / name))
+        except OSError:
+            plt.close('all')
+            raise
+        except Exception as err:  # matplotlib's errors on unplottable data have no common base
+            plt.close('all')
+            skipped.append(f'{name}: cannot be drawn from this data ({type(err).__name__}: {err})')
     return written, skipped

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import math
+import struct
 from pathlib import Path
 
 import numpy as np
@@ -683,3 +684,65 @@ def test_odometry_lost_inside_the_flight_is_a_warning(tmp_path):
     assert any('the longest 1.00 s after t = 2.00 s' in w for w in metrics['warnings'])
     assert metrics['complete_start'] is True
     assert metrics['flown_path_length_m'] == pytest.approx(6.9)  # straight across the hole
+
+
+def odometry_chunk(path: Path) -> tuple[int, int]:
+    """(offset, length) of a chunk in the middle of the flight bag."""
+    data, pos, chunks = path.read_bytes(), 8, []
+    while pos < len(data) - 8:
+        (length,) = struct.unpack_from('<Q', data, pos + 1)
+        if data[pos] == 0x06:
+            chunks.append((pos, length))
+        pos += 9 + length
+    return chunks[len(chunks) // 2]
+
+
+def test_a_damaged_bag_is_measured_over_what_verified(flight_bag, tmp_path, capsys):
+    data = bytearray(flight_bag.read_bytes())
+    offset, length = odometry_chunk(flight_bag)
+    data[offset + 9 + length - 4] ^= 0x08
+    damaged = tmp_path / 'damaged.mcap'
+    damaged.write_bytes(bytes(data))
+    assert analyze_main([str(damaged), '--json']) == 0
+    captured = capsys.readouterr()
+    out = json.loads(captured.out)
+    bag = out['bag']
+    assert bag['complete'] is False and bag['truncated'] is False
+    assert len(bag['damage']) == 1 and f'at offset {offset}' in bag['damage'][0]
+    lost = bag['lost']['/' + topics.ODOM]
+    assert bag['messages_lost'] >= lost > 0
+    assert out['topics']['/' + topics.ODOM] == N + 1 - lost
+    assert 'warning' in captured.err and f'at offset {offset}' in captured.err
+    # The lost stretch of odometry is a gap of the flight, not interpolated silently.
+    assert out['odometry_gaps'] and any('gap' in w for w in out['warnings'])
+    assert analyze_main([str(damaged)]) == 0
+    assert 'INCOMPLETE (chunk' in capsys.readouterr().out
+
+
+def test_a_figure_that_cannot_be_drawn_is_skipped(flight_bag, tmp_path, capsys, monkeypatch):
+    from apf_analysis import plots
+
+    def broken(flight, path):
+        raise ValueError('Axis limits cannot be NaN or Inf')
+
+    monkeypatch.setattr(plots, 'plot_field', broken)
+    out_dir = tmp_path / 'plots'
+    assert analyze_main([str(flight_bag), '--plots', str(out_dir)]) == 0
+    err = capsys.readouterr().err
+    assert 'plot skipped: field.png: cannot be drawn' in err and 'Traceback' not in err
+    assert sorted(p.name for p in out_dir.iterdir()) == [
+        'altitude.png',
+        'position_error.png',
+        'rotor_speeds.png',
+    ]
+
+
+def test_nothing_to_plot_is_one_line_and_exit_3(tmp_path, capsys):
+    path = tmp_path / 'status_only.mcap'
+    with BagWriter(path) as bag:
+        bag.add_topic('/' + topics.SIM_STATUS, 'std_msgs/msg/String')
+        bag.write('/' + topics.SIM_STATUS, serialize_message(String(data='{}')), 1)
+    assert analyze_main([str(path), '--plots', str(tmp_path / 'p')]) == 3
+    err = capsys.readouterr().err
+    assert err.strip().splitlines()[-1] == f'apf_analyze: {path}: nothing to plot'
+    assert 'Traceback' not in err
