@@ -29,6 +29,7 @@ system tests and the bench use it), in the phases of :class:`Mission`:
 from __future__ import annotations
 
 import contextlib
+import errno
 import fcntl
 import json
 import os
@@ -49,6 +50,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
+from apf_bag.bag_writer import BagError
 from apf_bag.recorder import default_bag_path
 from apf_common import topics
 from apf_mission.mission_core import (
@@ -88,7 +90,12 @@ RECORDED_BEFORE_START = (
     topics.MISSION_STATUS,
 )
 MCAP_MAGIC = b'\x89MCAP0\r\n'
+# What the check of the bag's folder writes: as much as the recorder's first write (the
+# header and the first chunk's schemas) needs.
+PROBE_BYTES = 16 * 1024
 TICK = 0.02  # wall s between looks at the graph: the monitor never competes for the CPU
+# The verdicts of a flight that ran (the monitor node's); a failed recording overrides them.
+FLIGHT_VERDICTS = (Outcome.REACHED, Outcome.COLLIDED, Outcome.TIMEOUT)
 
 
 @dataclass
@@ -122,6 +129,9 @@ class MissionConfig:
     watch_in_process: bool = True
     graph_wait: float = GRAPH_WAIT  # wall s of discovery before that look
     out: TextIO | None = None  # progress and report; None: sys.stdout
+    # Where report.json goes when the folder beside the bag cannot take it (a full disk);
+    # None: <temporary folder>/apf_mission_reports.
+    report_fallback: Path | None = None
     quiet: bool = False  # no progress lines (the report is still returned)
     # Called every tick with the monitor and the running processes by name (tests use it
     # to send a new goal or to kill a node mid-flight).
@@ -150,6 +160,14 @@ class MissionResult:
     node_exit_codes: dict[str, int]
     odometry: list[tuple[float, np.ndarray]] = field(repr=False, default_factory=list)
     fallbacks: list[dict] = field(default_factory=list)  # plans the navigation function made
+    # Why the recorder failed (a full disk, an unwritable file); None when it did not.
+    recording_error: str | None = None
+    plots_error: str | None = None
+    # Where report.json went (beside the bag, else the fallback folder), and why it is
+    # not beside the bag or nowhere (set by Mission.report).
+    report_path: Path | None = None
+    report_error: str | None = None
+    log_errors: dict[str, str] = field(default_factory=dict)  # node -> why its log is short
 
     @property
     def exit_code(self) -> int:
@@ -191,6 +209,9 @@ class MissionResult:
             'plots': [str(p) for p in self.plots],
             'analysis': self.analysis,
             'analysis_error': self.analysis_error,
+            'recording_error': self.recording_error,
+            'plots_error': self.plots_error,
+            'log_errors': self.log_errors,
             'node_exit_codes': self.node_exit_codes,
         }
 
@@ -205,6 +226,77 @@ def scenario_file(path: str | Path | None) -> str:
 def report_dir_for(bag: Path) -> Path:
     """The folder beside the bag for the report, the plots and the node logs."""
     return bag.with_name(bag.name.removesuffix('.mcap') + '_report')
+
+
+REPORT_FALLBACK = 'apf_mission_reports'  # in the temporary folder
+
+
+def fallback_report_dir(report_dir: Path, base: Path | None = None) -> Path:
+    """Where ``report.json`` goes when the folder beside the bag cannot take it (the disk
+    the bag fills, an unwritable folder): a new folder of the same name under ``base``
+    (default ``<temporary folder>/apf_mission_reports/``)."""
+    base = Path(tempfile.gettempdir()) / REPORT_FALLBACK if base is None else Path(base)
+    folder, index = base / report_dir.name, 1
+    while folder.exists():
+        folder, index = base / f'{report_dir.name}_{index}', index + 1
+    return folder
+
+
+def write_report(
+    summary: dict, report_dir: Path, fallback: Path | None = None
+) -> tuple[Path | None, str | None]:
+    """Write ``report.json`` beside the bag, else in :func:`fallback_report_dir` (under
+    ``fallback``); never a partial file (written aside, then renamed). Returns (where it
+    went, why it is not beside the bag / not anywhere)."""
+    text = json.dumps(summary, indent=2) + '\n'
+    errors = []
+    for folder in (report_dir, fallback_report_dir(report_dir, fallback)):
+        target = folder / 'report.json'
+        partial = folder / '.report.json.partial'
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+            partial.write_text(text)
+            os.replace(partial, target)
+        except OSError as err:
+            with contextlib.suppress(OSError):
+                partial.unlink(missing_ok=True)
+            errors.append(f'{folder}: {err.strerror or err}')
+            continue
+        return target, '; '.join(errors) or None
+    return None, '; '.join(errors)
+
+
+def check_bag_folder(bag: Path) -> None:
+    """Raise :class:`BagError` when the bag's folder cannot take the bag: it cannot be
+    made, is not writable, or its disk is full. A small file is written there and removed
+    again (what the recorder and the report will do), and folders made for the check are
+    removed when it fails, so a refused mission leaves nothing behind."""
+    folder = bag.parent if str(bag.parent) else Path('.')
+    missing = []
+    parent = folder
+    while not parent.exists() and parent != parent.parent:
+        missing.append(parent)
+        parent = parent.parent
+    probe = folder / f'.apf_mission_probe_{os.getpid()}'
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        fd = os.open(probe, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
+        try:
+            os.write(fd, bytes(PROBE_BYTES))
+        finally:
+            os.close(fd)
+            probe.unlink(missing_ok=True)
+    except OSError as err:
+        for made in missing:  # innermost first
+            with contextlib.suppress(OSError):
+                made.rmdir()
+        if err.errno == errno.ENOSPC:
+            why = 'disk full (no space left on device)'
+        elif err.errno in (errno.EEXIST, errno.ENOTDIR):
+            why = 'a file is in the way'
+        else:
+            why = f'not writable ({err.strerror or err})'
+        raise BagError(f'{bag}: cannot write the bag in {folder}: {why}') from None
 
 
 def start_gate_spec(record: bool, watcher: str | None = None) -> str:
@@ -384,24 +476,31 @@ def bag_is_finalized(path: Path) -> bool:
 
 def run_analysis(
     bag: Path, scenario: Scenario, goal_tolerance: float, plots_dir: Path | None
-) -> tuple[dict | None, list[Path], str | None]:
-    """Metrics of the bag (``apf_analysis.analyze``) and its plots; (metrics, plots, error)."""
+) -> tuple[dict | None, list[Path], str | None, str | None]:
+    """Metrics of the bag (``apf_analysis.analyze``) and its plots; (metrics, plots,
+    analysis error, plots error). Plots that cannot be written (a full disk) cost the
+    plots only."""
     try:
         from apf_analysis import analyze
     except ImportError as err:
-        return None, [], f'analysis not available: {err}'
+        return None, [], f'analysis not available: {err}', None
     try:
         metrics, flight, _ = analyze.analyze_bag(bag, scenario, goal_tolerance)
-        plots: list[Path] = []
-        if plots_dir is not None:
-            from apf_analysis.plots import write_plots
-
-            plots, _skipped = write_plots(flight, plots_dir)
     except KeyboardInterrupt:
-        return None, [], 'analysis skipped (interrupted)'
+        return None, [], 'analysis skipped (interrupted)', None
     except Exception as err:  # the bag is kept; the report says what went wrong
-        return None, [], f'analysis failed: {type(err).__name__}: {err}'
-    return metrics, [Path(p) for p in plots], None
+        return None, [], f'analysis failed: {type(err).__name__}: {err}', None
+    if plots_dir is None:
+        return metrics, [], None, None
+    try:
+        from apf_analysis.plots import write_plots
+
+        plots, _skipped = write_plots(flight, plots_dir)
+    except KeyboardInterrupt:
+        return metrics, [], None, 'plots skipped (interrupted)'
+    except OSError as err:
+        return metrics, [], None, f'cannot write the plots in {plots_dir}: {err.strerror or err}'
+    return metrics, [Path(p) for p in plots], None, None
 
 
 class _Printer:
@@ -484,8 +583,10 @@ class MissionSetup:
 def validate(config: MissionConfig) -> MissionSetup:
     """Phase 1: check the scenario and the bag path, and build the command lines.
 
-    Raises :class:`apf_world.scenario.ScenarioError` for an invalid scenario and
-    :class:`FileExistsError` when the bag already exists (nothing has started).
+    Raises :class:`apf_world.scenario.ScenarioError` for an invalid scenario,
+    :class:`FileExistsError` when the bag already exists and
+    :class:`apf_bag.bag_writer.BagError` when its folder cannot take it (nothing has
+    started).
     """
     scenario = load_scenario(config.scenario_path)
     scenario_path = scenario_file(config.scenario_path)
@@ -497,6 +598,8 @@ def validate(config: MissionConfig) -> MissionSetup:
         bag = default_bag_path(
             scenario.name, config.bag_directory, taken=lambda p: report_dir_for(p).exists()
         )
+    if config.record:
+        check_bag_folder(bag)
     goal = [float(scenario.goal[0]), float(scenario.goal[1]), float(scenario.altitude)]
     return MissionSetup(
         config=config,
@@ -644,7 +747,12 @@ class Mission:
         self._close_ros()
 
     def report(self) -> MissionResult:
-        """Phase 6: the verdict, the bag checked and analysed, plots, ``report.json``."""
+        """Phase 6: the verdict, the bag checked and analysed, plots, ``report.json``.
+
+        A recorder that failed (a full disk, an unwritable file) fails the mission, with
+        its reason, whatever the flight's verdict was: the bag is the mission's record.
+        ``report.json`` goes beside the bag, else to :func:`fallback_report_dir`; where it
+        went, or why it went nowhere, is said on the terminal."""
         setup, config, judge, monitor = self.setup, self.config, self.judge, self.monitor
         bag, report_dir = setup.bag, setup.report_dir
         wall_time = self.wall_time if self.wall_time is not None else 0.0
@@ -653,20 +761,29 @@ class Mission:
             outcome, reason = Outcome.INTERRUPTED, 'stopped'
         else:
             outcome, reason = verdict.outcome, verdict.reason
+        recording_error = self.recording_error()
+        if recording_error is not None and outcome in FLIGHT_VERDICTS:
+            reason = (
+                f'the recording failed: {recording_error} (the flight: {outcome.value}, {reason})'
+            )
+            outcome = Outcome.NODE_FAILED
         finalized = config.record and bag_is_finalized(bag)
-        analysis = analysis_error = None
+        analysis = analysis_error = plots_error = None
         plots: list[Path] = []
-        if config.record and not finalized:
+        if config.record and not finalized and bag.exists():
             self.printer.note(
                 f'apf_mission: warning: the bag {bag} was not finalized by the recorder'
             )
-        if config.record and config.analyze and bag.exists():
-            analysis, plots, analysis_error = run_analysis(
-                bag,
-                setup.scenario,
-                config.criteria.tolerance,
-                report_dir / 'plots' if config.plots else None,
-            )
+        if config.record and config.analyze:
+            if bag.exists():
+                analysis, plots, analysis_error, plots_error = run_analysis(
+                    bag,
+                    setup.scenario,
+                    config.criteria.tolerance,
+                    report_dir / 'plots' if config.plots else None,
+                )
+            else:
+                analysis_error = f'no bag to analyse: {recording_error or f"{bag} is missing"}'
         result = MissionResult(
             outcome=outcome,
             reason=reason,
@@ -688,11 +805,37 @@ class Mission:
             node_exit_codes=self.codes,
             odometry=monitor.odometry,
             fallbacks=monitor.fallbacks,
+            recording_error=recording_error,
+            plots_error=plots_error,
+            log_errors={p.name: p.log_error for p in self.processes if p.log_error},
         )
-        with contextlib.suppress(OSError, TypeError, ValueError):
-            report_dir.mkdir(parents=True, exist_ok=True)
-            (report_dir / 'report.json').write_text(json.dumps(result.summary(), indent=2) + '\n')
+        try:
+            result.report_path, result.report_error = write_report(
+                result.summary(), report_dir, config.report_fallback
+            )
+        except (TypeError, ValueError) as err:  # a value JSON cannot hold: a bug, said so
+            result.report_error = f'the report cannot be written as JSON: {err}'
+        if result.report_path is None:
+            self.printer.note(
+                f'apf_mission: report.json not written ({result.report_error}); the report '
+                'is only what is printed here'
+            )
+        elif result.report_error:
+            self.printer.note(
+                f'apf_mission: report.json written to {result.report_path}, not beside the '
+                f'bag ({result.report_error})'
+            )
         return result
+
+    def recording_error(self) -> str | None:
+        """Why the recorder failed, None when it did not (or there was none): the reason
+        it printed (``apf_record: ...``), else its exit status."""
+        if not self.config.record or self.recorder is None:
+            return None
+        code = self.codes.get(self.recorder.name, self.recorder.poll())
+        if code in (0, None):
+            return None
+        return self.recorder.error_line() or f'{self.recorder.name} exited with status {code}'
 
     # -- the loop's parts -----------------------------------------------------------------
     @property
@@ -712,12 +855,14 @@ class Mission:
             time.sleep(rest)
 
     def check_processes(self) -> None:
-        """Tell the judge about every process that exited (once each)."""
+        """Tell the judge about every process that exited (once each), with the reason
+        it printed."""
         for proc in self.processes:
             code = proc.poll()
             if code is not None and proc.name not in self._exited:
                 self._exited.add(proc.name)
-                self.judge.on_process_exit(proc.name, code)
+                proc.close_log()  # its last lines, to the end
+                self.judge.on_process_exit(proc.name, code, proc.error_line())
                 self.printer.note(
                     f'{proc.name} exited with status {code}; its log ends:\n' + proc.log_tail()
                 )
@@ -764,8 +909,10 @@ def run_mission(config: MissionConfig | None = None) -> MissionResult:
     """Fly one mission (see the module docstring) and return what happened.
 
     Raises :class:`apf_world.scenario.ScenarioError` for an invalid scenario (before any
-    process starts), :class:`FileExistsError` when the bag already exists and
-    :class:`MissionConflictError` when another mission's nodes are on the graph (nothing started).
+    process starts), :class:`FileExistsError` when the bag already exists,
+    :class:`apf_bag.bag_writer.BagError` when the bag's folder cannot take it (unwritable,
+    its disk full) and :class:`MissionConflictError` when another mission's nodes are on
+    the graph (nothing started).
     """
     setup = validate(config or MissionConfig())
     mission = Mission(setup)
@@ -838,6 +985,11 @@ def format_report(result: MissionResult) -> str:
             '  messages               '
             + ', '.join(f'{t} {n}' for t, n in sorted(topic_counts.items()))
         )
+    if result.recording_error:
+        lines.append(f'  recording              FAILED: {result.recording_error}')
+    bag_state = a.get('bag') or {}
+    if bag_state and not bag_state.get('complete'):
+        lines.append(f'  bag check              {bag_state.get("problem")}')
     if result.analysis_error:
         lines.append(f'  analysis               {result.analysis_error}')
     if result.plots:
@@ -846,7 +998,15 @@ def format_report(result: MissionResult) -> str:
             + ', '.join(p.name for p in result.plots)
             + ')'
         )
+    if result.plots_error:
+        lines.append(f'  plots                  {result.plots_error}')
+    if result.report_path is not None and result.report_path.parent != result.report_dir:
+        lines.append(f'  report                 {result.report_path}')
+    elif result.report_path is None and result.report_error:
+        lines.append(f'  report                 not written: {result.report_error}')
     lines.append(f'  report and node logs   {result.report_dir}/')
+    for name, why in sorted(result.log_errors.items()):
+        lines.append(f'  log of {name:16s} incomplete: {why}')
     bad = {k: v for k, v in result.node_exit_codes.items() if v not in (0, None)}
     if bad:
         lines.append('  node exit codes        ' + ', '.join(f'{k} {v}' for k, v in bad.items()))

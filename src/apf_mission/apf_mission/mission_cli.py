@@ -13,9 +13,11 @@ from apf_mission.mission_core import EXIT_BAD_INPUT, GoalCriteria, Limits
 from apf_world.scenario import ScenarioError, load_scenario
 
 EPILOG = """\
-exit status: 0 goal reached; 1 collision or time limit; 2 bad input (nothing started);
-3 a node failed (died, never started, or the simulation stalled); 130 interrupted (Ctrl-C,
-the bag is kept and analysed).
+exit status: 0 goal reached; 1 collision or time limit; 2 bad input (nothing started; also
+a bag folder that cannot take the bag: unwritable, or its disk full); 3 a node failed
+(died, never started, or the simulation stalled), or the recording failed (a disk that
+filled up: the recorder's reason is in the report); 130 interrupted (Ctrl-C, the bag is
+kept and analysed).
 
 Every node runs as its own process with use_sim_time:=true; the simulator in lockstep
 (each control period waits for its command), so a run gives the same flight on a busy
@@ -205,6 +207,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     for node, name, value in args.param:
         node_params.setdefault(node, {})[name] = _parse_value(value)
 
+    from apf_bag.bag_writer import BagError
     from apf_mission.mission import MissionConfig, MissionConflictError, format_report, run_mission
 
     config = MissionConfig(
@@ -226,7 +229,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:  # a Ctrl-C before the nodes were started or after the report
         print('apf_mission: interrupted', file=sys.stderr)
         return 130
-    except (ScenarioError, FileExistsError, MissionConflictError) as err:
+    except (ScenarioError, FileExistsError, MissionConflictError, BagError) as err:
         return refuse(str(err))
     except OSError as err:
         return refuse(f'cannot write the bag or the report: {err}')

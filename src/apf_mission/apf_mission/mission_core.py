@@ -149,11 +149,13 @@ class MissionJudge:
                 self.sim_time,
             )
 
-    def on_process_exit(self, name: str, code: int | None) -> None:
+    def on_process_exit(self, name: str, code: int | None, why: str | None = None) -> None:
+        """A node's process ended (``why``: the reason it printed, if any)."""
         if self._verdict is None:
             self._verdict = Verdict(
                 Outcome.NODE_FAILED,
-                f'{name} exited with status {code} during the mission',
+                f'{name} exited with status {code} during the mission'
+                + (f': {why}' if why else ''),
                 self.sim_time,
             )
 

@@ -9,16 +9,19 @@ recorder last, so that the bag holds everything up to the end and is finalized.
 
 from __future__ import annotations
 
+import collections
 import contextlib
 import os
 import shutil
 import signal
 import subprocess
 import sys
+import threading
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TextIO
 
 
 class LaunchError(RuntimeError):
@@ -85,7 +88,15 @@ def format_param(value: object) -> str:
 
 
 class NodeProcess:
-    """A running node; its output goes to ``log_path``."""
+    """A running node; its output goes to ``log_path`` and its last lines stay in memory.
+
+    The output comes through a pipe that a thread copies into the log file, so that a
+    log that cannot be written (a full disk, an unwritable folder) costs the file only:
+    :meth:`log_tail` and :meth:`error_line` still have the node's last lines (a recorder's
+    reason for stopping, when the disk it records to is full).
+    """
+
+    TAIL_LINES = 200
 
     def __init__(self, command: NodeCommand, log_path: Path, env: dict | None = None) -> None:
         self.command = command
@@ -93,20 +104,47 @@ class NodeProcess:
         self.log_path = Path(log_path)
         path = find_executable(command.package, command.executable)
         self.argv = command.argv(path)
-        self.log_path.parent.mkdir(parents=True, exist_ok=True)
-        self._log = open(self.log_path, 'w')  # noqa: SIM115 - closed in wait()
+        self.log_error: str | None = None  # why the log file is incomplete, if it is
+        self._tail: collections.deque[str] = collections.deque(maxlen=self.TAIL_LINES)
+        self._log: TextIO | None = None
+        try:
+            self.log_path.parent.mkdir(parents=True, exist_ok=True)
+            self._log = open(self.log_path, 'w')  # noqa: SIM115 - closed in close_log()
+        except OSError as err:
+            self.log_error = f'cannot write {self.log_path}: {err.strerror or err}'
         try:
             self.proc = subprocess.Popen(
                 self.argv,
-                stdout=self._log,
+                stdout=subprocess.PIPE,
                 stderr=subprocess.STDOUT,
                 stdin=subprocess.DEVNULL,
                 env=dict(os.environ if env is None else env),
                 start_new_session=True,
             )
         except OSError as err:
-            self._log.close()
+            self._close_file()
             raise LaunchError(f'cannot start {command.executable}: {err}') from None
+        self._reader = threading.Thread(
+            target=self._copy_output, name=f'{self.name} output', daemon=True
+        )
+        self._reader.start()
+
+    def _copy_output(self) -> None:
+        for raw in iter(self.proc.stdout.readline, b''):
+            line = raw.decode('utf-8', 'replace')
+            self._tail.append(line.rstrip('\n'))
+            log = self._log
+            if log is None:
+                continue
+            try:
+                log.write(line)
+                log.flush()
+            except OSError as err:
+                self.log_error = f'cannot write {self.log_path}: {err.strerror or err}'
+                self._close_file()
+            except ValueError:  # closed by close_log() meanwhile
+                pass
+        self.proc.stdout.close()
 
     @property
     def pid(self) -> int:
@@ -121,15 +159,29 @@ class NodeProcess:
                 self.proc.send_signal(sig)
 
     def log_tail(self, lines: int = 15) -> str:
-        try:
-            text = self.log_path.read_text(errors='replace')
-        except OSError:
-            return ''
-        return '\n'.join(text.splitlines()[-lines:])
+        """The node's last ``lines`` lines of output (kept in memory)."""
+        return '\n'.join(list(self._tail)[-lines:])
+
+    def error_line(self) -> str | None:
+        """The node's last one-line error (``<executable>: ...``, how the project's
+        commands say why they exit), without the prefix; None when it printed none."""
+        prefix = f'{self.command.executable}: '
+        for line in reversed(self._tail):
+            if line.startswith(prefix):
+                return line[len(prefix) :]
+        return None
 
     def close_log(self) -> None:
-        if not self._log.closed:
-            self._log.close()
+        """After the process ended: take the rest of its output and close the log."""
+        if self.proc.poll() is not None:
+            self._reader.join(timeout=5.0)
+        self._close_file()
+
+    def _close_file(self) -> None:
+        if self._log is not None:
+            with contextlib.suppress(OSError):  # what did not fit is in log_error
+                self._log.close()
+            self._log = None
 
 
 def stop_processes(
