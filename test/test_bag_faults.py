@@ -13,6 +13,7 @@ import io
 import json
 import signal
 import subprocess
+import time
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -29,6 +30,7 @@ from apf_mission.mission_core import Limits, Outcome
 pytestmark = pytest.mark.ros
 
 KILL_AT = 3.0  # s of sim time: well into the small scenario's flight (about 9 s)
+FREEZE = 0.6  # wall s the flight is held before the kill
 
 
 @contextlib.contextmanager
@@ -70,16 +72,31 @@ def last_odometry_stamp(bag) -> float:
 
 
 def test_a_killed_recorder_loses_at_most_a_quarter_second_of_sim_time(tmp_path):
-    # The sim time at the kill: the newest odometry this mission's runner had taken when
-    # it sent SIGKILL (its monitor keeps only the newest odometry, so that is the flight's
-    # time as the runner last saw it).
+    """SIGKILL mid-flight; the bag must end within 0.25 s of sim time of the kill.
+
+    The sim time at the kill: the newest odometry this mission's runner had taken when it
+    sent SIGKILL (its monitor keeps only the newest odometry). The flight is held for
+    FREEZE wall seconds first (the simulator stopped with SIGSTOP, resumed after the
+    kill), so that the recorder has taken every message sent to it: what is measured is
+    what a kill loses of what the recorder had, the chunk it was filling. Without the
+    hold, a recorder starved of CPU by a loaded machine has not received the newest
+    messages yet, and those are lost too (docs/bags.md gives the figures). FREEZE is
+    shorter than the recorder's wall-time flush (1 s), so only its sim-time flush can
+    have put the last chunk on disk.
+    """
     kill: dict[str, float] = {}
 
     def kill_recorder(monitor, processes) -> None:
         t = monitor.judge.sim_time
-        if not kill and t is not None and t >= KILL_AT:
+        if 'sim_time' in kill or t is None or t < KILL_AT:
+            return
+        if 'held' not in kill:
+            processes['quad_sim'].signal(signal.SIGSTOP)
+            kill['held'] = time.monotonic()
+        elif time.monotonic() - kill['held'] >= FREEZE:
             kill['sim_time'] = t
             processes['apf_record'].signal(signal.SIGKILL)
+            processes['quad_sim'].signal(signal.SIGCONT)
 
     bag_path = tmp_path / 'killed.mcap'
     result = run_mission(
@@ -92,7 +109,7 @@ def test_a_killed_recorder_loses_at_most_a_quarter_second_of_sim_time(tmp_path):
             limits=Limits(sim_time=60.0, wall_time=240.0),
         )
     )
-    assert kill, 'the flight never reached the kill time'
+    assert 'sim_time' in kill, 'the flight never reached the kill time'
     assert result.outcome is Outcome.NODE_FAILED and result.exit_code == 3
     assert 'apf_record' in result.reason and '-9' in result.reason
     assert result.recording_error == 'apf_record exited with status -9'
