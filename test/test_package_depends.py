@@ -48,7 +48,8 @@ PYTHON_KEYS = {
 }
 # Libraries with no rosdep key: the package.xml must say so in a comment naming them
 # (how they are installed instead), rather than declare a key that does not resolve.
-NO_ROSDEP_KEY = frozenset(('mcap',))
+# zstandard and lz4 are mcap's own requirements: they come with it.
+NO_ROSDEP_KEY = frozenset(('mcap', 'zstandard', 'lz4'))
 
 
 def rosdep_key(module: str, first_party: set[str]) -> str | None:

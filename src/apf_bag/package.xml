@@ -15,7 +15,9 @@
   <exec_depend>rosidl_runtime_py</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <!-- The mcap Python library (writer, reader) has no rosdep key in Jazzy's index: it is
-       installed with pip from requirements.txt (pinned), like the rest of the venv. -->
+       installed with pip from requirements.txt (pinned), like the rest of the venv. The
+       reader also uses zstandard and lz4 (bounded chunk decompression): they are mcap's
+       own requirements and come with it. -->
 
   <test_depend>python3-pytest</test_depend>
 

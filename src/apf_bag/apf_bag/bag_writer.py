@@ -11,15 +11,16 @@ Every CRC MCAP has is written: each chunk's, the data section's (in DataEnd) and
 summary's (in the Footer), so ``bag_reader.read_bag`` can tell a damaged bag.
 
 Fault safety: messages are gathered in chunks of at most ``chunk_size`` bytes
-(uncompressed); a chunk is also closed when the messages' log time has advanced
-``flush_log_interval`` seconds since the last close (sim time under ``use_sim_time``: a
-mission flown at 15x real time still closes one every 0.2 s of its time), and every
-``flush_interval`` seconds of wall time by :meth:`BagWriter.flush_if_due` (sim time can
-stand still). Each closed chunk and its message indexes go to the file with unbuffered
-writes, so a process killed with SIGKILL leaves every closed chunk complete on disk: it
-loses at most the chunk it was filling (at most ``chunk_size`` bytes of messages, less
-than ``flush_log_interval`` seconds of log time and ``flush_interval`` seconds of wall
-time) plus the summary, which readers that scan the data section
+(uncompressed); a chunk is also closed when the recording's time has advanced
+``flush_log_interval`` seconds since the last close (the messages' log time, or the times
+given to :meth:`BagWriter.mark_time`: the recorder gives each ``/clock`` it writes, so a
+mission flown at 15x real time still gets a chunk every 0.1 s of its sim time), and
+every ``flush_interval`` seconds of wall time by :meth:`BagWriter.flush_if_due` (sim time
+can stand still). Each closed chunk and its message indexes go to the file with
+unbuffered writes, so a process killed with SIGKILL leaves every closed chunk complete on
+disk: it loses at most the chunk it was filling (at most ``chunk_size`` bytes of
+messages, less than ``flush_log_interval`` of the recording's time and ``flush_interval``
+seconds of wall time) plus the summary, which readers that scan the data section
 (``bag_reader.read_bag``, the mcap stream reader) do without. A write that fails (disk
 full) leaves the file cut after its last complete record, or no file at all when not one
 message had reached the disk.
