@@ -85,8 +85,8 @@ def damaged_copies(original: bytes) -> list[tuple[str, bytes]]:
         add(f'cut {where}', original[:offset])
     add('cut 3 bytes before the end', original[:-3])
     add('cut inside the footer', original[:-20])
-    # 9 bit flips in chunks: their compressed data, their headers (time, size, CRC).
-    for chunk in rng.sample(chunks[1:], 5):
+    # 8 bit flips in chunks: their compressed data, their headers (time, size, CRC).
+    for chunk in rng.sample(chunks[1:], 4):
         offset = chunk[0] + 9 + 36 + rng.randrange(chunk[2] - 40)
         add(f'bit flip in the data of the chunk at {chunk[0]}', flip(bytearray(original), offset))
     add('bit flip in the first chunk (the schemas)', flip(bytearray(original), chunks[0][0] + 200))
@@ -109,13 +109,19 @@ def damaged_copies(original: bytes) -> list[tuple[str, bytes]]:
             f'bit flip in the message index at {index[0]}',
             flip(bytearray(original), index[0] + 20),
         )
-    # 6 huge or wrong record lengths.
+    # 7 huge or wrong record lengths.
     add('huge length of a chunk', set_length(bytearray(original), chunks[4][0], 2**63 - 1))
     add('huge length of the header', set_length(bytearray(original), 8, 2**62))
     add('huge length of a message index', set_length(bytearray(original), indexes[9][0], 2**40))
     add('huge length of the metadata', set_length(bytearray(original), metadata[0], size * 10))
     add('huge length of a summary record', set_length(bytearray(original), summary[1][0], 2**50))
     add('short length of a chunk', set_length(bytearray(original), chunks[8][0], 100))
+    # The metadata record claiming the chunk after it: not one of its messages may vanish.
+    swallowing = chunks[-1][0] + 9 + chunks[-1][2] - (metadata[0] + 9)
+    add(
+        'metadata length over the last chunk',
+        set_length(bytearray(original), metadata[0], swallowing),
+    )
     # 5 zeroed regions.
     for offset, length in (
         (chunks[2][0], 64),

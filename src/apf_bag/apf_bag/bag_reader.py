@@ -209,6 +209,12 @@ class _Fields:
         self.pos += size
         return piece
 
+    def done(self) -> None:
+        """The record must end here: a length that claims more than its fields would
+        swallow the records after it."""
+        if self.pos != self.end:
+            raise _MalformedError(f'{self.end - self.pos} bytes after its last field')
+
     def prefixed(self) -> memoryview:
         return self.take(self.u32())
 
@@ -246,8 +252,7 @@ def _chunk_fields(view: memoryview, body: int, end: int) -> _Chunk:
     chunk = _Chunk(f.u64(), f.u64(), f.u64(), f.u32(), f.string(), memoryview(b''))
     size = f.u64()
     chunk.records = f.take(size)
-    if f.pos != end:
-        raise _MalformedError('the chunk record is longer than its fields')
+    f.done()
     return chunk
 
 
@@ -300,11 +305,19 @@ class _RawMessage:
 def _parse_inner(opcode: int, f: _Fields) -> tuple:
     """A schema, channel or message record as (opcode, id, value); may raise _MalformedError."""
     if opcode == SCHEMA:
-        sid, name, encoding = f.u16(), f.string(), f.string()
-        return SCHEMA, sid, (name, encoding, bytes(f.prefixed()))
+        sid, name, encoding, data = f.u16(), f.string(), f.string(), f.prefixed()
+        f.done()
+        return SCHEMA, sid, (name, encoding, bytes(data))
     if opcode == CHANNEL:
-        cid, sid, topic, encoding = f.u16(), f.u16(), f.string(), f.string()
-        return CHANNEL, cid, (topic, encoding, sid, f.string_map())
+        cid, sid, topic, encoding, metadata = (
+            f.u16(),
+            f.u16(),
+            f.string(),
+            f.string(),
+            f.string_map(),
+        )
+        f.done()
+        return CHANNEL, cid, (topic, encoding, sid, metadata)
     cid, _sequence, log_time, publish_time = f.u16(), f.u32(), f.u64(), f.u64()
     return MESSAGE, cid, _RawMessage(cid, log_time, publish_time, f.take(f.end - f.pos))
 
@@ -323,10 +336,9 @@ class _Reader:
         self.raw: list[_RawMessage] = []
         self.seen_header = False
         self.chunks = 0
-        self.unverified_chunks = 0
         self.data_end: int | None = None  # offset of the DataEnd record
+        self.data_verified: bool | None = None  # its CRC matched; None: none stored
         self.footer_ok = False
-        self.summary_verified = False
         self.chunk_offsets: list[int] = []  # from a verified summary
         self.index_lost: dict[int, dict[int, int]] = {}  # damaged chunk offset -> cid -> n
         self.ends_early: str | None = None
@@ -402,8 +414,9 @@ class _Reader:
 
     def _broken(self, pos: int, reason: str, cut: bool = False) -> int | None:
         """The record at ``pos`` cannot be read (``cut``: ``reason`` names the record that
-        runs past the end of the file): go on at the next chunk that verifies, or at the
-        DataEnd record; None when there is neither (the file is cut there, or damaged to
+        runs past the end of the file): go on at the next record that is a whole chunk
+        (its CRC is checked then), else at the DataEnd record, else at the summary the
+        footer points to; None when reading stops (the file is cut there, or damaged to
         its end)."""
         resume = self._next_chunk(pos + 1)
         if resume is None:
@@ -413,7 +426,8 @@ class _Reader:
             resume = None if resume < 0 else resume
         if resume is None and self.footer_ok:
             # The footer still says where the summary starts: check that much.
-            start = struct.unpack_from('<Q', self.view, self.size - 8 - FOOTER_RECORD + 9)[0]
+            footer = self.size - len(MCAP_MAGIC) - FOOTER_RECORD
+            (start,) = struct.unpack_from('<Q', self.view, footer + RECORD_HEADER)
             if pos < start < self.size - FOOTER_RECORD:
                 self._damage(pos, 'record', f'{_damaged(reason, cut)}; skipped to the summary')
                 self._summary(start)
@@ -458,12 +472,15 @@ class _Reader:
         """A record outside the chunks (verified only by the data section's CRC)."""
         f = _Fields(self.view, body, end)
         if opcode == HEADER:
-            self.bag.profile, self.bag.library = f.string(), f.string()
+            profile, library = f.string(), f.string()
+            f.done()
+            self.bag.profile, self.bag.library = profile, library
             self.seen_header = True
         elif opcode in (SCHEMA, CHANNEL, MESSAGE):
             self._inner(opcode, f)
         elif opcode == METADATA:
             name, values = f.string(), f.string_map()
+            f.done()
             if name == METADATA_NAME and METADATA_KEY in values:
                 self.bag.metadata = _load_yaml(values[METADATA_KEY])
         # attachments, summary records in the data section and private records: skipped
@@ -490,9 +507,7 @@ class _Reader:
             records = _decompress(chunk)
         except _MalformedError as err:
             return self._damaged_chunk(pos, index, str(err))
-        if chunk.crc == 0:
-            self.unverified_chunks += 1
-        elif zlib.crc32(records) != chunk.crc:
+        if chunk.crc and zlib.crc32(records) != chunk.crc:
             return self._damaged_chunk(pos, index, 'CRC mismatch (its data are damaged)')
         view = memoryview(records)
         inner, size = 0, len(records)
@@ -540,8 +555,10 @@ class _Reader:
             raise _MalformedError('the DataEnd record is not 4 bytes long')
         self.data_end = pos
         (crc,) = struct.unpack_from('<I', self.view, body)
+        if crc:
+            self.data_verified = zlib.crc32(self.view[:pos]) == crc
         # After a damaged chunk the mismatch only repeats what its own check found.
-        if crc and zlib.crc32(self.view[:pos]) != crc and not self.bag.damage:
+        if self.data_verified is False and not self.bag.damage:
             self._damage(
                 pos,
                 'data section',
@@ -635,7 +652,6 @@ class _Reader:
             # The CRC matched (or there was none) and yet it does not parse: distrust it.
             self._damage(pos, 'summary', f'unreadable ({err})')
             return
-        self.summary_verified = True
         for sid, schema in schemas.items():
             self.schemas.setdefault(sid, schema)
         for cid, channel in channels.items():
@@ -682,7 +698,7 @@ class _Reader:
             if entry.what == 'chunk' and entry.offset in self.index_lost:
                 counts = self.index_lost[entry.offset]
                 entry.lost = {self._topic(c): n for c, n in counts.items()} or None
-        self._counts(by_id, orphans)
+        self._counts()
         bag.complete = (
             self.seen_header
             and self.data_end is not None
@@ -699,7 +715,7 @@ class _Reader:
         channel = self.channels.get(cid)
         return channel[0] if channel else f'(channel {cid})'
 
-    def _counts(self, by_id: dict[int, BagChannel], orphans: dict[int, int]) -> None:
+    def _counts(self) -> None:
         """What the bag should hold per topic (the verified summary's statistics, else
         the rosbag2 metadata record's counts) against what was read."""
         bag = self.bag
@@ -710,7 +726,11 @@ class _Reader:
             for cid, n in bag.statistics.channel_message_counts.items():
                 topic = self._topic(cid)
                 expected[topic] = expected.get(topic, 0) + n
-        elif bag.metadata is not None:
+        elif bag.metadata is not None and (
+            self.data_verified or (self.data_verified is None and not bag.damage)
+        ):
+            # Only a metadata record that verified: in a damaged data section it may be
+            # the damaged part.
             expected = _metadata_counts(bag.metadata)
             bag.counts_source = 'the rosbag2 metadata record' if expected is not None else None
         bag.expected_counts = expected
@@ -734,6 +754,8 @@ class _Reader:
                 for topic, n in (entry.lost or {}).items():
                     lost[topic] = lost.get(topic, 0) + n
             unknown = any(d.what in ('chunk', 'record') and not d.lost for d in bag.damage)
+            # Messages of a channel whose record is lost cannot be put under a topic.
+            unknown = unknown or any(topic.startswith('(channel ') for topic in lost)
             bag.lost = None if unknown else lost
 
     def _problem(self) -> str:
