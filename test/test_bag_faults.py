@@ -148,7 +148,10 @@ def test_a_disk_that_fills_mid_flight_fails_the_mission_with_the_recorders_reaso
         assert filled, 'the flight never reached 1 s'
         terminal = out.getvalue()
         assert result.exit_code == 3 and result.outcome is Outcome.NODE_FAILED
-        assert 'disk full' in result.reason and 'apf_record' in result.reason
+        # Whichever came first: the recorder's exit mid-flight, or the verdict (then the
+        # failed recording overrides it).
+        assert 'disk full' in result.reason
+        assert result.reason.startswith(('apf_record exited', 'the recording failed'))
         assert 'disk full' in result.recording_error
         assert 'disk full' in terminal and 'Traceback' not in terminal
         # The report did not fit beside the bag: it is in the fallback folder, whole.
