@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import datetime as _dt
 import struct
+import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
@@ -37,6 +38,9 @@ SUBSCRIPTION_DEPTH = 1000
 # Messages taken per topic per executor wake-up beyond the first (RecorderNode._on_message):
 # bounded, so that one wake-up stays short when a topic floods.
 DRAIN_LIMIT = 100
+# A message received longer ago than this (wall ns) means the recorder is behind: it then
+# takes everything queued at once (RecorderNode._on_message).
+BEHIND_NS = 2_000_000
 
 
 def default_bag_path(
@@ -238,11 +242,17 @@ class RecorderNode(Node):
         The executor takes one message per subscription per wake-up, and a wake-up costs
         far more than a message: at a mission's 10-15x real time the recorder fell
         seconds of sim time behind the flight that way, and a kill lost all of that
-        backlog. Taking what is queued in one go keeps up; sorting it by the time DDS
-        received each message keeps the order across topics, so that a flush on a
-        ``/clock`` message has everything that came before it on disk.
+        backlog. So once a message is older than BEHIND_NS (the recorder is behind),
+        everything queued is taken in one go, and sorted by the time DDS received each
+        message, which keeps the order across topics: a flush on a ``/clock`` message
+        then has everything that came before it on disk. While it keeps up, looking at
+        every topic at each message would cost more than the message.
         """
-        batch = [(_received(info), 0, topic, data, info), *self._take_queued()]
+        received = _received(info)
+        if not received or time.time_ns() - received < BEHIND_NS:
+            self._write(topic, data, info)  # keeping up: the executor's order is arrival's
+            return
+        batch = [(received, 0, topic, data, info), *self._take_queued()]
         batch.sort(key=lambda item: (item[0], item[1]))
         for _, _, name, payload, details in batch:
             if self._bag_closed or self.failed:
