@@ -41,7 +41,7 @@ from typing import Any
 
 from yaml.nodes import MappingNode, Node, ScalarNode, SequenceNode
 
-from apf_common.safe_yaml import YamlError, compose_yaml, excerpt, read_file
+from apf_common.safe_yaml import YamlError, compose_yaml, excerpt, read_yaml_file
 
 ROS_ARGS = '--ros-args'
 END_OF_ROS_ARGS = '--'
@@ -270,12 +270,7 @@ def read_params_file(path: str) -> list[Section]:
     """The node sections of a ROS 2 parameter file; raises :class:`RosArgsError` naming
     the file (and the key) for anything rcl would refuse or misread."""
     shown = f'--params-file {path}'
-    try:
-        root = compose_yaml(read_file(path))
-    except OSError as err:
-        raise RosArgsError(f'{shown}: cannot read: {err.strerror or err}') from None
-    except YamlError as err:
-        raise RosArgsError(f'{shown}: {err}') from None
+    root = read_yaml_file(path, shown, RosArgsError, compose_yaml)
     if root is None:
         return []
     if not isinstance(root, MappingNode):

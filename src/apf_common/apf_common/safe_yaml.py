@@ -153,6 +153,23 @@ def compose_yaml(data: bytes | str) -> Node | None:
     return root
 
 
+def read_yaml_file(
+    path: str | Path,
+    shown: str,
+    error: type[Exception],
+    parse: Callable[[bytes | str], Any] = load_yaml,
+) -> Any:
+    """``parse`` (:func:`load_yaml` or :func:`compose_yaml`) of the file ``path``; anything
+    wrong, unreadable or refused, raises ``error`` with one line that starts with
+    ``shown`` (how the caller names the file)."""
+    try:
+        return parse(read_file(path))
+    except OSError as err:
+        raise error(f'{shown}: cannot read: {err.strerror or err}') from None
+    except YamlError as err:
+        raise error(f'{shown}: {err}') from None
+
+
 def _text(data: bytes | str) -> str:
     if len(data) > MAX_BYTES:
         raise YamlError(f'{len(data)} bytes: larger than {MAX_BYTES} bytes')

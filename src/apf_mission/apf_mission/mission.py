@@ -642,11 +642,11 @@ def validate(config: MissionConfig) -> MissionSetup:
         bag = default_bag_path(
             scenario.name, config.bag_directory, taken=lambda p: report_dir_for(p).exists()
         )
-    if config.record:
-        check_bag_folder(bag)
     goal = [float(scenario.goal[0]), float(scenario.goal[1]), float(scenario.altitude)]
     commands = node_commands(config, scenario_path, bag)
     check_node_parameters(config, commands)
+    if config.record:  # last: it makes the bag's folder
+        check_bag_folder(bag)
     return MissionSetup(
         config=config,
         scenario=scenario,

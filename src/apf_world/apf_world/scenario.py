@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from apf_common.safe_yaml import YamlError, excerpt, load_yaml, read_file
+from apf_common.safe_yaml import excerpt, read_yaml_file
 from apf_world.geometry import polygon_is_simple, polygon_signed_distance
 from apf_world.walls import WALL_NAMES, wall_gaps
 
@@ -369,12 +369,7 @@ def load_scenario(path: str | Path | None = None) -> Scenario:
     else:
         file = Path(path)
         source = str(path)
-    try:
-        raw = load_yaml(read_file(file))
-    except OSError as err:
-        raise ScenarioError(f'{source}: cannot read: {err.strerror or err}') from None
-    except YamlError as err:
-        raise ScenarioError(f'{source}: {err}') from None
+    raw = read_yaml_file(file, source, ScenarioError)
     try:
         return parse_scenario(raw)
     except ScenarioError as err:

@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from apf_common.safe_yaml import YamlError, excerpt, load_yaml, read_file
+from apf_common.safe_yaml import excerpt, read_yaml_file
 
 RPM_SQUARED_TO_RAD_PER_S_SQUARED = (60.0 / (2.0 * math.pi)) ** 2
 """Multiply a constant per rpm^2 by this to get it per (rad/s)^2."""
@@ -229,12 +229,7 @@ def load_vehicle_params(path: str | Path | None = None) -> VehicleParams:
     """
     if path is None or str(path) == '':
         return VehicleParams().validated()
-    try:
-        raw = load_yaml(read_file(path))
-    except OSError as err:
-        raise VehicleParamsError(f'{path}: cannot read: {err.strerror or err}') from None
-    except YamlError as err:
-        raise VehicleParamsError(f'{path}: {err}') from None
+    raw = read_yaml_file(path, str(path), VehicleParamsError)
     try:
         return vehicle_params_from_dict(raw)
     except VehicleParamsError as err:
