@@ -9,7 +9,10 @@ Figures per run:
 - total wall time: start-up, flight, shutdown, analysis and plots included;
 - the same mission without the recorder (the baseline of the recorder's cost), with a
   100 Hz lockstep (twice the round trips per sim second), and with rclpy's classic
-  SingleThreadedExecutor in every node instead of its EventsExecutor.
+  SingleThreadedExecutor in every node instead of its EventsExecutor;
+- for the default configuration, whose runs draw the plots as `make run` does: the wall
+  time per phase of the run (median), with the imports of a new `apf_mission` process,
+  and the whole run's real-time factor beside the flight phase's.
 
 Target on the project's machine (2 cores): the flight at least 10x faster than real time.
 
@@ -19,15 +22,18 @@ Target on the project's machine (2 cores): the flight at least 10x faster than r
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import platform
 import statistics
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
 
 from apf_common.argtypes import positive_int
-from apf_mission.mission import MissionConfig, run_mission
+from apf_mission.mission import PHASES, MissionConfig, run_mission
 from apf_mission.mission_core import Limits
 
 TARGET_RTF = 10.0
@@ -48,9 +54,22 @@ CONFIGURATIONS = (
     ),
     ('SingleThreadedExecutor', True, {}, {'APF_EXECUTOR': 'single'}),
 )
+DEFAULT = CONFIGURATIONS[1][0]  # as `make run` flies it: its runs also draw the plots
 
 
-def fly(scenario: str | None, record: bool, params: dict, out: Path) -> dict:
+# What the command imports before its first phase (its module defers the runner's).
+IMPORTS = 'import apf_mission.mission_cli, apf_mission.mission'
+
+
+def import_time() -> float:
+    """Wall s of a new Python process that imports what `apf_mission` imports (the ROS
+    wheels' bootstrapper re-executes Python once, as it does for the command)."""
+    started = time.monotonic()
+    subprocess.run([sys.executable, '-c', IMPORTS], check=True)
+    return time.monotonic() - started
+
+
+def fly(scenario: str | None, record: bool, params: dict, out: Path, plots: bool) -> dict:
     started = time.monotonic()
     result = run_mission(
         MissionConfig(
@@ -58,7 +77,7 @@ def fly(scenario: str | None, record: bool, params: dict, out: Path) -> dict:
             bag_directory=out,
             record=record,
             analyze=record,
-            plots=False,
+            plots=plots,
             quiet=True,
             node_params=params,
             limits=Limits(sim_time=120.0, wall_time=900.0),
@@ -73,6 +92,7 @@ def fly(scenario: str | None, record: bool, params: dict, out: Path) -> dict:
         'rtf': result.real_time_factor,
         'total': total,
         'flown': (result.analysis or {}).get('flown_path_length_m'),
+        'phases': result.phase_walls,
     }
 
 
@@ -95,7 +115,10 @@ def main() -> int:
             saved = {key: os.environ.get(key) for key in env}
             os.environ.update(env)  # inherited by the node processes
             try:
-                runs = [fly(args.scenario, record, params, Path(tmp)) for _ in range(args.runs)]
+                runs = [
+                    fly(args.scenario, record, params, Path(tmp), plots=name == DEFAULT)
+                    for _ in range(args.runs)
+                ]
             finally:
                 for key, value in saved.items():
                     if value is None:
@@ -130,7 +153,29 @@ def main() -> int:
     if full:
         verdict = 'met' if full >= TARGET_RTF else 'NOT met'
         print(f'target {TARGET_RTF:g}x real time for apf_mission as it runs by default: {verdict}')
+    print_phases(dict(rows)[DEFAULT], [import_time() for _ in range(args.runs)])
     return 0
+
+
+def print_phases(runs: list[dict], imports: list[float]) -> None:
+    """Where the wall time of `apf_mission` as `make run` flies it goes: the median per
+    phase, and the whole run's real-time factor beside the flight's."""
+    print(f'\n{DEFAULT}, wall time per phase (median of {len(runs)}):')
+    rows = [("apf_mission's own imports (a new process)", statistics.median(imports))]
+    for phase in PHASES:
+        walls = [run['phases'][phase] for run in runs if phase in run['phases']]
+        if walls:
+            rows.append((phase, statistics.median(walls)))
+    total = sum(wall for _, wall in rows)
+    for phase, wall in rows:
+        print(f'  {phase:44s} {wall:6.2f} s  {100 * wall / total:4.0f} %')
+    print(f'  {"total":44s} {total:6.2f} s')
+    sim = statistics.median(run['sim_time'] for run in runs)
+    flight = statistics.median(run['phases'].get('flight', math.nan) for run in runs)
+    print(
+        f'  sim time {sim:.2f} s: the whole run at {sim / total:.1f}x real time, '
+        f'the flight phase at {sim / flight:.1f}x'
+    )
 
 
 if __name__ == '__main__':

@@ -17,7 +17,7 @@ from mcap_ros2.decoder import DecoderFactory
 from ros_helpers import executable, scenario_path
 from rosbags.highlevel import AnyReader
 
-from apf_mission.mission import MissionConfig, format_report, run_mission
+from apf_mission.mission import PHASES, MissionConfig, format_report, run_mission
 from apf_mission.mission_core import GoalCriteria, Limits, Outcome
 
 pytestmark = pytest.mark.ros
@@ -95,6 +95,10 @@ def test_small_scenario_is_flown_to_its_goal_without_collision(flight):
     assert report['outcome'] == 'reached' and report['paper_path_length_m'] == 11.5
     text = format_report(flight)
     assert 'REACHED' in text and '(paper: 11.50 m)' in text
+    # Every phase of the run timed, in order, within the run's wall time.
+    assert list(flight.phase_walls) == list(PHASES)
+    assert all(wall >= 0.0 for wall in flight.phase_walls.values())
+    assert sum(flight.phase_walls.values()) >= flight.wall_time
 
 
 def test_the_bag_decodes_fully_with_independent_readers(flight):

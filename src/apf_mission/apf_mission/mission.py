@@ -60,6 +60,7 @@ from apf_mission.mission_core import (
     Limits,
     MissionJudge,
     Outcome,
+    PhaseClock,
     format_event,
     format_progress,
 )
@@ -84,6 +85,16 @@ RUNNER_NODE = 'apf_mission'  # the runner's in-process monitor
 LOCKSTEP_TIMEOUT = 5.0  # wall s (the simulator's default is 1 s)
 DISCOVERY_WAIT = 30.0  # wall s for the graph to connect before the flight; then go on
 GRAPH_WAIT = 1.0  # wall s of discovery before looking for another mission's nodes
+# The phases of run_mission, as MissionResult.phase_walls names them.
+PHASES = (
+    'validate',
+    'ROS up, graph checked',
+    'recorder up, nodes started',
+    'start gate (discovery)',
+    'flight',
+    'stop, bag finalized',
+    'analysis, plots, report',
+)
 RECORDED_BEFORE_START = (
     topics.ODOM,
     topics.CLOCK,
@@ -168,6 +179,9 @@ class MissionResult:
     node_exit_codes: dict[str, int]
     odometry: list[tuple[float, np.ndarray]] = field(repr=False, default_factory=list)
     fallbacks: list[dict] = field(default_factory=list)  # plans the navigation function made
+    # Wall s per phase of run_mission (PHASES, in order; a phase an error cut short is
+    # missing); set once the report is written, so report.json does not hold it.
+    phase_walls: dict[str, float] = field(default_factory=dict)
     # Why the recorder failed (a full disk, an unwritable file); None when it did not.
     recording_error: str | None = None
     plots_error: str | None = None
@@ -961,19 +975,29 @@ def run_mission(config: MissionConfig | None = None) -> MissionResult:
     its disk full) and :class:`MissionConflictError` when another mission's nodes are on
     the graph (nothing started).
     """
+    phases = PhaseClock()
     setup = validate(config or MissionConfig())
+    phases.mark(PHASES[0])
     mission = Mission(setup)
     mission.check_graph()
+    phases.mark(PHASES[1])
     with mission.interrupt:  # from here SIGINT and SIGTERM end the flight, not the process
         try:
             mission.launch()
+            phases.mark(PHASES[2])
             mission.start_gate()
+            phases.mark(PHASES[3])
             mission.fly()
+            phases.mark(PHASES[4])
         except LaunchError as err:
             mission.judge.fail(Outcome.NODE_FAILED, str(err))
         finally:
             mission.stop()
-    return mission.report()
+            phases.mark(PHASES[5])
+    result = mission.report()
+    phases.mark(PHASES[6])
+    result.phase_walls = phases.walls
+    return result
 
 
 def _fmt(value: Any, unit: str = '', digits: int = 2) -> str:

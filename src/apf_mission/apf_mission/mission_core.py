@@ -8,7 +8,8 @@ monitor node (``mission_monitor``) only feeds it odometry, status and events, an
 from __future__ import annotations
 
 import enum
-from collections.abc import Sequence
+import time
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -214,6 +215,22 @@ class MissionJudge:
                 f'sim time stalled at {self.sim_time:.2f} s for {lim.stall:g} s ({cause})',
                 self.sim_time,
             )
+
+
+class PhaseClock:
+    """Wall seconds per phase of a run, in the order the phases ended: :meth:`mark` ends
+    the phase that began at the previous mark (or at construction)."""
+
+    def __init__(self, clock: Callable[[], float] = time.monotonic) -> None:
+        self._clock = clock
+        self._last = clock()
+        self.walls: dict[str, float] = {}
+
+    def mark(self, phase: str) -> float:
+        now = self._clock()
+        self.walls[phase] = self.walls.get(phase, 0.0) + now - self._last
+        self._last = now
+        return self.walls[phase]
 
 
 class RateMeter:

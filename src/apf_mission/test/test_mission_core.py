@@ -12,6 +12,7 @@ from apf_mission.mission_core import (
     Limits,
     MissionJudge,
     Outcome,
+    PhaseClock,
     Progress,
     RateMeter,
     format_event,
@@ -206,3 +207,13 @@ def test_progress_line_and_event_line():
 
 def test_paper_path_length():
     assert PAPER_PATH_LENGTH_M == 11.5
+
+
+def test_phase_clock_gives_each_phase_the_time_since_the_previous_mark():
+    now = iter([10.0, 10.5, 12.0, 12.25, 13.0])
+    phases = PhaseClock(clock=lambda: next(now))
+    assert phases.mark('validate') == 0.5
+    assert phases.mark('flight') == 1.5
+    assert phases.mark('stop') == 0.25
+    assert phases.mark('flight') == 2.25  # a phase marked again adds up
+    assert list(phases.walls) == ['validate', 'flight', 'stop']
