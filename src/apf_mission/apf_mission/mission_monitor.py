@@ -88,7 +88,11 @@ class MissionMonitor:
         self.last_odometry: Odometry | None = None
         self._t0 = time.monotonic()
         node = self.node
-        node.create_subscription(Odometry, topics.ODOM, self._on_odom, NEWEST_ONLY)
+        # quad/odom is taken only once a plan is here: the simulator's start gate waits
+        # for this node on quad/odom, and a gate that sees a subscription does not know
+        # whether the latched plan has reached it yet (it can come after a replan has
+        # replaced it), so the flight could start with the t = 0 plan never seen here.
+        self._odom_subscription = None
         node.create_subscription(String, topics.SIM_STATUS, self._on_status, qos.LATCHED)
         node.create_subscription(String, topics.PLANNER_EVENTS, self._on_event, qos.EVENTS)
         node.create_subscription(Path, topics.PLAN, self._on_plan, qos.LATCHED)
@@ -163,6 +167,10 @@ class MissionMonitor:
         ).reshape(-1, 3)
         plan = PlanInfo(stamp_seconds(msg.header.stamp), waypoints)
         self.plans.append(plan)
+        if self._odom_subscription is None:
+            self._odom_subscription = self.node.create_subscription(
+                Odometry, topics.ODOM, self._on_odom, NEWEST_ONLY
+            )
         self.judge.on_plan()
         ending = ''
         if len(waypoints):
