@@ -31,6 +31,7 @@ from apf_bag.bag_writer import BagError
 from apf_bag.msg_definitions import message_class
 from apf_common import qos, topics
 from apf_common.argtypes import non_negative_float, positive_float
+from apf_common.dds import use_discovery_profile
 from apf_common.node_main import check_command_line
 from apf_common.params import ParameterError
 from apf_common.ros_args import RosArgsError
@@ -158,6 +159,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     stop: list[int] = []
     context = rclpy.context.Context()
     try:
+        use_discovery_profile()
         rclpy.init(args=['apf_play', *ros_args], context=context)
     except Exception as err:  # what rcl refuses that the check above let through
         print(f'apf_play: bad ROS arguments: {" ".join(str(err).split())}', file=sys.stderr)

@@ -21,6 +21,7 @@ from apf_bag.bag_writer import (
 )
 from apf_bag.recorder import RecorderNode
 from apf_common.argtypes import non_negative_float, positive_float, positive_int
+from apf_common.dds import use_discovery_profile
 from apf_common.node_main import check_command_line
 from apf_common.params import ParameterError
 from apf_common.ros_args import RosArgsError
@@ -141,6 +142,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     context = rclpy.context.Context()
     try:
+        use_discovery_profile()
         rclpy.init(args=['apf_record', *ros_args], context=context)
     except Exception as err:  # what rcl refuses that the check above let through
         print(f'apf_record: bad ROS arguments: {" ".join(str(err).split())}', file=sys.stderr)

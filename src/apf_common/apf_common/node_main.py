@@ -24,6 +24,7 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
+from apf_common.dds import use_discovery_profile
 from apf_common.executors import make_executor
 from apf_common.params import ParameterError, ParamSpec, check_overrides, format_help
 from apf_common.ros_args import NodeArguments, RosArgsError, parse_node_arguments
@@ -155,6 +156,7 @@ def run_node(
     # cannot take it.
     with contextlib.suppress(io.UnsupportedOperation):
         faulthandler.enable()
+    use_discovery_profile()
     with StopFlag() as stop:
         try:
             rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)

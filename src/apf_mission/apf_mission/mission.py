@@ -53,6 +53,7 @@ from rclpy.signals import SignalHandlerOptions
 from apf_bag.bag_writer import BagError
 from apf_bag.recorder import default_bag_path
 from apf_common import topics
+from apf_common.dds import use_discovery_profile
 from apf_common.sim_status import command_counts, command_warning
 from apf_mission.mission_core import (
     PAPER_PATH_LENGTH_M,
@@ -687,6 +688,7 @@ class Mission:
         self.judge = MissionJudge(setup.goal, config.criteria, config.limits, external=True)
         self.interrupt = interrupt or _Interrupt()
         self.context = Context()
+        use_discovery_profile()
         rclpy.init(args=[], context=self.context, signal_handler_options=SignalHandlerOptions.NO)
         self.monitor = MissionMonitor(self.context, self.judge, on_text=self.printer.note)
         self.executor = SingleThreadedExecutor(context=self.context)
