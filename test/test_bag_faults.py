@@ -24,7 +24,7 @@ from ros_helpers import executable, scenario_path
 
 from apf_bag.bag_reader import read_bag, recover_bag
 from apf_common import topics
-from apf_mission.mission import MissionConfig, run_mission
+from apf_mission.mission import MissionConfig, format_report, run_mission
 from apf_mission.mission_core import Limits, Outcome
 
 pytestmark = pytest.mark.ros
@@ -153,7 +153,11 @@ def test_a_disk_that_fills_mid_flight_fails_the_mission_with_the_recorders_reaso
         assert 'disk full' in result.reason
         assert result.reason.startswith(('apf_record exited', 'the recording failed'))
         assert 'disk full' in result.recording_error
-        assert 'disk full' in terminal and 'Traceback' not in terminal
+        assert 'Traceback' not in terminal
+        # The recorder's exit is noted on the terminal when it came first; either way the
+        # report that apf_mission prints names it.
+        assert 'disk full' in terminal or result.reason.startswith('the recording failed')
+        assert 'disk full' in format_report(result).splitlines()[0]
         # The report did not fit beside the bag: it is in the fallback folder, whole.
         beside = disk / 'flight_report' / 'report.json'
         assert not beside.exists() or json.loads(beside.read_text())

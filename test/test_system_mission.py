@@ -165,7 +165,14 @@ def test_the_same_mission_twice_ends_in_the_same_state(flight, tmp_path):
     common = sorted(set(first) & set(second))
     assert common[0] == 0
     # Both flights end when the hover is detected; they share all but a few last periods.
-    assert len(common) >= 0.95 * min(len(first), len(second))
+    only = {
+        name: sorted(set(a) - set(b))
+        for name, a, b in (('first', first, second), ('second', second, first))
+    }
+    assert len(common) >= 0.95 * min(len(first), len(second)), (
+        f'stamps (s) in one bag only: first {[t * 1e-9 for t in only["first"][:30]]}, '
+        f'second {[t * 1e-9 for t in only["second"][:30]]}'
+    )
     differences = np.array([np.linalg.norm(first[t] - second[t]) for t in common])
     assert differences.max() <= 1e-9, f'largest difference {differences.max():.3g} m'
     assert np.linalg.norm(first[common[-1]] - second[common[-1]]) <= 1e-9

@@ -22,6 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from rclpy.clock import Clock, ClockType
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.exceptions import InvalidHandle
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -32,6 +33,8 @@ from apf_common.node_main import WARN_THROTTLE_S
 from apf_common.topics import CLOCK
 
 DEFAULT_DIRECTORY = 'bags'
+# Starts the recorder's closing line on messages DDS reported lost (RecorderNode.close).
+LOST_MARKER = 'messages lost before they reached the recorder:'
 # Deep enough that a burst at 1 kHz waits in the reader's history instead of being lost
 # while the executor is busy with another callback (reliable QoS does not protect a
 # subscriber whose own history is full).
@@ -158,6 +161,7 @@ class RecorderNode(Node):
         self._recorded: dict[str, Any] = {}
         self._types: dict[str, type] = {}
         self._skipped_topics: set[str] = set()
+        self._lost: dict[str, int] = {}
         self.failed: str | None = None
         self._bag_closed = False
         self.discover()
@@ -179,6 +183,12 @@ class RecorderNode(Node):
     def topic_counts(self) -> dict[str, int]:
         """Messages written per topic so far."""
         return dict(self._bag.statistics.topics)
+
+    @property
+    def lost_counts(self) -> dict[str, int]:
+        """Messages DDS reported lost per topic (published, never received: a reader that
+        stalled longer than the writer's history covers); empty when none."""
+        return dict(self._lost)
 
     @property
     def message_count(self) -> int:
@@ -233,8 +243,16 @@ class RecorderNode(Node):
         def on_message(data: bytes, info: dict) -> None:
             self._on_message(topic, data, info)
 
+        def on_lost(status: Any) -> None:
+            self._on_lost(topic, int(status.total_count_change))
+
         subscription = self.create_subscription(
-            msg_type, topic, on_message, adapted_qos(offered), raw=True
+            msg_type,
+            topic,
+            on_message,
+            adapted_qos(offered),
+            raw=True,
+            event_callbacks=SubscriptionEventCallbacks(message_lost=on_lost),
         )
         self._recorded[topic] = subscription
         self._types[topic] = msg_type
@@ -295,6 +313,16 @@ class RecorderNode(Node):
         except BagError as err:
             self._fail(err)
 
+    def _on_lost(self, topic: str, count: int) -> None:
+        if count <= 0:
+            return
+        self._lost[topic] = self._lost.get(topic, 0) + count
+        self.get_logger().error(
+            f'{topic}: {count} messages lost before they reached the recorder '
+            f'({sum(self._lost.values())} lost so far)',
+            throttle_duration_sec=WARN_THROTTLE_S,
+        )
+
     def _flush_if_due(self) -> None:
         if self._bag_closed or self.failed:
             return
@@ -339,6 +367,10 @@ class RecorderNode(Node):
         self.get_logger().info(
             f'bag closed: {self.path} ({stats.message_count} messages; {per_topic or "no topics"})'
         )
+        if self._lost:
+            lost = ', '.join(f'{t} {n}' for t, n in sorted(self._lost.items()))
+            # The runner looks for this line (LOST_MARKER) to put it under the verdict.
+            self.get_logger().error(f'{LOST_MARKER} {sum(self._lost.values())} ({lost})')
 
     def destroy_node(self) -> None:
         self.close()

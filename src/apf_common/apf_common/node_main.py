@@ -15,10 +15,12 @@ import faulthandler
 import io
 import signal
 import sys
+import time
 from collections.abc import Callable, Iterable, Sequence
 from types import FrameType
 
 import rclpy
+from rclpy.duration import Duration
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
@@ -31,6 +33,9 @@ from apf_common.ros_args import NodeArguments, RosArgsError, parse_node_argument
 from apf_common.safe_yaml import excerpt
 
 SPIN_SLICE = 0.1  # s: how long one spin_once may block before the stop flag is looked at
+# s, wall: at most this long a stopping node waits for its reliable readers to acknowledge
+# what it published (wait_for_acknowledgments), in all its publishers together.
+ACK_WAIT_S = 2.0
 # Wall s between two lines of a warning that a peer on the graph can trigger at will (a bad
 # plan, goal or command): rclpy's ``throttle_duration_sec``, so a flood gives one line per
 # period, with the count so far in it, not one per message.
@@ -193,9 +198,28 @@ def run_node(
                         executor.remove_node(node)
                 executor.shutdown()
             if node is not None:
+                wait_for_readers(node, ACK_WAIT_S)
                 node.destroy_node()
             rclpy.try_shutdown()
     return 0
+
+
+def wait_for_readers(node: Node, timeout_s: float) -> bool:
+    """Wait until every reliable reader has acknowledged all that ``node`` published, or
+    ``timeout_s`` (wall) in all; True when all did.
+
+    A reliable writer's unacknowledged samples die with it: a recorder that lags (a
+    loaded machine) would miss the last of the flight if the simulator just exited.
+    A reader that vanished without a word (SIGKILL) is waited for until the timeout."""
+    end = time.monotonic() + timeout_s
+    acked = True
+    for publisher in list(node.publishers):
+        left = end - time.monotonic()
+        try:
+            acked = publisher.wait_for_all_acked(Duration(seconds=max(left, 0.0))) and acked
+        except Exception:  # a publisher destroyed meanwhile, or rmw refusing: no wait
+            continue
+    return acked
 
 
 def _one_line(err: Exception) -> str:

@@ -2,11 +2,15 @@
 
 - ``LATCHED``: things a late joiner must still get (the plan, the world, events,
   status): reliable, transient local, keep last 1 (events keep more, see ``EVENTS``).
-- ``CONTROL``: the lockstep loop (odometry, rotor commands, clock). Reliable, because a
-  lost message in lockstep stalls a step until its timeout; volatile and shallow,
-  because only the newest state matters.
-  Telemetry that analysis needs complete (actual rotor speeds, the reference) uses it
-  too.
+- ``CONTROL``: the lockstep loop's subscriptions (odometry, rotor commands). Reliable,
+  because a lost message in lockstep stalls a step until its timeout; volatile and
+  shallow, because only the newest state matters to a controller.
+- ``STREAM``: the publishers of those topics and of the telemetry that analysis needs
+  complete (clock, actual rotor speeds, the reference). As ``CONTROL``, but with a deep
+  history: a reliable writer repairs a lost sample only from its own history, so a
+  shallow one loses whatever a reader that stalls (a recorder on a loaded machine) has
+  not acknowledged when the history wraps. At 50 Hz, 1000 samples are 20 s of sim time:
+  a stall of a second of wall time at a flight's 10-20x.
 - ``TF`` and ``TF_STATIC``: those of tf2_ros's ``TransformBroadcaster`` and
   ``StaticTransformBroadcaster``, so every tf2 listener matches them.
 """
@@ -30,6 +34,13 @@ EVENTS = QoSProfile(
 CONTROL = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
     depth=10,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
+
+STREAM = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1000,
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
 )

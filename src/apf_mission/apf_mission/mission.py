@@ -51,7 +51,7 @@ from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
 from apf_bag.bag_writer import BagError
-from apf_bag.recorder import default_bag_path
+from apf_bag.recorder import LOST_MARKER, default_bag_path
 from apf_common import topics
 from apf_common.dds import use_discovery_profile
 from apf_common.sim_status import command_counts, command_warning
@@ -185,6 +185,8 @@ class MissionResult:
     phase_walls: dict[str, float] = field(default_factory=dict)
     # Why the recorder failed (a full disk, an unwritable file); None when it did not.
     recording_error: str | None = None
+    # The recorder's count of messages DDS reported lost on their way to it; None: none.
+    messages_lost: str | None = None
     plots_error: str | None = None
     # Where report.json went (beside the bag, else the fallback folder), and why it is
     # not beside the bag or nowhere (set by Mission.report).
@@ -216,8 +218,20 @@ class MissionResult:
     @property
     def warnings(self) -> list[str]:
         """What the verdict does not say but the reader must know (docs/mission.md)."""
-        note = command_warning(self.rotor_commands)
-        return [note] if note else []
+        notes = [command_warning(self.rotor_commands)]
+        if self.messages_lost:
+            notes.append(f'the bag misses {self.messages_lost}')
+        a = self.analysis or {}
+        end, period = a.get('flight_end_s'), a.get('odometry_period_s') or 0.0
+        cut_short = end is not None and end < self.sim_time - 2.0 * period - 1e-9
+        if a and cut_short and a.get('flight_end') == _end_of_recording():
+            notes.append(
+                f'the bag ends at t = {end:.2f} s, before the verdict at t = '
+                f'{self.sim_time:.2f} s: the recorder fell behind the flight'
+            )
+        # The analysis's own (odometry gaps, a flight cut short): said where they are seen.
+        notes += a.get('warnings') or []
+        return [note for note in notes if note]
 
     def summary(self) -> dict:
         """The report as JSON-able data (also written as ``report.json``)."""
@@ -247,6 +261,7 @@ class MissionResult:
             'analysis': self.analysis,
             'analysis_error': self.analysis_error,
             'recording_error': self.recording_error,
+            'messages_lost': self.messages_lost,
             'plots_error': self.plots_error,
             'log_errors': self.log_errors,
             'node_exit_codes': self.node_exit_codes,
@@ -868,6 +883,7 @@ class Mission:
             odometry=monitor.odometry,
             fallbacks=monitor.fallbacks,
             recording_error=recording_error,
+            messages_lost=self.recorder.last_line_with(LOST_MARKER) if self.recorder else None,
             plots_error=plots_error,
             log_errors={p.name: p.log_error for p in self.processes if p.log_error},
         )
@@ -1010,6 +1026,12 @@ def _fmt(value: Any, unit: str = '', digits: int = 2) -> str:
     if isinstance(value, int | float):
         return f'{value:.{digits}f}{(" " + unit) if unit else ""}'
     return str(value)
+
+
+def _end_of_recording() -> str:
+    from apf_analysis.analyze import END_RECORDING  # imported once analysis has run
+
+    return END_RECORDING
 
 
 def format_report(result: MissionResult) -> str:

@@ -228,6 +228,15 @@ class NodeProcess:
                 return line[len(prefix) :]
         return None
 
+    def last_line_with(self, marker: str) -> str | None:
+        """The node's last output line that holds ``marker``, from the marker on; None
+        when none does."""
+        for line in reversed(self._tail):
+            at = line.find(marker)
+            if at >= 0:
+                return line[at:]
+        return None
+
     def close_log(self) -> None:
         """After the process ended: take the rest of its output and close the log."""
         if self.proc.poll() is not None:

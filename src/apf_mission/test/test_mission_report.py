@@ -44,3 +44,27 @@ def test_saturated_rotor_commands_are_a_warning_under_the_verdict_not_a_new_verd
     assert len(summary['warnings']) == 1
     quiet = result_with([clean])
     assert 'WARNING' not in format_report(quiet) and quiet.summary()['warnings'] == []
+
+
+def test_what_the_bag_lost_is_a_warning_under_the_verdict():
+    from dataclasses import replace
+
+    clean = {'collided': False}
+    lost = 'messages lost before they reached the recorder: 12 (/quad/odom 12)'
+    result = replace(result_with([clean]), messages_lost=lost)
+    lines = format_report(result).splitlines()
+    assert lines[0].startswith('== mission paper: REACHED')
+    assert lines[1] == f'  WARNING                the bag misses {lost}'
+    assert result.summary()['messages_lost'] == lost
+
+    # The analysis's own warnings (a gap in the odometry) go there too ...
+    gap = '1 gap(s) in the odometry of the flight, the longest 1.88 s after t = 2.02 s'
+    analysed = {'warnings': [gap], 'flight_end': 'mission status verdict', 'flight_end_s': 19.0}
+    assert replace(result_with([clean]), analysis=analysed).warnings == [gap]
+    # ... and a bag that ends before the verdict says so, which a bag without the
+    # verdict's status cannot say itself.
+    cut = {'flight_end': 'end of the recording', 'flight_end_s': 17.5, 'odometry_period_s': 0.02}
+    (note,) = replace(result_with([clean]), analysis=cut).warnings
+    assert note.startswith('the bag ends at t = 17.50 s, before the verdict at t = 19.00 s')
+    whole = {**cut, 'flight_end_s': 18.98}
+    assert replace(result_with([clean]), analysis=whole).warnings == []

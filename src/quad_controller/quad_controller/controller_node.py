@@ -343,9 +343,9 @@ class ControllerNode(Node):
                 transforms=[Transform()], velocities=[Twist()], accelerations=[Twist()]
             )
         ]
-        self._cmd_pub = self.create_publisher(JointState, topics.ROTOR_SPEED_CMD, qos.CONTROL)
+        self._cmd_pub = self.create_publisher(JointState, topics.ROTOR_SPEED_CMD, qos.STREAM)
         self._ref_pub = self.create_publisher(
-            MultiDOFJointTrajectory, topics.REFERENCE, qos.CONTROL
+            MultiDOFJointTrajectory, topics.REFERENCE, qos.STREAM
         )
         self._traj_pub = self.create_publisher(
             MultiDOFJointTrajectory, topics.TRAJECTORY, qos.LATCHED

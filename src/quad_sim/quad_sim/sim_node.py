@@ -228,9 +228,9 @@ class SimNode(Node):
         self.timeout: float = p['lockstep_timeout']
         self.world_every = max(1, round(WORLD_PERIOD / self.period))
 
-        self.pub_odom = self.create_publisher(Odometry, topics.ODOM, qos.CONTROL)
-        self.pub_clock = self.create_publisher(ClockMsg, topics.CLOCK, qos.CONTROL)
-        self.pub_rotors = self.create_publisher(JointState, topics.ROTOR_SPEEDS, qos.CONTROL)
+        self.pub_odom = self.create_publisher(Odometry, topics.ODOM, qos.STREAM)
+        self.pub_clock = self.create_publisher(ClockMsg, topics.CLOCK, qos.STREAM)
+        self.pub_rotors = self.create_publisher(JointState, topics.ROTOR_SPEEDS, qos.STREAM)
         self.pub_status = self.create_publisher(String, topics.SIM_STATUS, qos.LATCHED)
         self.pub_world = self.create_publisher(MarkerArray, topics.WORLD_OBSTACLES, qos.LATCHED)
         self.create_subscription(JointState, topics.ROTOR_SPEED_CMD, self._on_command, qos.CONTROL)
