@@ -87,7 +87,11 @@ def damaged_copies(original: bytes) -> list[tuple[str, bytes]]:
     add('cut inside the footer', original[:-20])
     # 8 bit flips in chunks: their compressed data, their headers (time, size, CRC).
     for chunk in rng.sample(chunks[1:], 4):
-        offset = chunk[0] + 9 + 36 + rng.randrange(chunk[2] - 40)
+        # Into the compressed records, past the chunk's header (times, size, CRC, the
+        # compression's name and the records' length): a flip there is a chunk's damage.
+        (name_length,) = struct.unpack_from('<I', original, chunk[0] + 9 + 28)
+        records_at = 9 + 28 + 4 + name_length + 8
+        offset = chunk[0] + records_at + rng.randrange(chunk[2] - (records_at - 9))
         add(f'bit flip in the data of the chunk at {chunk[0]}', flip(bytearray(original), offset))
     add('bit flip in the first chunk (the schemas)', flip(bytearray(original), chunks[0][0] + 200))
     add('bit flip in a chunk CRC', flip(bytearray(original), chunks[5][0] + 9 + 24))

@@ -52,6 +52,11 @@ class TwoHosts:
         self.ground, self.vehicle = f'{tag}g', f'{tag}v'
         self.address = {self.ground: '10.213.7.1', self.vehicle: '10.213.7.2'}
         self.device = {self.ground: f'{LINK}0', self.vehicle: f'{LINK}1'}
+        # A domain of their own. A static peer is looked for at the ports of the first
+        # four participants of its host in the domain, and participant ids are counted
+        # across network namespaces (Fast DDS's port locks in /dev/shm): this process's
+        # own nodes, in the test run's domain, would push the two hosts' ids past them.
+        self.domain = 150 + os.getpid() % 50
 
     def __enter__(self) -> TwoHosts:
         try:
@@ -91,6 +96,7 @@ class TwoHosts:
             os.environ,
             ROS_AUTOMATIC_DISCOVERY_RANGE='SUBNET',
             ROS_STATIC_PEERS=self.address[other],
+            ROS_DOMAIN_ID=str(self.domain),
         )
         return subprocess.Popen(
             ['ip', 'netns', 'exec', ns, executable(name), *args],
