@@ -185,3 +185,27 @@ def test_two_missions_started_a_tenth_of_a_second_apart_never_both_fly(tmp_path)
     assert 'another mission' in refused and 'ROS_DOMAIN_ID' in refused
     flown = [name for name, (code, _) in outputs.items() if code == 0]
     assert len(flown) == 1 and (tmp_path / f'{flown[0]}.mcap').exists()
+
+
+def test_a_reader_that_goes_away_silences_the_output_and_nothing_else(tmp_path):
+    """`apf_mission | head -2`: the pipe breaks at the third line; the mission flies on,
+    every node is stopped, the bag is finalized, the report written, the status is the
+    flight's."""
+    bag = tmp_path / 'piped.mcap'
+    proc = subprocess.Popen(
+        [
+            *(executable('apf_mission'), str(scenario_path('small'))),
+            *('--bag', str(bag), '--no-plots', '--timeout', '60'),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+    )
+    first = proc.stdout.readline()
+    proc.stdout.close()  # as head does once it has its lines
+    _, errors = proc.communicate(timeout=240)
+    assert first.startswith(b'apf_mission: scenario small')
+    assert proc.returncode == 0, errors.decode()
+    assert b'Traceback' not in errors and b'Broken pipe' not in errors, errors.decode()
+    report = json.loads((tmp_path / 'piped_report' / 'report.json').read_text())
+    assert report['outcome'] == 'reached' and report['bag_finalized'] is True
+    assert set(report['node_exit_codes'].values()) == {0}, report['node_exit_codes']

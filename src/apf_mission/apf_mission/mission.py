@@ -577,7 +577,10 @@ def run_analysis(
 
 
 class _Printer:
-    """Progress on one line (rewritten in place on a terminal), notes on lines of their own."""
+    """Progress on one line (rewritten in place on a terminal), notes on lines of their own.
+
+    An output that goes away (``apf_mission | head``: a broken pipe) silences it and
+    nothing else: the mission goes on, and its nodes are stopped as always."""
 
     def __init__(self, out: TextIO, quiet: bool) -> None:
         self.out = out
@@ -586,11 +589,19 @@ class _Printer:
         self._pending = False
         self._last = -1e9
 
+    def _write(self, text: str) -> None:
+        try:
+            self.out.write(text)
+            self.out.flush()
+        except (BrokenPipeError, ValueError):  # a closed pipe, or a closed file
+            self.quiet = True
+            self._pending = False
+
     def note(self, text: str) -> None:
         if self.quiet:
             return
         self._clear()
-        print(text, file=self.out, flush=True)
+        self._write(text + '\n')
 
     def progress(self, line: str, now: float, force: bool = False) -> None:
         if self.quiet:
@@ -600,22 +611,20 @@ class _Printer:
             return
         self._last = now
         if self.tty:
-            self.out.write('\r\033[K' + line)
-            self.out.flush()
-            self._pending = True
+            self._write('\r\033[K' + line)
+            self._pending = not self.quiet
         else:
-            print(line, file=self.out, flush=True)
+            self._write(line + '\n')
 
     def _clear(self) -> None:
         if self._pending:
-            self.out.write('\r\033[K')
             self._pending = False
+            self._write('\r\033[K')
 
     def end(self) -> None:
         if self._pending:
-            self.out.write('\n')
-            self.out.flush()
             self._pending = False
+            self._write('\n')
 
 
 class _Interrupt:

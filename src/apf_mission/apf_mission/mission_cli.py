@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -229,10 +230,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         return Outcome.NODE_FAILED.exit_code
     except OSError as err:
         return refuse(f'cannot write the bag or the report: {err}')
-    if args.json:
-        print(json.dumps(result.summary(), indent=2))
-    else:
-        print(format_report(result))
+    text = json.dumps(result.summary(), indent=2) if args.json else format_report(result)
+    try:
+        print(text, flush=True)
+    except BrokenPipeError:  # `apf_mission | head`: the reader went; report.json has it all
+        # Python flushes stdout again at exit: point it at nothing, so that flush is quiet.
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
     return result.exit_code
 
 

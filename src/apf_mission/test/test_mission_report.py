@@ -68,3 +68,21 @@ def test_what_the_bag_lost_is_a_warning_under_the_verdict():
     assert note.startswith('the bag ends at t = 17.50 s, before the verdict at t = 19.00 s')
     whole = {**cut, 'flight_end_s': 18.98}
     assert replace(result_with([clean]), analysis=whole).warnings == []
+
+
+def test_the_printer_goes_quiet_when_its_pipe_breaks():
+    import contextlib
+    import os
+
+    from apf_mission.mission import _Printer
+
+    read, write = os.pipe()
+    os.close(read)
+    out = open(write, 'w')  # noqa: SIM115 (closed below, where the broken pipe shows again)
+    printer = _Printer(out, quiet=False)
+    printer.note('the first line')  # EPIPE: SIGPIPE is ignored in Python
+    assert printer.quiet
+    printer.progress('t 1.00 s', 10.0, force=True)
+    printer.end()
+    with contextlib.suppress(BrokenPipeError):
+        out.close()
