@@ -11,6 +11,12 @@
   shallow one loses whatever a reader that stalls (a recorder on a loaded machine) has
   not acknowledged when the history wraps. At 50 Hz, 1000 samples are 20 s of sim time:
   a stall of a second of wall time at a flight's 10-20x.
+- ``AWAITED`` and ``AWAITED_LATCHED``: subscriptions whose messages a node awaits by
+  their stamp (the planner's odometry and world in lockstep replans): as ``CONTROL`` and
+  ``LATCHED``, with a deep reader history, so a reader descheduled while the simulator
+  runs ahead still has the message stamped for the time it needs.
+- ``SYNC``: ``planner/sync``, the planner's answers: transient local (a late follower
+  gets the last ones), keep last 100.
 - ``TF`` and ``TF_STATIC``: those of tf2_ros's ``TransformBroadcaster`` and
   ``StaticTransformBroadcaster``, so every tf2 listener matches them.
 """
@@ -43,6 +49,27 @@ STREAM = QoSProfile(
     depth=1000,
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
+)
+
+AWAITED = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1000,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
+
+AWAITED_LATCHED = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1000,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
+
+SYNC = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=100,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )
 
 # tf2_ros.DynamicBroadcasterQoS and StaticBroadcasterQoS.

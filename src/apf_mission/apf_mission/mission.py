@@ -351,14 +351,16 @@ def check_bag_folder(bag: Path) -> None:
         raise BagError(f'{bag}: cannot write the bag in {folder}: {why}') from None
 
 
-def start_gate_spec(record: bool, watcher: str | None = None) -> str:
+def start_gate_spec(record: bool, watcher: str | None = None, replan_sync: bool = False) -> str:
     """The simulator's ``start_gate``: who must be subscribed to what before sim time
     starts (the controller to its inputs, the planner to the vehicle and the world, the
     judge to the vehicle and the collisions, and, when recording, the recorder to every
-    flight topic; ``watcher``: one more node, on ``quad/odom`` and ``plan``)."""
+    flight topic; ``watcher``: one more node, on ``quad/odom`` and ``plan``;
+    ``replan_sync``: the controller and the recorder on ``planner/sync`` too)."""
     pairs = [
         (CONTROLLER_NODE, topics.ODOM),
         (CONTROLLER_NODE, topics.PLAN),
+        *([(CONTROLLER_NODE, topics.PLANNER_SYNC)] if replan_sync else []),
         (PLANNER_NODE, topics.ODOM),
         (PLANNER_NODE, topics.WORLD_OBSTACLES),
         (MONITOR_NODE, topics.ODOM),
@@ -366,6 +368,8 @@ def start_gate_spec(record: bool, watcher: str | None = None) -> str:
     ]
     if record:
         pairs += [(RECORDER_NODE, t) for t in RECORDED_BEFORE_START]
+        if replan_sync:
+            pairs.append((RECORDER_NODE, topics.PLANNER_SYNC))
     if watcher:
         pairs += [(watcher, topics.ODOM), (watcher, topics.PLAN)]
     return ' '.join(f'{node}:{topic}' for node, topic in pairs)
@@ -383,9 +387,13 @@ def node_commands(
     # The simulator is the clock source: its timers run on the steady clock and its stamps
     # are its own integrated time, so use_sim_time would only make it take every /clock
     # message it publishes back, one more callback per period on the lockstep loop.
+    # Replans in lockstep follow the protocol of docs/interfaces.md: the planner's checks at
+    # fixed sim times, the simulator and the controller waiting for its answers.
+    sync = {'replan_sync': config.lockstep}
     sim = {
         'scenario_file': scenario_path,
         'lockstep': config.lockstep,
+        **sync,
         # A command later than this is taken as lost and the last one held, which would
         # make the run depend on the machine's load; a dead controller ends the mission
         # anyway, so wait long.
@@ -393,7 +401,7 @@ def node_commands(
         'real_time_factor': float(config.real_time_factor),
         'odom_rate': float(config.control_rate),
         'start_gate': start_gate_spec(
-            config.record, RUNNER_NODE if config.watch_in_process else None
+            config.record, RUNNER_NODE if config.watch_in_process else None, config.lockstep
         ),
         'start_gate_timeout': DISCOVERY_WAIT,
         **vehicle,
@@ -411,6 +419,7 @@ def node_commands(
             params={
                 **common,
                 'control_rate': float(config.control_rate),
+                **sync,
                 # Plans are checked against the field and the obstacles (docs/security.md).
                 'scenario_file': scenario_path,
                 **vehicle,
@@ -422,7 +431,12 @@ def node_commands(
             'apf_planner',
             'apf_planner',
             'apf_planner_node',
-            params={**common, 'scenario_file': scenario_path, **extra.get('planner', {})},
+            params={
+                **common,
+                'scenario_file': scenario_path,
+                **sync,
+                **extra.get('planner', {}),
+            },
             params_files=files,
         ),
         'monitor': NodeCommand(

@@ -16,6 +16,7 @@
     use_sim_time: false       # the clock source itself (its timers use the steady clock)
     scenario_file: ''
     lockstep: true            # advance a control period only when its command arrived
+    replan_sync: true         # and past a replan check's time only with the planner's answer
     lockstep_timeout: 5.0     # wall s before holding the last command
     real_time_factor: 0.0     # as fast as the machine allows; 1.0 to watch it live
     odom_rate: 50.0           # the lockstep period: one command per odometry message
@@ -23,22 +24,25 @@
     # then the recorder, the controller, the planner and the monitor see the flight from
     # t = 0, whatever order they were started in.
     start_gate: >-
-      quad_controller:quad/odom quad_controller:plan
+      quad_controller:quad/odom quad_controller:plan quad_controller:planner/sync
       apf_planner:quad/odom apf_planner:world/obstacles
       mission_monitor:quad/odom mission_monitor:quad/status
       apf_recorder:quad/odom apf_recorder:/clock apf_recorder:quad/rotor_speeds
       apf_recorder:quad/rotor_speed_cmd apf_recorder:quad/reference
       apf_recorder:quad/trajectory apf_recorder:plan apf_recorder:quad/status
       apf_recorder:world/obstacles apf_recorder:planner/events apf_recorder:mission/status
+      apf_recorder:planner/sync
     start_gate_timeout: 30.0  # wall s; then it names what is missing and starts anyway
 
 /**/apf_planner:
   ros__parameters:
     scenario_file: ''
+    replan_sync: true         # replan checks at fixed sim times, answered on planner/sync
 
 /**/quad_controller:
   ros__parameters:
     control_rate: 50.0        # equal to the simulator's odom_rate in lockstep
+    replan_sync: true         # switch to a plan exactly at its stamp, awaiting the planner
     scenario_file: ''         # plans must keep clear of its field and static obstacles
 
 /**/mission_monitor:

@@ -36,7 +36,12 @@ def test_validate_settles_the_files_the_goal_and_the_commands(tmp_path):
     assert setup.commands['monitor'].params['scenario_file'] == setup.scenario_path
     # The simulator's start gate waits for the recorder too, when recording.
     gate = setup.commands['sim'].params['start_gate']
-    assert gate == start_gate_spec(True, 'apf_mission') and 'apf_recorder:quad/odom' in gate
+    assert gate == start_gate_spec(True, 'apf_mission', True) and 'apf_recorder:quad/odom' in gate
+    # Lockstep: the controller and the recorder have the planner's answers from the first.
+    assert 'quad_controller:planner/sync' in gate and 'apf_recorder:planner/sync' in gate
+    assert 'planner/sync' not in start_gate_spec(True, 'apf_mission')
+    for node in ('sim', 'planner', 'controller'):
+        assert setup.commands[node].params['replan_sync'] is True
     assert gate.endswith('apf_mission:quad/odom apf_mission:plan')  # the runner's monitor
     assert 'apf_recorder' not in start_gate_spec(False)
     assert 'quad_controller:plan' in gate and 'mission_monitor:quad/odom' in gate

@@ -11,6 +11,12 @@ A thin ROS layer over :mod:`apf_planner.planner` (docs/interfaces.md):
   it replans from the current position when a known obstacle has moved or an unknown one
   has come within ``sensing_range``.
 
+With ``replan_sync`` (lockstep missions) the replans follow the protocol of
+:mod:`apf_common.replan_sync` instead: a check at every ``replan_period`` of sim time, on
+the odometry and world stamped for it (awaited), each plan stamped with the sim time it
+takes effect at (``planning_latency`` after its inputs), and every check answered on
+``planner/sync``; a new goal or method waits for the next check.
+
 One plan is published at start-up from the scenario's start, so a mission can begin at
 once. Planning is deterministic: the same scenario, start and goal give the same path.
 """
@@ -26,12 +32,14 @@ from builtin_interfaces.msg import Time as TimeMsg
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry, Path
 from rclpy.node import Node
+from rclpy.time import Time
 from std_msgs.msg import String
 from visualization_msgs.msg import Marker, MarkerArray
 
 from apf_common import planner_events, qos, topics
 from apf_common.node_main import WARN_THROTTLE_S, run_node, stop_requested
 from apf_common.params import ParameterError, ParamSpec, declare_parameters
+from apf_common.replan_sync import ReplanSchedule, SyncAnswer
 from apf_planner.planner import PlanCancelled, PlanResult, plan
 from apf_world.markers import obstacle_marker, obstacles_from_markers, shape_marker, walls_marker
 from apf_world.scenario import (
@@ -89,6 +97,21 @@ PARAMS = (
         unit='s',
     ),
     ParamSpec(
+        'replan_sync',
+        False,
+        'lockstep replans (docs/interfaces.md): check at every replan_period of sim time on '
+        'the odometry and world stamped for it, stamp each plan with the time it takes '
+        'effect, answer each check on planner/sync',
+    ),
+    ParamSpec(
+        'planning_latency',
+        0.1,
+        'replan_sync: a plan takes effect this long after the stamp of its inputs',
+        min=0.001,
+        max=10.0,
+        unit='s',
+    ),
+    ParamSpec(
         'move_tolerance',
         0.02,
         'an obstacle that moved more than this triggers a replan',
@@ -108,6 +131,10 @@ def _obstacle_offset(a: Obstacle, b: Obstacle) -> float:
     if a.vertices.shape != b.vertices.shape:
         return np.inf
     return float(np.abs(a.vertices - b.vertices).max())
+
+
+def _stamp_ns(stamp: TimeMsg) -> int:
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
 
 
 def plan_events(result: PlanResult) -> list[dict[str, Any]]:
@@ -169,12 +196,38 @@ class PlannerNode(Node):
         self.path_pub = self.create_publisher(Path, topics.PLAN, qos.LATCHED)
         self.marker_pub = self.create_publisher(MarkerArray, topics.PLANNER_MARKERS, qos.LATCHED)
         self.event_pub = self.create_publisher(String, topics.PLANNER_EVENTS, qos.EVENTS)
-        self.create_subscription(Odometry, topics.ODOM, self.on_odom, qos.CONTROL)
+        self.sync = bool(self.params['replan_sync'])
+        # Only moving obstacles and sensing can change the planner's world: without them
+        # there is nothing to check (a new goal or method replans at once).
+        self.moving = any(o.is_moving for o in scenario.obstacles)
+        self.checks = self.moving or self.params['sensing_range'] > 0.0
+        try:
+            self.schedule = ReplanSchedule.from_seconds(
+                self.params['replan_period'], self.params['planning_latency']
+            )
+        except ValueError as err:
+            raise ParameterError(f'parameter replan_period or planning_latency: {err}') from None
+        self.next_check_ns: int | None = None  # replan_sync: the check awaited
+        self.check_input: tuple[int, np.ndarray] | None = None  # its odometry (stamp, x y)
+        self.world_by_stamp: dict[int, MarkerArray] = {}  # world/obstacles awaited
+        self.deferred: list[str] = []  # replans asked for between checks (goal, method)
+        self.sync_pub = None
+        odom_qos, world_qos = qos.CONTROL, qos.LATCHED
+        if self.sync:
+            self.sync_pub = self.create_publisher(String, topics.PLANNER_SYNC, qos.SYNC)
+            odom_qos, world_qos = qos.AWAITED, qos.AWAITED_LATCHED
+        self.create_subscription(Odometry, topics.ODOM, self.on_odom, odom_qos)
         self.create_subscription(PoseStamped, topics.GOAL_POSE, self.on_goal, qos.CONTROL)
-        self.create_subscription(MarkerArray, topics.WORLD_OBSTACLES, self.on_world, qos.LATCHED)
-        self.create_timer(self.params['replan_period'], self.on_timer)
+        self.create_subscription(MarkerArray, topics.WORLD_OBSTACLES, self.on_world, world_qos)
+        if not self.sync:
+            self.create_timer(self.params['replan_period'], self.on_timer)
         self.update_known()
-        if self.replan('start-up') is not None:
+        started = self.replan('start-up', 0 if self.sync else None)
+        if self.sync and started is not None:
+            if self.checks:
+                self.next_check_ns = self.schedule.next_check(0)
+            self.answer(0, 0, 0, self.plan_id, 'start-up')
+        if started is not None:
             self.get_logger().info(
                 f'apf_planner up: scenario {scenario.name}, method {self.params["method"]}'
             )
@@ -183,6 +236,11 @@ class PlannerNode(Node):
     def on_odom(self, msg: Odometry) -> None:
         p = msg.pose.pose.position
         self.position = np.array([p.x, p.y])
+        if self.next_check_ns is not None and self.check_input is None:
+            stamp = _stamp_ns(msg.header.stamp)
+            if stamp >= self.next_check_ns:  # the first odometry at or after the check
+                self.check_input = (stamp, self.position.copy())
+                self.try_check()
 
     def on_goal(self, msg: PoseStamped) -> None:
         goal = np.array([msg.pose.position.x, msg.pose.position.y])
@@ -201,7 +259,15 @@ class PlannerNode(Node):
             self.refuse_goal(str(err))
             return
         self.goal = goal
-        self.replan('new goal')
+        self.replan_now_or_at_check('new goal')
+
+    def replan_now_or_at_check(self, reason: str) -> None:
+        """Replan now; under replan_sync with checks, at the next check instead (so the
+        plan's time is the protocol's, not the message's arrival)."""
+        if self.next_check_ns is not None:
+            self.deferred.append(reason)
+        else:
+            self.replan(reason, self.now_ns() if self.sync else None)
 
     def refuse_goal(self, reason: str) -> None:
         """Anyone can publish goal_pose: a flood of bad goals gives one line per
@@ -213,21 +279,100 @@ class PlannerNode(Node):
         )
 
     def on_world(self, msg: MarkerArray) -> None:
-        self.world = obstacles_from_markers(msg, self.world)
+        if self.next_check_ns is None or not self.moving:
+            self.world = obstacles_from_markers(msg, self.world)
+            return
+        # Moving obstacles under replan_sync: kept by stamp until the check that needs it.
+        stamp = _stamp_ns(msg.markers[0].header.stamp) if msg.markers else -1
+        if stamp >= self.next_check_ns and len(self.world_by_stamp) < 10_000:
+            self.world_by_stamp[stamp] = msg
+            self.try_check()
 
     def on_parameters(self, changed: dict[str, Any]) -> None:
         """Run-time parameter changes (``method``, the only dynamic one): replan now."""
         if 'method' in changed:
-            self.replan(f'method {changed["method"]}')
+            self.replan_now_or_at_check(f'method {changed["method"]}')
 
     def on_timer(self) -> None:
+        reason = self.world_changed()
+        if reason is not None:
+            self.replan(reason)
+
+    def world_changed(self) -> str | None:
+        """Why the world calls for a replan (an obstacle sensed or moved), or None."""
         newly_known = self.update_known()
         moved = any(
             self.known[i] and _obstacle_offset(a, b) > self.params['move_tolerance']
             for i, (a, b) in enumerate(zip(self.planned_world, self.world, strict=True))
         )
         if newly_known or moved:
-            self.replan('obstacle sensed' if newly_known else 'obstacle moved')
+            return 'obstacle sensed' if newly_known else 'obstacle moved'
+        return None
+
+    # --- replans in lockstep (replan_sync) ------------------------------------------------
+    def now_ns(self) -> int:
+        return self.get_clock().now().nanoseconds
+
+    def try_check(self) -> None:
+        """Run the awaited check once its odometry and (moving obstacles) its world are
+        here; answer it on planner/sync."""
+        if self.check_input is None or self.next_check_ns is None:
+            return
+        check_ns = self.next_check_ns
+        input_ns, position = self.check_input
+        if self.moving:
+            msg = self.world_by_stamp.get(input_ns)
+            if msg is None:
+                later = [s for s in self.world_by_stamp if s > input_ns]
+                if not later:
+                    return  # awaited
+                # Messages of one writer arrive in order: the one stamped for the check
+                # was lost, and the run is no longer the protocol's.
+                msg = self.world_by_stamp[min(later)]
+                self.get_logger().error(
+                    f'world/obstacles stamped {input_ns * 1e-9:.3f} s never came; the check '
+                    f'at {check_ns * 1e-9:.3f} s uses the next one',
+                    throttle_duration_sec=WARN_THROTTLE_S,
+                )
+            self.world = obstacles_from_markers(msg, self.world)
+        self.position = position
+        reasons = list(self.deferred)
+        changed = self.world_changed()
+        if changed is not None:
+            reasons.append(changed)
+        self.deferred = []
+        effective = self.schedule.effective(input_ns)
+        self.check_input = None
+        self.next_check_ns = self.schedule.next_check(max(check_ns, input_ns))
+        self.world_by_stamp = {
+            s: m for s, m in self.world_by_stamp.items() if s >= self.next_check_ns
+        }
+        plan_id = None
+        if reasons:
+            if self.replan(', '.join(dict.fromkeys(reasons)), effective) is None:
+                return  # stopping
+            plan_id = self.plan_id
+        self.answer(check_ns, input_ns, effective, plan_id, ', '.join(reasons) or None)
+
+    def answer(
+        self,
+        check_ns: int,
+        input_ns: int,
+        effective_ns: int,
+        plan_id: int | None,
+        reason: str | None,
+    ) -> None:
+        answer = SyncAnswer(
+            check_ns=check_ns,
+            input_ns=input_ns,
+            effective_ns=effective_ns,
+            replanned=plan_id is not None,
+            next_check_ns=self.next_check_ns,
+            latency_ns=self.schedule.latency_ns,
+            plan_id=plan_id,
+            reason=reason,
+        )
+        self.sync_pub.publish(String(data=answer.to_json()))
 
     def update_known(self) -> bool:
         """Mark obstacles within sensing range as known; True when one became known."""
@@ -248,9 +393,10 @@ class PlannerNode(Node):
             self.scenario, obstacles=known, start=self.position.copy(), goal=self.goal.copy()
         )
 
-    def replan(self, reason: str) -> PlanResult | None:
-        """Plan now and publish it; None when a stop (SIGINT/SIGTERM) came during the plan:
-        the plan is given up at its next step, so the node stops promptly."""
+    def replan(self, reason: str, stamp_ns: int | None = None) -> PlanResult | None:
+        """Plan now and publish it, stamped ``stamp_ns`` (the time it takes effect; None:
+        now); None when a stop (SIGINT/SIGTERM) came during the plan: the plan is given up
+        at its next step, so the node stops promptly."""
         scenario = self.current_scenario()
         try:
             result = plan(
@@ -275,7 +421,7 @@ class PlannerNode(Node):
         else:
             # Throttled: every new goal replans, and goals come from anyone.
             self.get_logger().warning(text, throttle_duration_sec=WARN_THROTTLE_S)
-        stamp = self.get_clock().now()
+        stamp = self.get_clock().now() if stamp_ns is None else Time(nanoseconds=stamp_ns)
         self.path_pub.publish(self.path_message(waypoints, stamp.to_msg()))
         self.marker_pub.publish(self.markers(scenario, result, stamp.to_msg()))
         for payload in plan_events(result):

@@ -62,7 +62,7 @@ def test_a_dynamic_parameter_changes_what_the_node_does(planner, name):
 @pytest.mark.parametrize('name', READ_ONLY)
 def test_a_read_only_parameter_is_refused_with_the_reason(planner, name):
     spec = next(s for s in PARAMS if s.name == name)
-    value = {str: 'other', float: 0.5}[type(spec.default)]
+    value = {str: 'other', float: 0.5, bool: not spec.default}[type(spec.default)]
     result = planner.set_parameters([Parameter(name, value=value)])[0]
     assert not result.successful and 'read-only' in result.reason
     assert planner.get_parameter(name).value == spec.default

@@ -11,6 +11,13 @@ Frames (REP 105): the plan comes in ``map``, the odometry in ``odom`` with its t
 ground truth), so both are used as they are; a message in another frame is used as is too,
 with one warning per frame it comes in.
 
+With ``replan_sync`` (lockstep missions) a plan takes effect at the sim time it is
+stamped with, exactly: the node answers no odometry stamped at or after a replan check's
+effective time before the planner's answer to that check (``planner/sync``,
+:mod:`apf_common.replan_sync`) and the plan it announces are here, and switches to that
+plan at the first odometry stamped at or after the plan's stamp. Without it a plan is
+flown from the moment it is received.
+
 Plans come from anyone on the graph (docs/security.md): each passes the core's checks
 (:mod:`quad_controller.plan_check`) against the limits and the scenario's field and static
 obstacles before it is flown; a refused one leaves the flight as it was and gives one
@@ -20,21 +27,25 @@ throttled warning naming the reason.
 from __future__ import annotations
 
 import math
+import time
 from typing import Any
 
 import numpy as np
 from builtin_interfaces.msg import Duration
 from geometry_msgs.msg import Transform, Twist
 from nav_msgs.msg import Odometry, Path
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.time import Time
 from sensor_msgs.msg import JointState
+from std_msgs.msg import String
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
 from apf_common import qos, topics
 from apf_common.node_main import WARN_THROTTLE_S, run_node
 from apf_common.params import ParameterError, ParamSpec, declare_parameters
+from apf_common.replan_sync import SyncFollower, parse_answer
 from apf_world.scenario import ScenarioError, load_scenario
 from quad_controller.control import (
     NestedPDController,
@@ -151,6 +162,22 @@ PARAMS = (
         unit='s',
         dynamic=True,
     ),
+    ParamSpec(
+        'replan_sync',
+        False,
+        "lockstep replans: answer no odometry past a replan check's effective time before "
+        "the planner's answer (planner/sync) and its plan, and switch plans exactly at the "
+        "plan's stamp (docs/interfaces.md)",
+    ),
+    ParamSpec(
+        'replan_sync_timeout',
+        30.0,
+        'wall time to wait for an answer of the planner; then it logs it and flies plans '
+        'as they come (0: wait for ever)',
+        min=0.0,
+        max=3600.0,
+        unit='s',
+    ),
     ParamSpec('vehicle_file', '', 'vehicle parameter YAML; empty: Table II'),
     # What a plan may be (docs/controller.md, 'Plans from the graph').
     ParamSpec(
@@ -219,6 +246,12 @@ PARAMS = (
 
 LIMIT_PARAMS = frozenset(('max_speed', 'max_acceleration', 'max_jerk', 'corner_tolerance'))
 MAX_TRAJECTORY_POINTS = 10_000  # points of one quad/trajectory message
+MAX_PENDING_PLANS = 16  # replan_sync: plans held for their time (anyone can publish plan)
+SYNC_CHECK_PERIOD = 0.5  # wall s between looks at a wait for the planner
+
+
+def _ns(stamp: Any) -> int:
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
 
 
 def _seconds(stamp: Any) -> float:
@@ -323,6 +356,15 @@ class ControllerNode(Node):
         )
         self._control_period = 1.0 / p['control_rate']
         self._last_control_stamp: float | None = None
+        self._last_control_ns: int | None = None
+        # Lockstep replans (replan_sync): the planner's answers, the plans held for their
+        # time, the odometry held for an answer and since when (wall s).
+        self.sync: SyncFollower | None = SyncFollower() if p['replan_sync'] else None
+        self._pending_plans: dict[int, np.ndarray] = {}
+        self._applied_plan_ns: list[int] = []  # stamps of the plans taken lately
+        self._held_odom: Odometry | None = None
+        self._held_since: float | None = None
+        self.sync_refused = 0
         self._published_trajectory = None
         self.commands_sent = 0
         self.odometry_received = 0
@@ -352,6 +394,13 @@ class ControllerNode(Node):
         )
         self.create_subscription(Path, topics.PLAN, self._on_plan, qos.LATCHED)
         self.create_subscription(Odometry, topics.ODOM, self._on_odom, qos.CONTROL)
+        if self.sync is not None:
+            self.create_subscription(String, topics.PLANNER_SYNC, self._on_sync, qos.SYNC)
+            self.create_timer(
+                SYNC_CHECK_PERIOD,
+                self._on_sync_timer,
+                clock=Clock(clock_type=ClockType.STEADY_TIME),
+            )
         # The stale-odometry check, on the node's clock (sim time): it fires while /clock
         # advances, also when odometry has stopped.
         self.create_timer(max(p['odom_timeout'] / 2.0, 0.001), self._on_timer)
@@ -415,7 +464,25 @@ class ControllerNode(Node):
             [[ps.pose.position.x, ps.pose.position.y, ps.pose.position.z] for ps in msg.poses],
             dtype=float,
         ).reshape(-1, 3)
+        stamp_ns = _ns(msg.header.stamp)
+        if (
+            self.sync is not None
+            and self.sync.hold_ns is not None
+            and self._last_control_ns is not None
+            and stamp_ns > self._last_control_ns
+        ):
+            # For later: it takes effect at the first odometry stamped at or after it.
+            self._pending_plans[stamp_ns] = points
+            while len(self._pending_plans) > MAX_PENDING_PLANS:
+                del self._pending_plans[min(self._pending_plans)]
+            self._release_held_odometry()
+            return
         t = self._last_control_stamp if self._last_control_stamp is not None else self._now()
+        self._apply_plan(points, t, stamp_ns)
+
+    def _apply_plan(self, points: np.ndarray, t: float, stamp_ns: int) -> None:
+        """Fly the plan from sim time ``t`` (or refuse it, keeping the flight as it was)."""
+        self._applied_plan_ns = [*self._applied_plan_ns[-(MAX_PENDING_PLANS - 1) :], stamp_ns]
         try:
             trajectory = self.core.set_plan(points, t)
         except PlanRefusedError as err:
@@ -446,8 +513,70 @@ class ControllerNode(Node):
             self.params['wait_for_plan'] and self.core.plan is None and not self.core.plans_refused
         )
 
-    def _on_odom(self, msg: Odometry) -> None:
-        self.odometry_received += 1
+    # -- replans in lockstep (replan_sync) ----------------------------------------------
+    def _on_sync(self, msg: String) -> None:
+        try:
+            answer = parse_answer(msg.data)
+        except ValueError as err:
+            self.sync_refused += 1
+            self.get_logger().warning(
+                f'planner/sync message refused ({err}; {self.sync_refused} so far)',
+                throttle_duration_sec=WARN_THROTTLE_S,
+            )
+            return
+        if self.sync is not None and self.sync.on_answer(answer):
+            self._release_held_odometry()
+
+    def _sync_ready(self, stamp_ns: int) -> bool:
+        """replan_sync: True when odometry stamped ``stamp_ns`` may be answered; the plans
+        that take effect by then are switched to first, each at its own stamp."""
+        sync = self.sync
+        if sync.blocked(stamp_ns):
+            return False
+        due = sync.peek_due(stamp_ns)
+        for answer in due:
+            e = answer.effective_ns
+            if (
+                answer.replanned
+                and e not in self._pending_plans
+                and e not in self._applied_plan_ns
+            ):
+                return False  # its plan has not come yet
+        for answer in sync.due(stamp_ns):
+            points = self._pending_plans.pop(answer.effective_ns, None)
+            if points is not None:
+                self._apply_plan(points, answer.effective_ns * 1e-9, answer.effective_ns)
+        for stamp in [s for s in self._pending_plans if s <= stamp_ns]:
+            # Announced by no answer (another publisher): from its time, as any plan.
+            self._apply_plan(self._pending_plans.pop(stamp), stamp * 1e-9, stamp)
+        return True
+
+    def _release_held_odometry(self) -> None:
+        msg, self._held_odom = self._held_odom, None
+        if msg is not None:
+            self._on_odom(msg, counted=False)
+
+    def _on_sync_timer(self) -> None:
+        if self._held_odom is None or self._held_since is None:
+            return
+        timeout = self.params['replan_sync_timeout']
+        waited = time.monotonic() - self._held_since
+        if timeout <= 0.0 or waited <= timeout:
+            return
+        self.get_logger().error(
+            f'no answer of the planner (or its plan) for the odometry stamped '
+            f'{_seconds(self._held_odom.header.stamp):.3f} s within {timeout:g} s: flying '
+            'plans as they come from now on (replans are no longer deterministic)'
+        )
+        self.sync.stop_following()
+        t = self._last_control_stamp if self._last_control_stamp is not None else self._now()
+        for stamp in sorted(self._pending_plans):
+            self._apply_plan(self._pending_plans.pop(stamp), t, stamp)
+        self._release_held_odometry()
+
+    def _on_odom(self, msg: Odometry, counted: bool = True) -> None:
+        if counted:
+            self.odometry_received += 1
         self._check_frame(self._frame_checks[1], msg.header.frame_id)
         self._check_frame(self._frame_checks[2], msg.child_frame_id)
         if self._waiting_for_plan():
@@ -465,6 +594,13 @@ class ControllerNode(Node):
             and stamp >= self._last_control_stamp
         ):
             return  # decimation to control_rate
+        if self.sync is not None:
+            if not self._sync_ready(_ns(msg.header.stamp)):
+                if self._held_since is None:
+                    self._held_since = time.monotonic()
+                self._held_odom = msg  # answered when the planner's answer is here
+                return
+            self._held_since = None
         pose, twist = msg.pose.pose, msg.twist.twist
         o = pose.orientation
         quat = np.array([o.x, o.y, o.z, o.w])
@@ -478,7 +614,8 @@ class ControllerNode(Node):
         velocity = rotation @ body_velocity  # twist is in base_link (REP-105)
         now = max(self._now(), stamp) if math.isfinite(stamp) else self._now()
         result = self.core.on_odometry(now, stamp, position, velocity, rotation, body_rates)
-        self._last_control_stamp = stamp if math.isfinite(stamp) else self._last_control_stamp
+        if math.isfinite(stamp):
+            self._last_control_stamp, self._last_control_ns = stamp, _ns(msg.header.stamp)
         self._publish(result, msg.header.stamp)
 
     def _on_timer(self) -> None:

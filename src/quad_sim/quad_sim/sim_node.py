@@ -30,6 +30,7 @@ from apf_common import qos, topics
 from apf_common.mission_status import parse_status
 from apf_common.node_main import WARN_THROTTLE_S, run_node
 from apf_common.params import ParameterError, ParamSpec, declare_parameters
+from apf_common.replan_sync import SyncFollower, parse_answer
 from apf_common.sim_status import FUTURE, REJECTED, SATURATED
 from apf_world.markers import obstacle_markers
 from apf_world.scenario import ScenarioError, load_scenario
@@ -53,7 +54,6 @@ except ImportError:
 NODE_NAME = 'quad_sim'
 SUMMARY = 'Simulates the quadrotor (eqs. 1-8, Table II); publishes odometry and /clock.'
 
-WORLD_PERIOD = 0.1  # s of sim time between world/obstacles updates when obstacles move
 STARTUP_REPUBLISH = 0.1  # wall s between republications of t_0 while waiting (lockstep)
 FAST_BATCH = 0.005  # wall s of integration per timer callback when real_time_factor = 0
 MAX_CATCH_UP = 10  # odometry periods one paced callback may integrate to catch up
@@ -88,6 +88,21 @@ PARAMS = (
         1.0,
         'wall time to wait for the command of a period before holding the last one',
         min=0.001,
+        max=3600.0,
+        unit='s',
+    ),
+    ParamSpec(
+        'replan_sync',
+        False,
+        "lockstep: publish no odometry past a replan check's effective time before the "
+        "planner's answer to that check (planner/sync; docs/interfaces.md)",
+    ),
+    ParamSpec(
+        'replan_sync_timeout',
+        30.0,
+        'wall time to wait for an answer of the planner; then it logs it and stops waiting '
+        'for the planner (0: wait for ever)',
+        min=0.0,
         max=3600.0,
         unit='s',
     ),
@@ -226,7 +241,11 @@ class SimNode(Node):
         self.lockstep: bool = p['lockstep']
         self.rtf: float = p['real_time_factor']
         self.timeout: float = p['lockstep_timeout']
-        self.world_every = max(1, round(WORLD_PERIOD / self.period))
+        # Lockstep replans: the planner's answers bound how far sim time may run.
+        self.sync: SyncFollower | None = None
+        self.sync_timeout: float = p['replan_sync_timeout']
+        self._sync_waiting: float | None = None  # wall time the wait for an answer began
+        self.sync_refused = 0
 
         self.pub_odom = self.create_publisher(Odometry, topics.ODOM, qos.STREAM)
         self.pub_clock = self.create_publisher(ClockMsg, topics.CLOCK, qos.STREAM)
@@ -238,6 +257,11 @@ class SimNode(Node):
         self.create_subscription(
             DiagnosticStatus, topics.MISSION_STATUS, self._on_mission_status, qos.LATCHED
         )
+        if p['replan_sync'] and self.lockstep:
+            self.sync = SyncFollower()
+            self.create_subscription(String, topics.PLANNER_SYNC, self._on_sync, qos.SYNC)
+        elif p['replan_sync']:
+            log.info('replan_sync applies in lockstep only: not waiting for the planner')
         self.held: str | None = None  # why sim time holds (the verdict), None while flying
         self.gate = StartGate(self, p['start_gate'], p['start_gate_timeout'])
         # Messages are built once and refilled: rclpy serializes at publish time.
@@ -310,7 +334,13 @@ class SimNode(Node):
     def _advance_and_publish(self) -> None:
         contact = self.sim.advance(self.steps_per_period)
         self.periods += 1
+        if self.world.has_moving_obstacles:
+            # Every period, before the odometry of the same stamp: a consumer that needs
+            # the world at t waits for the message stamped t (docs/interfaces.md).
+            self._publish_world()
         self._publish_state()
+        if self.sync is not None:
+            self.sync.due(self.now_ns)  # answers whose time has passed
         if contact is not None:
             self.get_logger().error(
                 f'collision with {contact.kind} {contact.name!r} at t = {contact.time:.3f} s, '
@@ -318,8 +348,6 @@ class SimNode(Node):
                 f'{contact.position[2]:.3f}]: the vehicle stops'
             )
             self._publish_status()
-        if self.world.has_moving_obstacles and self.periods % self.world_every == 0:
-            self._publish_world()
 
     # -- commands -------------------------------------------------------------------------
     def _on_command(self, msg: JointState) -> None:
@@ -381,6 +409,42 @@ class SimNode(Node):
         if self._command_counts() != self._status_counts:
             self._publish_status()
 
+    # -- replans in lockstep -------------------------------------------------------------
+    def _on_sync(self, msg: String) -> None:
+        try:
+            answer = parse_answer(msg.data)
+        except ValueError as err:
+            self.sync_refused += 1
+            self.get_logger().warning(
+                f'planner/sync message refused ({err}; {self.sync_refused} so far)',
+                throttle_duration_sec=WARN_THROTTLE_S,
+            )
+            return
+        if self.sync is not None and self.sync.on_answer(answer) and self._started:
+            self._try_lockstep()
+
+    def _sync_blocks(self, now: float) -> bool:
+        """True while the next period needs an answer of the planner that has not come;
+        after ``replan_sync_timeout`` the planner is given up on (logged once)."""
+        if self.sync is None or not self.sync.blocked(
+            self.now_ns + self.period_ns, self.period_ns
+        ):
+            self._sync_waiting = None
+            return False
+        if self._sync_waiting is None:
+            self._sync_waiting = now
+        if self.sync_timeout > 0.0 and now - self._sync_waiting > self.sync_timeout:
+            self.get_logger().error(
+                f'no answer of the planner for the replan check at '
+                f'{(self.sync.expected_ns or 0) * 1e-9:.3f} s within {self.sync_timeout:g} s: '
+                'sim time runs on without waiting for the planner (replans are no longer '
+                'deterministic)'
+            )
+            self.sync.stop_following()
+            self._sync_waiting = None
+            return False
+        return True
+
     def _on_mission_status(self, msg: DiagnosticStatus) -> None:
         status = parse_status(msg)
         if status is None or not status.terminal or self.held is not None:
@@ -434,6 +498,8 @@ class SimNode(Node):
                     f'no command for t = {self.now_ns * 1e-9:.3f} s within '
                     f'{self.timeout:g} s: holding the last command (further timeouts counted)'
                 )
+        if self._sync_blocks(now):
+            return
         if self.rtf > 0.0 and not self._due(now):
             return
         self._command_for_now = False
@@ -506,6 +572,11 @@ class SimNode(Node):
         )
 
     def destroy_node(self) -> None:
+        if self.sync is not None:
+            self.get_logger().info(
+                f'replan sync: {self.sync.taken} answers of the planner taken, '
+                f'{self.sync.ignored} ignored, {self.sync_refused} refused'
+            )
         if self.rejected or self.saturated or self.future or self.timeouts or self.stale:
             self.get_logger().info(
                 f'{self.rejected} rotor commands rejected, {self.saturated} beyond the rotor '

@@ -327,7 +327,7 @@ def test_real_time_factor_paces_the_sim_never_ahead_of_the_wall_clock(context, s
         probe.destroy_node()
 
 
-def test_moving_obstacles_are_republished_as_they_move(context, tmp_path):
+def test_moving_obstacles_are_republished_every_odometry_period(context, tmp_path):
     path = tmp_path / 'moving.yaml'
     path.write_text(
         SCENARIO
@@ -349,9 +349,13 @@ def test_moving_obstacles_are_republished_as_they_move(context, tmp_path):
         xs = [m.markers[2].pose.position.x for m in probe.world]
         stamps = [_stamp_s(m.markers[2].header.stamp) for m in probe.world]
         assert xs[0] == 5.0 and np.all(np.diff(xs) > 0.0)
-        # x = 5 + 0.5 t, republished every 0.1 s of sim time.
+        # x = 5 + 0.5 t, republished every odometry period (10 ms here), with the stamp of
+        # the odometry it goes before: a consumer waits for the world stamped t.
         np.testing.assert_allclose(xs, 5.0 + 0.5 * np.array(stamps), atol=1e-9)
-        np.testing.assert_allclose(np.diff(stamps), 0.1, atol=1e-9)
+        np.testing.assert_allclose(np.diff(stamps), 0.01, atol=1e-9)
+        world_stamps = {m.markers[2].header.stamp.nanosec for m in probe.world}
+        odom_stamps = {o.header.stamp.nanosec for o in probe.odom if o.header.stamp.nanosec}
+        assert odom_stamps and odom_stamps <= world_stamps | {max(odom_stamps)}
         assert sim.rejected == 0
         p = probe.odom[-1].pose.pose.position
         assert (p.x, p.y, p.z) == pytest.approx((2.0, 2.0, 1.5), abs=1e-9)
