@@ -20,8 +20,9 @@ from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 from ros_helpers import scenario_path
 
-from apf_mission.mission import MissionConfig, run_mission
+from apf_mission.mission import MissionConfig, format_report, run_mission
 from apf_mission.mission_core import Limits, Outcome
+from quad_model.vehicle import load_vehicle_params, vehicle_radius
 
 pytestmark = pytest.mark.ros
 
@@ -134,3 +135,22 @@ def test_two_lockstep_flights_one_beside_a_cpu_hog_give_the_same_bag(two_flights
     assert len(common) >= 0.95 * max(len(a['odom']), len(b['odom']))
     diff = max(float(np.abs(a['odom'][s] - b['odom'][s]).max()) for s in common)
     assert diff <= 1e-9, f'odometry differs by {diff} m'
+
+
+def test_the_report_gives_the_closest_approach_to_the_moving_obstacle(two_flights):
+    first, second, _ = two_flights
+    approaches = [r.analysis['moving_obstacles'] for r in (first, second)]
+    # Only the drifter moves (the post does not); the same flight gives the same figure.
+    assert [[m['obstacle'] for m in a] for a in approaches] == [['drifter'], ['drifter']]
+    drifter = approaches[0][0]
+    assert drifter == approaches[1][0]
+    assert drifter['closest_approach_m'] > vehicle_radius(load_vehicle_params(''))
+    assert drifter['closest_approach_m'] >= first.analysis['min_clearance_m']
+    # It drifts at 0.15 m/s (bouncing off no wall in this flight) for the whole flight.
+    flight_time = first.analysis['flight_time_s']
+    assert drifter['track_length_m'] == pytest.approx(0.15 * flight_time, abs=0.02)
+    text = format_report(first)
+    assert 'closest approach' in text and 'to drifter (moving)' in text
+    summary = first.summary()
+    assert summary['closest_approaches'] == approaches[0]
+    assert summary['evasive_actions'] == []

@@ -50,6 +50,17 @@ Definitions (all lengths in metres, times in seconds of the odometry header stam
 - ``local_minima_events``: the number of local-minimum ``planner/events`` messages
   (``local_minima``: those events); ``fallbacks``: the events of plans that the navigation
   function took over (docs/planner.md).
+- ``moving_obstacles``: for each obstacle whose position changes between
+  ``world/obstacles`` messages, its closest approach over the flight: the smallest
+  horizontal signed distance from the vehicle's centre to the obstacle where it was at
+  that moment (``closest_approach_m``), when (``time_s``), where the vehicle and the
+  obstacle's centre were (``position``, ``obstacle_position``), and how far the obstacle
+  travelled in the flight (``track_length_m``); sorted by closest approach. The tracks
+  themselves (:func:`obstacle_tracks`) are drawn on the field plot.
+- ``evasive_actions``: the controller's evasive actions within the flight, from
+  ``quad/evasion`` (docs/interfaces.md): ``stamp``, ``kind`` (``start`` or ``end``),
+  ``obstacle``, ``distance_m``, in stamp order; ``evasion_recorded``: whether the bag
+  has that topic at all (without it the list is empty and says nothing).
 - ``topics``: message count per recorded topic.
 
 A metric whose topics are absent is ``None`` and listed in ``missing`` with the reason.
@@ -115,6 +126,7 @@ VEHICLE_TOPICS = (
     names.ROTOR_SPEED_CMD,
     names.SIM_STATUS,
     names.TRAJECTORY,
+    names.EVASION,
 )
 FLIGHT_TOPICS = (
     names.ODOM,
@@ -149,6 +161,7 @@ class FlightData:
     events: list[dict[str, Any]] = field(default_factory=list)  # local minima
     fallbacks: list[dict[str, Any]] = field(default_factory=list)
     obstacles: list[tuple[float, tuple[Obstacle, ...]]] = field(default_factory=list)
+    evasions: list[dict[str, Any]] = field(default_factory=list)  # quad/evasion, by stamp
     field_bounds: tuple[float, float, float, float] | None = None  # xmin, ymin, xmax, ymax
     rotor_t: np.ndarray = field(default_factory=lambda: np.zeros(0))
     rotor_w: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))
@@ -375,6 +388,14 @@ def load_flight(
             flight.fallbacks.append(parsed)
         else:
             flight.events.append(parsed)
+    for t, evasion in messages(names.EVASION):
+        parsed = _json(evasion.data)
+        if parsed is None or not isinstance(parsed.get('stamp', t), int | float):
+            flight.warnings.append(f'{names.EVASION}: a message is not a JSON evasive action')
+            continue
+        parsed.setdefault('stamp', t)
+        flight.evasions.append(parsed)
+    flight.evasions.sort(key=lambda e: float(e['stamp']))
     wall_points: list[np.ndarray] = []
     for t, markers in messages(names.WORLD_OBSTACLES):
         obstacles, walls = markers_to_obstacles(markers)
@@ -620,6 +641,65 @@ def clearances(flight: FlightData) -> tuple[np.ndarray, list[str]]:
     return best, what
 
 
+def obstacle_tracks(flight: FlightData) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """The moving obstacles' tracks from ``world/obstacles``: name -> (times, (N, 2)
+    centres, the centroid for a polygon), for each obstacle whose centre changes between
+    messages (worlds that came from a scenario or the planner's markers are not
+    counted: they are not recorded positions)."""
+    samples: dict[str, list[tuple[float, np.ndarray]]] = {}
+    for t, obstacles in flight.obstacles:
+        if not math.isfinite(t):
+            continue
+        for obstacle in obstacles:
+            samples.setdefault(obstacle.name, []).append((t, obstacle.centroid()))
+    tracks = {}
+    for name, points in samples.items():
+        xy = np.array([p for _, p in points], dtype=float)
+        if len(xy) > 1 and float(np.abs(xy - xy[0]).max()) > 1e-9:
+            tracks[name] = (np.array([t for t, _ in points]), xy)
+    return tracks
+
+
+def closest_approaches(flight: FlightData, end: int | None = None) -> list[dict[str, Any]]:
+    """Per moving obstacle, its closest approach to the vehicle over the odometry samples
+    ``[:end]`` (the obstacle where it was at each sample: the last ``world/obstacles`` at
+    or before it); sorted by distance."""
+    tracks = obstacle_tracks(flight)
+    n = len(flight.odom_t) if end is None else min(end, len(flight.odom_t))
+    if not tracks or not n or not flight.obstacles:
+        return []
+    t, xy = flight.odom_t[:n], flight.odom_p[:n, :2]
+    starts = np.array([s for s, _ in flight.obstacles])
+    which = np.clip(np.searchsorted(starts, t, side='right') - 1, 0, None)
+    best: dict[str, tuple[float, int, np.ndarray]] = {}
+    for index, (_, obstacles) in enumerate(flight.obstacles):
+        rows = np.nonzero(which == index)[0]
+        if not len(rows):
+            continue
+        for obstacle in obstacles:
+            if obstacle.name not in tracks:
+                continue
+            distance = obstacle.signed_distance(xy[rows])
+            k = int(np.argmin(distance))
+            if obstacle.name not in best or distance[k] < best[obstacle.name][0]:
+                best[obstacle.name] = (float(distance[k]), int(rows[k]), obstacle.centroid())
+    out = []
+    for name, (distance, row, centre) in best.items():
+        times, points = tracks[name]
+        inside = (times >= t[0]) & (times <= t[-1])
+        out.append(
+            {
+                'obstacle': name,
+                'closest_approach_m': distance,
+                'time_s': float(t[row]),
+                'position': [float(v) for v in xy[row]],
+                'obstacle_position': [float(v) for v in centre],
+                'track_length_m': polyline_length(points[inside]) if inside.sum() > 1 else 0.0,
+            }
+        )
+    return sorted(out, key=lambda item: item['closest_approach_m'])
+
+
 def compute_metrics(
     flight: FlightData, goal_tolerance: float = DEFAULT_GOAL_TOLERANCE
 ) -> dict[str, Any]:
@@ -749,6 +829,12 @@ def compute_metrics(
         metrics['fallbacks'] = flight.fallbacks
     else:
         need(('local_minima_events',), f'{names.PLANNER_EVENTS} is not in the bag')
+    metrics['moving_obstacles'] = closest_approaches(flight, end if have_odom else 0)
+    slack = metrics['odometry_period_s'] or 0.0
+    metrics['evasive_actions'] = [
+        e for e in flight.evasions if t_end is None or float(e['stamp']) <= t_end + slack
+    ]
+    metrics['evasion_recorded'] = names.EVASION in flight.present
     metrics['rotor_commands'] = command_counts(flight.statuses)
     command_note = command_warning(metrics['rotor_commands'])
     metrics['goal'] = None if goal is None else [float(v) for v in goal]
@@ -844,6 +930,35 @@ def _flight_lines(metrics: dict[str, Any]) -> list[str]:
     return lines
 
 
+def format_evasion(action: dict[str, Any]) -> str:
+    """One evasive action in a line: when, which obstacle, how near."""
+    distance = action.get('distance_m')
+    near = f' at {distance:.2f} m' if isinstance(distance, int | float) else ''
+    return (
+        f't = {float(action.get("stamp", 0.0)):.2f} s: {action.get("kind", "?")} evading '
+        f'{action.get("obstacle", "?")}{near}'
+    )
+
+
+def moving_obstacle_lines(metrics: dict[str, Any], indent: str = '', width: int = 24) -> list[str]:
+    """The report's lines on the moving obstacles (closest approach to each) and on the
+    evasive actions; none when there were neither. ``width``: of the label column."""
+    lines = []
+    for item in metrics.get('moving_obstacles') or []:
+        x, y = item['position']
+        lines.append(
+            f'{indent}{"closest approach":{width}s} {item["closest_approach_m"]:.3f} m to '
+            f'{item["obstacle"]} (moving) at t = {item["time_s"]:.2f} s, vehicle at '
+            f'({x:.2f}, {y:.2f})'
+        )
+    actions = metrics.get('evasive_actions') or []
+    if actions or (metrics.get('moving_obstacles') and metrics.get('evasion_recorded')):
+        starts = sum(1 for a in actions if a.get('kind') == 'start')
+        lines.append(f'{indent}{"evasive actions":{width}s} {starts}')
+        lines += [f'{indent}  {i + 1}. {format_evasion(a)}' for i, a in enumerate(actions)]
+    return lines
+
+
 def format_summary(metrics: dict[str, Any]) -> str:
     """The human-readable report of ``apf_analyze``."""
     lines = []
@@ -867,6 +982,7 @@ def format_summary(metrics: dict[str, Any]) -> str:
         if key == 'collided' and metrics.get('collision'):
             text += f' ({metrics["collision"].get("object")}, {metrics["collision"].get("kind")})'
         lines.append(f'{key:24s} {text}')
+    lines += moving_obstacle_lines(metrics)
     lines.append('topics:')
     for topic, count in sorted(metrics.get('topics', {}).items()):
         lines.append(f'  {topic:30s} {count}')

@@ -12,7 +12,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.patches import Circle, Polygon, Rectangle
 
-from apf_analysis.analyze import FlightData, tracking_errors
+from apf_analysis.analyze import FlightData, obstacle_tracks, tracking_errors
 
 
 def _save(fig, path: Path) -> Path:
@@ -83,6 +83,35 @@ def plot_field(flight: FlightData, path: Path) -> Path:
                         label=label,
                     )
                 )
+    # The moving obstacles' tracks (their centres, from world/obstacles), an arrow at the
+    # end showing where each went.
+    for i, (_name, (_, xy)) in enumerate(sorted(obstacle_tracks(flight).items())):
+        ax.plot(
+            xy[:, 0],
+            xy[:, 1],
+            ':',
+            color='tab:purple',
+            linewidth=1.8,
+            zorder=2,
+            label='moving obstacle tracks' if i == 0 else None,
+        )
+        if len(xy) > 1 and np.linalg.norm(xy[-1] - xy[-2]) > 0.0:
+            ax.annotate(
+                '',
+                xy=xy[-1],
+                xytext=xy[-2],
+                arrowprops={'arrowstyle': '->', 'color': 'tab:purple'},
+                zorder=2,
+            )
+    starts = [
+        float(e['stamp'])
+        for e in flight.evasions
+        if e.get('kind') == 'start' and isinstance(e.get('stamp'), int | float)
+    ]
+    if starts and len(flight.odom_t):
+        x = np.interp(starts, flight.odom_t, flight.odom_p[:, 0])
+        y = np.interp(starts, flight.odom_t, flight.odom_p[:, 1])
+        ax.plot(x, y, 'D', color='tab:purple', markersize=6, zorder=6, label='evasive actions')
     for i, (_, plan) in enumerate(flight.plans[:-1]):
         ax.plot(
             plan[:, 0],

@@ -31,6 +31,7 @@ from apf_analysis.analyze import (
     analyze_bag,
     format_summary,
     missed_start,
+    obstacle_tracks,
     odometry_period,
 )
 from apf_analysis.analyze_cli import main as analyze_main
@@ -164,6 +165,7 @@ TYPES = {
     topics.ROTOR_SPEEDS: 'sensor_msgs/msg/JointState',
     topics.GOAL_POSE: 'geometry_msgs/msg/PoseStamped',
     topics.MISSION_STATUS: 'diagnostic_msgs/msg/DiagnosticStatus',
+    topics.EVASION: 'std_msgs/msg/String',
 }
 
 
@@ -179,6 +181,7 @@ def write_flight(
     collision_at: float | None = None,
     moving: bool = False,
     sim_statuses: tuple[tuple[float, dict], ...] = (),
+    evasions: tuple[dict, ...] = (),
 ) -> Path:
     """The synthetic flight: messages in time order, log time = sim time.
 
@@ -186,7 +189,8 @@ def write_flight(
     stamp of sample 0; ``hover_s``: seconds of hovering on after the motion;
     ``verdict``: a terminal mission status (phase, verdict time); ``collision_at``: a
     ``quad/status`` collision at that time; ``moving``: every sample says 1 m/s;
-    ``sim_statuses``: more ``quad/status`` messages (time, content).
+    ``sim_statuses``: more ``quad/status`` messages (time, content); ``evasions``:
+    ``quad/evasion`` messages (the topic is in the bag only with them).
     """
     last = N + round(hover_s / DT)
     t_last = t0 + last * DT
@@ -228,6 +232,8 @@ def write_flight(
         timeline.append((collision_at, topics.SIM_STATUS, String(data=json.dumps(hit))))
     for at, status in sim_statuses:
         timeline.append((at, topics.SIM_STATUS, String(data=json.dumps(status))))
+    for action in evasions:
+        timeline.append((action['stamp'], topics.EVASION, String(data=json.dumps(action))))
     for k in range(first_k, last + 1):
         t = t0 + k * DT
         timeline.append((t, topics.ODOM, odometry(k, t0, moving)))
@@ -244,7 +250,8 @@ def write_flight(
     timeline.sort(key=lambda item: item[0])  # stable: the latched messages stay first
     with BagWriter(path) as bag:
         for topic, type_name in TYPES.items():
-            if topic not in skip and (topic != topics.GOAL_POSE or goal_pose is not None):
+            optional = {topics.GOAL_POSE: goal_pose is not None, topics.EVASION: bool(evasions)}
+            if topic not in skip and optional.get(topic, True):
                 bag.add_topic('/' + topic, type_name)
         for t, topic, msg in timeline:
             if topic not in skip:
@@ -771,3 +778,82 @@ def test_nothing_to_plot_is_one_line_and_exit_3(tmp_path, capsys):
     err = capsys.readouterr().err
     assert err.strip().splitlines()[-1] == f'apf_analyze: {path}: nothing to plot'
     assert 'Traceback' not in err
+
+
+# -- moving obstacles and evasive actions --------------------------------------------------
+
+
+def test_the_closest_approach_to_each_moving_obstacle_is_where_it_was_then(flight_bag):
+    """'left' moves (it jumps at MOVE_AT), 'block' does not: only 'left' is reported, at
+    the sample where the vehicle came nearest to it as it was at that moment."""
+    metrics, flight, _ = analyze_bag(flight_bag)
+    assert [m['obstacle'] for m in metrics['moving_obstacles']] == ['left']
+    left = metrics['moving_obstacles'][0]
+    # Before the jump the vehicle was last sampled at x = 1.99, 0.3 m below the centre.
+    assert left['closest_approach_m'] == pytest.approx(math.hypot(3.0 - 1.99, 0.3) - 0.1)
+    assert left['time_s'] == pytest.approx(0.99)
+    assert left['position'] == pytest.approx([1.99, 1.0])
+    assert left['obstacle_position'] == pytest.approx([3.0, 1.3])
+    assert left['track_length_m'] == pytest.approx(1.2)
+    tracks = obstacle_tracks(flight)
+    assert set(tracks) == {'left'}
+    times, xy = tracks['left']
+    assert times.tolist() == pytest.approx([0.0, MOVE_AT])
+    np.testing.assert_allclose(xy, [[3.0, 1.3], [3.0, 2.5]])
+    assert metrics['evasive_actions'] == [] and metrics['evasion_recorded'] is False
+    text = format_summary(metrics)
+    assert 'closest approach' in text and 'to left (moving) at t = 0.99 s' in text
+    assert 'evasive actions' not in text  # no quad/evasion: nothing said about them
+
+
+def test_evasive_actions_within_the_flight_are_reported_in_time_order(tmp_path):
+    actions = (
+        {'stamp': 2.5, 'kind': 'end', 'obstacle': 'left', 'distance_m': 0.9},
+        {'stamp': 1.25, 'kind': 'start', 'obstacle': 'left', 'distance_m': 0.42},
+        # After the verdict at 6 s: not the flight's.
+        {'stamp': 6.5, 'kind': 'start', 'obstacle': 'block', 'distance_m': 0.3},
+    )
+    path = write_flight(tmp_path / 'evasion.mcap', evasions=actions, verdict=('reached', 6.0))
+    metrics, flight, _ = analyze_bag(path)
+    assert metrics['evasion_recorded'] is True
+    assert [(a['stamp'], a['kind']) for a in metrics['evasive_actions']] == [
+        (1.25, 'start'),
+        (2.5, 'end'),
+    ]
+    assert len(flight.evasions) == 3
+    text = format_summary(metrics)
+    assert 'evasive actions          1' in text
+    assert 't = 1.25 s: start evading left at 0.42 m' in text
+    assert 'block' not in text.split('evasive actions')[1].split('topics:')[0]
+
+
+def test_the_field_plot_draws_the_moving_obstacles_tracks(flight_bag, tmp_path, monkeypatch):
+    from apf_analysis import plots
+
+    drawn = []
+    original = plots.plot_field
+
+    def spy(flight, path):
+        result = original(flight, path)
+        drawn.append(flight)
+        return result
+
+    lines: list = []
+    real_subplots = plots.plt.subplots
+
+    def subplots(*args, **kwargs):
+        fig, ax = real_subplots(*args, **kwargs)
+        lines.append(ax)
+        return fig, ax
+
+    monkeypatch.setattr(plots.plt, 'subplots', subplots)
+    monkeypatch.setattr(plots, 'plot_field', spy)
+    assert analyze_main([str(flight_bag), '--plots', str(tmp_path / 'p')]) == 0
+    field_ax = lines[0]
+    labels = [line.get_label() for line in field_ax.get_lines()]
+    assert 'moving obstacle tracks' in labels
+    track = next(
+        line for line in field_ax.get_lines() if line.get_label() == 'moving obstacle tracks'
+    )
+    np.testing.assert_allclose(track.get_xydata(), [[3.0, 1.3], [3.0, 2.5]])
+    assert drawn and (tmp_path / 'p' / 'field.png').stat().st_size > 1000

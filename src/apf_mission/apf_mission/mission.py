@@ -180,6 +180,7 @@ class MissionResult:
     node_exit_codes: dict[str, int]
     odometry: list[tuple[float, np.ndarray]] = field(repr=False, default_factory=list)
     fallbacks: list[dict] = field(default_factory=list)  # plans the navigation function made
+    evasions: list[dict] = field(default_factory=list)  # quad/evasion, as the monitor saw them
     # Wall s per phase of run_mission (PHASES, in order; a phase an error cut short is
     # missing); set once the report is written, so report.json does not hold it.
     phase_walls: dict[str, float] = field(default_factory=dict)
@@ -251,6 +252,9 @@ class MissionResult:
             'first_plan_length_m': first_plan,
             'local_minima_events': len(self.events),
             'fallbacks': len(self.fallbacks),
+            # From the bag (the analysis); without one, the monitor's evasive actions.
+            'closest_approaches': (self.analysis or {}).get('moving_obstacles'),
+            'evasive_actions': (self.analysis or {}).get('evasive_actions', self.evasions),
             'rotor_commands': self.rotor_commands,
             'warnings': self.warnings,
             'paper_path_length_m': PAPER_PATH_LENGTH_M,
@@ -905,6 +909,7 @@ class Mission:
             node_exit_codes=self.codes,
             odometry=monitor.odometry,
             fallbacks=monitor.fallbacks,
+            evasions=monitor.evasions,
             recording_error=recording_error,
             messages_lost=self.recorder.last_line_with(LOST_MARKER) if self.recorder else None,
             plots_error=plots_error,
@@ -1089,6 +1094,16 @@ def format_report(result: MissionResult) -> str:
     ]
     if result.events:
         lines += [f'    {i + 1}. {format_event(e)}' for i, e in enumerate(result.events)]
+    if a.get('moving_obstacles') or a.get('evasive_actions'):
+        from apf_analysis.analyze import moving_obstacle_lines
+
+        lines += moving_obstacle_lines(a, '  ', 22)
+    elif result.evasions:  # no bag: the evasive actions the monitor saw
+        from apf_analysis.analyze import format_evasion
+
+        starts = sum(1 for e in result.evasions if e.get('kind') == 'start')
+        lines.append(f'  evasive actions        {starts}')
+        lines += [f'    {i + 1}. {format_evasion(e)}' for i, e in enumerate(result.evasions)]
     if result.fallbacks:
         lines.append(f'  navigation fallbacks   {len(result.fallbacks)}')
         lines += [f'    {i + 1}. {format_event(e)}' for i, e in enumerate(result.fallbacks)]

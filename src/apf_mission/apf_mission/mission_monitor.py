@@ -83,6 +83,7 @@ class MissionMonitor:
         self.fallbacks: list[dict] = []  # plans the navigation function took over
         self.plans: list[PlanInfo] = []
         self.statuses: list[dict] = []
+        self.evasions: list[dict] = []  # the controller's evasive actions (quad/evasion)
         self.odometry: list[tuple[float, np.ndarray]] = []  # thinned samples (t, xyz)
         self.not_json: dict[str, int] = {}  # topic -> messages that were not JSON objects
         self.last_odometry: Odometry | None = None
@@ -96,6 +97,7 @@ class MissionMonitor:
         node.create_subscription(String, topics.SIM_STATUS, self._on_status, qos.LATCHED)
         node.create_subscription(String, topics.PLANNER_EVENTS, self._on_event, qos.EVENTS)
         node.create_subscription(Path, topics.PLAN, self._on_plan, qos.LATCHED)
+        node.create_subscription(String, topics.EVASION, self._on_evasion, qos.EVENTS)
         node.create_subscription(
             DiagnosticStatus, topics.MISSION_STATUS, self._on_mission_status, qos.LATCHED
         )
@@ -153,6 +155,20 @@ class MissionMonitor:
         else:
             self.events.append(event)
         self.on_text(format_event(event))
+
+    def _on_evasion(self, msg: String) -> None:
+        action = self._json_object(topics.EVASION, msg.data)
+        if action is None:
+            return
+        self.evasions.append(action)
+        distance = action.get('distance_m')
+        near = f' at {distance:.2f} m' if isinstance(distance, int | float) else ''
+        stamp = action.get('stamp')
+        when = f't = {stamp:.2f} s: ' if isinstance(stamp, int | float) else ''
+        self.on_text(
+            f'evasive action: {when}{action.get("kind", "?")} evading '
+            f'{action.get("obstacle", "?")}{near}'
+        )
 
     def _on_mission_status(self, msg: DiagnosticStatus) -> None:
         status = parse_status(msg)
