@@ -92,7 +92,7 @@ def plot_field(flight: FlightData, path: Path) -> Path:
             ':',
             color='tab:purple',
             linewidth=1.8,
-            zorder=2,
+            zorder=3,
             label='moving obstacle tracks' if i == 0 else None,
         )
         if len(xy) > 1 and np.linalg.norm(xy[-1] - xy[-2]) > 0.0:
@@ -101,7 +101,7 @@ def plot_field(flight: FlightData, path: Path) -> Path:
                 xy=xy[-1],
                 xytext=xy[-2],
                 arrowprops={'arrowstyle': '->', 'color': 'tab:purple'},
-                zorder=2,
+                zorder=3,
             )
     starts = [
         float(e['stamp'])
