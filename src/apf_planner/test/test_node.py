@@ -202,3 +202,123 @@ def test_a_flood_of_bad_goals_is_refused_with_one_warning_and_no_replan(graph, c
     assert planner.plan_id == 1  # the start-up plan only
     warnings = [line for line in capfd.readouterr().err.splitlines() if 'WARN' in line]
     assert len(warnings) == 1 and '(1 goals refused so far)' in warnings[0], warnings
+
+
+MOVING = """name: moving
+field:
+  size: [8.0, 4.0]
+start: [1.0, 2.0]
+goal: [7.0, 2.0]
+altitude: 1.0
+obstacles:
+  - name: drifter
+    circle: {center: [4.0, 1.4], radius: 0.3}
+    velocity: [0.0, -0.15]
+    repulsive_gain: 1.0
+"""
+
+
+def _odometry(t_ns: int, x: float = 1.0, y: float = 2.0) -> Odometry:
+    msg = Odometry()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(t_ns, 1_000_000_000)
+    msg.pose.pose.position.x, msg.pose.pose.position.y = x, y
+    return msg
+
+
+def _world(t_ns: int, y: float) -> MarkerArray:
+    m = Marker(ns='obstacles', id=0, type=Marker.CYLINDER, action=Marker.ADD, text='drifter')
+    m.header.stamp.sec, m.header.stamp.nanosec = divmod(t_ns, 1_000_000_000)
+    m.pose.position.x, m.pose.position.y = 4.0, y
+    m.scale.x = m.scale.y = 0.6
+    return MarkerArray(markers=[m])
+
+
+def test_lockstep_replans_use_the_inputs_stamped_for_the_check(graph, tmp_path):
+    """replan_sync: the check at 0.5 s waits for the odometry and the world stamped 0.5 s,
+    takes those (not a newer world), stamps its plan 0.5 s + latency and answers on
+    planner/sync; the start-up plan is the answer to the check at 0."""
+    path = tmp_path / 'moving.yaml'
+    path.write_text(MOVING)
+    ctx, executor, add = graph
+    planner = add(
+        PlannerNode(
+            context=ctx,
+            parameter_overrides=[
+                Parameter('scenario_file', value=str(path)),
+                Parameter('replan_sync', value=True),
+                Parameter('planning_latency', value=0.05),
+            ],
+        )
+    )
+    probe = add(rclpy.create_node('sync_probe', context=ctx))
+    paths, answers = [], []
+    probe.create_subscription(Path, topics.PLAN, paths.append, qos.EVENTS)
+    probe.create_subscription(
+        String, topics.PLANNER_SYNC, lambda m: answers.append(json.loads(m.data)), qos.SYNC
+    )
+    odom_pub = probe.create_publisher(Odometry, topics.ODOM, qos.CONTROL)
+    world_pub = probe.create_publisher(MarkerArray, topics.WORLD_OBSTACLES, qos.LATCHED)
+    assert spin_until(executor, lambda: len(answers) >= 1 and len(paths) >= 1)
+    assert answers[0] == {
+        'check_ns': 0, 'input_ns': 0, 'effective_ns': 0, 'replanned': True,
+        'next_check_ns': 500_000_000, 'latency_ns': 50_000_000, 'plan_id': 1,
+        'reason': 'start-up',
+    }  # fmt: skip
+    assert paths[0].header.stamp.sec == 0 and paths[0].header.stamp.nanosec == 0
+    assert spin_until(
+        executor,
+        lambda: odom_pub.get_subscription_count() > 0 and world_pub.get_subscription_count() > 0,
+    )
+    # Before the check time: nothing happens, whatever arrives.
+    odom_pub.publish(_odometry(480_000_000, 1.4))
+    world_pub.publish(_world(480_000_000, 1.33))
+    # The check's odometry alone: the world stamped for it is awaited.
+    odom_pub.publish(_odometry(500_000_000, 1.5))
+    for _ in range(20):
+        executor.spin_once(timeout_sec=0.01)
+    assert len(answers) == 1, 'answered without the world stamped for the check'
+    # Then that world and a later one, the newest: the check takes the one of its time.
+    world_pub.publish(_world(500_000_000, 1.0))
+    world_pub.publish(_world(520_000_000, 0.5))
+    assert spin_until(executor, lambda: len(answers) >= 2)
+    answer = answers[1]
+    assert answer['check_ns'] == answer['input_ns'] == 500_000_000
+    assert answer['effective_ns'] == 550_000_000 and answer['replanned'] is True
+    assert answer['reason'] == 'obstacle moved' and answer['next_check_ns'] == 1_000_000_000
+    assert spin_until(executor, lambda: len(paths) >= 2)
+    assert (paths[1].header.stamp.sec, paths[1].header.stamp.nanosec) == (0, 550_000_000)
+    # Planned from the odometry of 0.5 s, around the drifter where it was at 0.5 s.
+    first = paths[1].poses[0].pose.position
+    assert (first.x, first.y) == pytest.approx((1.5, 2.0))
+    assert planner.planned_world[0].center.tolist() == pytest.approx([4.0, 1.0])
+    # The next check: the obstacle has not moved since (within move_tolerance): answered
+    # without a plan.
+    world_pub.publish(_world(1_000_000_000, 1.005))
+    odom_pub.publish(_odometry(1_000_000_000, 2.0))
+    assert spin_until(executor, lambda: len(answers) >= 3)
+    assert answers[2]['replanned'] is False and answers[2]['plan_id'] is None
+    assert answers[2]['effective_ns'] == 1_050_000_000 and len(paths) == 2
+
+
+def test_lockstep_replans_without_a_changing_world_have_no_checks(graph):
+    """The paper scenario (nothing moves, no sensing): the start-up answer says there will
+    be no checks, and a new goal replans at once."""
+    ctx, executor, add = graph
+    planner = add(
+        PlannerNode(context=ctx, parameter_overrides=[Parameter('replan_sync', value=True)])
+    )
+    probe = add(rclpy.create_node('static_probe', context=ctx))
+    answers = []
+    probe.create_subscription(
+        String, topics.PLANNER_SYNC, lambda m: answers.append(json.loads(m.data)), qos.SYNC
+    )
+    assert spin_until(executor, lambda: len(answers) >= 1)
+    assert answers[0]['next_check_ns'] is None and answers[0]['replanned'] is True
+    assert planner.next_check_ns is None
+    goal_pub = probe.create_publisher(PoseStamped, topics.GOAL_POSE, qos.CONTROL)
+    goal = PoseStamped()
+    goal.pose.position.x, goal.pose.position.y = 8.0, 1.0
+    assert spin_until(executor, lambda: goal_pub.get_subscription_count() > 0)
+    goal_pub.publish(goal)
+    assert spin_until(executor, lambda: planner.plan_id == 2)
+    assert len(answers) == 1

@@ -12,9 +12,11 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
+from std_msgs.msg import String
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from apf_common import qos, topics
+from apf_common.replan_sync import SyncAnswer
 from apf_common.testing import spin_until
 from quad_controller.controller_node import ControllerNode
 from quad_model.vehicle import VehicleParams
@@ -307,3 +309,94 @@ def test_a_plan_through_an_obstacle_is_refused_and_the_previous_plan_flown(paper
     assert controller.core.plan[-1].tolist() == [5.0, 1.0, 1.0]
     spin_until(executor, lambda: False, 0.2)
     assert len(trajectories) == 1  # no new trajectory went out
+
+
+def sync_answer(check_ms: int, replanned: bool, next_ms: int | None = None) -> str:
+    ms = 1_000_000
+    effective = (check_ms + 100) * ms if check_ms else 0
+    return SyncAnswer(
+        check_ns=check_ms * ms,
+        input_ns=check_ms * ms,
+        effective_ns=effective,
+        replanned=replanned,
+        next_check_ns=(check_ms + 500) * ms if next_ms is None else next_ms * ms,
+        latency_ns=100 * ms,
+        plan_id=1 if replanned else None,
+    ).to_json()
+
+
+def test_replan_sync_switches_to_a_plan_exactly_at_its_stamp():
+    """replan_sync: no command at or after a check's hold time (0.6 s for the check at
+    0.5 s) before the planner's answer; the plan stamped 0.6 s, received early, is held and
+    flown from the odometry stamped 0.6 s on; an answer without a plan lets time go on."""
+    context, nodes = make_graph(plan_world_check=False, replan_sync=True)
+    controller, probe, executor = nodes
+    try:
+        commands, trajectories = [], []
+        probe.create_subscription(JointState, topics.ROTOR_SPEED_CMD, commands.append, qos.CONTROL)
+        probe.create_subscription(
+            MultiDOFJointTrajectory, topics.TRAJECTORY, trajectories.append, qos.LATCHED
+        )
+        pub_clock = probe.create_publisher(Clock, topics.CLOCK, qos.CONTROL)
+        pub_odom = probe.create_publisher(Odometry, topics.ODOM, qos.CONTROL)
+        pub_plan = probe.create_publisher(Path, topics.PLAN, qos.LATCHED)
+        pub_sync = probe.create_publisher(String, topics.PLANNER_SYNC, qos.SYNC)
+        assert spin_until(
+            executor,
+            lambda: (
+                pub_odom.get_subscription_count() >= 1 and pub_sync.get_subscription_count() >= 1
+            ),
+        )
+        odom = Odometry()
+        odom.header.frame_id = topics.ODOM_FRAME
+        odom.child_frame_id = topics.BODY_FRAME
+        odom.pose.pose.position.x = odom.pose.pose.position.y = odom.pose.pose.position.z = 1.0
+        odom.pose.pose.orientation.w = 1.0
+        clock = Clock()
+
+        def send(ms: int) -> None:
+            clock.clock.sec, clock.clock.nanosec = divmod(ms * 1_000_000, 1_000_000_000)
+            odom.header.stamp = clock.clock
+            pub_clock.publish(clock)
+            pub_odom.publish(odom)
+
+        def stamps() -> list[int]:
+            return [to_ns(c.header.stamp) // 1_000_000 for c in commands]
+
+        pub_plan.publish(path_message([(1.0, 1.0, 1.0), (3.0, 1.0, 1.0)]))  # stamp 0
+        assert spin_until(executor, lambda: controller.core.plan is not None)
+        send(0)
+        spin_until(executor, lambda: False, 0.3)
+        assert not commands, 'answered t = 0 before the start-up answer'
+        pub_sync.publish(String(data=sync_answer(0, True)))
+        assert spin_until(executor, lambda: stamps() == [0])
+        for ms in range(20, 600, 20):  # up to the hold time of the check at 0.5 s
+            send(ms)
+            assert spin_until(executor, lambda m=ms: stamps()[-1:] == [m]), ms
+        # The plan of the check at 0.5 s comes early, stamped 0.6 s: held.
+        new_plan = path_message([(1.2, 1.0, 1.0), (1.2, 3.0, 1.0)])
+        new_plan.header.stamp.nanosec = 600_000_000
+        pub_plan.publish(new_plan)
+        spin_until(executor, lambda: False, 0.2)
+        assert controller.core.plan[-1].tolist() == [3.0, 1.0, 1.0]
+        count = len(trajectories)
+        send(600)
+        spin_until(executor, lambda: False, 0.3)
+        assert stamps()[-1] == 580, 'answered 0.6 s before the answer to the check at 0.5 s'
+        pub_sync.publish(String(data=sync_answer(500, True)))
+        assert spin_until(executor, lambda: stamps()[-1] == 600)
+        assert controller.core.plan[-1].tolist() == [1.2, 3.0, 1.0]
+        assert spin_until(executor, lambda: len(trajectories) > count)
+        switched = to_ns(trajectories[-1].header.stamp)
+        assert 580_000_000 < switched <= 600_000_000  # at the plan's stamp (its 10 ms grid)
+        # The next check answered without a plan: time goes on, the trajectory stays.
+        pub_sync.publish(String(data=sync_answer(1000, False)))
+        for ms in range(620, 1200, 20):
+            send(ms)
+            assert spin_until(executor, lambda m=ms: stamps()[-1:] == [m]), ms
+        assert len(trajectories) == count + 1
+        # A malformed answer is refused and counted, and waits on nothing.
+        pub_sync.publish(String(data='{"check_ns": "soon"}'))
+        assert spin_until(executor, lambda: controller.sync_refused == 1)
+    finally:
+        close_graph(context, nodes)

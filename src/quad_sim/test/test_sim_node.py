@@ -23,6 +23,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from apf_common import qos, topics
 from apf_common.params import ParameterError
+from apf_common.replan_sync import SyncAnswer
 from quad_model.rotation import euler_zxy, rotation_from_quaternion
 from quad_model.vehicle import VehicleParams
 from quad_sim.sim_node import PARAMS, SimNode
@@ -511,3 +512,82 @@ def test_in_lockstep_a_command_stamped_ahead_of_the_period_is_ignored(context, s
     finally:
         sim.destroy_node()
         probe.destroy_node()
+
+
+def _spin_for(context, nodes, seconds: float) -> None:
+    executor = SingleThreadedExecutor(context=context)
+    for node in nodes:
+        executor.add_node(node)
+    deadline = time.monotonic() + seconds
+    try:
+        while time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.02)
+    finally:
+        executor.shutdown()
+
+
+def _answer(check_ms: int, latency_ms: int = 100, next_ms: int | None = None) -> String:
+    ms = 1_000_000
+    return String(
+        data=SyncAnswer(
+            check_ns=check_ms * ms,
+            input_ns=check_ms * ms,
+            effective_ns=(check_ms + latency_ms) * ms if check_ms else 0,
+            replanned=False,
+            next_check_ns=(check_ms + 500) * ms if next_ms is None else next_ms * ms,
+            latency_ns=latency_ms * ms,
+        ).to_json()
+    )
+
+
+def test_replan_sync_holds_sim_time_for_the_planners_answer(context, scenario_file):
+    """lockstep + replan_sync: nothing after t = 0 before the start-up answer; then no
+    odometry at or after a check's time + latency (0.5 + 0.1 s) before that check's
+    answer, however promptly the commands come."""
+    sim = _sim(context, scenario_file, lockstep=True, real_time_factor=0.0, replan_sync=True)
+    probe = Probe(context, controller=lambda odom: [HOVER] * 4)
+    planner = Node('planner_probe', context=context)
+    pub = planner.create_publisher(String, topics.PLANNER_SYNC, qos.SYNC)
+    nodes = [sim, probe, planner]
+    last = lambda: max((_stamp_s(o.header.stamp) for o in probe.odom), default=-1.0)  # noqa: E731
+    try:
+        _spin_until(context, nodes, lambda: pub.get_subscription_count() > 0 and probe.odom)
+        _spin_for(context, nodes, 0.3)
+        assert sim.now_ns == 0, 'sim time moved before the start-up answer'
+        pub.publish(_answer(0))
+        _spin_until(context, nodes, lambda: sim.now_ns == 590_000_000)
+        _spin_for(context, nodes, 0.3)
+        assert sim.now_ns == 590_000_000 and last() == pytest.approx(0.59)
+        pub.publish(_answer(500))
+        _spin_until(context, nodes, lambda: sim.now_ns == 1_090_000_000)
+        assert sim.sync.taken == 2
+    finally:
+        for node in nodes:
+            node.destroy_node()
+
+
+def test_replan_sync_lets_out_the_odometry_a_check_needs(context, scenario_file):
+    """A latency shorter than the odometry period: the first odometry at or after the check
+    goes out (the planner needs it), the one after waits."""
+    sim = _sim(
+        context,
+        scenario_file,
+        lockstep=True,
+        real_time_factor=0.0,
+        replan_sync=True,
+        odom_rate=50.0,
+    )
+    probe = Probe(context, controller=lambda odom: [HOVER] * 4)
+    planner = Node('planner_probe', context=context)
+    pub = planner.create_publisher(String, topics.PLANNER_SYNC, qos.SYNC)
+    nodes = [sim, probe, planner]
+    try:
+        _spin_until(context, nodes, lambda: pub.get_subscription_count() > 0 and probe.odom)
+        pub.publish(_answer(0, latency_ms=5, next_ms=510))
+        # 510 ms is off the 20 ms grid: 520 ms is the check's odometry, 540 ms must wait.
+        _spin_until(context, nodes, lambda: sim.now_ns == 520_000_000)
+        _spin_for(context, nodes, 0.3)
+        assert sim.now_ns == 520_000_000
+    finally:
+        for node in nodes:
+            node.destroy_node()
