@@ -46,6 +46,16 @@ NEWEST_ONLY = QoSProfile(
 )
 
 
+# quad/evasion as any reliable writer offers it (volatile or transient local): a volatile
+# reader matches both.
+EVASION_READER = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=100,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
+
+
 def stamp_seconds(stamp) -> float:
     return stamp.sec + stamp.nanosec * 1e-9
 
@@ -61,7 +71,8 @@ class PlanInfo:
 
 
 class MissionMonitor:
-    """Subscribes to ``quad/odom``, ``quad/status``, ``planner/events``, ``plan``, ``goal_pose``.
+    """Subscribes to ``quad/odom``, ``quad/status``, ``planner/events``, ``plan``, ``goal_pose``,
+    ``quad/evasion``.
 
     ``on_text`` receives one human line per notable thing (a local-minimum event, a plan,
     the sim's status).
@@ -97,7 +108,7 @@ class MissionMonitor:
         node.create_subscription(String, topics.SIM_STATUS, self._on_status, qos.LATCHED)
         node.create_subscription(String, topics.PLANNER_EVENTS, self._on_event, qos.EVENTS)
         node.create_subscription(Path, topics.PLAN, self._on_plan, qos.LATCHED)
-        node.create_subscription(String, topics.EVASION, self._on_evasion, qos.EVENTS)
+        node.create_subscription(String, topics.EVASION, self._on_evasion, EVASION_READER)
         node.create_subscription(
             DiagnosticStatus, topics.MISSION_STATUS, self._on_mission_status, qos.LATCHED
         )

@@ -86,3 +86,46 @@ def test_the_printer_goes_quiet_when_its_pipe_breaks():
     printer.end()
     with contextlib.suppress(BrokenPipeError):
         out.close()
+
+
+def test_the_report_gives_the_closest_approaches_and_the_evasive_actions():
+    result = result_with([{'collided': False}])
+    result.analysis = {
+        'moving_obstacles': [
+            {
+                'obstacle': 'drifter',
+                'closest_approach_m': 0.42,
+                'time_s': 4.5,
+                'position': [3.8, 2.0],
+                'obstacle_position': [4.0, 1.2],
+                'track_length_m': 1.4,
+            }
+        ],
+        'evasive_actions': [
+            {'stamp': 4.12, 'kind': 'start', 'obstacle': 'drifter', 'distance_m': 0.45},
+            {'stamp': 4.9, 'kind': 'end', 'obstacle': 'drifter', 'distance_m': 0.71},
+        ],
+        'evasion_recorded': True,
+    }
+    lines = format_report(result).splitlines()
+    approach = next(line for line in lines if 'closest approach' in line)
+    assert approach == (
+        '  closest approach       0.420 m to drifter (moving) at t = 4.50 s, vehicle at '
+        '(3.80, 2.00)'
+    )
+    at = lines.index('  evasive actions        1')
+    assert lines[at + 1] == '    1. t = 4.12 s: start evading drifter at 0.45 m'
+    assert lines[at + 2] == '    2. t = 4.90 s: end evading drifter at 0.71 m'
+    summary = result.summary()
+    assert summary['closest_approaches'][0]['obstacle'] == 'drifter'
+    assert [e['kind'] for e in summary['evasive_actions']] == ['start', 'end']
+
+
+def test_without_a_bag_the_report_gives_the_evasive_actions_the_runner_saw():
+    result = result_with([{'collided': False}])
+    result.evasions = [{'stamp': 2.0, 'kind': 'start', 'obstacle': 'crosser'}]
+    text = format_report(result)
+    assert '  evasive actions        1\n    1. t = 2.00 s: start evading crosser' in text
+    assert 'closest approach' not in text
+    assert result.summary()['evasive_actions'] == result.evasions
+    assert 'evasive actions' not in format_report(result_with([{'collided': False}]))
