@@ -347,12 +347,13 @@ class PlannerNode(Node):
         self.world_by_stamp = {
             s: m for s, m in self.world_by_stamp.items() if s >= self.next_check_ns
         }
+        reason = ', '.join(dict.fromkeys(reasons)) or None  # each reason once
         plan_id = None
-        if reasons:
-            if self.replan(', '.join(dict.fromkeys(reasons)), effective) is None:
+        if reason is not None:
+            if self.replan(reason, effective) is None:
                 return  # stopping
             plan_id = self.plan_id
-        self.answer(check_ns, input_ns, effective, plan_id, ', '.join(reasons) or None)
+        self.answer(check_ns, input_ns, effective, plan_id, reason)
 
     def answer(
         self,
