@@ -11,10 +11,11 @@
   shallow one loses whatever a reader that stalls (a recorder on a loaded machine) has
   not acknowledged when the history wraps. At 50 Hz, 1000 samples are 20 s of sim time:
   a stall of a second of wall time at a flight's 10-20x.
-- ``AWAITED`` and ``AWAITED_LATCHED``: subscriptions whose messages a node awaits by
-  their stamp (the planner's odometry and world in lockstep replans): as ``CONTROL`` and
-  ``LATCHED``, with a deep reader history, so a reader descheduled while the simulator
-  runs ahead still has the message stamped for the time it needs.
+- ``LATCHED_STREAM``: a latched topic published every period (``world/obstacles`` when
+  obstacles move): as ``LATCHED``, with ``STREAM``'s deep history, for the same reason.
+  Subscriptions that await messages by their stamp (the planner's odometry and world in
+  lockstep replans) take ``STREAM`` and ``LATCHED_STREAM`` too: a reader descheduled
+  while the simulator runs ahead still has the message stamped for the time it needs.
 - ``SYNC``: ``planner/sync``, the planner's answers: transient local (a late follower
   gets the last ones), keep last 100.
 - ``TF`` and ``TF_STATIC``: those of tf2_ros's ``TransformBroadcaster`` and
@@ -51,14 +52,7 @@ STREAM = QoSProfile(
     durability=DurabilityPolicy.VOLATILE,
 )
 
-AWAITED = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST,
-    depth=1000,
-    reliability=ReliabilityPolicy.RELIABLE,
-    durability=DurabilityPolicy.VOLATILE,
-)
-
-AWAITED_LATCHED = QoSProfile(
+LATCHED_STREAM = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
     depth=1000,
     reliability=ReliabilityPolicy.RELIABLE,

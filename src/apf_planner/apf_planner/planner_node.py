@@ -215,7 +215,7 @@ class PlannerNode(Node):
         odom_qos, world_qos = qos.CONTROL, qos.LATCHED
         if self.sync:
             self.sync_pub = self.create_publisher(String, topics.PLANNER_SYNC, qos.SYNC)
-            odom_qos, world_qos = qos.AWAITED, qos.AWAITED_LATCHED
+            odom_qos, world_qos = qos.STREAM, qos.LATCHED_STREAM
         self.create_subscription(Odometry, topics.ODOM, self.on_odom, odom_qos)
         self.create_subscription(PoseStamped, topics.GOAL_POSE, self.on_goal, qos.CONTROL)
         self.create_subscription(MarkerArray, topics.WORLD_OBSTACLES, self.on_world, world_qos)

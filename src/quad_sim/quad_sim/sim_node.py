@@ -251,7 +251,9 @@ class SimNode(Node):
         self.pub_clock = self.create_publisher(ClockMsg, topics.CLOCK, qos.STREAM)
         self.pub_rotors = self.create_publisher(JointState, topics.ROTOR_SPEEDS, qos.STREAM)
         self.pub_status = self.create_publisher(String, topics.SIM_STATUS, qos.LATCHED)
-        self.pub_world = self.create_publisher(MarkerArray, topics.WORLD_OBSTACLES, qos.LATCHED)
+        # Published every period when obstacles move: a deep history, as the streams'.
+        world_qos = qos.LATCHED_STREAM if world.has_moving_obstacles else qos.LATCHED
+        self.pub_world = self.create_publisher(MarkerArray, topics.WORLD_OBSTACLES, world_qos)
         self.create_subscription(JointState, topics.ROTOR_SPEED_CMD, self._on_command, qos.CONTROL)
         # The mission's verdict stops the flight: sim time holds, the graph can shut down.
         self.create_subscription(
