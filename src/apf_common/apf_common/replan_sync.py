@@ -15,8 +15,9 @@ The protocol (docs/interfaces.md, 'Replans in lockstep'):
   switches to a plan exactly at the first odometry stamped at or after ``t_e``.
 
 :class:`SyncFollower` is that rule for the simulator and the controller: which stamps
-may pass, and which plans take effect when. Stamps are integer nanoseconds, so equal
-times compare equal.
+may pass, and which plans take effect when. :class:`StampedBuffer` keeps messages by
+stamp for a node that needs the one stamped for a time (the world at t). Stamps are
+integer nanoseconds, so equal times compare equal.
 """
 
 from __future__ import annotations
@@ -24,7 +25,9 @@ from __future__ import annotations
 import json
 import math
 from dataclasses import asdict, dataclass
-from typing import Any
+from typing import Any, Generic, TypeVar
+
+T = TypeVar('T')
 
 # A peer could flood planner/sync: a follower keeps at most this many answers ahead.
 MAX_PENDING = 64
@@ -123,6 +126,40 @@ class ReplanSchedule:
 
     def effective(self, input_ns: int) -> int:
         return input_ns + self.latency_ns
+
+
+class StampedBuffer(Generic[T]):
+    """Messages by stamp (ns), for a consumer that needs the one stamped ``t`` (awaited,
+    never the latest arrived): :meth:`put` keeps those stamped at or after the time still
+    needed (:meth:`drop_before` moves it on), at most ``limit`` of them."""
+
+    def __init__(self, limit: int = 10_000) -> None:
+        self.limit = limit
+        self.since_ns = 0
+        self.items: dict[int, T] = {}
+
+    def put(self, stamp_ns: int, item: T) -> bool:
+        """Keep ``item``; False when it is older than needed or the buffer is full."""
+        if stamp_ns < self.since_ns or len(self.items) >= self.limit:
+            return False
+        self.items[stamp_ns] = item
+        return True
+
+    def get(self, stamp_ns: int) -> T | None:
+        return self.items.get(stamp_ns)
+
+    def first_after(self, stamp_ns: int) -> T | None:
+        """The earliest item stamped after ``stamp_ns`` (None: none yet)."""
+        later = [s for s in self.items if s > stamp_ns]
+        return self.items[min(later)] if later else None
+
+    def drop_before(self, stamp_ns: int) -> None:
+        """Nothing stamped before ``stamp_ns`` is needed any more."""
+        self.since_ns = max(self.since_ns, stamp_ns)
+        self.items = {s: m for s, m in self.items.items() if s >= self.since_ns}
+
+    def __len__(self) -> int:
+        return len(self.items)
 
 
 def first_grid_stamp(t_ns: int, period_ns: int) -> int:

@@ -7,6 +7,7 @@ import pytest
 from apf_common.replan_sync import (
     MAX_PENDING,
     ReplanSchedule,
+    StampedBuffer,
     SyncAnswer,
     SyncFollower,
     first_grid_stamp,
@@ -155,3 +156,17 @@ def test_giving_up_on_the_planner_stops_every_wait():
     follower = SyncFollower()
     follower.stop_following()
     assert not follower.blocked(0) and not follower.blocked(10**12)
+
+
+def test_a_stamped_buffer_gives_the_message_of_a_time_not_the_newest():
+    buffer: StampedBuffer[str] = StampedBuffer(limit=3)
+    buffer.drop_before(500)
+    assert not buffer.put(480, 'too early')
+    assert buffer.put(520, 'later') and buffer.put(500, 'at the check')
+    assert buffer.get(500) == 'at the check'  # though 'later' came first
+    assert buffer.first_after(500) == 'later' and buffer.first_after(520) is None
+    buffer.drop_before(510)
+    assert buffer.get(500) is None and len(buffer) == 1
+    assert not buffer.put(505, 'no longer needed')
+    assert buffer.put(530, 'b') and buffer.put(540, 'c')
+    assert not buffer.put(550, 'over the limit') and len(buffer) == 3

@@ -39,7 +39,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 from apf_common import planner_events, qos, topics
 from apf_common.node_main import WARN_THROTTLE_S, run_node, stop_requested
 from apf_common.params import ParameterError, ParamSpec, declare_parameters
-from apf_common.replan_sync import ReplanSchedule, SyncAnswer
+from apf_common.replan_sync import ReplanSchedule, StampedBuffer, SyncAnswer
 from apf_planner.planner import PlanCancelled, PlanResult, plan
 from apf_world.markers import obstacle_marker, obstacles_from_markers, shape_marker, walls_marker
 from apf_world.scenario import (
@@ -209,7 +209,7 @@ class PlannerNode(Node):
             raise ParameterError(f'parameter replan_period or planning_latency: {err}') from None
         self.next_check_ns: int | None = None  # replan_sync: the check awaited
         self.check_input: tuple[int, np.ndarray] | None = None  # its odometry (stamp, x y)
-        self.world_by_stamp: dict[int, MarkerArray] = {}  # world/obstacles awaited
+        self.world_by_stamp: StampedBuffer[MarkerArray] = StampedBuffer()  # awaited worlds
         self.deferred: list[str] = []  # replans asked for between checks (goal, method)
         self.sync_pub = None
         odom_qos, world_qos = qos.CONTROL, qos.LATCHED
@@ -226,6 +226,7 @@ class PlannerNode(Node):
         if self.sync and started is not None:
             if self.checks:
                 self.next_check_ns = self.schedule.next_check(0)
+                self.world_by_stamp.drop_before(self.next_check_ns)
             self.answer(0, 0, 0, self.plan_id, 'start-up')
         if started is not None:
             self.get_logger().info(
@@ -284,8 +285,7 @@ class PlannerNode(Node):
             return
         # Moving obstacles under replan_sync: kept by stamp until the check that needs it.
         stamp = _stamp_ns(msg.markers[0].header.stamp) if msg.markers else -1
-        if stamp >= self.next_check_ns and len(self.world_by_stamp) < 10_000:
-            self.world_by_stamp[stamp] = msg
+        if self.world_by_stamp.put(stamp, msg):
             self.try_check()
 
     def on_parameters(self, changed: dict[str, Any]) -> None:
@@ -323,12 +323,11 @@ class PlannerNode(Node):
         if self.moving:
             msg = self.world_by_stamp.get(input_ns)
             if msg is None:
-                later = [s for s in self.world_by_stamp if s > input_ns]
-                if not later:
+                msg = self.world_by_stamp.first_after(input_ns)
+                if msg is None:
                     return  # awaited
                 # Messages of one writer arrive in order: the one stamped for the check
                 # was lost, and the run is no longer the protocol's.
-                msg = self.world_by_stamp[min(later)]
                 self.get_logger().error(
                     f'world/obstacles stamped {input_ns * 1e-9:.3f} s never came; the check '
                     f'at {check_ns * 1e-9:.3f} s uses the next one',
@@ -344,9 +343,7 @@ class PlannerNode(Node):
         effective = self.schedule.effective(input_ns)
         self.check_input = None
         self.next_check_ns = self.schedule.next_check(max(check_ns, input_ns))
-        self.world_by_stamp = {
-            s: m for s, m in self.world_by_stamp.items() if s >= self.next_check_ns
-        }
+        self.world_by_stamp.drop_before(self.next_check_ns)
         reason = ', '.join(dict.fromkeys(reasons)) or None  # each reason once
         plan_id = None
         if reason is not None:
