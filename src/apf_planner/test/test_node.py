@@ -322,3 +322,37 @@ def test_lockstep_replans_without_a_changing_world_have_no_checks(graph):
     goal_pub.publish(goal)
     assert spin_until(executor, lambda: planner.plan_id == 2)
     assert len(answers) == 1
+
+
+def test_lockstep_checks_with_sensing_need_only_the_odometry(graph):
+    """A static world with sensing_range: a check at every 0.5 s on the odometry stamped
+    for it (no world to wait for); an obstacle coming within range there replans."""
+    ctx, executor, add = graph
+    planner = add(
+        PlannerNode(
+            context=ctx,
+            parameter_overrides=[
+                Parameter('replan_sync', value=True),
+                Parameter('sensing_range', value=1.0),
+            ],
+        )
+    )
+    probe = add(rclpy.create_node('sensing_probe', context=ctx))
+    answers = []
+    probe.create_subscription(
+        String, topics.PLANNER_SYNC, lambda m: answers.append(json.loads(m.data)), qos.SYNC
+    )
+    odom_pub = probe.create_publisher(Odometry, topics.ODOM, qos.CONTROL)
+    assert spin_until(executor, lambda: answers and odom_pub.get_subscription_count() > 0)
+    assert answers[0]['next_check_ns'] == 500_000_000
+    start = paper_scenario().start
+    odom_pub.publish(_odometry(500_000_000, float(start[0]), float(start[1])))
+    assert spin_until(executor, lambda: len(answers) >= 2)
+    assert answers[1]['replanned'] is False and answers[1]['input_ns'] == 500_000_000
+    # Next to the obstacle 'left' at the check of 1 s: sensed, replanned from there.
+    left = next(o for o in paper_scenario().obstacles if o.name == 'left')
+    x, y = float(left.center[0]), float(left.center[1] - left.radius - 0.8)
+    odom_pub.publish(_odometry(1_000_000_000, x, y))
+    assert spin_until(executor, lambda: len(answers) >= 3)
+    assert answers[2]['replanned'] is True and answers[2]['reason'] == 'obstacle sensed'
+    assert planner.known.any() and planner.last_result is not None
