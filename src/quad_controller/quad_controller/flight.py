@@ -35,11 +35,13 @@ from quad_controller.plan_check import (
     PlanRefusedError,
     checked_waypoints,
 )
+from quad_controller.reactive import Evasion, EvasionSettings, ObstacleTrack, evade
 from quad_controller.trajectory import (
     ReferencePoint,
     Trajectory,
     TrajectoryError,
     TrajectoryLimits,
+    design_from_state,
     design_trajectory,
     tail_from_nearest,
 )
@@ -63,6 +65,11 @@ class StepResult:
     output: ControlOutput
     event: str | None = None
     refused: PlanRefusedError | None = None
+    # The reactive layer: its weight at this step (0: the planned reference) and, when an
+    # evasive action starts or ends at this step, its record (docs/interfaces.md,
+    # 'quad/evasion').
+    evasion_weight: float = 0.0
+    evasion_event: dict | None = None
 
 
 def state_is_finite(
@@ -82,6 +89,8 @@ class FlightController:
         odom_timeout: float = 0.1,
         plan_limits: PlanLimits | None = None,
         world: KnownWorld | None = None,
+        evasion: EvasionSettings | None = None,
+        handback_delay: float = 0.5,
     ) -> None:
         self.params = params.validated()
         self.limits = (limits or TrajectoryLimits()).validated()
@@ -99,6 +108,16 @@ class FlightController:
         self.last_position: np.ndarray | None = None
         self.failsafe_reason: str | None = None
         self.replans = 0
+        # The reactive layer (None: off) and the obstacles it sees.
+        self.evasion = None if evasion is None else evasion.validated()
+        self.handback_delay = float(handback_delay)
+        field_size = None if evasion is None else evasion.field_size
+        self.obstacles = ObstacleTrack(field_size)
+        self.last_velocity: np.ndarray | None = None
+        self.evading = False
+        self.evasions = 0  # evasive actions started
+        self._episode: dict | None = None
+        self._clear_since: float | None = None
 
     @property
     def in_failsafe(self) -> bool:
@@ -117,6 +136,10 @@ class FlightController:
                 self.world.check(points)
             if self.last_position is None or self.in_failsafe:
                 trajectory = None  # designed when good odometry comes (on_odometry)
+            elif self.evading:
+                # Evading: the vehicle is off the planned reference; the new plan starts
+                # from where it is and how it moves.
+                trajectory = self._design_from_state(points, now)
             elif self.trajectory is None:
                 trajectory = self._design(points, self.hold_position, now)
             else:
@@ -146,6 +169,21 @@ class FlightController:
             )
         except TrajectoryError as err:
             raise PlanRefusedError(UNFLYABLE, str(err)) from None
+
+    def _design_from_state(self, points: np.ndarray, now: float) -> Trajectory:
+        here = self.last_position
+        velocity = self.last_velocity if self.last_velocity is not None else np.zeros(3)
+        if self.world is not None:
+            self.world.check_link(here, tail_from_nearest(points, here)[0])
+        try:
+            return design_from_state(points, self.limits, here, velocity, now, self.yaw or 0.0)
+        except TrajectoryError as err:
+            raise PlanRefusedError(UNFLYABLE, str(err)) from None
+
+    def set_obstacles(self, stamp: float, obstacles: tuple) -> None:
+        """The obstacles as a ``world/obstacles`` message stamped ``stamp`` (sim s) has them
+        (shapes and velocities); the reactive layer propagates them to each step's time."""
+        self.obstacles.update(stamp, obstacles)
 
     def _replan(self, points: np.ndarray, now: float) -> Trajectory:
         if self.world is not None:
@@ -224,12 +262,87 @@ class FlightController:
             self.hold_position = position.copy()
         self.last_good_stamp = stamp
         self.last_position = position.copy()
+        self.last_velocity = np.asarray(velocity, dtype=float).copy()
         if self.trajectory is None and self.plan is not None:
             refused = self._design_or_drop(self.plan, position, stamp)
         ref = self.reference(stamp)
+        weight, record = 0.0, None
+        if self.evasion is not None and self.evasion.enabled:
+            ref, weight, record = self._react(ref, stamp, position, self.last_velocity)
         out = self.controller.compute(ref, position, velocity, rotation, body_rates)
         mode = TRACKING if self.trajectory is not None else HOLDING
-        return StepResult(out.rotor_speeds, ref, mode, out, event, refused)
+        return StepResult(out.rotor_speeds, ref, mode, out, event, refused, weight, record)
+
+    # -- the reactive layer -------------------------------------------------------------
+    def _react(
+        self, planned: ReferencePoint, stamp: float, position: np.ndarray, velocity: np.ndarray
+    ) -> tuple[ReferencePoint, float, dict | None]:
+        """Apply the reactive layer at ``stamp``; start, follow and end evasive actions.
+
+        An evasive action starts at the first step the layer acts (w > 0) and ends once it
+        has not acted for ``handback_delay``: the trajectory is then designed afresh from
+        the vehicle's state onto the plan (or, with no plan, the vehicle holds where it is).
+        """
+        obstacles = self.obstacles.at(stamp)
+        ev: Evasion = evade(self.evasion, planned, position, velocity, obstacles, self.evading)
+        record = None
+        if ev.active:
+            self._clear_since = None
+            threat = ev.main_threat
+            if not self.evading:
+                self.evading = True
+                self.evasions += 1
+                record = {
+                    'kind': 'evasion_start',
+                    'stamp': stamp,
+                    'action': self.evasions,
+                    'obstacle': threat.name,
+                    'clearance_m': round(threat.clearance, 4),
+                    'effective_distance_m': round(threat.effective, 4),
+                    'closing_speed_mps': round(threat.closing_speed, 4),
+                    'position': [round(float(v), 4) for v in position[:2]],
+                    'mode': TRACKING if self.trajectory is not None else HOLDING,
+                }
+                self._episode = {'start': stamp, 'min_clearance': threat.clearance,
+                                 'obstacles': []}  # fmt: skip
+            episode = self._episode
+            for t in ev.threats:
+                episode['min_clearance'] = min(episode['min_clearance'], t.clearance)
+                if t.name not in episode['obstacles']:
+                    episode['obstacles'].append(t.name)
+            return ev.reference, ev.weight, record
+        if not self.evading:
+            return planned, 0.0, None
+        if self._clear_since is None:
+            self._clear_since = stamp
+        if stamp - self._clear_since < self.handback_delay - 1e-9:
+            return ev.reference, 0.0, None
+        # Clear for handback_delay: hand back to the plan from where the vehicle is.
+        self.evading = False
+        handback = 'hold'
+        if self.plan is not None:
+            try:
+                self.trajectory = self._design_from_state(self.plan, stamp)
+                handback = 'plan'
+            except PlanRefusedError:
+                handback = 'previous trajectory'
+        else:
+            self.hold_position = np.array([position[0], position[1], self.hold_position[2]])
+        episode = self._episode or {'start': stamp, 'min_clearance': math.inf, 'obstacles': []}
+        record = {
+            'kind': 'evasion_end',
+            'stamp': stamp,
+            'action': self.evasions,
+            'started': episode['start'],
+            'duration_s': round(stamp - episode['start'], 6),
+            'obstacles': episode['obstacles'],
+            'min_clearance_m': round(float(episode['min_clearance']), 4),
+            'position': [round(float(v), 4) for v in position[:2]],
+            'handback': handback,
+        }
+        self._episode = None
+        self._clear_since = None
+        return self.reference(stamp), 0.0, record
 
     def on_timer(self, now: float) -> StepResult | None:
         """The stale-odometry check: a failsafe command when no good odometry came for

@@ -1,0 +1,299 @@
+"""The reactive layer: the paper's repulsive field at the vehicle's own position, in real time.
+
+The planner uses the field of section II offline, to draw a path; an obstacle that moves
+after the plan was made is not in it. This layer evaluates the repulsion where the vehicle
+is, at every control step, from the obstacles as they are at that step (each propagated
+from the last ``world/obstacles`` message by its stamp and velocity: never from the wall
+clock), and adjusts the reference that eq. 11 tracks. No ROS, numpy only.
+
+The field (section II.B, docs/controller.md 'The reactive layer'). For a moving obstacle j
+with the robot's surface at distance ``s_j`` from its boundary (the vehicle a disc of
+radius R, as the planner's ``robot_radius``), the paper's repulsion of one point,
+``RFC / s^2`` (eq. of F_rep, with ``x0`` the obstacle's nearest boundary point), is taken at
+the *effective* distance
+
+    s_eff = s - c^2 / (2 a_max) - c tau        (c: closing speed, tau: reaction time)
+
+that is, the distance left once the vehicle has braked the closing speed at its
+acceleration limit: the field reaches farther for an obstacle that comes fast. It acts
+when ``s_eff <= d0`` (the paper's threshold distance to realize the impact, Table I, here
+the layer's own ``influence_distance``). Its direction is away from the obstacle's
+boundary, turned towards the side of the obstacle's relative motion, so that an obstacle
+coming head-on is side-stepped rather than fled from (the side with more room when it
+comes exactly head-on). Static obstacles and walls act only while a moving one does, and
+only as constraints: the evasion never accelerates towards one within d0 of the robot's
+surface.
+
+How it adjusts the reference. With ``w`` in [0, 1] (0 at the edge of the influence, 1 from
+half of d0 in), the reference becomes
+
+    r = x + (1 - w) clip(r_T - x),  r' = v + (1 - w)(r'_T - v),  r'' = (1 - w) r''_T + w a_ev
+
+so eq. 11 commands ``(1 - w) a_track + w a_ev``: the planned reference's own command,
+blended with the evasion acceleration ``a_ev`` (at most ``max_acceleration``, and never
+speeding the vehicle beyond ``max_speed``). Outside an episode the reference is the
+planned one, exactly. The layer is a pure function of its inputs: the odometry at t, the
+obstacles held, the planned reference at t.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from apf_world.motion import propagate
+from apf_world.scenario import Obstacle
+from apf_world.walls import WALL_NAMES, wall_gaps
+from quad_controller.trajectory import ReferencePoint
+
+MIN_DISTANCE = 0.02  # m: the effective distance is floored here (the repulsion is unbounded)
+SIDE_PROBE = 1.0  # m: how far each side is probed for room when an obstacle comes head-on
+HEAD_ON = 0.2  # |sin| of the angle below which an approach counts as head-on
+
+
+class EvasionError(ValueError):
+    """Settings of the reactive layer that cannot work (the message names the setting)."""
+
+
+@dataclass(frozen=True)
+class EvasionSettings:
+    """The reactive layer's parameters, with the paper's symbols (docs/controller.md)."""
+
+    enabled: bool = True
+    repulsive_gain: float = 0.5  # RFC of the layer, m^3/s^2 (an acceleration at 1 m is RFC)
+    influence_distance: float = 1.0  # d0: acts within this (effective) surface distance, m
+    robot_radius: float = 0.322  # R: distances are from the robot's surface, m
+    max_speed: float = 1.0  # m/s: the evasion never speeds the vehicle beyond this
+    max_acceleration: float = 2.5  # a_max: the evasion's acceleration limit, m/s^2
+    reaction_time: float = 0.3  # tau: the closing speed's distance over this is taken off, s
+    tracking_error_limit: float = 0.3  # m: the pull back to the plan during an episode
+    static_influence: float = 0.5  # m: statics and walls constrain the evasion within this
+    field_size: tuple[float, float] | None = None  # the walls (None: no walls)
+
+    def validated(self) -> EvasionSettings:
+        for key in ('repulsive_gain', 'influence_distance', 'max_speed', 'max_acceleration'):
+            value = getattr(self, key)
+            if not math.isfinite(value) or value <= 0.0:
+                raise EvasionError(f'{key} must be positive and finite, got {value}')
+        for key in ('robot_radius', 'reaction_time', 'tracking_error_limit', 'static_influence'):
+            value = getattr(self, key)
+            if not math.isfinite(value) or value < 0.0:
+                raise EvasionError(f'{key} must be non-negative and finite, got {value}')
+        return self
+
+
+@dataclass(frozen=True)
+class Threat:
+    """One obstacle acting on the vehicle at one step."""
+
+    name: str
+    clearance: float  # s: from the robot's surface to the obstacle's boundary, m
+    effective: float  # s_eff, m
+    closing_speed: float  # c, m/s
+    weight: float  # this obstacle's w
+
+
+@dataclass(frozen=True)
+class Evasion:
+    """The layer's output at one step: the reference to track and why."""
+
+    reference: ReferencePoint
+    weight: float  # w: 0 = the planned reference, 1 = the evasion alone
+    acceleration: np.ndarray  # a_ev (xy, m/s^2)
+    threats: tuple[Threat, ...] = field(default_factory=tuple)
+
+    @property
+    def active(self) -> bool:
+        return self.weight > 0.0
+
+    @property
+    def main_threat(self) -> Threat | None:
+        return max(self.threats, key=lambda t: t.weight, default=None)
+
+
+def _boundary(obstacle: Obstacle, p: np.ndarray) -> tuple[float, np.ndarray]:
+    """Signed distance (m, < 0 inside) from ``p`` to the obstacle's boundary and the unit
+    normal pointing from the boundary's nearest point towards ``p``."""
+    if obstacle.is_circle:
+        diff = p - obstacle.center
+        dist = math.hypot(diff[0], diff[1])
+        normal = diff / dist if dist > 1e-12 else np.array([1.0, 0.0])
+        return dist - float(obstacle.radius), normal
+    a = obstacle.vertices
+    b = np.roll(a, -1, axis=0)
+    ab = b - a
+    t = np.clip(np.sum((p - a) * ab, axis=1) / np.sum(ab * ab, axis=1), 0.0, 1.0)
+    foot = a + t[:, None] * ab
+    d = np.hypot(*(p - foot).T)
+    k = int(np.argmin(d))
+    signed = float(obstacle.signed_distance(p)[0])
+    diff = p - foot[k]
+    n = math.hypot(diff[0], diff[1])
+    if n < 1e-12:
+        edge = ab[k] / math.hypot(*ab[k])
+        normal = np.array([edge[1], -edge[0]])
+    else:
+        normal = diff / n if signed >= 0.0 else -diff / n
+    return signed, normal
+
+
+class ObstacleTrack:
+    """The obstacles the controller holds: the last few messages, each (stamp, obstacles).
+
+    :meth:`at` gives the obstacles at sim time ``t`` from the latest message stamped at or
+    before ``t``, propagated by its velocities: a function of the messages and ``t`` only.
+    """
+
+    KEEP = 4
+
+    def __init__(self, field_size: Sequence[float] | None = None) -> None:
+        self.field_size = None if field_size is None else tuple(float(v) for v in field_size)
+        self._messages: list[tuple[float, tuple[Obstacle, ...]]] = []
+
+    def update(self, stamp: float, obstacles: Sequence[Obstacle]) -> None:
+        """A ``world/obstacles`` message stamped ``stamp`` (sim s)."""
+        if not math.isfinite(stamp):
+            return
+        entry = (float(stamp), tuple(obstacles))
+        self._messages = [m for m in self._messages if m[0] != entry[0]]
+        self._messages.append(entry)
+        self._messages.sort(key=lambda m: m[0])
+        del self._messages[: -self.KEEP]
+
+    @property
+    def empty(self) -> bool:
+        return not self._messages
+
+    def at(self, t: float) -> tuple[Obstacle, ...]:
+        if not self._messages:
+            return ()
+        earlier = [m for m in self._messages if m[0] <= t]
+        stamp, obstacles = earlier[-1] if earlier else self._messages[0]
+        return tuple(propagate(o, t - stamp, self.field_size) for o in obstacles)
+
+
+def _clip_norm(v: np.ndarray, limit: float) -> np.ndarray:
+    n = math.hypot(v[0], v[1])
+    return v * (limit / n) if n > limit else v
+
+
+def _static_sources(
+    obstacles: Sequence[Obstacle], field_size: tuple[float, float] | None, p: np.ndarray
+) -> list[tuple[str, float, np.ndarray]]:
+    """(name, distance from the centre, unit normal) of every static obstacle and wall."""
+    out = [(o.name, *_boundary(o, p)) for o in obstacles if not o.is_moving]
+    if field_size is not None:
+        normals = ((0.0, 1.0), (-1.0, 0.0), (0.0, -1.0), (1.0, 0.0))
+        gaps = wall_gaps(float(p[0]), float(p[1]), field_size)
+        out += [
+            (name, float(g), np.array(n))
+            for name, g, n in zip(WALL_NAMES, gaps, normals, strict=True)
+        ]
+    return out
+
+
+def _room(
+    obstacles: Sequence[Obstacle], field_size: tuple[float, float] | None, p: np.ndarray
+) -> float:
+    """Clearance of ``p`` to the nearest static obstacle or wall (m; inf for none)."""
+    return min((d for _, d, _ in _static_sources(obstacles, field_size, p)), default=math.inf)
+
+
+def evade(
+    settings: EvasionSettings,
+    planned: ReferencePoint,
+    position: np.ndarray,
+    velocity: np.ndarray,
+    obstacles: Sequence[Obstacle],
+    in_episode: bool = False,
+) -> Evasion:
+    """The reference to track at this step (see the module's docstring).
+
+    ``planned``: the planned reference now; ``position``, ``velocity``: the vehicle's (world,
+    from the odometry); ``obstacles``: where they are now, with their velocities.
+    ``in_episode``: an evasion is under way (its tail, w = 0, keeps the tracking error
+    clipped until the controller hands back to the plan).
+    """
+    zero = np.zeros(2)
+    if not settings.enabled:
+        return Evasion(planned, 0.0, zero)
+    x = np.asarray(position, dtype=float)[:2]
+    v = np.asarray(velocity, dtype=float)[:2]
+    d0, radius = settings.influence_distance, settings.robot_radius
+    a_max = settings.max_acceleration
+    total = np.zeros(2)
+    threats: list[Threat] = []
+    for o in obstacles:
+        if not o.is_moving:
+            continue
+        signed, normal = _boundary(o, x)
+        s = signed - radius
+        u = np.asarray(o.velocity, dtype=float)
+        rel = u - v  # the obstacle's velocity relative to the vehicle
+        closing = max(0.0, float(rel @ normal))
+        s_eff = s - closing * closing / (2.0 * a_max) - closing * settings.reaction_time
+        if s_eff > d0:
+            continue
+        rel_speed = math.hypot(rel[0], rel[1])
+        direction = normal.copy()
+        if rel_speed > 1e-6 and closing > 0.0:
+            w_hat = rel / rel_speed
+            across = normal - float(normal @ w_hat) * w_hat  # off the obstacle's relative path
+            left = np.array([-w_hat[1], w_hat[0]])
+            if math.hypot(across[0], across[1]) > HEAD_ON:
+                side = across / math.hypot(across[0], across[1])
+            else:  # head-on: the side with more room (left on a tie)
+                room_left = _room(obstacles, settings.field_size, x + SIDE_PROBE * left)
+                room_right = _room(obstacles, settings.field_size, x - SIDE_PROBE * left)
+                sign = 1.0 if room_left >= room_right else -1.0
+                if math.hypot(across[0], across[1]) > 1e-9 and abs(room_left - room_right) < 0.05:
+                    sign = 1.0 if float(across @ left) >= 0.0 else -1.0
+                side = sign * left
+            beta = closing / rel_speed  # 1 head-on, 0 passing by
+            direction = normal + 2.0 * beta * side
+            direction /= math.hypot(direction[0], direction[1])
+        magnitude = settings.repulsive_gain / max(s_eff, MIN_DISTANCE) ** 2  # RFC / s^2
+        total += magnitude * direction
+        weight = min(1.0, max(0.0, 2.0 * (d0 - s_eff) / d0))
+        threats.append(Threat(o.name, float(s), float(s_eff), float(closing), float(weight)))
+    weight = max((t.weight for t in threats), default=0.0)
+    if not threats and not in_episode:
+        return Evasion(planned, 0.0, zero)
+    accel = _clip_norm(total, a_max)
+    if threats:
+        # Statics and walls: never accelerate towards one within their influence, and brake
+        # the speed towards one that could not be stopped in time.
+        for _, signed, normal in _static_sources(obstacles, settings.field_size, x):
+            s = signed - radius
+            if s > settings.static_influence:
+                continue
+            towards = float(accel @ normal)
+            if towards < 0.0:
+                accel = accel - towards * normal
+            approach = -float(v @ normal)
+            if approach > 0.0 and approach * approach / (2.0 * a_max) >= max(s, 0.0) * 0.5:
+                accel = accel + a_max * normal
+        accel = _clip_norm(accel, a_max)
+        speed = math.hypot(v[0], v[1])
+        if speed >= settings.max_speed:
+            v_hat = v / speed
+            along = float(accel @ v_hat)
+            if along > 0.0:
+                accel = accel - along * v_hat
+    w = weight
+    error = _clip_norm(planned.position[:2] - x, settings.tracking_error_limit)
+    position_ref = planned.position.copy()
+    velocity_ref = planned.velocity.copy()
+    acceleration_ref = planned.acceleration.copy()
+    jerk_ref = planned.jerk.copy()
+    position_ref[:2] = x + (1.0 - w) * error
+    velocity_ref[:2] = v + (1.0 - w) * (planned.velocity[:2] - v)
+    acceleration_ref[:2] = (1.0 - w) * planned.acceleration[:2] + w * accel
+    jerk_ref[:2] = (1.0 - w) * planned.jerk[:2]
+    reference = ReferencePoint(
+        planned.time, position_ref, velocity_ref, acceleration_ref, planned.yaw, jerk_ref
+    )
+    return Evasion(reference, w, accel, tuple(threats))
