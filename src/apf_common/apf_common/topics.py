@@ -11,6 +11,7 @@ SIM_STATUS = 'quad/status'  # std_msgs/String, JSON: collision flag and reason
 TRAJECTORY = 'quad/trajectory'  # trajectory_msgs/MultiDOFJointTrajectory (RotorS)
 REFERENCE = 'quad/reference'  # trajectory_msgs/MultiDOFJointTrajectory, one point: now
 WORLD_OBSTACLES = 'world/obstacles'  # visualization_msgs/MarkerArray from the simulator
+EVASION = 'quad/evasion'  # std_msgs/String, one JSON object per evasive action's start or end
 CLOCK = '/clock'  # rosgraph_msgs/Clock (absolute: the clock is global)
 MISSION_STATUS = 'mission/status'  # diagnostic_msgs/DiagnosticStatus, latched (mission_status)
 # tf2's topics (absolute, as tf2_ros has them); published only where tf2_msgs is installed.

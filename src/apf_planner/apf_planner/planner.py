@@ -52,6 +52,7 @@ from apf_planner.navigation import (  # PlanCancelled: what plan() raises, for c
     check_stop,
     navigate,
 )
+from apf_planner.prediction import predicted_scenario
 from apf_world.clearance import source_clearances
 from apf_world.geometry import polyline_length
 from apf_world.scenario import PLANNER_METHODS, Scenario
@@ -240,6 +241,7 @@ def plan(
     start: np.ndarray | None = None,
     potential_field: PotentialField | None = None,
     should_stop: ShouldStop = None,
+    prediction_horizon: float = 0.0,
 ) -> PlanResult:
     """Plan from ``start`` (default: the scenario's) to the scenario's goal.
 
@@ -251,8 +253,17 @@ def plan(
     ``should_stop``: asked at every step of the field descent, at every grid of the
     navigation function and between chunks of the path check; when it answers True the
     plan is given up and :class:`PlanCancelled` raised (a node being stopped asks it).
+
+    ``prediction_horizon`` (s, beyond the paper): plan against where the moving obstacles
+    are going, each replaced by the region it sweeps over that time
+    (:mod:`apf_planner.prediction`); 0, or a scenario with no moving obstacle: the paper's
+    snapshot, unchanged.
     """
     t0 = time.perf_counter()
+    if prediction_horizon > 0.0:
+        predicted = predicted_scenario(scenario, prediction_horizon, start)
+        if predicted is not scenario:
+            scenario, potential_field = predicted, None
     method = method or scenario.planner.method
     if method not in PLANNER_METHODS:
         raise ValueError(f'method: expected one of {", ".join(PLANNER_METHODS)}, got {method!r}')

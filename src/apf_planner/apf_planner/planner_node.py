@@ -89,6 +89,15 @@ PARAMS = (
         unit='s',
     ),
     ParamSpec(
+        'prediction_horizon',
+        3.0,
+        'moving obstacles (velocities from world/obstacles, or the scenario) are planned around '
+        'as the region each sweeps over this time; 0: the snapshot of where they are',
+        min=0.0,
+        max=60.0,
+        unit='s',
+    ),
+    ParamSpec(
         'move_tolerance',
         0.02,
         'an obstacle that moved more than this triggers a replan',
@@ -254,7 +263,11 @@ class PlannerNode(Node):
         scenario = self.current_scenario()
         try:
             result = plan(
-                scenario, self.params['method'], start=self.position, should_stop=stop_requested
+                scenario,
+                self.params['method'],
+                start=self.position,
+                should_stop=stop_requested,
+                prediction_horizon=self.params['prediction_horizon'],
             )
         except PlanCancelled:
             self.get_logger().info(f'plan {self.plan_id + 1} ({reason}) given up: stopping')

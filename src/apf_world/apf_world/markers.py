@@ -3,7 +3,10 @@
 - ``world/obstacles`` (simulator): one marker per obstacle, ``ns = "obstacles"``, ``id`` =
   index in the scenario, ``text`` = name. Circle: ``CYLINDER`` at the centre (z = half
   height), ``scale.x = scale.y`` = diameter, ``scale.z`` = height. Polygon: ``LINE_STRIP``,
-  identity pose, ``points`` = the vertices, ``scale.x`` = line width.
+  identity pose, ``points`` = the vertices, ``scale.x`` = line width. A moving obstacle has
+  one more marker, ``ns = "obstacle_velocities"``, same ``id`` and ``text``: an ``ARROW``
+  whose two ``points`` run from its centre (centroid) to where it is 1 s later at its
+  velocity now, so ``points[1] - points[0]`` is the velocity (m/s, x and y).
 - ``planner/markers`` (planner) draws the same obstacles (polygons at the flight altitude,
   closed) and the field's outline in the ``walls`` namespace.
 
@@ -27,6 +30,8 @@ from apf_world.scenario import Obstacle
 from apf_world.walls import wall_corners
 
 OBSTACLES_NS = 'obstacles'
+VELOCITIES_NS = 'obstacle_velocities'
+VELOCITY_COLOR = (1.0, 0.5, 0.0, 0.9)
 WALLS_NS = 'walls'
 LINE_WIDTH = 0.05  # m
 WORLD_COLOR = (0.5, 0.5, 0.5, 0.8)  # world/obstacles
@@ -90,12 +95,34 @@ def obstacle_marker(
     return marker
 
 
+def velocity_marker(
+    obstacle: Obstacle, index: int, z: float, *, frame_id: str = topics.MAP_FRAME,
+    stamp: Time | None = None,
+) -> Marker:  # fmt: skip
+    """A moving obstacle's velocity: an arrow from its centre to where it is 1 s later."""
+    marker = shape_marker(VELOCITIES_NS, index, Marker.ARROW, VELOCITY_COLOR, frame_id, stamp)
+    c = obstacle.centroid()
+    v = obstacle.velocity
+    marker.points = [
+        Point(x=float(c[0]), y=float(c[1]), z=float(z)),
+        Point(x=float(c[0] + v[0]), y=float(c[1] + v[1]), z=float(z)),
+    ]
+    marker.scale.x, marker.scale.y, marker.scale.z = 0.05, 0.1, 0.1
+    marker.text = obstacle.name
+    return marker
+
+
 def obstacle_markers(obstacles: Sequence[Obstacle], height: float, stamp_ns: int) -> MarkerArray:
-    """``world/obstacles``: one marker per obstacle, extruded to ``height``, stamped."""
+    """``world/obstacles``: one marker per obstacle, extruded to ``height``, stamped; and
+    the velocity arrow of each moving one (none in a static world)."""
     stamp = stamp_from_ns(stamp_ns)
-    return MarkerArray(
-        markers=[obstacle_marker(o, i, height, stamp=stamp) for i, o in enumerate(obstacles)]
-    )
+    markers = [obstacle_marker(o, i, height, stamp=stamp) for i, o in enumerate(obstacles)]
+    markers += [
+        velocity_marker(o, i, height / 2.0, stamp=stamp)
+        for i, o in enumerate(obstacles)
+        if o.is_moving
+    ]
+    return MarkerArray(markers=markers)
 
 
 def walls_marker(
@@ -119,10 +146,21 @@ def obstacles_from_markers(
     """``current`` obstacles with the geometry of ``world/obstacles`` markers.
 
     A marker (ns ``obstacles``) is matched by ``id`` (the scenario index), or by its
-    ``text`` (the name) when the id does not fit; gains stay the scenario's.
+    ``text`` (the name) when the id does not fit; gains stay the scenario's. Velocities
+    come from the ``obstacle_velocities`` arrows: when the message has any, an obstacle
+    without one is at rest; a message with none keeps the velocities ``current`` has.
     """
     updated = list(current)
     by_name = {o.name: i for i, o in enumerate(current)}
+    velocities: dict[int, np.ndarray] = {}
+    for marker in msg.markers:
+        if marker.ns == VELOCITIES_NS and marker.action == Marker.ADD:
+            index = marker.id if 0 <= marker.id < len(current) else by_name.get(marker.text)
+            if index is not None and len(marker.points) == 2:
+                a, b = marker.points
+                v = np.array([b.x - a.x, b.y - a.y])
+                if np.all(np.isfinite(v)):
+                    velocities[index] = v
     for marker in msg.markers:
         if marker.ns != OBSTACLES_NS or marker.action != Marker.ADD:
             continue
@@ -141,7 +179,19 @@ def obstacles_from_markers(
         elif marker.type == Marker.LINE_STRIP and len(marker.points) >= 3:
             vertices = np.array([[q.x, q.y] for q in marker.points])
             updated[index] = replace(old, vertices=vertices, center=None, radius=None)
+    if velocities:
+        updated = [
+            replace(o, velocity=velocities.get(i, np.zeros(2))) for i, o in enumerate(updated)
+        ]
     return tuple(updated)
+
+
+def markers_stamp(msg: MarkerArray) -> float | None:
+    """The stamp (sim s) of a ``world/obstacles`` message: its first obstacle marker's."""
+    for marker in msg.markers:
+        if marker.ns == OBSTACLES_NS:
+            return marker.header.stamp.sec + marker.header.stamp.nanosec * 1e-9
+    return None
 
 
 def markers_to_obstacles(markers: MarkerArray) -> tuple[list[Obstacle], list[np.ndarray]]:

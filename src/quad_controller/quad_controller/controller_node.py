@@ -19,7 +19,9 @@ throttled warning naming the reason.
 
 from __future__ import annotations
 
+import json
 import math
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -30,11 +32,14 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.time import Time
 from sensor_msgs.msg import JointState
+from std_msgs.msg import String
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
+from visualization_msgs.msg import MarkerArray
 
 from apf_common import qos, topics
 from apf_common.node_main import WARN_THROTTLE_S, run_node
 from apf_common.params import ParameterError, ParamSpec, declare_parameters
+from apf_world.markers import markers_stamp, obstacles_from_markers
 from apf_world.scenario import ScenarioError, load_scenario
 from quad_controller.control import (
     NestedPDController,
@@ -43,6 +48,7 @@ from quad_controller.control import (
 )
 from quad_controller.flight import FlightController, StepResult
 from quad_controller.plan_check import TOO_LONG, KnownWorld, PlanLimits, PlanRefusedError
+from quad_controller.reactive import EvasionSettings
 from quad_controller.trajectory import ReferencePoint, TrajectoryError, TrajectoryLimits
 from quad_model.rotation import quaternion_from_euler_zxy, rotation_from_quaternion
 from quad_model.vehicle import (
@@ -214,6 +220,75 @@ PARAMS = (
         topics.BODY_FRAME,
         "frame expected of the odometry twist (child_frame_id); the trajectory's joint name",
     ),
+    # The reactive layer (docs/controller.md, 'The reactive layer'), with the paper's symbols.
+    ParamSpec(
+        'evasion',
+        True,
+        "the reactive layer: the paper's repulsion of the moving obstacles of world/obstacles "
+        'at the vehicle, in real time, adjusts the reference (evasive actions on quad/evasion)',
+    ),
+    ParamSpec(
+        'evasion_repulsive_gain',
+        0.5,
+        "RFC of the reactive layer: the evasion's acceleration is RFC / s^2 (the paper's "
+        "F_rep) at the effective distance s of the robot's surface from the obstacle",
+        min=1e-3,
+        max=100.0,
+        unit='m^3/s^2',
+    ),
+    ParamSpec(
+        'evasion_influence_distance',
+        1.0,
+        'd0 of the reactive layer (Table I: threshold distance to realize the impact): it acts '
+        "where the effective distance from the robot's surface is within this",
+        min=0.05,
+        max=20.0,
+        unit='m',
+    ),
+    ParamSpec(
+        'evasion_max_acceleration',
+        2.5,
+        "a_max: the evasion's acceleration limit (the tilt limit allows g tan(max_tilt)); the "
+        'effective distance is less the braking distance c^2 / (2 a_max) at the closing speed c',
+        min=0.1,
+        max=20.0,
+        unit='m/s^2',
+    ),
+    ParamSpec(
+        'evasion_reaction_time',
+        0.3,
+        'tau: the effective distance is also less c tau (the loops take this long to respond)',
+        min=0.0,
+        max=5.0,
+        unit='s',
+    ),
+    ParamSpec(
+        'evasion_static_influence',
+        0.5,
+        'during an evasion, static obstacles and walls this close to the robot surface are '
+        'never accelerated towards',
+        min=0.0,
+        max=10.0,
+        unit='m',
+    ),
+    ParamSpec(
+        'evasion_tracking_error_limit',
+        0.3,
+        "during an evasion, the pull back towards the planned reference is at most this "
+        'position error',
+        min=0.0,
+        max=10.0,
+        unit='m',
+    ),
+    ParamSpec(
+        'evasion_handback_delay',
+        0.5,
+        'an evasive action ends, and the trajectory is designed afresh from the vehicle onto '
+        'the plan, once the layer has not acted for this long',
+        min=0.0,
+        max=10.0,
+        unit='s',
+    ),
 )
 
 
@@ -311,16 +386,26 @@ class ControllerNode(Node):
             max_waypoints=p['max_plan_waypoints'], max_length=p['max_plan_length'],
             min_spacing=p['min_waypoint_spacing'],
         )  # fmt: skip
-        world = None
-        if p['plan_world_check']:
+        world = scenario = None
+        radius = vehicle_radius(vehicle, p['vehicle_radius'])
+        if p['plan_world_check'] or p['evasion']:
             try:
                 scenario = load_scenario(p['scenario_file'] or None)
             except ScenarioError as err:
                 raise ParameterError(f'parameter scenario_file: {err}') from None
-            world = KnownWorld(scenario, vehicle_radius(vehicle, p['vehicle_radius']))
+        if p['plan_world_check']:
+            world = KnownWorld(scenario, radius)
+        evasion = None
+        if p['evasion']:
+            evasion = self._evasion_settings(radius, scenario)
         self.core = FlightController(
-            vehicle, limits, controller, p['odom_timeout'], plan_limits, world
-        )
+            vehicle, limits, controller, p['odom_timeout'], plan_limits, world, evasion,
+            p['evasion_handback_delay'],
+        )  # fmt: skip
+        self._scenario_obstacles = scenario.obstacles if scenario is not None else ()
+        if evasion is not None:
+            # Until the first world/obstacles message: the scenario's obstacles at t = 0.
+            self.core.set_obstacles(0.0, self._scenario_obstacles)
         self._control_period = 1.0 / p['control_rate']
         self._last_control_stamp: float | None = None
         self._published_trajectory = None
@@ -350,8 +435,13 @@ class ControllerNode(Node):
         self._traj_pub = self.create_publisher(
             MultiDOFJointTrajectory, topics.TRAJECTORY, qos.LATCHED
         )
+        self._evasion_pub = self.create_publisher(String, topics.EVASION, qos.EVENTS)
         self.create_subscription(Path, topics.PLAN, self._on_plan, qos.LATCHED)
         self.create_subscription(Odometry, topics.ODOM, self._on_odom, qos.CONTROL)
+        if evasion is not None:
+            self.create_subscription(
+                MarkerArray, topics.WORLD_OBSTACLES, self._on_world, qos.LATCHED
+            )
         # The stale-odometry check, on the node's clock (sim time): it fires while /clock
         # advances, also when odometry has stopped.
         self.create_timer(max(p['odom_timeout'] / 2.0, 0.001), self._on_timer)
@@ -367,6 +457,20 @@ class ControllerNode(Node):
             f'{tuple(round(float(v), 1) for v in attitude.kd)}; {checks}'
         )
 
+    def _evasion_settings(self, radius: float, scenario: Any) -> EvasionSettings:
+        p = self.params
+        return EvasionSettings(
+            repulsive_gain=p['evasion_repulsive_gain'],
+            influence_distance=p['evasion_influence_distance'],
+            robot_radius=radius,
+            max_speed=p['max_speed'],
+            max_acceleration=p['evasion_max_acceleration'],
+            reaction_time=p['evasion_reaction_time'],
+            tracking_error_limit=p['evasion_tracking_error_limit'],
+            static_influence=p['evasion_static_influence'],
+            field_size=tuple(float(v) for v in scenario.field_size),
+        ).validated()
+
     def _limits(self) -> TrajectoryLimits:
         p = self.params
         return TrajectoryLimits(
@@ -377,6 +481,8 @@ class ControllerNode(Node):
     def _on_parameters(self, changed: dict[str, Any]) -> None:
         """Run-time changes: new trajectory limits replan the flight now; wait_for_plan and
         trajectory_sample_period are read from ``self.params`` where they are used."""
+        if 'max_speed' in changed and self.core.evasion is not None:
+            self.core.evasion = replace(self.core.evasion, max_speed=self.params['max_speed'])
         if LIMIT_PARAMS & changed.keys():
             t = self._last_control_stamp if self._last_control_stamp is not None else self._now()
             try:
@@ -427,6 +533,14 @@ class ControllerNode(Node):
             throttle_duration_sec=1.0,  # a planner replans at most a few times a second
         )
         self._publish_trajectory()
+
+    def _on_world(self, msg: MarkerArray) -> None:
+        """The obstacles now, with their velocities and the message's stamp: the reactive
+        layer carries them to each odometry stamp."""
+        stamp = markers_stamp(msg)
+        if stamp is None:
+            return
+        self.core.set_obstacles(stamp, obstacles_from_markers(msg, self._scenario_obstacles))
 
     def _refused(self, err: PlanRefusedError, count: bool = False) -> None:
         """One warning per WARN_THROTTLE_S however many plans are refused, with the count."""
@@ -506,6 +620,21 @@ class ControllerNode(Node):
                 )
         if result.refused is not None:
             self._refused(result.refused)
+        if result.evasion_event is not None:
+            record = result.evasion_event
+            self._evasion_pub.publish(String(data=json.dumps(record)))
+            if record['kind'] == 'evasion_start':
+                self.get_logger().info(
+                    f'evasive action {record["action"]} at t = {record["stamp"]:.2f} s: '
+                    f'{record["obstacle"]} {record["clearance_m"]:.2f} m from the vehicle, '
+                    f'closing at {record["closing_speed_mps"]:.2f} m/s'
+                )
+            else:
+                self.get_logger().info(
+                    f'evasive action {record["action"]} ended at t = {record["stamp"]:.2f} s '
+                    f'({record["duration_s"]:.2f} s, closest {record["min_clearance_m"]:.2f} m); '
+                    f'handed back: {record["handback"]}'
+                )
         speeds = np.asarray(result.rotor_speeds, dtype=float)
         if not np.all(np.isfinite(speeds)):  # never reached: the core guards it
             speeds = self.core.controller.hover_output().rotor_speeds
