@@ -30,6 +30,7 @@ from apf_world.scenario import Obstacle, Scenario
 SAMPLE_PERIOD = 0.05  # s between the positions the sweep is built from
 ARC_SEGMENTS = 6  # polygon edges around each half circle of a capsule
 MIN_SWEEP = 1e-3  # m: a shorter sweep keeps the circle as it is
+END_ROOM = 0.1  # m: sweeps keep robot_radius + clearance_margin + this from the start and goal
 
 
 def _capsule(center_a: np.ndarray, center_b: np.ndarray, radius: float) -> np.ndarray:
@@ -79,6 +80,18 @@ def _swept(first: Obstacle, last: Obstacle, name: str) -> Obstacle:
     return Obstacle(name, first.repulsive_gain, vertices=vertices, velocity=first.velocity.copy())
 
 
+def _pieces(track: list[Obstacle], name: str) -> list[Obstacle]:
+    """The swept regions of a sampled track, one per straight stretch between bounces."""
+    pieces: list[Obstacle] = []
+    first = track[0]
+    for k in range(1, len(track)):
+        if not np.array_equal(track[k].velocity, track[k - 1].velocity):
+            pieces.append(_swept(first, track[k - 1], name))
+            first = track[k - 1]
+    pieces.append(_swept(first, track[-1], name))
+    return pieces
+
+
 def _keeps_clear(obstacle: Obstacle, points: list[np.ndarray], distance: float) -> bool:
     return all(float(obstacle.signed_distance(p)[0]) > distance for p in points)
 
@@ -97,7 +110,7 @@ def swept_obstacles(
         return scenario.obstacles
     start = np.asarray(scenario.start if start is None else start, dtype=float)
     goal = np.asarray(scenario.goal if goal is None else goal, dtype=float)
-    keep_clear = scenario.planner.robot_radius + scenario.planner.clearance_margin
+    keep_clear = scenario.planner.robot_radius + scenario.planner.clearance_margin + END_ROOM
     ends = [start, goal]
     out: list[Obstacle] = []
     for o in scenario.obstacles:
@@ -111,15 +124,12 @@ def swept_obstacles(
             if not _keeps_clear(at, ends, keep_clear):
                 cut = k
                 break
-        track = track[: max(cut, 1)]
-        pieces: list[Obstacle] = []
-        first = track[0]
-        for k in range(1, len(track)):
-            bounced = not np.array_equal(track[k].velocity, track[k - 1].velocity)
-            if bounced:
-                pieces.append(_swept(first, track[k - 1], o.name))
-                first = track[k - 1]
-        pieces.append(_swept(first, track[-1], o.name))
+        pieces = _pieces(track[: max(cut, 1)], o.name)
+        # The capsules' polygons reach a little beyond the circles: shorten the sweep
+        # until every piece keeps clear of the start and the goal too.
+        while cut > 1 and not all(_keeps_clear(p, ends, keep_clear) for p in pieces):
+            cut -= 1
+            pieces = _pieces(track[:cut], o.name)
         for k, piece in enumerate(pieces):
             out.append(piece if k == 0 else replace(piece, name=f'{o.name}@{k}'))
     return tuple(out)

@@ -23,7 +23,7 @@ is none; :attr:`FlightController.plans_refused` counts them (per kind in
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -41,7 +41,6 @@ from quad_controller.trajectory import (
     Trajectory,
     TrajectoryError,
     TrajectoryLimits,
-    design_from_state,
     design_trajectory,
     tail_from_nearest,
 )
@@ -109,6 +108,10 @@ class FlightController:
         self.failsafe_reason: str | None = None
         self.replans = 0
         # The reactive layer (None: off) and the obstacles it sees.
+        if evasion is not None:
+            # The layer shapes the command of eq. 11: it needs its gains in x and y.
+            gains = self.controller.position_gains
+            evasion = replace(evasion, position_gains=(float(gains.kp[0]), float(gains.kd[0])))
         self.evasion = None if evasion is None else evasion.validated()
         self.handback_delay = float(handback_delay)
         field_size = None if evasion is None else evasion.field_size
@@ -171,14 +174,10 @@ class FlightController:
             raise PlanRefusedError(UNFLYABLE, str(err)) from None
 
     def _design_from_state(self, points: np.ndarray, now: float) -> Trajectory:
+        """A trajectory from where the vehicle is, at rest, onto the plan from its point
+        nearest to the vehicle (the hand-back after an evasion, and plans during one)."""
         here = self.last_position
-        velocity = self.last_velocity if self.last_velocity is not None else np.zeros(3)
-        if self.world is not None:
-            self.world.check_link(here, tail_from_nearest(points, here)[0])
-        try:
-            return design_from_state(points, self.limits, here, velocity, now, self.yaw or 0.0)
-        except TrajectoryError as err:
-            raise PlanRefusedError(UNFLYABLE, str(err)) from None
+        return self._design(tail_from_nearest(points, here), here, now)
 
     def set_obstacles(self, stamp: float, obstacles: tuple) -> None:
         """The obstacles as a ``world/obstacles`` message stamped ``stamp`` (sim s) has them
@@ -313,6 +312,9 @@ class FlightController:
             return ev.reference, ev.weight, record
         if not self.evading:
             return planned, 0.0, None
+        if ev.constrained:  # still braking towards a wall or static obstacle: not clear yet
+            self._clear_since = None
+            return ev.reference, 0.0, None
         if self._clear_since is None:
             self._clear_since = stamp
         if stamp - self._clear_since < self.handback_delay - 1e-9:

@@ -64,13 +64,15 @@ class EvasionSettings:
 
     enabled: bool = True
     repulsive_gain: float = 0.5  # RFC of the layer, m^3/s^2 (an acceleration at 1 m is RFC)
-    influence_distance: float = 1.0  # d0: acts within this (effective) surface distance, m
+    influence_distance: float = 0.5  # d0: acts within this (effective) surface distance, m
     robot_radius: float = 0.322  # R: distances are from the robot's surface, m
     max_speed: float = 1.0  # m/s: the evasion never speeds the vehicle beyond this
     max_acceleration: float = 2.5  # a_max: the evasion's acceleration limit, m/s^2
     reaction_time: float = 0.3  # tau: the closing speed's distance over this is taken off, s
     tracking_error_limit: float = 0.3  # m: the pull back to the plan during an episode
     static_influence: float = 0.5  # m: statics and walls constrain the evasion within this
+    horizon: float = 3.0  # s: an obstacle whose relative motion passes farther than d0 is ignored
+    position_gains: tuple[float, float] = (1.0, 1.0)  # eq. 11's kp, kd in x and y
     field_size: tuple[float, float] | None = None  # the walls (None: no walls)
 
     def validated(self) -> EvasionSettings:
@@ -78,7 +80,8 @@ class EvasionSettings:
             value = getattr(self, key)
             if not math.isfinite(value) or value <= 0.0:
                 raise EvasionError(f'{key} must be positive and finite, got {value}')
-        for key in ('robot_radius', 'reaction_time', 'tracking_error_limit', 'static_influence'):
+        for key in ('robot_radius', 'reaction_time', 'tracking_error_limit', 'static_influence',
+                    'horizon'):  # fmt: skip
             value = getattr(self, key)
             if not math.isfinite(value) or value < 0.0:
                 raise EvasionError(f'{key} must be non-negative and finite, got {value}')
@@ -104,6 +107,7 @@ class Evasion:
     weight: float  # w: 0 = the planned reference, 1 = the evasion alone
     acceleration: np.ndarray  # a_ev (xy, m/s^2)
     threats: tuple[Threat, ...] = field(default_factory=tuple)
+    constrained: bool = False  # a static obstacle or wall constrained the command
 
     @property
     def active(self) -> bool:
@@ -202,6 +206,66 @@ def _room(
     return min((d for _, d, _ in _static_sources(obstacles, field_size, p)), default=math.inf)
 
 
+def _miss_distance(o: Obstacle, x: np.ndarray, v: np.ndarray, horizon: float) -> float:
+    """The closest the vehicle's centre comes to the obstacle's boundary over the next
+    ``horizon`` s, both keeping their velocities (m; < 0: they would overlap)."""
+    rel = np.asarray(o.velocity, dtype=float) - v
+    if o.is_circle:
+        p = x - o.center
+        speed2 = float(rel @ rel)
+        tau = 0.0 if speed2 < 1e-12 else min(max(float(p @ rel) / speed2, 0.0), horizon)
+        q = p - rel * tau
+        return math.hypot(q[0], q[1]) - float(o.radius)
+    taus = np.linspace(0.0, horizon, 9)
+    return min(float(o.translated(rel * tau).signed_distance(x)[0]) for tau in taus)
+
+
+def _constrain(
+    settings: EvasionSettings,
+    command: np.ndarray,
+    x: np.ndarray,
+    v: np.ndarray,
+    obstacles: Sequence[Obstacle],
+) -> tuple[np.ndarray, bool]:
+    """The command within the limits, during an evasion: never towards a static obstacle or
+    wall whose effective distance (as for the moving ones, at the speed towards it) is
+    within ``static_influence``, braking the approach to one in time, at most
+    ``max_acceleration``, and never speeding up beyond ``max_speed``. Also says whether a
+    static obstacle or wall constrained it."""
+    a_max, tau = settings.max_acceleration, settings.reaction_time
+    a = _clip_norm(command, a_max)
+    constrained = False
+    for _, signed, normal in _static_sources(obstacles, settings.field_size, x):
+        s = signed - settings.robot_radius
+        approach = max(0.0, -float(v @ normal))
+        if s - approach * approach / (2.0 * a_max) - approach * tau > settings.static_influence:
+            continue
+        towards = float(a @ normal)
+        if towards < 0.0:
+            a = a - towards * normal
+            constrained = True
+        if approach > 0.0:
+            # Stop the approach within half the gap left after the reaction time.
+            gap = s - approach * tau
+            needed = min(a_max, approach * approach / max(gap, MIN_DISTANCE))
+            along = float(a @ normal)
+            if along < needed:
+                a = a + (needed - along) * normal
+                constrained = True
+        # Keep the braking, shorten what is left along the obstacle.
+        along = float(a @ normal)
+        tangent = a - along * normal
+        room = math.sqrt(max(a_max * a_max - along * along, 0.0))
+        a = along * normal + _clip_norm(tangent, room)
+    speed = math.hypot(v[0], v[1])
+    if speed >= settings.max_speed:
+        v_hat = v / speed
+        along = float(a @ v_hat)
+        if along > 0.0:
+            a = a - along * v_hat
+    return a, constrained
+
+
 def evade(
     settings: EvasionSettings,
     planned: ReferencePoint,
@@ -235,8 +299,8 @@ def evade(
         rel = u - v  # the obstacle's velocity relative to the vehicle
         closing = max(0.0, float(rel @ normal))
         s_eff = s - closing * closing / (2.0 * a_max) - closing * settings.reaction_time
-        if s_eff > d0:
-            continue
+        if s_eff > d0 or _miss_distance(o, x, v, settings.horizon) - radius > d0:
+            continue  # out of reach, or it passes by farther than d0 (at both velocities)
         rel_speed = math.hypot(rel[0], rel[1])
         direction = normal.copy()
         if rel_speed > 1e-6 and closing > 0.0:
@@ -263,37 +327,23 @@ def evade(
     if not threats and not in_episode:
         return Evasion(planned, 0.0, zero)
     accel = _clip_norm(total, a_max)
-    if threats:
-        # Statics and walls: never accelerate towards one within their influence, and brake
-        # the speed towards one that could not be stopped in time.
-        for _, signed, normal in _static_sources(obstacles, settings.field_size, x):
-            s = signed - radius
-            if s > settings.static_influence:
-                continue
-            towards = float(accel @ normal)
-            if towards < 0.0:
-                accel = accel - towards * normal
-            approach = -float(v @ normal)
-            if approach > 0.0 and approach * approach / (2.0 * a_max) >= max(s, 0.0) * 0.5:
-                accel = accel + a_max * normal
-        accel = _clip_norm(accel, a_max)
-        speed = math.hypot(v[0], v[1])
-        if speed >= settings.max_speed:
-            v_hat = v / speed
-            along = float(accel @ v_hat)
-            if along > 0.0:
-                accel = accel - along * v_hat
     w = weight
+    # The command eq. 11 will give: the planned reference's (its position error clipped),
+    # blended with the evasion's.
+    kp, kd = settings.position_gains
     error = _clip_norm(planned.position[:2] - x, settings.tracking_error_limit)
+    track = planned.acceleration[:2] + kd * (planned.velocity[:2] - v) + kp * error
+    command, constrained = _constrain(settings, (1.0 - w) * track + w * accel, x, v, obstacles)
     position_ref = planned.position.copy()
     velocity_ref = planned.velocity.copy()
     acceleration_ref = planned.acceleration.copy()
     jerk_ref = planned.jerk.copy()
-    position_ref[:2] = x + (1.0 - w) * error
-    velocity_ref[:2] = v + (1.0 - w) * (planned.velocity[:2] - v)
-    acceleration_ref[:2] = (1.0 - w) * planned.acceleration[:2] + w * accel
+    # With no position or velocity error, eq. 11 commands the reference's acceleration.
+    position_ref[:2] = x
+    velocity_ref[:2] = v
+    acceleration_ref[:2] = command
     jerk_ref[:2] = (1.0 - w) * planned.jerk[:2]
     reference = ReferencePoint(
         planned.time, position_ref, velocity_ref, acceleration_ref, planned.yaw, jerk_ref
     )
-    return Evasion(reference, w, accel, tuple(threats))
+    return Evasion(reference, w, accel, tuple(threats), constrained)

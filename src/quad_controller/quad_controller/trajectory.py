@@ -458,35 +458,3 @@ def design_trajectory(
     motion = _raw_motion(path, limits)
     return Trajectory(start_time, start, motion, np.zeros((n1 + n2, 3)), limits, yaw, points)
 
-
-def design_from_state(
-    waypoints: np.ndarray,
-    limits: TrajectoryLimits,
-    position: np.ndarray,
-    velocity: np.ndarray,
-    start_time: float,
-    yaw: float = 0.0,
-) -> Trajectory:
-    """A trajectory from ``position`` moving at ``velocity`` (the vehicle's state) onto
-    ``waypoints`` (N, 3): from their point nearest to where the motion leads, to their end.
-
-    The filters start full of ``velocity`` (as after a change of limits), so the reference
-    starts at ``position`` with ``velocity``, and the limits hold from there on. Used to hand
-    back to the plan after an evasion (:mod:`quad_controller.reactive`).
-    """
-    limits = limits.validated()
-    points = clean_waypoints(waypoints)
-    position = np.asarray(position, dtype=float)
-    velocity = np.asarray(velocity, dtype=float)
-    speed = float(np.linalg.norm(velocity))
-    if speed > limits.max_speed:
-        velocity = velocity * (limits.max_speed / speed)
-        speed = limits.max_speed
-    n1, n2 = limits.filter_lengths
-    dt = limits.sample_period
-    # Filters full of a constant velocity lag their input by (n1 + n2 - 2) / 2 samples.
-    raw_here = position + velocity * dt * (n1 + n2 - 2) / 2.0
-    path = np.vstack([raw_here, tail_from_nearest(points, raw_here)])
-    motion = _raw_motion(clean_waypoints(path), limits, speed, velocity)
-    history = np.tile(velocity, (n1 + n2, 1))
-    return Trajectory(start_time, position, motion, history, limits, yaw, points)

@@ -1,0 +1,99 @@
+"""Planning against where the moving obstacles are going (apf_planner.prediction)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from apf_planner.planner import plan
+from apf_planner.prediction import END_ROOM, predicted_scenario, swept_obstacles
+from apf_world.clearance import source_clearances
+from apf_world.motion import trajectory
+from apf_world.scenario import PLANNER_METHODS, Obstacle, paper_scenario, parse_scenario
+
+HORIZON = 4.0
+
+
+def _crossing(velocity=(0.0, 0.5), center=(6.0, 1.2), radius=0.4, robot_radius=0.37):
+    raw = {
+        'name': 'crossing',
+        'field': {'size': [14.0, 6.0]},
+        'start': [1.5, 3.0],
+        'goal': [12.5, 3.0],
+        'obstacles': [
+            {'name': 'mover', 'circle': {'center': list(center), 'radius': radius},
+             'velocity': list(velocity)},
+        ],  # fmt: skip
+        'planner': {'robot_radius': robot_radius},
+    }
+    return parse_scenario(raw)
+
+
+@pytest.mark.parametrize('method', PLANNER_METHODS)
+def test_no_moving_obstacle_plans_exactly_as_the_paper(method):
+    scenario = paper_scenario()
+    assert predicted_scenario(scenario, HORIZON) is scenario
+    a = plan(scenario, method)
+    b = plan(scenario, method, prediction_horizon=HORIZON)
+    assert np.array_equal(a.waypoints, b.waypoints)
+    assert [e.to_dict() for e in a.local_minima] == [e.to_dict() for e in b.local_minima]
+
+
+def test_the_sweep_holds_the_obstacle_over_the_horizon():
+    scenario = _crossing()
+    (swept,) = swept_obstacles(scenario, HORIZON)
+    assert not swept.is_circle and swept.name == 'mover'
+    for at in trajectory(scenario.obstacles[0], HORIZON, 0.05, scenario.field_size):
+        angles = np.linspace(0.0, 2.0 * np.pi, 32, endpoint=False)
+        rim = at.center + at.radius * np.column_stack([np.cos(angles), np.sin(angles)])
+        assert (swept.signed_distance(rim) <= 1e-9).all()
+
+
+# (verlet alone is trapped in front of the swept region: one convex obstacle met head-on,
+# docs/planner.md; hybrid takes over from there.)
+@pytest.mark.parametrize('method', ['hybrid', 'navigation'])
+def test_prediction_moves_the_path_away_from_where_a_crossing_obstacle_will_be(method):
+    scenario = _crossing()
+    mover = scenario.obstacles[0]
+    track = trajectory(mover, HORIZON, 0.05, scenario.field_size)
+    snapshot = plan(scenario, method)
+    predicted = plan(scenario, method, prediction_horizon=HORIZON)
+    assert snapshot.success and predicted.success
+
+    def closest(waypoints):
+        a, b = waypoints[:-1], waypoints[1:]
+        return min(
+            float(source_clearances(scenario.with_obstacles((at,)), a, b)[:, 0].min())
+            for at in track
+        )
+
+    # The snapshot's straight line runs through where the obstacle will be (y = 3 at
+    # t = 3.6 s); the predicted path keeps the robot radius from it at every time.
+    assert closest(snapshot.waypoints) < 0.0 + 1e-9
+    assert closest(predicted.waypoints) > scenario.planner.robot_radius
+
+
+def test_a_bounce_gives_a_second_piece():
+    scenario = _crossing(velocity=(0.0, -0.8), center=(6.0, 1.0))  # into the south wall
+    pieces = swept_obstacles(scenario, HORIZON)
+    assert [p.name for p in pieces][:2] == ['mover', 'mover@1']
+    # After the bounce the obstacle goes north again: the second piece reaches above.
+    assert pieces[1].vertices[:, 1].max() > 2.0
+
+
+def test_an_obstacle_heading_for_the_start_is_cut_before_it():
+    scenario = _crossing(velocity=(-0.6, 0.0), center=(4.0, 3.0))
+    pieces = swept_obstacles(scenario, HORIZON)
+    keep = scenario.planner.robot_radius + scenario.planner.clearance_margin + END_ROOM
+    for p in pieces:
+        assert float(p.signed_distance(scenario.start)[0]) > keep
+    result = plan(scenario, 'hybrid', prediction_horizon=HORIZON)
+    assert result.success  # the start is not enclosed by the sweep
+
+
+def test_static_obstacles_are_kept_as_they_are():
+    scenario = _crossing()
+    post = Obstacle('post', 2.0, center=np.array([9.0, 4.5]), radius=0.3)
+    scenario = scenario.with_obstacles((post, *scenario.obstacles))
+    out = swept_obstacles(scenario, HORIZON)
+    assert out[0] is post and len(out) == 2
