@@ -21,9 +21,12 @@ def _crossing(velocity=(0.0, 0.5), center=(6.0, 1.2), radius=0.4, robot_radius=0
         'start': [1.5, 3.0],
         'goal': [12.5, 3.0],
         'obstacles': [
-            {'name': 'mover', 'circle': {'center': list(center), 'radius': radius},
-             'velocity': list(velocity)},
-        ],  # fmt: skip
+            {
+                'name': 'mover',
+                'circle': {'center': list(center), 'radius': radius},
+                'velocity': list(velocity),
+            },
+        ],
         'planner': {'robot_radius': robot_radius},
     }
     return parse_scenario(raw)

@@ -77,3 +77,35 @@ def test_the_walls_marker_gives_the_field():
     points = np.vstack(walls)
     np.testing.assert_allclose(points.min(axis=0), [0.0, 0.0])
     np.testing.assert_allclose(points.max(axis=0), [10.0, 6.0])
+
+
+def test_moving_obstacles_carry_their_velocity_and_static_worlds_are_unchanged():
+    from dataclasses import replace
+
+    from apf_world.markers import VELOCITIES_NS, markers_stamp
+
+    static = obstacle_markers(SCENARIO.obstacles, HEIGHT, 0)
+    assert [m.ns for m in static.markers] == ['obstacles', 'obstacles']  # no arrows
+    pillar, block = SCENARIO.obstacles
+    moving = (
+        replace(pillar, velocity=np.array([0.3, -0.4])),
+        replace(block, velocity=np.array([-0.2, 0.0])),
+    )
+    msg = obstacle_markers(moving, HEIGHT, stamp_ns=2_500_000_000)
+    arrows = [m for m in msg.markers if m.ns == VELOCITIES_NS]
+    assert [(m.id, m.text, m.type) for m in arrows] == [
+        (0, 'pillar', Marker.ARROW), (1, 'block', Marker.ARROW)
+    ]  # fmt: skip
+    assert markers_stamp(msg) == 2.5
+    back = obstacles_from_markers(msg, SCENARIO.obstacles)
+    assert np.allclose(back[0].velocity, [0.3, -0.4])
+    assert np.allclose(back[1].velocity, [-0.2, 0.0])
+    # One mover and one at rest: the one without an arrow is at rest.
+    one = obstacle_markers((moving[0], block), HEIGHT, 0)
+    back = obstacles_from_markers(one, moving)
+    assert np.allclose(back[1].velocity, 0.0) and np.allclose(back[0].velocity, [0.3, -0.4])
+    # A message without arrows keeps the velocities known before.
+    assert np.allclose(obstacles_from_markers(static, moving)[0].velocity, [0.3, -0.4])
+    # The analysis's reader takes the arrows for neither obstacles nor walls.
+    obstacles, walls = markers_to_obstacles(msg)
+    assert [o.name for o in obstacles] == ['pillar', 'block'] and walls == []

@@ -274,7 +274,7 @@ PARAMS = (
     ParamSpec(
         'evasion_tracking_error_limit',
         0.3,
-        "during an evasion, the pull back towards the planned reference is at most this "
+        'during an evasion, the pull back towards the planned reference is at most this '
         'position error',
         min=0.0,
         max=10.0,

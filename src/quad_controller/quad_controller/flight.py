@@ -41,7 +41,9 @@ from quad_controller.trajectory import (
     Trajectory,
     TrajectoryError,
     TrajectoryLimits,
+    design_from_state,
     design_trajectory,
+    lead_distance,
     tail_from_nearest,
 )
 from quad_model.rotation import euler_zxy
@@ -174,10 +176,20 @@ class FlightController:
             raise PlanRefusedError(UNFLYABLE, str(err)) from None
 
     def _design_from_state(self, points: np.ndarray, now: float) -> Trajectory:
-        """A trajectory from where the vehicle is, at rest, onto the plan from its point
-        nearest to the vehicle (the hand-back after an evasion, and plans during one)."""
+        """A trajectory from where the vehicle is and how it moves onto the plan (the
+        hand-back after an evasion, and plans during one); from rest where the vehicle is
+        when carrying on at its velocity for the filters' lead would pass within the
+        vehicle radius of a static obstacle or wall."""
         here = self.last_position
-        return self._design(tail_from_nearest(points, here), here, now)
+        velocity = self.last_velocity if self.last_velocity is not None else np.zeros(3)
+        try:
+            if self.world is not None:
+                ahead = here + lead_distance(self.limits, velocity)
+                self.world.check_link(here, ahead)
+                self.world.check_link(ahead, tail_from_nearest(points, ahead)[0])
+            return design_from_state(points, self.limits, here, velocity, now, self.yaw or 0.0)
+        except (PlanRefusedError, TrajectoryError):
+            return self._design(tail_from_nearest(points, here), here, now)
 
     def set_obstacles(self, stamp: float, obstacles: tuple) -> None:
         """The obstacles as a ``world/obstacles`` message stamped ``stamp`` (sim s) has them

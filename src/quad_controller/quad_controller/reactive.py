@@ -52,6 +52,7 @@ from quad_controller.trajectory import ReferencePoint
 MIN_DISTANCE = 0.02  # m: the effective distance is floored here (the repulsion is unbounded)
 SIDE_PROBE = 1.0  # m: how far each side is probed for room when an obstacle comes head-on
 HEAD_ON = 0.2  # |sin| of the angle below which an approach counts as head-on
+SPEED_GAIN = 2.0  # 1/s: near max_speed the evasion speeds up at most this x the margin left
 
 
 class EvasionError(ValueError):
@@ -258,12 +259,14 @@ def _constrain(
         room = math.sqrt(max(a_max * a_max - along * along, 0.0))
         a = along * normal + _clip_norm(tangent, room)
     speed = math.hypot(v[0], v[1])
-    if speed >= settings.max_speed:
+    if speed > 1e-9:
+        # Speed up at most SPEED_GAIN (max_speed - speed): none at the limit, braking beyond.
         v_hat = v / speed
         along = float(a @ v_hat)
-        if along > 0.0:
-            a = a - along * v_hat
-    return a, constrained
+        allowed = SPEED_GAIN * (settings.max_speed - speed)
+        if along > allowed:
+            a = a - (along - allowed) * v_hat
+    return _clip_norm(a, a_max), constrained
 
 
 def evade(

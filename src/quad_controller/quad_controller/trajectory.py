@@ -458,3 +458,41 @@ def design_trajectory(
     motion = _raw_motion(path, limits)
     return Trajectory(start_time, start, motion, np.zeros((n1 + n2, 3)), limits, yaw, points)
 
+
+def lead_distance(limits: TrajectoryLimits, velocity: np.ndarray) -> np.ndarray:
+    """How far ahead of the reference its raw motion runs at a constant ``velocity``: the
+    filters lag their input by ``(n1 + n2 - 2) / 2`` samples."""
+    n1, n2 = limits.filter_lengths
+    return np.asarray(velocity, dtype=float) * limits.sample_period * (n1 + n2 - 2) / 2.0
+
+
+def design_from_state(
+    waypoints: np.ndarray,
+    limits: TrajectoryLimits,
+    position: np.ndarray,
+    velocity: np.ndarray,
+    start_time: float,
+    yaw: float = 0.0,
+) -> Trajectory:
+    """A trajectory from ``position`` moving at ``velocity`` (the vehicle's state) onto
+    ``waypoints`` (N, 3): from their point nearest to where the raw motion is, to their end.
+
+    The filters start full of ``velocity`` (as after a change of limits), so the reference
+    starts at ``position`` with ``velocity`` and turns onto the plan within the limits; the
+    raw motion starts :func:`lead_distance` ahead. Used to hand back to the plan after an
+    evasion (:mod:`quad_controller.reactive`).
+    """
+    limits = limits.validated()
+    points = clean_waypoints(waypoints)
+    position = np.asarray(position, dtype=float)
+    velocity = np.asarray(velocity, dtype=float)
+    speed = float(np.linalg.norm(velocity))
+    if speed > limits.max_speed:
+        velocity = velocity * (limits.max_speed / speed)
+        speed = limits.max_speed
+    n1, n2 = limits.filter_lengths
+    raw_here = position + lead_distance(limits, velocity)
+    path = np.vstack([raw_here, tail_from_nearest(points, raw_here)])
+    motion = _raw_motion(clean_waypoints(path), limits, speed, velocity)
+    history = np.tile(velocity, (n1 + n2, 1))
+    return Trajectory(start_time, position, motion, history, limits, yaw, points)
