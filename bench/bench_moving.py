@@ -61,6 +61,7 @@ PHYSICS_STEP = 0.001  # s
 WORLD_PERIOD = 0.1  # s: world/obstacles, as the simulator publishes it
 REPLAN_PERIOD = 0.5  # s, the planner node's default
 PREDICTION_HORIZON = 3.0  # s, the planner node's default
+PREDICTION_SPEED = 1.0  # m/s, the planner node's default (the controller's max_speed)
 MAX_FLIGHT = 60.0  # s of sim time
 SPEEDS = (0.1, 1.0)  # m/s, obstacle speeds drawn from
 
@@ -164,7 +165,12 @@ def make_field(kind: str, radius: float, rng: np.random.Generator) -> Scenario:
 
 
 def fly(
-    scenario: Scenario, *, predict: bool, reactive: bool, horizon: float = PREDICTION_HORIZON
+    scenario: Scenario,
+    *,
+    predict: bool,
+    reactive: bool,
+    horizon: float = PREDICTION_HORIZON,
+    speed: float = PREDICTION_SPEED,
 ) -> Run:
     """Fly ``scenario`` in lockstep through the cores (see the module's docstring)."""
     params = load_vehicle_params(None)
@@ -198,7 +204,13 @@ def fly(
             next_world += WORLD_PERIOD
         if t >= next_plan - 1e-9 and (plans == 0 or moving):
             now = scenario.with_obstacles(world.obstacles)
-            result = plan(now, 'hybrid', start=state.position[:2], prediction_horizon=horizon)
+            result = plan(
+                now,
+                'hybrid',
+                start=state.position[:2],
+                prediction_horizon=horizon,
+                prediction_speed=speed,
+            )
             waypoints = result.waypoints[:-1] if result.collided else result.waypoints
             if len(waypoints):
                 points = np.column_stack([waypoints, np.full(len(waypoints), ALTITUDE)])
@@ -224,8 +236,10 @@ def fly(
     return Run(False, False, None, closest, None, flight.evasions, plans)
 
 
-def _job(args: tuple[str, float, int, float]) -> tuple[str, float, int, float, dict[str, Run]]:
-    kind, radius, seed, horizon = args
+def _job(
+    args: tuple[str, float, int, float, float],
+) -> tuple[str, float, int, float, dict[str, Run]]:
+    kind, radius, seed, horizon, speed = args
     rng = np.random.default_rng(seed)
     scenario = make_field(kind, radius, rng)
     static = scenario.with_obstacles(tuple(o for o in scenario.obstacles if not o.is_moving))
@@ -233,7 +247,7 @@ def _job(args: tuple[str, float, int, float]) -> tuple[str, float, int, float, d
     runs = {
         'static': fly(static, predict=False, reactive=False),
         'today': fly(scenario, predict=False, reactive=False),
-        'moving': fly(scenario, predict=True, reactive=True, horizon=horizon),
+        'moving': fly(scenario, predict=True, reactive=True, horizon=horizon, speed=speed),
     }
     return kind, radius, seed, speed, runs
 
@@ -273,10 +287,15 @@ def main(argv: list[str] | None = None) -> int:
         '--horizon', type=float, default=PREDICTION_HORIZON,
         help=f"the planner's prediction_horizon, s (default {PREDICTION_HORIZON:g}, the node's)",
     )  # fmt: skip
+    parser.add_argument(
+        '--speed', type=float, default=PREDICTION_SPEED,
+        help="the planner's prediction_speed, m/s (0: sweep the whole horizon; default "
+        f"{PREDICTION_SPEED:g}, the node's)",
+    )  # fmt: skip
     args = parser.parse_args(argv)
     fields = 2 if args.quick else args.fields
     jobs = [
-        (kind, radius, args.seed * 1000 + 100 * c + 10 * r + i, args.horizon)
+        (kind, radius, args.seed * 1000 + 100 * c + 10 * r + i, args.horizon, args.speed)
         for c, kind in enumerate(CLASSES) for r, radius in enumerate(RADII)
         for i in range(fields)
     ]  # fmt: skip

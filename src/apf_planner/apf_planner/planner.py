@@ -52,7 +52,7 @@ from apf_planner.navigation import (  # PlanCancelled: what plan() raises, for c
     check_stop,
     navigate,
 )
-from apf_planner.prediction import predicted_scenario
+from apf_planner.prediction import conflicts, predicted_scenario
 from apf_world.clearance import source_clearances
 from apf_world.geometry import polyline_length
 from apf_world.scenario import PLANNER_METHODS, Scenario
@@ -242,6 +242,7 @@ def plan(
     potential_field: PotentialField | None = None,
     should_stop: ShouldStop = None,
     prediction_horizon: float = 0.0,
+    prediction_speed: float = 0.0,
 ) -> PlanResult:
     """Plan from ``start`` (default: the scenario's) to the scenario's goal.
 
@@ -257,13 +258,21 @@ def plan(
     ``prediction_horizon`` (s, beyond the paper): plan against where the moving obstacles
     are going, each replaced by the region it sweeps over that time
     (:mod:`apf_planner.prediction`); 0, or a scenario with no moving obstacle: the paper's
-    snapshot, unchanged.
+    snapshot, unchanged. ``prediction_speed`` (m/s, the vehicle's speed limit): keep of
+    each sweep only where the obstacle is when the vehicle may get there; 0: all of it.
     """
     t0 = time.perf_counter()
-    if prediction_horizon > 0.0:
-        predicted = predicted_scenario(scenario, prediction_horizon, start)
-        if predicted is not scenario:
-            scenario, potential_field = predicted, None
+    if prediction_horizon > 0.0 and any(o.is_moving for o in scenario.obstacles):
+        only = None
+        if prediction_speed > 0.0:
+            # Time along the path: the snapshot's plan stands when no moving obstacle comes
+            # near it at a time the vehicle may be there; otherwise sweep those that do.
+            first = plan(scenario, method, start, potential_field, should_stop)
+            only = conflicts(scenario, first.waypoints, prediction_horizon, prediction_speed)
+            if not only and first.success:
+                return first
+        predicted = predicted_scenario(scenario, prediction_horizon, start, prediction_speed, only)
+        scenario, potential_field = predicted, None
     method = method or scenario.planner.method
     if method not in PLANNER_METHODS:
         raise ValueError(f'method: expected one of {", ".join(PLANNER_METHODS)}, got {method!r}')

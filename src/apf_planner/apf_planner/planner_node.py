@@ -98,6 +98,17 @@ PARAMS = (
         unit='s',
     ),
     ParamSpec(
+        'prediction_speed',
+        1.0,
+        "the vehicle's speed for the prediction (the controller's max_speed): a sweep is "
+        'kept only where the vehicle may be when the obstacle is, and a plan no moving '
+        'obstacle comes near at those times is kept as it is; 0: sweep every moving obstacle '
+        'over the whole horizon',
+        min=0.0,
+        max=20.0,
+        unit='m/s',
+    ),
+    ParamSpec(
         'move_tolerance',
         0.02,
         'an obstacle that moved more than this triggers a replan',
@@ -268,6 +279,7 @@ class PlannerNode(Node):
                 start=self.position,
                 should_stop=stop_requested,
                 prediction_horizon=self.params['prediction_horizon'],
+                prediction_speed=self.params['prediction_speed'],
             )
         except PlanCancelled:
             self.get_logger().info(f'plan {self.plan_id + 1} ({reason}) given up: stopping')

@@ -30,6 +30,11 @@ from apf_world.scenario import Obstacle, Scenario
 SAMPLE_PERIOD = 0.05  # s between the positions the sweep is built from
 ARC_SEGMENTS = 6  # polygon edges around each half circle of a capsule
 MIN_SWEEP = 1e-3  # m: a shorter sweep keeps the circle as it is
+EARLY_SLACK = 0.5  # s: the vehicle may be somewhere this much before its speed limit allows
+LATE_FACTOR = 1.5  # the vehicle gets somewhere at 1 / LATE_FACTOR of its speed limit or faster
+LATE_SLACK = 1.0  # s: ... and this much later (the trajectory starts from rest)
+CHECK_SPACING = 0.1  # m between the points of a path checked for conflicts
+CONFLICT_MARGIN = 0.3  # m beyond the robot radius: a moving obstacle this close conflicts
 END_ROOM = 0.1  # m: sweeps keep robot_radius + clearance_margin + this from the start and goal
 
 
@@ -96,16 +101,32 @@ def _keeps_clear(obstacle: Obstacle, points: list[np.ndarray], distance: float) 
     return all(float(obstacle.signed_distance(p)[0]) > distance for p in points)
 
 
+def _arrival_window(distance: float, speed: float) -> tuple[float, float]:
+    """When the vehicle may be ``distance`` (m) from where it is now: not before it could
+    fly there at ``speed`` (less EARLY_SLACK), not after it would at half of it (plus
+    LATE_SLACK: the trajectory starts from rest and slows at corners)."""
+    return distance / speed - EARLY_SLACK, LATE_FACTOR * distance / speed + LATE_SLACK
+
+
 def swept_obstacles(
     scenario: Scenario,
     horizon: float,
     start: np.ndarray | None = None,
     goal: np.ndarray | None = None,
+    speed: float = 0.0,
+    only: set[str] | None = None,
 ) -> tuple[Obstacle, ...]:
     """The scenario's obstacles with each moving one replaced by what it sweeps over the
-    next ``horizon`` s (several pieces when it bounces: the first keeps the obstacle's
-    name, the next ones are named ``<name>@1``, ``<name>@2``, ...). Static ones are kept
-    as they are, in their order; the pieces follow their obstacle."""
+    next ``horizon`` s (several pieces when it bounces or, with ``speed``, when the vehicle
+    cannot be near it for a while: the first keeps the obstacle's name, the next ones are
+    named ``<name>@1``, ``<name>@2``, ...). Static ones are kept as they are, in their
+    order; the pieces follow their obstacle.
+
+    ``speed`` > 0 (m/s, the vehicle's speed limit): keep only the positions at times the
+    vehicle may be there, by :func:`_arrival_window` of their distance from ``start``
+    (where the obstacle will be when the vehicle gets there); 0: the whole horizon.
+    ``only``: sweep just the moving obstacles of these names (the others stay as they are).
+    """
     if horizon <= 0.0 or not any(o.is_moving for o in scenario.obstacles):
         return scenario.obstacles
     start = np.asarray(scenario.start if start is None else start, dtype=float)
@@ -114,33 +135,94 @@ def swept_obstacles(
     ends = [start, goal]
     out: list[Obstacle] = []
     for o in scenario.obstacles:
-        if not o.is_moving:
+        if not o.is_moving or (only is not None and o.name not in only):
             out.append(o)
             continue
         track = trajectory(o, horizon, SAMPLE_PERIOD, scenario.field_size)
-        # Cut the sweep before it reaches the start or the goal (kept when it is there now).
-        cut = len(track)
+        keep = [True] * len(track)
         for k, at in enumerate(track):
-            if not _keeps_clear(at, ends, keep_clear):
-                cut = k
+            if k == 0:
+                continue  # where it is now stays, even at the start (the plan then fails)
+            if not _keeps_clear(at, [start], keep_clear):
+                keep[k:] = [False] * (len(track) - k)  # it reaches the vehicle: cut here
                 break
-        pieces = _pieces(track[: max(cut, 1)], o.name)
-        # The capsules' polygons reach a little beyond the circles: shorten the sweep
-        # until every piece keeps clear of the start and the goal too.
-        while cut > 1 and not all(_keeps_clear(p, ends, keep_clear) for p in pieces):
-            cut -= 1
-            pieces = _pieces(track[:cut], o.name)
+            if not _keeps_clear(at, [goal], keep_clear):
+                keep[k] = False
+            elif speed > 0.0:
+                early, late = _arrival_window(max(float(at.signed_distance(start)[0]), 0.0), speed)
+                keep[k] = early <= k * SAMPLE_PERIOD <= late
+        pieces: list[Obstacle] = []
+        for run in _runs(track, keep):
+            # The capsules' polygons reach a little beyond the circles: shorten the run
+            # until its pieces keep clear of the start and the goal too.
+            swept = _pieces(run, o.name)
+            while len(run) > 1 and not all(_keeps_clear(p, ends, keep_clear) for p in swept):
+                near_first = min(float(run[0].signed_distance(e)[0]) for e in ends)
+                near_last = min(float(run[-1].signed_distance(e)[0]) for e in ends)
+                run = run[1:] if near_first < near_last else run[:-1]
+                swept = _pieces(run, o.name)
+            if run[0] is track[0] or all(_keeps_clear(p, ends, keep_clear) for p in swept):
+                pieces += swept
         for k, piece in enumerate(pieces):
             out.append(piece if k == 0 else replace(piece, name=f'{o.name}@{k}'))
     return tuple(out)
 
 
+def _runs(track: list[Obstacle], keep: list[bool]) -> list[list[Obstacle]]:
+    """The stretches of consecutive kept samples."""
+    runs: list[list[Obstacle]] = []
+    current: list[Obstacle] = []
+    for at, kept in zip(track, keep, strict=True):
+        if kept:
+            current.append(at)
+        elif current:
+            runs.append(current)
+            current = []
+    if current:
+        runs.append(current)
+    return runs
+
+
+def conflicts(scenario: Scenario, waypoints: np.ndarray, horizon: float, speed: float) -> set[str]:
+    """The moving obstacles that come within ``robot_radius`` + CONFLICT_MARGIN of the path
+    ``waypoints`` (N, 2) at a time the vehicle may be there: each point of the path (every
+    CHECK_SPACING along it) at the :func:`_arrival_window` of its distance along the path,
+    flown at ``speed``, against the obstacle over the next ``horizon`` s."""
+    waypoints = np.atleast_2d(np.asarray(waypoints, dtype=float))
+    if len(waypoints) > 1:
+        seg = np.linalg.norm(np.diff(waypoints, axis=0), axis=1)
+        arc = np.concatenate(([0.0], np.cumsum(seg)))
+        s = np.arange(0.0, arc[-1] + CHECK_SPACING, CHECK_SPACING).clip(max=arc[-1])
+        points = np.column_stack([np.interp(s, arc, waypoints[:, k]) for k in range(2)])
+    else:
+        s, points = np.zeros(1), waypoints[:1]
+    early, late = _arrival_window(s, speed)
+    reach = scenario.planner.robot_radius + CONFLICT_MARGIN
+    out: set[str] = set()
+    for o in scenario.obstacles:
+        if not o.is_moving:
+            continue
+        track = trajectory(o, horizon, SAMPLE_PERIOD, scenario.field_size)
+        for k, at in enumerate(track):
+            tau = k * SAMPLE_PERIOD
+            when = (early <= tau) & (tau <= late)
+            if when.any() and (at.signed_distance(points[when]) <= reach).any():
+                out.add(o.name)
+                break
+    return out
+
+
 def predicted_scenario(
-    scenario: Scenario, horizon: float, start: np.ndarray | None = None
+    scenario: Scenario,
+    horizon: float,
+    start: np.ndarray | None = None,
+    speed: float = 0.0,
+    only: set[str] | None = None,
 ) -> Scenario:
     """The scenario with its moving obstacles swept over ``horizon`` s
-    (:func:`swept_obstacles`); the scenario itself when nothing moves."""
-    obstacles = swept_obstacles(scenario, horizon, start)
+    (:func:`swept_obstacles`, ``speed`` the vehicle's, ``only`` those obstacles); the
+    scenario itself when nothing moves."""
+    obstacles = swept_obstacles(scenario, horizon, start, speed=speed, only=only)
     if obstacles is scenario.obstacles:
         return scenario
     return scenario.with_obstacles(obstacles)

@@ -100,3 +100,22 @@ def test_static_obstacles_are_kept_as_they_are():
     scenario = scenario.with_obstacles((post, *scenario.obstacles))
     out = swept_obstacles(scenario, HORIZON)
     assert out[0] is post and len(out) == 2
+
+
+def test_time_along_the_path_keeps_a_plan_no_mover_comes_near_when_the_vehicle_is_there():
+    from apf_planner.prediction import conflicts
+
+    # A slow obstacle far ahead beside the line, moving away from it: the snapshot's
+    # straight line never meets it at a time the vehicle is there.
+    away = _crossing(velocity=(0.0, 0.3), center=(10.0, 4.5))
+    snapshot = plan(away, 'hybrid')
+    assert conflicts(away, snapshot.waypoints, HORIZON, 1.0) == set()
+    timed = plan(away, 'hybrid', prediction_horizon=HORIZON, prediction_speed=1.0)
+    assert np.array_equal(timed.waypoints, snapshot.waypoints)
+    # This one reaches the line 2 m ahead of the start after about 3 s, when the vehicle
+    # (at 1 m/s, 2 m along the path between 1.5 s and 4 s) may be there: it conflicts.
+    crossing = _crossing(velocity=(0.0, 0.6), center=(3.5, 0.8))
+    assert conflicts(crossing, plan(crossing, 'hybrid').waypoints, HORIZON, 1.0) == {'mover'}
+    timed = plan(crossing, 'hybrid', prediction_horizon=HORIZON, prediction_speed=1.0)
+    assert timed.success
+    assert not np.array_equal(timed.waypoints, plan(crossing, 'hybrid').waypoints)

@@ -186,6 +186,30 @@ def obstacles_from_markers(
     return tuple(updated)
 
 
+def world_obstacles(msg: MarkerArray) -> tuple[Obstacle, ...]:
+    """The obstacles of a ``world/obstacles`` message as they are, each with the velocity
+    of its ``obstacle_velocities`` arrow (same ``id``; none: at rest), named by ``text``
+    (gains 0: whoever needs a gain has its own). Needs no scenario."""
+    velocities = {
+        m.id: np.array([m.points[1].x - m.points[0].x, m.points[1].y - m.points[0].y])
+        for m in msg.markers
+        if m.ns == VELOCITIES_NS and m.action == Marker.ADD and len(m.points) == 2
+    }
+    out: list[Obstacle] = []
+    for marker in msg.markers:
+        if marker.ns != OBSTACLES_NS or marker.action != Marker.ADD:
+            continue
+        single = MarkerArray(markers=[marker])
+        shapes, _ = markers_to_obstacles(single)
+        if not shapes:
+            continue
+        velocity = velocities.get(marker.id, np.zeros(2))
+        if not np.all(np.isfinite(velocity)):
+            velocity = np.zeros(2)
+        out.append(replace(shapes[0], velocity=velocity))
+    return tuple(out)
+
+
 def markers_stamp(msg: MarkerArray) -> float | None:
     """The stamp (sim s) of a ``world/obstacles`` message: its first obstacle marker's."""
     for marker in msg.markers:

@@ -39,7 +39,7 @@ from visualization_msgs.msg import MarkerArray
 from apf_common import qos, topics
 from apf_common.node_main import WARN_THROTTLE_S, run_node
 from apf_common.params import ParameterError, ParamSpec, declare_parameters
-from apf_world.markers import markers_stamp, obstacles_from_markers
+from apf_world.markers import markers_stamp, world_obstacles
 from apf_world.scenario import ScenarioError, load_scenario
 from quad_controller.control import (
     NestedPDController,
@@ -540,7 +540,7 @@ class ControllerNode(Node):
         stamp = markers_stamp(msg)
         if stamp is None:
             return
-        self.core.set_obstacles(stamp, obstacles_from_markers(msg, self._scenario_obstacles))
+        self.core.set_obstacles(stamp, world_obstacles(msg))
 
     def _refused(self, err: PlanRefusedError, count: bool = False) -> None:
         """One warning per WARN_THROTTLE_S however many plans are refused, with the count."""

@@ -307,3 +307,59 @@ def test_a_plan_through_an_obstacle_is_refused_and_the_previous_plan_flown(paper
     assert controller.core.plan[-1].tolist() == [5.0, 1.0, 1.0]
     spin_until(executor, lambda: False, 0.2)
     assert len(trajectories) == 1  # no new trajectory went out
+
+
+def test_a_mover_on_world_obstacles_makes_an_evasive_action_on_quad_evasion(graph):
+    """The controller holds (a one-point plan) at (8, 3); a mover comes at it on
+    world/obstacles: the reference is moved away and quad/evasion has the action."""
+    import json
+
+    from std_msgs.msg import String
+    from visualization_msgs.msg import MarkerArray
+
+    from apf_world.markers import obstacle_markers
+    from apf_world.scenario import Obstacle
+
+    controller, probe, executor = graph
+    events, references = [], []
+    probe.create_subscription(String, topics.EVASION, events.append, qos.EVENTS)
+    probe.create_subscription(
+        MultiDOFJointTrajectory, topics.REFERENCE, references.append, qos.CONTROL
+    )
+    pub_clock = probe.create_publisher(Clock, topics.CLOCK, qos.CONTROL)
+    pub_odom = probe.create_publisher(Odometry, topics.ODOM, qos.CONTROL)
+    pub_plan = probe.create_publisher(Path, topics.PLAN, qos.LATCHED)
+    pub_world = probe.create_publisher(MarkerArray, topics.WORLD_OBSTACLES, qos.LATCHED)
+    assert spin_until(
+        executor,
+        lambda: pub_odom.get_subscription_count() >= 1 and pub_world.get_subscription_count(),
+    )
+    mover = Obstacle(
+        'mover', 1.0, center=np.array([9.6, 3.0]), radius=0.4, velocity=np.array([-0.8, 0.0])
+    )
+    pub_world.publish(obstacle_markers((mover,), 3.0, stamp_ns=0))
+    pub_plan.publish(path_message([(8.0, 3.0, 1.0)]))
+    assert spin_until(executor, lambda: controller.core.plan is not None)
+    odom = Odometry()
+    odom.header.frame_id = topics.ODOM_FRAME
+    odom.child_frame_id = topics.BODY_FRAME
+    odom.pose.pose.position.x, odom.pose.pose.position.y, odom.pose.pose.position.z = (
+        8.0, 3.0, 1.0
+    )  # fmt: skip
+    odom.pose.pose.orientation.w = 1.0
+    clock = Clock()
+    for k in range(60):  # 0.6 s: the mover comes from 0.88 m to 0.4 m off the surface
+        clock.clock.sec, clock.clock.nanosec = divmod(k * 2 * ODOM_PERIOD_NS, 1_000_000_000)
+        odom.header.stamp = clock.clock
+        pub_clock.publish(clock)
+        pub_odom.publish(odom)
+        assert spin_until(executor, lambda n=k: controller.odometry_received == n + 1)
+    assert spin_until(executor, lambda: len(events) >= 1)
+    record = json.loads(events[0].data)
+    assert record['kind'] == 'evasion_start' and record['obstacle'] == 'mover'
+    assert record['action'] == 1 and 0.0 <= record['stamp'] < 0.6
+    assert record['closing_speed_mps'] == pytest.approx(0.8)
+    # The reference now asks to move away (-x) and aside, where the hold asked nothing.
+    assert spin_until(executor, lambda: len(references) >= 60)
+    a = references[-1].points[0].accelerations[0].linear
+    assert a.x < -0.3 and abs(a.y) > 0.1
