@@ -279,14 +279,22 @@ class FlightController:
         ref = self.reference(stamp)
         weight, record = 0.0, None
         if self.evasion is not None and self.evasion.enabled:
-            ref, weight, record = self._react(ref, stamp, position, self.last_velocity)
+            # The horizontal acceleration the thrust gives now (eq. 2 at hover thrust).
+            tilt = np.asarray(rotation, dtype=float)[:, 2]
+            accel = self.params.gravity * tilt[:2] / max(tilt[2], 0.5)
+            ref, weight, record = self._react(ref, stamp, position, self.last_velocity, accel)
         out = self.controller.compute(ref, position, velocity, rotation, body_rates)
         mode = TRACKING if self.trajectory is not None else HOLDING
         return StepResult(out.rotor_speeds, ref, mode, out, event, refused, weight, record)
 
     # -- the reactive layer -------------------------------------------------------------
     def _react(
-        self, planned: ReferencePoint, stamp: float, position: np.ndarray, velocity: np.ndarray
+        self,
+        planned: ReferencePoint,
+        stamp: float,
+        position: np.ndarray,
+        velocity: np.ndarray,
+        acceleration: np.ndarray,
     ) -> tuple[ReferencePoint, float, dict | None]:
         """Apply the reactive layer at ``stamp``; start, follow and end evasive actions.
 
@@ -295,7 +303,9 @@ class FlightController:
         the vehicle's state onto the plan (or, with no plan, the vehicle holds where it is).
         """
         obstacles = self.obstacles.at(stamp)
-        ev: Evasion = evade(self.evasion, planned, position, velocity, obstacles, self.evading)
+        ev: Evasion = evade(
+            self.evasion, planned, position, velocity, obstacles, self.evading, acceleration
+        )
         record = None
         if ev.active:
             self._clear_since = None

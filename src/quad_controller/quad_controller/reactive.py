@@ -227,18 +227,23 @@ def _constrain(
     x: np.ndarray,
     v: np.ndarray,
     obstacles: Sequence[Obstacle],
+    v_soon: np.ndarray | None = None,
 ) -> tuple[np.ndarray, bool]:
     """The command within the limits, during an evasion: never towards a static obstacle or
     wall whose effective distance (as for the moving ones, at the speed towards it) is
     within ``static_influence``, braking the approach to one in time, at most
     ``max_acceleration``, and never speeding up beyond ``max_speed``. Also says whether a
-    static obstacle or wall constrained it."""
+    static obstacle or wall constrained it. ``v_soon``: the velocity the vehicle will have
+    once its tilt follows (the attitude loop lags the command): the speed limit and the
+    braking look at the larger of it and ``v``."""
+    if v_soon is None:
+        v_soon = v
     a_max, tau = settings.max_acceleration, settings.reaction_time
     a = _clip_norm(command, a_max)
     constrained = False
     for _, signed, normal in _static_sources(obstacles, settings.field_size, x):
         s = signed - settings.robot_radius
-        approach = max(0.0, -float(v @ normal))
+        approach = max(0.0, -float(v @ normal), -float(v_soon @ normal))
         if s - approach * approach / (2.0 * a_max) - approach * tau > settings.static_influence:
             continue
         towards = float(a @ normal)
@@ -258,6 +263,8 @@ def _constrain(
         tangent = a - along * normal
         room = math.sqrt(max(a_max * a_max - along * along, 0.0))
         a = along * normal + _clip_norm(tangent, room)
+    if math.hypot(v_soon[0], v_soon[1]) > math.hypot(v[0], v[1]):
+        v = v_soon
     speed = math.hypot(v[0], v[1])
     if speed > 1e-9:
         # Speed up at most SPEED_GAIN (max_speed - speed): none at the limit, braking beyond.
@@ -276,13 +283,16 @@ def evade(
     velocity: np.ndarray,
     obstacles: Sequence[Obstacle],
     in_episode: bool = False,
+    acceleration: np.ndarray | None = None,
 ) -> Evasion:
     """The reference to track at this step (see the module's docstring).
 
     ``planned``: the planned reference now; ``position``, ``velocity``: the vehicle's (world,
     from the odometry); ``obstacles``: where they are now, with their velocities.
     ``in_episode``: an evasion is under way (its tail, w = 0, keeps the tracking error
-    clipped until the controller hands back to the plan).
+    clipped until the controller hands back to the plan). ``acceleration``: the vehicle's
+    horizontal acceleration now (from its tilt); the limits are kept on the velocity it
+    leads to over the reaction time.
     """
     zero = np.zeros(2)
     if not settings.enabled:
@@ -336,7 +346,12 @@ def evade(
     kp, kd = settings.position_gains
     error = _clip_norm(planned.position[:2] - x, settings.tracking_error_limit)
     track = planned.acceleration[:2] + kd * (planned.velocity[:2] - v) + kp * error
-    command, constrained = _constrain(settings, (1.0 - w) * track + w * accel, x, v, obstacles)
+    v_soon = v
+    if acceleration is not None and np.all(np.isfinite(acceleration)):
+        v_soon = v + settings.reaction_time * np.asarray(acceleration, dtype=float)[:2]
+    command, constrained = _constrain(
+        settings, (1.0 - w) * track + w * accel, x, v, obstacles, v_soon
+    )
     position_ref = planned.position.copy()
     velocity_ref = planned.velocity.copy()
     acceleration_ref = planned.acceleration.copy()
