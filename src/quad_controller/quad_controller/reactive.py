@@ -6,34 +6,32 @@ is, at every control step, from the obstacles as they are at that step (each pro
 from the last ``world/obstacles`` message by its stamp and velocity: never from the wall
 clock), and adjusts the reference that eq. 11 tracks. No ROS, numpy only.
 
-The field (section II.B, docs/controller.md 'The reactive layer'). For a moving obstacle j
-with the robot's surface at distance ``s_j`` from its boundary (the vehicle a disc of
-radius R, as the planner's ``robot_radius``), the paper's repulsion of one point,
-``RFC / s^2`` (eq. of F_rep, with ``x0`` the obstacle's nearest boundary point), is taken at
-the *effective* distance
+The field (section II.B; docs/controller.md, 'The reactive layer'). For a moving obstacle
+j, with the robot's surface (the vehicle a disc of radius R) at distance ``s`` from the
+obstacle's nearest boundary point ``x0``, the paper's repulsion of one point,
+``F_rep = RFC / s^2`` away from ``x0``, is taken at the *effective* distance
 
     s_eff = s - c^2 / (2 a_max) - c tau        (c: closing speed, tau: reaction time)
 
-that is, the distance left once the vehicle has braked the closing speed at its
-acceleration limit: the field reaches farther for an obstacle that comes fast. It acts
-when ``s_eff <= d0`` (the paper's threshold distance to realize the impact, Table I, here
-the layer's own ``influence_distance``). Its direction is away from the obstacle's
-boundary, turned towards the side of the obstacle's relative motion, so that an obstacle
-coming head-on is side-stepped rather than fled from (the side with more room when it
-comes exactly head-on). Static obstacles and walls act only while a moving one does, and
-only as constraints: the evasion never accelerates towards one within d0 of the robot's
-surface.
+the distance left once the vehicle has braked the closing speed at its acceleration
+limit, so the field reaches farther for an obstacle that comes fast. It acts when
+``s_eff <= d0`` (Table I's threshold distance to realize the impact, here the layer's own
+``influence_distance``) and the two, keeping their velocities, would come within d0 over
+the next ``horizon``. Its direction is away from ``x0``, turned towards the side of the
+obstacle's relative motion the vehicle is on, so that an obstacle coming head-on is
+side-stepped rather than fled from (about head-on: that side unless it has no room and
+the other has more).
 
-How it adjusts the reference. With ``w`` in [0, 1] (0 at the edge of the influence, 1 from
-half of d0 in), the reference becomes
-
-    r = x + (1 - w) clip(r_T - x),  r' = v + (1 - w)(r'_T - v),  r'' = (1 - w) r''_T + w a_ev
-
-so eq. 11 commands ``(1 - w) a_track + w a_ev``: the planned reference's own command,
-blended with the evasion acceleration ``a_ev`` (at most ``max_acceleration``, and never
-speeding the vehicle beyond ``max_speed``). Outside an episode the reference is the
-planned one, exactly. The layer is a pure function of its inputs: the odometry at t, the
-obstacles held, the planned reference at t.
+The command. With ``w`` in [0, 1] (0 at the edge of the influence, 1 from half of d0 in)
+and eq. 11's gains, the command is ``(1 - w) a_track + w a_ev``: the planned reference's
+own eq. 11 command (its position error clipped to ``tracking_error_limit``) blended with
+the evasion's acceleration ``a_ev``; then it is kept within ``max_acceleration``, never
+speeds the vehicle beyond ``max_speed``, and never accelerates towards a static obstacle
+or wall whose effective distance is within ``static_influence`` (it brakes the approach
+instead). The reference handed to eq. 11 is ``(x, v, command)`` in x and y: no position or
+velocity error, so eq. 11 commands exactly that. Outside an evasive action the reference
+is the planned one, exactly. :func:`evade` is a pure function of its inputs: the odometry
+at t, the obstacles where they are at t, the planned reference at t.
 """
 
 from __future__ import annotations
@@ -51,6 +49,7 @@ from quad_controller.trajectory import ReferencePoint
 
 MIN_DISTANCE = 0.02  # m: the effective distance is floored here (the repulsion is unbounded)
 SIDE_PROBE = 1.0  # m: how far each side is probed for room when an obstacle comes head-on
+SIDE_ROOM = 0.2  # m: the robot's surface clearance there for a side to have room
 HEAD_ON = 0.2  # |sin| of the angle below which an approach counts as head-on
 SPEED_GAIN = 2.0  # 1/s: near max_speed the evasion speeds up at most this x the margin left
 
@@ -322,12 +321,11 @@ def evade(
             left = np.array([-w_hat[1], w_hat[0]])
             if math.hypot(across[0], across[1]) > HEAD_ON:
                 side = across / math.hypot(across[0], across[1])
-            else:  # head-on: the side with more room (left on a tie)
-                room_left = _room(obstacles, settings.field_size, x + SIDE_PROBE * left)
-                room_right = _room(obstacles, settings.field_size, x - SIDE_PROBE * left)
-                sign = 1.0 if room_left >= room_right else -1.0
-                if math.hypot(across[0], across[1]) > 1e-9 and abs(room_left - room_right) < 0.05:
-                    sign = 1.0 if float(across @ left) >= 0.0 else -1.0
+            else:  # about head-on: its own side, unless that has no room and the other more
+                natural = 1.0 if float(across @ left) >= 0.0 else -1.0
+                room = _room(obstacles, settings.field_size, x + natural * SIDE_PROBE * left)
+                other = _room(obstacles, settings.field_size, x - natural * SIDE_PROBE * left)
+                sign = natural if room - radius > SIDE_ROOM or room >= other else -natural
                 side = sign * left
             beta = closing / rel_speed  # 1 head-on, 0 passing by
             direction = normal + 2.0 * beta * side
