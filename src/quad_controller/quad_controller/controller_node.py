@@ -238,7 +238,7 @@ PARAMS = (
     ),
     ParamSpec(
         'evasion_influence_distance',
-        1.0,
+        0.5,
         'd0 of the reactive layer (Table I: threshold distance to realize the impact): it acts '
         "where the effective distance from the robot's surface is within this",
         min=0.05,
@@ -260,6 +260,15 @@ PARAMS = (
         'tau: the effective distance is also less c tau (the loops take this long to respond)',
         min=0.0,
         max=5.0,
+        unit='s',
+    ),
+    ParamSpec(
+        'evasion_horizon',
+        3.0,
+        'an obstacle whose motion relative to the vehicle passes farther than d0 over this '
+        'time does not act',
+        min=0.0,
+        max=60.0,
         unit='s',
     ),
     ParamSpec(
@@ -435,7 +444,10 @@ class ControllerNode(Node):
         self._traj_pub = self.create_publisher(
             MultiDOFJointTrajectory, topics.TRAJECTORY, qos.LATCHED
         )
-        self._evasion_pub = self.create_publisher(String, topics.EVASION, qos.EVENTS)
+        # Made at the first evasive action: a flight with none has no quad/evasion topic,
+        # so a static world's bag is as before (EVENTS is transient local: a subscriber
+        # that comes later still gets the records).
+        self._evasion_pub = None
         self.create_subscription(Path, topics.PLAN, self._on_plan, qos.LATCHED)
         self.create_subscription(Odometry, topics.ODOM, self._on_odom, qos.CONTROL)
         if evasion is not None:
@@ -466,6 +478,7 @@ class ControllerNode(Node):
             max_speed=p['max_speed'],
             max_acceleration=p['evasion_max_acceleration'],
             reaction_time=p['evasion_reaction_time'],
+            horizon=p['evasion_horizon'],
             tracking_error_limit=p['evasion_tracking_error_limit'],
             static_influence=p['evasion_static_influence'],
             field_size=tuple(float(v) for v in scenario.field_size),
@@ -622,6 +635,8 @@ class ControllerNode(Node):
             self._refused(result.refused)
         if result.evasion_event is not None:
             record = result.evasion_event
+            if self._evasion_pub is None:
+                self._evasion_pub = self.create_publisher(String, topics.EVASION, qos.EVENTS)
             self._evasion_pub.publish(String(data=json.dumps(record)))
             if record['kind'] == 'evasion_start':
                 self.get_logger().info(

@@ -195,3 +195,13 @@ def test_static_scenarios_fly_exactly_as_without_the_layer():
         _, log = fly(flight, dynamics, QuadState.hover(plan[0], dynamics.params), 6.0)
         logs.append(log)
     assert np.array_equal(logs[0].position, logs[1].position)
+
+
+def test_the_node_defaults_are_the_core_defaults():
+    from quad_controller.controller_node import PARAMS
+
+    defaults = {p.name: p.default for p in PARAMS}
+    core = EvasionSettings()
+    for name in ('repulsive_gain', 'influence_distance', 'max_acceleration', 'reaction_time',
+                 'horizon', 'static_influence', 'tracking_error_limit'):  # fmt: skip
+        assert defaults[f'evasion_{name}'] == getattr(core, name), name
