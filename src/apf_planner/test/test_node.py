@@ -202,3 +202,56 @@ def test_a_flood_of_bad_goals_is_refused_with_one_warning_and_no_replan(graph, c
     assert planner.plan_id == 1  # the start-up plan only
     warnings = [line for line in capfd.readouterr().err.splitlines() if 'WARN' in line]
     assert len(warnings) == 1 and '(1 goals refused so far)' in warnings[0], warnings
+
+
+CROSSING = """
+name: crossing
+field: {size: [14.0, 6.0]}
+start: [1.5, 3.0]
+goal: [12.5, 3.0]
+obstacles:
+  - name: mover
+    circle: {center: [3.5, 0.8], radius: 0.4}
+    velocity: [0.0, 0.6]
+planner: {robot_radius: 0.37}
+"""
+
+
+def test_a_moving_obstacle_is_planned_around_where_it_will_be(graph, tmp_path):
+    from dataclasses import replace
+
+    from apf_world.markers import obstacle_markers
+    from apf_world.scenario import load_scenario
+
+    path = tmp_path / 'crossing.yaml'
+    path.write_text(CROSSING)
+    ctx, executor, add = graph
+    planner = add(
+        PlannerNode(
+            context=ctx,
+            parameter_overrides=[
+                Parameter('scenario_file', value=str(path)),
+                Parameter('replan_period', value=0.1),
+            ],
+        )
+    )
+    scenario = load_scenario(path)
+    snapshot = plan(scenario, 'hybrid')
+    predicted = plan(scenario, 'hybrid', prediction_horizon=3.0, prediction_speed=1.0)
+    first = planner.last_result
+    # The start-up plan is the predicted one (the scenario's velocity), not the snapshot's
+    # straight line through where the mover is going.
+    np.testing.assert_allclose(first.waypoints, predicted.waypoints)
+    assert not np.array_equal(first.waypoints, snapshot.waypoints)
+    # world/obstacles says it now moves away (south): the velocity arrow is read, and the
+    # replan keeps the straight line.
+    probe = add(rclpy.create_node('world', context=ctx))
+    world_pub = probe.create_publisher(MarkerArray, topics.WORLD_OBSTACLES, qos.LATCHED)
+    (mover,) = scenario.obstacles
+    away = replace(mover.translated(np.array([0.0, 0.1])), velocity=np.array([0.0, -0.6]))
+    assert spin_until(executor, lambda: world_pub.get_subscription_count() > 0)
+    world_pub.publish(obstacle_markers((away,), 3.0, 0))
+    assert spin_until(executor, lambda: planner.plan_id >= 2)
+    assert np.allclose(planner.world[0].velocity, [0.0, -0.6])
+    straight = planner.last_result.waypoints
+    assert np.abs(straight[:, 1] - 3.0).max() < 1e-6
