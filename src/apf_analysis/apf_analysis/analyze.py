@@ -58,7 +58,8 @@ Definitions (all lengths in metres, times in seconds of the odometry header stam
   travelled in the flight (``track_length_m``); sorted by closest approach. The tracks
   themselves (:func:`obstacle_tracks`) are drawn on the field plot.
 - ``evasive_actions``: the controller's evasive actions within the flight, from
-  ``quad/evasion`` (docs/interfaces.md): ``stamp``, ``kind`` (``start`` or ``end``),
+  ``quad/evasion`` (docs/interfaces.md, ``apf_common.evasion``): ``stamp``, ``kind``
+  (``evasion_start`` or ``evasion_end``),
   ``obstacle``, ``distance_m``, in stamp order; ``evasion_recorded``: whether the bag
   has that topic at all (without it the list is empty and says nothing).
 - ``topics``: message count per recorded topic.
@@ -78,7 +79,7 @@ from typing import Any
 import numpy as np
 
 from apf_bag.bag_reader import Bag, read_bag
-from apf_common import mission_status
+from apf_common import evasion, mission_status
 from apf_common import topics as names
 from apf_common.hover import GoalCriteria, HoverDetector
 from apf_common.mission_status import MissionStatus, parse_status
@@ -388,8 +389,8 @@ def load_flight(
             flight.fallbacks.append(parsed)
         else:
             flight.events.append(parsed)
-    for t, evasion in messages(names.EVASION):
-        parsed = _json(evasion.data)
+    for t, record in messages(names.EVASION):
+        parsed = _json(record.data)
         if parsed is None or not isinstance(parsed.get('stamp', t), int | float):
             flight.warnings.append(f'{names.EVASION}: a message is not a JSON evasive action')
             continue
@@ -932,12 +933,7 @@ def _flight_lines(metrics: dict[str, Any]) -> list[str]:
 
 def format_evasion(action: dict[str, Any]) -> str:
     """One evasive action in a line: when, which obstacle, how near."""
-    distance = action.get('distance_m')
-    near = f' at {distance:.2f} m' if isinstance(distance, int | float) else ''
-    return (
-        f't = {float(action.get("stamp", 0.0)):.2f} s: {action.get("kind", "?")} evading '
-        f'{action.get("obstacle", "?")}{near}'
-    )
+    return evasion.describe(action)
 
 
 def moving_obstacle_lines(metrics: dict[str, Any], indent: str = '', width: int = 24) -> list[str]:
@@ -953,7 +949,7 @@ def moving_obstacle_lines(metrics: dict[str, Any], indent: str = '', width: int 
         )
     actions = metrics.get('evasive_actions') or []
     if actions or (metrics.get('moving_obstacles') and metrics.get('evasion_recorded')):
-        starts = sum(1 for a in actions if a.get('kind') == 'start')
+        starts = sum(1 for a in actions if evasion.is_start(a))
         lines.append(f'{indent}{"evasive actions":{width}s} {starts}')
         lines += [f'{indent}  {i + 1}. {format_evasion(a)}' for i, a in enumerate(actions)]
     return lines

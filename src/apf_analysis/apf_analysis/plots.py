@@ -13,6 +13,7 @@ import numpy as np
 from matplotlib.patches import Circle, Polygon, Rectangle
 
 from apf_analysis.analyze import FlightData, obstacle_tracks, tracking_errors
+from apf_common import evasion
 
 
 def _save(fig, path: Path) -> Path:
@@ -103,11 +104,7 @@ def plot_field(flight: FlightData, path: Path) -> Path:
                 arrowprops={'arrowstyle': '->', 'color': 'tab:purple'},
                 zorder=3,
             )
-    starts = [
-        float(e['stamp'])
-        for e in flight.evasions
-        if e.get('kind') == 'start' and isinstance(e.get('stamp'), int | float)
-    ]
+    starts = evasion.start_stamps(flight.evasions)
     if starts and len(flight.odom_t):
         x = np.interp(starts, flight.odom_t, flight.odom_p[:, 0])
         y = np.interp(starts, flight.odom_t, flight.odom_p[:, 1])

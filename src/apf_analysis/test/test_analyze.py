@@ -808,22 +808,29 @@ def test_the_closest_approach_to_each_moving_obstacle_is_where_it_was_then(fligh
 
 def test_evasive_actions_within_the_flight_are_reported_in_time_order(tmp_path):
     actions = (
-        {'stamp': 2.5, 'kind': 'end', 'obstacle': 'left', 'distance_m': 0.9},
-        {'stamp': 1.25, 'kind': 'start', 'obstacle': 'left', 'distance_m': 0.42},
+        {
+            'stamp': 2.5,
+            'kind': 'evasion_end',
+            'obstacles': ['left'],
+            'min_clearance_m': 0.38,
+            'duration_s': 1.25,
+        },
+        {'stamp': 1.25, 'kind': 'evasion_start', 'obstacle': 'left', 'clearance_m': 0.42},
         # After the verdict at 6 s: not the flight's.
-        {'stamp': 6.5, 'kind': 'start', 'obstacle': 'block', 'distance_m': 0.3},
+        {'stamp': 6.5, 'kind': 'evasion_start', 'obstacle': 'block', 'clearance_m': 0.3},
     )
     path = write_flight(tmp_path / 'evasion.mcap', evasions=actions, verdict=('reached', 6.0))
     metrics, flight, _ = analyze_bag(path)
     assert metrics['evasion_recorded'] is True
     assert [(a['stamp'], a['kind']) for a in metrics['evasive_actions']] == [
-        (1.25, 'start'),
-        (2.5, 'end'),
+        (1.25, 'evasion_start'),
+        (2.5, 'evasion_end'),
     ]
     assert len(flight.evasions) == 3
     text = format_summary(metrics)
     assert 'evasive actions          1' in text
     assert 't = 1.25 s: start evading left at 0.42 m' in text
+    assert 't = 2.50 s: end evading left after 1.25 s, closest 0.38 m' in text
     assert 'block' not in text.split('evasive actions')[1].split('topics:')[0]
 
 

@@ -1100,8 +1100,9 @@ def format_report(result: MissionResult) -> str:
         lines += moving_obstacle_lines(a, '  ', 22)
     elif result.evasions:  # no bag: the evasive actions the monitor saw
         from apf_analysis.analyze import format_evasion
+        from apf_common.evasion import is_start
 
-        starts = sum(1 for e in result.evasions if e.get('kind') == 'start')
+        starts = sum(1 for e in result.evasions if is_start(e))
         lines.append(f'  evasive actions        {starts}')
         lines += [f'    {i + 1}. {format_evasion(e)}' for i, e in enumerate(result.evasions)]
     if result.fallbacks:

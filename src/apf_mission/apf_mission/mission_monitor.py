@@ -27,7 +27,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import String
 
-from apf_common import qos, topics
+from apf_common import evasion, qos, topics
 from apf_common.mission_status import MissionStatus, parse_status
 from apf_common.planner_events import FALLBACK, event_kind
 from apf_mission.mission_core import (
@@ -172,14 +172,7 @@ class MissionMonitor:
         if action is None:
             return
         self.evasions.append(action)
-        distance = action.get('distance_m')
-        near = f' at {distance:.2f} m' if isinstance(distance, int | float) else ''
-        stamp = action.get('stamp')
-        when = f't = {stamp:.2f} s: ' if isinstance(stamp, int | float) else ''
-        self.on_text(
-            f'evasive action: {when}{action.get("kind", "?")} evading '
-            f'{action.get("obstacle", "?")}{near}'
-        )
+        self.on_text(f'evasive action: {evasion.describe(action)}')
 
     def _on_mission_status(self, msg: DiagnosticStatus) -> None:
         status = parse_status(msg)

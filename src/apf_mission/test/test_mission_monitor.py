@@ -41,9 +41,10 @@ def test_evasive_actions_reach_the_monitor_from_either_kind_of_writer():
             executor,
             lambda: latched.get_subscription_count() and volatile.get_subscription_count(),
         )
-        start = {'stamp': 3.5, 'kind': 'start', 'obstacle': 'crosser', 'distance_m': 0.4}
+        start = {'stamp': 3.5, 'kind': 'evasion_start', 'obstacle': 'crosser', 'clearance_m': 0.4}
+        end = {'stamp': 4.25, 'kind': 'evasion_end', 'obstacles': ['crosser'], 'duration_s': 0.75}
         latched.publish(String(data=json.dumps(start)))
-        volatile.publish(String(data=json.dumps({**start, 'stamp': 4.25, 'kind': 'end'})))
+        volatile.publish(String(data=json.dumps(end)))
         volatile.publish(String(data='not json'))
         assert spin_until(executor, lambda: len(monitor.evasions) == 2 and monitor.not_json)
         assert sorted(e['stamp'] for e in monitor.evasions) == [3.5, 4.25]

@@ -102,8 +102,14 @@ def test_the_report_gives_the_closest_approaches_and_the_evasive_actions():
             }
         ],
         'evasive_actions': [
-            {'stamp': 4.12, 'kind': 'start', 'obstacle': 'drifter', 'distance_m': 0.45},
-            {'stamp': 4.9, 'kind': 'end', 'obstacle': 'drifter', 'distance_m': 0.71},
+            {'stamp': 4.12, 'kind': 'evasion_start', 'obstacle': 'drifter', 'clearance_m': 0.45},
+            {
+                'stamp': 4.9,
+                'kind': 'evasion_end',
+                'obstacles': ['drifter'],
+                'duration_s': 0.78,
+                'min_clearance_m': 0.41,
+            },
         ],
         'evasion_recorded': True,
     }
@@ -115,15 +121,15 @@ def test_the_report_gives_the_closest_approaches_and_the_evasive_actions():
     )
     at = lines.index('  evasive actions        1')
     assert lines[at + 1] == '    1. t = 4.12 s: start evading drifter at 0.45 m'
-    assert lines[at + 2] == '    2. t = 4.90 s: end evading drifter at 0.71 m'
+    assert lines[at + 2] == '    2. t = 4.90 s: end evading drifter after 0.78 s, closest 0.41 m'
     summary = result.summary()
     assert summary['closest_approaches'][0]['obstacle'] == 'drifter'
-    assert [e['kind'] for e in summary['evasive_actions']] == ['start', 'end']
+    assert [e['kind'] for e in summary['evasive_actions']] == ['evasion_start', 'evasion_end']
 
 
 def test_without_a_bag_the_report_gives_the_evasive_actions_the_runner_saw():
     result = result_with([{'collided': False}])
-    result.evasions = [{'stamp': 2.0, 'kind': 'start', 'obstacle': 'crosser'}]
+    result.evasions = [{'stamp': 2.0, 'kind': 'evasion_start', 'obstacle': 'crosser'}]
     text = format_report(result)
     assert '  evasive actions        1\n    1. t = 2.00 s: start evading crosser' in text
     assert 'closest approach' not in text
