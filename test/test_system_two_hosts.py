@@ -4,15 +4,16 @@ controller, mission monitor and recorder on the "vehicle", as DDS peers over a l
 Two network namespaces joined by a veth pair stand for the two machines; the test makes
 them, with their addresses, and removes them. Discovery is set as a user sets it on two
 machines (README, 'Two machines'): ``ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET`` and each host
-naming the other in ``ROS_STATIC_PEERS``. Fast DDS takes a participant of another network
-namespace for one of another host (its host id comes from the addresses), so it sends to
-it over UDP, not through shared memory: the traffic between the two goes over the link,
-which the link's byte counters show.
+naming the other in ``ROS_STATIC_PEERS``; each host's default route is the link, so
+multicast discovery crosses it too (without a route for multicast, the static peers
+alone did not find each other here). Each host also gets its own ``/dev/shm``, where
+Fast DDS keeps its shared-memory segments and port locks, as two machines would: the
+traffic between the two goes over the link, which the link's byte counters show.
 
 The flight must reach the goal with the same odometry, to 1e-9 m, as the same mission
 flown on one host (lockstep makes sim time independent of the link's latency).
 
-Needs root (``ip netns``); without it the test fails and says so.
+Needs root (``ip netns``, ``unshare``, ``mount``); without it the test fails and says so.
 """
 
 from __future__ import annotations
@@ -48,14 +49,14 @@ def sh(*args: str) -> None:
 class TwoHosts:
     """Namespaces ``<tag>g`` (ground, 10.213.7.1) and ``<tag>v`` (vehicle, .2)."""
 
-    def __init__(self, tag: str) -> None:
+    def __init__(self, tag: str, shm: Path) -> None:
         self.ground, self.vehicle = f'{tag}g', f'{tag}v'
+        self.shm = shm
         self.address = {self.ground: '10.213.7.1', self.vehicle: '10.213.7.2'}
         self.device = {self.ground: f'{LINK}0', self.vehicle: f'{LINK}1'}
-        # A domain of their own. A static peer is looked for at the ports of the first
-        # four participants of its host in the domain, and participant ids are counted
-        # across network namespaces (Fast DDS's port locks in /dev/shm): this process's
-        # own nodes, in the test run's domain, would push the two hosts' ids past them.
+        # A domain of their own: a static peer is looked for at the ports of the first
+        # four participants of its host in the domain, and this process's own nodes are
+        # in the test run's domain.
         self.domain = 150 + os.getpid() % 50
 
     def __enter__(self) -> TwoHosts:
@@ -72,6 +73,10 @@ class TwoHosts:
                 sh('ip', 'netns', 'exec', ns, 'ip', 'addr', 'add', SUBNET.format(n), 'dev', dev)
                 sh('ip', 'netns', 'exec', ns, 'ip', 'link', 'set', dev, 'up')
                 sh('ip', 'netns', 'exec', ns, 'ip', 'link', 'set', 'lo', 'up')
+                # The link is each host's way out, multicast included, as a LAN is.
+                sh('ip', 'netns', 'exec', ns, 'ip', 'route', 'add', 'default', 'dev', dev)
+                (self.shm / ns).mkdir(parents=True)
+                sh('mount', '-t', 'tmpfs', '-o', 'size=256m', 'tmpfs', str(self.shm / ns))
         except Exception:
             self.__exit__()
             raise
@@ -80,6 +85,7 @@ class TwoHosts:
     def __exit__(self, *_exc: object) -> None:
         for ns in (self.ground, self.vehicle):
             subprocess.run(['ip', 'netns', 'del', ns], capture_output=True)
+            subprocess.run(['umount', str(self.shm / ns)], capture_output=True)
 
     def bytes_over_link(self, ns: str) -> int:
         """Bytes received by ``ns`` on its end of the link."""
@@ -98,8 +104,16 @@ class TwoHosts:
             ROS_STATIC_PEERS=self.address[other],
             ROS_DOMAIN_ID=str(self.domain),
         )
+        # Each host its own /dev/shm (a tmpfs bound over it in the process's own mount
+        # namespace), shared by the processes of that host: Fast DDS keeps its port locks
+        # and shared-memory segments there, which two machines never share.
+        shm = self.shm / ns
+        host = 'mount --bind "$0" /dev/shm && exec "$@"'
         return subprocess.Popen(
-            ['ip', 'netns', 'exec', ns, executable(name), *args],
+            [
+                *('ip', 'netns', 'exec', ns, 'unshare', '--mount', '--propagation', 'private'),
+                *('sh', '-c', host, str(shm), executable(name), *args),
+            ],
             stdout=subprocess.PIPE,
             stderr=subprocess.STDOUT,
             text=True,
@@ -136,7 +150,7 @@ def test_the_planner_on_another_host_plans_the_same_flight_over_the_link(tmp_pat
     bag = tmp_path / 'two_hosts.mcap'
     ros_args = ['--ros-args', *scenario_files(tmp_path)]
     procs: dict[str, subprocess.Popen] = {}
-    with TwoHosts(f'apf{os.getpid() % 100000}') as hosts:
+    with TwoHosts(f'apf{os.getpid() % 100000}', tmp_path / 'shm') as hosts:
         try:
             procs['apf_planner_node'] = hosts.start(hosts.ground, 'apf_planner_node', *ros_args)
             for name in ('quad_sim_node', 'quad_controller_node', 'mission_monitor_node'):
