@@ -22,7 +22,7 @@ from apf_bag.bag_writer import (
 from apf_bag.recorder import RecorderNode
 from apf_common.argtypes import non_negative_float, positive_float, positive_int
 from apf_common.dds import use_discovery_profile
-from apf_common.node_main import check_command_line
+from apf_common.node_main import check_command_line, held, wait_for_start
 from apf_common.params import ParameterError
 from apf_common.ros_args import RosArgsError
 
@@ -140,6 +140,20 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (RosArgsError, ParameterError) as err:
         print(f'apf_record: {err}', file=sys.stderr)
         return 2
+    stop_requested: list[int] = []
+
+    def request_stop(signum: int, _frame: object) -> None:
+        stop_requested.append(signum)
+
+    def own_handlers() -> None:
+        # The loop below finishes the bag on SIGINT and SIGTERM alike.
+        signal.signal(signal.SIGINT, request_stop)
+        signal.signal(signal.SIGTERM, request_stop)
+
+    own_handlers()
+    # Started held by a runner (apf_mission): join the graph only once it says so.
+    if held() and not wait_for_start(lambda: bool(stop_requested)):
+        return 0
     context = rclpy.context.Context()
     try:
         use_discovery_profile()
@@ -147,14 +161,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except Exception as err:  # what rcl refuses that the check above let through
         print(f'apf_record: bad ROS arguments: {" ".join(str(err).split())}', file=sys.stderr)
         return 2
-    stop_requested: list[int] = []
-
-    def request_stop(signum: int, _frame: object) -> None:
-        stop_requested.append(signum)
-
-    # Our own handlers: the loop below finishes the bag on SIGINT and SIGTERM alike.
-    signal.signal(signal.SIGINT, request_stop)
-    signal.signal(signal.SIGTERM, request_stop)
+    own_handlers()  # rclpy.init put its own in place
     node = None
     status = 0
     try:

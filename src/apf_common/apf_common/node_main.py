@@ -13,6 +13,8 @@ from __future__ import annotations
 import contextlib
 import faulthandler
 import io
+import os
+import select
 import signal
 import sys
 from collections.abc import Callable, Iterable, Sequence
@@ -37,6 +39,11 @@ SPIN_SLICE = 0.1  # s: how long one spin_once may block before the stop flag is 
 WARN_THROTTLE_S = 5.0
 EXIT_BAD_INPUT = 2
 CHECK_PARAMS = '--check-params'
+# A runner that starts its nodes before it has looked at the graph (apf_mission) sets this
+# variable to 1 in their environment: the node then imports everything and checks its
+# command line, but joins the graph (rclpy.init) only once START_LINE comes on its stdin.
+HOLD_VARIABLE = 'APF_HOLD_UNTIL_START'
+START_LINE = 'start'
 
 
 def wants_help(argv: Sequence[str]) -> bool:
@@ -76,6 +83,33 @@ def _check_only(own: Sequence[str]) -> bool:
 
 
 _active_stop: StopFlag | None = None
+
+
+def held() -> bool:
+    """True when this process was started to wait for :data:`START_LINE`
+    (:data:`HOLD_VARIABLE`)."""
+    return os.environ.get(HOLD_VARIABLE) == '1'
+
+
+def wait_for_start(stop: Callable[[], bool] = lambda: False, stdin: int | None = None) -> bool:
+    """Block until :data:`START_LINE` arrives on ``stdin`` (a file descriptor; default this
+    process's standard input). False when the input ends without it (the runner refused
+    to start the mission, or died) or when ``stop()`` turns true (SIGINT, SIGTERM): then
+    the process must exit without joining the graph. Looks at ``stop`` every
+    SPIN_SLICE."""
+    fd = sys.stdin.fileno() if stdin is None else stdin
+    line = b''
+    while not stop():
+        readable, _, _ = select.select([fd], [], [], SPIN_SLICE)
+        if not readable:
+            continue
+        chunk = os.read(fd, 64)
+        if not chunk:
+            return False
+        line += chunk
+        if b'\n' in line:
+            return line.split(b'\n', 1)[0].strip() == START_LINE.encode()
+    return False
 
 
 def stop_requested() -> bool:
@@ -137,7 +171,9 @@ def run_node(
     checked (:func:`check_command_line`) before ROS starts: a refusal is one line on
     stderr naming what is wrong and status 2 (no traceback); so is a parameter the node
     itself refuses at start-up (:class:`ParameterError`). A node that sets its
-    ``exit_code`` attribute (not None) ends the spin and exits with that status.
+    ``exit_code`` attribute (not None) ends the spin and exits with that status. Started
+    held (:data:`HOLD_VARIABLE`), the node joins the graph only on :data:`START_LINE`
+    (:func:`wait_for_start`), and exits 0 without joining it when its input ends first.
     """
     argv = list(sys.argv if argv is None else argv)
     specs = list(specs)
@@ -158,6 +194,8 @@ def run_node(
         faulthandler.enable()
     use_discovery_profile()
     with StopFlag() as stop:
+        if held() and not wait_for_start(lambda: bool(stop)):
+            return 0  # never joined the graph
         try:
             rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
         except Exception as err:  # what rcl refuses that the check above let through

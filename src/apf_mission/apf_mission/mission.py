@@ -6,12 +6,13 @@ system tests and the bench use it), in the phases of :class:`Mission`:
 1. validate (:func:`validate`): the scenario, the bag path and the command lines, before
    anything starts;
 2. launch (:meth:`Mission.check_graph`, :meth:`Mission.launch`): check that no other
-   mission's nodes are on the graph (their topics would mix); start the recorder
-   (``apf_record --use-sim-time``) and wait until it is up; start the simulator
-   (``lockstep:=true``, ``real_time_factor:=0`` by default: as fast as the machine
-   allows), the planner (same scenario file), the controller and the mission monitor
-   node (the judge); every node but the simulator (the clock source) gets
-   ``use_sim_time:=true``. :func:`node_commands` is what ``mission.launch.py`` starts too;
+   mission's nodes are on the graph (their topics would mix), while the node processes
+   start held (imports done, not on the graph yet); then release them all at once: the
+   recorder (``apf_record --use-sim-time``), the simulator (``lockstep:=true``,
+   ``real_time_factor:=0`` by default: as fast as the machine allows), the planner (same
+   scenario file), the controller and the mission monitor node (the judge); every node
+   but the simulator (the clock source) gets ``use_sim_time:=true``.
+   :func:`node_commands` is what ``mission.launch.py`` starts too;
 3. start gate (:meth:`Mission.start_gate`): the simulator holds sim time at 0 until every
    node is subscribed to what it needs and the recorder to every flight topic (its
    ``start_gate`` parameter, :func:`start_gate_spec`), so the flight starts with every
@@ -85,12 +86,16 @@ MONITOR_NODE = 'mission_monitor'
 RUNNER_NODE = 'apf_mission'  # the runner's in-process monitor
 LOCKSTEP_TIMEOUT = 5.0  # wall s (the simulator's default is 1 s)
 DISCOVERY_WAIT = 30.0  # wall s for the graph to connect before the flight; then go on
-GRAPH_WAIT = 1.0  # wall s of discovery before looking for another mission's nodes
+# Wall s of discovery before looking for another mission's nodes: two periods of the
+# discovery profile's announcements (apf_common.dds), while the nodes start held.
+GRAPH_WAIT = 1.0
+# The order the node processes are started in (the planner, the slowest to import, first).
+START_ORDER = ('planner', 'sim', 'controller', 'monitor', 'recorder')
 # The phases of run_mission, as MissionResult.phase_walls names them.
 PHASES = (
     'validate',
-    'ROS up, graph checked',
-    'recorder up, nodes started',
+    'ROS up, graph checked (nodes starting, held)',
+    'nodes released',
     'start gate (discovery)',
     'flight',
     'stop, bag finalized',
@@ -702,29 +707,44 @@ class Mission:
         self._exited: set[str] = set()
         self._closed = False
         self._lock: TextIO | None = None
+        self._held: dict[str, NodeProcess] = {}  # started by check_graph, until launch
+        self._made_report_dir = False
 
     # -- phases ---------------------------------------------------------------------------
     def check_graph(self) -> None:
         """Phase 2a: refuse to start beside another mission (their topics would mix):
-        :class:`MissionConflictError`, with the monitor shut down. Two checks: this
-        machine's lock for the ROS domain (held until the process ends, so two missions
-        started at the same moment cannot both pass), then a look at the graph (a
-        mission on another host, or nodes started by hand)."""
+        :class:`MissionConflictError`, with the monitor shut down and nothing left
+        behind. Two checks: this machine's lock for the ROS domain (held until the process
+        ends, so two missions started at the same moment cannot both pass), then a look
+        at the graph (a mission on another host, or nodes started by hand).
+
+        The look takes ``graph_wait`` (two of the discovery profile's announcement
+        periods) unless it sees such a node first; meanwhile the node processes start
+        *held* (:data:`START_ORDER`): each imports what it needs and checks its command
+        line, but joins the graph only when :meth:`launch` releases it, so their start-up
+        runs during the look instead of after it. Refused, they are ended before they
+        joined (:meth:`_discard_held`)."""
         if not self.config.check_graph:
             return
         try:
             self._lock = domain_lock(os.environ.get('ROS_DOMAIN_ID', '0'))
+            self._start_held()
             conflict = graph_conflict(self.monitor.node, self.executor, self.config.graph_wait)
         except BaseException:
+            self._discard_held()
             self._close_ros()
             raise
         if conflict:
+            self._discard_held()
             self._close_ros()
             raise MissionConflictError(conflict)
 
     def launch(self) -> None:
-        """Phase 2b: start the recorder (and wait until it is on the graph), then the
-        simulator, the planner and the controller."""
+        """Phase 2b: start the recorder, the simulator, the planner, the controller and
+        the mission monitor node all at once (or release them, when :meth:`check_graph`
+        started them held). None waits for another: the simulator's start gate holds sim
+        time at 0 until every one is subscribed to what it needs, the recorder to every
+        flight topic."""
         setup = self.setup
         self.started = time.monotonic()
         self.printer.note(
@@ -732,25 +752,16 @@ class Mission:
             f'({setup.goal[0]:.2f}, {setup.goal[1]:.2f}) at {setup.goal[2]:.2f} m'
             + (f'; recording to {setup.bag}' if self.config.record else '; not recording')
         )
-        if self.config.record:
-            self.recorder = self._start('recorder')
-            self.wait_for(
-                lambda: RECORDER_NODE in self.monitor.node.get_node_names(),
-                self.config.limits.startup,
-                'the recorder',
-            )
-            if self.stopped():
-                return
-        # Every node is started and matched with the others while the graph is quiet;
-        # then the monitor lets the first plan through, and the flight starts (in
-        # lockstep nothing moves before the controller has a plan). Discovery that has to
-        # happen once the loop runs flat out can take longer than the whole flight on a
-        # loaded machine: a recorder that never saw the controller, a planner that never
-        # saw an obstacle move.
-        self.flight.append(self._start('sim'))
-        self.flight.append(self._start('planner'))
-        self.flight.append(self._start('controller'))
-        self.flight.append(self._start('monitor'))
+        if not self._held:
+            self._held = {key: self._process(key) for key in self._start_keys()}
+        for key, proc in self._held.items():
+            proc.release()
+            self.printer.note(f'started {proc.name} (pid {proc.pid})')
+            if key == 'recorder':
+                self.recorder = proc
+            else:
+                self.flight.append(proc)
+        self._held = {}
 
     def start_gate(self) -> None:
         """Phase 3: wait until sim time moves: the simulator's start gate has seen every
@@ -950,11 +961,30 @@ class Mission:
         self.printer.note(f'apf_mission: warning: {what} not seen within {timeout:g} s; going on')
         return False
 
-    def _start(self, key: str) -> NodeProcess:
+    def _start_keys(self) -> list[str]:
+        return [key for key in START_ORDER if key in self.setup.commands]
+
+    def _process(self, key: str, hold: bool = False) -> NodeProcess:
         cmd = self.setup.commands[key]
-        proc = NodeProcess(cmd, self.setup.report_dir / 'logs' / f'{cmd.name}.log')
-        self.printer.note(f'started {cmd.name} (pid {proc.pid})')
-        return proc
+        return NodeProcess(cmd, self.setup.report_dir / 'logs' / f'{cmd.name}.log', hold=hold)
+
+    def _start_held(self) -> None:
+        """Start every node process held (:meth:`check_graph`). The report folder, made
+        for their logs, is removed again by :meth:`_discard_held` if it is new."""
+        self._made_report_dir = not self.setup.report_dir.exists()
+        for key in self._start_keys():
+            self._held[key] = self._process(key, hold=True)
+
+    def _discard_held(self) -> None:
+        """End the held processes before they joined the graph, and remove their logs
+        (and the report folder, when it was made for them)."""
+        held, self._held = self._held, {}
+        for proc in held.values():
+            proc.discard()
+        if held and self._made_report_dir:
+            for folder in (self.setup.report_dir / 'logs', self.setup.report_dir):
+                with contextlib.suppress(OSError):
+                    folder.rmdir()
 
     def _close_ros(self) -> None:
         if not self._closed:

@@ -23,6 +23,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TextIO
 
+from apf_common.node_main import HOLD_VARIABLE, START_LINE
+
 
 class LaunchError(RuntimeError):
     """An executable cannot be found or started."""
@@ -155,7 +157,12 @@ class NodeProcess:
 
     TAIL_LINES = 200
 
-    def __init__(self, command: NodeCommand, log_path: Path, env: dict | None = None) -> None:
+    def __init__(
+        self, command: NodeCommand, log_path: Path, env: dict | None = None, hold: bool = False
+    ) -> None:
+        """``hold``: the process imports and checks its command line, then waits for
+        :meth:`release` before it joins the graph (``apf_common.node_main.HOLD_VARIABLE``);
+        :meth:`discard` ends it without that."""
         self.command = command
         self.name = command.name
         self.log_path = Path(log_path)
@@ -169,13 +176,19 @@ class NodeProcess:
             self._log = open(self.log_path, 'w')  # noqa: SIM115 - closed in close_log()
         except OSError as err:
             self.log_error = f'cannot write {self.log_path}: {err.strerror or err}'
+        environment = dict(os.environ if env is None else env)
+        if hold:
+            environment[HOLD_VARIABLE] = '1'
+        else:
+            environment.pop(HOLD_VARIABLE, None)
+        self.held = hold
         try:
             self.proc = subprocess.Popen(
                 self.argv,
                 stdout=subprocess.PIPE,
                 stderr=subprocess.STDOUT,
-                stdin=subprocess.DEVNULL,
-                env=dict(os.environ if env is None else env),
+                stdin=subprocess.PIPE if hold else subprocess.DEVNULL,
+                env=environment,
                 start_new_session=True,
             )
         except OSError as err:
@@ -206,6 +219,33 @@ class NodeProcess:
     @property
     def pid(self) -> int:
         return self.proc.pid
+
+    def release(self) -> None:
+        """Let a held process join the graph (it reads the line once its imports are done)."""
+        if not self.held:
+            return
+        self.held = False
+        with contextlib.suppress(OSError, ValueError):  # it died meanwhile: poll() says so
+            self.proc.stdin.write(f'{START_LINE}\n'.encode())
+            self.proc.stdin.flush()
+        with contextlib.suppress(OSError, ValueError):
+            self.proc.stdin.close()
+
+    def discard(self, timeout: float = 5.0) -> int | None:
+        """End a held process without letting it join the graph (its input ends, so it
+        exits 0; SIGKILL after ``timeout``), and remove its log file. Returns its status."""
+        if self.proc.stdin is not None:
+            with contextlib.suppress(OSError, ValueError):
+                self.proc.stdin.close()
+        try:
+            self.proc.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            self.proc.wait()
+        self.close_log()
+        with contextlib.suppress(OSError):
+            self.log_path.unlink(missing_ok=True)
+        return self.proc.returncode
 
     def poll(self) -> int | None:
         return self.proc.poll()

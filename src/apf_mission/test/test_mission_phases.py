@@ -2,12 +2,21 @@
 before it launches anything (stop, report), and the start gate and flight loop ending at
 once on a signal."""
 
+import io
 import json
 import signal
+import time
 
 import pytest
 
-from apf_mission.mission import Mission, MissionConfig, start_gate_spec, validate
+from apf_mission import mission as mission_module
+from apf_mission.mission import (
+    Mission,
+    MissionConfig,
+    MissionConflictError,
+    start_gate_spec,
+    validate,
+)
 from apf_mission.mission_core import Outcome
 from apf_world.scenario import ScenarioError
 
@@ -73,3 +82,52 @@ def test_on_a_signal_the_start_gate_phase_and_the_flight_end_at_once(tmp_path):
     finally:
         mission.stop()
     assert mission.report().outcome is Outcome.INTERRUPTED
+
+
+def node_names(mission) -> list[str]:
+    mission.executor.spin_once(timeout_sec=0.05)
+    return mission.monitor.node.get_node_names()
+
+
+def test_held_nodes_join_the_graph_only_when_released(tmp_path):
+    mission = quiet_mission(tmp_path)
+    try:
+        mission._start_held()
+        monitor = mission._held['monitor']
+        deadline = time.monotonic() + 3.0  # its imports are done well within this
+        while time.monotonic() < deadline:
+            assert 'mission_monitor' not in node_names(mission)
+            assert monitor.poll() is None
+        mission.launch()
+        assert not mission._held and monitor in mission.flight
+        deadline = time.monotonic() + 30.0
+        while 'mission_monitor' not in node_names(mission) and time.monotonic() < deadline:
+            pass
+        assert 'mission_monitor' in node_names(mission)
+    finally:
+        mission.judge.interrupt('stopped by test')
+        mission.stop()
+    assert mission.codes['mission_monitor'] == 0
+
+
+def test_a_refused_mission_ends_its_held_nodes_before_they_join(tmp_path, monkeypatch):
+    monkeypatch.setattr(mission_module, 'domain_lock', lambda domain: io.StringIO())
+    monkeypatch.setattr(
+        mission_module, 'graph_conflict', lambda *args: 'quad_sim already running in test'
+    )
+    mission = Mission(validate(MissionConfig(bag=tmp_path / 'm.mcap', quiet=True)))
+    processes = []
+    start_held = mission._start_held
+
+    def start_and_keep() -> None:
+        start_held()
+        processes.extend(mission._held.values())
+
+    mission._start_held = start_and_keep
+    with pytest.raises(MissionConflictError, match='already running in test'):
+        mission.check_graph()
+    assert {p.name for p in processes} == {
+        'apf_planner', 'quad_sim', 'quad_controller', 'mission_monitor', 'apf_record'
+    }  # fmt: skip
+    assert [p.poll() for p in processes] == [0] * 5  # each ended itself, never joined
+    assert not (tmp_path / 'm.mcap').exists() and not (tmp_path / 'm_report').exists()

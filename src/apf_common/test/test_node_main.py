@@ -1,0 +1,47 @@
+"""The node entry point's held start: a node started by a runner that first looks at the
+graph joins it only on the runner's start line."""
+
+import os
+
+from apf_common.node_main import START_LINE, wait_for_start
+
+
+def pipe_with(data: bytes, close: bool = True) -> int:
+    read, write = os.pipe()
+    os.write(write, data)
+    if close:
+        os.close(write)
+    return read
+
+
+def test_the_start_line_starts_the_node():
+    fd = pipe_with(f'{START_LINE}\n'.encode(), close=False)
+    try:
+        assert wait_for_start(stdin=fd)
+    finally:
+        os.close(fd)
+
+
+def test_the_end_of_the_input_or_another_line_does_not():
+    for data in (b'', b'start', b'stop\n', b'starting\n'):
+        fd = pipe_with(data)
+        try:
+            assert not wait_for_start(stdin=fd), data
+        finally:
+            os.close(fd)
+
+
+def test_a_stop_request_ends_the_wait_without_starting():
+    read, write = os.pipe()  # nothing ever comes: only the stop flag ends the wait
+    looks = []
+
+    def stop() -> bool:
+        looks.append(1)
+        return len(looks) > 2
+
+    try:
+        assert not wait_for_start(stop, stdin=read)
+        assert len(looks) == 3
+    finally:
+        os.close(read)
+        os.close(write)
