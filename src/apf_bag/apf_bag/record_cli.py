@@ -10,7 +10,8 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.context import Context
+from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.parameter import Parameter
 
 from apf_bag.bag_writer import (
@@ -27,6 +28,11 @@ from apf_common.params import ParameterError
 from apf_common.ros_args import RosArgsError
 
 RECORDER_NAME = 'apf_recorder'  # RecorderNode's default name
+# Wall s without a message after which the stop grace ends early: what was on its way
+# when the stop came arrives within milliseconds on one host, and a mission's runner
+# stops the recorder after the other nodes have exited.
+STOP_QUIET = 0.1
+SPIN_SLICE = 0.05  # wall s one spin may block before the stop request is looked at
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -88,7 +94,16 @@ def build_parser() -> argparse.ArgumentParser:
         type=non_negative_float,
         default=0.5,
         metavar='S',
-        help='after SIGINT/SIGTERM, keep receiving for S seconds before closing (default 0.5)',
+        help='after SIGINT/SIGTERM, keep receiving for up to S seconds before closing '
+        '(default 0.5)',
+    )
+    parser.add_argument(
+        '--stop-quiet',
+        type=non_negative_float,
+        default=STOP_QUIET,
+        metavar='S',
+        help='and close as soon as S seconds passed without a message, unless a topic was '
+        'found at the stop (then the whole --stop-grace; default %(default)s s)',
     )
     parser.add_argument(
         '--recover',
@@ -127,6 +142,30 @@ def split_ros_args(argv: Sequence[str]) -> tuple[list[str], list[str]]:
         index = argv.index('--ros-args')
         return argv[:index], argv[index:]
     return argv, []
+
+
+def stop_grace(
+    node: RecorderNode, executor: Executor, context: Context, grace: float, quiet: float
+) -> float:
+    """After the stop request: take what is already on its way (messages queued in the
+    readers, latched messages of publishers discovered at the last moment) for up to
+    ``grace`` wall seconds, ending once ``quiet`` seconds pass without a message (the
+    whole grace when the last look at the graph found a new topic: its latched messages
+    come only after matching). Returns the wall seconds it took."""
+    started = time.monotonic()
+    topics = len(node.recorded_topics)
+    node.discover()
+    whole = len(node.recorded_topics) > topics
+    end = started + grace
+    count, last = node.message_count, started
+    while context.ok() and node.failed is None:
+        now = time.monotonic()
+        if now >= end or (not whole and now - last >= quiet):
+            break
+        executor.spin_once(timeout_sec=min(SPIN_SLICE, max(quiet / 2, 0.005)))
+        if node.message_count != count:
+            count, last = node.message_count, time.monotonic()
+    return time.monotonic() - started
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -180,16 +219,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         executor.add_node(node)
         deadline = time.monotonic() + args.duration if args.duration else None
         while context.ok() and node.failed is None and not stop_requested:
-            executor.spin_once(timeout_sec=0.1)
+            executor.spin_once(timeout_sec=SPIN_SLICE)
             if deadline is not None and time.monotonic() >= deadline:
                 break
         if stop_requested and node.failed is None and args.stop_grace > 0:
-            # Take what is already on its way: messages queued in the readers, and latched
-            # messages of publishers discovered at the last moment.
-            node.discover()
-            end = time.monotonic() + args.stop_grace
-            while time.monotonic() < end and context.ok():
-                executor.spin_once(timeout_sec=0.05)
+            stop_grace(node, executor, context, args.stop_grace, args.stop_quiet)
         if node.failed:
             status = 1
     except BagError as err:

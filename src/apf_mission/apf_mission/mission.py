@@ -608,6 +608,32 @@ class _Printer:
             self._pending = False
 
 
+class _Background:
+    """``function(*args, **kwargs)`` in a thread of its own; :meth:`result` waits for it."""
+
+    def __init__(self, function: Callable[..., Any], *args: Any, **kwargs: Any) -> None:
+        self._value: Any = None
+        self._error: BaseException | None = None
+
+        def run() -> None:
+            try:
+                self._value = function(*args, **kwargs)
+            except BaseException as err:  # handed to the caller of result()
+                self._error = err
+
+        self._thread = threading.Thread(target=run, name='apf_mission stop', daemon=True)
+        self._thread.start()
+
+    def done(self) -> bool:
+        return not self._thread.is_alive()
+
+    def result(self) -> Any:
+        self._thread.join()
+        if self._error is not None:
+            raise self._error
+        return self._value
+
+
 class _Interrupt:
     """SIGINT/SIGTERM set a flag (in the main thread); the loop then stops everything."""
 
@@ -708,6 +734,7 @@ class Mission:
         self._closed = False
         self._lock: TextIO | None = None
         self._held: dict[str, NodeProcess] = {}  # started by check_graph, until launch
+        self._recorder_stop: _Background | None = None  # the recorder's stop, until report
         self._made_report_dir = False
 
     # -- phases ---------------------------------------------------------------------------
@@ -796,9 +823,13 @@ class Mission:
                 return
 
     def stop(self) -> None:
-        """Phase 5: stop the simulator first (the lockstep traffic ends, so the other
-        nodes get their SIGINT while idle), then the controller and the planner, then
-        the recorder; drain late messages and shut the monitor down."""
+        """Phase 5: SIGINT to the simulator, the controller, the planner and the monitor
+        node at once (after the verdict the simulator holds its clock, so no lockstep
+        traffic is running; each node takes the signal between two callbacks), then,
+        once they have exited, to the recorder, which finalizes the bag. The phase ends
+        when the bag is finalized (or the recorder exited): the recorder's own teardown
+        goes on while :meth:`report` analyses the bag, which waits for its exit status
+        before the verdict. Late messages are drained and the monitor shut down."""
         if self._closed:
             return
         monitor = self.monitor
@@ -807,17 +838,27 @@ class Mission:
         self.wall_time = time.monotonic() - self.started
         # The flight's rate, before the shutdown drains late odometry into the meter.
         self.flight_rate = monitor.rate.factor
-        commands, grace = self.setup.commands, self.config.stop_grace
-        sim = [p for p in self.flight if p.command is commands['sim']]
-        self.codes.update(stop_processes(sim, grace=grace))
-        rest = [p for p in self.flight if p.command is not commands['sim']]
-        self.codes.update(stop_processes(rest, grace=grace))
+        grace = self.config.stop_grace
+        sim = [p for p in self.flight if p.command is self.setup.commands['sim']]
+        rest = [p for p in self.flight if p not in sim]
+        self.codes.update(stop_processes([*sim, *rest], grace=grace))
         if self.recorder is not None:
-            self.codes.update(stop_processes([self.recorder], grace=max(grace, 20.0)))
+            self._recorder_stop = _Background(
+                stop_processes, [self.recorder], grace=max(grace, 20.0)
+            )
+            bag = self.setup.bag
+            while not self._recorder_stop.done() and not bag_is_finalized(bag):
+                self.executor.spin_once(timeout_sec=TICK / 4)
         # Late messages (the last plan, events) still in the queue.
         for _ in range(20):
             self.executor.spin_once(timeout_sec=0.0)
         self._close_ros()
+
+    def _recorder_code(self) -> None:
+        """Wait for the recorder's exit status (stopped in :meth:`stop`)."""
+        if self._recorder_stop is not None:
+            self.codes.update(self._recorder_stop.result())
+            self._recorder_stop = None
 
     def report(self) -> MissionResult:
         """Phase 6: the verdict, the bag checked and analysed, plots, ``report.json``.
@@ -829,6 +870,18 @@ class Mission:
         setup, config, judge, monitor = self.setup, self.config, self.judge, self.monitor
         bag, report_dir = setup.bag, setup.report_dir
         wall_time = self.wall_time if self.wall_time is not None else 0.0
+        finalized = config.record and bag_is_finalized(bag)
+        analysis = analysis_error = plots_error = None
+        plots: list[Path] = []
+        if config.record and config.analyze and bag.exists():
+            # While the recorder's process ends (its bag is complete).
+            analysis, plots, analysis_error, plots_error = run_analysis(
+                bag,
+                setup.scenario,
+                config.criteria.tolerance,
+                report_dir / 'plots' if config.plots else None,
+            )
+        self._recorder_code()
         verdict = judge.verdict(wall_time)
         if verdict is None:  # only when an exception escaped the flight
             outcome, reason = Outcome.INTERRUPTED, 'stopped'
@@ -840,23 +893,12 @@ class Mission:
                 f'the recording failed: {recording_error} (the flight: {outcome.value}, {reason})'
             )
             outcome = Outcome.NODE_FAILED
-        finalized = config.record and bag_is_finalized(bag)
-        analysis = analysis_error = plots_error = None
-        plots: list[Path] = []
         if config.record and not finalized and bag.exists():
             self.printer.note(
                 f'apf_mission: warning: the bag {bag} was not finalized by the recorder'
             )
-        if config.record and config.analyze:
-            if bag.exists():
-                analysis, plots, analysis_error, plots_error = run_analysis(
-                    bag,
-                    setup.scenario,
-                    config.criteria.tolerance,
-                    report_dir / 'plots' if config.plots else None,
-                )
-            else:
-                analysis_error = f'no bag to analyse: {recording_error or f"{bag} is missing"}'
+        if config.record and config.analyze and not bag.exists():
+            analysis_error = f'no bag to analyse: {recording_error or f"{bag} is missing"}'
         result = MissionResult(
             outcome=outcome,
             reason=reason,
