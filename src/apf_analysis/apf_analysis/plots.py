@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import io
+from collections.abc import Collection
 from pathlib import Path
 
 import matplotlib
@@ -216,12 +218,30 @@ def plot_rotor_speeds(flight: FlightData, path: Path) -> Path:
     return _save(fig, path)
 
 
-def write_plots(flight: FlightData, directory: str | Path) -> tuple[list[Path], list[str]]:
+FIGURES = ('field.png', 'position_error.png', 'altitude.png', 'rotor_speeds.png')
+
+
+def warm_up() -> None:
+    """Draw and encode one small figure with text, off screen: matplotlib's first figure
+    loads the fonts and the renderer, so a process that will draw later does it ahead."""
+    fig, ax = plt.subplots(figsize=(2, 1))
+    ax.plot([0, 1], [0, 1], label='warm-up')
+    ax.set_title('warm-up')
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(io.BytesIO(), format='png', dpi=30)
+    plt.close(fig)
+
+
+def write_plots(
+    flight: FlightData, directory: str | Path, only: Collection[str] | None = None
+) -> tuple[list[Path], list[str]]:
     """Write every figure the data allows; returns (written files, skipped with reason).
 
-    A figure that cannot be drawn from what the bag holds (values a damaged or foreign
-    bag makes unplottable) is skipped with the reason, never raised; an OSError (the
-    folder cannot be written) is raised.
+    ``only``: the names (of :data:`FIGURES`) to draw, None for all. A figure that cannot
+    be drawn from what the bag holds (values a damaged or foreign bag makes unplottable)
+    is skipped with the reason, never raised; an OSError (the folder cannot be written)
+    is raised.
     """
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
@@ -245,6 +265,8 @@ def write_plots(flight: FlightData, directory: str | Path) -> tuple[list[Path], 
         ('rotor_speeds.png', plot_rotor_speeds, len(flight.rotor_t) > 0, 'no rotor speeds'),
     )
     for name, draw, possible, missing in figures:
+        if only is not None and name not in only:
+            continue
         if not possible:
             skipped.append(f'{name}: {missing}')
             continue

@@ -22,6 +22,7 @@ from std_msgs.msg import String
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 from visualization_msgs.msg import Marker, MarkerArray
 
+from apf_analysis import plot_worker
 from apf_analysis.analyze import (
     END_COLLISION,
     END_HOVER,
@@ -34,6 +35,8 @@ from apf_analysis.analyze import (
     odometry_period,
 )
 from apf_analysis.analyze_cli import main as analyze_main
+from apf_analysis.plot_worker import PlotWorkers
+from apf_analysis.plots import FIGURES, write_plots
 from apf_bag.bag_reader import read_bag
 from apf_bag.bag_writer import BagWriter
 from apf_common import topics
@@ -771,3 +774,54 @@ def test_nothing_to_plot_is_one_line_and_exit_3(tmp_path, capsys):
     err = capsys.readouterr().err
     assert err.strip().splitlines()[-1] == f'apf_analyze: {path}: nothing to plot'
     assert 'Traceback' not in err
+
+
+# -- plots drawn by worker processes started ahead (apf_analysis.plot_worker): the same
+# figures as in-process, a failed worker's share drawn by the caller, unused ones ended.
+
+
+@pytest.fixture(scope='module')
+def flight(flight_bag):
+    return analyze_bag(flight_bag)[1]
+
+
+def test_the_groups_cover_every_figure_once():
+    names = [name for group in plot_worker.GROUPS for name in group]
+    assert sorted(names) == sorted(FIGURES)
+
+
+def test_workers_draw_the_figures_write_plots_draws(flight, tmp_path):
+    workers = PlotWorkers()
+    written, skipped = workers.draw(flight, tmp_path / 'workers')
+    alone, alone_skipped = write_plots(flight, tmp_path / 'alone')
+    assert [p.name for p in written] == [p.name for p in alone] == list(FIGURES)
+    assert skipped == alone_skipped == []
+    for path in written:
+        assert path.parent == tmp_path / 'workers' and path.stat().st_size > 1000
+        assert path.read_bytes().startswith(b'\x89PNG')
+    workers.close()  # nothing left to end
+
+
+def test_a_failed_worker_s_figures_are_drawn_by_the_caller(flight, tmp_path):
+    workers = PlotWorkers()
+    broken = workers._procs[0]
+    broken.kill()
+    broken.wait()
+    written, _ = workers.draw(flight, tmp_path)
+    assert [p.name for p in written] == list(FIGURES)
+    assert all(p.stat().st_size > 1000 for p in written)
+
+
+def test_a_folder_that_cannot_be_written_is_an_os_error(flight, tmp_path):
+    blocker = tmp_path / 'file'
+    blocker.write_text('in the way')
+    with pytest.raises(OSError):
+        PlotWorkers().draw(flight, blocker / 'plots')
+
+
+def test_unused_workers_exit_at_once_without_drawing(tmp_path):
+    workers = PlotWorkers()
+    procs = list(workers._procs)
+    workers.close()
+    assert [p.returncode for p in procs] == [0] * len(plot_worker.GROUPS)
+    assert not any(Path(tmp_path).iterdir())

@@ -42,7 +42,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, TextIO
+from typing import TYPE_CHECKING, Any, TextIO
 
 import numpy as np
 import rclpy
@@ -76,6 +76,9 @@ from apf_mission.mission_launch import (
 from apf_mission.mission_monitor import MissionMonitor, PlanInfo
 from apf_world.geometry import polyline_length
 from apf_world.scenario import Scenario, embedded_scenario_path, load_scenario
+
+if TYPE_CHECKING:  # apf_analysis is imported when the report is made
+    from apf_analysis.plot_worker import PlotWorkers
 
 RECORDER_NODE = 'apf_recorder'
 NODE_KEYS = ('sim', 'planner', 'controller', 'monitor')  # node_params keys; each a ROS node
@@ -538,11 +541,16 @@ def bag_is_finalized(path: Path) -> bool:
 
 
 def run_analysis(
-    bag: Path, scenario: Scenario, goal_tolerance: float, plots_dir: Path | None
+    bag: Path,
+    scenario: Scenario,
+    goal_tolerance: float,
+    plots_dir: Path | None,
+    workers: PlotWorkers | None = None,
 ) -> tuple[dict | None, list[Path], str | None, str | None]:
-    """Metrics of the bag (``apf_analysis.analyze``) and its plots; (metrics, plots,
-    analysis error, plots error). Plots that cannot be written (a full disk) cost the
-    plots only."""
+    """Metrics of the bag (``apf_analysis.analyze``) and its plots, drawn by ``workers``
+    when given (started ahead: :class:`apf_analysis.plot_worker.PlotWorkers`), else in
+    this process; (metrics, plots, analysis error, plots error). Plots that cannot be
+    written (a full disk) cost the plots only."""
     try:
         from apf_analysis import analyze
     except ImportError as err:
@@ -556,9 +564,12 @@ def run_analysis(
     if plots_dir is None:
         return metrics, [], None, None
     try:
-        from apf_analysis.plots import write_plots
+        if workers is not None:
+            plots, _skipped = workers.draw(flight, plots_dir)
+        else:
+            from apf_analysis.plots import write_plots
 
-        plots, _skipped = write_plots(flight, plots_dir)
+            plots, _skipped = write_plots(flight, plots_dir)
     except KeyboardInterrupt:
         return metrics, [], None, 'plots skipped (interrupted)'
     except OSError as err:
@@ -735,6 +746,7 @@ class Mission:
         self._lock: TextIO | None = None
         self._held: dict[str, NodeProcess] = {}  # started by check_graph, until launch
         self._recorder_stop: _Background | None = None  # the recorder's stop, until report
+        self._plot_workers: PlotWorkers | None = None  # started at the stop, used by report
         self._made_report_dir = False
 
     # -- phases ---------------------------------------------------------------------------
@@ -838,7 +850,13 @@ class Mission:
         self.wall_time = time.monotonic() - self.started
         # The flight's rate, before the shutdown drains late odometry into the meter.
         self.flight_rate = monitor.rate.factor
-        grace = self.config.stop_grace
+        config = self.config
+        if self.recorder is not None and config.analyze and config.plots:
+            # They import matplotlib while the nodes stop and the bag is analysed.
+            from apf_analysis.plot_worker import PlotWorkers
+
+            self._plot_workers = PlotWorkers()
+        grace = config.stop_grace
         sim = [p for p in self.flight if p.command is self.setup.commands['sim']]
         rest = [p for p in self.flight if p not in sim]
         self.codes.update(stop_processes([*sim, *rest], grace=grace))
@@ -853,6 +871,11 @@ class Mission:
         for _ in range(20):
             self.executor.spin_once(timeout_sec=0.0)
         self._close_ros()
+
+    def _close_plot_workers(self) -> None:
+        if self._plot_workers is not None:
+            self._plot_workers.close()
+            self._plot_workers = None
 
     def _recorder_code(self) -> None:
         """Wait for the recorder's exit status (stopped in :meth:`stop`)."""
@@ -875,12 +898,17 @@ class Mission:
         plots: list[Path] = []
         if config.record and config.analyze and bag.exists():
             # While the recorder's process ends (its bag is complete).
-            analysis, plots, analysis_error, plots_error = run_analysis(
-                bag,
-                setup.scenario,
-                config.criteria.tolerance,
-                report_dir / 'plots' if config.plots else None,
-            )
+            try:
+                analysis, plots, analysis_error, plots_error = run_analysis(
+                    bag,
+                    setup.scenario,
+                    config.criteria.tolerance,
+                    report_dir / 'plots' if config.plots else None,
+                    self._plot_workers,
+                )
+            finally:
+                self._close_plot_workers()
+        self._close_plot_workers()
         self._recorder_code()
         verdict = judge.verdict(wall_time)
         if verdict is None:  # only when an exception escaped the flight

@@ -1,0 +1,143 @@
+"""Plots drawn in processes of their own, started ahead of the data.
+
+Importing matplotlib and drawing its first figure costs more than the analysis of a
+mission's bag. A caller that will want plots starts :class:`PlotWorkers` early (the
+mission runner: at the verdict, while the nodes stop): each worker process imports
+matplotlib, draws a small figure off screen (:func:`apf_analysis.plots.warm_up`) and
+waits on its standard input. :meth:`PlotWorkers.draw` then hands every worker the decoded
+flight (pickled: the caller's own data, through a pipe) and its share of the figures, so
+they are drawn side by side on as many cores. This module itself does not import
+matplotlib; only the worker processes do (``python -m apf_analysis.plot_worker``).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import pickle
+import subprocess
+import sys
+import threading
+from collections.abc import Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:  # not imported at run time: the caller has the module already
+    from apf_analysis.analyze import FlightData
+
+# The figures of apf_analysis.plots.FIGURES, split in two about equal shares (the field,
+# with its obstacles and the first figure's fonts, is the largest).
+GROUPS: tuple[tuple[str, ...], ...] = (
+    ('field.png', 'position_error.png'),
+    ('altitude.png', 'rotor_speeds.png'),
+)
+DRAW_TIMEOUT = 120.0  # wall s for one worker's figures
+
+
+class PlotWorkers:
+    """Worker processes, one per group of figures, started at construction."""
+
+    def __init__(self, groups: Sequence[Sequence[str]] = GROUPS) -> None:
+        self.groups = [tuple(group) for group in groups]
+        self._procs: list[subprocess.Popen | None] = []
+        for _ in self.groups:
+            try:
+                proc = subprocess.Popen(
+                    [sys.executable, '-m', 'apf_analysis.plot_worker'],
+                    stdin=subprocess.PIPE,
+                    stdout=subprocess.PIPE,
+                    stderr=subprocess.PIPE,
+                )
+            except OSError:
+                proc = None  # its figures are drawn in this process
+            self._procs.append(proc)
+
+    def draw(self, flight: FlightData, directory: str | Path) -> tuple[list[Path], list[str]]:
+        """Every figure of ``flight`` in ``directory``, as
+        :func:`apf_analysis.plots.write_plots` returns them (in its order). A worker that
+        failed has its figures drawn here; an OSError of a worker (the folder cannot be
+        written) is raised as one."""
+        directory = Path(directory)
+        results: list[dict[str, Any] | None] = [None] * len(self.groups)
+
+        def run(index: int, proc: subprocess.Popen) -> None:
+            job = pickle.dumps(
+                {'flight': flight, 'directory': str(directory), 'only': self.groups[index]}
+            )
+            try:
+                out, _ = proc.communicate(job, timeout=DRAW_TIMEOUT)
+            except (subprocess.TimeoutExpired, OSError):
+                proc.kill()
+                proc.communicate()
+                return
+            with contextlib.suppress(ValueError, IndexError):
+                if proc.returncode == 0:
+                    results[index] = json.loads(out.decode().strip().splitlines()[-1])
+
+        threads = []
+        for index, proc in enumerate(self._procs):
+            if proc is not None:
+                thread = threading.Thread(target=run, args=(index, proc), daemon=True)
+                thread.start()
+                threads.append(thread)
+        for thread in threads:
+            thread.join()
+        self._procs = []
+        written: list[Path] = []
+        skipped: list[str] = []
+        for group, result in zip(self.groups, results, strict=True):
+            if result is None:  # the worker failed: draw its share here
+                from apf_analysis.plots import write_plots
+
+                more, missed = write_plots(flight, directory, only=group)
+                written += more
+                skipped += missed
+                continue
+            if result.get('error'):
+                raise OSError(result['error'])
+            written += [Path(p) for p in result['written']]
+            skipped += result['skipped']
+        order = {name: i for i, name in enumerate(name for g in self.groups for name in g)}
+        written.sort(key=lambda p: order.get(p.name, len(order)))
+        return written, skipped
+
+    def close(self) -> None:
+        """End the workers that were not used (their input ends: they exit at once)."""
+        procs, self._procs = self._procs, []
+        for proc in procs:
+            if proc is None:
+                continue
+            with contextlib.suppress(OSError, ValueError):
+                proc.stdin.close()
+            try:
+                proc.wait(timeout=10.0)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+            for stream in (proc.stdout, proc.stderr):
+                with contextlib.suppress(OSError, ValueError):
+                    stream.close()
+
+
+def main() -> int:
+    """The worker: import and warm up matplotlib, then draw the one job read from stdin
+    (nothing when the input ends empty) and print the result as one JSON line."""
+    from apf_analysis.plots import warm_up, write_plots
+
+    warm_up()
+    data = sys.stdin.buffer.read()
+    if not data:
+        return 0
+    job = pickle.loads(data)  # written by the process that started this one
+    result: dict[str, Any] = {'written': [], 'skipped': [], 'error': None}
+    try:
+        written, skipped = write_plots(job['flight'], job['directory'], only=job['only'])
+        result.update(written=[str(p) for p in written], skipped=skipped)
+    except OSError as err:
+        result['error'] = err.strerror or str(err)
+    print(json.dumps(result), flush=True)
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
