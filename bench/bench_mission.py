@@ -14,9 +14,14 @@ Figures per run:
   time per phase of the run (median), with the imports of a new `apf_mission` process,
   and the whole run's real-time factor beside the flight phase's.
 
-Target on the project's machine (2 cores): the flight at least 10x faster than real time.
+- the command itself, as a user runs it (``apf_mission --bag ...`` in a new process, the
+  ROS wheels' bootstrapper included): wall time from the command to the printed report,
+  and to its exit.
 
-    python bench/bench_mission.py [--runs N] [--scenario YAML]
+Targets on the project's machine (2 cores): the flight at least 20x faster than real
+time; the command, with the bag and the plots, at most 3 s to the printed report.
+
+    python bench/bench_mission.py [--runs N] [--scenario YAML] [--default-only]
 """
 
 from __future__ import annotations
@@ -36,7 +41,8 @@ from apf_common.argtypes import positive_int
 from apf_mission.mission import PHASES, MissionConfig, run_mission
 from apf_mission.mission_core import Limits
 
-TARGET_RTF = 10.0
+TARGET_RTF = 20.0
+TARGET_COMMAND_S = 3.0  # wall s from the command to the printed report
 
 
 # (name, record, node parameters, environment): the mission as `apf_mission` runs it (a
@@ -67,6 +73,27 @@ def import_time() -> float:
     started = time.monotonic()
     subprocess.run([sys.executable, '-c', IMPORTS], check=True)
     return time.monotonic() - started
+
+
+def command_time(scenario: str | None, out: Path, index: int) -> tuple[float, float]:
+    """Wall s from starting ``apf_mission`` to its printed report, and to its exit."""
+    bag = out / f'command_{index}.mcap'
+    argv = [str(Path(sys.executable).parent / 'apf_mission'), '--bag', str(bag)]
+    if scenario:
+        argv.insert(1, scenario)
+    started = time.monotonic()
+    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    report = None
+    lines = []
+    for line in proc.stdout:
+        lines.append(line)
+        if report is None and line.startswith('== mission'):
+            report = time.monotonic() - started
+    proc.wait()
+    ended = time.monotonic() - started
+    if proc.returncode != 0 or report is None:
+        raise RuntimeError(f'apf_mission exited with {proc.returncode}:\n' + ''.join(lines))
+    return report, ended
 
 
 def fly(scenario: str | None, record: bool, params: dict, out: Path, plots: bool) -> dict:
@@ -100,6 +127,11 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     parser.add_argument('--runs', type=positive_int, default=1, help='runs per configuration')
     parser.add_argument('--scenario', default=None, help="scenario YAML (default: the paper's)")
+    parser.add_argument(
+        '--default-only',
+        action='store_true',
+        help='only apf_mission as it runs by default (the phase table and the command)',
+    )
     args = parser.parse_args()
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     load = os.getloadavg()
@@ -111,7 +143,8 @@ def main() -> int:
     print(f'scenario: {args.scenario or "paper (embedded)"}; lockstep, real_time_factor 0\n')
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
-        for name, record, params, env in CONFIGURATIONS:
+        configurations = [c for c in CONFIGURATIONS if c[0] == DEFAULT or not args.default_only]
+        for name, record, params, env in configurations:
             saved = {key: os.environ.get(key) for key in env}
             os.environ.update(env)  # inherited by the node processes
             try:
@@ -126,6 +159,7 @@ def main() -> int:
                     else:
                         os.environ[key] = value
             rows.append((name, runs))
+        commands = [command_time(args.scenario, Path(tmp), i) for i in range(args.runs)]
     header = (
         f'{"configuration":24s} {"outcome":10s} {"sim s":>7s} {"flight wall s":>13s} '
         f'{"x real time":>11s} {"total wall s":>12s} {"flown m":>8s}'
@@ -145,8 +179,8 @@ def main() -> int:
         rates = [r['rtf'] for r in runs if r['rtf']]
         medians[name] = statistics.median(rates) if rates else None
     print()
-    base = medians[CONFIGURATIONS[0][0]]
-    full = medians[CONFIGURATIONS[1][0]]
+    base = medians.get(CONFIGURATIONS[0][0])
+    full = medians.get(DEFAULT)
     for name, rate in medians.items():
         if rate and base:
             print(f'{name:24s} median {rate:5.2f}x real time, {rate / base:4.2f} of the baseline')
@@ -154,6 +188,14 @@ def main() -> int:
         verdict = 'met' if full >= TARGET_RTF else 'NOT met'
         print(f'target {TARGET_RTF:g}x real time for apf_mission as it runs by default: {verdict}')
     print_phases(dict(rows)[DEFAULT], [import_time() for _ in range(args.runs)])
+    to_report = statistics.median(c[0] for c in commands)
+    to_exit = statistics.median(c[1] for c in commands)
+    print(
+        f'\nthe command apf_mission (bag and plots), median of {len(commands)}: '
+        f'{to_report:.2f} s to the printed report '
+        f'({", ".join(f"{c[0]:.2f}" for c in commands)}), {to_exit:.2f} s to its exit; '
+        f'target {TARGET_COMMAND_S:g} s: {"met" if to_report <= TARGET_COMMAND_S else "NOT met"}'
+    )
     return 0
 
 

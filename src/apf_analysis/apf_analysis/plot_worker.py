@@ -5,8 +5,9 @@ mission's bag. A caller that will want plots starts :class:`PlotWorkers` early (
 mission runner: at the verdict, while the nodes stop): each worker process imports
 matplotlib, draws a small figure off screen (:func:`apf_analysis.plots.warm_up`) and
 waits on its standard input. :meth:`PlotWorkers.draw` then hands every worker the decoded
-flight (pickled: the caller's own data, through a pipe) and its share of the figures, so
-they are drawn side by side on as many cores. This module itself does not import
+flight (pickled: the caller's own data, through a pipe) and its share of the figures
+(:func:`default_groups`: all of them, or two shares drawn side by side where there are
+more than two cores). This module itself does not import
 matplotlib; only the worker processes do (``python -m apf_analysis.plot_worker``).
 """
 
@@ -14,6 +15,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import os
 import pickle
 import subprocess
 import sys
@@ -25,20 +27,32 @@ from typing import TYPE_CHECKING, Any
 if TYPE_CHECKING:  # not imported at run time: the caller has the module already
     from apf_analysis.analyze import FlightData
 
-# The figures of apf_analysis.plots.FIGURES, split in two about equal shares (the field,
-# with its obstacles and the first figure's fonts, is the largest).
-GROUPS: tuple[tuple[str, ...], ...] = (
+# The figures of apf_analysis.plots.FIGURES in one worker, or split in two about equal
+# shares (the field, with its obstacles, is the largest) where there are cores to spare:
+# each worker pays matplotlib's import, which on two shared cores costs more than the
+# drawing it saves.
+ALL_FIGURES: tuple[tuple[str, ...], ...] = (
+    ('field.png', 'position_error.png', 'altitude.png', 'rotor_speeds.png'),
+)
+SPLIT: tuple[tuple[str, ...], ...] = (
     ('field.png', 'position_error.png'),
     ('altitude.png', 'rotor_speeds.png'),
 )
+
+
+def default_groups() -> tuple[tuple[str, ...], ...]:
+    """Two workers on a machine of more than two cores, else one."""
+    return SPLIT if (os.cpu_count() or 1) > 2 else ALL_FIGURES
+
+
 DRAW_TIMEOUT = 120.0  # wall s for one worker's figures
 
 
 class PlotWorkers:
     """Worker processes, one per group of figures, started at construction."""
 
-    def __init__(self, groups: Sequence[Sequence[str]] = GROUPS) -> None:
-        self.groups = [tuple(group) for group in groups]
+    def __init__(self, groups: Sequence[Sequence[str]] | None = None) -> None:
+        self.groups = [tuple(group) for group in (groups or default_groups())]
         self._procs: list[subprocess.Popen | None] = []
         for _ in self.groups:
             try:

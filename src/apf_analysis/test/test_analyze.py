@@ -786,12 +786,14 @@ def flight(flight_bag):
 
 
 def test_the_groups_cover_every_figure_once():
-    names = [name for group in plot_worker.GROUPS for name in group]
-    assert sorted(names) == sorted(FIGURES)
+    for groups in (plot_worker.ALL_FIGURES, plot_worker.SPLIT, plot_worker.default_groups()):
+        names = [name for group in groups for name in group]
+        assert sorted(names) == sorted(FIGURES)
 
 
-def test_workers_draw_the_figures_write_plots_draws(flight, tmp_path):
-    workers = PlotWorkers()
+@pytest.mark.parametrize('groups', [plot_worker.ALL_FIGURES, plot_worker.SPLIT])
+def test_workers_draw_the_figures_write_plots_draws(flight, tmp_path, groups):
+    workers = PlotWorkers(groups)
     written, skipped = workers.draw(flight, tmp_path / 'workers')
     alone, alone_skipped = write_plots(flight, tmp_path / 'alone')
     assert [p.name for p in written] == [p.name for p in alone] == list(FIGURES)
@@ -803,7 +805,7 @@ def test_workers_draw_the_figures_write_plots_draws(flight, tmp_path):
 
 
 def test_a_failed_worker_s_figures_are_drawn_by_the_caller(flight, tmp_path):
-    workers = PlotWorkers()
+    workers = PlotWorkers(plot_worker.SPLIT)
     broken = workers._procs[0]
     broken.kill()
     broken.wait()
@@ -823,5 +825,5 @@ def test_unused_workers_exit_at_once_without_drawing(tmp_path):
     workers = PlotWorkers()
     procs = list(workers._procs)
     workers.close()
-    assert [p.returncode for p in procs] == [0] * len(plot_worker.GROUPS)
+    assert [p.returncode for p in procs] == [0] * len(plot_worker.default_groups())
     assert not any(Path(tmp_path).iterdir())
