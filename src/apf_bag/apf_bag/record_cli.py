@@ -23,7 +23,7 @@ from apf_bag.bag_writer import (
 from apf_bag.recorder import RecorderNode
 from apf_common.argtypes import non_negative_float, positive_float, positive_int
 from apf_common.dds import use_discovery_profile
-from apf_common.node_main import check_command_line, held, wait_for_start
+from apf_common.node_main import check_command_line, held, profiled, wait_for_start
 from apf_common.params import ParameterError
 from apf_common.ros_args import RosArgsError
 
@@ -33,6 +33,12 @@ RECORDER_NAME = 'apf_recorder'  # RecorderNode's default name
 # stops the recorder after the other nodes have exited.
 STOP_QUIET = 0.1
 SPIN_SLICE = 0.05  # wall s one spin may block before the stop request is looked at
+# Wall s the recorder waits after it wrote messages, so that what comes meanwhile is taken
+# in one wake-up (RecorderNode takes everything queued once a message is older than
+# BEHIND_NS): a wake-up of the executor (a wait set over every subscription) costs about
+# a millisecond in Python, far more than writing a message, and a mission's lockstep
+# sends six messages every few milliseconds.
+BATCH_PERIOD = 0.005
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -218,10 +224,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         executor = SingleThreadedExecutor(context=context)
         executor.add_node(node)
         deadline = time.monotonic() + args.duration if args.duration else None
-        while context.ok() and node.failed is None and not stop_requested:
-            executor.spin_once(timeout_sec=SPIN_SLICE)
-            if deadline is not None and time.monotonic() >= deadline:
-                break
+        with profiled('apf_record'):
+            while context.ok() and node.failed is None and not stop_requested:
+                before = node.message_count
+                executor.spin_once(timeout_sec=SPIN_SLICE)
+                if node.message_count != before:
+                    # Let the next messages gather: the next wake-up takes them together.
+                    time.sleep(BATCH_PERIOD)
+                if deadline is not None and time.monotonic() >= deadline:
+                    break
         if stop_requested and node.failed is None and args.stop_grace > 0:
             stop_grace(node, executor, context, args.stop_grace, args.stop_quiet)
         if node.failed:

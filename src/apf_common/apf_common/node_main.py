@@ -17,7 +17,7 @@ import os
 import select
 import signal
 import sys
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from types import FrameType
 
 import rclpy
@@ -43,6 +43,7 @@ CHECK_PARAMS = '--check-params'
 # variable to 1 in their environment: the node then imports everything and checks its
 # command line, but joins the graph (rclpy.init) only once START_LINE comes on its stdin.
 HOLD_VARIABLE = 'APF_HOLD_UNTIL_START'
+PROFILE_VARIABLE = 'APF_PROFILE_DIR'  # profiled(): where the spin loop's statistics go
 START_LINE = 'start'
 
 
@@ -154,6 +155,29 @@ class StopFlag:
         return self.signum is not None
 
 
+@contextlib.contextmanager
+def profiled(executable: str) -> Iterator[None]:
+    """With ``APF_PROFILE_DIR`` set: the block under cProfile, its statistics written to
+    ``<APF_PROFILE_DIR>/<executable>-<pid>.prof`` (read them with ``pstats``); otherwise
+    nothing. For measuring where a node's time goes in a mission (the variable is
+    inherited by the nodes ``apf_mission`` starts)."""
+    folder = os.environ.get(PROFILE_VARIABLE)
+    if not folder:
+        yield
+        return
+    import cProfile
+
+    profile = cProfile.Profile()
+    profile.enable()
+    try:
+        yield
+    finally:
+        profile.disable()
+        with contextlib.suppress(OSError):
+            os.makedirs(folder, exist_ok=True)
+            profile.dump_stats(os.path.join(folder, f'{executable}-{os.getpid()}.prof'))
+
+
 def run_node(
     make_node: Callable[[], Node],
     executable: str,
@@ -207,8 +231,9 @@ def run_node(
             node = make_node()
             executor = make_executor()
             executor.add_node(node)
-            while not stop and rclpy.ok() and getattr(node, 'exit_code', None) is None:
-                executor.spin_once(timeout_sec=SPIN_SLICE)
+            with profiled(executable):
+                while not stop and rclpy.ok() and getattr(node, 'exit_code', None) is None:
+                    executor.spin_once(timeout_sec=SPIN_SLICE)
             code = getattr(node, 'exit_code', None)
             if code is not None:
                 return int(code)

@@ -45,3 +45,20 @@ def test_a_stop_request_ends_the_wait_without_starting():
     finally:
         os.close(read)
         os.close(write)
+
+
+def test_the_spin_loop_is_profiled_only_when_asked(tmp_path, monkeypatch):
+    import pstats
+
+    from apf_common.node_main import PROFILE_VARIABLE, profiled
+
+    monkeypatch.delenv(PROFILE_VARIABLE, raising=False)
+    with profiled('quiet_node'):
+        sum(range(1000))
+    assert not list(tmp_path.iterdir())
+    monkeypatch.setenv(PROFILE_VARIABLE, str(tmp_path / 'prof'))
+    with profiled('busy_node'):
+        sorted(range(1000), key=lambda v: -v)
+    (written,) = (tmp_path / 'prof').iterdir()
+    assert written.name == f'busy_node-{os.getpid()}.prof'
+    assert pstats.Stats(str(written)).total_calls > 1000  # the key function, at least
