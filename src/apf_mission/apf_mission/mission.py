@@ -988,8 +988,13 @@ class Mission:
     def tick(self) -> None:
         """One look at the graph: drain what arrived, call ``on_tick``, sleep out TICK."""
         tick_end = time.monotonic() + TICK
-        for _ in range(8):  # drain what arrived (odometry keeps only the newest)
+        # Drain what arrived (odometry keeps only the newest), and stop at the first look
+        # that finds nothing: each look builds a wait set, about a millisecond of Python.
+        for _ in range(8):
+            before = self.monitor.callbacks
             self.executor.spin_once(timeout_sec=0.0)
+            if self.monitor.callbacks == before:
+                break
         self.monitor.flush_goal()
         if self.config.on_tick is not None:
             self.config.on_tick(self.monitor, {p.name: p for p in self.processes})

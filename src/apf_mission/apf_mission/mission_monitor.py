@@ -86,6 +86,7 @@ class MissionMonitor:
         self.odometry: list[tuple[float, np.ndarray]] = []  # thinned samples (t, xyz)
         self.not_json: dict[str, int] = {}  # topic -> messages that were not JSON objects
         self.last_odometry: Odometry | None = None
+        self.callbacks = 0  # messages taken so far (any topic): Mission.tick drains by it
         self._t0 = time.monotonic()
         node = self.node
         # quad/odom is taken only once a plan is here: the simulator's start gate waits
@@ -112,6 +113,7 @@ class MissionMonitor:
     # -- callbacks ------------------------------------------------------------------------
 
     def _on_odom(self, msg: Odometry) -> None:
+        self.callbacks += 1
         t = stamp_seconds(msg.header.stamp)
         p = msg.pose.pose.position
         v = msg.twist.twist.linear  # body frame: its norm is the speed all the same
@@ -138,6 +140,7 @@ class MissionMonitor:
         return None
 
     def _on_status(self, msg: String) -> None:
+        self.callbacks += 1
         status = self._json_object(topics.SIM_STATUS, msg.data)
         if status is None:
             return
@@ -145,6 +148,7 @@ class MissionMonitor:
         self.judge.on_status(status)
 
     def _on_event(self, msg: String) -> None:
+        self.callbacks += 1
         event = self._json_object(topics.PLANNER_EVENTS, msg.data)
         if event is None:
             return
@@ -155,6 +159,7 @@ class MissionMonitor:
         self.on_text(format_event(event))
 
     def _on_mission_status(self, msg: DiagnosticStatus) -> None:
+        self.callbacks += 1
         status = parse_status(msg)
         if status is None:
             return
@@ -162,6 +167,7 @@ class MissionMonitor:
         self.judge.on_mission_status(status)
 
     def _on_plan(self, msg: Path) -> None:
+        self.callbacks += 1
         waypoints = np.array(
             [[p.pose.position.x, p.pose.position.y, p.pose.position.z] for p in msg.poses]
         ).reshape(-1, 3)
@@ -180,6 +186,7 @@ class MissionMonitor:
         )
 
     def _on_goal(self, msg: PoseStamped) -> None:
+        self.callbacks += 1
         goal = (msg.pose.position.x, msg.pose.position.y)
         if not all(math.isfinite(v) for v in goal):
             return
