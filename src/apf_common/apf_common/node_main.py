@@ -32,7 +32,7 @@ from apf_common.params import ParameterError, ParamSpec, check_overrides, format
 from apf_common.ros_args import NodeArguments, RosArgsError, parse_node_arguments
 from apf_common.safe_yaml import excerpt
 
-SPIN_SLICE = 0.1  # s: how long one spin_once may block before the stop flag is looked at
+SPIN_SLICE = 0.05  # s: how long one spin_once may block before the stop flag is looked at
 # Wall s between two lines of a warning that a peer on the graph can trigger at will (a bad
 # plan, goal or command): rclpy's ``throttle_duration_sec``, so a flood gives one line per
 # period, with the count so far in it, not one per message.

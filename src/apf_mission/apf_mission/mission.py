@@ -745,7 +745,9 @@ class Mission:
         self._closed = False
         self._lock: TextIO | None = None
         self._held: dict[str, NodeProcess] = {}  # started by check_graph, until launch
-        self._recorder_stop: _Background | None = None  # the recorder's stop, until report
+        # The stops of the flight nodes and of the recorder (stop), awaited by report.
+        self._flight_stop: _Background | None = None
+        self._recorder_stop: _Background | None = None
         self._plot_workers: PlotWorkers | None = None  # started at the stop, used by report
         self._made_report_dir = False
 
@@ -838,10 +840,11 @@ class Mission:
         """Phase 5: SIGINT to the simulator, the controller, the planner and the monitor
         node at once (after the verdict the simulator holds its clock, so no lockstep
         traffic is running; each node takes the signal between two callbacks), then,
-        once they have exited, to the recorder, which finalizes the bag. The phase ends
-        when the bag is finalized (or the recorder exited): the recorder's own teardown
-        goes on while :meth:`report` analyses the bag, which waits for its exit status
-        before the verdict. Late messages are drained and the monitor shut down."""
+        once each has exited or left the graph (its node destroyed: it publishes no
+        more), to the recorder, which finalizes the bag. The phase ends when the bag is
+        finalized (or the recorder exited): the processes' own exits go on while
+        :meth:`report` analyses the bag, which waits for their exit statuses before the
+        verdict. Late messages are drained and the monitor shut down."""
         if self._closed:
             return
         monitor = self.monitor
@@ -859,14 +862,26 @@ class Mission:
         grace = config.stop_grace
         sim = [p for p in self.flight if p.command is self.setup.commands['sim']]
         rest = [p for p in self.flight if p not in sim]
-        self.codes.update(stop_processes([*sim, *rest], grace=grace))
+        self._flight_stop = _Background(stop_processes, [*sim, *rest], grace=grace)
         if self.recorder is not None:
+            # The recorder is stopped once no flight node can publish any more: each has
+            # exited or left the graph (its node destroyed; what remains is the
+            # interpreter's exit).
+            node = self.monitor.node
+            names = {p.name for p in self.flight}
+            while not self._flight_stop.done():
+                self.executor.spin_once(timeout_sec=TICK / 4)
+                running = {p.name for p in self.flight if p.poll() is None}
+                if not running & names & set(node.get_node_names()):
+                    break
             self._recorder_stop = _Background(
                 stop_processes, [self.recorder], grace=max(grace, 20.0)
             )
             bag = self.setup.bag
             while not self._recorder_stop.done() and not bag_is_finalized(bag):
                 self.executor.spin_once(timeout_sec=TICK / 4)
+        else:
+            self._stopped_processes()
         # Late messages (the last plan, events) still in the queue.
         for _ in range(20):
             self.executor.spin_once(timeout_sec=0.0)
@@ -877,11 +892,13 @@ class Mission:
             self._plot_workers.close()
             self._plot_workers = None
 
-    def _recorder_code(self) -> None:
-        """Wait for the recorder's exit status (stopped in :meth:`stop`)."""
-        if self._recorder_stop is not None:
-            self.codes.update(self._recorder_stop.result())
-            self._recorder_stop = None
+    def _stopped_processes(self) -> None:
+        """Wait for the exit status of every process stopped in :meth:`stop`."""
+        for attribute in ('_flight_stop', '_recorder_stop'):
+            stopping = getattr(self, attribute)
+            if stopping is not None:
+                self.codes.update(stopping.result())
+                setattr(self, attribute, None)
 
     def report(self) -> MissionResult:
         """Phase 6: the verdict, the bag checked and analysed, plots, ``report.json``.
@@ -909,7 +926,7 @@ class Mission:
             finally:
                 self._close_plot_workers()
         self._close_plot_workers()
-        self._recorder_code()
+        self._stopped_processes()
         verdict = judge.verdict(wall_time)
         if verdict is None:  # only when an exception escaped the flight
             outcome, reason = Outcome.INTERRUPTED, 'stopped'
