@@ -2,13 +2,14 @@
 
 Importing matplotlib and drawing its first figure costs more than the analysis of a
 mission's bag. A caller that will want plots starts :class:`PlotWorkers` early (the
-mission runner: at the verdict, while the nodes stop): each worker process imports
-matplotlib, draws a small figure off screen (:func:`apf_analysis.plots.warm_up`) and
-waits on its standard input. :meth:`PlotWorkers.draw` then hands every worker the decoded
-flight (pickled: the caller's own data, through a pipe) and its share of the figures
-(:func:`default_groups`: all of them, or two shares drawn side by side where there are
-more than two cores). This module itself does not import
-matplotlib; only the worker processes do (``python -m apf_analysis.plot_worker``).
+mission runner: as it releases the nodes, so the import runs during the start gate):
+each worker process imports matplotlib, draws a small figure off screen
+(:func:`apf_analysis.plots.warm_up`) and waits on its standard input.
+:meth:`PlotWorkers.draw` then hands every worker the decoded flight (pickled: the
+caller's own data, through a pipe) and its share of the figures (:func:`default_groups`:
+all of them, or two shares drawn side by side where there are more than two cores). This
+module itself does not import matplotlib; only the worker processes do
+(``python -m apf_analysis.plot_worker``).
 """
 
 from __future__ import annotations

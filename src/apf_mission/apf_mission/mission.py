@@ -748,7 +748,7 @@ class Mission:
         # The stops of the flight nodes and of the recorder (stop), awaited by report.
         self._flight_stop: _Background | None = None
         self._recorder_stop: _Background | None = None
-        self._plot_workers: PlotWorkers | None = None  # started at the stop, used by report
+        self._plot_workers: PlotWorkers | None = None  # started by launch, used by report
         self._made_report_dir = False
 
     # -- phases ---------------------------------------------------------------------------
@@ -803,6 +803,13 @@ class Mission:
             else:
                 self.flight.append(proc)
         self._held = {}
+        config = self.config
+        if self.recorder is not None and config.analyze and config.plots:
+            # It imports matplotlib during the start gate, then waits (no CPU) for the
+            # flight to be over and the bag analysed.
+            from apf_analysis.plot_worker import PlotWorkers
+
+            self._plot_workers = PlotWorkers()
 
     def start_gate(self) -> None:
         """Phase 3: wait until sim time moves: the simulator's start gate has seen every
@@ -853,13 +860,7 @@ class Mission:
         self.wall_time = time.monotonic() - self.started
         # The flight's rate, before the shutdown drains late odometry into the meter.
         self.flight_rate = monitor.rate.factor
-        config = self.config
-        if self.recorder is not None and config.analyze and config.plots:
-            # They import matplotlib while the nodes stop and the bag is analysed.
-            from apf_analysis.plot_worker import PlotWorkers
-
-            self._plot_workers = PlotWorkers()
-        grace = config.stop_grace
+        grace = self.config.stop_grace
         sim = [p for p in self.flight if p.command is self.setup.commands['sim']]
         rest = [p for p in self.flight if p not in sim]
         self._flight_stop = _Background(stop_processes, [*sim, *rest], grace=grace)
