@@ -45,6 +45,8 @@ CHECK_PARAMS = '--check-params'
 HOLD_VARIABLE = 'APF_HOLD_UNTIL_START'
 PROFILE_VARIABLE = 'APF_PROFILE_DIR'  # profiled(): where the spin loop's statistics go
 START_LINE = 'start'
+# What a held process prints (stdout) once it waits for START_LINE: its imports are done.
+READY_LINE = 'held: imports done, waiting for the start line'
 
 
 def wants_help(argv: Sequence[str]) -> bool:
@@ -93,12 +95,13 @@ def held() -> bool:
 
 
 def wait_for_start(stop: Callable[[], bool] = lambda: False, stdin: int | None = None) -> bool:
-    """Block until :data:`START_LINE` arrives on ``stdin`` (a file descriptor; default this
-    process's standard input). False when the input ends without it (the runner refused
-    to start the mission, or died) or when ``stop()`` turns true (SIGINT, SIGTERM): then
-    the process must exit without joining the graph. Looks at ``stop`` every
-    SPIN_SLICE."""
+    """Print :data:`READY_LINE`, then block until :data:`START_LINE` arrives on ``stdin``
+    (a file descriptor; default this process's standard input). False when the input
+    ends without it (the runner refused to start the mission, or died) or when
+    ``stop()`` turns true (SIGINT, SIGTERM): then the process must exit without joining
+    the graph. Looks at ``stop`` every SPIN_SLICE."""
     fd = sys.stdin.fileno() if stdin is None else stdin
+    print(READY_LINE, flush=True)
     line = b''
     while not stop():
         readable, _, _ = select.select([fd], [], [], SPIN_SLICE)

@@ -13,9 +13,10 @@ def test_the_profile_is_a_default_participant_profile_with_faster_announcements(
     assert participant.get('is_default_profile') == 'true'
     config = participant.find(f'{NS}rtps/{NS}builtin/{NS}discovery_config')
     lease = config.find(f'{NS}leaseAnnouncement/{NS}nanosec')
-    assert int(lease.text) == 500_000_000  # 0.5 s, against Fast DDS's 3 s
+    assert int(lease.text) == 200_000_000  # 0.2 s, against Fast DDS's 3 s
     initial = config.find(f'{NS}initialAnnouncements')
-    assert int(initial.find(f'{NS}count').text) == 10
+    assert int(initial.find(f'{NS}count').text) == 20
+    assert int(initial.find(f'{NS}period/{NS}nanosec').text) == 25_000_000
     # Nothing else: the transports stay rmw_fastrtps's (it sets them for LOCALHOST).
     assert config.find(f'{NS}leaseDuration') is None
     assert participant.find(f'{NS}rtps/{NS}userTransports') is None

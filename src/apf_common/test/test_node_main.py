@@ -3,7 +3,7 @@ graph joins it only on the runner's start line."""
 
 import os
 
-from apf_common.node_main import START_LINE, wait_for_start
+from apf_common.node_main import READY_LINE, START_LINE, wait_for_start
 
 
 def pipe_with(data: bytes, close: bool = True) -> int:
@@ -14,12 +14,13 @@ def pipe_with(data: bytes, close: bool = True) -> int:
     return read
 
 
-def test_the_start_line_starts_the_node():
+def test_the_start_line_starts_the_node(capsys):
     fd = pipe_with(f'{START_LINE}\n'.encode(), close=False)
     try:
         assert wait_for_start(stdin=fd)
     finally:
         os.close(fd)
+    assert capsys.readouterr().out == READY_LINE + '\n'  # what the runner waits for
 
 
 def test_the_end_of_the_input_or_another_line_does_not():

@@ -89,9 +89,11 @@ MONITOR_NODE = 'mission_monitor'
 RUNNER_NODE = 'apf_mission'  # the runner's in-process monitor
 LOCKSTEP_TIMEOUT = 5.0  # wall s (the simulator's default is 1 s)
 DISCOVERY_WAIT = 30.0  # wall s for the graph to connect before the flight; then go on
-# Wall s of discovery before looking for another mission's nodes: two periods of the
-# discovery profile's announcements (apf_common.dds), while the nodes start held.
-GRAPH_WAIT = 1.0
+# Wall s of the look for another mission's nodes, at least: two and a half periods of the
+# discovery profile's participant announcements (apf_common.dds). It goes on while the
+# held nodes import (free: they are not ready to start anyway), up to HELD_WAIT.
+GRAPH_WAIT = 0.5
+HELD_WAIT = 30.0
 # The order the node processes are started in (the planner, the slowest to import, first).
 START_ORDER = ('planner', 'sim', 'controller', 'monitor', 'recorder')
 # The phases of run_mission, as MissionResult.phase_walls names them.
@@ -497,13 +499,20 @@ def domain_lock(domain: str) -> TextIO:
 FLIGHT_NODES = ('quad_sim', 'quad_controller', 'apf_planner')
 
 
-def graph_conflict(node: Node, executor: SingleThreadedExecutor, wait: float = GRAPH_WAIT) -> str:
+def graph_conflict(
+    node: Node,
+    executor: SingleThreadedExecutor,
+    wait: float = GRAPH_WAIT,
+    until: Callable[[], bool] = lambda: True,
+    longest: float = HELD_WAIT,
+) -> str:
     """Why this mission cannot start here ('' when it can): nodes of another mission seen.
 
-    Looks for ``wait`` seconds (discovery of what already runs in this domain takes a
-    moment), and answers as soon as it sees one.
+    Looks for at least ``wait`` seconds (discovery of what already runs in this domain
+    takes a moment) and on until ``until()`` holds (the held nodes are ready: looking
+    longer costs nothing then), at most ``longest``; answers as soon as it sees one.
     """
-    deadline = time.monotonic() + wait
+    started = time.monotonic()
     ns = node.get_namespace()
     while True:
         executor.spin_once(timeout_sec=0.05)
@@ -515,7 +524,8 @@ def graph_conflict(node: Node, executor: SingleThreadedExecutor, wait: float = G
         odom = [i.node_name for i in node.get_publishers_info_by_topic(topics.ODOM)]
         if found or odom:
             break
-        if time.monotonic() >= deadline:
+        elapsed = time.monotonic() - started
+        if elapsed >= longest or (elapsed >= wait and until()):
             return ''
     domain = os.environ.get('ROS_DOMAIN_ID', '0')
     known = [name for name in odom if not name.startswith('_')]  # names come a bit later
@@ -770,7 +780,14 @@ class Mission:
         try:
             self._lock = domain_lock(os.environ.get('ROS_DOMAIN_ID', '0'))
             self._start_held()
-            conflict = graph_conflict(self.monitor.node, self.executor, self.config.graph_wait)
+            conflict = graph_conflict(
+                self.monitor.node,
+                self.executor,
+                self.config.graph_wait,
+                until=lambda: all(
+                    p.ready.is_set() or p.poll() is not None for p in self._held.values()
+                ),
+            )
         except BaseException:
             self._discard_held()
             self._close_ros()

@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TextIO
 
-from apf_common.node_main import HOLD_VARIABLE, START_LINE
+from apf_common.node_main import HOLD_VARIABLE, READY_LINE, START_LINE
 
 
 class LaunchError(RuntimeError):
@@ -182,6 +182,7 @@ class NodeProcess:
         else:
             environment.pop(HOLD_VARIABLE, None)
         self.held = hold
+        self.ready = threading.Event()  # a held process printed READY_LINE
         try:
             self.proc = subprocess.Popen(
                 self.argv,
@@ -203,6 +204,8 @@ class NodeProcess:
         for raw in iter(self.proc.stdout.readline, b''):
             line = raw.decode('utf-8', 'replace')
             self._tail.append(line.rstrip('\n'))
+            if line.strip() == READY_LINE:
+                self.ready.set()
             log = self._log
             if log is None:
                 continue

@@ -113,7 +113,9 @@ def test_held_nodes_join_the_graph_only_when_released(tmp_path):
 def test_a_refused_mission_ends_its_held_nodes_before_they_join(tmp_path, monkeypatch):
     monkeypatch.setattr(mission_module, 'domain_lock', lambda domain: io.StringIO())
     monkeypatch.setattr(
-        mission_module, 'graph_conflict', lambda *args: 'quad_sim already running in test'
+        mission_module,
+        'graph_conflict',
+        lambda *args, **kwargs: 'quad_sim already running in test',
     )
     mission = Mission(validate(MissionConfig(bag=tmp_path / 'm.mcap', quiet=True)))
     processes = []
@@ -131,3 +133,21 @@ def test_a_refused_mission_ends_its_held_nodes_before_they_join(tmp_path, monkey
     }  # fmt: skip
     assert [p.poll() for p in processes] == [0] * 5  # each ended itself, never joined
     assert not (tmp_path / 'm.mcap').exists() and not (tmp_path / 'm_report').exists()
+
+
+def test_the_look_at_the_graph_lasts_until_the_held_nodes_are_ready(tmp_path, monkeypatch):
+    monkeypatch.setattr(mission_module, 'domain_lock', lambda domain: io.StringIO())
+    mission = Mission(validate(MissionConfig(bag=tmp_path / 'm.mcap', quiet=True)))
+    try:
+        started = time.monotonic()
+        mission.check_graph()  # nothing else in this test's domain: no conflict
+        assert time.monotonic() - started >= mission_module.GRAPH_WAIT
+        held = list(mission._held.values())
+        assert len(held) == 5 and all(p.ready.is_set() for p in held)
+        assert [p.poll() for p in held] == [None] * 5  # waiting, not on the graph
+        assert not set(node_names(mission)) & {p.name for p in held}
+    finally:
+        mission._discard_held()
+        mission.judge.interrupt('stopped by test')
+        mission.stop()
+    assert [p.poll() for p in held] == [0] * 5

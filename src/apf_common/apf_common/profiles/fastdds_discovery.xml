@@ -1,11 +1,12 @@
 <?xml version="1.0" encoding="UTF-8" ?>
 <!--
   The default Fast DDS participant profile of every process of the stack (apf_common.dds):
-  a longer burst of initial announcements and a participant announcement every 0.5 s
-  instead of every 3 s. On a loaded start-up a participant can miss the first
-  announcements of the others and otherwise finds them only at the next periodic one,
-  about 3 s later (docs/mission.md, 'Where the wall time goes'). The lease stays at the
-  default 20 s. A user's own FASTRTPS_DEFAULT_PROFILES_FILE takes precedence.
+  a longer, denser burst of initial announcements (20, 25 ms apart) and a participant
+  announcement every 0.2 s instead of every 3 s. On a loaded start-up a participant can
+  miss the first announcements of the others and otherwise finds them only at the next
+  periodic one, about 3 s later (docs/mission.md, 'Where the wall time goes'). The lease
+  stays at the default 20 s. A user's own FASTRTPS_DEFAULT_PROFILES_FILE takes
+  precedence.
 -->
 <profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <participant profile_name="fast_discovery" is_default_profile="true">
@@ -13,10 +14,10 @@
       <builtin>
         <discovery_config>
           <initialAnnouncements>
-            <count>10</count>
-            <period><nanosec>50000000</nanosec></period>
+            <count>20</count>
+            <period><nanosec>25000000</nanosec></period>
           </initialAnnouncements>
-          <leaseAnnouncement><nanosec>500000000</nanosec></leaseAnnouncement>
+          <leaseAnnouncement><nanosec>200000000</nanosec></leaseAnnouncement>
         </discovery_config>
       </builtin>
     </rtps>
