@@ -21,10 +21,12 @@ system tests and the bench use it), in the phases of :class:`Mission`:
 4. fly (:meth:`Mission.fly`): watch with an in-process monitor node until the mission
    monitor node's verdict on ``mission/status`` (at the goal, crashed, a limit passed),
    a node dies, the flight stalls, or Ctrl-C;
-5. stop (:meth:`Mission.stop`): the simulator, then the controller and the planner
-   (SIGINT, then SIGTERM and SIGKILL after a grace), then the recorder;
-6. report (:meth:`Mission.report`): check that the bag was finalized, run the analysis and
-   write the report, the plots and the node logs into a folder beside the bag.
+5. stop (:meth:`Mission.stop`): the simulator, the controller, the planner and the
+   monitor node together (SIGINT, then SIGTERM and SIGKILL after a grace), then, once
+   they have left the graph, the recorder; the phase ends when the bag is finalized;
+6. report (:meth:`Mission.report`): run the analysis (the plots drawn by a worker
+   process started at the release), collect the exit statuses, and write the report,
+   the plots and the node logs into a folder beside the bag.
 """
 
 from __future__ import annotations
@@ -871,6 +873,7 @@ class Mission:
         verdict. Late messages are drained and the monitor shut down."""
         if self._closed:
             return
+        self._discard_held()  # started by check_graph, never released (an interruption)
         monitor = self.monitor
         self.printer.progress(format_progress(monitor.progress()), monitor.wall(), force=True)
         self.printer.end()
