@@ -1,9 +1,14 @@
-"""The node entry point's held start: a node started by a runner that first looks at the
-graph joins it only on the runner's start line."""
+"""The node entry point: the held start (a node started by a runner that first looks at
+the graph joins it only on the runner's start line), profiling, and a stopping node
+waiting for its reliable readers (node_main.wait_for_readers)."""
 
 import os
 
-from apf_common.node_main import READY_LINE, START_LINE, wait_for_start
+import rclpy
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from std_msgs.msg import String
+
+from apf_common.node_main import READY_LINE, START_LINE, wait_for_readers, wait_for_start
 
 
 def pipe_with(data: bytes, close: bool = True) -> int:
@@ -63,3 +68,26 @@ def test_the_spin_loop_is_profiled_only_when_asked(tmp_path, monkeypatch):
     (written,) = (tmp_path / 'prof').iterdir()
     assert written.name == f'busy_node-{os.getpid()}.prof'
     assert pstats.Stats(str(written)).total_calls > 1000  # the key function, at least
+
+
+def test_a_node_waits_for_its_readers_and_a_missing_ack_is_bounded():
+    rclpy.init(domain_id=97)
+    try:
+        writer, reader = rclpy.create_node('acked_writer'), rclpy.create_node('acked_reader')
+        reliable = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+        pub = writer.create_publisher(String, 'acked', reliable)
+        reader.create_subscription(String, 'acked', lambda _msg: None, reliable)
+        for _ in range(200):  # matched both ways
+            if pub.get_subscription_count() and reader.count_publishers('acked'):
+                break
+            rclpy.spin_once(writer, timeout_sec=0.02)
+        assert pub.get_subscription_count() == 1
+        for i in range(50):
+            pub.publish(String(data=str(i)))
+        assert wait_for_readers(writer, 5.0) is True
+        # No publisher at all: nothing to wait for.
+        assert wait_for_readers(rclpy.create_node('idle_writer'), 0.0) is True
+        writer.destroy_node()
+        reader.destroy_node()
+    finally:
+        rclpy.try_shutdown()
