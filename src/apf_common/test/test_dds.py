@@ -17,6 +17,11 @@ def test_the_profile_is_a_default_participant_profile_with_faster_announcements(
     initial = config.find(f'{NS}initialAnnouncements')
     assert int(initial.find(f'{NS}count').text) == 20
     assert int(initial.find(f'{NS}period/{NS}nanosec').text) == 25_000_000
+    # The writers' heartbeat: a stopping node's wait for acknowledgments ends within 0.1 s.
+    (writer,) = root.findall(f'{NS}data_writer')
+    assert writer.get('is_default_profile') == 'true'
+    beat = writer.find(f'{NS}times/{NS}heartbeatPeriod/{NS}nanosec')
+    assert int(beat.text) == 100_000_000
     # Nothing else: the transports stay rmw_fastrtps's (it sets them for LOCALHOST).
     assert config.find(f'{NS}leaseDuration') is None
     assert participant.find(f'{NS}rtps/{NS}userTransports') is None
