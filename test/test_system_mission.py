@@ -6,6 +6,7 @@ flown again, this time through the `apf_mission` command, ends in the same state
 1e-9 m, at every common odometry stamp.
 """
 
+import itertools
 import json
 import subprocess
 from pathlib import Path
@@ -139,6 +140,19 @@ def test_the_bag_decodes_fully_with_independent_readers(flight):
             decoded[channel.topic] = decoded.get(channel.topic, 0) + 1
     assert decoded == counts
     assert flight.analysis['topics']['/quad/odom'] == counts['/quad/odom']
+
+
+def test_every_odometry_period_is_recorded_from_t0_to_the_verdict(flight):
+    # The held start, the release of every node at once and the stop that ends with the
+    # bag finalized lose nothing of the flight: one odometry per 20 ms period (50 Hz
+    # lockstep), none missing, from t = 0 up to the last one the runner saw.
+    stamps = sorted(odometry_by_stamp(flight.bag))
+    assert stamps[0] == 0
+    period = 20_000_000
+    gaps = [(a * 1e-9, b * 1e-9) for a, b in itertools.pairwise(stamps) if b - a != period]
+    assert gaps == []
+    assert stamps[-1] * 1e-9 >= flight.sim_time - 1e-9
+    assert flight.messages_lost is None
 
 
 def test_the_same_mission_twice_ends_in_the_same_state(flight, tmp_path):
