@@ -13,10 +13,12 @@ from __future__ import annotations
 import contextlib
 import faulthandler
 import io
+import os
+import select
 import signal
 import sys
 import time
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from types import FrameType
 
 import rclpy
@@ -32,7 +34,7 @@ from apf_common.params import ParameterError, ParamSpec, check_overrides, format
 from apf_common.ros_args import NodeArguments, RosArgsError, parse_node_arguments
 from apf_common.safe_yaml import excerpt
 
-SPIN_SLICE = 0.1  # s: how long one spin_once may block before the stop flag is looked at
+SPIN_SLICE = 0.05  # s: how long one spin_once may block before the stop flag is looked at
 # s, wall: at most this long a stopping node waits for its reliable readers to acknowledge
 # what it published (wait_for_acknowledgments), in all its publishers together.
 ACK_WAIT_S = 2.0
@@ -42,6 +44,14 @@ ACK_WAIT_S = 2.0
 WARN_THROTTLE_S = 5.0
 EXIT_BAD_INPUT = 2
 CHECK_PARAMS = '--check-params'
+# A runner that starts its nodes before it has looked at the graph (apf_mission) sets this
+# variable to 1 in their environment: the node then imports everything and checks its
+# command line, but joins the graph (rclpy.init) only once START_LINE comes on its stdin.
+HOLD_VARIABLE = 'APF_HOLD_UNTIL_START'
+PROFILE_VARIABLE = 'APF_PROFILE_DIR'  # profiled(): where the spin loop's statistics go
+START_LINE = 'start'
+# What a held process prints (stdout) once it waits for START_LINE: its imports are done.
+READY_LINE = 'held: imports done, waiting for the start line'
 
 
 def wants_help(argv: Sequence[str]) -> bool:
@@ -81,6 +91,34 @@ def _check_only(own: Sequence[str]) -> bool:
 
 
 _active_stop: StopFlag | None = None
+
+
+def held() -> bool:
+    """True when this process was started to wait for :data:`START_LINE`
+    (:data:`HOLD_VARIABLE`)."""
+    return os.environ.get(HOLD_VARIABLE) == '1'
+
+
+def wait_for_start(stop: Callable[[], bool] = lambda: False, stdin: int | None = None) -> bool:
+    """Print :data:`READY_LINE`, then block until :data:`START_LINE` arrives on ``stdin``
+    (a file descriptor; default this process's standard input). False when the input
+    ends without it (the runner refused to start the mission, or died) or when
+    ``stop()`` turns true (SIGINT, SIGTERM): then the process must exit without joining
+    the graph. Looks at ``stop`` every SPIN_SLICE."""
+    fd = sys.stdin.fileno() if stdin is None else stdin
+    print(READY_LINE, flush=True)
+    line = b''
+    while not stop():
+        readable, _, _ = select.select([fd], [], [], SPIN_SLICE)
+        if not readable:
+            continue
+        chunk = os.read(fd, 64)
+        if not chunk:
+            return False
+        line += chunk
+        if b'\n' in line:
+            return line.split(b'\n', 1)[0].strip() == START_LINE.encode()
+    return False
 
 
 def stop_requested() -> bool:
@@ -125,6 +163,29 @@ class StopFlag:
         return self.signum is not None
 
 
+@contextlib.contextmanager
+def profiled(executable: str) -> Iterator[None]:
+    """With ``APF_PROFILE_DIR`` set: the block under cProfile, its statistics written to
+    ``<APF_PROFILE_DIR>/<executable>-<pid>.prof`` (read them with ``pstats``); otherwise
+    nothing. For measuring where a node's time goes in a mission (the variable is
+    inherited by the nodes ``apf_mission`` starts)."""
+    folder = os.environ.get(PROFILE_VARIABLE)
+    if not folder:
+        yield
+        return
+    import cProfile
+
+    profile = cProfile.Profile()
+    profile.enable()
+    try:
+        yield
+    finally:
+        profile.disable()
+        with contextlib.suppress(OSError):
+            os.makedirs(folder, exist_ok=True)
+            profile.dump_stats(os.path.join(folder, f'{executable}-{os.getpid()}.prof'))
+
+
 def run_node(
     make_node: Callable[[], Node],
     executable: str,
@@ -142,7 +203,9 @@ def run_node(
     checked (:func:`check_command_line`) before ROS starts: a refusal is one line on
     stderr naming what is wrong and status 2 (no traceback); so is a parameter the node
     itself refuses at start-up (:class:`ParameterError`). A node that sets its
-    ``exit_code`` attribute (not None) ends the spin and exits with that status.
+    ``exit_code`` attribute (not None) ends the spin and exits with that status. Started
+    held (:data:`HOLD_VARIABLE`), the node joins the graph only on :data:`START_LINE`
+    (:func:`wait_for_start`), and exits 0 without joining it when its input ends first.
     """
     argv = list(sys.argv if argv is None else argv)
     specs = list(specs)
@@ -163,6 +226,8 @@ def run_node(
         faulthandler.enable()
     use_discovery_profile()
     with StopFlag() as stop:
+        if held() and not wait_for_start(lambda: bool(stop)):
+            return 0  # never joined the graph
         try:
             rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
         except Exception as err:  # what rcl refuses that the check above let through
@@ -174,8 +239,9 @@ def run_node(
             node = make_node()
             executor = make_executor()
             executor.add_node(node)
-            while not stop and rclpy.ok() and getattr(node, 'exit_code', None) is None:
-                executor.spin_once(timeout_sec=SPIN_SLICE)
+            with profiled(executable):
+                while not stop and rclpy.ok() and getattr(node, 'exit_code', None) is None:
+                    executor.spin_once(timeout_sec=SPIN_SLICE)
             code = getattr(node, 'exit_code', None)
             if code is not None:
                 return int(code)

@@ -6,12 +6,13 @@ system tests and the bench use it), in the phases of :class:`Mission`:
 1. validate (:func:`validate`): the scenario, the bag path and the command lines, before
    anything starts;
 2. launch (:meth:`Mission.check_graph`, :meth:`Mission.launch`): check that no other
-   mission's nodes are on the graph (their topics would mix); start the recorder
-   (``apf_record --use-sim-time``) and wait until it is up; start the simulator
-   (``lockstep:=true``, ``real_time_factor:=0`` by default: as fast as the machine
-   allows), the planner (same scenario file), the controller and the mission monitor
-   node (the judge); every node but the simulator (the clock source) gets
-   ``use_sim_time:=true``. :func:`node_commands` is what ``mission.launch.py`` starts too;
+   mission's nodes are on the graph (their topics would mix), while the node processes
+   start held (imports done, not on the graph yet); then release them all at once: the
+   recorder (``apf_record --use-sim-time``), the simulator (``lockstep:=true``,
+   ``real_time_factor:=0`` by default: as fast as the machine allows), the planner (same
+   scenario file), the controller and the mission monitor node (the judge); every node
+   but the simulator (the clock source) gets ``use_sim_time:=true``.
+   :func:`node_commands` is what ``mission.launch.py`` starts too;
 3. start gate (:meth:`Mission.start_gate`): the simulator holds sim time at 0 until every
    node is subscribed to what it needs and the recorder to every flight topic (its
    ``start_gate`` parameter, :func:`start_gate_spec`), so the flight starts with every
@@ -20,10 +21,12 @@ system tests and the bench use it), in the phases of :class:`Mission`:
 4. fly (:meth:`Mission.fly`): watch with an in-process monitor node until the mission
    monitor node's verdict on ``mission/status`` (at the goal, crashed, a limit passed),
    a node dies, the flight stalls, or Ctrl-C;
-5. stop (:meth:`Mission.stop`): the simulator, then the controller and the planner
-   (SIGINT, then SIGTERM and SIGKILL after a grace), then the recorder;
-6. report (:meth:`Mission.report`): check that the bag was finalized, run the analysis and
-   write the report, the plots and the node logs into a folder beside the bag.
+5. stop (:meth:`Mission.stop`): the simulator, the controller, the planner and the
+   monitor node together (SIGINT, then SIGTERM and SIGKILL after a grace), then, once
+   they have left the graph, the recorder; the phase ends when the bag is finalized;
+6. report (:meth:`Mission.report`): run the analysis (the plots drawn by a worker
+   process started at the release), collect the exit statuses, and write the report,
+   the plots and the node logs into a folder beside the bag.
 """
 
 from __future__ import annotations
@@ -41,7 +44,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, TextIO
+from typing import TYPE_CHECKING, Any, TextIO
 
 import numpy as np
 import rclpy
@@ -76,6 +79,9 @@ from apf_mission.mission_monitor import MissionMonitor, PlanInfo
 from apf_world.geometry import polyline_length
 from apf_world.scenario import Scenario, embedded_scenario_path, load_scenario
 
+if TYPE_CHECKING:  # apf_analysis is imported when the report is made
+    from apf_analysis.plot_worker import PlotWorkers
+
 RECORDER_NODE = 'apf_recorder'
 NODE_KEYS = ('sim', 'planner', 'controller', 'monitor')  # node_params keys; each a ROS node
 PLANNER_NODE = 'apf_planner'
@@ -85,12 +91,18 @@ MONITOR_NODE = 'mission_monitor'
 RUNNER_NODE = 'apf_mission'  # the runner's in-process monitor
 LOCKSTEP_TIMEOUT = 5.0  # wall s (the simulator's default is 1 s)
 DISCOVERY_WAIT = 30.0  # wall s for the graph to connect before the flight; then go on
-GRAPH_WAIT = 1.0  # wall s of discovery before looking for another mission's nodes
+# Wall s of the look for another mission's nodes, at least: two and a half periods of the
+# discovery profile's participant announcements (apf_common.dds). It goes on while the
+# held nodes import (free: they are not ready to start anyway), up to HELD_WAIT.
+GRAPH_WAIT = 0.5
+HELD_WAIT = 30.0
+# The order the node processes are started in (the planner, the slowest to import, first).
+START_ORDER = ('planner', 'sim', 'controller', 'monitor', 'recorder')
 # The phases of run_mission, as MissionResult.phase_walls names them.
 PHASES = (
     'validate',
-    'ROS up, graph checked',
-    'recorder up, nodes started',
+    'ROS up, graph checked (nodes starting, held)',
+    'nodes released',
     'start gate (discovery)',
     'flight',
     'stop, bag finalized',
@@ -522,13 +534,20 @@ def domain_lock(domain: str) -> TextIO:
 FLIGHT_NODES = ('quad_sim', 'quad_controller', 'apf_planner')
 
 
-def graph_conflict(node: Node, executor: SingleThreadedExecutor, wait: float = GRAPH_WAIT) -> str:
+def graph_conflict(
+    node: Node,
+    executor: SingleThreadedExecutor,
+    wait: float = GRAPH_WAIT,
+    until: Callable[[], bool] = lambda: True,
+    longest: float = HELD_WAIT,
+) -> str:
     """Why this mission cannot start here ('' when it can): nodes of another mission seen.
 
-    Looks for ``wait`` seconds (discovery of what already runs in this domain takes a
-    moment), and answers as soon as it sees one.
+    Looks for at least ``wait`` seconds (discovery of what already runs in this domain
+    takes a moment) and on until ``until()`` holds (the held nodes are ready: looking
+    longer costs nothing then), at most ``longest``; answers as soon as it sees one.
     """
-    deadline = time.monotonic() + wait
+    started = time.monotonic()
     ns = node.get_namespace()
     while True:
         executor.spin_once(timeout_sec=0.05)
@@ -540,7 +559,8 @@ def graph_conflict(node: Node, executor: SingleThreadedExecutor, wait: float = G
         odom = [i.node_name for i in node.get_publishers_info_by_topic(topics.ODOM)]
         if found or odom:
             break
-        if time.monotonic() >= deadline:
+        elapsed = time.monotonic() - started
+        if elapsed >= longest or (elapsed >= wait and until()):
             return ''
     domain = os.environ.get('ROS_DOMAIN_ID', '0')
     known = [name for name in odom if not name.startswith('_')]  # names come a bit later
@@ -566,11 +586,16 @@ def bag_is_finalized(path: Path) -> bool:
 
 
 def run_analysis(
-    bag: Path, scenario: Scenario, goal_tolerance: float, plots_dir: Path | None
+    bag: Path,
+    scenario: Scenario,
+    goal_tolerance: float,
+    plots_dir: Path | None,
+    workers: PlotWorkers | None = None,
 ) -> tuple[dict | None, list[Path], str | None, str | None]:
-    """Metrics of the bag (``apf_analysis.analyze``) and its plots; (metrics, plots,
-    analysis error, plots error). Plots that cannot be written (a full disk) cost the
-    plots only."""
+    """Metrics of the bag (``apf_analysis.analyze``) and its plots, drawn by ``workers``
+    when given (started ahead: :class:`apf_analysis.plot_worker.PlotWorkers`), else in
+    this process; (metrics, plots, analysis error, plots error). Plots that cannot be
+    written (a full disk) cost the plots only."""
     try:
         from apf_analysis import analyze
     except ImportError as err:
@@ -584,9 +609,12 @@ def run_analysis(
     if plots_dir is None:
         return metrics, [], None, None
     try:
-        from apf_analysis.plots import write_plots
+        if workers is not None:
+            plots, _skipped = workers.draw(flight, plots_dir)
+        else:
+            from apf_analysis.plots import write_plots
 
-        plots, _skipped = write_plots(flight, plots_dir)
+            plots, _skipped = write_plots(flight, plots_dir)
     except KeyboardInterrupt:
         return metrics, [], None, 'plots skipped (interrupted)'
     except OSError as err:
@@ -643,6 +671,32 @@ class _Printer:
         if self._pending:
             self._pending = False
             self._write('\n')
+
+
+class _Background:
+    """``function(*args, **kwargs)`` in a thread of its own; :meth:`result` waits for it."""
+
+    def __init__(self, function: Callable[..., Any], *args: Any, **kwargs: Any) -> None:
+        self._value: Any = None
+        self._error: BaseException | None = None
+
+        def run() -> None:
+            try:
+                self._value = function(*args, **kwargs)
+            except BaseException as err:  # handed to the caller of result()
+                self._error = err
+
+        self._thread = threading.Thread(target=run, name='apf_mission stop', daemon=True)
+        self._thread.start()
+
+    def done(self) -> bool:
+        return not self._thread.is_alive()
+
+    def result(self) -> Any:
+        self._thread.join()
+        if self._error is not None:
+            raise self._error
+        return self._value
 
 
 class _Interrupt:
@@ -744,29 +798,55 @@ class Mission:
         self._exited: set[str] = set()
         self._closed = False
         self._lock: TextIO | None = None
+        self._held: dict[str, NodeProcess] = {}  # started by check_graph, until launch
+        # The stops of the flight nodes and of the recorder (stop), awaited by report.
+        self._flight_stop: _Background | None = None
+        self._recorder_stop: _Background | None = None
+        self._plot_workers: PlotWorkers | None = None  # started by launch, used by report
+        self._made_report_dir = False
 
     # -- phases ---------------------------------------------------------------------------
     def check_graph(self) -> None:
         """Phase 2a: refuse to start beside another mission (their topics would mix):
-        :class:`MissionConflictError`, with the monitor shut down. Two checks: this
-        machine's lock for the ROS domain (held until the process ends, so two missions
-        started at the same moment cannot both pass), then a look at the graph (a
-        mission on another host, or nodes started by hand)."""
+        :class:`MissionConflictError`, with the monitor shut down and nothing left
+        behind. Two checks: this machine's lock for the ROS domain (held until the process
+        ends, so two missions started at the same moment cannot both pass), then a look
+        at the graph (a mission on another host, or nodes started by hand).
+
+        The look takes ``graph_wait`` (two of the discovery profile's announcement
+        periods) unless it sees such a node first; meanwhile the node processes start
+        *held* (:data:`START_ORDER`): each imports what it needs and checks its command
+        line, but joins the graph only when :meth:`launch` releases it, so their start-up
+        runs during the look instead of after it. Refused, they are ended before they
+        joined (:meth:`_discard_held`)."""
         if not self.config.check_graph:
             return
         try:
             self._lock = domain_lock(os.environ.get('ROS_DOMAIN_ID', '0'))
-            conflict = graph_conflict(self.monitor.node, self.executor, self.config.graph_wait)
+            self._start_held()
+            conflict = graph_conflict(
+                self.monitor.node,
+                self.executor,
+                self.config.graph_wait,
+                until=lambda: all(
+                    p.ready.is_set() or p.poll() is not None for p in self._held.values()
+                ),
+            )
         except BaseException:
+            self._discard_held()
             self._close_ros()
             raise
         if conflict:
+            self._discard_held()
             self._close_ros()
             raise MissionConflictError(conflict)
 
     def launch(self) -> None:
-        """Phase 2b: start the recorder (and wait until it is on the graph), then the
-        simulator, the planner and the controller."""
+        """Phase 2b: start the recorder, the simulator, the planner, the controller and
+        the mission monitor node all at once (or release them, when :meth:`check_graph`
+        started them held). None waits for another: the simulator's start gate holds sim
+        time at 0 until every one is subscribed to what it needs, the recorder to every
+        flight topic."""
         setup = self.setup
         self.started = time.monotonic()
         self.printer.note(
@@ -774,25 +854,23 @@ class Mission:
             f'({setup.goal[0]:.2f}, {setup.goal[1]:.2f}) at {setup.goal[2]:.2f} m'
             + (f'; recording to {setup.bag}' if self.config.record else '; not recording')
         )
-        if self.config.record:
-            self.recorder = self._start('recorder')
-            self.wait_for(
-                lambda: RECORDER_NODE in self.monitor.node.get_node_names(),
-                self.config.limits.startup,
-                'the recorder',
-            )
-            if self.stopped():
-                return
-        # Every node is started and matched with the others while the graph is quiet;
-        # then the monitor lets the first plan through, and the flight starts (in
-        # lockstep nothing moves before the controller has a plan). Discovery that has to
-        # happen once the loop runs flat out can take longer than the whole flight on a
-        # loaded machine: a recorder that never saw the controller, a planner that never
-        # saw an obstacle move.
-        self.flight.append(self._start('sim'))
-        self.flight.append(self._start('planner'))
-        self.flight.append(self._start('controller'))
-        self.flight.append(self._start('monitor'))
+        if not self._held:
+            self._held = {key: self._process(key) for key in self._start_keys()}
+        for key, proc in self._held.items():
+            proc.release()
+            self.printer.note(f'started {proc.name} (pid {proc.pid})')
+            if key == 'recorder':
+                self.recorder = proc
+            else:
+                self.flight.append(proc)
+        self._held = {}
+        config = self.config
+        if self.recorder is not None and config.analyze and config.plots:
+            # It imports matplotlib during the start gate, then waits (no CPU) for the
+            # flight to be over and the bag analysed.
+            from apf_analysis.plot_worker import PlotWorkers
+
+            self._plot_workers = PlotWorkers()
 
     def start_gate(self) -> None:
         """Phase 3: wait until sim time moves: the simulator's start gate has seen every
@@ -827,28 +905,63 @@ class Mission:
                 return
 
     def stop(self) -> None:
-        """Phase 5: stop the simulator first (the lockstep traffic ends, so the other
-        nodes get their SIGINT while idle), then the controller and the planner, then
-        the recorder; drain late messages and shut the monitor down."""
+        """Phase 5: SIGINT to the simulator, the controller, the planner and the monitor
+        node at once (after the verdict the simulator holds its clock, so no lockstep
+        traffic is running; each node takes the signal between two callbacks), then,
+        once each has exited or left the graph (its node destroyed: it publishes no
+        more), to the recorder, which finalizes the bag. The phase ends when the bag is
+        finalized (or the recorder exited): the processes' own exits go on while
+        :meth:`report` analyses the bag, which waits for their exit statuses before the
+        verdict. Late messages are drained and the monitor shut down."""
         if self._closed:
             return
+        self._discard_held()  # started by check_graph, never released (an interruption)
         monitor = self.monitor
         self.printer.progress(format_progress(monitor.progress()), monitor.wall(), force=True)
         self.printer.end()
         self.wall_time = time.monotonic() - self.started
         # The flight's rate, before the shutdown drains late odometry into the meter.
         self.flight_rate = monitor.rate.factor
-        commands, grace = self.setup.commands, self.config.stop_grace
-        sim = [p for p in self.flight if p.command is commands['sim']]
-        self.codes.update(stop_processes(sim, grace=grace))
-        rest = [p for p in self.flight if p.command is not commands['sim']]
-        self.codes.update(stop_processes(rest, grace=grace))
+        grace = self.config.stop_grace
+        sim = [p for p in self.flight if p.command is self.setup.commands['sim']]
+        rest = [p for p in self.flight if p not in sim]
+        self._flight_stop = _Background(stop_processes, [*sim, *rest], grace=grace)
         if self.recorder is not None:
-            self.codes.update(stop_processes([self.recorder], grace=max(grace, 20.0)))
+            # The recorder is stopped once no flight node can publish any more: each has
+            # exited or left the graph (its node destroyed; what remains is the
+            # interpreter's exit).
+            node = self.monitor.node
+            names = {p.name for p in self.flight}
+            while not self._flight_stop.done():
+                self.executor.spin_once(timeout_sec=TICK / 4)
+                running = {p.name for p in self.flight if p.poll() is None}
+                if not running & names & set(node.get_node_names()):
+                    break
+            self._recorder_stop = _Background(
+                stop_processes, [self.recorder], grace=max(grace, 20.0)
+            )
+            bag = self.setup.bag
+            while not self._recorder_stop.done() and not bag_is_finalized(bag):
+                self.executor.spin_once(timeout_sec=TICK / 4)
+        else:
+            self._stopped_processes()
         # Late messages (the last plan, events) still in the queue.
         for _ in range(20):
             self.executor.spin_once(timeout_sec=0.0)
         self._close_ros()
+
+    def _close_plot_workers(self) -> None:
+        if self._plot_workers is not None:
+            self._plot_workers.close()
+            self._plot_workers = None
+
+    def _stopped_processes(self) -> None:
+        """Wait for the exit status of every process stopped in :meth:`stop`."""
+        for attribute in ('_flight_stop', '_recorder_stop'):
+            stopping = getattr(self, attribute)
+            if stopping is not None:
+                self.codes.update(stopping.result())
+                setattr(self, attribute, None)
 
     def report(self) -> MissionResult:
         """Phase 6: the verdict, the bag checked and analysed, plots, ``report.json``.
@@ -860,6 +973,23 @@ class Mission:
         setup, config, judge, monitor = self.setup, self.config, self.judge, self.monitor
         bag, report_dir = setup.bag, setup.report_dir
         wall_time = self.wall_time if self.wall_time is not None else 0.0
+        finalized = config.record and bag_is_finalized(bag)
+        analysis = analysis_error = plots_error = None
+        plots: list[Path] = []
+        if config.record and config.analyze and bag.exists():
+            # While the recorder's process ends (its bag is complete).
+            try:
+                analysis, plots, analysis_error, plots_error = run_analysis(
+                    bag,
+                    setup.scenario,
+                    config.criteria.tolerance,
+                    report_dir / 'plots' if config.plots else None,
+                    self._plot_workers,
+                )
+            finally:
+                self._close_plot_workers()
+        self._close_plot_workers()
+        self._stopped_processes()
         verdict = judge.verdict(wall_time)
         if verdict is None:  # only when an exception escaped the flight
             outcome, reason = Outcome.INTERRUPTED, 'stopped'
@@ -871,23 +1001,12 @@ class Mission:
                 f'the recording failed: {recording_error} (the flight: {outcome.value}, {reason})'
             )
             outcome = Outcome.NODE_FAILED
-        finalized = config.record and bag_is_finalized(bag)
-        analysis = analysis_error = plots_error = None
-        plots: list[Path] = []
         if config.record and not finalized and bag.exists():
             self.printer.note(
                 f'apf_mission: warning: the bag {bag} was not finalized by the recorder'
             )
-        if config.record and config.analyze:
-            if bag.exists():
-                analysis, plots, analysis_error, plots_error = run_analysis(
-                    bag,
-                    setup.scenario,
-                    config.criteria.tolerance,
-                    report_dir / 'plots' if config.plots else None,
-                )
-            else:
-                analysis_error = f'no bag to analyse: {recording_error or f"{bag} is missing"}'
+        if config.record and config.analyze and not bag.exists():
+            analysis_error = f'no bag to analyse: {recording_error or f"{bag} is missing"}'
         result = MissionResult(
             outcome=outcome,
             reason=reason,
@@ -951,8 +1070,13 @@ class Mission:
     def tick(self) -> None:
         """One look at the graph: drain what arrived, call ``on_tick``, sleep out TICK."""
         tick_end = time.monotonic() + TICK
-        for _ in range(8):  # drain what arrived (odometry keeps only the newest)
+        # Drain what arrived (odometry keeps only the newest), and stop at the first look
+        # that finds nothing: each look builds a wait set, about a millisecond of Python.
+        for _ in range(8):
+            before = self.monitor.callbacks
             self.executor.spin_once(timeout_sec=0.0)
+            if self.monitor.callbacks == before:
+                break
         self.monitor.flush_goal()
         if self.config.on_tick is not None:
             self.config.on_tick(self.monitor, {p.name: p for p in self.processes})
@@ -994,11 +1118,30 @@ class Mission:
         self.printer.note(f'apf_mission: warning: {what} not seen within {timeout:g} s; going on')
         return False
 
-    def _start(self, key: str) -> NodeProcess:
+    def _start_keys(self) -> list[str]:
+        return [key for key in START_ORDER if key in self.setup.commands]
+
+    def _process(self, key: str, hold: bool = False) -> NodeProcess:
         cmd = self.setup.commands[key]
-        proc = NodeProcess(cmd, self.setup.report_dir / 'logs' / f'{cmd.name}.log')
-        self.printer.note(f'started {cmd.name} (pid {proc.pid})')
-        return proc
+        return NodeProcess(cmd, self.setup.report_dir / 'logs' / f'{cmd.name}.log', hold=hold)
+
+    def _start_held(self) -> None:
+        """Start every node process held (:meth:`check_graph`). The report folder, made
+        for their logs, is removed again by :meth:`_discard_held` if it is new."""
+        self._made_report_dir = not self.setup.report_dir.exists()
+        for key in self._start_keys():
+            self._held[key] = self._process(key, hold=True)
+
+    def _discard_held(self) -> None:
+        """End the held processes before they joined the graph, and remove their logs
+        (and the report folder, when it was made for them)."""
+        held, self._held = self._held, {}
+        for proc in held.values():
+            proc.discard()
+        if held and self._made_report_dir:
+            for folder in (self.setup.report_dir / 'logs', self.setup.report_dir):
+                with contextlib.suppress(OSError):
+                    folder.rmdir()
 
     def _close_ros(self) -> None:
         if not self._closed:
