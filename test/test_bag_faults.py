@@ -170,7 +170,10 @@ def test_a_disk_that_fills_mid_flight_fails_the_mission_with_the_recorders_reaso
         assert bag.stat().st_size > 0
         kept = read_bag(bag)
         assert kept.truncated and len(kept.on('/' + topics.ODOM)) > 0
-        assert last_odometry_stamp(kept) <= filled['at'] + 1.0
+        # The recorder stops at the full disk: the bag ends soon after the fill. 'at' is
+        # the runner's view of sim time, which on a loaded machine lags the flight by up
+        # to a couple of seconds of sim time (its monitor drains odometry between ticks).
+        assert last_odometry_stamp(kept) <= filled['at'] + 3.0
 
 
 def run_cli(*args: str) -> subprocess.CompletedProcess:
