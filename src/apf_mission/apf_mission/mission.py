@@ -1227,7 +1227,8 @@ def format_report(result: MissionResult) -> str:
         f'  planned path length    {_fmt(first_plan, "m")}{replans}',
         f'  flight time (sim)      {_fmt(a.get("flight_time_s", result.sim_time), "s")}',
         f'  wall time              {_fmt(result.wall_time, "s")}   '
-        f'(start-up included; flight at {_fmt(result.real_time_factor, "x", 1)} real time)',
+        f'(the nodes released to the verdict; flight at '
+        f'{_fmt(result.real_time_factor, "x", 1)} real time)',
         f'  final goal error       {_fmt(result.final_goal_error, "m", 3)}',
         f'  tracking RMSE / max    {_fmt(a.get("tracking_rmse_m"), "m", 3)} / '
         f'{_fmt(a.get("max_tracking_error_m"), "m", 3)}',
