@@ -8,6 +8,7 @@ anything plans or flies: :class:`ScenarioError` names the offending key.
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass, field, replace
 from importlib import resources
 from pathlib import Path
@@ -33,6 +34,14 @@ MAX_ITERATIONS = 1_000_000  # path steps
 MAX_BOUNDARY_POINTS = 2_000_000  # equidistant points on the walls and obstacles
 MIN_LENGTH = 1e-4  # m: the finest step, spacing, tolerance or grid
 MAX_NAME = 200  # characters
+MAX_VEHICLES = 64  # a fleet's vehicles (each runs three nodes)
+# The simulator's collision sphere of Table II's vehicle (its arm plus a propeller): the
+# size another vehicle has in a vehicle's world until the simulator says otherwise.
+DEFAULT_VEHICLE_RADIUS = 0.3216  # m
+# A vehicle's name is its namespace: one ROS name token.
+VEHICLE_NAME = re.compile(r'[A-Za-z][A-Za-z0-9_]{0,63}')
+# The nodes of a vehicle that a scenario may give parameters to.
+VEHICLE_NODES = ('planner', 'controller', 'monitor')
 _RESOLUTION_KEYS = (
     'point_spacing',
     'step_size',
@@ -51,7 +60,8 @@ class Obstacle:
     """One obstacle: a circle (``radius`` set) or a polygon (``vertices`` set).
 
     ``repulsive_gain`` is the paper's RFC for this obstacle; ``velocity`` (m/s) is zero for
-    a static obstacle.
+    a static obstacle. ``vehicle``: another vehicle of a fleet, seen as an obstacle
+    (:meth:`Scenario.for_vehicle`); it counts as moving even while it hovers.
     """
 
     name: str
@@ -60,6 +70,7 @@ class Obstacle:
     radius: float | None = None
     vertices: np.ndarray | None = None
     velocity: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    vehicle: bool = False
 
     @property
     def is_circle(self) -> bool:
@@ -67,7 +78,7 @@ class Obstacle:
 
     @property
     def is_moving(self) -> bool:
-        return bool(np.any(self.velocity != 0.0))
+        return self.vehicle or bool(np.any(self.velocity != 0.0))
 
     def centroid(self) -> np.ndarray:
         return self.center if self.is_circle else self.vertices.mean(axis=0)
@@ -112,7 +123,27 @@ class PlannerSettings:
 
 
 @dataclass(frozen=True)
+class VehicleSpec:
+    """One vehicle of a scenario: its ``name`` (its namespace; '' for the single-vehicle
+    form), start and goal [x, y] (m), its vehicle parameter file (absolute; None: the
+    mission's) and ``parameters`` for its nodes (node key -> {parameter: value})."""
+
+    name: str
+    start: np.ndarray
+    goal: np.ndarray
+    vehicle_file: str | None = None
+    parameters: dict[str, dict[str, Any]] = field(default_factory=dict)
+
+    @property
+    def namespace(self) -> str:
+        return f'/{self.name}' if self.name else '/'
+
+
+@dataclass(frozen=True)
 class Scenario:
+    """A validated scenario. ``start`` and ``goal`` are the first vehicle's; a fleet
+    (``is_fleet``: the file has ``vehicles:``) lists every vehicle in ``fleet``."""
+
     name: str
     field_size: np.ndarray  # [length x, width y]
     start: np.ndarray
@@ -120,18 +151,68 @@ class Scenario:
     altitude: float
     obstacles: tuple[Obstacle, ...]
     planner: PlannerSettings
+    fleet: tuple[VehicleSpec, ...] = ()
+    is_fleet: bool = False
+
+    @property
+    def vehicles(self) -> tuple[VehicleSpec, ...]:
+        """Every vehicle, never empty: the single-vehicle form is one unnamed vehicle."""
+        return self.fleet or (VehicleSpec('', self.start, self.goal),)
+
+    def vehicle(self, name: str) -> VehicleSpec:
+        for spec in self.vehicles:
+            if spec.name == name:
+                return spec
+        names = ', '.join(v.name or "''" for v in self.vehicles)
+        raise ScenarioError(f'vehicles: no vehicle named {name!r} (the scenario has {names})')
+
+    def for_vehicle(self, name: str, vehicle_radius: float = DEFAULT_VEHICLE_RADIUS) -> Scenario:
+        """The world as vehicle ``name`` sees it: its own start and goal, and every other
+        vehicle as a circle obstacle of ``vehicle_radius`` at its start (after the
+        scenario's obstacles, in fleet order, named by the vehicle: the simulator's
+        ``<name>/world/obstacles`` markers move them)."""
+        own = self.vehicle(name)
+        if not self.is_fleet:
+            return self
+        others = tuple(
+            Obstacle(
+                v.name,
+                self.planner.repulsive_gain,
+                center=np.array(v.start, dtype=float),
+                radius=float(vehicle_radius),
+                vehicle=True,
+            )
+            for v in self.fleet
+            if v.name != name
+        )
+        return replace(
+            self,
+            start=own.start,
+            goal=own.goal,
+            obstacles=self.obstacles + others,
+            fleet=(own,),
+        )
 
     def with_goal(self, goal: np.ndarray) -> Scenario:
-        return replace(self, goal=np.asarray(goal, dtype=float))
+        goal = np.asarray(goal, dtype=float)
+        fleet = self.fleet
+        if len(fleet) == 1:
+            fleet = (replace(fleet[0], goal=goal),)
+        return replace(self, goal=goal, fleet=fleet)
 
     def with_start(self, start: np.ndarray) -> Scenario:
-        return replace(self, start=np.asarray(start, dtype=float))
+        start = np.asarray(start, dtype=float)
+        fleet = self.fleet
+        if len(fleet) == 1:
+            fleet = (replace(fleet[0], start=start),)
+        return replace(self, start=start, fleet=fleet)
 
     def with_obstacles(self, obstacles: tuple[Obstacle, ...]) -> Scenario:
         return replace(self, obstacles=tuple(obstacles))
 
 
-_TOP_KEYS = {'name', 'field', 'start', 'goal', 'altitude', 'obstacles', 'planner'}
+_TOP_KEYS = {'name', 'field', 'start', 'goal', 'altitude', 'obstacles', 'planner', 'vehicles'}
+_VEHICLE_KEYS = {'name', 'start', 'goal', 'vehicle_file', 'parameters'}
 _OBSTACLE_KEYS = {'name', 'circle', 'polygon', 'repulsive_gain', 'velocity'}
 _PLANNER_KEYS = set(PlannerSettings.__dataclass_fields__)
 _POSITIVE_PLANNER_KEYS = {
@@ -255,12 +336,123 @@ def _check_points(size: np.ndarray, obstacles: tuple[Obstacle, ...], spacing: fl
         )
 
 
-def parse_scenario(raw: Any) -> Scenario:
-    """Validate a scenario mapping (as loaded from YAML) and build a :class:`Scenario`."""
+def _check_point(
+    key: str, value: Any, size: np.ndarray, obstacles: tuple[Obstacle, ...], robot_radius: float
+) -> np.ndarray:
+    """A start or goal ``value`` as [x, y], refused outside the field, inside an obstacle
+    or within ``robot_radius`` of one or of a wall."""
+    point = _vector(value, key)
+    if np.any(point <= 0.0) or np.any(point >= size):
+        raise ScenarioError(
+            f'{key}: {point.tolist()} is outside the field [0, {size[0]}] x [0, {size[1]}]'
+        )
+    for i, obstacle in enumerate(obstacles):
+        if obstacle.signed_distance(point)[0] <= 0.0:
+            raise ScenarioError(
+                f'{key}: {point.tolist()} is inside obstacles[{i}] ({obstacle.name})'
+            )
+    check_robot_fits(key, point, size, obstacles, robot_radius)
+    return point
+
+
+def _parameters(raw: Any, key: str) -> dict[str, dict[str, Any]]:
+    """A vehicle's ``parameters``: node key -> {parameter: scalar or list of scalars}; the
+    nodes check the names and values themselves before anything flies."""
+    raw = _mapping(raw or {}, key, set(VEHICLE_NODES))
+    out: dict[str, dict[str, Any]] = {}
+    for node, params in raw.items():
+        params = params or {}
+        if not isinstance(params, dict):
+            raise ScenarioError(f'{key}.{node}: expected a mapping, got {excerpt(params)}')
+        for name, value in params.items():
+            items = value if isinstance(value, list) else [value]
+            if not isinstance(name, str) or not name:
+                raise ScenarioError(f'{key}.{node}: a parameter name must be a string')
+            if not all(isinstance(v, bool | int | float | str) for v in items):
+                raise ScenarioError(
+                    f'{key}.{node}.{name}: expected a number, string, boolean or a list of '
+                    f'them, got {excerpt(value)}'
+                )
+        out[node] = dict(params)
+    return out
+
+
+def _parse_vehicles(
+    raw: Any,
+    size: np.ndarray,
+    obstacles: tuple[Obstacle, ...],
+    planner: PlannerSettings,
+    base_dir: Path | None,
+) -> tuple[VehicleSpec, ...]:
+    """The ``vehicles:`` list: names that are namespaces, each start and goal checked as
+    the single vehicle's are, and no two starts (or two goals) where two vehicles cannot be
+    at once: within ``2 * max(robot_radius, DEFAULT_VEHICLE_RADIUS)`` of each other."""
+    if not isinstance(raw, list) or not raw:
+        raise ScenarioError(f'vehicles: expected a non-empty list, got {excerpt(raw)}')
+    if len(raw) > MAX_VEHICLES:
+        raise ScenarioError(f'vehicles: {len(raw)} vehicles, more than {MAX_VEHICLES}')
+    specs: list[VehicleSpec] = []
+    for index, entry in enumerate(raw):
+        key = f'vehicles[{index}]'
+        entry = _mapping(entry, key, _VEHICLE_KEYS)
+        for required in ('name', 'start', 'goal'):
+            if required not in entry:
+                raise ScenarioError(f'{key}.{required}: missing')
+        name = entry['name']
+        if not isinstance(name, str) or not VEHICLE_NAME.fullmatch(name):
+            raise ScenarioError(
+                f'{key}.name: {excerpt(name)} is not a namespace name (a letter, then up to '
+                '63 letters, digits or _)'
+            )
+        if any(s.name == name for s in specs):
+            raise ScenarioError(f'vehicles: duplicate name {name!r}')
+        if any(o.name == name for o in obstacles):
+            # In a vehicle's world the others are obstacles named by the vehicle.
+            raise ScenarioError(f'{key}.name: {name!r} is also the name of an obstacle')
+        start = _check_point(f'{key}.start', entry['start'], size, obstacles, planner.robot_radius)
+        goal = _check_point(f'{key}.goal', entry['goal'], size, obstacles, planner.robot_radius)
+        vehicle_file = entry.get('vehicle_file')
+        if vehicle_file is not None:
+            if not isinstance(vehicle_file, str) or not vehicle_file:
+                raise ScenarioError(
+                    f'{key}.vehicle_file: expected a file name, got {excerpt(vehicle_file)}'
+                )
+            path = Path(vehicle_file)
+            if not path.is_absolute() and base_dir is not None:
+                path = base_dir / path
+            vehicle_file = str(path)
+        parameters = _parameters(entry.get('parameters'), f'{key}.parameters')
+        specs.append(VehicleSpec(name, start, goal, vehicle_file, parameters))
+    separation = 2.0 * max(planner.robot_radius, DEFAULT_VEHICLE_RADIUS)
+    for which in ('start', 'goal'):
+        for j, b in enumerate(specs):
+            for i, a in enumerate(specs[:j]):
+                d = float(np.linalg.norm(getattr(a, which) - getattr(b, which)))
+                if d <= separation:
+                    raise ScenarioError(
+                        f'vehicles[{j}].{which}: {d:.3f} m from vehicles[{i}].{which} '
+                        f'({a.name}); two vehicles need more than {separation:g} m '
+                        '(2 * max(planner.robot_radius, the vehicle radius))'
+                    )
+    return tuple(specs)
+
+
+def parse_scenario(raw: Any, base_dir: Path | None = None) -> Scenario:
+    """Validate a scenario mapping (as loaded from YAML) and build a :class:`Scenario`;
+    relative ``vehicle_file`` names are taken from ``base_dir`` (the file's folder)."""
     raw = _mapping(raw, '', _TOP_KEYS)
-    for required in ('field', 'start', 'goal'):
-        if required not in raw:
-            raise ScenarioError(f'{required}: missing')
+    if 'field' not in raw:
+        raise ScenarioError('field: missing')
+    if 'vehicles' in raw:
+        for single in ('start', 'goal'):
+            if single in raw:
+                raise ScenarioError(
+                    f'{single}: give either start and goal (one vehicle) or vehicles, not both'
+                )
+    else:
+        for required in ('start', 'goal'):
+            if required not in raw:
+                raise ScenarioError(f'{required}: missing')
     name = raw.get('name', 'scenario')
     if not isinstance(name, str) or not name or len(name) > MAX_NAME:
         raise ScenarioError(f'name: expected a non-empty string, got {excerpt(name)}')
@@ -328,26 +520,39 @@ def parse_scenario(raw: Any) -> Scenario:
     duplicated = sorted({n for n in names if names.count(n) > 1})
     if duplicated:
         raise ScenarioError(f'obstacles: duplicate name {duplicated[0]!r}')
-    for key in ('start', 'goal'):
-        point = _vector(raw[key], key)
-        if np.any(point <= 0.0) or np.any(point >= size):
-            raise ScenarioError(
-                f'{key}: {point.tolist()} is outside the field [0, {size[0]}] x [0, {size[1]}]'
-            )
-        for i, obstacle in enumerate(obstacles):
-            if obstacle.signed_distance(point)[0] <= 0.0:
-                raise ScenarioError(
-                    f'{key}: {point.tolist()} is inside obstacles[{i}] ({obstacle.name})'
-                )
-        check_robot_fits(key, point, size, obstacles, planner.robot_radius)
+    fleet: tuple[VehicleSpec, ...] = ()
+    if 'vehicles' in raw:
+        fleet = _parse_vehicles(raw['vehicles'], size, obstacles, planner, base_dir)
+        start, goal = fleet[0].start, fleet[0].goal
+    else:
+        start = _check_point('start', raw['start'], size, obstacles, planner.robot_radius)
+        goal = _check_point('goal', raw['goal'], size, obstacles, planner.robot_radius)
     return Scenario(
         name=name,
         field_size=size,
-        start=_vector(raw['start'], 'start'),
-        goal=_vector(raw['goal'], 'goal'),
+        start=start,
+        goal=goal,
         altitude=altitude,
         obstacles=obstacles,
         planner=planner,
+        fleet=fleet,
+        is_fleet=bool(fleet),
+    )
+
+
+def vehicle_for_namespace(scenario: Scenario, namespace: str) -> str:
+    """The name of the vehicle whose nodes run in ``namespace`` ('/uav1' -> 'uav1'): ''
+    for a single-vehicle scenario, whatever the namespace (one vehicle may be moved
+    anywhere); a fleet's nodes must run in one of its vehicles' namespaces."""
+    if not scenario.is_fleet:
+        return ''
+    name = namespace.strip('/')
+    if any(v.name == name for v in scenario.fleet):
+        return name
+    names = ', '.join(f'/{v.name}' for v in scenario.fleet)
+    raise ScenarioError(
+        f"namespace {namespace or '/'} is none of the fleet's vehicles ({names}): run each "
+        "vehicle's nodes with -r __ns:=/<vehicle name>"
     )
 
 
@@ -371,7 +576,7 @@ def load_scenario(path: str | Path | None = None) -> Scenario:
         source = str(path)
     raw = read_yaml_file(file, source, ScenarioError)
     try:
-        return parse_scenario(raw)
+        return parse_scenario(raw, file.parent)
     except ScenarioError as err:
         raise ScenarioError(f'{source}: {err}') from None
     except RecursionError:
