@@ -31,7 +31,7 @@ from apf_common.node_main import run_node
 from apf_common.params import ParameterError, ParamSpec, declare_parameters
 from apf_mission.mission_core import GoalCriteria, Limits, MissionJudge, Outcome
 from apf_mission.mission_monitor import NEWEST_ONLY, stamp_seconds
-from apf_world.scenario import ScenarioError, check_robot_fits, load_scenario
+from apf_world.scenario import ScenarioError, check_robot_fits, load_vehicle_scenario
 
 NODE_NAME = 'mission_monitor'
 SUMMARY = 'Judges the mission (at the goal, collided, timed out); publishes mission/status.'
@@ -97,7 +97,8 @@ class MonitorNode(Node):
         p = declare_parameters(self, PARAMS)
         self.params = p
         try:
-            scenario = load_scenario(p['scenario_file'] or None)
+            # A fleet's monitor judges the vehicle of its namespace.
+            scenario = load_vehicle_scenario(p['scenario_file'] or None, self.get_namespace())
         except ScenarioError as err:
             raise ParameterError(f'parameter scenario_file: {err}') from None
         self.scenario = scenario

@@ -48,11 +48,14 @@ from apf_world.scenario import (
     Scenario,
     ScenarioError,
     check_robot_fits,
-    load_scenario,
+    load_vehicle_scenario,
 )
 from apf_world.world import default_obstacle_height
 
 NODE_NAME = 'apf_planner'
+# m beyond robot_radius + clearance_margin: another vehicle this near the start or the goal
+# is left out of a plan (PlannerNode.crowds_an_end).
+VEHICLE_END_ROOM = 0.2
 SUMMARY = (
     'Plans a path with the APF field and the Verlet local-minimum escape, with a navigation '
     'function behind it; publishes plan.'
@@ -184,7 +187,10 @@ class PlannerNode(Node):
         super().__init__(NODE_NAME, **kwargs)
         self.params = declare_parameters(self, PARAMS, self.on_parameters)
         try:
-            scenario = load_scenario(self.params['scenario_file'] or None)
+            # A fleet's planner plans for the vehicle of its namespace, around the others.
+            scenario = load_vehicle_scenario(
+                self.params['scenario_file'] or None, self.get_namespace()
+            )
         except ScenarioError as err:
             raise ParameterError(f'parameter scenario_file: {err}') from None
         if self.params['attractive_gain'] >= 0.0:
@@ -270,7 +276,7 @@ class PlannerNode(Node):
             self.refuse_goal(f'goal {goal.tolist()} is outside the field')
             return
         for o in self.world:
-            if o.signed_distance(goal)[0] <= 0.0:
+            if not o.vehicle and o.signed_distance(goal)[0] <= 0.0:
                 self.refuse_goal(f'goal {goal.tolist()} is inside {o.name}')
                 return
         try:
@@ -406,9 +412,24 @@ class PlannerNode(Node):
 
     # --- planning -----------------------------------------------------------------------
     def current_scenario(self) -> Scenario:
-        known = tuple(o for o, k in zip(self.world, self.known, strict=True) if k)
+        known = tuple(
+            o
+            for o, k in zip(self.world, self.known, strict=True)
+            if k and not (o.vehicle and self.crowds_an_end(o))
+        )
         return replace(
             self.scenario, obstacles=known, start=self.position.copy(), goal=self.goal.copy()
+        )
+
+    def crowds_an_end(self, other: Obstacle) -> bool:
+        """True when another vehicle is too near this one or its goal for a path to start
+        or end clear of it: it is left out of the plan, which would fail (a fleet's goals
+        are kept apart, so it is passing, or leaving its own start; the reactive layer
+        keeps the two apart meanwhile)."""
+        settings = self.scenario.planner
+        reach = settings.robot_radius + settings.clearance_margin + VEHICLE_END_ROOM
+        return any(
+            float(other.signed_distance(end)[0]) <= reach for end in (self.position, self.goal)
         )
 
     def replan(self, reason: str, stamp_ns: int | None = None) -> PlanResult | None:

@@ -409,3 +409,62 @@ def test_a_moving_obstacle_is_planned_around_where_it_will_be(graph, tmp_path):
     assert np.allclose(planner.world[0].velocity, [0.0, -0.6])
     straight = planner.last_result.waypoints
     assert np.abs(straight[:, 1] - 3.0).max() < 1e-6
+
+
+FLEET_LINE = """
+name: line
+field: {size: [10.0, 4.0]}
+planner: {robot_radius: 0.37}
+vehicles:
+  - {name: uav1, start: [1.0, 2.0], goal: [9.0, 2.0]}
+  - {name: uav2, start: [9.0, 2.0], goal: [1.0, 2.0]}
+"""
+
+
+def test_a_fleet_planner_plans_for_its_namespace_around_the_other_vehicle(graph, tmp_path):
+    ctx, executor, add = graph
+    file = tmp_path / 'line.yaml'
+    file.write_text(FLEET_LINE)
+    planner = add(
+        PlannerNode(
+            context=ctx,
+            namespace='/uav2',
+            parameter_overrides=[
+                Parameter('scenario_file', value=str(file)),
+                Parameter('replan_period', value=0.1),
+            ],
+        )
+    )
+    assert [o.name for o in planner.world] == ['uav1'] and planner.world[0].vehicle
+    probe = add(rclpy.create_node('world', context=ctx))
+    paths = []
+    probe.create_subscription(Path, '/uav2/plan', paths.append, qos.LATCHED)
+    world_pub = probe.create_publisher(MarkerArray, '/uav2/world/obstacles', qos.LATCHED)
+    assert spin_until(executor, lambda: len(paths) >= 1)
+    xy = np.array([[p.pose.position.x, p.pose.position.y] for p in paths[0].poses])
+    # Its own start and goal; uav1, still on uav2's goal, is left out of the plan.
+    np.testing.assert_allclose(xy[0], [9.0, 2.0])
+    assert np.hypot(*(xy[-1] - [1.0, 2.0])) <= 0.1 + 1e-9
+    assert planner.last_result.success
+    # uav1 moves to the middle of the line: uav2 plans around it.
+    m = Marker(ns='obstacles', id=0, type=Marker.CYLINDER, action=Marker.ADD, text='uav1')
+    m.pose.position.x, m.pose.position.y = 5.0, 2.0
+    m.scale.x = m.scale.y = 2 * 0.3216
+    world_pub.publish(MarkerArray(markers=[m]))
+    assert spin_until(executor, lambda: len(paths) >= 2)
+    xy = np.array([[p.pose.position.x, p.pose.position.y] for p in paths[-1].poses])
+    clearance = np.hypot(xy[:, 0] - 5.0, xy[:, 1] - 2.0).min() - 0.3216
+    assert clearance > 0.37, clearance
+    assert planner.last_result.success
+
+
+def test_a_fleet_planner_outside_the_fleet_namespaces_is_refused(graph, tmp_path):
+    ctx, _, _ = graph
+    file = tmp_path / 'line.yaml'
+    file.write_text(FLEET_LINE)
+    with pytest.raises(ParameterError, match='namespace /uav3 is none of'):
+        PlannerNode(
+            context=ctx,
+            namespace='/uav3',
+            parameter_overrides=[Parameter('scenario_file', value=str(file))],
+        )

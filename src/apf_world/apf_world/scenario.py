@@ -299,11 +299,14 @@ def check_robot_fits(
     robot_radius: float,
 ) -> None:
     """Refuse a ``point`` (the ``key`` start or goal) closer than ``robot_radius`` to an
-    obstacle or wall (no check for the point robot, ``robot_radius`` 0)."""
+    obstacle or wall (no check for the point robot, ``robot_radius`` 0). Other vehicles
+    are not checked: they move on (the fleet's own starts and goals are kept apart)."""
     if robot_radius <= 0.0:
         return
     point = np.asarray(point, dtype=float)
     for i, obstacle in enumerate(obstacles):
+        if obstacle.vehicle:
+            continue
         d = float(obstacle.signed_distance(point)[0])
         if d <= robot_radius:
             raise ScenarioError(
@@ -554,6 +557,16 @@ def vehicle_for_namespace(scenario: Scenario, namespace: str) -> str:
         f"namespace {namespace or '/'} is none of the fleet's vehicles ({names}): run each "
         "vehicle's nodes with -r __ns:=/<vehicle name>"
     )
+
+
+def load_vehicle_scenario(
+    path: str | Path | None, namespace: str, vehicle_radius: float = DEFAULT_VEHICLE_RADIUS
+) -> Scenario:
+    """The scenario as the vehicle whose nodes run in ``namespace`` sees it (its start and
+    goal, the other vehicles as obstacles: :meth:`Scenario.for_vehicle`); a single-vehicle
+    scenario as it is. Raises :class:`ScenarioError`."""
+    scenario = load_scenario(path)
+    return scenario.for_vehicle(vehicle_for_namespace(scenario, namespace), vehicle_radius)
 
 
 def embedded_scenario_path() -> Path:

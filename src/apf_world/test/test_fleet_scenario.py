@@ -11,6 +11,7 @@ from apf_world.scenario import (
     DEFAULT_VEHICLE_RADIUS,
     ScenarioError,
     load_scenario,
+    load_vehicle_scenario,
     paper_scenario,
     parse_scenario,
     vehicle_for_namespace,
@@ -156,3 +157,19 @@ def test_a_vehicle_file_is_found_beside_the_scenario(tmp_path):
     assert scenario.vehicle('uav1').vehicle_file == str(tmp_path / 'heavy.yaml')
     assert scenario.vehicle('uav2').vehicle_file == '/abs/v.yaml'
     assert scenario.vehicle('uav1').vehicle_file is not None
+
+
+def test_a_node_loads_the_world_of_its_namespace(tmp_path):
+    text = (
+        'field: {size: [14.0, 6.0]}\n'
+        'vehicles:\n'
+        '  - {name: uav1, start: [1.0, 1.0], goal: [13.0, 5.0]}\n'
+        '  - {name: uav2, start: [13.0, 5.0], goal: [1.0, 1.0]}\n'
+    )
+    (tmp_path / 'fleet.yaml').write_text(text)
+    seen = load_vehicle_scenario(tmp_path / 'fleet.yaml', '/uav2', vehicle_radius=0.5)
+    assert seen.goal.tolist() == [1.0, 1.0]
+    assert [(o.name, o.radius) for o in seen.obstacles] == [('uav1', 0.5)]
+    assert load_vehicle_scenario(None, '/uav2').name == paper_scenario().name
+    with pytest.raises(ScenarioError, match='namespace / is none'):
+        load_vehicle_scenario(tmp_path / 'fleet.yaml', '/')

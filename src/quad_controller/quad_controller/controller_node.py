@@ -50,7 +50,7 @@ from apf_common.node_main import WARN_THROTTLE_S, run_node
 from apf_common.params import ParameterError, ParamSpec, declare_parameters
 from apf_common.replan_sync import SyncFollower, parse_answer
 from apf_world.markers import markers_stamp, world_obstacles
-from apf_world.scenario import ScenarioError, load_scenario
+from apf_world.scenario import ScenarioError, load_vehicle_scenario
 from quad_controller.control import (
     NestedPDController,
     PositionGains,
@@ -431,7 +431,8 @@ class ControllerNode(Node):
         radius = vehicle_radius(vehicle, p['vehicle_radius'])
         if p['plan_world_check'] or p['evasion']:
             try:
-                scenario = load_scenario(p['scenario_file'] or None)
+                # A fleet's controller: its vehicle's world, the others as moving obstacles.
+                scenario = load_vehicle_scenario(p['scenario_file'] or None, self.get_namespace())
             except ScenarioError as err:
                 raise ParameterError(f'parameter scenario_file: {err}') from None
         if p['plan_world_check']:
