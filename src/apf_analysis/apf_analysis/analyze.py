@@ -87,7 +87,7 @@ from apf_common.planner_events import FALLBACK, event_kind
 from apf_common.sim_status import command_counts, command_warning
 from apf_world.geometry import polyline_length
 from apf_world.markers import markers_to_obstacles
-from apf_world.scenario import Obstacle, Scenario
+from apf_world.scenario import DEFAULT_VEHICLE_RADIUS, Obstacle, Scenario
 from apf_world.walls import WALL_NAMES, wall_gaps
 
 DEFAULT_GOAL_TOLERANCE = 0.2  # m
@@ -296,19 +296,26 @@ def _decoder():
 
 
 def load_flight(
-    bag: Bag | str | Path, scenario: Scenario | None = None, namespace: str | None = None
+    bag: Bag | str | Path,
+    scenario: Scenario | None = None,
+    namespace: str | None = None,
+    goal: Sequence[float] | None = None,
 ) -> FlightData:
     """Decode one vehicle's flight topics (relative names of docs/interfaces.md) from a bag.
 
     ``namespace`` selects the vehicle (``/uav1``: ``/uav1/quad/odom`` ...); without it the
     bag's only vehicle (:func:`resolve_namespace`, which raises when there are several).
+    ``goal``: the vehicle's goal (x, y) in the scenario, when it is not the scenario's own
+    (a vehicle of a fleet).
     """
     if not isinstance(bag, Bag):
         bag = read_bag(bag)
     vehicle = resolve_namespace(bag, namespace)
     decode = _decoder()
     flight = FlightData(topics=bag.counts(), namespace=vehicle)
-    if scenario is not None:
+    if goal is not None:
+        flight.scenario_goal = np.asarray(goal[:2], dtype=float)
+    elif scenario is not None:
         flight.scenario_goal = np.asarray(scenario.goal, dtype=float)
     undecodable = 0
 
@@ -855,14 +862,15 @@ def compute_metrics(
 
 
 def analyze_bag(
-    path: str | Path,
+    path: str | Path | Bag,
     scenario: Scenario | None = None,
     goal_tolerance: float = DEFAULT_GOAL_TOLERANCE,
     namespace: str | None = None,
 ) -> tuple[dict[str, Any], FlightData, Bag]:
     """Read, decode and measure one vehicle's flight in a bag (``namespace``: which one;
     without it the bag's only vehicle). Raises BagError / AnalysisError on unusable input."""
-    bag = read_bag(path)
+    bag = path if isinstance(path, Bag) else read_bag(path)
+    path = bag.path if isinstance(path, Bag) else path
     vehicle = resolve_namespace(bag, namespace)
     if not any(_topic_in(bag, name, vehicle) for name in FLIGHT_TOPICS):
         found = ', '.join(sorted(bag.channels)) or 'no topics at all'
@@ -890,6 +898,168 @@ def bag_state(bag: Bag) -> dict[str, Any]:
         'messages_lost': bag.messages_lost,
         'lost': None if bag.lost is None else dict(bag.lost),
     }
+
+
+# -- a fleet -------------------------------------------------------------------------------
+
+# A vehicle's collision radius when no other vehicle's world/obstacles gives it: the
+# scenario's default (Table II's arm plus a propeller), as the simulator uses it.
+FLEET_DEFAULT_RADIUS = DEFAULT_VEHICLE_RADIUS
+
+
+def fleet_namespaces(topic_names: Iterable[str]) -> list[str]:
+    """The vehicles of a fleet's bag (``/uav1``, ``/uav2``, ...), or ``[]`` when the bag is
+    not one: fewer than two vehicles, or one in the root namespace (a single-vehicle
+    mission's; with namespaced ones beside it, which vehicle is meant needs --namespace)."""
+    vehicles = vehicle_namespaces(topic_names)
+    if len(vehicles) < 2 or '/' in vehicles:
+        return []
+    return vehicles
+
+
+def vehicle_name(namespace: str) -> str:
+    """``uav1`` for ``/uav1``: the name the scenario and the other vehicles' worlds use."""
+    return namespace.strip('/')
+
+
+def vehicle_radii(flights: dict[str, FlightData], default: float) -> dict[str, float]:
+    """Each vehicle's collision radius as the others' ``world/obstacles`` give it (the
+    simulator draws every other vehicle as a circle of its radius), else ``default``."""
+    radii = dict.fromkeys(flights, default)
+    for name, flight in flights.items():
+        for _, obstacles in flight.obstacles:
+            for obstacle in obstacles:
+                if obstacle.name in radii and obstacle.name != name and obstacle.is_circle:
+                    radii[obstacle.name] = float(obstacle.radius)
+    return radii
+
+
+def pair_approach(
+    a: FlightData, b: FlightData, until: float | None = None
+) -> tuple[float, float, np.ndarray, np.ndarray] | None:
+    """The smallest horizontal distance between the centres of two vehicles over their
+    common stretch of odometry (each interpolated at the other's stamps: one simulator
+    stamps both alike, so in lockstep no sample is interpolated), up to ``until``:
+    (distance, time, a's x y, b's x y); None when the stretches do not overlap."""
+    if not len(a.odom_t) or not len(b.odom_t):
+        return None
+    lo = max(a.odom_t[0], b.odom_t[0])
+    hi = min(a.odom_t[-1], b.odom_t[-1], math.inf if until is None else until)
+    t = np.unique(np.concatenate([a.odom_t, b.odom_t]))
+    t = t[(t >= lo) & (t <= hi)]
+    if not len(t):
+        return None
+    pa = np.column_stack([np.interp(t, a.odom_t, a.odom_p[:, i]) for i in range(2)])
+    pb = np.column_stack([np.interp(t, b.odom_t, b.odom_p[:, i]) for i in range(2)])
+    distance = np.linalg.norm(pa - pb, axis=1)
+    k = int(np.argmin(distance))
+    return float(distance[k]), float(t[k]), pa[k], pb[k]
+
+
+def fleet_metrics(
+    flights: dict[str, FlightData],
+    until: float | None = None,
+    default_radius: float = FLEET_DEFAULT_RADIUS,
+) -> dict[str, Any]:
+    """The fleet's own metrics: for every pair of vehicles their closest approach up to
+    ``until`` (the last vehicle's verdict: one that reached hovers on, and another may
+    still fly into it), as the distance between their centres (``distance_m``) and that
+    less both collision radii (``clearance_m``, negative: they touched); sorted by
+    clearance, the first also as ``closest_approach`` (None with fewer than two vehicles
+    flown)."""
+    names = sorted(flights)
+    radii = vehicle_radii(flights, default_radius)
+    pairs = []
+    for i, first in enumerate(names):
+        for second in names[i + 1 :]:
+            found = pair_approach(flights[first], flights[second], until)
+            if found is None:
+                continue
+            distance, t, p1, p2 = found
+            pairs.append(
+                {
+                    'vehicles': [first, second],
+                    'distance_m': distance,
+                    'clearance_m': distance - radii[first] - radii[second],
+                    'time_s': t,
+                    'positions': {
+                        first: [float(v) for v in p1],
+                        second: [float(v) for v in p2],
+                    },
+                }
+            )
+    pairs.sort(key=lambda pair: pair['clearance_m'])
+    return {
+        'vehicles': names,
+        'radii_m': radii,
+        'until_s': until,
+        'pairs': pairs,
+        'closest_approach': pairs[0] if pairs else None,
+    }
+
+
+def closest_to_others(fleet: dict[str, Any]) -> dict[str, dict[str, Any]]:
+    """Per vehicle, its closest approach to any other (the pair of ``fleet_metrics``
+    that holds it with the least clearance), with ``other`` naming the other vehicle."""
+    nearest: dict[str, dict[str, Any]] = {}
+    for pair in fleet.get('pairs') or []:  # sorted: the first pair seen is the nearest
+        first, second = pair['vehicles']
+        for own, other in ((first, second), (second, first)):
+            if own not in nearest:
+                nearest[own] = {**pair, 'other': other}
+    return nearest
+
+
+def analyze_fleet(
+    path: str | Path | Bag,
+    scenario: Scenario | None = None,
+    goal_tolerance: float = DEFAULT_GOAL_TOLERANCE,
+) -> tuple[dict[str, Any], dict[str, FlightData], Bag]:
+    """Every vehicle of a fleet's bag measured as :func:`analyze_bag` measures one
+    (``vehicles``: name -> its metrics, goals from the scenario's vehicles when given),
+    and the fleet's own metrics (``fleet``: :func:`fleet_metrics`, up to the last
+    vehicle's flight end). The whole fleet's ``reached_goal`` is every vehicle's,
+    ``collided`` any vehicle's, ``flight_time_s`` / ``flight_end_s`` the longest's.
+    Raises AnalysisError when the bag is not a fleet's (:func:`fleet_namespaces`)."""
+    bag = path if isinstance(path, Bag) else read_bag(path)
+    path = bag.path if isinstance(path, Bag) else path
+    namespaces = fleet_namespaces(bag.channels)
+    if not namespaces:
+        found = ', '.join(vehicle_namespaces(bag.channels)) or 'none'
+        raise AnalysisError(f'{path}: not the bag of a fleet (its vehicles: {found})')
+    known = {spec.name: spec for spec in scenario.vehicles} if scenario is not None else {}
+    flights: dict[str, FlightData] = {}
+    vehicles: dict[str, dict[str, Any]] = {}
+    for namespace in namespaces:
+        name = vehicle_name(namespace)
+        spec = known.get(name)
+        flight = load_flight(bag, scenario, namespace, None if spec is None else spec.goal)
+        metrics = compute_metrics(flight, goal_tolerance)
+        metrics.pop('topics', None)  # the bag's, given once for the fleet
+        flights[name], vehicles[name] = flight, metrics
+    ends = [m['flight_end_s'] for m in vehicles.values()]
+    until = None if None in ends else max(ends)
+    fleet = fleet_metrics(flights, until)
+    times = [m['flight_time_s'] for m in vehicles.values() if m['flight_time_s'] is not None]
+    reached = [m['reached_goal'] for m in vehicles.values()]
+    collided = [m['collided'] for m in vehicles.values()]
+    metrics = {
+        'namespace': None,
+        'vehicles': vehicles,
+        'fleet': fleet,
+        'reached_goal': None if None in reached else all(reached),
+        'collided': True if any(collided) else None if None in collided else False,
+        'flight_time_s': max(times) if times else None,
+        'flight_end_s': until,
+        'goal_tolerance_m': goal_tolerance,
+        'topics': bag.counts(),
+        'bag': bag_state(bag),
+    }
+    metrics['bag']['path'] = str(path)
+    warnings = [f'{name}: {w}' for name, m in vehicles.items() for w in m.get('warnings', [])]
+    if warnings:
+        metrics['warnings'] = warnings
+    return metrics, flights, bag
 
 
 _UNITS = {
@@ -979,6 +1149,67 @@ def format_summary(metrics: dict[str, Any]) -> str:
             text += f' ({metrics["collision"].get("object")}, {metrics["collision"].get("kind")})'
         lines.append(f'{key:24s} {text}')
     lines += moving_obstacle_lines(metrics)
+    lines.append('topics:')
+    for topic, count in sorted(metrics.get('topics', {}).items()):
+        lines.append(f'  {topic:30s} {count}')
+    for warning in metrics.get('warnings', []):
+        lines.append(f'warning: {warning}')
+    return '\n'.join(lines)
+
+
+def _cell(value: Any, unit: str = 'm', digits: int = 3) -> str:
+    if value is None:
+        return 'n/a'
+    if isinstance(value, bool):
+        return 'yes' if value else 'no'
+    return f'{value:.{digits}f} {unit}'
+
+
+def fleet_approach_line(pair: dict[str, Any] | None, label: str = 'closest approach') -> str:
+    """The fleet's closest approach in one line (``label`` first, 24 wide)."""
+    if pair is None:
+        return f'{label:24s} n/a (fewer than two vehicles flew)'
+    first, second = pair['vehicles']
+    return (
+        f'{label:24s} {pair["clearance_m"]:.3f} m between {first} and {second} (centres '
+        f'{pair["distance_m"]:.3f} m apart, less both collision radii) at t = '
+        f'{pair["time_s"]:.2f} s'
+    )
+
+
+def format_fleet_summary(metrics: dict[str, Any]) -> str:
+    """The human-readable report of ``apf_analyze`` on a fleet's bag: one row per vehicle,
+    the fleet's closest approach, then each vehicle's full report."""
+    lines = []
+    bag = metrics.get('bag', {})
+    if bag:
+        state = 'complete' if bag.get('complete') else f'INCOMPLETE ({bag.get("problem")})'
+        lines.append(f'bag: {bag.get("path")} [{state}]')
+    vehicles = metrics['vehicles']
+    fleet = metrics['fleet']
+    nearest = closest_to_others(fleet)
+    lines.append(f'fleet of {len(vehicles)}: {", ".join(vehicles)}')
+    lines.append(
+        f'  {"vehicle":12s} {"reached":8s} {"goal error":11s} {"flown path":11s} '
+        f'{"flight time":12s} {"min clearance":14s} closest vehicle'
+    )
+    for name, m in vehicles.items():
+        near = nearest.get(name)
+        other = 'n/a' if near is None else f'{near["clearance_m"]:.3f} m to {near["other"]}'
+        lines.append(
+            f'  {name:12s} {_cell(m.get("reached_goal")):8s} '
+            f'{_cell(m.get("final_goal_error_m")):11s} '
+            f'{_cell(m.get("flown_path_length_m"), digits=2):11s} '
+            f'{_cell(m.get("flight_time_s"), "s", 2):12s} '
+            f'{_cell(m.get("min_clearance_m")):14s} {other}'
+        )
+    lines.append(fleet_approach_line(fleet.get('closest_approach')))
+    lines.append(f'{"reached_goal":24s} {_cell(metrics.get("reached_goal"))} (every vehicle)')
+    lines.append(f'{"collided":24s} {_cell(metrics.get("collided"))} (any vehicle)')
+    for name, m in vehicles.items():
+        lines.append(f'== {name}')
+        own = format_summary({k: v for k, v in m.items() if k not in ('bag', 'warnings')})
+        lines += ['  ' + line for line in own.splitlines() if line != 'topics:']
     lines.append('topics:')
     for topic, count in sorted(metrics.get('topics', {}).items()):
         lines.append(f'  {topic:30s} {count}')

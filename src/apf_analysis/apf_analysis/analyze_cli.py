@@ -8,17 +8,32 @@ import math
 import sys
 from collections.abc import Sequence
 
-from apf_analysis.analyze import DEFAULT_GOAL_TOLERANCE, AnalysisError, analyze_bag, format_summary
+from apf_analysis.analyze import (
+    DEFAULT_GOAL_TOLERANCE,
+    AnalysisError,
+    analyze_bag,
+    analyze_fleet,
+    fleet_namespaces,
+    format_fleet_summary,
+    format_summary,
+)
+from apf_bag.bag_reader import read_bag
 from apf_bag.bag_writer import BagError
 from apf_common.argtypes import positive_float
 
 EXIT_BAD_INPUT = 2
 EXIT_NOTHING_PLOTTED = 3
 EPILOG = """\
+A fleet's bag (vehicles in namespaces of their own: /uav1/quad/odom, /uav2/quad/odom, ...)
+is analysed vehicle by vehicle, plus the closest approach of every pair of vehicles, unless
+--namespace picks one; the JSON then has `vehicles` (name -> metrics) and `fleet`, and
+--plots writes each vehicle's figures into DIR/<name>/ and the fleet's (fleet.png) into DIR.
+
 exit status: 0 analysed (check bag.complete: a cut or damaged bag is analysed over what
-verified); 2 bad input (not a readable bag, no flight topic, several vehicles without
---namespace, a bad option or scenario, a plot folder that cannot be written); 3 --plots
-was given and not one figure could be drawn (the report is still printed).
+verified); 2 bad input (not a readable bag, no flight topic, a vehicle in the root
+namespace beside namespaced ones without --namespace, a bad option or scenario, a plot
+folder that cannot be written); 3 --plots was given and not one figure could be drawn (the
+report is still printed).
 """
 
 
@@ -89,21 +104,30 @@ def main(argv: Sequence[str] | None = None) -> int:
         except ScenarioError as err:
             print(f'apf_analyze: {err}', file=sys.stderr)
             return EXIT_BAD_INPUT
+    flights = None  # a fleet's: name -> flight
     try:
-        metrics, flight, _ = analyze_bag(
-            args.bag, scenario, args.goal_tolerance, namespace=args.namespace
-        )
+        bag = read_bag(args.bag)
+        if args.namespace is None and fleet_namespaces(bag.channels):
+            metrics, flights, _ = analyze_fleet(bag, scenario, args.goal_tolerance)
+        else:
+            metrics, flight, _ = analyze_bag(
+                bag, scenario, args.goal_tolerance, namespace=args.namespace
+            )
     except (BagError, AnalysisError) as err:
         print(f'apf_analyze: {err}', file=sys.stderr)
         return EXIT_BAD_INPUT
+    metrics['bag']['path'] = args.bag
     if not metrics['bag']['complete']:
         print(f'apf_analyze: warning: {args.bag}: {metrics["bag"]["problem"]}', file=sys.stderr)
     status = 0
     if args.plots:
-        from apf_analysis.plots import write_plots
+        from apf_analysis.plots import write_fleet_plots, write_plots
 
         try:
-            written, skipped = write_plots(flight, args.plots)
+            if flights is not None:
+                written, skipped = write_fleet_plots(flights, args.plots, fleet=metrics['fleet'])
+            else:
+                written, skipped = write_plots(flight, args.plots)
         except OSError as err:
             print(
                 f'apf_analyze: cannot write plots to {args.plots}: {err.strerror or err}',
@@ -118,7 +142,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.json:
         print(json.dumps(_clean(metrics), indent=2))
     else:
-        print(format_summary(metrics))
+        print(format_fleet_summary(metrics) if flights is not None else format_summary(metrics))
         for plot in metrics.get('plots', []):
             print(f'plot: {plot}')
     if status == EXIT_NOTHING_PLOTTED:

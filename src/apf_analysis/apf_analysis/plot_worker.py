@@ -72,13 +72,24 @@ class PlotWorkers:
         :func:`apf_analysis.plots.write_plots` returns them (in its order). A worker that
         failed has its figures drawn here; an OSError of a worker (the folder cannot be
         written) is raised as one."""
+        return self._draw({'flight': flight}, directory)
+
+    def draw_fleet(
+        self,
+        flights: dict[str, FlightData],
+        directory: str | Path,
+        fleet: dict[str, Any] | None = None,
+    ) -> tuple[list[Path], list[str]]:
+        """A fleet's figures, as :func:`apf_analysis.plots.write_fleet_plots` draws them:
+        each vehicle's in ``directory/<name>/``, the fleet's beside them."""
+        return self._draw({'flights': flights, 'fleet': fleet}, directory)
+
+    def _draw(self, data: dict[str, Any], directory: str | Path) -> tuple[list[Path], list[str]]:
         directory = Path(directory)
         results: list[dict[str, Any] | None] = [None] * len(self.groups)
 
         def run(index: int, proc: subprocess.Popen) -> None:
-            job = pickle.dumps(
-                {'flight': flight, 'directory': str(directory), 'only': self.groups[index]}
-            )
+            job = pickle.dumps({**data, 'directory': str(directory), 'only': self.groups[index]})
             try:
                 out, _ = proc.communicate(job, timeout=DRAW_TIMEOUT)
             except (subprocess.TimeoutExpired, OSError):
@@ -102,9 +113,7 @@ class PlotWorkers:
         skipped: list[str] = []
         for group, result in zip(self.groups, results, strict=True):
             if result is None:  # the worker failed: draw its share here
-                from apf_analysis.plots import write_plots
-
-                more, missed = write_plots(flight, directory, only=group)
+                more, missed = _write(data, directory, group)
                 written += more
                 skipped += missed
                 continue
@@ -112,8 +121,11 @@ class PlotWorkers:
                 raise OSError(result['error'])
             written += [Path(p) for p in result['written']]
             skipped += result['skipped']
+        # write_plots's order (a fleet's: the fleet's figure, then vehicle by vehicle).
         order = {name: i for i, name in enumerate(name for g in self.groups for name in g)}
-        written.sort(key=lambda p: order.get(p.name, len(order)))
+        written.sort(
+            key=lambda p: (p.parent != directory, p.parent.name, order.get(p.name, len(order)))
+        )
         return written, skipped
 
     def close(self) -> None:
@@ -134,10 +146,19 @@ class PlotWorkers:
                     stream.close()
 
 
+def _write(job: dict[str, Any], directory: str | Path, only: Sequence[str]):
+    """The figures of one job (a flight's, or a fleet's) of the share ``only``."""
+    from apf_analysis.plots import write_fleet_plots, write_plots
+
+    if 'flights' in job:
+        return write_fleet_plots(job['flights'], directory, only=only, fleet=job.get('fleet'))
+    return write_plots(job['flight'], directory, only=only)
+
+
 def main() -> int:
     """The worker: import and warm up matplotlib, then draw the one job read from stdin
     (nothing when the input ends empty) and print the result as one JSON line."""
-    from apf_analysis.plots import warm_up, write_plots
+    from apf_analysis.plots import warm_up
 
     warm_up()
     data = sys.stdin.buffer.read()
@@ -146,7 +167,7 @@ def main() -> int:
     job = pickle.loads(data)  # written by the process that started this one
     result: dict[str, Any] = {'written': [], 'skipped': [], 'error': None}
     try:
-        written, skipped = write_plots(job['flight'], job['directory'], only=job['only'])
+        written, skipped = _write(job, job['directory'], job['only'])
         result.update(written=[str(p) for p in written], skipped=skipped)
     except OSError as err:
         result['error'] = err.strerror or str(err)

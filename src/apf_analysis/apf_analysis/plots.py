@@ -5,6 +5,7 @@ from __future__ import annotations
 import io
 from collections.abc import Collection
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 
@@ -14,7 +15,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.patches import Circle, Polygon, Rectangle
 
-from apf_analysis.analyze import FlightData, obstacle_tracks, tracking_errors
+from apf_analysis.analyze import FlightData, fleet_metrics, obstacle_tracks, tracking_errors
 from apf_common import evasion
 
 
@@ -45,18 +46,8 @@ def plot_field(flight: FlightData, path: Path) -> Path:
     if flight.obstacles:
         first, last = flight.obstacles[0][1], flight.obstacles[-1][1]
         for obstacle in last:
-            label = None if labelled else 'obstacles'
+            _draw_obstacle(ax, obstacle, None if labelled else 'obstacles')
             labelled = True
-            if obstacle.is_circle:
-                patch = Circle(
-                    obstacle.center, obstacle.radius, color='tab:gray', alpha=0.6, label=label
-                )
-            else:
-                patch = Polygon(
-                    obstacle.vertices, closed=True, color='tab:gray', alpha=0.6, label=label
-                )
-            ax.add_patch(patch)
-            ax.annotate(obstacle.name, obstacle.centroid(), ha='center', va='center', fontsize=8)
         moved = [
             o
             for o, n in zip(first, last, strict=False)
@@ -245,6 +236,7 @@ def plot_rotor_speeds(flight: FlightData, path: Path) -> Path:
 
 
 FIGURES = ('field.png', 'position_error.png', 'altitude.png', 'rotor_speeds.png')
+FLEET_FIGURE = 'fleet.png'  # beside the vehicles' folders of figures
 
 
 def warm_up() -> None:
@@ -304,4 +296,127 @@ def write_plots(
         except Exception as err:  # matplotlib's errors on unplottable data have no common base
             plt.close('all')
             skipped.append(f'{name}: cannot be drawn from this data ({type(err).__name__}: {err})')
+    return written, skipped
+
+
+def _draw_obstacle(ax, obstacle, label: str | None) -> None:
+    if obstacle.is_circle:
+        patch = Circle(obstacle.center, obstacle.radius, color='tab:gray', alpha=0.6, label=label)
+    else:
+        patch = Polygon(obstacle.vertices, closed=True, color='tab:gray', alpha=0.6, label=label)
+    ax.add_patch(patch)
+    ax.annotate(obstacle.name, obstacle.centroid(), ha='center', va='center', fontsize=8)
+
+
+def plot_fleet(
+    flights: dict[str, FlightData], path: Path, fleet: dict[str, Any] | None = None
+) -> Path:
+    """The fleet from above: the field, the world's obstacles, every vehicle's track in a
+    colour of its own with its start and goal, and the fleet's closest approach (the two
+    vehicles where they were then, joined): ``fleet``'s (the analysis's
+    :func:`apf_analysis.analyze.fleet_metrics`), else over the whole recording."""
+    fig, ax = plt.subplots(figsize=(10, 5))
+    names = sorted(flights)
+    bounds = next((f.field_bounds for f in flights.values() if f.field_bounds), None)
+    if bounds is not None:
+        xmin, ymin, xmax, ymax = bounds
+        ax.add_patch(
+            Rectangle(
+                (xmin, ymin),
+                xmax - xmin,
+                ymax - ymin,
+                fill=False,
+                edgecolor='black',
+                linewidth=2.0,
+                label='walls',
+            )
+        )
+    # The world's obstacles as the first vehicle last saw them, less the other vehicles
+    # (drawn as their tracks instead).
+    world = next((f.obstacles[-1][1] for f in flights.values() if f.obstacles), ())
+    labelled = False
+    for obstacle in world:
+        if obstacle.name in flights:
+            continue
+        _draw_obstacle(ax, obstacle, None if labelled else 'obstacles')
+        labelled = True
+    colours = plt.rcParams['axes.prop_cycle'].by_key()['color']
+    for i, name in enumerate(names):
+        flight, colour = flights[name], colours[i % len(colours)]
+        if len(flight.odom_p):
+            ax.plot(
+                flight.odom_p[:, 0],
+                flight.odom_p[:, 1],
+                color=colour,
+                linewidth=2.2,
+                alpha=0.85,
+                zorder=3,
+                label=f'{name} track',
+            )
+            ax.plot(*flight.odom_p[0, :2], 'o', color=colour, markersize=8, zorder=5)
+        goal = flight.goal
+        if goal is not None:
+            ax.plot(*goal, '*', color=colour, markeredgecolor='black', markersize=14, zorder=5)
+        hits = [s for s in flight.statuses if s.get('collided') and _is_xy(s.get('position'))]
+        if hits:
+            ax.plot(*hits[0]['position'][:2], 'X', color='black', markersize=12, zorder=6)
+    ax.plot([], [], 'o', color='gray', label='start')
+    ax.plot([], [], '*', color='gray', markeredgecolor='black', markersize=12, label='goal')
+    closest = (fleet or fleet_metrics(flights))['closest_approach']
+    if closest is not None:
+        first, second = closest['vehicles']
+        xy = np.array([closest['positions'][first], closest['positions'][second]])
+        ax.plot(
+            xy[:, 0],
+            xy[:, 1],
+            'k--',
+            marker='o',
+            markerfacecolor='none',
+            markersize=10,
+            zorder=7,
+            label=(
+                f'closest approach {closest["clearance_m"]:.2f} m '
+                f'({first}-{second}, t = {closest["time_s"]:.1f} s)'
+            ),
+        )
+    ax.set_aspect('equal')
+    ax.autoscale_view()
+    ax.set_xlabel('x [m]')
+    ax.set_ylabel('y [m]')
+    ax.set_title(f'Fleet from above: {len(names)} vehicles')
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc='upper left', bbox_to_anchor=(1.01, 1.0), fontsize=8)
+    return _save(fig, path)
+
+
+def write_fleet_plots(
+    flights: dict[str, FlightData],
+    directory: str | Path,
+    only: Collection[str] | None = None,
+    fleet: dict[str, Any] | None = None,
+) -> tuple[list[Path], list[str]]:
+    """Each vehicle's figures (:func:`write_plots`) in ``directory/<name>/``, and the fleet's
+    (:data:`FLEET_FIGURE`) in ``directory``, drawn with the share that holds the field
+    (``only``: a share of :data:`FIGURES`, None for all; ``fleet``: the analysis's fleet
+    metrics, whose closest approach is marked). Returns (written, skipped)."""
+    directory = Path(directory)
+    directory.mkdir(parents=True, exist_ok=True)
+    written: list[Path] = []
+    skipped: list[str] = []
+    if only is None or 'field.png' in only:
+        if any(len(f.odom_t) for f in flights.values()):
+            try:
+                written.append(plot_fleet(flights, directory / FLEET_FIGURE, fleet))
+            except OSError:
+                plt.close('all')
+                raise
+            except Exception as err:  # as write_plots: skipped with the reason
+                plt.close('all')
+                skipped.append(f'{FLEET_FIGURE}: cannot be drawn ({type(err).__name__}: {err})')
+        else:
+            skipped.append(f'{FLEET_FIGURE}: no odometry')
+    for name in sorted(flights):
+        more, missed = write_plots(flights[name], directory / name, only)
+        written += more
+        skipped += [f'{name}/{reason}' for reason in missed]
     return written, skipped

@@ -634,13 +634,14 @@ def test_a_bag_of_one_namespaced_vehicle_is_analysed_as_that_vehicle(tmp_path, c
     assert 'vehicle                  /uav1' in capsys.readouterr().out
 
 
-def test_several_vehicles_need_a_namespace(tmp_path, capsys):
+def test_several_vehicles_are_a_fleet_unless_a_namespace_picks_one(tmp_path, capsys):
     bag = write_vehicles(tmp_path / 'two.mcap', {'/uav1': 21, '/uav2': 41})
     with pytest.raises(AnalysisError, match=r'2 vehicles \(/uav1, /uav2\).*--namespace'):
-        analyze_bag(bag)
-    assert analyze_main([str(bag)]) == 2
-    err = capsys.readouterr().err
-    assert '/uav1, /uav2' in err and '--namespace' in err and 'Traceback' not in err
+        analyze_bag(bag)  # the one-vehicle analysis
+    assert analyze_main([str(bag), '--json']) == 0  # the fleet's (test_fleet_analysis)
+    fleet = json.loads(capsys.readouterr().out)
+    assert sorted(fleet['vehicles']) == ['uav1', 'uav2'] and 'namespace' in fleet
+    assert fleet['vehicles']['uav2']['flown_path_length_m'] == pytest.approx(40 * DT)
     for namespace, samples in (('/uav2', 41), ('uav1/', 21)):
         assert analyze_main([str(bag), '--json', '--namespace', namespace]) == 0
         out = json.loads(capsys.readouterr().out)
