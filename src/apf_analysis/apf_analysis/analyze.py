@@ -1014,16 +1014,21 @@ def analyze_fleet(
     path: str | Path | Bag,
     scenario: Scenario | None = None,
     goal_tolerance: float = DEFAULT_GOAL_TOLERANCE,
+    namespaces: Sequence[str] | None = None,
 ) -> tuple[dict[str, Any], dict[str, FlightData], Bag]:
     """Every vehicle of a fleet's bag measured as :func:`analyze_bag` measures one
     (``vehicles``: name -> its metrics, goals from the scenario's vehicles when given),
     and the fleet's own metrics (``fleet``: :func:`fleet_metrics`, up to the last
     vehicle's flight end). The whole fleet's ``reached_goal`` is every vehicle's,
     ``collided`` any vehicle's, ``flight_time_s`` / ``flight_end_s`` the longest's.
-    Raises AnalysisError when the bag is not a fleet's (:func:`fleet_namespaces`)."""
+    ``namespaces``: the vehicles (a fleet of one is a fleet too); None: the bag's
+    (:func:`fleet_namespaces`; AnalysisError when the bag is not a fleet's)."""
     bag = path if isinstance(path, Bag) else read_bag(path)
     path = bag.path if isinstance(path, Bag) else path
-    namespaces = fleet_namespaces(bag.channels)
+    if namespaces is not None:
+        namespaces = [normalize_namespace(ns) for ns in namespaces]
+    else:
+        namespaces = fleet_namespaces(bag.channels)
     if not namespaces:
         found = ', '.join(vehicle_namespaces(bag.channels)) or 'none'
         raise AnalysisError(f'{path}: not the bag of a fleet (its vehicles: {found})')
@@ -1165,15 +1170,18 @@ def _cell(value: Any, unit: str = 'm', digits: int = 3) -> str:
     return f'{value:.{digits}f} {unit}'
 
 
-def fleet_approach_line(pair: dict[str, Any] | None, label: str = 'closest approach') -> str:
-    """The fleet's closest approach in one line (``label`` first, 24 wide)."""
+def fleet_approach_line(
+    pair: dict[str, Any] | None, label: str = 'closest approach', width: int = 24, note: str = ''
+) -> str:
+    """The fleet's closest approach in one line (``label`` first, ``width`` wide;
+    ``note``: appended, where the figure comes from)."""
     if pair is None:
-        return f'{label:24s} n/a (fewer than two vehicles flew)'
+        return f'{label:{width}s} n/a (fewer than two vehicles flew)'
     first, second = pair['vehicles']
     return (
-        f'{label:24s} {pair["clearance_m"]:.3f} m between {first} and {second} (centres '
+        f'{label:{width}s} {pair["clearance_m"]:.3f} m between {first} and {second} (centres '
         f'{pair["distance_m"]:.3f} m apart, less both collision radii) at t = '
-        f'{pair["time_s"]:.2f} s'
+        f'{pair["time_s"]:.2f} s{note}'
     )
 
 

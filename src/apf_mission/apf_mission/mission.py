@@ -41,7 +41,7 @@ import sys
 import tempfile
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, TextIO
@@ -60,12 +60,15 @@ from apf_common.dds import use_discovery_profile
 from apf_common.sim_status import command_counts, command_warning
 from apf_mission.mission_core import (
     PAPER_PATH_LENGTH_M,
+    FleetJudge,
+    FleetProgress,
     GoalCriteria,
     Limits,
     MissionJudge,
     Outcome,
     PhaseClock,
     format_event,
+    format_fleet_progress,
     format_progress,
 )
 from apf_mission.mission_launch import (
@@ -171,6 +174,68 @@ class MissionConfig:
 
 
 @dataclass
+class VehicleResult:
+    """One vehicle of a fleet: its verdict (its mission monitor node's; None when the
+    mission ended before it had one), what its watcher saw, and its part of the analysis."""
+
+    name: str
+    outcome: Outcome | None
+    reason: str
+    goal: list[float]
+    final_position: list[float] | None
+    verdict_time: float | None  # sim s
+    plans: list[PlanInfo] = field(default_factory=list)
+    events: list[dict] = field(default_factory=list)
+    statuses: list[dict] = field(default_factory=list)
+    fallbacks: list[dict] = field(default_factory=list)
+    evasions: list[dict] = field(default_factory=list)
+    odometry: list[tuple[float, np.ndarray]] = field(repr=False, default_factory=list)
+    analysis: dict | None = None  # its metrics from the bag (apf_analysis)
+    # Its closest approach to any other vehicle (apf_analysis.analyze.closest_to_others):
+    # the bag's, else from the watchers' odometry samples.
+    closest_vehicle: dict | None = None
+
+    @property
+    def final_goal_error(self) -> float | None:
+        """3-D distance from the last position seen to the goal (m)."""
+        if self.final_position is None:
+            return None
+        return float(np.linalg.norm(np.subtract(self.final_position, self.goal)))
+
+    @property
+    def flown_path_length(self) -> float | None:
+        """From the bag; without one, from the watcher's odometry samples."""
+        flown = (self.analysis or {}).get('flown_path_length_m')
+        if flown is None and len(self.odometry) > 1:
+            flown = polyline_length([p for _, p in self.odometry])
+        return flown
+
+    @property
+    def flight_time(self) -> float | None:
+        """From the bag; without one, the verdict's sim time."""
+        return (self.analysis or {}).get('flight_time_s', self.verdict_time)
+
+    def summary(self) -> dict:
+        return {
+            'name': self.name,
+            'outcome': None if self.outcome is None else self.outcome.value,
+            'reason': self.reason,
+            'goal': self.goal,
+            'final_position': self.final_position,
+            'final_goal_error_m': self.final_goal_error,
+            'flown_path_length_m': self.flown_path_length,
+            'flight_time_s': self.flight_time,
+            'verdict_time_s': self.verdict_time,
+            'plans': len(self.plans),
+            'first_plan_length_m': self.plans[0].length if self.plans else None,
+            'local_minima_events': len(self.events),
+            'fallbacks': len(self.fallbacks),
+            'evasive_actions': (self.analysis or {}).get('evasive_actions', self.evasions),
+            'closest_vehicle': self.closest_vehicle,
+        }
+
+
+@dataclass
 class MissionResult:
     outcome: Outcome
     reason: str
@@ -206,6 +271,8 @@ class MissionResult:
     report_path: Path | None = None
     report_error: str | None = None
     log_errors: dict[str, str] = field(default_factory=dict)  # node -> why its log is short
+    # A fleet's vehicles, in the scenario's order (empty for one vehicle).
+    vehicles: list[VehicleResult] = field(default_factory=list)
 
     @property
     def exit_code(self) -> int:
@@ -281,6 +348,14 @@ class MissionResult:
             'plots_error': self.plots_error,
             'log_errors': self.log_errors,
             'node_exit_codes': self.node_exit_codes,
+            **(
+                {
+                    'vehicles': [v.summary() for v in self.vehicles],
+                    'fleet': (self.analysis or {}).get('fleet'),
+                }
+                if self.vehicles
+                else {}
+            ),
         }
 
 
@@ -367,39 +442,97 @@ def check_bag_folder(bag: Path) -> None:
         raise BagError(f'{bag}: cannot write the bag in {folder}: {why}') from None
 
 
-def start_gate_spec(record: bool, watcher: str | None = None, replan_sync: bool = False) -> str:
+# Each vehicle's nodes (command key -> node, package, executable), in the order of the
+# commands.
+VEHICLE_NODES = {
+    'controller': (CONTROLLER_NODE, 'quad_controller', 'quad_controller_node'),
+    'planner': (PLANNER_NODE, 'apf_planner', 'apf_planner_node'),
+    'monitor': (MONITOR_NODE, 'apf_mission', 'mission_monitor_node'),
+}
+
+
+def command_key(node: str, vehicle: str = '') -> str:
+    """The key of a node's command: ``planner`` (one vehicle), ``planner@uav1`` (a fleet's)."""
+    return f'{node}@{vehicle}' if vehicle else node
+
+
+def node_of(key: str) -> str:
+    """The node part of a command key (``planner`` of ``planner@uav1``)."""
+    return key.partition('@')[0]
+
+
+def vehicle_of(key: str) -> str:
+    """The vehicle part of a command key ('' for the simulator, the recorder, one vehicle)."""
+    return key.partition('@')[2]
+
+
+def _in(vehicle: str, name: str) -> str:
+    """``name`` relative to the simulator's (root) namespace for ``vehicle``."""
+    return f'{vehicle}/{name}' if vehicle else name
+
+
+def start_gate_spec(
+    record: bool,
+    watcher: str | None = None,
+    replan_sync: bool = False,
+    vehicles: Sequence[str] = ('',),
+) -> str:
     """The simulator's ``start_gate``: who must be subscribed to what before sim time
     starts (the controller to its inputs, the planner to the vehicle and the world, the
     judge to the vehicle and the collisions, and, when recording, the recorder to every
     flight topic; ``watcher``: one more node, on ``quad/odom`` and ``plan``;
-    ``replan_sync``: the controller and the recorder on ``planner/sync`` too)."""
-    pairs = [
-        (CONTROLLER_NODE, topics.ODOM),
-        (CONTROLLER_NODE, topics.PLAN),
-        *([(CONTROLLER_NODE, topics.PLANNER_SYNC)] if replan_sync else []),
-        (PLANNER_NODE, topics.ODOM),
-        (PLANNER_NODE, topics.WORLD_OBSTACLES),
-        (MONITOR_NODE, topics.ODOM),
-        (MONITOR_NODE, topics.SIM_STATUS),
-    ]
-    if record:
-        pairs += [(RECORDER_NODE, t) for t in RECORDED_BEFORE_START]
+    ``replan_sync``: the controller and the recorder on ``planner/sync`` too). For a
+    fleet (``vehicles``: the names) every vehicle's nodes and topics, in its namespace
+    (``uav1/quad_controller:uav1/quad/odom``), the watcher one node per vehicle too."""
+    pairs: list[tuple[str, str]] = []
+    recorded: list[str] = []
+    for v in vehicles:
+        pairs += [
+            (_in(v, CONTROLLER_NODE), _in(v, topics.ODOM)),
+            (_in(v, CONTROLLER_NODE), _in(v, topics.PLAN)),
+            *([(_in(v, CONTROLLER_NODE), _in(v, topics.PLANNER_SYNC))] if replan_sync else []),
+            (_in(v, PLANNER_NODE), _in(v, topics.ODOM)),
+            (_in(v, PLANNER_NODE), _in(v, topics.WORLD_OBSTACLES)),
+            (_in(v, MONITOR_NODE), _in(v, topics.ODOM)),
+            (_in(v, MONITOR_NODE), _in(v, topics.SIM_STATUS)),
+        ]
+        # /clock is global: once.
+        recorded += [t if t.startswith('/') else _in(v, t) for t in RECORDED_BEFORE_START]
         if replan_sync:
-            pairs.append((RECORDER_NODE, topics.PLANNER_SYNC))
+            recorded.append(_in(v, topics.PLANNER_SYNC))
+    if any(vehicles):
+        recorded.append(topics.WORLD_OBSTACLES)  # the world's own, as the simulator has it
+    if record:
+        pairs += [(RECORDER_NODE, t) for t in dict.fromkeys(recorded)]
     if watcher:
-        pairs += [(watcher, topics.ODOM), (watcher, topics.PLAN)]
+        for v in vehicles:
+            pairs += [
+                (_in(v, watcher), _in(v, topics.ODOM)),
+                (_in(v, watcher), _in(v, topics.PLAN)),
+            ]
     return ' '.join(f'{node}:{topic}' for node, topic in pairs)
 
 
 def node_commands(
-    config: MissionConfig, scenario_path: str, bag: Path | None
+    config: MissionConfig,
+    scenario_path: str,
+    bag: Path | None,
+    scenario: Scenario | None = None,
 ) -> dict[str, NodeCommand]:
     """The processes with their parameters: what ``apf_mission`` starts and what
-    ``mission.launch.py`` starts (``recorder`` only when ``config.record``)."""
+    ``mission.launch.py`` starts (``recorder`` only when ``config.record``).
+
+    One vehicle (``scenario`` None or not a fleet): ``sim``, ``planner``, ``controller``,
+    ``monitor``. A fleet: one ``sim`` (root namespace) and per vehicle ``planner@NAME``,
+    ``controller@NAME``, ``monitor@NAME`` in the namespace ``/NAME``, each with the
+    vehicle's ``parameters`` for that node over the mission's (``node_params``), and the
+    controller with the vehicle's ``vehicle_file`` (else the mission's)."""
     common: dict[str, Any] = {'use_sim_time': True}
     extra = config.node_params
     files = list(config.params_files)
     vehicle = {'vehicle_file': config.vehicle_file} if config.vehicle_file else {}
+    fleet = scenario.vehicles if scenario is not None and scenario.is_fleet else ()
+    names = [spec.name for spec in fleet] or ['']
     # The simulator is the clock source: its timers run on the steady clock and its stamps
     # are its own integrated time, so use_sim_time would only make it take every /clock
     # message it publishes back, one more callback per period on the lockstep loop.
@@ -417,7 +550,10 @@ def node_commands(
         'real_time_factor': float(config.real_time_factor),
         'odom_rate': float(config.control_rate),
         'start_gate': start_gate_spec(
-            config.record, RUNNER_NODE if config.watch_in_process else None, config.lockstep
+            config.record,
+            RUNNER_NODE if config.watch_in_process else None,
+            config.lockstep,
+            names,
         ),
         'start_gate_timeout': DISCOVERY_WAIT,
         **vehicle,
@@ -428,38 +564,24 @@ def node_commands(
         'sim': NodeCommand(
             'quad_sim', 'quad_sim', 'quad_sim_node', params=sim, params_files=files
         ),
-        'controller': NodeCommand(
-            'quad_controller',
-            'quad_controller',
-            'quad_controller_node',
-            params={
+    }
+    for spec in fleet or (None,):
+        name = spec.name if spec is not None else ''
+        own = spec.parameters if spec is not None else {}
+        own_vehicle = vehicle
+        if spec is not None and spec.vehicle_file:
+            own_vehicle = {'vehicle_file': spec.vehicle_file}
+        params = {
+            'controller': {
                 **common,
                 'control_rate': float(config.control_rate),
                 **sync,
                 # Plans are checked against the field and the obstacles (docs/security.md).
                 'scenario_file': scenario_path,
-                **vehicle,
-                **extra.get('controller', {}),
+                **own_vehicle,
             },
-            params_files=files,
-        ),
-        'planner': NodeCommand(
-            'apf_planner',
-            'apf_planner',
-            'apf_planner_node',
-            params={
-                **common,
-                'scenario_file': scenario_path,
-                **sync,
-                **extra.get('planner', {}),
-            },
-            params_files=files,
-        ),
-        'monitor': NodeCommand(
-            'mission_monitor',
-            'apf_mission',
-            'mission_monitor_node',
-            params={
+            'planner': {**common, 'scenario_file': scenario_path, **sync},
+            'monitor': {
                 # Its sim time is the odometry's stamps and its timers are steady: on
                 # /clock it would only take one more message per period.
                 'use_sim_time': False,
@@ -471,11 +593,18 @@ def node_commands(
                 'wall_time_limit': limits.wall_time,
                 # apf_mission stops every node itself, in order, after the verdict.
                 'exit_on_verdict': False,
-                **extra.get('monitor', {}),
             },
-            params_files=files,
-        ),
-    }
+        }
+        for key, (node, package, executable) in VEHICLE_NODES.items():
+            commands[command_key(key, name)] = NodeCommand(
+                _in(name, node),
+                package,
+                executable,
+                # The vehicle's own parameters over the mission's.
+                params={**params[key], **extra.get(key, {}), **own.get(key, {})},
+                params_files=files,
+                namespace=f'/{name}' if name else '',
+            )
     if config.record and bag is not None:
         commands['recorder'] = NodeCommand(
             'apf_record', 'apf_bag', 'apf_record', ['--output', str(bag), '--use-sim-time']
@@ -487,14 +616,22 @@ class NodeParameterError(ValueError):
     """A node refuses the parameters the mission would start it with (its one line)."""
 
 
-def check_node_parameters(config: MissionConfig, commands: dict[str, NodeCommand]) -> None:
+def check_node_parameters(
+    config: MissionConfig, commands: dict[str, NodeCommand], scenario: Scenario | None = None
+) -> None:
     """Phase 1, the nodes' part: every node given parameters by the user (``node_params``,
-    ``params_files``) checks its whole command line against its own parameter table
+    ``params_files``, a fleet's vehicle ``parameters`` in ``scenario``) checks its whole
+    command line against its own parameter table
     (:func:`apf_mission.mission_launch.check_commands`), before anything starts. Raises
     :class:`NodeParameterError` with the first refusal; the mission's own parameters,
     alone, are known good (tests keep them so) and cost no check."""
     keys = set(config.node_params) | (set(NODE_KEYS) if config.params_files else set())
-    chosen = [commands[key] for key in NODE_KEYS if key in keys and key in commands]
+    own = {
+        command_key(node, spec.name)
+        for spec in (scenario.vehicles if scenario is not None else ())
+        for node in spec.parameters
+    }
+    chosen = [cmd for key, cmd in commands.items() if node_of(key) in keys or key in own]
     if not chosen:
         return
     for result in check_commands(chosen):
@@ -540,23 +677,27 @@ def graph_conflict(
     wait: float = GRAPH_WAIT,
     until: Callable[[], bool] = lambda: True,
     longest: float = HELD_WAIT,
+    vehicles: Sequence[str] = (),
 ) -> str:
     """Why this mission cannot start here ('' when it can): nodes of another mission seen.
 
     Looks for at least ``wait`` seconds (discovery of what already runs in this domain
     takes a moment) and on until ``until()`` holds (the held nodes are ready: looking
     longer costs nothing then), at most ``longest``; answers as soon as it sees one.
+    ``vehicles``: a fleet's names: its flight nodes are looked for in the root namespace
+    (the simulator) and in every vehicle's, its odometry on every vehicle's topic.
     """
     started = time.monotonic()
-    ns = node.get_namespace()
+    spaces = {node.get_namespace(), *(f'/{v}' for v in vehicles), *(['/'] if vehicles else [])}
+    odom_topics = [f'/{v}/{topics.ODOM}' for v in vehicles] or [topics.ODOM]
     while True:
         executor.spin_once(timeout_sec=0.05)
         found = sorted(
-            name
+            _qualified(name, namespace)
             for name, namespace in node.get_node_names_and_namespaces()
-            if name in FLIGHT_NODES and namespace == ns
+            if name in FLIGHT_NODES and namespace in spaces
         )
-        odom = [i.node_name for i in node.get_publishers_info_by_topic(topics.ODOM)]
+        odom = [i.node_name for t in odom_topics for i in node.get_publishers_info_by_topic(t)]
         if found or odom:
             break
         elapsed = time.monotonic() - started
@@ -565,11 +706,22 @@ def graph_conflict(
     domain = os.environ.get('ROS_DOMAIN_ID', '0')
     known = [name for name in odom if not name.startswith('_')]  # names come a bit later
     by = f' ({", ".join(known)})' if known else ''
-    what = ', '.join(found) if found else f'a publisher of {topics.ODOM}{by}'
+    what = ', '.join(found) if found else f'a publisher of {odom_topics[0]}{by}'
     return (
         f'{what} already running in ROS_DOMAIN_ID={domain}: its topics would mix with this '
         "mission's; stop it or set ROS_DOMAIN_ID to a free domain"
     )
+
+
+def _qualified(name: str, namespace: str) -> str:
+    """A node's name as the mission's commands name it: ``uav1/apf_planner``, or
+    ``apf_planner`` in the root namespace."""
+    return f'{namespace.strip("/")}/{name}' if namespace.strip('/') else name
+
+
+def _graph_names(node: Node) -> set[str]:
+    """The nodes on the graph, named as the mission's commands name them (_qualified)."""
+    return {_qualified(n, ns) for n, ns in node.get_node_names_and_namespaces()}
 
 
 def bag_is_finalized(path: Path) -> bool:
@@ -600,8 +752,13 @@ def run_analysis(
         from apf_analysis import analyze
     except ImportError as err:
         return None, [], f'analysis not available: {err}', None
+    flights = None  # a fleet's, name -> flight
     try:
-        metrics, flight, _ = analyze.analyze_bag(bag, scenario, goal_tolerance)
+        if scenario.is_fleet:
+            namespaces = [spec.namespace for spec in scenario.vehicles]
+            metrics, flights, _ = analyze.analyze_fleet(bag, scenario, goal_tolerance, namespaces)
+        else:
+            metrics, flight, _ = analyze.analyze_bag(bag, scenario, goal_tolerance)
     except KeyboardInterrupt:
         return None, [], 'analysis skipped (interrupted)', None
     except Exception as err:  # the bag is kept; the report says what went wrong
@@ -609,7 +766,13 @@ def run_analysis(
     if plots_dir is None:
         return metrics, [], None, None
     try:
-        if workers is not None:
+        if flights is not None and workers is not None:
+            plots, _skipped = workers.draw_fleet(flights, plots_dir, metrics['fleet'])
+        elif flights is not None:
+            from apf_analysis.plots import write_fleet_plots
+
+            plots, _skipped = write_fleet_plots(flights, plots_dir, fleet=metrics['fleet'])
+        elif workers is not None:
             plots, _skipped = workers.draw(flight, plots_dir)
         else:
             from apf_analysis.plots import write_plots
@@ -754,8 +917,8 @@ def validate(config: MissionConfig) -> MissionSetup:
             scenario.name, config.bag_directory, taken=lambda p: report_dir_for(p).exists()
         )
     goal = [float(scenario.goal[0]), float(scenario.goal[1]), float(scenario.altitude)]
-    commands = node_commands(config, scenario_path, bag)
-    check_node_parameters(config, commands)
+    commands = node_commands(config, scenario_path, bag, scenario)
+    check_node_parameters(config, commands, scenario)
     if config.record:  # last: it makes the bag's folder
         check_bag_folder(bag)
     return MissionSetup(
@@ -781,14 +944,40 @@ class Mission:
         self.setup = setup
         self.config = config = setup.config
         self.printer = _Printer(config.out or sys.stdout, config.quiet)
-        self.judge = MissionJudge(setup.goal, config.criteria, config.limits, external=True)
+        fleet = setup.scenario.vehicles if setup.scenario.is_fleet else ()
+        # One watcher (and judge) per vehicle of a fleet, each in its vehicle's namespace;
+        # the fleet's judge combines theirs (mission_core.fleet_verdict).
+        judges = {
+            spec.name: MissionJudge(
+                [float(spec.goal[0]), float(spec.goal[1]), float(setup.scenario.altitude)],
+                config.criteria,
+                config.limits,
+                external=True,
+            )
+            for spec in fleet
+        }
+        self.judge: MissionJudge | FleetJudge = (
+            FleetJudge(judges)
+            if fleet
+            else MissionJudge(setup.goal, config.criteria, config.limits, external=True)
+        )
         self.interrupt = interrupt or _Interrupt()
         self.context = Context()
         use_discovery_profile()
         rclpy.init(args=[], context=self.context, signal_handler_options=SignalHandlerOptions.NO)
-        self.monitor = MissionMonitor(self.context, self.judge, on_text=self.printer.note)
+        # name -> watcher ('' the one vehicle's); self.monitor is the first (on_tick's).
+        self.monitors: dict[str, MissionMonitor] = {}
+        for name, judge in judges.items() or [('', self.judge)]:
+            self.monitors[name] = MissionMonitor(
+                self.context,
+                judge,
+                on_text=self._vehicle_note(name),
+                namespace=f'/{name}' if name else None,
+            )
+        self.monitor = next(iter(self.monitors.values()))
         self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.monitor.node)
+        for monitor in self.monitors.values():
+            self.executor.add_node(monitor.node)
         self.flight: list[NodeProcess] = []
         self.recorder: NodeProcess | None = None
         self.codes: dict[str, int] = {}
@@ -828,6 +1017,7 @@ class Mission:
                 self.monitor.node,
                 self.executor,
                 self.config.graph_wait,
+                vehicles=[name for name in self.monitors if name],
                 until=lambda: all(
                     p.ready.is_set() or p.poll() is not None for p in self._held.values()
                 ),
@@ -849,9 +1039,17 @@ class Mission:
         flight topic."""
         setup = self.setup
         self.started = time.monotonic()
+        if setup.scenario.is_fleet:
+            where = 'vehicles ' + ', '.join(
+                f'{v.name} ({v.start[0]:.2f}, {v.start[1]:.2f}) -> ({v.goal[0]:.2f}, '
+                f'{v.goal[1]:.2f})'
+                for v in setup.scenario.vehicles
+            )
+        else:
+            where = f'goal ({setup.goal[0]:.2f}, {setup.goal[1]:.2f})'
         self.printer.note(
-            f'apf_mission: scenario {setup.scenario.name} ({setup.scenario_path}), goal '
-            f'({setup.goal[0]:.2f}, {setup.goal[1]:.2f}) at {setup.goal[2]:.2f} m'
+            f'apf_mission: scenario {setup.scenario.name} ({setup.scenario_path}), {where} '
+            f'at {setup.goal[2]:.2f} m'
             + (f'; recording to {setup.bag}' if self.config.record else '; not recording')
         )
         if not self._held:
@@ -900,7 +1098,7 @@ class Mission:
             if self.interrupt.signum is not None:
                 self.judge.interrupt(f'stopped by {signal.Signals(self.interrupt.signum).name}')
             verdict = self.judge.verdict(self.monitor.wall())
-            self.printer.progress(format_progress(self.monitor.progress()), self.monitor.wall())
+            self.printer.progress(self.progress_line(), self.monitor.wall())
             if verdict is not None:
                 return
 
@@ -917,7 +1115,7 @@ class Mission:
             return
         self._discard_held()  # started by check_graph, never released (an interruption)
         monitor = self.monitor
-        self.printer.progress(format_progress(monitor.progress()), monitor.wall(), force=True)
+        self.printer.progress(self.progress_line(), monitor.wall(), force=True)
         self.printer.end()
         self.wall_time = time.monotonic() - self.started
         # The flight's rate, before the shutdown drains late odometry into the meter.
@@ -935,7 +1133,7 @@ class Mission:
             while not self._flight_stop.done():
                 self.executor.spin_once(timeout_sec=TICK / 4)
                 running = {p.name for p in self.flight if p.poll() is None}
-                if not running & names & set(node.get_node_names()):
+                if not running & names & _graph_names(node):
                     break
             self._recorder_stop = _Background(
                 stop_processes, [self.recorder], grace=max(grace, 20.0)
@@ -1022,17 +1220,19 @@ class Mission:
             analysis=analysis,
             analysis_error=analysis_error,
             plots=plots,
-            plans=monitor.plans,
-            events=monitor.events,
-            statuses=monitor.statuses,
+            # A fleet's: every vehicle's, in turn (each also in its own VehicleResult).
+            plans=[p for m in self.monitors.values() for p in m.plans],
+            events=[e for m in self.monitors.values() for e in m.events],
+            statuses=[s for m in self.monitors.values() for s in m.statuses],
             node_exit_codes=self.codes,
             odometry=monitor.odometry,
-            fallbacks=monitor.fallbacks,
-            evasions=monitor.evasions,
+            fallbacks=[f for m in self.monitors.values() for f in m.fallbacks],
+            evasions=[e for m in self.monitors.values() for e in m.evasions],
             recording_error=recording_error,
             messages_lost=self.recorder.last_line_with(LOST_MARKER) if self.recorder else None,
             plots_error=plots_error,
             log_errors={p.name: p.log_error for p in self.processes if p.log_error},
+            vehicles=self.vehicle_results(analysis, wall_time),
         )
         try:
             result.report_path, result.report_error = write_report(
@@ -1051,6 +1251,44 @@ class Mission:
                 f'bag ({result.report_error})'
             )
         return result
+
+    def vehicle_results(self, analysis: dict | None, wall: float) -> list[VehicleResult]:
+        """A fleet's vehicles, each with its verdict, what its watcher saw, its part of
+        the bag's analysis and its closest approach to another vehicle; [] for one."""
+        judge = self.judge
+        if not isinstance(judge, FleetJudge):
+            return []
+        per_vehicle = (analysis or {}).get('vehicles') or {}
+        fleet = (analysis or {}).get('fleet') or _sampled_fleet(self.monitors)
+        nearest = {}
+        if fleet is not None:
+            from apf_analysis.analyze import closest_to_others
+
+            nearest = closest_to_others(fleet)
+        results = []
+        for name, verdict in judge.vehicle_verdicts(wall).items():
+            vehicle, monitor = judge.vehicles[name], self.monitors[name]
+            results.append(
+                VehicleResult(
+                    name=name,
+                    outcome=None if verdict is None else verdict.outcome,
+                    reason='no verdict' if verdict is None else verdict.reason,
+                    goal=vehicle.goal.tolist(),
+                    final_position=(
+                        None if vehicle.position is None else vehicle.position.tolist()
+                    ),
+                    verdict_time=None if verdict is None else verdict.sim_time,
+                    plans=monitor.plans,
+                    events=monitor.events,
+                    statuses=monitor.statuses,
+                    fallbacks=monitor.fallbacks,
+                    evasions=monitor.evasions,
+                    odometry=monitor.odometry,
+                    analysis=per_vehicle.get(name),
+                    closest_vehicle=nearest.get(name),
+                )
+            )
+        return results
 
     def recording_error(self) -> str | None:
         """Why the recorder failed, None when it did not (or there was none): the reason
@@ -1072,12 +1310,14 @@ class Mission:
         tick_end = time.monotonic() + TICK
         # Drain what arrived (odometry keeps only the newest), and stop at the first look
         # that finds nothing: each look builds a wait set, about a millisecond of Python.
-        for _ in range(8):
-            before = self.monitor.callbacks
+        monitors = self.monitors.values()
+        for _ in range(8 * len(monitors)):
+            before = sum(m.callbacks for m in monitors)
             self.executor.spin_once(timeout_sec=0.0)
-            if self.monitor.callbacks == before:
+            if sum(m.callbacks for m in monitors) == before:
                 break
-        self.monitor.flush_goal()
+        for monitor in monitors:
+            monitor.flush_goal()
         if self.config.on_tick is not None:
             self.config.on_tick(self.monitor, {p.name: p for p in self.processes})
         rest = tick_end - time.monotonic()
@@ -1119,7 +1359,32 @@ class Mission:
         return False
 
     def _start_keys(self) -> list[str]:
-        return [key for key in START_ORDER if key in self.setup.commands]
+        """The commands in :data:`START_ORDER` (a fleet's vehicle by vehicle within each)."""
+        keys = list(self.setup.commands)
+        return sorted(keys, key=lambda key: START_ORDER.index(node_of(key)))
+
+    def _vehicle_note(self, name: str) -> Callable[[str], None]:
+        """A watcher's notes, a fleet's with the vehicle's name first."""
+        if not name:
+            return self.printer.note
+        return lambda text: self.printer.note(f'{name}: {text}')
+
+    def progress_line(self) -> str:
+        """The progress line: the vehicle's, or the fleet's (how many reached, flying)."""
+        judge = self.judge
+        if not isinstance(judge, FleetJudge):
+            return format_progress(self.monitor.progress())
+        counts = judge.counts(self.monitor.wall())
+        return format_fleet_progress(
+            FleetProgress(
+                sim_time=judge.sim_time,
+                vehicles=len(judge.vehicles),
+                reached=counts.get(Outcome.REACHED, 0),
+                collided=counts.get(Outcome.COLLIDED, 0),
+                timed_out=counts.get(Outcome.TIMEOUT, 0),
+                real_time_factor=self.monitor.rate.factor,
+            )
+        )
 
     def _process(self, key: str, hold: bool = False) -> NodeProcess:
         cmd = self.setup.commands[key]
@@ -1147,7 +1412,8 @@ class Mission:
         if not self._closed:
             self._closed = True
             self.executor.shutdown()
-            self.monitor.destroy()
+            for monitor in self.monitors.values():
+                monitor.destroy()
             self.context.try_shutdown()
             if self._lock is not None:
                 self._lock.close()  # releases the domain for the next mission
@@ -1189,6 +1455,26 @@ def run_mission(config: MissionConfig | None = None) -> MissionResult:
     return result
 
 
+def _sampled_fleet(monitors: dict[str, MissionMonitor]) -> dict | None:
+    """The fleet's closest approaches from the watchers' odometry samples (no bag to
+    measure them on: apf_analysis.analyze.fleet_metrics on what the watchers saw, with
+    the default collision radii); None without apf_analysis or with one vehicle."""
+    if len(monitors) < 2:
+        return None
+    try:
+        from apf_analysis.analyze import FlightData, fleet_metrics
+    except ImportError:
+        return None
+    flights = {}
+    for name, monitor in monitors.items():
+        samples = sorted(monitor.odometry, key=lambda sample: sample[0])
+        flights[name] = FlightData(
+            odom_t=np.array([t for t, _ in samples], dtype=float),
+            odom_p=np.array([p for _, p in samples], dtype=float).reshape(-1, 3),
+        )
+    return fleet_metrics(flights)
+
+
 def _fmt(value: Any, unit: str = '', digits: int = 2) -> str:
     if value is None:
         return 'n/a'
@@ -1206,7 +1492,14 @@ def _end_of_recording() -> str:
 
 
 def format_report(result: MissionResult) -> str:
-    """The report ``apf_mission`` prints at the end."""
+    """The report ``apf_mission`` prints at the end: the verdict and the flight's figures
+    (a fleet's: one row per vehicle), then the bag, the plots, the logs."""
+    lines = _fleet_lines(result) if result.vehicles else _flight_lines(result)
+    return '\n'.join(lines + _record_lines(result))
+
+
+def _flight_lines(result: MissionResult) -> list[str]:
+    """The report's head for one vehicle: the verdict and the flight's figures."""
     a = result.analysis or {}
     first_plan = result.plans[0].length if result.plans else None
     flown = a.get('flown_path_length_m')
@@ -1252,6 +1545,13 @@ def format_report(result: MissionResult) -> str:
     if result.fallbacks:
         lines.append(f'  navigation fallbacks   {len(result.fallbacks)}')
         lines += [f'    {i + 1}. {format_event(e)}' for i, e in enumerate(result.fallbacks)]
+    return lines
+
+
+def _record_lines(result: MissionResult) -> list[str]:
+    """The report's tail: the bag, the analysis, the plots, the report, the logs."""
+    a = result.analysis or {}
+    lines = []
     if result.bag is not None:
         state = (
             'finalized'
@@ -1290,4 +1590,52 @@ def format_report(result: MissionResult) -> str:
     bad = {k: v for k, v in result.node_exit_codes.items() if v not in (0, None)}
     if bad:
         lines.append('  node exit codes        ' + ', '.join(f'{k} {v}' for k, v in bad.items()))
-    return '\n'.join(lines)
+    return lines
+
+
+def _fleet_lines(result: MissionResult) -> list[str]:
+    """The report's head for a fleet: the whole mission's verdict, then one row per
+    vehicle (its verdict, goal error, flown path, flight time, closest approach to
+    another vehicle), the fleet's closest approach and the times."""
+    from apf_analysis.analyze import fleet_approach_line
+
+    lines = [
+        f'== mission {result.scenario.name} ({len(result.vehicles)} vehicles): '
+        f'{result.outcome.value.upper()} ({result.reason})',
+        *(f'  WARNING                {note}' for note in result.warnings),
+        f'  {"vehicle":12s} {"verdict":12s} {"goal error":11s} {"flown path":11s} '
+        f'{"flight time":12s} closest vehicle',
+    ]
+    for v in result.vehicles:
+        verdict = 'FLYING' if v.outcome is None else v.outcome.value.upper()
+        near = v.closest_vehicle
+        closest = (
+            'n/a'
+            if near is None
+            else f'{near["clearance_m"]:.3f} m to {near["other"]} at t = {near["time_s"]:.2f} s'
+        )
+        lines.append(
+            f'  {v.name:12s} {verdict:12s} {_fmt(v.final_goal_error, "m", 3):11s} '
+            f'{_fmt(v.flown_path_length, "m"):11s} {_fmt(v.flight_time, "s"):12s} {closest}'
+        )
+    a = result.analysis or {}
+    fleet = a.get('fleet') or {}
+    pair = fleet.get('closest_approach')
+    if pair is None:  # no bag: from the watchers' samples, as the rows
+        pair = min(
+            (v.closest_vehicle for v in result.vehicles if v.closest_vehicle),
+            key=lambda near: near['clearance_m'],
+            default=None,
+        )
+    source = '' if fleet or pair is None else ' (from the sampled odometry)'
+    lines.append('  ' + fleet_approach_line(pair, width=22, note=source))
+    lines += [
+        f'  flight time (sim)      {_fmt(a.get("flight_time_s", result.sim_time), "s")}',
+        f'  wall time              {_fmt(result.wall_time, "s")}   '
+        f'(the nodes released to the verdict; flight at '
+        f'{_fmt(result.real_time_factor, "x", 1)} real time)',
+    ]
+    for v in result.vehicles:
+        if v.outcome is not Outcome.REACHED:
+            lines.append(f'  {v.name + ":":22s} {v.reason}')
+    return lines

@@ -217,6 +217,105 @@ class MissionJudge:
             )
 
 
+# The verdicts a vehicle's flight can have (its mission monitor's); anything else a
+# vehicle's judge says (a watchdog's NODE_FAILED) is the whole mission's failure.
+FLIGHT_OUTCOMES = (Outcome.REACHED, Outcome.COLLIDED, Outcome.TIMEOUT)
+
+
+def fleet_verdict(
+    vehicles: dict[str, Verdict | None], failure: Verdict | None = None
+) -> Verdict | None:
+    """The whole mission's verdict from each vehicle's (None: still flying) and a failure
+    of the mission itself (a node died, a signal; None: none), or None to fly on.
+
+    The mission waits for every vehicle's verdict (one that reached hovers on, the others
+    may still meet it): then REACHED iff every vehicle reached, else COLLIDED if any
+    collided, else TIMEOUT. A failure ends it before that with its own outcome, unless a
+    vehicle has collided already: the mission cannot then be anything but COLLIDED."""
+    flown = {n: v for n, v in vehicles.items() if v is not None and v.outcome in FLIGHT_OUTCOMES}
+    if failure is None:
+        failure = next(
+            (
+                Verdict(v.outcome, f'{n}: {v.reason}', v.sim_time)
+                for n, v in vehicles.items()
+                if v is not None and v.outcome not in FLIGHT_OUTCOMES
+            ),
+            None,
+        )
+    if failure is None and len(flown) < len(vehicles):
+        return None
+    times = [v.sim_time for v in flown.values() if v.sim_time is not None]
+    at = max(times) if times else None
+
+    def those(outcome: Outcome) -> list[str]:
+        return [f'{n} ({v.reason})' for n, v in flown.items() if v.outcome is outcome]
+
+    collided = those(Outcome.COLLIDED)
+    if collided:
+        return Verdict(Outcome.COLLIDED, 'collided: ' + '; '.join(collided), at)
+    if failure is not None:
+        return failure
+    timed_out = those(Outcome.TIMEOUT)
+    if timed_out:
+        return Verdict(Outcome.TIMEOUT, 'not reached: ' + '; '.join(timed_out), at)
+    return Verdict(Outcome.REACHED, f'all {len(vehicles)} vehicles reached their goals', at)
+
+
+class FleetJudge:
+    """The runner's judge of a fleet (no ROS): one :class:`MissionJudge` per vehicle (fed
+    by that vehicle's watcher, judging by its monitor node's ``mission/status``) and the
+    mission's own failures; :meth:`verdict` combines them (:func:`fleet_verdict`). The
+    first verdict sticks. It answers what :class:`Mission` asks a single vehicle's judge."""
+
+    def __init__(self, vehicles: dict[str, MissionJudge]) -> None:
+        self.vehicles = vehicles
+        self._failure: Verdict | None = None
+        self._verdict: Verdict | None = None
+
+    @property
+    def sim_time(self) -> float | None:
+        """The newest sim time any vehicle's odometry gave (one simulator stamps all)."""
+        times = [j.sim_time for j in self.vehicles.values() if j.sim_time is not None]
+        return max(times) if times else None
+
+    @property
+    def position(self) -> np.ndarray | None:
+        return None  # a fleet has one per vehicle
+
+    @property
+    def goal(self) -> np.ndarray:
+        return next(iter(self.vehicles.values())).goal  # the scenario's: its first vehicle's
+
+    def vehicle_verdicts(self, wall: float) -> dict[str, Verdict | None]:
+        return {name: judge.verdict(wall) for name, judge in self.vehicles.items()}
+
+    def counts(self, wall: float) -> dict[Outcome | None, int]:
+        """How many vehicles have which verdict (None: flying)."""
+        counts: dict[Outcome | None, int] = {}
+        for verdict in self.vehicle_verdicts(wall).values():
+            outcome = None if verdict is None else verdict.outcome
+            counts[outcome] = counts.get(outcome, 0) + 1
+        return counts
+
+    def on_process_exit(self, name: str, code: int | None, why: str | None = None) -> None:
+        self.fail(
+            Outcome.NODE_FAILED,
+            f'{name} exited with status {code} during the mission' + (f': {why}' if why else ''),
+        )
+
+    def interrupt(self, what: str = 'interrupted') -> None:
+        self.fail(Outcome.INTERRUPTED, what)
+
+    def fail(self, outcome: Outcome, reason: str) -> None:
+        if self._failure is None and self._verdict is None:
+            self._failure = Verdict(outcome, reason, self.sim_time)
+
+    def verdict(self, wall: float) -> Verdict | None:
+        if self._verdict is None:
+            self._verdict = fleet_verdict(self.vehicle_verdicts(wall), self._failure)
+        return self._verdict
+
+
 class PhaseClock:
     """Wall seconds per phase of a run, in the order the phases ended: :meth:`mark` ends
     the phase that began at the previous mark (or at construction)."""
@@ -278,6 +377,33 @@ def format_progress(progress: Progress) -> str:
         f't {t} s | to goal {d} m | {progress.speed:4.2f} m/s | '
         f'local minima {progress.local_minima} | plans {progress.plans} | {rtf}x real time'
     )
+
+
+@dataclass(frozen=True)
+class FleetProgress:
+    sim_time: float | None
+    vehicles: int
+    reached: int
+    collided: int
+    timed_out: int
+    real_time_factor: float | None
+
+    @property
+    def flying(self) -> int:
+        return self.vehicles - self.reached - self.collided - self.timed_out
+
+
+def format_fleet_progress(progress: FleetProgress) -> str:
+    """One status line of a fleet:
+    ``t   12.30 s | 3 vehicles: 1 reached, 2 flying | 9.8x real time``."""
+    t = '  --.--' if progress.sim_time is None else f'{progress.sim_time:7.2f}'
+    rtf = '   --' if progress.real_time_factor is None else f'{progress.real_time_factor:5.1f}'
+    parts = [f'{progress.reached} reached', f'{progress.flying} flying']
+    if progress.collided:
+        parts.append(f'{progress.collided} collided')
+    if progress.timed_out:
+        parts.append(f'{progress.timed_out} timed out')
+    return f't {t} s | {progress.vehicles} vehicles: {", ".join(parts)} | {rtf}x real time'
 
 
 def format_event(event: dict) -> str:

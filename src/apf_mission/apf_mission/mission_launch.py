@@ -59,7 +59,8 @@ def find_executable(package: str, name: str) -> str:
 
 @dataclass
 class NodeCommand:
-    """One process: a display name, its package and executable, its arguments."""
+    """One process: a display name, its package and executable, its arguments, and the
+    namespace its node runs in (``/uav1``: a fleet's vehicle; '' the root, no argument)."""
 
     name: str
     package: str
@@ -68,9 +69,10 @@ class NodeCommand:
     params: dict[str, object] = field(default_factory=dict)
     params_files: list[str] = field(default_factory=list)
     remaps: dict[str, str] = field(default_factory=dict)
+    namespace: str = ''
 
     def argv(self, executable_path: str) -> list[str]:
-        ros = []
+        ros = ['-r', f'__ns:={self.namespace}'] if self.namespace else []
         for source, target in self.remaps.items():
             ros += ['-r', f'{source}:={target}']
         for key, value in self.params.items():

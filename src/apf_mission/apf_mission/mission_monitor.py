@@ -75,7 +75,8 @@ class MissionMonitor:
     ``quad/evasion``.
 
     ``on_text`` receives one human line per notable thing (a local-minimum event, a plan,
-    the sim's status).
+    the sim's status). ``namespace``: the vehicle watched (a fleet's ``/uav1``: the node
+    runs there, so every relative topic is that vehicle's); None: the root.
     """
 
     def __init__(
@@ -85,8 +86,9 @@ class MissionMonitor:
         on_text: Callable[[str], None] | None = None,
         node_name: str = 'apf_mission',
         goal_listeners: tuple[str, ...] = ('apf_planner', 'mission_monitor'),
+        namespace: str | None = None,
     ) -> None:
-        self.node = Node(node_name, context=context)
+        self.node = Node(node_name, namespace=namespace, context=context)
         self.judge = judge
         self.rate = RateMeter()
         self.on_text = on_text or (lambda text: None)

@@ -7,7 +7,11 @@ The simulator, planner, controller, mission monitor and (``record:=true``) recor
 the command lines of ``apf_mission.mission.node_commands`` (docs/mission.md). The
 scenario is validated before anything starts. The launch ends by itself when the mission
 monitor reaches its verdict (``mission/status``): exit status 0 when the goal was
-reached, 1 when the vehicle collided or the mission timed out.
+reached, 1 when the vehicle collided or the mission timed out. A fleet's scenario
+(``vehicles:``) starts one simulator and per vehicle a planner, a controller and a
+mission monitor in the vehicle's namespace (under ``namespace:=NS`` when given); the
+launch ends when every vehicle's monitor has its verdict, with status 0 when every
+vehicle reached its goal.
 """
 
 from __future__ import annotations
@@ -25,13 +29,13 @@ from launch.events import Shutdown
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
-from apf_mission.mission import MissionConfig, validate
+from apf_mission.mission import MissionConfig, node_of, validate
 
 ARGUMENTS = (
     ('scenario', '', 'scenario YAML (docs/scenarios.md); empty: the paper scenario'),
     ('bag', '', 'MCAP bag to record to; empty: a new bag in bags/'),
     ('record', 'true', 'record every topic to the bag'),
-    ('namespace', '', 'namespace of every node and topic (for example uav1)'),
+    ('namespace', '', 'namespace of every node and topic (for example uav1; not for a fleet)'),
     ('use_lockstep', 'true', 'advance sim time only when the control command arrived'),
     ('rate', '0.0', 'sim seconds per wall second; 0: as fast as the machine allows'),
 )
@@ -63,41 +67,70 @@ def _nodes(context):
         watch_in_process=False,  # no apf_mission process here: its monitor is not awaited
     )
     setup = validate(config)  # a bad scenario or an existing bag: nothing starts
+    if namespace.strip('/') and setup.scenario.is_fleet:
+        # Each vehicle's nodes find their vehicle by their namespace: /<name> exactly.
+        raise ValueError(
+            f'namespace:={namespace}: a fleet runs each vehicle in a namespace of its own '
+            '(/<vehicle name>); leave namespace empty'
+        )
     actions = [LogInfo(msg=f'mission {setup.scenario.name}: {setup.scenario_path}')]
     if record:
         actions.append(LogInfo(msg=f'recording to {setup.bag}'))
-    monitor = None
+    monitors = []
     for key, command in setup.commands.items():
         params = dict(command.params)
-        if key == 'monitor':
+        if node_of(key) == 'monitor':
             params['exit_on_verdict'] = True  # its exit ends the launch
         node = Node(
             package=command.package,
             executable=command.executable,
-            namespace=namespace,
+            namespace=_within(namespace, command.namespace),
             arguments=list(command.args),
             parameters=[params, *command.params_files] if params else command.params_files,
             remappings=list(command.remaps.items()),
             output='screen',
         )
-        if key == 'monitor':
-            monitor = node
+        if node_of(key) == 'monitor':
+            monitors.append((command.name, node))
         actions.append(node)
-    actions.append(RegisterEventHandler(OnProcessExit(target_action=monitor, on_exit=_on_verdict)))
+    verdicts = _Verdicts(len(monitors))
+    actions += [
+        RegisterEventHandler(OnProcessExit(target_action=node, on_exit=verdicts.handler(name)))
+        for name, node in monitors
+    ]
     return actions
 
 
-def _on_verdict(event, _context):
-    if event.returncode == 0:
-        return [
-            LogInfo(msg='mission reached: shutting down'),
-            EmitEvent(event=Shutdown(reason='mission reached')),
-        ]
-    # An exception ends the launch with a non-zero status (launch's own convention).
-    raise RuntimeError(
-        f'mission not reached (mission_monitor exited with {event.returncode}): '
-        'see its verdict above'
-    )
+def _within(outer: str, vehicle: str) -> str:
+    """A node's namespace: a fleet's vehicle's, else the launch's (``namespace:=``)."""
+    return vehicle or outer
+
+
+class _Verdicts:
+    """The monitors' exits (each at its vehicle's verdict): the launch ends at the last."""
+
+    def __init__(self, monitors: int) -> None:
+        self.waiting = monitors
+        self.failed: list[str] = []
+
+    def handler(self, name: str):
+        return lambda event, context: self.on_exit(name, event.returncode)
+
+    def on_exit(self, name: str, returncode: int):
+        self.waiting -= 1
+        if returncode != 0:
+            self.failed.append(f'{name} exited with {returncode}')
+        if self.waiting > 0:
+            return None
+        if not self.failed:
+            return [
+                LogInfo(msg='mission reached: shutting down'),
+                EmitEvent(event=Shutdown(reason='mission reached')),
+            ]
+        # An exception ends the launch with a non-zero status (launch's own convention).
+        raise RuntimeError(
+            f'mission not reached ({"; ".join(self.failed)}): see the verdicts above'
+        )
 
 
 def generate_launch_description() -> LaunchDescription:

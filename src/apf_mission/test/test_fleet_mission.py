@@ -1,0 +1,351 @@
+"""A fleet's mission without a flight: the node commands of a 2-vehicle scenario
+(namespaces, start gate, per-vehicle parameters), the whole mission's verdict from the
+vehicles', the progress line and the report's rows."""
+
+from __future__ import annotations
+
+import io
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from apf_mission.mission import (
+    Mission,
+    MissionConfig,
+    MissionResult,
+    VehicleResult,
+    format_report,
+    node_commands,
+    start_gate_spec,
+    validate,
+)
+from apf_mission.mission_core import (
+    FleetJudge,
+    FleetProgress,
+    Limits,
+    MissionJudge,
+    Outcome,
+    Verdict,
+    fleet_verdict,
+    format_fleet_progress,
+)
+from apf_world.scenario import load_scenario
+
+FLEET = {
+    'name': 'swap',
+    'field': {'size': [14.0, 6.0]},
+    'altitude': 1.0,
+    'vehicles': [
+        {'name': 'uav1', 'start': [1.0, 1.0], 'goal': [13.0, 5.0], 'vehicle_file': 'heavy.yaml'},
+        {
+            'name': 'uav2',
+            'start': [13.0, 5.0],
+            'goal': [1.0, 1.0],
+            'parameters': {'controller': {'max_speed': 1.0}, 'monitor': {'hold_time': 2.0}},
+        },
+    ],
+    'obstacles': [{'name': 'a', 'circle': {'center': [7.0, 3.0], 'radius': 0.8}}],
+}
+
+
+@pytest.fixture
+def fleet_file(tmp_path) -> Path:
+    path = tmp_path / 'swap.yaml'
+    path.write_text(yaml.safe_dump(FLEET))
+    (tmp_path / 'heavy.yaml').write_text('mass: 1.0\n')
+    return path
+
+
+def commands_of(fleet_file, **config):
+    scenario = load_scenario(fleet_file)
+    config = MissionConfig(**config)
+    return node_commands(config, str(fleet_file), fleet_file.with_name('b.mcap'), scenario)
+
+
+def test_each_vehicle_gets_its_planner_controller_and_monitor_in_its_namespace(fleet_file):
+    commands = commands_of(fleet_file)
+    assert list(commands) == [
+        'sim',
+        'controller@uav1',
+        'planner@uav1',
+        'monitor@uav1',
+        'controller@uav2',
+        'planner@uav2',
+        'monitor@uav2',
+        'recorder',
+    ]
+    assert commands['sim'].namespace == commands['recorder'].namespace == ''  # one simulator
+    argv = commands['sim'].argv('/bin/quad_sim_node')
+    assert not any(a.startswith('__ns:=') for a in argv)
+    for name in ('uav1', 'uav2'):
+        for node, executable in (
+            ('planner', 'apf_planner_node'),
+            ('controller', 'quad_controller_node'),
+            ('monitor', 'mission_monitor_node'),
+        ):
+            cmd = commands[f'{node}@{name}']
+            assert cmd.namespace == f'/{name}' and cmd.name.startswith(f'{name}/')
+            argv = cmd.argv(f'/bin/{executable}')
+            assert argv[1:4] == ['--ros-args', '-r', f'__ns:=/{name}']
+            assert cmd.params['scenario_file'] == str(fleet_file)
+    assert commands['planner@uav1'].name == 'uav1/apf_planner'
+    assert commands['monitor@uav2'].name == 'uav2/mission_monitor'
+
+
+def test_a_vehicle_s_file_and_parameters_go_over_the_mission_s(fleet_file):
+    commands = commands_of(
+        fleet_file,
+        vehicle_file='/mission.yaml',
+        node_params={'controller': {'max_speed': 2.0, 'control_rate': 40.0}},
+    )
+    uav1, uav2 = commands['controller@uav1'], commands['controller@uav2']
+    assert uav1.params['vehicle_file'] == str(fleet_file.with_name('heavy.yaml'))
+    assert uav2.params['vehicle_file'] == '/mission.yaml'  # none of its own
+    assert commands['sim'].params['vehicle_file'] == '/mission.yaml'
+    assert uav1.params['max_speed'] == 2.0 and uav2.params['max_speed'] == 1.0
+    assert uav1.params['control_rate'] == uav2.params['control_rate'] == 40.0
+    assert commands['monitor@uav2'].params['hold_time'] == 2.0
+    assert commands['monitor@uav1'].params['hold_time'] == MissionConfig().criteria.hold_time
+    assert 'max_speed' not in commands['planner@uav2'].params  # only its controller's
+
+
+def test_the_start_gate_lists_every_vehicle_s_nodes_and_flight_topics(fleet_file):
+    gate = commands_of(fleet_file)['sim'].params['start_gate'].split()
+    for name in ('uav1', 'uav2'):
+        for entry in (
+            'quad_controller:{v}/quad/odom',
+            'quad_controller:{v}/plan',
+            'quad_controller:{v}/planner/sync',
+            'apf_planner:{v}/world/obstacles',
+            'mission_monitor:{v}/quad/status',
+            'apf_mission:{v}/quad/odom',  # the runner's watcher of that vehicle
+        ):
+            node, topic = entry.format(v=name).split(':')
+            assert f'{name}/{node}:{topic}' in gate
+        for topic in ('quad/odom', 'quad/rotor_speed_cmd', 'mission/status', 'planner/sync'):
+            assert f'apf_recorder:{name}/{topic}' in gate
+    assert gate.count('apf_recorder:/clock') == 1 and 'apf_recorder:world/obstacles' in gate
+    assert not any(entry.split(':')[0] in ('quad_controller', 'apf_planner') for entry in gate)
+    # One vehicle: the gate of today (no namespaces, no root world entry of its own).
+    assert start_gate_spec(True, 'apf_mission', True) == start_gate_spec(
+        True, 'apf_mission', True, ('',)
+    )
+    assert 'uav' not in start_gate_spec(True, 'apf_mission', True)
+
+
+def test_validate_builds_the_fleet_s_commands_and_checks_its_vehicles_parameters(
+    fleet_file, tmp_path
+):
+    setup = validate(MissionConfig(scenario_path=fleet_file, bag=tmp_path / 'f.mcap'))
+    assert setup.scenario.is_fleet and 'controller@uav2' in setup.commands
+    bad = dict(FLEET, vehicles=[FLEET['vehicles'][0], {**FLEET['vehicles'][1]}])
+    bad['vehicles'][1] = {**bad['vehicles'][1], 'parameters': {'controller': {'no_such': 1}}}
+    path = tmp_path / 'bad.yaml'
+    path.write_text(yaml.safe_dump(bad))
+    from apf_mission.mission import NodeParameterError
+
+    with pytest.raises(NodeParameterError, match='no_such'):
+        validate(MissionConfig(scenario_path=path, bag=tmp_path / 'g.mcap'))
+
+
+# -- the verdict ---------------------------------------------------------------------------
+
+REACHED = Verdict(Outcome.REACHED, 'at the goal', 20.0)
+COLLIDED = Verdict(Outcome.COLLIDED, 'collision with uav1 (vehicle)', 12.0)
+TIMEOUT = Verdict(Outcome.TIMEOUT, 'sim-time limit', 120.0)
+DIED = Verdict(Outcome.NODE_FAILED, 'uav2/apf_planner exited with status 1', 5.0)
+
+
+@pytest.mark.parametrize(
+    ('vehicles', 'failure', 'outcome'),
+    [
+        ({'uav1': REACHED, 'uav2': REACHED}, None, Outcome.REACHED),
+        ({'uav1': REACHED, 'uav2': COLLIDED}, None, Outcome.COLLIDED),
+        ({'uav1': TIMEOUT, 'uav2': COLLIDED}, None, Outcome.COLLIDED),
+        ({'uav1': REACHED, 'uav2': TIMEOUT}, None, Outcome.TIMEOUT),
+        ({'uav1': REACHED, 'uav2': None}, None, None),  # uav2 still flying
+        ({'uav1': COLLIDED, 'uav2': None}, None, None),  # the others fly on to their verdicts
+        ({'uav1': REACHED, 'uav2': None}, DIED, Outcome.NODE_FAILED),
+        ({'uav1': COLLIDED, 'uav2': None}, DIED, Outcome.COLLIDED),  # settled already
+        ({'uav1': REACHED, 'uav2': DIED}, None, Outcome.NODE_FAILED),  # a vehicle's watchdog
+    ],
+)
+def test_the_whole_mission_s_verdict(vehicles, failure, outcome):
+    verdict = fleet_verdict(vehicles, failure)
+    assert (None if verdict is None else verdict.outcome) is outcome
+
+
+def test_the_whole_verdict_says_which_vehicles_and_when():
+    verdict = fleet_verdict({'uav1': REACHED, 'uav2': COLLIDED, 'uav3': COLLIDED})
+    assert verdict.reason.count('collision with uav1') == 2 and 'uav2 (' in verdict.reason
+    assert verdict.sim_time == 20.0  # the last vehicle's verdict
+    reached = fleet_verdict({'uav1': REACHED, 'uav2': REACHED})
+    assert reached.reason == 'all 2 vehicles reached their goals'
+    assert 'uav2' in fleet_verdict({'uav1': REACHED, 'uav2': DIED}).reason
+
+
+def judge_of(goal):
+    return MissionJudge([*goal, 1.0], limits=Limits(startup=1e9, stall=1e9), external=True)
+
+
+class Status:
+    """What MissionJudge.on_mission_status reads of a monitor node's status."""
+
+    def __init__(self, phase, reason='', verdict_time_s=None):
+        self.phase, self.reason, self.verdict_time_s = phase, reason, verdict_time_s
+        self.goal = None
+        self.terminal = phase in ('reached', 'collided', 'timed_out')
+
+
+def test_the_fleet_judge_waits_for_every_vehicle_and_its_verdict_sticks():
+    judges = {'uav1': judge_of((13.0, 5.0)), 'uav2': judge_of((1.0, 1.0))}
+    fleet = FleetJudge(judges)
+    assert fleet.verdict(0.0) is None and fleet.sim_time is None
+    judges['uav1'].on_odometry(3.0, [1.0, 1.0, 1.0], 0.5, 1.0)
+    judges['uav2'].on_odometry(3.02, [13.0, 5.0, 1.0], 0.5, 1.0)
+    assert fleet.sim_time == 3.02
+    judges['uav1'].on_mission_status(Status('reached', 'hovering at the goal', 9.0))
+    assert fleet.verdict(1.0) is None
+    assert fleet.counts(1.0) == {Outcome.REACHED: 1, None: 1}
+    judges['uav2'].on_status({'collided': True, 'object': 'uav1', 'kind': 'vehicle'})
+    verdict = fleet.verdict(2.0)
+    assert verdict.outcome is Outcome.COLLIDED and 'uav2' in verdict.reason
+    fleet.interrupt('stopped by SIGINT')  # after the verdict: changes nothing
+    assert fleet.verdict(3.0) is verdict
+    assert fleet.goal.tolist() == [13.0, 5.0, 1.0] and fleet.position is None
+
+
+def test_a_node_that_dies_ends_the_fleet_s_mission():
+    fleet = FleetJudge({'uav1': judge_of((1.0, 1.0)), 'uav2': judge_of((2.0, 2.0))})
+    fleet.on_process_exit('uav2/apf_planner', 1, 'bad plan')
+    verdict = fleet.verdict(0.0)
+    assert verdict.outcome is Outcome.NODE_FAILED and 'uav2/apf_planner' in verdict.reason
+
+
+def test_the_progress_line_counts_the_fleet():
+    line = format_fleet_progress(FleetProgress(12.3, 3, 1, 1, 0, 9.84))
+    assert line == 't   12.30 s | 3 vehicles: 1 reached, 1 flying, 1 collided |   9.8x real time'
+    assert 'timed out' not in line
+    assert '--.--' in format_fleet_progress(FleetProgress(None, 2, 0, 0, 0, None))
+
+
+# -- the report ----------------------------------------------------------------------------
+
+
+def fleet_result(fleet_file, analysis=None) -> MissionResult:
+    scenario = load_scenario(fleet_file)
+    near = {
+        'vehicles': ['uav1', 'uav2'],
+        'distance_m': 0.9,
+        'clearance_m': 0.2568,
+        'time_s': 7.5,
+    }
+    vehicles = [
+        VehicleResult(
+            'uav1',
+            Outcome.REACHED,
+            'hovering at the goal',
+            [13.0, 5.0, 1.0],
+            [13.05, 5.0, 1.0],
+            19.0,
+            odometry=[(0.0, np.array([1.0, 1.0, 1.0])), (19.0, np.array([13.0, 5.0, 1.0]))],
+            closest_vehicle={**near, 'other': 'uav2'},
+        ),
+        VehicleResult(
+            'uav2',
+            Outcome.TIMEOUT,
+            'sim-time limit of 120 s passed',
+            [1.0, 1.0, 1.0],
+            [4.0, 5.0, 1.0],
+            120.0,
+            analysis={'flown_path_length_m': 15.5, 'flight_time_s': 120.0},
+            closest_vehicle={**near, 'other': 'uav1'},
+        ),
+    ]
+    return MissionResult(
+        outcome=Outcome.TIMEOUT,
+        reason='not reached: uav2 (sim-time limit of 120 s passed)',
+        scenario=scenario,
+        sim_time=120.0,
+        wall_time=30.0,
+        real_time_factor=4.0,
+        final_position=None,
+        goal=[13.0, 5.0, 1.0],
+        bag=None,
+        bag_finalized=False,
+        report_dir=Path('bags/x_report'),
+        analysis=analysis,
+        analysis_error=None,
+        plots=[],
+        plans=[],
+        events=[],
+        statuses=[],
+        node_exit_codes={},
+        vehicles=vehicles,
+    )
+
+
+def test_the_report_has_one_row_per_vehicle_and_the_whole_mission_line(fleet_file):
+    result = fleet_result(fleet_file)
+    lines = format_report(result).splitlines()
+    assert lines[0] == (
+        '== mission swap (2 vehicles): TIMEOUT (not reached: uav2 (sim-time limit of 120 s '
+        'passed))'
+    )
+    rows = {line.split()[0]: line for line in lines if line.startswith('  uav')}
+    assert rows['uav1'].split()[:5] == ['uav1', 'REACHED', '0.050', 'm', '12.65']
+    assert rows['uav1'].endswith('0.257 m to uav2 at t = 7.50 s')
+    assert rows['uav2'].split()[:8] == [
+        'uav2',
+        'TIMEOUT',
+        '5.000',
+        'm',
+        '15.50',
+        'm',
+        '120.00',
+        's',
+    ]
+    assert rows['uav2'].endswith('0.257 m to uav1 at t = 7.50 s')
+    closest = next(line for line in lines if line.startswith('  closest approach'))
+    assert '0.257 m between uav1 and uav2' in closest and 'sampled odometry' in closest
+    assert any(line.startswith('  uav2:') and 'sim-time limit' in line for line in lines)
+    assert result.exit_code == 1
+    summary = result.summary()
+    assert [v['name'] for v in summary['vehicles']] == ['uav1', 'uav2']
+    assert summary['vehicles'][1]['outcome'] == 'timeout'
+    assert summary['vehicles'][0]['closest_vehicle']['other'] == 'uav2'
+    json.dumps(summary)  # report.json can hold it
+
+
+def test_the_report_takes_the_fleet_s_closest_approach_from_the_bag(fleet_file):
+    pair = {'vehicles': ['uav1', 'uav2'], 'distance_m': 1.0, 'clearance_m': 0.3568, 'time_s': 8.0}
+    result = fleet_result(fleet_file, analysis={'fleet': {'closest_approach': pair}})
+    closest = next(
+        line for line in format_report(result).splitlines() if 'closest approach' in line
+    )
+    assert '0.357 m between uav1 and uav2' in closest and 'sampled' not in closest
+    assert result.summary()['fleet'] == {'closest_approach': pair}
+
+
+def test_a_fleet_mission_stopped_before_launch_reports_every_vehicle(fleet_file, tmp_path):
+    out = io.StringIO()
+    config = MissionConfig(
+        scenario_path=fleet_file, bag=tmp_path / 'm.mcap', record=False, check_graph=False,
+        out=out,
+    )  # fmt: skip
+    mission = Mission(validate(config))
+    assert sorted(mission.monitors) == ['uav1', 'uav2']
+    assert [m.node.get_namespace() for m in mission.monitors.values()] == ['/uav1', '/uav2']
+    assert mission.progress_line().startswith('t   --.-- s | 2 vehicles: 0 reached, 2 flying')
+    mission.judge.interrupt('stopped by test')
+    mission.stop()
+    result = mission.report()
+    assert result.outcome is Outcome.INTERRUPTED and result.exit_code == 130
+    assert [(v.name, v.outcome) for v in result.vehicles] == [('uav1', None), ('uav2', None)]
+    report = json.loads((tmp_path / 'm_report' / 'report.json').read_text())
+    assert [v['outcome'] for v in report['vehicles']] == [None, None]
+    text = format_report(result)
+    assert 'uav1         FLYING' in text and 'closest approach' in text
