@@ -48,7 +48,8 @@ from apf_world.scenario import (
     Scenario,
     ScenarioError,
     check_robot_fits,
-    load_vehicle_scenario,
+    load_scenario,
+    vehicle_for_namespace,
 )
 from apf_world.world import default_obstacle_height
 
@@ -142,6 +143,13 @@ PARAMS = (
         max=10.0,
         unit='m',
     ),
+    ParamSpec(
+        'fleet_priority',
+        True,
+        "a fleet's tie-break: plan around only the vehicles listed before this one in the "
+        "scenario (the later ones give way; every vehicle's reactive layer keeps clear of "
+        'all); false: plan around every other vehicle',
+    ),
 )
 
 
@@ -187,12 +195,16 @@ class PlannerNode(Node):
         super().__init__(NODE_NAME, **kwargs)
         self.params = declare_parameters(self, PARAMS, self.on_parameters)
         try:
+            fleet = load_scenario(self.params['scenario_file'] or None)
             # A fleet's planner plans for the vehicle of its namespace, around the others.
-            scenario = load_vehicle_scenario(
-                self.params['scenario_file'] or None, self.get_namespace()
-            )
+            vehicle = vehicle_for_namespace(fleet, self.get_namespace())
         except ScenarioError as err:
             raise ParameterError(f'parameter scenario_file: {err}') from None
+        scenario = fleet.for_vehicle(vehicle)
+        # The fleet's tie-break: the vehicles listed after this one give way to it.
+        names = [v.name for v in fleet.vehicles]
+        later = names[names.index(vehicle) + 1 :] if self.params['fleet_priority'] else []
+        self.given_way: frozenset[str] = frozenset(later)
         if self.params['attractive_gain'] >= 0.0:
             settings = replace(scenario.planner, attractive_gain=self.params['attractive_gain'])
             scenario = replace(scenario, planner=settings)
@@ -328,7 +340,9 @@ class PlannerNode(Node):
         """Why the world calls for a replan (an obstacle sensed or moved), or None."""
         newly_known = self.update_known()
         moved = any(
-            self.known[i] and _obstacle_offset(a, b) > self.params['move_tolerance']
+            self.known[i]
+            and b.name not in self.given_way
+            and _obstacle_offset(a, b) > self.params['move_tolerance']
             for i, (a, b) in enumerate(zip(self.planned_world, self.world, strict=True))
         )
         if newly_known or moved:
@@ -415,7 +429,7 @@ class PlannerNode(Node):
         known = tuple(
             o
             for o, k in zip(self.world, self.known, strict=True)
-            if k and not (o.vehicle and self.crowds_an_end(o))
+            if k and not (o.vehicle and (o.name in self.given_way or self.crowds_an_end(o)))
         )
         return replace(
             self.scenario, obstacles=known, start=self.position.copy(), goal=self.goal.copy()

@@ -468,3 +468,30 @@ def test_a_fleet_planner_outside_the_fleet_namespaces_is_refused(graph, tmp_path
             namespace='/uav3',
             parameter_overrides=[Parameter('scenario_file', value=str(file))],
         )
+
+
+def test_the_first_vehicle_of_a_fleet_plans_through_the_ones_that_give_way(graph, tmp_path):
+    ctx, executor, add = graph
+    file = tmp_path / 'line.yaml'
+    file.write_text(FLEET_LINE)
+    paths = {}
+    # One namespace per vehicle: the node of /uav1 gives way to nobody, and with
+    # fleet_priority false it plans around uav2 like any moving obstacle.
+    for priority in (True, False):
+        node = add(
+            PlannerNode(
+                context=ctx,
+                namespace='/uav1',
+                parameter_overrides=[
+                    Parameter('scenario_file', value=str(file)),
+                    Parameter('fleet_priority', value=priority),
+                ],
+            )
+        )
+        assert node.given_way == (frozenset({'uav2'}) if priority else frozenset())
+        node.world = (node.world[0].translated(np.array([-4.0, 0.0])),)  # uav2 at [5, 2]
+        node.replan('test')
+        xy = node.last_result.waypoints
+        paths[priority] = np.hypot(xy[:, 0] - 5.0, xy[:, 1] - 2.0).min()
+    assert paths[True] < 0.1  # straight through where uav2 is: uav2 gives way
+    assert paths[False] > 0.3216 + 0.37
