@@ -471,7 +471,7 @@ def test_a_fleet_planner_outside_the_fleet_namespaces_is_refused(graph, tmp_path
 
 
 def test_the_first_vehicle_of_a_fleet_plans_through_the_ones_that_give_way(graph, tmp_path):
-    ctx, executor, add = graph
+    ctx, _, add = graph
     file = tmp_path / 'line.yaml'
     file.write_text(FLEET_LINE)
     paths = {}
