@@ -1,0 +1,401 @@
+"""Fleets: what N vehicles in one world cost, and how they fly.
+
+Two parts, each with its own fields drawn from a seeded distribution:
+
+- **nodes** (the default): fleets of 1, 2, 4, 8 and 16 vehicles flown end to end as
+  `apf_mission` flies them (one simulator; a planner, a controller and a mission monitor
+  per vehicle; the recorder), in lockstep as fast as the machine allows. Per fleet: the
+  verdict, the flight's real-time factor (sim s per wall s), the wall time of the whole
+  run, the growth against one vehicle, and the CPU time of each kind of process (read
+  from /proc every 0.2 s while it runs), so that where the fleet stops scaling the
+  saturated process is named.
+- **cores** (``--cores``): fleets of 2, 4 and 8 vehicles in four classes (a ring whose
+  vehicles all fly to the opposite side, through the centre; random starts and goals
+  among static obstacles; pairs swapping ends through obstacles; two vehicles meeting
+  in a corridor) flown in-process through the same cores as the nodes
+  (bench/fleet_cores.py), with the fleet's tie-break (``fleet_priority``) on and off in
+  the same run: fleets that reached every goal, contacts, vehicles held up at the end
+  (deadlocks), the closest approach between two vehicles and the time to the goals.
+
+No peer flies a fleet with potential fields (RotorPy, PythonRobotics: one vehicle), so
+the baseline is the same code without its tie-break.
+
+    python bench/bench_fleet.py [--sizes 1 2 4 8 16] [--seed N] [--runs N]
+    python bench/bench_fleet.py --cores [--fields N] [--seed N] [--jobs N]
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import multiprocessing
+import os
+import platform
+import statistics
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from apf_common.argtypes import positive_int
+from apf_world.scenario import DEFAULT_VEHICLE_RADIUS, parse_scenario
+
+sys.path.insert(0, str(Path(__file__).parent))
+
+ROBOT_RADIUS = 0.37  # m, the paper scenario's
+SEPARATION = 1.2  # m between two starts, or two goals, of a drawn fleet
+CLASSES = ('ring', 'random', 'swap', 'corridor')
+SAMPLE_PERIOD = 0.2  # wall s between looks at the processes' CPU times
+
+
+# --- fields -------------------------------------------------------------------------------
+def _clear(point, obstacles, size, margin: float) -> bool:
+    x, y = point
+    if min(x, y, size[0] - x, size[1] - y) <= margin:
+        return False
+    for o in obstacles:
+        if 'circle' in o:
+            c, r = o['circle']['center'], o['circle']['radius']
+            if math.hypot(x - c[0], y - c[1]) - r <= margin:
+                return False
+        else:
+            (x0, y0), _, (x1, y1), _ = o['polygon']
+            dx = max(x0 - x, 0.0, x - x1)
+            dy = max(y0 - y, 0.0, y - y1)
+            if math.hypot(dx, dy) <= margin and not (x0 < x < x1 and y0 < y < y1):
+                return False
+            if x0 < x < x1 and y0 < y < y1:
+                return False
+    return True
+
+
+def _apart(point, others, distance: float) -> bool:
+    return all(math.hypot(point[0] - q[0], point[1] - q[1]) > distance for q in others)
+
+
+def _circles(rng, count: int, size, keep_out=()) -> list[dict]:
+    out: list[dict] = []
+    while len(out) < count:
+        r = float(rng.uniform(0.4, 1.0))
+        c = [float(rng.uniform(2.0, size[0] - 2.0)), float(rng.uniform(2.0, size[1] - 2.0))]
+        if _clear(c, out, size, r + 1.0) and _apart(c, keep_out, r + 1.2):
+            out.append({'name': f'o{len(out)}', 'circle': {'center': c, 'radius': r}})
+    return out
+
+
+def _random_vehicles(
+    rng, n: int, obstacles, size, min_leg: float, all_apart: bool = False
+) -> list[dict]:
+    """``n`` vehicles; ``all_apart``: every start and goal apart from every other (a
+    swap's vehicles start on each other's goals)."""
+    vehicles: list[dict] = []
+    for _ in range(10_000):
+        if len(vehicles) == n:
+            break
+        s = [float(rng.uniform(0.8, size[0] - 0.8)), float(rng.uniform(0.8, size[1] - 0.8))]
+        g = [float(rng.uniform(0.8, size[0] - 0.8)), float(rng.uniform(0.8, size[1] - 0.8))]
+        if math.hypot(g[0] - s[0], g[1] - s[1]) < min_leg:
+            continue
+        if not (_clear(s, obstacles, size, ROBOT_RADIUS + 0.3)
+                and _clear(g, obstacles, size, ROBOT_RADIUS + 0.3)):  # fmt: skip
+            continue
+        points = [p for v in vehicles for p in (v['start'], v['goal'])]
+        if all_apart:
+            ok = math.hypot(g[0] - s[0], g[1] - s[1]) > SEPARATION and all(
+                _apart(p, points, SEPARATION) for p in (s, g)
+            )
+        else:
+            ok = _apart(s, [v['start'] for v in vehicles], SEPARATION) and _apart(
+                g, [v['goal'] for v in vehicles], SEPARATION
+            )
+        if ok:
+            vehicles.append({'name': f'uav{len(vehicles) + 1}', 'start': s, 'goal': g})
+    return vehicles
+
+
+def make_fleet(kind: str, n: int, rng: np.random.Generator) -> dict:
+    """A fleet scenario (the YAML mapping of docs/scenarios.md) of class ``kind``."""
+    size = [16.0, 16.0]
+    obstacles: list[dict] = []
+    if kind == 'ring':
+        centre, radius = np.array([8.0, 8.0]), float(rng.uniform(5.0, 6.5))
+        phase = float(rng.uniform(0.0, 2.0 * math.pi))
+        vehicles = []
+        for k in range(n):
+            a = phase + 2.0 * math.pi * k / n + float(rng.uniform(-0.1, 0.1))
+            s = centre + radius * np.array([math.cos(a), math.sin(a)])
+            g = centre - radius * np.array([math.cos(a), math.sin(a)]) + rng.uniform(-0.3, 0.3, 2)
+            vehicles.append({'name': f'uav{k + 1}', 'start': s.tolist(), 'goal': g.tolist()})
+    elif kind == 'random':
+        obstacles = _circles(rng, 4, size)
+        vehicles = _random_vehicles(rng, n, obstacles, size, 6.0)
+    elif kind == 'swap':
+        obstacles = _circles(rng, 3, size)
+        half = _random_vehicles(rng, (n + 1) // 2, obstacles, size, 8.0, all_apart=True)
+        vehicles = []
+        for v in half:
+            vehicles.append(v)
+            if len(vehicles) < n:
+                back = {'start': v['goal'], 'goal': v['start']}
+                vehicles.append({'name': f'uav{len(vehicles) + 1}', **back})
+        for k, v in enumerate(vehicles):
+            v['name'] = f'uav{k + 1}'
+    elif kind == 'corridor':
+        size = [14.0, 6.0]
+        width = float(rng.uniform(1.6, 2.6))
+        x0, x1 = float(rng.uniform(3.5, 5.0)), float(rng.uniform(9.0, 10.5))
+        y = float(rng.uniform(2.6, 3.4))
+        obstacles = [
+            {'name': 'north', 'polygon': [[x0, y + width / 2], [x1, y + width / 2],
+                                          [x1, 5.5], [x0, 5.5]]},
+            {'name': 'south', 'polygon': [[x0, 0.5], [x1, 0.5], [x1, y - width / 2],
+                                          [x0, y - width / 2]]},
+        ]  # fmt: skip
+        vehicles = [
+            {'name': 'uav1', 'start': [1.0, y], 'goal': [13.0, y]},
+            {'name': 'uav2', 'start': [13.0, y], 'goal': [1.0, y]},
+        ][:n]
+    else:
+        raise ValueError(kind)
+    raw = {
+        'name': f'fleet_{kind}_{n}',
+        'field': {'size': size},
+        'altitude': 1.0,
+        'vehicles': vehicles,
+        'obstacles': obstacles,
+        'planner': {'robot_radius': ROBOT_RADIUS},
+    }
+    parse_scenario(raw)  # a drawn fleet is a valid scenario, or the bench stops here
+    return raw
+
+
+# --- nodes --------------------------------------------------------------------------------
+def _process_kind(pid: int) -> str | None:
+    """The node a process of the mission runs, from its command line."""
+    try:
+        argv = Path(f'/proc/{pid}/cmdline').read_bytes().split(b'\0')
+    except OSError:
+        return None
+    text = b' '.join(argv).decode(errors='replace')
+    for kind in ('quad_sim_node', 'apf_planner_node', 'quad_controller_node',
+                 'mission_monitor_node', 'apf_record', 'plot_worker'):  # fmt: skip
+        if kind in text:
+            return kind
+    return None
+
+
+def _cpu_seconds(pid: int) -> float | None:
+    try:
+        fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
+    except OSError:
+        return None
+    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
+
+
+class CpuSampler:
+    """The CPU time of every descendant process of this one, by kind, sampled every
+    SAMPLE_PERIOD (a process's last sample before it ends: up to that much is missed)."""
+
+    def __init__(self) -> None:
+        self.last: dict[int, tuple[str, float]] = {}
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+
+    def __enter__(self) -> CpuSampler:
+        self._thread.start()
+        return self
+
+    def __exit__(self, *_exc) -> None:
+        self._stop.set()
+        self._thread.join()
+
+    def _descendants(self) -> list[int]:
+        parents: dict[int, int] = {}
+        for entry in Path('/proc').iterdir():
+            if entry.name.isdigit():
+                try:
+                    stat = (entry / 'stat').read_text().rsplit(')', 1)[1].split()
+                except OSError:
+                    continue
+                parents[int(entry.name)] = int(stat[1])
+        mine, found = {os.getpid()}, []
+        changed = True
+        while changed:
+            changed = False
+            for pid, parent in parents.items():
+                if parent in mine and pid not in mine:
+                    mine.add(pid)
+                    found.append(pid)
+                    changed = True
+        return found
+
+    def _run(self) -> None:
+        while not self._stop.wait(SAMPLE_PERIOD):
+            for pid in self._descendants():
+                kind = _process_kind(pid)
+                cpu = _cpu_seconds(pid)
+                if kind is not None and cpu is not None:
+                    self.last[pid] = (kind, cpu)
+
+    def by_kind(self) -> dict[str, tuple[int, float, float]]:
+        """kind -> (processes, total CPU s, the busiest one's CPU s)."""
+        out: dict[str, list[float]] = {}
+        for kind, cpu in self.last.values():
+            out.setdefault(kind, []).append(cpu)
+        return {k: (len(v), sum(v), max(v)) for k, v in out.items()}
+
+
+def fly_nodes(raw: dict, folder: Path) -> dict:
+    from apf_mission.mission import MissionConfig, run_mission
+    from apf_mission.mission_core import Limits
+
+    path = folder / f'{raw["name"]}.yaml'
+    path.write_text(yaml.safe_dump(raw))
+    started = time.monotonic()
+    with CpuSampler() as sampler:
+        result = run_mission(
+            MissionConfig(
+                scenario_path=path,
+                bag_directory=folder,
+                plots=False,
+                quiet=True,
+                limits=Limits(sim_time=120.0, wall_time=1800.0),
+            )
+        )
+    total = time.monotonic() - started
+    flight_wall = result.sim_time / result.real_time_factor if result.real_time_factor else None
+    return {
+        'outcome': result.outcome.value,
+        'reason': result.reason,
+        'sim_time': result.sim_time or 0.0,
+        'flight_wall': flight_wall,
+        'rtf': result.real_time_factor,
+        'total': total,
+        'cpu': sampler.by_kind(),
+    }
+
+
+def run_nodes(sizes: list[int], seed: int, runs: int) -> int:
+    rng = np.random.default_rng(seed)
+    print(f'fleets flown by the nodes, {runs} per size, seed {seed}; machine: '
+          f'{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}')  # fmt: skip
+    rows = []
+    with tempfile.TemporaryDirectory(prefix='bench_fleet_') as tmp:
+        for n in sizes:
+            for r in range(runs):
+                raw = make_fleet('random', n, rng)
+                raw['name'] = f'fleet_random_{n}_{r}'
+                out = fly_nodes(raw, Path(tmp))
+                rows.append((n, out))
+                print(f'  {n:2d} vehicles, run {r + 1}: {out["outcome"]}, '
+                      f'{out["sim_time"]:.1f} s of sim time, flight '
+                      f'{out["rtf"] or 0.0:.2f}x, {out["total"]:.1f} s in all', flush=True)  # fmt: skip
+    print()
+    print('| vehicles | verdicts | flight real-time factor | flight wall per sim s | whole run wall | '
+          'CPU per sim s: simulator / planners / controllers / monitors / recorder |')  # fmt: skip
+    print('| --- | --- | --- | --- | --- | --- |')
+    base = None
+    for n in sizes:
+        outs = [o for m, o in rows if m == n]
+        rtf = statistics.median(o['rtf'] or 0.0 for o in outs)
+        per_sim = statistics.median(
+            (o['flight_wall'] or math.nan) / max(o['sim_time'], 1e-9) for o in outs
+        )
+        if base is None:
+            base = per_sim
+        total = statistics.median(o['total'] for o in outs)
+        verdicts = ', '.join(sorted({o['outcome'] for o in outs}))
+        cpu = []
+        for kind in ('quad_sim_node', 'apf_planner_node', 'quad_controller_node',
+                     'mission_monitor_node', 'apf_record'):  # fmt: skip
+            values = [o['cpu'].get(kind, (0, 0.0, 0.0))[1] / max(o['sim_time'], 1e-9)
+                      for o in outs]  # fmt: skip
+            cpu.append(f'{statistics.median(values):.3f}')
+        print(f'| {n} | {verdicts} | {rtf:.2f}x | {per_sim:.3f} s ({per_sim / base:.1f}x one '
+              f'vehicle) | {total:.1f} s | {" / ".join(cpu)} s |')  # fmt: skip
+    print()
+    print('CPU is the sum over the processes of a kind, in CPU seconds per sim second; the '
+          'simulator is one process, so above 1.0 CPU s per wall s it is the bottleneck: '
+          'its share is CPU per sim s x the real-time factor.')  # fmt: skip
+    for n in sizes:
+        outs = [o for m, o in rows if m == n]
+        o = outs[len(outs) // 2]
+        wall = o['flight_wall'] or math.nan
+        busiest = max(o['cpu'].items(), key=lambda kv: kv[1][2], default=None)
+        if busiest:
+            kind, (count, _, top) = busiest
+            print(f'  {n:2d} vehicles: the busiest process is a {kind} ({top:.1f} CPU s over a '
+                  f'{wall:.1f} s flight; {count} of its kind)')  # fmt: skip
+    return 0
+
+
+# --- cores --------------------------------------------------------------------------------
+def _cores_job(args: tuple[str, int, int]) -> tuple[str, int, int, dict]:
+    from fleet_cores import fly_fleet
+
+    kind, n, seed = args
+    raw = make_fleet(kind, n, np.random.default_rng(seed))
+    scenario = parse_scenario(raw)
+    return kind, n, seed, {
+        'priority': fly_fleet(scenario, priority=True),
+        'no priority': fly_fleet(scenario, priority=False),
+    }
+
+
+def run_cores(fields: int, seed: int, jobs: int) -> int:
+    jobs_list = []
+    for kind in CLASSES:
+        sizes = (2,) if kind == 'corridor' else (2, 4, 8)
+        for n in sizes:
+            for _ in range(fields):
+                jobs_list.append((kind, n, seed * 1000 + len(jobs_list)))
+    print(f'fleets flown through the cores in-process, {fields} fields per class and size, '
+          f'seed {seed}, {len(jobs_list)} fields, {jobs} jobs')  # fmt: skip
+    started = time.monotonic()
+    with multiprocessing.Pool(jobs) as pool:
+        results = pool.map(_cores_job, jobs_list)
+    print(f'({time.monotonic() - started:.0f} s)\n')
+    print('| class | vehicles | tie-break | fleets all at goal | contacts | held up | '
+          'closest approach, median / min | time to goal, median / max |')  # fmt: skip
+    print('| --- | --- | --- | --- | --- | --- | --- | --- |')
+    contact_at = 2.0 * DEFAULT_VEHICLE_RADIUS
+    for kind in CLASSES:
+        for n in sorted({n for k, n, _, _ in results if k == kind}):
+            for config in ('priority', 'no priority'):
+                runs = [r[config] for k, m, _, r in results if k == kind and m == n]
+                reached = sum(run.all_reached for run in runs)
+                contacts = sum(run.contacts for run in runs)
+                stuck = sum(run.stuck for run in runs)
+                closest = [run.closest - contact_at for run in runs]
+                times = [v.reached_at for run in runs for v in run.vehicles if v.reached_at]
+                time_text = (f'{statistics.median(times):.1f} / {max(times):.1f} s'
+                             if times else '-')  # fmt: skip
+                print(f'| {kind} | {n} | {config} | {reached}/{len(runs)} | {contacts} | '
+                      f'{stuck} | {statistics.median(closest):.2f} / {min(closest):.2f} m | '
+                      f'{time_text} |')  # fmt: skip
+    print(f'\nclosest approach: between two vehicles\' collision spheres (centres less '
+          f'{contact_at:.3f} m; below 0 is a contact); held up: vehicles neither at the goal nor '
+          'hit after 90 s of sim time.')  # fmt: skip
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+    parser.add_argument('--cores', action='store_true', help='the in-process part')
+    parser.add_argument('--sizes', type=positive_int, nargs='+', default=[1, 2, 4, 8, 16])
+    parser.add_argument('--runs', type=positive_int, default=1, help='nodes: runs per size')
+    parser.add_argument('--fields', type=positive_int, default=5, help='cores: per class')
+    parser.add_argument('--seed', type=int, default=2026)
+    parser.add_argument('--jobs', type=positive_int, default=os.cpu_count() or 1)
+    args = parser.parse_args(argv)
+    if args.cores:
+        return run_cores(args.fields, args.seed, args.jobs)
+    return run_nodes(args.sizes, args.seed, args.runs)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
