@@ -349,3 +349,105 @@ def test_a_fleet_mission_stopped_before_launch_reports_every_vehicle(fleet_file,
     assert [v['outcome'] for v in report['vehicles']] == [None, None]
     text = format_report(result)
     assert 'uav1         FLYING' in text and 'closest approach' in text
+
+
+# -- mission.launch.py (launch and launch_ros are not in the virtual environment: stand-ins
+# that record what the launch file builds) ----------------------------------------------
+
+
+class _Recorded:
+    def __init__(self, *args, **kwargs):
+        self.args, self.kwargs = args, kwargs
+
+
+def load_launch_file(monkeypatch, arguments: dict[str, str]):
+    import importlib.util
+    import sys
+    import types
+
+    class LaunchConfiguration:
+        def __init__(self, name):
+            self.name = name
+
+        def perform(self, _context):
+            return arguments.get(self.name, '')
+
+    modules = {
+        'launch': {'LaunchDescription': _Recorded},
+        'launch.actions': {
+            name: type(name, (_Recorded,), {})
+            for name in (
+                'DeclareLaunchArgument',
+                'EmitEvent',
+                'LogInfo',
+                'OpaqueFunction',
+                'RegisterEventHandler',
+            )
+        },
+        'launch.event_handlers': {'OnProcessExit': type('OnProcessExit', (_Recorded,), {})},
+        'launch.events': {'Shutdown': type('Shutdown', (_Recorded,), {})},
+        'launch.substitutions': {'LaunchConfiguration': LaunchConfiguration},
+        'launch_ros': {},
+        'launch_ros.actions': {'Node': type('Node', (_Recorded,), {})},
+    }
+    for name, members in modules.items():
+        module = types.ModuleType(name)
+        module.__dict__.update(members)
+        monkeypatch.setitem(sys.modules, name, module)
+    path = Path(__file__).parents[1] / 'launch' / 'mission.launch.py'
+    spec = importlib.util.spec_from_file_location('mission_launch_file', path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_the_launch_file_starts_a_fleet_and_ends_at_the_last_verdict(fleet_file, monkeypatch):
+    bag = fleet_file.with_name('l.mcap')
+    launch = load_launch_file(
+        monkeypatch, {'scenario': str(fleet_file), 'bag': str(bag), 'record': 'true',
+                      'use_lockstep': 'true', 'rate': '0.0'},
+    )  # fmt: skip
+    actions = launch._nodes(None)
+    nodes = [a.kwargs for a in actions if type(a).__name__ == 'Node']
+    spaces = sorted((n['executable'], n['namespace']) for n in nodes)
+    assert spaces == sorted(
+        [('quad_sim_node', ''), ('apf_record', '')]
+        + [
+            (executable, f'/{v}')
+            for v in ('uav1', 'uav2')
+            for executable in ('apf_planner_node', 'quad_controller_node', 'mission_monitor_node')
+        ]
+    )
+    monitors = [n for n in nodes if n['executable'] == 'mission_monitor_node']
+    assert all(n['parameters'][0]['exit_on_verdict'] is True for n in monitors)
+    handlers = [a for a in actions if type(a).__name__ == 'RegisterEventHandler']
+    assert len(handlers) == 2  # one per vehicle's monitor
+    on_exit = [h.args[0].kwargs['on_exit'] for h in handlers]
+
+    class Exit:
+        def __init__(self, code):
+            self.returncode = code
+
+    assert on_exit[0](Exit(0), None) is None  # uav1 reached: uav2 still flying
+    with pytest.raises(RuntimeError, match='uav2/mission_monitor exited with 1'):
+        on_exit[1](Exit(1), None)
+    # A namespace for a fleet is refused: each vehicle's nodes need /<name>.
+    other = load_launch_file(
+        monkeypatch, {'scenario': str(fleet_file), 'bag': str(bag.with_name('m.mcap')),
+                      'record': 'false', 'use_lockstep': 'true', 'rate': '0', 'namespace': 'x'},
+    )  # fmt: skip
+    with pytest.raises(ValueError, match='namespace:=x'):
+        other._nodes(None)
+
+
+def test_the_launch_file_of_one_vehicle_is_as_before(monkeypatch, tmp_path):
+    launch = load_launch_file(
+        monkeypatch, {'bag': str(tmp_path / 'o.mcap'), 'record': 'false',
+                      'use_lockstep': 'true', 'rate': '0', 'namespace': 'uav7'},
+    )  # fmt: skip
+    actions = launch._nodes(None)
+    nodes = [a.kwargs for a in actions if type(a).__name__ == 'Node']
+    assert [n['namespace'] for n in nodes] == ['uav7'] * 4
+    (handler,) = [a for a in actions if type(a).__name__ == 'RegisterEventHandler']
+    finish = handler.args[0].kwargs['on_exit'](type('E', (), {'returncode': 0})(), None)
+    assert [type(a).__name__ for a in finish] == ['LogInfo', 'EmitEvent']
