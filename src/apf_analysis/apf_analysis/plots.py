@@ -353,14 +353,23 @@ def plot_fleet(
                 zorder=3,
                 label=f'{name} track',
             )
-            ax.plot(*flight.odom_p[0, :2], 'o', color=colour, markersize=8, zorder=5)
+            # Hollow and above the goals: in a swap one vehicle starts on another's goal.
+            ax.plot(
+                *flight.odom_p[0, :2],
+                'o',
+                color=colour,
+                markerfacecolor='none',
+                markeredgewidth=2.0,
+                markersize=15,
+                zorder=6,
+            )
         goal = flight.goal
         if goal is not None:
             ax.plot(*goal, '*', color=colour, markeredgecolor='black', markersize=14, zorder=5)
         hits = [s for s in flight.statuses if s.get('collided') and _is_xy(s.get('position'))]
         if hits:
             ax.plot(*hits[0]['position'][:2], 'X', color='black', markersize=12, zorder=6)
-    ax.plot([], [], 'o', color='gray', label='start')
+    ax.plot([], [], 'o', color='gray', markerfacecolor='none', markeredgewidth=2.0, label='start')
     ax.plot([], [], '*', color='gray', markeredgecolor='black', markersize=12, label='goal')
     closest = (fleet or fleet_metrics(flights))['closest_approach']
     if closest is not None:

@@ -197,10 +197,12 @@ class VehicleResult:
 
     @property
     def final_goal_error(self) -> float | None:
-        """3-D distance from the last position seen to the goal (m)."""
-        if self.final_position is None:
-            return None
-        return float(np.linalg.norm(np.subtract(self.final_position, self.goal)))
+        """From the bag: at the vehicle's verdict (it may hover on while the others fly);
+        without one, the 3-D distance from the last position seen to the goal (m)."""
+        error = (self.analysis or {}).get('final_goal_error_m')
+        if error is None and self.final_position is not None:
+            error = float(np.linalg.norm(np.subtract(self.final_position, self.goal)))
+        return error
 
     @property
     def flown_path_length(self) -> float | None:
@@ -1573,11 +1575,7 @@ def _record_lines(result: MissionResult) -> list[str]:
     if result.analysis_error:
         lines.append(f'  analysis               {result.analysis_error}')
     if result.plots:
-        lines.append(
-            f'  plots                  {result.plots[0].parent}/ ('
-            + ', '.join(p.name for p in result.plots)
-            + ')'
-        )
+        lines.append(f'  plots                  {_plots_text(result.plots)}')
     if result.plots_error:
         lines.append(f'  plots                  {result.plots_error}')
     if result.report_path is not None and result.report_path.parent != result.report_dir:
@@ -1591,6 +1589,23 @@ def _record_lines(result: MissionResult) -> list[str]:
     if bad:
         lines.append('  node exit codes        ' + ', '.join(f'{k} {v}' for k, v in bad.items()))
     return lines
+
+
+def _plots_text(plots: list[Path]) -> str:
+    """``DIR/ (field.png, ...)``; a fleet's ``DIR/ (fleet.png; in uav1/, uav2/: field.png,
+    ...)`` when every vehicle has the same figures (else each one's path)."""
+    folder = plots[0].parent
+    own = [p.name for p in plots if p.parent == folder]
+    vehicles: dict[str, list[str]] = {}
+    for p in plots:
+        if p.parent != folder:
+            vehicles.setdefault(p.parent.name, []).append(p.name)
+    shares = {tuple(names) for names in vehicles.values()}
+    if len(shares) == 1 and all(p.parent.parent == folder for p in plots if p.parent != folder):
+        inside = ', '.join(f'{name}/' for name in vehicles)
+        own.append(f'in {inside}: ' + ', '.join(next(iter(shares))))
+        return f'{folder}/ (' + '; '.join(own) + ')'
+    return f'{folder}/ (' + ', '.join(p.relative_to(folder).as_posix() for p in plots) + ')'
 
 
 def _fleet_lines(result: MissionResult) -> list[str]:

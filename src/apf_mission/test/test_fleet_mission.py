@@ -261,7 +261,12 @@ def fleet_result(fleet_file, analysis=None) -> MissionResult:
             [1.0, 1.0, 1.0],
             [4.0, 5.0, 1.0],
             120.0,
-            analysis={'flown_path_length_m': 15.5, 'flight_time_s': 120.0},
+            # The bag's figures win: the goal error at its verdict, not at the end.
+            analysis={
+                'flown_path_length_m': 15.5,
+                'flight_time_s': 120.0,
+                'final_goal_error_m': 4.5,
+            },
             closest_vehicle={**near, 'other': 'uav1'},
         ),
     ]
@@ -301,7 +306,7 @@ def test_the_report_has_one_row_per_vehicle_and_the_whole_mission_line(fleet_fil
     assert rows['uav2'].split()[:8] == [
         'uav2',
         'TIMEOUT',
-        '5.000',
+        '4.500',
         'm',
         '15.50',
         'm',
@@ -451,3 +456,19 @@ def test_the_launch_file_of_one_vehicle_is_as_before(monkeypatch, tmp_path):
     (handler,) = [a for a in actions if type(a).__name__ == 'RegisterEventHandler']
     finish = handler.args[0].kwargs['on_exit'](type('E', (), {'returncode': 0})(), None)
     assert [type(a).__name__ for a in finish] == ['LogInfo', 'EmitEvent']
+
+
+def test_the_report_names_the_fleet_s_figures_folder_by_folder(fleet_file):
+    from dataclasses import replace
+
+    plots = Path('bags/x_report/plots')
+    figures = [plots / 'fleet.png'] + [
+        plots / v / name for v in ('uav1', 'uav2') for name in ('field.png', 'altitude.png')
+    ]
+    text = format_report(replace(fleet_result(fleet_file), plots=figures))
+    assert (
+        f'  plots                  {plots}/ (fleet.png; in uav1/, uav2/: field.png, altitude.png)'
+        in text
+    )
+    uneven = format_report(replace(fleet_result(fleet_file), plots=figures[:-1]))
+    assert 'uav1/altitude.png, uav2/field.png)' in uneven
