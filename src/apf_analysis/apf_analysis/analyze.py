@@ -1162,12 +1162,19 @@ def format_summary(metrics: dict[str, Any]) -> str:
     return '\n'.join(lines)
 
 
+def signed(value: float, digits: int = 3) -> str:
+    """``value`` to ``digits`` places, without the sign of a value that rounds to zero
+    (two vehicles touching: -0.000 would read as a mistake)."""
+    text = f'{value:.{digits}f}'
+    return text[1:] if text.startswith('-') and float(text) == 0.0 else text
+
+
 def _cell(value: Any, unit: str = 'm', digits: int = 3) -> str:
     if value is None:
         return 'n/a'
     if isinstance(value, bool):
         return 'yes' if value else 'no'
-    return f'{value:.{digits}f} {unit}'
+    return f'{signed(value, digits)} {unit}'
 
 
 def fleet_approach_line(
@@ -1179,7 +1186,7 @@ def fleet_approach_line(
         return f'{label:{width}s} n/a (fewer than two vehicles flew)'
     first, second = pair['vehicles']
     return (
-        f'{label:{width}s} {pair["clearance_m"]:.3f} m between {first} and {second} (centres '
+        f'{label:{width}s} {signed(pair["clearance_m"])} m between {first} and {second} (centres '
         f'{pair["distance_m"]:.3f} m apart, less both collision radii) at t = '
         f'{pair["time_s"]:.2f} s{note}'
     )
@@ -1203,7 +1210,7 @@ def format_fleet_summary(metrics: dict[str, Any]) -> str:
     )
     for name, m in vehicles.items():
         near = nearest.get(name)
-        other = 'n/a' if near is None else f'{near["clearance_m"]:.3f} m to {near["other"]}'
+        other = 'n/a' if near is None else f'{signed(near["clearance_m"])} m to {near["other"]}'
         lines.append(
             f'  {name:12s} {_cell(m.get("reached_goal")):8s} '
             f'{_cell(m.get("final_goal_error_m")):11s} '
@@ -1212,8 +1219,15 @@ def format_fleet_summary(metrics: dict[str, Any]) -> str:
             f'{_cell(m.get("min_clearance_m")):14s} {other}'
         )
     lines.append(fleet_approach_line(fleet.get('closest_approach')))
-    lines.append(f'{"reached_goal":24s} {_cell(metrics.get("reached_goal"))} (every vehicle)')
-    lines.append(f'{"collided":24s} {_cell(metrics.get("collided"))} (any vehicle)')
+    short = [n for n, m in vehicles.items() if m.get('reached_goal') is not True]
+    hit = [n for n, m in vehicles.items() if m.get('collided')]
+    reached = _cell(metrics.get('reached_goal'))
+    lines.append(
+        f'{"reached_goal":24s} {reached} '
+        + ('(every vehicle)' if not short else f'(not: {", ".join(short)})')
+    )
+    collided = _cell(metrics.get('collided'))
+    lines.append(f'{"collided":24s} {collided}' + (f' ({", ".join(hit)})' if hit else ''))
     for name, m in vehicles.items():
         lines.append(f'== {name}')
         own = format_summary({k: v for k, v in m.items() if k not in ('bag', 'warnings')})

@@ -15,7 +15,13 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.patches import Circle, Polygon, Rectangle
 
-from apf_analysis.analyze import FlightData, fleet_metrics, obstacle_tracks, tracking_errors
+from apf_analysis.analyze import (
+    FlightData,
+    fleet_metrics,
+    obstacle_tracks,
+    signed,
+    tracking_errors,
+)
 from apf_common import evasion
 
 
@@ -341,6 +347,7 @@ def plot_fleet(
         _draw_obstacle(ax, obstacle, None if labelled else 'obstacles')
         labelled = True
     colours = plt.rcParams['axes.prop_cycle'].by_key()['color']
+    collided: list[str] = []
     for i, name in enumerate(names):
         flight, colour = flights[name], colours[i % len(colours)]
         if len(flight.odom_p):
@@ -368,9 +375,14 @@ def plot_fleet(
             ax.plot(*goal, '*', color=colour, markeredgecolor='black', markersize=14, zorder=5)
         hits = [s for s in flight.statuses if s.get('collided') and _is_xy(s.get('position'))]
         if hits:
-            ax.plot(*hits[0]['position'][:2], 'X', color='black', markersize=12, zorder=6)
+            ax.plot(*hits[0]['position'][:2], 'X', color='black', markersize=12, zorder=7)
+            collided.append(f'{name} ({hits[0].get("object")})')
     ax.plot([], [], 'o', color='gray', markerfacecolor='none', markeredgewidth=2.0, label='start')
     ax.plot([], [], '*', color='gray', markeredgecolor='black', markersize=12, label='goal')
+    if collided:
+        ax.plot(
+            [], [], 'X', color='black', markersize=10, label='collision: ' + ', '.join(collided)
+        )
     closest = (fleet or fleet_metrics(flights))['closest_approach']
     if closest is not None:
         first, second = closest['vehicles']
@@ -384,7 +396,7 @@ def plot_fleet(
             markersize=10,
             zorder=7,
             label=(
-                f'closest approach {closest["clearance_m"]:.2f} m '
+                f'closest approach {signed(closest["clearance_m"], 2)} m '
                 f'({first}-{second}, t = {closest["time_s"]:.1f} s)'
             ),
         )

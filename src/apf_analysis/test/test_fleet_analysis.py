@@ -26,6 +26,7 @@ from apf_analysis.analyze import (
     fleet_metrics,
     fleet_namespaces,
     format_fleet_summary,
+    signed,
 )
 from apf_analysis.analyze_cli import main as analyze_main
 from apf_analysis.plot_worker import PlotWorkers
@@ -216,6 +217,7 @@ def test_goals_come_from_the_scenario_s_vehicles(fleet_bag):
     assert uav1['final_goal_error_m'] == pytest.approx(0.5) and uav1['reached_goal'] is False
     assert uav2['goal'] == pytest.approx([1.0, 1.6]) and uav2['reached_goal'] is True
     assert metrics['reached_goal'] is False  # not every vehicle
+    assert 'reached_goal             no (not: uav1)' in format_fleet_summary(metrics)
 
 
 def test_cli_json_has_vehicles_and_fleet_and_a_namespace_picks_one(fleet_bag, capsys):
@@ -302,3 +304,7 @@ def test_the_text_summary_of_a_fleet_has_one_row_per_vehicle(fleet_bag):
     metrics, _, _ = analyze_fleet(fleet_bag)
     text = format_fleet_summary(metrics)
     assert text.count('\n  uav') == 2 and 'reached_goal             yes (every vehicle)' in text
+
+
+def test_touching_is_zero_not_minus_zero():
+    assert signed(-0.00002) == '0.000' and signed(-0.01) == '-0.010' and signed(0.25, 2) == '0.25'

@@ -1612,7 +1612,7 @@ def _fleet_lines(result: MissionResult) -> list[str]:
     """The report's head for a fleet: the whole mission's verdict, then one row per
     vehicle (its verdict, goal error, flown path, flight time, closest approach to
     another vehicle), the fleet's closest approach and the times."""
-    from apf_analysis.analyze import fleet_approach_line
+    from apf_analysis.analyze import fleet_approach_line, signed
 
     lines = [
         f'== mission {result.scenario.name} ({len(result.vehicles)} vehicles): '
@@ -1627,7 +1627,8 @@ def _fleet_lines(result: MissionResult) -> list[str]:
         closest = (
             'n/a'
             if near is None
-            else f'{near["clearance_m"]:.3f} m to {near["other"]} at t = {near["time_s"]:.2f} s'
+            else f'{signed(near["clearance_m"])} m to {near["other"]} '
+            f'at t = {near["time_s"]:.2f} s'
         )
         lines.append(
             f'  {v.name:12s} {verdict:12s} {_fmt(v.final_goal_error, "m", 3):11s} '
