@@ -463,11 +463,6 @@ def node_of(key: str) -> str:
     return key.partition('@')[0]
 
 
-def vehicle_of(key: str) -> str:
-    """The vehicle part of a command key ('' for the simulator, the recorder, one vehicle)."""
-    return key.partition('@')[2]
-
-
 def _in(vehicle: str, name: str) -> str:
     """``name`` relative to the simulator's (root) namespace for ``vehicle``."""
     return f'{vehicle}/{name}' if vehicle else name

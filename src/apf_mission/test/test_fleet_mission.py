@@ -472,3 +472,35 @@ def test_the_report_names_the_fleet_s_figures_folder_by_folder(fleet_file):
     )
     uneven = format_report(replace(fleet_result(fleet_file), plots=figures[:-1]))
     assert 'uav1/altitude.png, uav2/field.png)' in uneven
+
+
+@pytest.mark.ros
+def test_another_fleet_s_vehicle_node_on_the_graph_is_a_conflict():
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.node import Node
+
+    from apf_mission.mission import graph_conflict
+
+    other = Context()
+    rclpy.init(context=other)
+    intruder = Node('quad_controller', namespace='/uav2', context=other)
+    mine = Context()
+    rclpy.init(context=mine)
+    watcher = Node('apf_mission', namespace='/uav1', context=mine)
+    executor = SingleThreadedExecutor(context=mine)
+    executor.add_node(watcher)
+    try:
+        found = graph_conflict(
+            watcher, executor, wait=0.5, longest=10.0, vehicles=['uav1', 'uav2']
+        )
+        assert found.startswith('uav2/quad_controller already running')
+        # Without the fleet's names only the watcher's own namespace is looked in.
+        assert graph_conflict(watcher, executor, wait=0.3, longest=0.3) == ''
+    finally:
+        executor.shutdown()
+        watcher.destroy_node()
+        intruder.destroy_node()
+        mine.try_shutdown()
+        other.try_shutdown()
