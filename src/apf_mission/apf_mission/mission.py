@@ -1646,7 +1646,7 @@ def _fleet_lines(result: MissionResult) -> list[str]:
         f'(the nodes released to the verdict; flight at '
         f'{_fmt(result.real_time_factor, "x", 1)} real time)',
     ]
-    for v in result.vehicles:
-        if v.outcome is not Outcome.REACHED:
+    for v in result.vehicles:  # why each one that has a verdict did not reach
+        if v.outcome not in (Outcome.REACHED, None):
             lines.append(f'  {v.name + ":":22s} {v.reason}')
     return lines

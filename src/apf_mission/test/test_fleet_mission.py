@@ -354,6 +354,7 @@ def test_a_fleet_mission_stopped_before_launch_reports_every_vehicle(fleet_file,
     assert [v['outcome'] for v in report['vehicles']] == [None, None]
     text = format_report(result)
     assert 'uav1         FLYING' in text and 'closest approach' in text
+    assert 'uav1:' not in text  # FLYING says it: no reason line
 
 
 # -- mission.launch.py (launch and launch_ros are not in the virtual environment: stand-ins
