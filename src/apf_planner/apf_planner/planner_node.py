@@ -49,10 +49,14 @@ from apf_world.scenario import (
     ScenarioError,
     check_robot_fits,
     load_scenario,
+    vehicle_for_namespace,
 )
 from apf_world.world import default_obstacle_height
 
 NODE_NAME = 'apf_planner'
+# m beyond robot_radius + clearance_margin: another vehicle this near the start or the goal
+# is left out of a plan (PlannerNode.crowds_an_end).
+VEHICLE_END_ROOM = 0.2
 SUMMARY = (
     'Plans a path with the APF field and the Verlet local-minimum escape, with a navigation '
     'function behind it; publishes plan.'
@@ -139,6 +143,13 @@ PARAMS = (
         max=10.0,
         unit='m',
     ),
+    ParamSpec(
+        'fleet_priority',
+        True,
+        "a fleet's tie-break: plan around only the vehicles listed before this one in the "
+        "scenario (the later ones give way; every vehicle's reactive layer keeps clear of "
+        'all); false: plan around every other vehicle',
+    ),
 )
 
 
@@ -184,9 +195,16 @@ class PlannerNode(Node):
         super().__init__(NODE_NAME, **kwargs)
         self.params = declare_parameters(self, PARAMS, self.on_parameters)
         try:
-            scenario = load_scenario(self.params['scenario_file'] or None)
+            fleet = load_scenario(self.params['scenario_file'] or None)
+            # A fleet's planner plans for the vehicle of its namespace, around the others.
+            vehicle = vehicle_for_namespace(fleet, self.get_namespace())
         except ScenarioError as err:
             raise ParameterError(f'parameter scenario_file: {err}') from None
+        scenario = fleet.for_vehicle(vehicle)
+        # The fleet's tie-break: the vehicles listed after this one give way to it.
+        names = [v.name for v in fleet.vehicles]
+        later = names[names.index(vehicle) + 1 :] if self.params['fleet_priority'] else []
+        self.given_way: frozenset[str] = frozenset(later)
         if self.params['attractive_gain'] >= 0.0:
             settings = replace(scenario.planner, attractive_gain=self.params['attractive_gain'])
             scenario = replace(scenario, planner=settings)
@@ -270,7 +288,7 @@ class PlannerNode(Node):
             self.refuse_goal(f'goal {goal.tolist()} is outside the field')
             return
         for o in self.world:
-            if o.signed_distance(goal)[0] <= 0.0:
+            if not o.vehicle and o.signed_distance(goal)[0] <= 0.0:
                 self.refuse_goal(f'goal {goal.tolist()} is inside {o.name}')
                 return
         try:
@@ -322,7 +340,9 @@ class PlannerNode(Node):
         """Why the world calls for a replan (an obstacle sensed or moved), or None."""
         newly_known = self.update_known()
         moved = any(
-            self.known[i] and _obstacle_offset(a, b) > self.params['move_tolerance']
+            self.known[i]
+            and b.name not in self.given_way
+            and _obstacle_offset(a, b) > self.params['move_tolerance']
             for i, (a, b) in enumerate(zip(self.planned_world, self.world, strict=True))
         )
         if newly_known or moved:
@@ -406,9 +426,24 @@ class PlannerNode(Node):
 
     # --- planning -----------------------------------------------------------------------
     def current_scenario(self) -> Scenario:
-        known = tuple(o for o, k in zip(self.world, self.known, strict=True) if k)
+        known = tuple(
+            o
+            for o, k in zip(self.world, self.known, strict=True)
+            if k and not (o.vehicle and (o.name in self.given_way or self.crowds_an_end(o)))
+        )
         return replace(
             self.scenario, obstacles=known, start=self.position.copy(), goal=self.goal.copy()
+        )
+
+    def crowds_an_end(self, other: Obstacle) -> bool:
+        """True when another vehicle is too near this one or its goal for a path to start
+        or end clear of it: it is left out of the plan, which would fail (a fleet's goals
+        are kept apart, so it is passing, or leaving its own start; the reactive layer
+        keeps the two apart meanwhile)."""
+        settings = self.scenario.planner
+        reach = settings.robot_radius + settings.clearance_margin + VEHICLE_END_ROOM
+        return any(
+            float(other.signed_distance(end)[0]) <= reach for end in (self.position, self.goal)
         )
 
     def replan(self, reason: str, stamp_ns: int | None = None) -> PlanResult | None:
