@@ -1,7 +1,9 @@
 """quad_sim_node: integrates the quadrotor and publishes quad/odom and /clock.
 
 The node maps parameters, topics and wall timers onto :class:`quad_sim.simulation.Simulation`
-(docs/simulator.md; the lockstep protocol of docs/interfaces.md). It is the clock source,
+(docs/simulator.md; the lockstep protocol of docs/interfaces.md), or, for a fleet scenario,
+onto :class:`quad_sim.fleet.Fleet` with each vehicle's topics under its name
+(docs/simulator.md, 'Fleet'). It is the clock source,
 so its own timers run on the steady wall clock, never on sim time. Frames are REP 105's:
 odometry in ``odom``, which is ``map`` (the identity: the odometry is ground truth); where
 tf2_msgs is installed, ``map -> odom`` goes on /tf_static and ``odom -> base_link`` on /tf.
@@ -27,14 +29,14 @@ from std_msgs.msg import String
 from visualization_msgs.msg import MarkerArray
 
 from apf_common import qos, topics
-from apf_common.mission_status import parse_status
+from apf_common.mission_status import COLLIDED, REACHED, parse_status
 from apf_common.node_main import WARN_THROTTLE_S, run_node
 from apf_common.params import ParameterError, ParamSpec, declare_parameters
 from apf_common.replan_sync import SyncFollower, parse_answer
 from apf_common.sim_status import FUTURE, REJECTED, SATURATED
 from apf_world.markers import obstacle_markers
-from apf_world.scenario import ScenarioError, load_scenario
-from apf_world.world import World
+from apf_world.scenario import Scenario, ScenarioError, load_scenario
+from apf_world.world import Contact, World
 from quad_model.rotation import world_to_body
 from quad_model.vehicle import (
     PROPELLER_RADIUS,
@@ -44,6 +46,8 @@ from quad_model.vehicle import (
     vehicle_radius,
 )
 from quad_sim.dynamics import QuadrotorDynamics, QuadState
+from quad_sim.fleet import Fleet, FleetMember
+from quad_sim.fleet_markers import FleetWorldMarkers
 from quad_sim.simulation import Simulation, beyond_limits, check_rotor_command
 
 try:  # not among the ROS 2 PyPI wheels; a full ROS install has it
@@ -194,10 +198,84 @@ TF_UNAVAILABLE = (
     '/tf and /tf_static are not published: tf2_msgs cannot be imported (it is not among '
     'the ROS 2 PyPI wheels; a full ROS install has it)'
 )
+TF_FLEET = '/tf and /tf_static are not published for a fleet: one tree holds one vehicle'
+
+
+def fleet_phase(phases: Sequence[str]) -> str:
+    """The fleet's verdict from its vehicles' terminal phases: reached when all reached,
+    else collided when any collided, else the first other failure (timed out)."""
+    if all(phase == REACHED for phase in phases):
+        return REACHED
+    if COLLIDED in phases:
+        return COLLIDED
+    return next(phase for phase in phases if phase != REACHED)
+
+
+class VehicleLink:
+    """One hosted vehicle's end of the graph: its topics (relative names under ``name/``;
+    none for the single vehicle, whose ``name`` is ''), its messages (built once, refilled),
+    the counts of its commands, and where it is in the lockstep and in the mission."""
+
+    def __init__(
+        self, node: SimNode, index: int, name: str, vehicle: VehicleParams, sync: bool
+    ) -> None:
+        self.index = index
+        self.name = name
+        self.vehicle = vehicle
+        self.tag = f'{name}: ' if name else ''  # what its log lines start with
+        prefix = f'{name}/' if name else ''
+        self.pub_odom = node.create_publisher(Odometry, prefix + topics.ODOM, qos.STREAM)
+        self.pub_rotors = node.create_publisher(
+            JointState, prefix + topics.ROTOR_SPEEDS, qos.STREAM
+        )
+        self.pub_status = node.create_publisher(String, prefix + topics.SIM_STATUS, qos.LATCHED)
+        node.create_subscription(
+            JointState,
+            prefix + topics.ROTOR_SPEED_CMD,
+            lambda msg: node._on_command(self, msg),
+            qos.CONTROL,
+        )
+        # The mission's verdict stops the flight: sim time holds, the graph can shut down.
+        node.create_subscription(
+            DiagnosticStatus,
+            prefix + topics.MISSION_STATUS,
+            lambda msg: node._on_mission_status(self, msg),
+            qos.LATCHED,
+        )
+        self.sync: SyncFollower | None = None
+        if sync:
+            self.sync = SyncFollower()
+            node.create_subscription(
+                String,
+                prefix + topics.PLANNER_SYNC,
+                lambda msg: node._on_sync(self, msg),
+                qos.SYNC,
+            )
+        self.odom = Odometry()
+        self.odom.header.frame_id = topics.ODOM_FRAME
+        self.odom.child_frame_id = topics.BODY_FRAME
+        self.rotors = JointState()
+        self.rotors.name = list(topics.ROTOR_NAMES)
+        self.rejected = 0  # invalid commands (not finite, negative, wrong size or names)
+        self.saturated = 0  # valid commands beyond the rotor limits, clipped and applied
+        self.stale = 0  # lockstep: commands answering an earlier period, ignored
+        self.future = 0  # lockstep: commands stamped for a period not reached, ignored
+        self.sync_refused = 0
+        self.status_counts = self.command_counts()  # the counts quad/status last had
+        self.command_for_now = False  # lockstep: the command stamped t_k has arrived
+        self.commanded = False  # lockstep: a first command has come
+        self.phase: str | None = None  # the mission's terminal phase, once it has one
+
+    def command_counts(self) -> tuple[int, int, int]:
+        return self.saturated, self.rejected, self.future
 
 
 class SimNode(Node):
-    """``**node_options`` go to :class:`rclpy.node.Node` (tests pass a context, overrides)."""
+    """``**node_options`` go to :class:`rclpy.node.Node` (tests pass a context, overrides).
+
+    A single-vehicle scenario is one :class:`Simulation` on the topics of
+    docs/simulator.md; a fleet (``scenario.is_fleet``) is one :class:`Fleet` with each
+    vehicle's topics under its name (docs/simulator.md, 'Fleet')."""
 
     def __init__(self, **node_options) -> None:
         super().__init__(NODE_NAME, **node_options)
@@ -212,24 +290,35 @@ class SimNode(Node):
             scenario = load_scenario(p['scenario_file'])
         except ScenarioError as err:
             raise ParameterError(f'scenario_file: {err}') from None
-        radius = vehicle_radius(vehicle, p['vehicle_radius'])
-        world = World(scenario, radius)
-
-        x = p['initial_x'] if p['initial_x'] >= 0.0 else float(scenario.start[0])
-        y = p['initial_y'] if p['initial_y'] >= 0.0 else float(scenario.start[1])
-        z = p['initial_z'] if p['initial_z'] >= 0.0 else float(scenario.altitude)
-        initial = QuadState.hover([x, y, z], vehicle, yaw=p['initial_yaw'])
-        contact = world.contact(initial.position, 0.0)
-        if contact is not None:
-            raise ParameterError(
-                f'initial pose [{x}, {y}, {z}]: the vehicle (radius {radius:.3f} m) '
-                f'touches {contact.kind} {contact.name!r}'
-            )
-
+        self.scenario = scenario
         self.step_ns = round(p['physics_step'] * 1e9)
         self.steps_per_period = max(1, round(1.0 / (p['odom_rate'] * p['physics_step'])))
         self.period_ns = self.steps_per_period * self.step_ns
         self.period = self.period_ns * 1e-9
+        self.fleet: Fleet | None = None
+        self.fleet_markers: FleetWorldMarkers | None = None
+        if scenario.is_fleet:
+            members, vehicles = self._fleet_members(p, scenario, vehicle)
+            radius = members[0].radius
+            world = World(scenario, radius)
+            self.fleet = Fleet(members, world, self.step_ns * 1e-9)
+            self._refuse_start_contacts(members)
+            self.sim: Simulation | Fleet = self.fleet
+        else:
+            radius = vehicle_radius(vehicle, p['vehicle_radius'])
+            world = World(scenario, radius)
+            x = p['initial_x'] if p['initial_x'] >= 0.0 else float(scenario.start[0])
+            y = p['initial_y'] if p['initial_y'] >= 0.0 else float(scenario.start[1])
+            z = p['initial_z'] if p['initial_z'] >= 0.0 else float(scenario.altitude)
+            initial = QuadState.hover([x, y, z], vehicle, yaw=p['initial_yaw'])
+            contact = world.contact(initial.position, 0.0)
+            if contact is not None:
+                raise ParameterError(
+                    f'initial pose [{x}, {y}, {z}]: the vehicle (radius {radius:.3f} m) '
+                    f'touches {contact.kind} {contact.name!r}'
+                )
+            vehicles = [vehicle]
+            self.sim = Simulation(QuadrotorDynamics(vehicle), world, initial, self.step_ns * 1e-9)
         if abs(self.period - 1.0 / p['odom_rate']) > 1e-9:
             log.warning(
                 f'odometry period rounded to {self.steps_per_period} physics steps '
@@ -237,41 +326,43 @@ class SimNode(Node):
             )
         self.vehicle: VehicleParams = vehicle
         self.world = world
-        self.sim = Simulation(QuadrotorDynamics(vehicle), world, initial, self.step_ns * 1e-9)
         self.lockstep: bool = p['lockstep']
         self.rtf: float = p['real_time_factor']
         self.timeout: float = p['lockstep_timeout']
-        # Lockstep replans: the planner's answers bound how far sim time may run.
-        self.sync: SyncFollower | None = None
+        # Lockstep replans: the planners' answers bound how far sim time may run.
         self.sync_timeout: float = p['replan_sync_timeout']
         self._sync_waiting: float | None = None  # wall time the wait for an answer began
-        self.sync_refused = 0
+        sync = p['replan_sync'] and self.lockstep
+        if p['replan_sync'] and not self.lockstep:
+            log.info('replan_sync applies in lockstep only: not waiting for the planner')
 
-        self.pub_odom = self.create_publisher(Odometry, topics.ODOM, qos.STREAM)
         self.pub_clock = self.create_publisher(ClockMsg, topics.CLOCK, qos.STREAM)
-        self.pub_rotors = self.create_publisher(JointState, topics.ROTOR_SPEEDS, qos.STREAM)
-        self.pub_status = self.create_publisher(String, topics.SIM_STATUS, qos.LATCHED)
         # Published every period when obstacles move: a deep history, as the streams'.
         world_qos = qos.LATCHED_STREAM if world.has_moving_obstacles else qos.LATCHED
         self.pub_world = self.create_publisher(MarkerArray, topics.WORLD_OBSTACLES, world_qos)
-        self.create_subscription(JointState, topics.ROTOR_SPEED_CMD, self._on_command, qos.CONTROL)
-        # The mission's verdict stops the flight: sim time holds, the graph can shut down.
-        self.create_subscription(
-            DiagnosticStatus, topics.MISSION_STATUS, self._on_mission_status, qos.LATCHED
-        )
-        if p['replan_sync'] and self.lockstep:
-            self.sync = SyncFollower()
-            self.create_subscription(String, topics.PLANNER_SYNC, self._on_sync, qos.SYNC)
-        elif p['replan_sync']:
-            log.info('replan_sync applies in lockstep only: not waiting for the planner')
+        names = [v.name for v in scenario.vehicles]
+        self.links = [
+            VehicleLink(self, i, name, params, sync)
+            for i, (name, params) in enumerate(zip(names, vehicles, strict=True))
+        ]
+        self._syncs = [link.sync for link in self.links if link.sync is not None]
+        self.sync: SyncFollower | None = None if self.fleet else self.links[0].sync
+        self.pub_vehicle_worlds = []
+        if self.fleet is not None:
+            # Each vehicle's world moves with the other vehicles: every period, latched.
+            self.fleet_markers = FleetWorldMarkers(scenario, self.fleet.radii, world.height)
+            self.pub_vehicle_worlds = [
+                self.create_publisher(
+                    MarkerArray, f'{name}/{topics.WORLD_OBSTACLES}', qos.LATCHED_STREAM
+                )
+                for name in names
+            ]
         self.held: str | None = None  # why sim time holds (the verdict), None while flying
         self.gate = StartGate(self, p['start_gate'], p['start_gate_timeout'])
-        # Messages are built once and refilled: rclpy serializes at publish time.
-        self._odom = Odometry()
-        self._odom.header.frame_id = topics.ODOM_FRAME
-        self._odom.child_frame_id = topics.BODY_FRAME
         self.pub_tf = None
-        if p['publish_tf'] and TFMessage is None:
+        if p['publish_tf'] and self.fleet is not None:
+            log.info(TF_FLEET)
+        elif p['publish_tf'] and TFMessage is None:
             log.info(TF_UNAVAILABLE)
         elif p['publish_tf']:
             self._body_tf = identity_transform(topics.ODOM_FRAME, topics.BODY_FRAME)
@@ -281,19 +372,12 @@ class SimNode(Node):
             self.pub_tf_static = self.create_publisher(TFMessage, topics.TF_STATIC, qos.TF_STATIC)
             static = identity_transform(topics.MAP_FRAME, topics.ODOM_FRAME, self.now_ns)
             self.pub_tf_static.publish(TFMessage(transforms=[static]))
+        # Messages are built once and refilled: rclpy serializes at publish time.
         self._clock = ClockMsg()
-        self._rotors = JointState()
-        self._rotors.name = list(topics.ROTOR_NAMES)
 
         self.periods = 0  # odometry periods integrated
-        self.rejected = 0  # invalid commands (not finite, negative, wrong size or names)
-        self.saturated = 0  # valid commands beyond the rotor limits, clipped and applied
-        self.stale = 0  # lockstep: commands answering an earlier period, ignored
-        self.future = 0  # lockstep: commands stamped for a period not reached, ignored
         self.timeouts = 0
-        self._status_counts = self._command_counts()  # the counts quad/status last had
-        self._command_for_now = False  # lockstep: the command stamped t_k has arrived
-        self._started = not self.lockstep
+        self._started = not self.lockstep  # lockstep: every vehicle has sent a command
         self._wall_published = time.monotonic()
         self._wall_republished = self._wall_published
         self._pace_wall = self._wall_published
@@ -310,20 +394,94 @@ class SimNode(Node):
             self.create_timer(0.0005, self._on_fast_tick, clock=steady)
         self.create_timer(STATUS_PERIOD, self._on_status_tick, clock=steady)
 
-        self._publish_status()
+        for link in self.links:
+            self._publish_status(link)
         self._publish_world()
+        self._publish_vehicle_worlds()
         self._publish_state()
-        log.info(
-            f'quad_sim up: scenario {scenario.name!r}, start [{x:.2f}, {y:.2f}, {z:.2f}], '
+        common = (
             f'step {self.sim.physics_step * 1e3:g} ms, odometry every {self.steps_per_period} '
-            f'steps, lockstep {self.lockstep}, real_time_factor {self.rtf:g}, '
-            f'vehicle radius {radius:.3f} m, hover {vehicle.hover_rotor_speed:.1f} rad/s'
+            f'steps, lockstep {self.lockstep}, real_time_factor {self.rtf:g}'
         )
+        if self.fleet is None:
+            log.info(
+                f'quad_sim up: scenario {scenario.name!r}, start [{x:.2f}, {y:.2f}, {z:.2f}], '
+                f'{common}, vehicle radius {radius:.3f} m, hover '
+                f'{vehicle.hover_rotor_speed:.1f} rad/s'
+            )
+        else:
+            starts = ', '.join(
+                f'{n} [{s[0]:.2f}, {s[1]:.2f}, {s[2]:.2f}] (radius {r:.3f} m)'
+                for n, s, r in zip(names, self.fleet.vectors, self.fleet.radii, strict=True)
+            )
+            log.info(
+                f'quad_sim up: scenario {scenario.name!r}, a fleet of {len(names)}: {starts}; '
+                f'{common}'
+            )
+
+    def _fleet_members(
+        self, p: dict, scenario: Scenario, default: VehicleParams
+    ) -> tuple[list[FleetMember], list[VehicleParams]]:
+        """Every vehicle of a fleet at its start, at the scenario's altitude, with its own
+        vehicle file (else the node's ``vehicle_file``)."""
+        for key in ('initial_x', 'initial_y', 'initial_z'):
+            if p[key] >= 0.0:
+                raise ParameterError(
+                    f'parameter {key}: names the start of one vehicle, but the scenario is a '
+                    f'fleet of {len(scenario.vehicles)}: each starts at its vehicles[].start, '
+                    'at the altitude'
+                )
+        members, vehicles = [], []
+        for spec in scenario.vehicles:
+            params = default
+            if spec.vehicle_file:
+                try:
+                    params = load_vehicle_params(spec.vehicle_file)
+                except VehicleParamsError as err:
+                    raise ParameterError(f'vehicle {spec.name}: vehicle_file: {err}') from None
+            position = [float(spec.start[0]), float(spec.start[1]), float(scenario.altitude)]
+            initial = QuadState.hover(position, params, yaw=p['initial_yaw'])
+            radius = vehicle_radius(params, p['vehicle_radius'])
+            members.append(FleetMember(spec.name, QuadrotorDynamics(params), initial, radius))
+            vehicles.append(params)
+        return members, vehicles
+
+    def _refuse_start_contacts(self, members: Sequence[FleetMember]) -> None:
+        for member, contact in zip(members, self.fleet.contacts, strict=True):
+            if contact is not None:
+                x, y, z = contact.position
+                raise ParameterError(
+                    f'vehicle {member.name}: its start [{x}, {y}, {z}] (radius '
+                    f'{member.radius:.3f} m) touches {contact.kind} {contact.name!r}'
+                )
 
     # -- sim time -------------------------------------------------------------------------
     @property
     def now_ns(self) -> int:
         return self.sim.steps * self.step_ns
+
+    # The command counts of every vehicle (one for a single-vehicle scenario).
+    @property
+    def rejected(self) -> int:
+        return sum(link.rejected for link in self.links)
+
+    @property
+    def saturated(self) -> int:
+        return sum(link.saturated for link in self.links)
+
+    @property
+    def future(self) -> int:
+        return sum(link.future for link in self.links)
+
+    @property
+    def stale(self) -> int:
+        return sum(link.stale for link in self.links)
+
+    def _vector(self, link: VehicleLink) -> tuple[float, ...]:
+        return self.sim.vector if self.fleet is None else self.fleet.vectors[link.index]
+
+    def _contact(self, link: VehicleLink) -> Contact | None:
+        return self.sim.contact if self.fleet is None else self.fleet.contacts[link.index]
 
     def _advance_period(self) -> None:
         try:
@@ -334,128 +492,159 @@ class SimNode(Node):
                 raise
 
     def _advance_and_publish(self) -> None:
-        contact = self.sim.advance(self.steps_per_period)
+        if self.fleet is None:
+            contact = self.sim.advance(self.steps_per_period)
+            collided = [] if contact is None else self.links
+        else:
+            collided = [self.links[i] for i in self.fleet.advance(self.steps_per_period)]
         self.periods += 1
         if self.world.has_moving_obstacles:
             # Every period, before the odometry of the same stamp: a consumer that needs
             # the world at t waits for the message stamped t (docs/interfaces.md).
             self._publish_world()
+        self._publish_vehicle_worlds()
         self._publish_state()
-        if self.sync is not None:
-            self.sync.due(self.now_ns)  # answers whose time has passed
-        if contact is not None:
+        for sync in self._syncs:
+            sync.due(self.now_ns)  # answers whose time has passed
+        for link in collided:
+            contact = self._contact(link)
             self.get_logger().error(
-                f'collision with {contact.kind} {contact.name!r} at t = {contact.time:.3f} s, '
-                f'position [{contact.position[0]:.3f}, {contact.position[1]:.3f}, '
-                f'{contact.position[2]:.3f}]: the vehicle stops'
+                f'{link.tag}collision with {contact.kind} {contact.name!r} at t = '
+                f'{contact.time:.3f} s, position [{contact.position[0]:.3f}, '
+                f'{contact.position[1]:.3f}, {contact.position[2]:.3f}]: the vehicle stops'
             )
-            self._publish_status()
+            self._publish_status(link)
 
     # -- commands -------------------------------------------------------------------------
-    def _on_command(self, msg: JointState) -> None:
+    def _on_command(self, link: VehicleLink, msg: JointState) -> None:
         stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
         if self.lockstep and stamp < self.now_ns:
             # A late answer to an earlier period (the start-up's t_0 is published more
             # than once): applying it would make the flight depend on the timing.
-            self.stale += 1
+            link.stale += 1
             return
         if self.lockstep and stamp > self.now_ns:
             # Not an answer to this period: taken, it would step the simulation for
             # whoever sent it and make the controller's answer late (docs/security.md).
-            self.future += 1
+            link.future += 1
             self.get_logger().warning(
-                f'rotor command stamped t = {stamp * 1e-9:.3f} s, ahead of the period '
-                f't = {self.now_ns * 1e-9:.3f} s: ignored ({self.future} so far)',
+                f'{link.tag}rotor command stamped t = {stamp * 1e-9:.3f} s, ahead of the '
+                f'period t = {self.now_ns * 1e-9:.3f} s: ignored ({link.future} so far)',
                 throttle_duration_sec=WARN_THROTTLE_S,
             )
-            self._status_on_first(self.future)
+            self._status_on_first(link, link.future)
             return
         command, reason = check_rotor_command(msg.velocity, msg.name, topics.ROTOR_NAMES)
         if command is None:
-            self.rejected += 1
+            link.rejected += 1
             self.get_logger().warning(
-                f'rotor command rejected ({reason}); keeping the last valid command '
-                f'({self.rejected} so far)',
+                f'{link.tag}rotor command rejected ({reason}); keeping the last valid command '
+                f'({link.rejected} so far)',
                 throttle_duration_sec=WARN_THROTTLE_S,
             )
-            self._status_on_first(self.rejected)
+            self._status_on_first(link, link.rejected)
         else:
-            limits = self.vehicle.rotor_speed_min, self.vehicle.rotor_speed_max
+            limits = link.vehicle.rotor_speed_min, link.vehicle.rotor_speed_max
             beyond = beyond_limits(command, *limits)
             if beyond is not None:
-                self.saturated += 1
+                link.saturated += 1
                 self.get_logger().warning(
-                    f'rotor command beyond the rotor limits ({beyond}): clipped to '
-                    f'[{limits[0]:g}, {limits[1]:g}] rad/s ({self.saturated} so far)',
+                    f'{link.tag}rotor command beyond the rotor limits ({beyond}): clipped to '
+                    f'[{limits[0]:g}, {limits[1]:g}] rad/s ({link.saturated} so far)',
                     throttle_duration_sec=WARN_THROTTLE_S,
                 )
-                self._status_on_first(self.saturated)
-            self.sim.command = command
+                self._status_on_first(link, link.saturated)
+            if self.fleet is None:
+                self.sim.command = command
+            else:
+                self.fleet.set_command(link.index, command)
         if not self.lockstep:
             return
-        self._command_for_now = True
-        self._started = True
-        self._try_lockstep()
+        link.command_for_now = True
+        if not self._started:
+            link.commanded = True
+            self._started = all(other.commanded for other in self.links)
+        if self._started:
+            self._try_lockstep()
 
     # -- command counts on quad/status ----------------------------------------------------
-    def _command_counts(self) -> tuple[int, int, int]:
-        return self.saturated, self.rejected, self.future
-
-    def _status_on_first(self, count: int) -> None:
+    def _status_on_first(self, link: VehicleLink, count: int) -> None:
         """The first command of a kind is on quad/status at once; later ones within
         STATUS_PERIOD (a flood) go out with the next status tick."""
         if count == 1:
-            self._publish_status()
+            self._publish_status(link)
 
     def _on_status_tick(self) -> None:
-        if self._command_counts() != self._status_counts:
-            self._publish_status()
+        for link in self.links:
+            if link.command_counts() != link.status_counts:
+                self._publish_status(link)
 
     # -- replans in lockstep -------------------------------------------------------------
-    def _on_sync(self, msg: String) -> None:
+    def _on_sync(self, link: VehicleLink, msg: String) -> None:
         try:
             answer = parse_answer(msg.data)
         except ValueError as err:
-            self.sync_refused += 1
+            link.sync_refused += 1
             self.get_logger().warning(
-                f'planner/sync message refused ({err}; {self.sync_refused} so far)',
+                f'{link.tag}planner/sync message refused ({err}; {link.sync_refused} so far)',
                 throttle_duration_sec=WARN_THROTTLE_S,
             )
             return
-        if self.sync is not None and self.sync.on_answer(answer) and self._started:
+        if link.sync is not None and link.sync.on_answer(answer) and self._started:
             self._try_lockstep()
 
     def _sync_blocks(self, now: float) -> bool:
-        """True while the next period needs an answer of the planner that has not come;
-        after ``replan_sync_timeout`` the planner is given up on (logged once)."""
-        if self.sync is None or not self.sync.blocked(
-            self.now_ns + self.period_ns, self.period_ns
-        ):
+        """True while the next period needs an answer of a planner that has not come;
+        after ``replan_sync_timeout`` that planner is given up on (logged once)."""
+        next_ns = self.now_ns + self.period_ns
+        blocking = [
+            link
+            for link in self.links
+            if link.sync is not None and link.sync.blocked(next_ns, self.period_ns)
+        ]
+        if not blocking:
             self._sync_waiting = None
             return False
         if self._sync_waiting is None:
             self._sync_waiting = now
         if self.sync_timeout > 0.0 and now - self._sync_waiting > self.sync_timeout:
-            self.get_logger().error(
-                f'no answer of the planner for the replan check at '
-                f'{(self.sync.expected_ns or 0) * 1e-9:.3f} s within {self.sync_timeout:g} s: '
-                'sim time runs on without waiting for the planner (replans are no longer '
-                'deterministic)'
-            )
-            self.sync.stop_following()
+            for link in blocking:
+                self.get_logger().error(
+                    f'{link.tag}no answer of the planner for the replan check at '
+                    f'{(link.sync.expected_ns or 0) * 1e-9:.3f} s within '
+                    f'{self.sync_timeout:g} s: sim time runs on without waiting for the '
+                    'planner (replans are no longer deterministic)'
+                )
+                link.sync.stop_following()
             self._sync_waiting = None
             return False
         return True
 
-    def _on_mission_status(self, msg: DiagnosticStatus) -> None:
+    def _on_mission_status(self, link: VehicleLink, msg: DiagnosticStatus) -> None:
         status = parse_status(msg)
-        if status is None or not status.terminal or self.held is not None:
+        if status is None or not status.terminal or self.held is not None or link.phase:
             return
-        self.held = status.phase
-        self.get_logger().info(
-            f'mission {status.phase}: sim time holds at t = {self.now_ns * 1e-9:.3f} s'
-            + (f' ({status.reason})' if status.reason else '')
-        )
+        link.phase = status.phase
+        reason = f' ({status.reason})' if status.reason else ''
+        log = self.get_logger()
+        if self.fleet is None:
+            self.held = status.phase
+            log.info(
+                f'mission {status.phase}: sim time holds at t = {self.now_ns * 1e-9:.3f} s'
+                + reason
+            )
+        else:
+            log.info(
+                f'{link.tag}mission {status.phase} at t = {self.now_ns * 1e-9:.3f} s' + reason
+            )
+            phases = [other.phase for other in self.links]
+            if None in phases:
+                return  # the others fly on (a vehicle that reached hovers)
+            self.held = fleet_phase(phases)
+            log.info(
+                f'fleet mission {self.held} (every vehicle has its verdict): sim time holds '
+                f'at t = {self.now_ns * 1e-9:.3f} s'
+            )
         self._on_status_tick()  # the counts of the flight, before the graph is stopped
 
     def _may_advance(self) -> bool:
@@ -491,20 +680,24 @@ class SimNode(Node):
         if not self._may_advance():
             return
         now = time.monotonic()
-        if not self._command_for_now:
+        links = self.links
+        if not all(link.command_for_now for link in links):
             if now - self._wall_published < self.timeout:
                 return
             self.timeouts += 1
             if self.timeouts == 1:
+                missing = ', '.join(link.name for link in links if not link.command_for_now)
                 self.get_logger().warning(
-                    f'no command for t = {self.now_ns * 1e-9:.3f} s within '
-                    f'{self.timeout:g} s: holding the last command (further timeouts counted)'
+                    f'no command{f" of {missing}" if self.fleet else ""} for t = '
+                    f'{self.now_ns * 1e-9:.3f} s within {self.timeout:g} s: holding the last '
+                    'command (further timeouts counted)'
                 )
         if self._sync_blocks(now):
             return
         if self.rtf > 0.0 and not self._due(now):
             return
-        self._command_for_now = False
+        for link in links:
+            link.command_for_now = False
         self._advance_period()
         self._wall_published = time.monotonic()
 
@@ -536,11 +729,18 @@ class SimNode(Node):
     # -- publishing -----------------------------------------------------------------------
     def _publish_state(self) -> None:
         stamp_ns = self.now_ns
-        s = self.sim.vector
         _stamp(stamp_ns, self._clock.clock)
         self.pub_clock.publish(self._clock)
-
-        self.pub_odom.publish(fill_odometry(self._odom, stamp_ns, s))
+        if self.fleet is not None:
+            for link, s in zip(self.links, self.fleet.vectors, strict=True):
+                link.pub_odom.publish(fill_odometry(link.odom, stamp_ns, s))
+                _stamp(stamp_ns, link.rotors.header.stamp)
+                link.rotors.velocity = s[13:17]
+                link.pub_rotors.publish(link.rotors)
+            return
+        s = self.sim.vector
+        link = self.links[0]
+        link.pub_odom.publish(fill_odometry(link.odom, stamp_ns, s))
         # A stamp once only: lockstep republishes t_0 while it waits, and tf2 listeners
         # warn about (and drop) a transform repeated with the same stamp.
         if self.pub_tf is not None and stamp_ns != self._tf_stamp_ns:
@@ -548,12 +748,12 @@ class SimNode(Node):
             fill_body_transform(self._body_tf, stamp_ns, s)
             self.pub_tf.publish(self._tf)
 
-        _stamp(stamp_ns, self._rotors.header.stamp)
-        self._rotors.velocity = s[13:17]
-        self.pub_rotors.publish(self._rotors)
+        _stamp(stamp_ns, link.rotors.header.stamp)
+        link.rotors.velocity = s[13:17]
+        link.pub_rotors.publish(link.rotors)
 
-    def _publish_status(self) -> None:
-        contact = self.sim.contact
+    def _publish_status(self, link: VehicleLink) -> None:
+        contact = self._contact(link)
         if contact is not None:
             status = contact.to_status()
         else:
@@ -562,29 +762,43 @@ class SimNode(Node):
                 'object': None,
                 'kind': None,
                 'time': self.now_ns * 1e-9,
-                'position': list(self.sim.vector[0:3]),
+                'position': list(self._vector(link)[0:3]),
             }
-        self._status_counts = self._command_counts()
-        status.update({SATURATED: self.saturated, REJECTED: self.rejected, FUTURE: self.future})
-        self.pub_status.publish(String(data=json.dumps(status)))
+        link.status_counts = link.command_counts()
+        status.update({SATURATED: link.saturated, REJECTED: link.rejected, FUTURE: link.future})
+        link.pub_status.publish(String(data=json.dumps(status)))
 
     def _publish_world(self) -> None:
-        self.pub_world.publish(
-            obstacle_markers(self.world.obstacles, self.world.height, self.now_ns)
-        )
+        msg = obstacle_markers(self.world.obstacles, self.world.height, self.now_ns)
+        self.pub_world.publish(msg)
+        if self.fleet_markers is not None and self.world.has_moving_obstacles:
+            self.fleet_markers.set_world(msg.markers)  # the same markers, in every world
+
+    def _publish_vehicle_worlds(self) -> None:
+        """A fleet's ``<name>/world/obstacles``: every period, before the clock and the
+        odometry of the same stamp (the other vehicles always move)."""
+        if self.fleet_markers is None:
+            return
+        self.fleet_markers.update(self.now_ns, self.fleet.vectors)
+        for pub, array in zip(self.pub_vehicle_worlds, self.fleet_markers.arrays, strict=True):
+            pub.publish(array)
 
     def destroy_node(self) -> None:
-        if self.sync is not None:
-            self.get_logger().info(
-                f'replan sync: {self.sync.taken} answers of the planner taken, '
-                f'{self.sync.ignored} ignored, {self.sync_refused} refused'
-            )
-        if self.rejected or self.saturated or self.future or self.timeouts or self.stale:
-            self.get_logger().info(
-                f'{self.rejected} rotor commands rejected, {self.saturated} beyond the rotor '
-                f'limits (clipped), {self.future} stamped ahead ignored, {self.timeouts} '
-                f'lockstep timeouts, {self.stale} late commands ignored'
-            )
+        log = self.get_logger()
+        for link in self.links:
+            if link.sync is not None:
+                log.info(
+                    f'{link.tag}replan sync: {link.sync.taken} answers of the planner taken, '
+                    f'{link.sync.ignored} ignored, {link.sync_refused} refused'
+                )
+        timeouts = self.timeouts
+        for link in self.links:
+            if link.rejected or link.saturated or link.future or timeouts or link.stale:
+                log.info(
+                    f'{link.tag}{link.rejected} rotor commands rejected, {link.saturated} '
+                    f'beyond the rotor limits (clipped), {link.future} stamped ahead ignored, '
+                    f'{timeouts} lockstep timeouts, {link.stale} late commands ignored'
+                )
         super().destroy_node()
 
 

@@ -125,7 +125,7 @@ def test_without_tf2_msgs_there_is_no_tf_and_one_line_says_why(
         assert not published & {'/tf', '/tf_static'}
         about_tf = [r for r in records if '/tf' in r[1]]
         assert about_tf == ([('info', TF_UNAVAILABLE)] if publish_tf else [])
-        odom = sim._odom
+        odom = sim.links[0].odom
         assert (odom.header.frame_id, odom.child_frame_id) == ('odom', 'base_link')
     finally:
         sim.destroy_node()
