@@ -350,7 +350,9 @@ class SimNode(Node):
         self.pub_vehicle_worlds = []
         if self.fleet is not None:
             # Each vehicle's world moves with the other vehicles: every period, latched.
-            self.fleet_markers = FleetWorldMarkers(scenario, self.fleet.radii, world.height)
+            self.fleet_markers = FleetWorldMarkers(
+                scenario, self.fleet.radii, world.height, world.has_moving_obstacles
+            )
             self.pub_vehicle_worlds = [
                 self.create_publisher(
                     MarkerArray, f'{name}/{topics.WORLD_OBSTACLES}', qos.LATCHED_STREAM
@@ -780,8 +782,9 @@ class SimNode(Node):
         if self.fleet_markers is None:
             return
         self.fleet_markers.update(self.now_ns, self.fleet.vectors)
-        for pub, array in zip(self.pub_vehicle_worlds, self.fleet_markers.arrays, strict=True):
-            pub.publish(array)
+        worlds = self.fleet_markers.serialized()  # bytes: rclpy converts no Marker
+        for pub, world in zip(self.pub_vehicle_worlds, worlds, strict=True):
+            pub.publish(world)
 
     def destroy_node(self) -> None:
         log = self.get_logger()
