@@ -46,7 +46,7 @@ class FleetMember:
     command: Sequence[float] | None = None
 
 
-def _stopped(s: tuple[float, ...]) -> tuple[float, ...]:
+def _frozen(s: tuple[float, ...]) -> tuple[float, ...]:
     """The state frozen where it is: velocities, body rates and rotor speeds zero."""
     return (*s[0:3], 0.0, 0.0, 0.0, *s[6:10], 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
@@ -195,7 +195,7 @@ class Fleet:
                     if clearance < 0.0:
                         t = (self.steps + done) * dt
                         contacts[i] = Contact(kind, name, t, (s[0], s[1], s[2]))
-                        vectors[i] = _stopped(s)
+                        vectors[i] = _frozen(s)
                         collided.append(i)
             if pairs and due:
                 # A stopped vehicle's allowance never shrinks below 0 (it is not taken
@@ -231,7 +231,7 @@ class Fleet:
                             contacts[k] = Contact(
                                 VEHICLE, self.names[other], t, (s[0], s[1], s[2])
                             )
-                            vectors[k] = _stopped(s)
+                            vectors[k] = _frozen(s)
                             collided.append(k)
                     continue  # both stopped: the pair is over
                 half = 0.5 * clearance

@@ -324,7 +324,7 @@ class SimNode(Node):
                 f'odometry period rounded to {self.steps_per_period} physics steps '
                 f'({1.0 / self.period:.3f} Hz)'
             )
-        self.vehicle: VehicleParams = vehicle
+        self.vehicle: VehicleParams = vehicle  # the node's vehicle_file (each link has its own)
         self.world = world
         self.lockstep: bool = p['lockstep']
         self.rtf: float = p['real_time_factor']
