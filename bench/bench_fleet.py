@@ -281,8 +281,8 @@ def fly_nodes(raw: dict, folder: Path) -> dict:
 
 def run_nodes(sizes: list[int], seed: int, runs: int) -> int:
     rng = np.random.default_rng(seed)
-    print(f'fleets flown by the nodes, {runs} per size, seed {seed}; machine: '
-          f'{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}')  # fmt: skip
+    machine = f'{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}'
+    print(f'fleets flown by the nodes, {runs} per size, seed {seed}; machine: {machine}')
     rows = []
     with tempfile.TemporaryDirectory(prefix='bench_fleet_') as tmp:
         for n in sizes:
@@ -291,12 +291,18 @@ def run_nodes(sizes: list[int], seed: int, runs: int) -> int:
                 raw['name'] = f'fleet_random_{n}_{r}'
                 out = fly_nodes(raw, Path(tmp))
                 rows.append((n, out))
-                print(f'  {n:2d} vehicles, run {r + 1}: {out["outcome"]}, '
-                      f'{out["sim_time"]:.1f} s of sim time, flight '
-                      f'{out["rtf"] or 0.0:.2f}x, {out["total"]:.1f} s in all', flush=True)  # fmt: skip
+                print(
+                    f'  {n:2d} vehicles, run {r + 1}: {out["outcome"]}, '
+                    f'{out["sim_time"]:.1f} s of sim time, flight '
+                    f'{out["rtf"] or 0.0:.2f}x, {out["total"]:.1f} s in all',
+                    flush=True,
+                )
     print()
-    print('| vehicles | verdicts | flight real-time factor | flight wall per sim s | whole run wall | '
-          'CPU per sim s: simulator / planners / controllers / monitors / recorder |')  # fmt: skip
+    print(
+        '| vehicles | verdicts | flight real-time factor | flight wall per sim s | '
+        'whole run wall | CPU per sim s: simulator / planners / controllers / monitors / '
+        'recorder |'
+    )
     print('| --- | --- | --- | --- | --- | --- |')
     base = None
     for n in sizes:
@@ -315,12 +321,16 @@ def run_nodes(sizes: list[int], seed: int, runs: int) -> int:
             values = [o['cpu'].get(kind, (0, 0.0, 0.0))[1] / max(o['sim_time'], 1e-9)
                       for o in outs]  # fmt: skip
             cpu.append(f'{statistics.median(values):.3f}')
-        print(f'| {n} | {verdicts} | {rtf:.2f}x | {per_sim:.3f} s ({per_sim / base:.1f}x one '
-              f'vehicle) | {total:.1f} s | {" / ".join(cpu)} s |')  # fmt: skip
+        print(
+            f'| {n} | {verdicts} | {rtf:.2f}x | {per_sim:.3f} s ({per_sim / base:.1f}x one '
+            f'vehicle) | {total:.1f} s | {" / ".join(cpu)} s |'
+        )
     print()
-    print('CPU is the sum over the processes of a kind, in CPU seconds per sim second; the '
-          'simulator is one process, so above 1.0 CPU s per wall s it is the bottleneck: '
-          'its share is CPU per sim s x the real-time factor.')  # fmt: skip
+    print(
+        'CPU is the sum over the processes of a kind, in CPU seconds per sim second; the '
+        'simulator is one process, so above 1.0 CPU s per wall s it is the bottleneck: '
+        'its share is CPU per sim s x the real-time factor.'
+    )
     for n in sizes:
         outs = [o for m, o in rows if m == n]
         o = outs[len(outs) // 2]
@@ -328,8 +338,10 @@ def run_nodes(sizes: list[int], seed: int, runs: int) -> int:
         busiest = max(o['cpu'].items(), key=lambda kv: kv[1][2], default=None)
         if busiest:
             kind, (count, _, top) = busiest
-            print(f'  {n:2d} vehicles: the busiest process is a {kind} ({top:.1f} CPU s over a '
-                  f'{wall:.1f} s flight; {count} of its kind)')  # fmt: skip
+            print(
+                f'  {n:2d} vehicles: the busiest process is a {kind} ({top:.1f} CPU s over a '
+                f'{wall:.1f} s flight; {count} of its kind)'
+            )
     return 0
 
 
@@ -340,10 +352,15 @@ def _cores_job(args: tuple[str, int, int]) -> tuple[str, int, int, dict]:
     kind, n, seed = args
     raw = make_fleet(kind, n, np.random.default_rng(seed))
     scenario = parse_scenario(raw)
-    return kind, n, seed, {
-        'priority': fly_fleet(scenario, priority=True),
-        'no priority': fly_fleet(scenario, priority=False),
-    }
+    return (
+        kind,
+        n,
+        seed,
+        {
+            'priority': fly_fleet(scenario, priority=True),
+            'no priority': fly_fleet(scenario, priority=False),
+        },
+    )
 
 
 def run_cores(fields: int, seed: int, jobs: int) -> int:
@@ -353,14 +370,18 @@ def run_cores(fields: int, seed: int, jobs: int) -> int:
         for n in sizes:
             for _ in range(fields):
                 jobs_list.append((kind, n, seed * 1000 + len(jobs_list)))
-    print(f'fleets flown through the cores in-process, {fields} fields per class and size, '
-          f'seed {seed}, {len(jobs_list)} fields, {jobs} jobs')  # fmt: skip
+    print(
+        f'fleets flown through the cores in-process, {fields} fields per class and size, '
+        f'seed {seed}, {len(jobs_list)} fields, {jobs} jobs'
+    )
     started = time.monotonic()
     with multiprocessing.Pool(jobs) as pool:
         results = pool.map(_cores_job, jobs_list)
     print(f'({time.monotonic() - started:.0f} s)\n')
-    print('| class | vehicles | tie-break | fleets all at goal | contacts | held up | '
-          'closest approach, median / min | time to goal, median / max |')  # fmt: skip
+    print(
+        '| class | vehicles | tie-break | fleets all at goal | contacts | held up | '
+        'closest approach, median / min | time to goal, median / max |'
+    )
     print('| --- | --- | --- | --- | --- | --- | --- | --- |')
     contact_at = 2.0 * DEFAULT_VEHICLE_RADIUS
     for kind in CLASSES:
@@ -372,14 +393,19 @@ def run_cores(fields: int, seed: int, jobs: int) -> int:
                 stuck = sum(run.stuck for run in runs)
                 closest = [run.closest - contact_at for run in runs]
                 times = [v.reached_at for run in runs for v in run.vehicles if v.reached_at]
-                time_text = (f'{statistics.median(times):.1f} / {max(times):.1f} s'
-                             if times else '-')  # fmt: skip
-                print(f'| {kind} | {n} | {config} | {reached}/{len(runs)} | {contacts} | '
-                      f'{stuck} | {statistics.median(closest):.2f} / {min(closest):.2f} m | '
-                      f'{time_text} |')  # fmt: skip
-    print(f'\nclosest approach: between two vehicles\' collision spheres (centres less '
-          f'{contact_at:.3f} m; below 0 is a contact); held up: vehicles neither at the goal nor '
-          'hit after 90 s of sim time.')  # fmt: skip
+                time_text = (
+                    f'{statistics.median(times):.1f} / {max(times):.1f} s' if times else '-'
+                )
+                print(
+                    f'| {kind} | {n} | {config} | {reached}/{len(runs)} | {contacts} | '
+                    f'{stuck} | {statistics.median(closest):.2f} / {min(closest):.2f} m | '
+                    f'{time_text} |'
+                )
+    print(
+        f"\nclosest approach: between two vehicles' collision spheres (centres less "
+        f'{contact_at:.3f} m; below 0 is a contact); held up: vehicles neither at the goal nor '
+        'hit after 90 s of sim time.'
+    )
     return 0
 
 
