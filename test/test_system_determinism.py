@@ -20,6 +20,7 @@ from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 from ros_helpers import scenario_path
 
+from apf_analysis.analyze import END_VERDICT
 from apf_mission.mission import MissionConfig, format_report, run_mission
 from apf_mission.mission_core import Limits, Outcome
 from quad_model.vehicle import load_vehicle_params, vehicle_radius
@@ -124,7 +125,15 @@ def test_every_plan_is_stamped_with_the_effective_time_of_its_check(two_flights)
 def test_two_lockstep_flights_one_beside_a_cpu_hog_give_the_same_bag(two_flights):
     first, second, _ = two_flights
     a, b = read_bag(first.bag), read_bag(second.bag)
-    assert a['sync'] == b['sync']
+    # The verdict is the monitor's, on odometry stamps: the same time in both. After it,
+    # sim time runs on until the simulator hears of it, as long as the machine makes it.
+    verdict = first.analysis['flight_end_s']
+    assert first.analysis['flight_end'] == END_VERDICT
+    assert second.analysis['flight_end_s'] == verdict
+    verdict_ns = round(verdict * 1e9)
+    assert [s for s in a['sync'] if s['check_ns'] <= verdict_ns] == [
+        s for s in b['sync'] if s['check_ns'] <= verdict_ns
+    ]
     assert len(a['plans']) == len(b['plans'])
     for (stamp_a, points_a), (stamp_b, points_b) in zip(a['plans'], b['plans'], strict=True):
         assert stamp_a == stamp_b

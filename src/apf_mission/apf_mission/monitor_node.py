@@ -30,7 +30,7 @@ from apf_common import qos, topics
 from apf_common.node_main import run_node
 from apf_common.params import ParameterError, ParamSpec, declare_parameters
 from apf_mission.mission_core import GoalCriteria, Limits, MissionJudge, Outcome
-from apf_mission.mission_monitor import NEWEST_ONLY, stamp_seconds
+from apf_mission.mission_monitor import stamp_seconds
 from apf_world.scenario import ScenarioError, check_robot_fits, load_vehicle_scenario
 
 NODE_NAME = 'mission_monitor'
@@ -118,7 +118,10 @@ class MonitorNode(Node):
         self.vehicle = self.get_namespace()
         self.pub = self.create_publisher(DiagnosticStatus, topics.MISSION_STATUS, qos.LATCHED)
         self._msg = DiagnosticStatus(name=ms.NAME, hardware_id=self.vehicle)
-        self.create_subscription(Odometry, topics.ODOM, self._on_odom, NEWEST_ONLY)
+        # Every odometry message, in order: the verdict's time is then the stamp the hover
+        # rule holds at, whatever the load (with only the newest, a busy machine skips
+        # samples and moves the verdict; so would the bag's end and its analysis).
+        self.create_subscription(Odometry, topics.ODOM, self._on_odom, qos.STREAM)
         self.create_subscription(String, topics.SIM_STATUS, self._on_sim_status, qos.LATCHED)
         self.create_subscription(PoseStamped, topics.GOAL_POSE, self._on_goal, qos.CONTROL)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
