@@ -1154,12 +1154,14 @@ def format_summary(metrics: dict[str, Any]) -> str:
             text += f' ({metrics["collision"].get("object")}, {metrics["collision"].get("kind")})'
         lines.append(f'{key:24s} {text}')
     lines += moving_obstacle_lines(metrics)
-    lines.append('topics:')
-    for topic, count in sorted(metrics.get('topics', {}).items()):
-        lines.append(f'  {topic:30s} {count}')
-    for warning in metrics.get('warnings', []):
-        lines.append(f'warning: {warning}')
-    return '\n'.join(lines)
+    return '\n'.join(lines + topic_and_warning_lines(metrics))
+
+
+def topic_and_warning_lines(metrics: dict[str, Any]) -> list[str]:
+    """The closing lines of a summary: the messages per topic, then the warnings."""
+    lines = ['topics:']
+    lines += [f'  {t:30s} {n}' for t, n in sorted(metrics.get('topics', {}).items())]
+    return lines + [f'warning: {w}' for w in metrics.get('warnings', [])]
 
 
 def signed(value: float, digits: int = 3) -> str:
@@ -1232,9 +1234,4 @@ def format_fleet_summary(metrics: dict[str, Any]) -> str:
         lines.append(f'== {name}')
         own = format_summary({k: v for k, v in m.items() if k not in ('bag', 'warnings')})
         lines += ['  ' + line for line in own.splitlines() if line != 'topics:']
-    lines.append('topics:')
-    for topic, count in sorted(metrics.get('topics', {}).items()):
-        lines.append(f'  {topic:30s} {count}')
-    for warning in metrics.get('warnings', []):
-        lines.append(f'warning: {warning}')
-    return '\n'.join(lines)
+    return '\n'.join(lines + topic_and_warning_lines(metrics))

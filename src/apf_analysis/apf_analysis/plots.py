@@ -32,22 +32,27 @@ def _save(fig, path: Path) -> Path:
     return path
 
 
+def draw_walls(ax, bounds: tuple[float, float, float, float]) -> None:
+    """The field's walls, (xmin, ymin, xmax, ymax), as one black outline."""
+    xmin, ymin, xmax, ymax = bounds
+    ax.add_patch(
+        Rectangle(
+            (xmin, ymin),
+            xmax - xmin,
+            ymax - ymin,
+            fill=False,
+            edgecolor='black',
+            linewidth=2.0,
+            label='walls',
+        )
+    )
+
+
 def plot_field(flight: FlightData, path: Path) -> Path:
     """The field from above: walls, obstacles, planned path, flown track, local minima."""
     fig, ax = plt.subplots(figsize=(10, 5))
     if flight.field_bounds is not None:
-        xmin, ymin, xmax, ymax = flight.field_bounds
-        ax.add_patch(
-            Rectangle(
-                (xmin, ymin),
-                xmax - xmin,
-                ymax - ymin,
-                fill=False,
-                edgecolor='black',
-                linewidth=2.0,
-                label='walls',
-            )
-        )
+        draw_walls(ax, flight.field_bounds)
     labelled = False
     if flight.obstacles:
         first, last = flight.obstacles[0][1], flight.obstacles[-1][1]
@@ -325,18 +330,7 @@ def plot_fleet(
     names = sorted(flights)
     bounds = next((f.field_bounds for f in flights.values() if f.field_bounds), None)
     if bounds is not None:
-        xmin, ymin, xmax, ymax = bounds
-        ax.add_patch(
-            Rectangle(
-                (xmin, ymin),
-                xmax - xmin,
-                ymax - ymin,
-                fill=False,
-                edgecolor='black',
-                linewidth=2.0,
-                label='walls',
-            )
-        )
+        draw_walls(ax, bounds)
     # The world's obstacles as the first vehicle last saw them, less the other vehicles
     # (drawn as their tracks instead).
     world = next((f.obstacles[-1][1] for f in flights.values() if f.obstacles), ())
