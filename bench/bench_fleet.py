@@ -291,8 +291,9 @@ def run_nodes(sizes: list[int], seed: int, runs: int) -> int:
                 raw['name'] = f'fleet_random_{n}_{r}'
                 out = fly_nodes(raw, Path(tmp))
                 rows.append((n, out))
+                why = '' if out['outcome'] == 'reached' else f' ({out["reason"]})'
                 print(
-                    f'  {n:2d} vehicles, run {r + 1}: {out["outcome"]}, '
+                    f'  {n:2d} vehicles, run {r + 1}: {out["outcome"]}{why}, '
                     f'{out["sim_time"]:.1f} s of sim time, flight '
                     f'{out["rtf"] or 0.0:.2f}x, {out["total"]:.1f} s in all',
                     flush=True,
@@ -306,7 +307,10 @@ def run_nodes(sizes: list[int], seed: int, runs: int) -> int:
     print('| --- | --- | --- | --- | --- | --- |')
     base = None
     for n in sizes:
-        outs = [o for m, o in rows if m == n]
+        # Figures per sim second need a flight: a run that never started has none.
+        outs = [o for m, o in rows if m == n and o['sim_time'] > 0.0] or [
+            o for m, o in rows if m == n
+        ]
         rtf = statistics.median(o['rtf'] or 0.0 for o in outs)
         per_sim = statistics.median(
             (o['flight_wall'] or math.nan) / max(o['sim_time'], 1e-9) for o in outs

@@ -479,10 +479,15 @@ def start_gate_spec(
     judge to the vehicle and the collisions, and, when recording, the recorder to every
     flight topic; ``watcher``: one more node, on ``quad/odom`` and ``plan``;
     ``replan_sync``: the controller and the recorder on ``planner/sync`` too). For a
-    fleet (``vehicles``: the names) every vehicle's nodes and topics, in its namespace
-    (``uav1/quad_controller:uav1/quad/odom``), the watcher one node per vehicle too."""
+    fleet (``vehicles``: the names) every vehicle's nodes and topics, in its namespace,
+    as entries for all of them (``*/quad_controller:*/quad/odom``), the watcher one node
+    per vehicle too."""
     pairs: list[tuple[str, str]] = []
     recorded: list[str] = []
+    # A fleet's entries once, with "*" for every vehicle (the simulator expands them): the
+    # line stays short (a parameter value is at most 10,000 characters) at any size.
+    if any(vehicles):
+        vehicles = ('*',)
     for v in vehicles:
         pairs += [
             (_in(v, CONTROLLER_NODE), _in(v, topics.ODOM)),

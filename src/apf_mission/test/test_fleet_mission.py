@@ -114,26 +114,29 @@ def test_a_vehicle_s_file_and_parameters_go_over_the_mission_s(fleet_file):
 
 def test_the_start_gate_lists_every_vehicle_s_nodes_and_flight_topics(fleet_file):
     gate = commands_of(fleet_file)['sim'].params['start_gate'].split()
-    for name in ('uav1', 'uav2'):
-        for entry in (
-            'quad_controller:{v}/quad/odom',
-            'quad_controller:{v}/plan',
-            'quad_controller:{v}/planner/sync',
-            'apf_planner:{v}/world/obstacles',
-            'mission_monitor:{v}/quad/status',
-            'apf_mission:{v}/quad/odom',  # the runner's watcher of that vehicle
-        ):
-            node, topic = entry.format(v=name).split(':')
-            assert f'{name}/{node}:{topic}' in gate
-        for topic in ('quad/odom', 'quad/rotor_speed_cmd', 'mission/status', 'planner/sync'):
-            assert f'apf_recorder:{name}/{topic}' in gate
+    # "*/" stands for every vehicle (the simulator expands it: quad_sim's tests).
+    for entry in (
+        '*/quad_controller:*/quad/odom',
+        '*/quad_controller:*/plan',
+        '*/quad_controller:*/planner/sync',
+        '*/apf_planner:*/world/obstacles',
+        '*/mission_monitor:*/quad/status',
+        '*/apf_mission:*/quad/odom',  # the runner's watcher of each vehicle
+    ):
+        assert entry in gate
+    for topic in ('quad/odom', 'quad/rotor_speed_cmd', 'mission/status', 'planner/sync'):
+        assert f'apf_recorder:*/{topic}' in gate
     assert gate.count('apf_recorder:/clock') == 1 and 'apf_recorder:world/obstacles' in gate
     assert not any(entry.split(':')[0] in ('quad_controller', 'apf_planner') for entry in gate)
+    # The same line for 2 vehicles or 64: far below a parameter value's 10,000 characters.
+    many = start_gate_spec(True, 'apf_mission', True, [f'uav{i}' for i in range(64)])
+    assert many == ' '.join(gate) and len(many) < 2000
     # One vehicle: the gate of today (no namespaces, no root world entry of its own).
     assert start_gate_spec(True, 'apf_mission', True) == start_gate_spec(
         True, 'apf_mission', True, ('',)
     )
     assert 'uav' not in start_gate_spec(True, 'apf_mission', True)
+    assert '*' not in start_gate_spec(True, 'apf_mission', True)
 
 
 def test_validate_builds_the_fleet_s_commands_and_checks_its_vehicles_parameters(

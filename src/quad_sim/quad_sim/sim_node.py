@@ -122,7 +122,8 @@ PARAMS = (
         'start_gate',
         '',
         'hold sim time at 0 until these subscribers are matched: "node:topic" entries, '
-        "blank- or comma-separated (relative names in this node's namespace); empty: no gate",
+        "blank- or comma-separated (relative names in this node's namespace; in a fleet, "
+        '"*/" stands for every vehicle: "*/quad_controller:*/quad/odom"); empty: no gate',
     ),
     ParamSpec(
         'start_gate_timeout',
@@ -360,7 +361,8 @@ class SimNode(Node):
                 for name in names
             ]
         self.held: str | None = None  # why sim time holds (the verdict), None while flying
-        self.gate = StartGate(self, p['start_gate'], p['start_gate_timeout'])
+        fleet_names = [v.name for v in scenario.vehicles] if self.fleet is not None else []
+        self.gate = StartGate(self, p['start_gate'], p['start_gate_timeout'], fleet_names)
         self.pub_tf = None
         if p['publish_tf'] and self.fleet is not None:
             log.info(TF_FLEET)
@@ -813,9 +815,11 @@ class StartGate:
 
     CHECK_PERIOD = 0.05  # wall s between looks at the graph
 
-    def __init__(self, node: Node, spec: str, timeout: float) -> None:
+    def __init__(
+        self, node: Node, spec: str, timeout: float, vehicles: Sequence[str] = ()
+    ) -> None:
         self.node = node
-        self.pairs = parse_start_gate(spec, node.get_namespace())
+        self.pairs = parse_start_gate(spec, node.get_namespace(), vehicles)
         self.timeout = timeout
         self.open = not self.pairs
         self._since = time.monotonic()
@@ -864,9 +868,13 @@ def _join(namespace: str, name: str) -> str:
     return name if name.startswith('/') else f'{namespace.rstrip("/")}/{name}'
 
 
-def parse_start_gate(spec: str, namespace: str = '/') -> list[tuple[str, str]]:
+def parse_start_gate(
+    spec: str, namespace: str = '/', vehicles: Sequence[str] = ()
+) -> list[tuple[str, str]]:
     """``'quad_controller:quad/odom, apf_recorder:/clock'`` as fully qualified (node,
-    topic) pairs in ``namespace``; raises ParameterError naming a malformed entry."""
+    topic) pairs in ``namespace``; an entry with ``*/`` names stands for one per vehicle
+    of a fleet (``vehicles``: '*' replaced by each name), so a fleet's gate stays one
+    short line whatever its size. Raises ParameterError naming a malformed entry."""
     pairs = []
     for entry in spec.replace(',', ' ').split():
         node_name, sep, topic = entry.partition(':')
@@ -875,8 +883,27 @@ def parse_start_gate(spec: str, namespace: str = '/') -> list[tuple[str, str]]:
                 f'parameter start_gate: {entry!r} is not "node:topic" (for example '
                 '"quad_controller:quad/odom")'
             )
-        pairs.append((_join(namespace, node_name), _join(namespace, topic)))
-    return pairs
+        if '*' not in entry:
+            pairs.append((_join(namespace, node_name), _join(namespace, topic)))
+            continue
+        if not vehicles:
+            raise ParameterError(
+                f'parameter start_gate: {entry!r}: "*/" stands for every vehicle of a fleet, '
+                'and the scenario has none'
+            )
+        for part in (node_name, topic):
+            if '*' in part and (not part.startswith('*/') or '*' in part[2:]):
+                raise ParameterError(
+                    f'parameter start_gate: {entry!r}: "*" only as the first name, "*/..."'
+                )
+        for vehicle in vehicles:
+            pairs.append(
+                (
+                    _join(namespace, node_name.replace('*', vehicle, 1)),
+                    _join(namespace, topic.replace('*', vehicle, 1)),
+                )
+            )
+    return list(dict.fromkeys(pairs))
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -364,3 +364,23 @@ def test_a_fleet_of_one_vehicle_is_hosted_under_its_name(context, tmp_path):
         assert np.allclose(sim.fleet.vectors[0][0:3], [4.0, 4.0, 2.0])
     finally:
         sim.destroy_node()
+
+
+def test_a_fleet_s_start_gate_entries_stand_for_every_vehicle():
+    from quad_sim.sim_node import parse_start_gate
+
+    names = [f'uav{i}' for i in range(1, 17)]
+    pairs = parse_start_gate('*/quad_controller:*/quad/odom apf_recorder:/clock', '/', names)
+    assert pairs[:2] == [
+        ('/uav1/quad_controller', '/uav1/quad/odom'),
+        ('/uav2/quad_controller', '/uav2/quad/odom'),
+    ]
+    assert len(pairs) == 17 and pairs[-1] == ('/apf_recorder', '/clock')
+    assert parse_start_gate('apf_recorder:*/plan', '/', ['a', 'b']) == [
+        ('/apf_recorder', '/a/plan'),
+        ('/apf_recorder', '/b/plan'),
+    ]
+    with pytest.raises(ParameterError, match='the scenario has none'):
+        parse_start_gate('*/quad_controller:*/quad/odom', '/', [])
+    with pytest.raises(ParameterError, match='only as the first name'):
+        parse_start_gate('quad*:*/quad/odom', '/', names)
