@@ -23,6 +23,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TextIO
 
+import yaml
+
 from apf_common.node_main import HOLD_VARIABLE, READY_LINE, START_LINE
 
 
@@ -90,7 +92,19 @@ def format_param(value: object) -> str:
         return repr(value)  # keeps the '.', so the value stays a double
     if value == '':
         return "''"  # rcl refuses -p name:= with nothing after it
-    return str(value)
+    text = str(value)
+    if isinstance(value, str) and not _reads_back(text):
+        # rcl reads the value as YAML: quoted, '*/...' is not an alias nor 'true' a bool.
+        return "'" + text.replace("'", "''") + "'"
+    return text
+
+
+def _reads_back(text: str) -> bool:
+    """True when YAML reads ``text`` as this very string."""
+    try:
+        return yaml.safe_load(text) == text
+    except yaml.YAMLError:
+        return False
 
 
 CHECK_PARAMS = '--check-params'  # apf_common.node_main: check the command line, start nothing

@@ -7,6 +7,7 @@ import time
 from pathlib import Path
 
 import pytest
+import yaml
 
 from apf_mission import mission_launch
 from apf_mission.mission import (
@@ -63,6 +64,13 @@ def test_format_param_keeps_types():
     assert format_param(3) == '3'
     assert format_param('x.yaml') == 'x.yaml'
     assert format_param('') == "''"  # rcl refuses -p name:= with nothing after it
+    # rcl reads the value as YAML: a string YAML would read otherwise goes quoted.
+    for text in ('*/quad_controller:*/quad/odom', 'true', '1.0', "it's: here", '[a]'):
+        value = format_param(text)
+        assert value != text and yaml.safe_load(value) == text, value
+    assert format_param('quad_controller:quad/odom apf_record:/clock') == (
+        'quad_controller:quad/odom apf_record:/clock'
+    )
 
 
 def test_default_scenario_is_the_embedded_paper_file():
