@@ -965,7 +965,8 @@ class Mission:
         )
         self.interrupt = interrupt or _Interrupt()
         self.context = Context()
-        use_discovery_profile()
+        # Every node a process, the simulator, the recorder and this one.
+        use_discovery_profile(len(setup.commands) + 1)
         rclpy.init(args=[], context=self.context, signal_handler_options=SignalHandlerOptions.NO)
         # name -> watcher ('' the one vehicle's); self.monitor is the first (on_tick's).
         self.monitors: dict[str, MissionMonitor] = {}

@@ -23,12 +23,14 @@ from launch.actions import (
     LogInfo,
     OpaqueFunction,
     RegisterEventHandler,
+    SetEnvironmentVariable,
 )
 from launch.event_handlers import OnProcessExit
 from launch.events import Shutdown
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
+from apf_common.dds import PROFILES_VARIABLE, use_discovery_profile
 from apf_mission.mission import MissionConfig, node_of, validate
 
 ARGUMENTS = (
@@ -74,6 +76,10 @@ def _nodes(context):
             '(/<vehicle name>); leave namespace empty'
         )
     actions = [LogInfo(msg=f'mission {setup.scenario.name}: {setup.scenario_path}')]
+    # A large fleet under the LOCALHOST discovery range needs a wider discovery profile
+    # (apf_common.dds); the nodes get it from their environment.
+    profile = use_discovery_profile(len(setup.commands))
+    actions.append(SetEnvironmentVariable(PROFILES_VARIABLE, profile))
     if record:
         actions.append(LogInfo(msg=f'recording to {setup.bag}'))
     monitors = []

@@ -391,6 +391,7 @@ def load_launch_file(monkeypatch, arguments: dict[str, str]):
                 'LogInfo',
                 'OpaqueFunction',
                 'RegisterEventHandler',
+                'SetEnvironmentVariable',
             )
         },
         'launch.event_handlers': {'OnProcessExit': type('OnProcessExit', (_Recorded,), {})},
