@@ -300,8 +300,12 @@ def load_flight(
     scenario: Scenario | None = None,
     namespace: str | None = None,
     goal: Sequence[float] | None = None,
+    world_namespace: str | None = None,
 ) -> FlightData:
     """Decode one vehicle's flight topics (relative names of docs/interfaces.md) from a bag.
+
+    ``world_namespace``: whose ``world/obstacles`` to read (None: the vehicle's); a fleet's
+    analysis reads the world's own (``/``), since the others' tracks are their odometry.
 
     ``namespace`` selects the vehicle (``/uav1``: ``/uav1/quad/odom`` ...); without it the
     bag's only vehicle (:func:`resolve_namespace`, which raises when there are several).
@@ -405,7 +409,10 @@ def load_flight(
         flight.evasions.append(parsed)
     flight.evasions.sort(key=lambda e: float(e['stamp']))
     wall_points: list[np.ndarray] = []
-    for t, markers in messages(names.WORLD_OBSTACLES):
+    world_topic = _topic_in(bag, names.WORLD_OBSTACLES, world_namespace or vehicle)
+    if world_topic is not None:
+        flight.present.add(names.WORLD_OBSTACLES)
+    for t, markers in decoded(world_topic) if world_topic is not None else []:
         obstacles, walls = markers_to_obstacles(markers)
         wall_points += walls
         stamp = max((_stamp(m.header) for m in markers.markers), default=0.0) or t
@@ -922,15 +929,27 @@ def vehicle_name(namespace: str) -> str:
     return namespace.strip('/')
 
 
-def vehicle_radii(flights: dict[str, FlightData], default: float) -> dict[str, float]:
+def vehicle_radii(
+    flights: dict[str, FlightData], default: float, bag: Bag | None = None
+) -> dict[str, float]:
     """Each vehicle's collision radius as the others' ``world/obstacles`` give it (the
-    simulator draws every other vehicle as a circle of its radius), else ``default``."""
+    simulator draws every other vehicle as a circle of its radius), else ``default``: from
+    the flights' obstacles, and with ``bag`` from the first message of each vehicle's
+    world (one message: decoding a fleet's every world costs minutes)."""
     radii = dict.fromkeys(flights, default)
-    for name, flight in flights.items():
-        for _, obstacles in flight.obstacles:
-            for obstacle in obstacles:
-                if obstacle.name in radii and obstacle.name != name and obstacle.is_circle:
-                    radii[obstacle.name] = float(obstacle.radius)
+    seen = [obstacles for flight in flights.values() for _, obstacles in flight.obstacles]
+    if bag is not None:
+        decode = _decoder()
+        for name in flights:
+            topic = _topic_in(bag, names.WORLD_OBSTACLES, f'/{name}')
+            first = next(iter(bag.on(topic)), None) if topic is not None else None
+            msg = decode(first) if first is not None else None
+            if msg is not None:
+                seen.append(tuple(markers_to_obstacles(msg)[0]))
+    for obstacles in seen:
+        for obstacle in obstacles:
+            if obstacle.name in radii and obstacle.is_circle:
+                radii[obstacle.name] = float(obstacle.radius)
     return radii
 
 
@@ -960,6 +979,7 @@ def fleet_metrics(
     flights: dict[str, FlightData],
     until: float | None = None,
     default_radius: float = FLEET_DEFAULT_RADIUS,
+    bag: Bag | None = None,
 ) -> dict[str, Any]:
     """The fleet's own metrics: for every pair of vehicles their closest approach up to
     ``until`` (the last vehicle's verdict: one that reached hovers on, and another may
@@ -968,7 +988,7 @@ def fleet_metrics(
     clearance, the first also as ``closest_approach`` (None with fewer than two vehicles
     flown)."""
     names = sorted(flights)
-    radii = vehicle_radii(flights, default_radius)
+    radii = vehicle_radii(flights, default_radius, bag)
     pairs = []
     for i, first in enumerate(names):
         for second in names[i + 1 :]:
@@ -1038,13 +1058,15 @@ def analyze_fleet(
     for namespace in namespaces:
         name = vehicle_name(namespace)
         spec = known.get(name)
-        flight = load_flight(bag, scenario, namespace, None if spec is None else spec.goal)
+        # The world's own obstacles: the other vehicles are their own odometry here.
+        goal = None if spec is None else spec.goal
+        flight = load_flight(bag, scenario, namespace, goal, world_namespace='/')
         metrics = compute_metrics(flight, goal_tolerance)
         metrics.pop('topics', None)  # the bag's, given once for the fleet
         flights[name], vehicles[name] = flight, metrics
     ends = [m['flight_end_s'] for m in vehicles.values()]
     until = None if None in ends else max(ends)
-    fleet = fleet_metrics(flights, until)
+    fleet = fleet_metrics(flights, until, bag=bag)
     times = [m['flight_time_s'] for m in vehicles.values() if m['flight_time_s'] is not None]
     reached = [m['reached_goal'] for m in vehicles.values()]
     collided = [m['collided'] for m in vehicles.values()]

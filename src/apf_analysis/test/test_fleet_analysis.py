@@ -70,14 +70,15 @@ def odometry(name: str, t: float) -> Odometry:
 
 
 def world(own: str, t: float) -> MarkerArray:
-    """The world as ``own`` sees it: a post, then the other vehicle where it is now."""
+    """The world as ``own`` sees it: a post, then the other vehicle where it is now; ''
+    the world's own (``/world/obstacles``): the post alone, as the simulator has it."""
     post = Marker(ns='obstacles', id=0, type=Marker.CYLINDER, text='post')
     post.header.stamp = stamp(t)
     post.pose.position.x, post.pose.position.y = 3.0, 4.0
     post.scale.x = post.scale.y = 0.4
     markers = [post]
     for other, radius in RADII.items():
-        if other == own:
+        if other == own or not own:
             continue
         marker = Marker(ns='obstacles', id=1, type=Marker.CYLINDER, text=other)
         marker.header.stamp = stamp(t)
@@ -190,10 +191,10 @@ def test_the_closest_approach_is_between_centres_less_both_radii(fleet_bag):
     assert closest['positions']['uav1'] == pytest.approx([3.0, 1.0])
     assert closest['positions']['uav2'] == pytest.approx([3.0, 1.0 + GAP_Y])
     assert fleet['until_s'] == pytest.approx(VERDICT)
-    # Each vehicle's own analysis sees the other as a moving obstacle (its radius only).
-    moving = metrics['vehicles']['uav1']['moving_obstacles']
-    assert [m['obstacle'] for m in moving] == ['uav2']
-    assert moving[0]['closest_approach_m'] == pytest.approx(GAP_Y - RADII['uav2'])
+    # Each vehicle's own analysis reads the world's own obstacles (the other vehicles are
+    # their odometry, above): no moving obstacle, the post as a static one.
+    assert metrics['vehicles']['uav1']['moving_obstacles'] == []
+    assert [o.name for o in flights['uav1'].obstacles[0][1]] == ['post']
     # Up to t = 1 s the two were still 2 m apart along x.
     early = fleet_metrics(flights, until=1.0)['closest_approach']
     assert early['time_s'] == pytest.approx(1.0)
