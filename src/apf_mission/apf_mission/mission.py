@@ -1138,8 +1138,12 @@ class Mission:
                 running = {p.name for p in self.flight if p.poll() is None}
                 if not running & names & _graph_names(node):
                     break
+            # It drains what it is behind by before it exits: a fleet's streams grow with
+            # its size (16 vehicles' recorder, the busiest process, was still writing at
+            # 20 s and was killed).
+            vehicles = max(1, len(self.setup.scenario.vehicles))
             self._recorder_stop = _Background(
-                stop_processes, [self.recorder], grace=max(grace, 20.0)
+                stop_processes, [self.recorder], grace=max(grace, 20.0 * max(1.0, vehicles / 4))
             )
             bag = self.setup.bag
             while not self._recorder_stop.done() and not bag_is_finalized(bag):
