@@ -225,8 +225,8 @@ def fly(
             if o.is_moving:
                 d = float(o.signed_distance(state.position[:2])[0]) - radius
                 closest = min(closest, d)
-        speed = float(np.linalg.norm(state.velocity))
-        if hover.update(t, state.position[:2], speed, goal):
+        vehicle_speed = float(np.linalg.norm(state.velocity))
+        if hover.update(t, state.position[:2], vehicle_speed, goal):
             return Run(True, False, None, closest, hover.holding_since, flight.evasions, plans)
         sim.command = step.rotor_speeds
         contact = sim.advance(sub)
@@ -243,13 +243,13 @@ def _job(
     rng = np.random.default_rng(seed)
     scenario = make_field(kind, radius, rng)
     static = scenario.with_obstacles(tuple(o for o in scenario.obstacles if not o.is_moving))
-    speed = max((float(np.linalg.norm(o.velocity)) for o in scenario.obstacles), default=0.0)
+    fastest = max((float(np.linalg.norm(o.velocity)) for o in scenario.obstacles), default=0.0)
     runs = {
         'static': fly(static, predict=False, reactive=False),
         'today': fly(scenario, predict=False, reactive=False),
         'moving': fly(scenario, predict=True, reactive=True, horizon=horizon, speed=speed),
     }
-    return kind, radius, seed, speed, runs
+    return kind, radius, seed, fastest, runs
 
 
 def _within(run: Run, static: Run) -> bool:
