@@ -103,6 +103,29 @@ def parse_answer(text: str) -> SyncAnswer:
     return SyncAnswer(check, used, effective, replanned, following, latency, plan_id, reason)
 
 
+class AnswerReader:
+    """Reads ``planner/sync`` messages for a follower (the simulator, the controller): a
+    malformed one is refused, counted and logged at most once per ``throttle_s``, as
+    anyone on the graph can publish the topic (docs/security.md)."""
+
+    def __init__(self, logger: Any, throttle_s: float, tag: str = '') -> None:
+        self.logger = logger
+        self.throttle_s = throttle_s
+        self.tag = tag  # the vehicle's, in a fleet's simulator ('uav1: ')
+        self.refused = 0
+
+    def read(self, text: str) -> SyncAnswer | None:
+        try:
+            return parse_answer(text)
+        except ValueError as err:
+            self.refused += 1
+            self.logger.warning(
+                f'{self.tag}planner/sync message refused ({err}; {self.refused} so far)',
+                throttle_duration_sec=self.throttle_s,
+            )
+            return None
+
+
 @dataclass(frozen=True)
 class ReplanSchedule:
     """The planner's check times: ``k * period_ns``; plans take effect ``latency_ns``

@@ -6,6 +6,7 @@ import pytest
 
 from apf_common.replan_sync import (
     MAX_PENDING,
+    AnswerReader,
     ReplanSchedule,
     StampedBuffer,
     SyncAnswer,
@@ -170,3 +171,23 @@ def test_a_stamped_buffer_gives_the_message_of_a_time_not_the_newest():
     assert not buffer.put(505, 'no longer needed')
     assert buffer.put(530, 'b') and buffer.put(540, 'c')
     assert not buffer.put(550, 'over the limit') and len(buffer) == 3
+
+
+def test_the_answer_reader_refuses_and_counts_a_malformed_message():
+    class Logger:
+        def __init__(self):
+            self.lines = []
+
+        def warning(self, text, throttle_duration_sec):
+            self.lines.append((text, throttle_duration_sec))
+
+    logger = Logger()
+    reader = AnswerReader(logger, 5.0, 'uav1: ')
+    assert reader.read('{"check_ns": ') is None and reader.read('[]') is None
+    assert reader.refused == 2
+    assert logger.lines[-1] == (
+        'uav1: planner/sync message refused (not a JSON object; 2 so far)',
+        5.0,
+    )
+    good = SyncAnswer(0, 0, 0, True, None, 100_000_000, 1, 'start-up')
+    assert reader.read(good.to_json()) == good and reader.refused == 2

@@ -48,7 +48,7 @@ from visualization_msgs.msg import MarkerArray
 from apf_common import qos, topics
 from apf_common.node_main import WARN_THROTTLE_S, run_node
 from apf_common.params import ParameterError, ParamSpec, declare_parameters
-from apf_common.replan_sync import SyncFollower, parse_answer
+from apf_common.replan_sync import AnswerReader, SyncFollower
 from apf_world.markers import markers_stamp, world_obstacles
 from apf_world.scenario import ScenarioError, load_vehicle_scenario
 from quad_controller.control import (
@@ -458,7 +458,7 @@ class ControllerNode(Node):
         self._applied_plan_ns: list[int] = []  # stamps of the plans taken lately
         self._held_odom: Odometry | None = None
         self._held_since: float | None = None
-        self.sync_refused = 0
+        self.answers = AnswerReader(self.get_logger(), WARN_THROTTLE_S)
         self._published_trajectory = None
         self.commands_sent = 0
         self.odometry_received = 0
@@ -666,14 +666,8 @@ class ControllerNode(Node):
 
     # -- replans in lockstep (replan_sync) ----------------------------------------------
     def _on_sync(self, msg: String) -> None:
-        try:
-            answer = parse_answer(msg.data)
-        except ValueError as err:
-            self.sync_refused += 1
-            self.get_logger().warning(
-                f'planner/sync message refused ({err}; {self.sync_refused} so far)',
-                throttle_duration_sec=WARN_THROTTLE_S,
-            )
+        answer = self.answers.read(msg.data)
+        if answer is None:
             return
         if self.sync is not None and self.sync.on_answer(answer):
             self._release_held_odometry()

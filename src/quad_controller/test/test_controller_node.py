@@ -397,7 +397,7 @@ def test_replan_sync_switches_to_a_plan_exactly_at_its_stamp():
         assert len(trajectories) == count + 1
         # A malformed answer is refused and counted, and waits on nothing.
         pub_sync.publish(String(data='{"check_ns": "soon"}'))
-        assert spin_until(executor, lambda: controller.sync_refused == 1)
+        assert spin_until(executor, lambda: controller.answers.refused == 1)
     finally:
         close_graph(context, nodes)
 

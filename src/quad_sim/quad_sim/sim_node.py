@@ -32,7 +32,7 @@ from apf_common import qos, topics
 from apf_common.mission_status import COLLIDED, REACHED, parse_status
 from apf_common.node_main import WARN_THROTTLE_S, run_node
 from apf_common.params import ParameterError, ParamSpec, declare_parameters
-from apf_common.replan_sync import SyncFollower, parse_answer
+from apf_common.replan_sync import AnswerReader, SyncFollower
 from apf_common.sim_status import FUTURE, REJECTED, SATURATED
 from apf_world.markers import obstacle_markers
 from apf_world.scenario import Scenario, ScenarioError, load_scenario
@@ -261,7 +261,7 @@ class VehicleLink:
         self.saturated = 0  # valid commands beyond the rotor limits, clipped and applied
         self.stale = 0  # lockstep: commands answering an earlier period, ignored
         self.future = 0  # lockstep: commands stamped for a period not reached, ignored
-        self.sync_refused = 0
+        self.answers = AnswerReader(node.get_logger(), WARN_THROTTLE_S, self.tag)
         self.status_counts = self.command_counts()  # the counts quad/status last had
         self.command_for_now = False  # lockstep: the command stamped t_k has arrived
         self.commanded = False  # lockstep: a first command has come
@@ -585,14 +585,8 @@ class SimNode(Node):
 
     # -- replans in lockstep -------------------------------------------------------------
     def _on_sync(self, link: VehicleLink, msg: String) -> None:
-        try:
-            answer = parse_answer(msg.data)
-        except ValueError as err:
-            link.sync_refused += 1
-            self.get_logger().warning(
-                f'{link.tag}planner/sync message refused ({err}; {link.sync_refused} so far)',
-                throttle_duration_sec=WARN_THROTTLE_S,
-            )
+        answer = link.answers.read(msg.data)
+        if answer is None:
             return
         if link.sync is not None and link.sync.on_answer(answer) and self._started:
             self._try_lockstep()
@@ -794,7 +788,7 @@ class SimNode(Node):
             if link.sync is not None:
                 log.info(
                     f'{link.tag}replan sync: {link.sync.taken} answers of the planner taken, '
-                    f'{link.sync.ignored} ignored, {link.sync_refused} refused'
+                    f'{link.sync.ignored} ignored, {link.answers.refused} refused'
                 )
         timeouts = self.timeouts
         for link in self.links:
