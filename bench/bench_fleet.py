@@ -63,12 +63,8 @@ def _clear(point, obstacles, size, margin: float) -> bool:
             if math.hypot(x - c[0], y - c[1]) - r <= margin:
                 return False
         else:
-            (x0, y0), _, (x1, y1), _ = o['polygon']
-            dx = max(x0 - x, 0.0, x - x1)
-            dy = max(y0 - y, 0.0, y - y1)
-            if math.hypot(dx, dy) <= margin and not (x0 < x < x1 and y0 < y < y1):
-                return False
-            if x0 < x < x1 and y0 < y < y1:
+            (x0, y0), _, (x1, y1), _ = o['polygon']  # a box: distance 0 inside it
+            if math.hypot(max(x0 - x, 0.0, x - x1), max(y0 - y, 0.0, y - y1)) <= margin:
                 return False
     return True
 
