@@ -412,11 +412,16 @@ def load_flight(
     world_topic = _topic_in(bag, names.WORLD_OBSTACLES, world_namespace or vehicle)
     if world_topic is not None:
         flight.present.add(names.WORLD_OBSTACLES)
+    worlds = []  # (the markers' stamp, the log time, obstacles)
     for t, markers in decoded(world_topic) if world_topic is not None else []:
         obstacles, walls = markers_to_obstacles(markers)
         wall_points += walls
-        stamp = max((_stamp(m.header) for m in markers.markers), default=0.0) or t
-        flight.obstacles.append((stamp, tuple(obstacles)))
+        stamp = max((_stamp(m.header) for m in markers.markers), default=0.0)
+        worlds.append((stamp, t, tuple(obstacles)))
+    # The markers' stamps are the times of the positions (the world at t = 0 included,
+    # whenever the recorder got it); only a world never stamped is placed by log time.
+    stamped = any(stamp > 0.0 for stamp, _, _ in worlds)
+    flight.obstacles += [(stamp if stamped else t, o) for stamp, t, o in worlds]
     for _, markers in messages(names.PLANNER_MARKERS):
         wall_points += markers_to_obstacles(markers)[1]
         if not flight.obstacles:  # the planner's view of the world, when the sim's is absent
