@@ -29,6 +29,7 @@ from std_msgs.msg import String
 
 from apf_common import evasion, qos, topics
 from apf_common.mission_status import MissionStatus, parse_status
+from apf_common.odometry_cdr import OdometryDecodeError, OdometrySample, read_odometry
 from apf_common.planner_events import FALLBACK, event_kind
 from apf_mission.mission_core import (
     MissionJudge,
@@ -99,7 +100,8 @@ class MissionMonitor:
         self.evasions: list[dict] = []  # the controller's evasive actions (quad/evasion)
         self.odometry: list[tuple[float, np.ndarray]] = []  # thinned samples (t, xyz)
         self.not_json: dict[str, int] = {}  # topic -> messages that were not JSON objects
-        self.last_odometry: Odometry | None = None
+        self.last_odometry: OdometrySample | None = None
+        self.not_odometry = 0  # quad/odom messages that were not an Odometry's bytes
         self.callbacks = 0  # messages taken so far (any topic): Mission.tick drains by it
         self._t0 = time.monotonic()
         node = self.node
@@ -127,14 +129,20 @@ class MissionMonitor:
 
     # -- callbacks ------------------------------------------------------------------------
 
-    def _on_odom(self, msg: Odometry) -> None:
+    def _on_odom(self, msg: bytes | Odometry) -> None:
         self.callbacks += 1
-        t = stamp_seconds(msg.header.stamp)
-        p = msg.pose.pose.position
-        v = msg.twist.twist.linear  # body frame: its norm is the speed all the same
-        position = np.array([p.x, p.y, p.z])
-        speed = math.sqrt(v.x * v.x + v.y * v.y + v.z * v.z)
-        self.last_odometry = msg
+        try:
+            odometry = read_odometry(msg)
+        except OdometryDecodeError as err:
+            self.not_odometry += 1
+            if self.not_odometry == 1:
+                self.on_text(f'{topics.ODOM}: {err} (further ones counted)')
+            return
+        t = odometry.stamp
+        position = np.array(odometry.position)
+        vx, vy, vz = odometry.linear  # body frame: its norm is the speed all the same
+        speed = math.sqrt(vx * vx + vy * vy + vz * vz)
+        self.last_odometry = odometry
         self.odometry.append((t, position))
         wall = self.wall()
         self.rate.update(t, wall)
@@ -197,7 +205,7 @@ class MissionMonitor:
         self.plans.append(plan)
         if self._odom_subscription is None:
             self._odom_subscription = self.node.create_subscription(
-                Odometry, topics.ODOM, self._on_odom, NEWEST_ONLY
+                Odometry, topics.ODOM, self._on_odom, NEWEST_ONLY, raw=True
             )
         self.judge.on_plan()
         ending = ''
@@ -224,9 +232,9 @@ class MissionMonitor:
         judging the old one."""
         msg = PoseStamped()
         msg.header.frame_id = topics.MAP_FRAME
-        msg.header.stamp = (
-            self.last_odometry.header.stamp if self.last_odometry else msg.header.stamp
-        )
+        if self.last_odometry is not None:
+            msg.header.stamp.sec = self.last_odometry.sec
+            msg.header.stamp.nanosec = self.last_odometry.nanosec
         msg.pose.position.x = float(x)
         msg.pose.position.y = float(y)
         msg.pose.position.z = float(self.judge.goal[2])

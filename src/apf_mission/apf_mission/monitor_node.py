@@ -27,10 +27,10 @@ from std_msgs.msg import String
 
 from apf_common import mission_status as ms
 from apf_common import qos, topics
-from apf_common.node_main import run_node
+from apf_common.node_main import WARN_THROTTLE_S, run_node
+from apf_common.odometry_cdr import OdometryDecodeError, read_odometry
 from apf_common.params import ParameterError, ParamSpec, declare_parameters
 from apf_mission.mission_core import GoalCriteria, Limits, MissionJudge, Outcome
-from apf_mission.mission_monitor import stamp_seconds
 from apf_world.scenario import ScenarioError, check_robot_fits, load_vehicle_scenario
 
 NODE_NAME = 'mission_monitor'
@@ -121,7 +121,8 @@ class MonitorNode(Node):
         # Every odometry message, in order: the verdict's time is then the stamp the hover
         # rule holds at, whatever the load (with only the newest, a busy machine skips
         # samples and moves the verdict; so would the bag's end and its analysis).
-        self.create_subscription(Odometry, topics.ODOM, self._on_odom, qos.STREAM)
+        # Raw: the stamp, position and speed read from the bytes (apf_common.odometry_cdr).
+        self.create_subscription(Odometry, topics.ODOM, self._on_odom, qos.STREAM, raw=True)
         self.create_subscription(String, topics.SIM_STATUS, self._on_sim_status, qos.LATCHED)
         self.create_subscription(PoseStamped, topics.GOAL_POSE, self._on_goal, qos.CONTROL)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -136,13 +137,20 @@ class MonitorNode(Node):
     def _wall(self) -> float:
         return time.monotonic()
 
-    def _on_odom(self, msg: Odometry) -> None:
-        t = stamp_seconds(msg.header.stamp)
-        p, v = msg.pose.pose.position, msg.twist.twist.linear
-        speed = math.sqrt(v.x * v.x + v.y * v.y + v.z * v.z)  # body frame: same norm
+    def _on_odom(self, msg: bytes | Odometry) -> None:
+        try:
+            odometry = read_odometry(msg)
+        except OdometryDecodeError as err:
+            self.get_logger().warning(
+                f'{topics.ODOM}: {err}: ignored', throttle_duration_sec=WARN_THROTTLE_S
+            )
+            return
+        t = odometry.stamp
+        vx, vy, vz = odometry.linear
+        speed = math.sqrt(vx * vx + vy * vy + vz * vz)  # body frame: same norm
         if self.flight_start is None:
             self.flight_start = t
-        self.judge.on_odometry(t, (p.x, p.y, p.z), speed, self._wall())
+        self.judge.on_odometry(t, odometry.position, speed, self._wall())
         if self.phase == ms.WAITING and t > self.flight_start:
             self._flying_since = self._wall()
             self._set_phase(ms.FLYING, 'sim time is running')

@@ -39,9 +39,6 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import ndimage
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import dijkstra
 
 from apf_world.clearance import path_clearance, segment_clearance
 from apf_world.scenario import Scenario
@@ -208,6 +205,11 @@ class NavigationFunction:
             cols.append(index[b][both])
             length = h * math.hypot(di, dj)
             weights.append(length * 0.5 * (cost[a][both] + cost[b][both]))
+        # scipy here, not at the top: it is half a second of the planner node's start-up,
+        # and the navigation function only runs when the paper's heuristic needs it.
+        from scipy.sparse import coo_matrix
+        from scipy.sparse.csgraph import dijkstra
+
         n = len(nodes)
         if rows:
             graph = coo_matrix(
@@ -281,6 +283,8 @@ def _unreachable_reason(
     grid: NavigationGrid, possible: np.ndarray, start: np.ndarray, goal: np.ndarray
 ) -> str | None:
     """Why start and goal cannot be joined, when the possible cells prove it; else None."""
+    from scipy import ndimage  # as above: only when the navigation function runs
+
     labels, _ = ndimage.label(possible, structure=_EIGHT)
     ls, lg = labels[grid.cell_of(start)], labels[grid.cell_of(goal)]
     if ls == 0:

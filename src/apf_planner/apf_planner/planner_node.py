@@ -38,6 +38,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from apf_common import planner_events, qos, topics
 from apf_common.node_main import WARN_THROTTLE_S, run_node, stop_requested
+from apf_common.odometry_cdr import OdometryDecodeError, read_odometry
 from apf_common.params import ParameterError, ParamSpec, declare_parameters
 from apf_common.replan_sync import ReplanSchedule, StampedBuffer, SyncAnswer
 from apf_planner.planner import PlanCancelled, PlanResult, plan
@@ -254,7 +255,8 @@ class PlannerNode(Node):
         if self.sync:
             self.sync_pub = self.create_publisher(String, topics.PLANNER_SYNC, qos.SYNC)
             odom_qos, world_qos = qos.STREAM, qos.LATCHED_STREAM
-        self.create_subscription(Odometry, topics.ODOM, self.on_odom, odom_qos)
+        # Raw: the stamp and position read from the bytes (apf_common.odometry_cdr).
+        self.create_subscription(Odometry, topics.ODOM, self.on_odom, odom_qos, raw=True)
         self.create_subscription(PoseStamped, topics.GOAL_POSE, self.on_goal, qos.CONTROL)
         self.create_subscription(MarkerArray, topics.WORLD_OBSTACLES, self.on_world, world_qos)
         if not self.sync:
@@ -272,11 +274,17 @@ class PlannerNode(Node):
             )
 
     # --- inputs -------------------------------------------------------------------------
-    def on_odom(self, msg: Odometry) -> None:
-        p = msg.pose.pose.position
-        self.position = np.array([p.x, p.y])
+    def on_odom(self, msg: bytes | Odometry) -> None:
+        try:
+            odometry = read_odometry(msg)
+        except OdometryDecodeError as err:
+            self.get_logger().warning(
+                f'{topics.ODOM}: {err}: ignored', throttle_duration_sec=WARN_THROTTLE_S
+            )
+            return
+        self.position = np.array(odometry.position[:2])
         if self.next_check_ns is not None and self.check_input is None:
-            stamp = _stamp_ns(msg.header.stamp)
+            stamp = odometry.stamp_ns
             if stamp >= self.next_check_ns:  # the first odometry at or after the check
                 self.check_input = (stamp, self.position.copy())
                 self.try_check()

@@ -1,6 +1,8 @@
 """apf_planner_node in-process: latched plan, replans on a new goal and a moved obstacle."""
 
 import json
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -495,3 +497,19 @@ def test_the_first_vehicle_of_a_fleet_plans_through_the_ones_that_give_way(graph
         paths[priority] = np.hypot(xy[:, 0] - 5.0, xy[:, 1] - 2.0).min()
     assert paths[True] < 0.1  # straight through where uav2 is: uav2 gives way
     assert paths[False] > 0.3216 + 0.37
+
+
+def test_the_node_starts_without_scipy():
+    """scipy (half a second of start-up) is imported only when the navigation function
+    runs: the paper's field, planned by the heuristic, never needs it."""
+    code = (
+        'import sys, apf_planner.planner_node\n'
+        'from apf_planner.planner import plan\n'
+        'from apf_world.scenario import paper_scenario\n'
+        'result = plan(paper_scenario())\n'
+        "assert 'scipy' not in sys.modules, sorted(m for m in sys.modules if 'scipy' in m)[:3]\n"
+        'print(result.reached)\n'
+    )
+    out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.strip().endswith('True')

@@ -34,6 +34,7 @@ from typing import Any
 
 import numpy as np
 from builtin_interfaces.msg import Duration
+from builtin_interfaces.msg import Time as TimeMsg
 from geometry_msgs.msg import Transform, Twist
 from nav_msgs.msg import Odometry, Path
 from rclpy.clock import Clock, ClockType
@@ -47,6 +48,7 @@ from visualization_msgs.msg import MarkerArray
 
 from apf_common import qos, topics
 from apf_common.node_main import WARN_THROTTLE_S, run_node
+from apf_common.odometry_cdr import OdometryDecodeError, OdometrySample, read_odometry
 from apf_common.params import ParameterError, ParamSpec, declare_parameters
 from apf_common.replan_sync import AnswerReader, SyncFollower
 from apf_world.markers import markers_stamp, world_obstacles
@@ -337,10 +339,6 @@ def _ns(stamp: Any) -> int:
     return stamp.sec * 1_000_000_000 + stamp.nanosec
 
 
-def _seconds(stamp: Any) -> float:
-    return stamp.sec + stamp.nanosec * 1e-9
-
-
 class FrameCheck:
     """Which frames a topic came in that were not the expected one: each is reported once,
     so a publisher in the wrong frame gives one line, not one per message. A peer sending
@@ -456,12 +454,13 @@ class ControllerNode(Node):
         self.sync: SyncFollower | None = SyncFollower() if p['replan_sync'] else None
         self._pending_plans: dict[int, np.ndarray] = {}
         self._applied_plan_ns: list[int] = []  # stamps of the plans taken lately
-        self._held_odom: Odometry | None = None
+        self._held_odom: OdometrySample | None = None
         self._held_since: float | None = None
         self.answers = AnswerReader(self.get_logger(), WARN_THROTTLE_S)
         self._published_trajectory = None
         self.commands_sent = 0
         self.odometry_received = 0
+        self.odometry_undecodable = 0  # quad/odom messages that were not an Odometry's bytes
         self._frame_checks = (
             FrameCheck(topics.PLAN, 'header.frame_id', p['plan_frame']),
             FrameCheck(topics.ODOM, 'header.frame_id', p['odom_frame']),
@@ -491,7 +490,9 @@ class ControllerNode(Node):
         # that comes later still gets the records).
         self._evasion_pub = None
         self.create_subscription(Path, topics.PLAN, self._on_plan, qos.LATCHED)
-        self.create_subscription(Odometry, topics.ODOM, self._on_odom, qos.CONTROL)
+        # Raw: the fields read from the bytes (apf_common.odometry_cdr), a fraction of
+        # what rclpy's conversion into an Odometry costs, on the lockstep's critical path.
+        self.create_subscription(Odometry, topics.ODOM, self._on_odom, qos.CONTROL, raw=True)
         if self.sync is not None:
             self.create_subscription(String, topics.PLANNER_SYNC, self._on_sync, qos.SYNC)
             self.create_timer(
@@ -710,7 +711,7 @@ class ControllerNode(Node):
             return
         self.get_logger().error(
             'no answer of the planner (or its plan, or the world stamped for it) for the '
-            f'odometry stamped {_seconds(self._held_odom.header.stamp):.3f} s within '
+            f'odometry stamped {self._held_odom.stamp:.3f} s within '
             f'{timeout:g} s: flying '
             'plans as they come from now on (replans are no longer deterministic)'
         )
@@ -721,14 +722,23 @@ class ControllerNode(Node):
             self._apply_plan(self._pending_plans.pop(stamp), t, stamp)
         self._release_held_odometry()
 
-    def _on_odom(self, msg: Odometry, counted: bool = True) -> None:
+    def _on_odom(self, msg: bytes | Odometry | OdometrySample, counted: bool = True) -> None:
         if counted:
             self.odometry_received += 1
-        self._check_frame(self._frame_checks[1], msg.header.frame_id)
-        self._check_frame(self._frame_checks[2], msg.child_frame_id)
+        try:
+            odometry = read_odometry(msg)
+        except OdometryDecodeError as err:
+            self.odometry_undecodable += 1
+            self.get_logger().warning(
+                f'{topics.ODOM}: {err}: ignored ({self.odometry_undecodable} so far)',
+                throttle_duration_sec=WARN_THROTTLE_S,
+            )
+            return
+        self._check_frame(self._frame_checks[1], odometry.frame_id)
+        self._check_frame(self._frame_checks[2], odometry.child_frame_id)
         if self._waiting_for_plan():
             return
-        stamp = _seconds(msg.header.stamp)
+        stamp = odometry.stamp
         if stamp == self._last_control_stamp and self.commands_sent:
             # The same period again (the simulator republishes t_0 while it waits at its
             # start gate): the same answer again, for subscribers that came since.
@@ -742,19 +752,17 @@ class ControllerNode(Node):
         ):
             return  # decimation to control_rate
         if self.sync is not None:
-            stamp_ns = _ns(msg.header.stamp)
+            stamp_ns = odometry.stamp_ns
             if not (self._world_ready(stamp_ns) and self._sync_ready(stamp_ns)):
                 if self._held_since is None:
                     self._held_since = time.monotonic()
-                self._held_odom = msg  # answered when the planner's answer is here
+                self._held_odom = odometry  # answered when the planner's answer is here
                 return
             self._held_since = None
-        pose, twist = msg.pose.pose, msg.twist.twist
-        o = pose.orientation
-        quat = np.array([o.x, o.y, o.z, o.w])
-        position = np.array([pose.position.x, pose.position.y, pose.position.z])
-        body_velocity = np.array([twist.linear.x, twist.linear.y, twist.linear.z])
-        body_rates = np.array([twist.angular.x, twist.angular.y, twist.angular.z])
+        quat = np.array(odometry.orientation)
+        position = np.array(odometry.position)
+        body_velocity = np.array(odometry.linear)
+        body_rates = np.array(odometry.angular)
         if np.all(np.isfinite(quat)) and np.linalg.norm(quat) > 1e-6:
             rotation = rotation_from_quaternion(quat)
         else:
@@ -763,8 +771,8 @@ class ControllerNode(Node):
         now = max(self._now(), stamp) if math.isfinite(stamp) else self._now()
         result = self.core.on_odometry(now, stamp, position, velocity, rotation, body_rates)
         if math.isfinite(stamp):
-            self._last_control_stamp, self._last_control_ns = stamp, _ns(msg.header.stamp)
-        self._publish(result, msg.header.stamp)
+            self._last_control_stamp, self._last_control_ns = stamp, odometry.stamp_ns
+        self._publish(result, TimeMsg(sec=odometry.sec, nanosec=odometry.nanosec))
 
     def _on_timer(self) -> None:
         if self._waiting_for_plan():

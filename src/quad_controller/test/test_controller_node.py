@@ -189,6 +189,28 @@ def test_nan_odometry_gives_the_hover_command(graph):
     assert controller.core.in_failsafe
 
 
+def test_bytes_that_are_not_an_odometry_are_counted_and_never_answered(graph):
+    """The controller reads quad/odom from its bytes: a peer that publishes anything else
+    on the topic (serialized junk) gets no command out of it, and good odometry after it
+    is flown as before."""
+    controller, probe, executor = graph
+    commands = []
+    probe.create_subscription(JointState, topics.ROTOR_SPEED_CMD, commands.append, qos.CONTROL)
+    pub_odom = probe.create_publisher(Odometry, topics.ODOM, qos.CONTROL)
+    pub_plan = probe.create_publisher(Path, topics.PLAN, qos.LATCHED)
+    pub_plan.publish(path_message([(0.0, 0.0, 1.0), (2.0, 0.0, 1.0)]))
+    assert spin_until(executor, lambda: controller.core.plan is not None)
+    for junk in (b'\x00\x01\x00\x00' + b'\xff' * 40, b'\x07\x07'):
+        pub_odom.publish(junk)  # bytes: published as they are
+    assert spin_until(executor, lambda: controller.odometry_undecodable == 2)
+    assert not commands
+    odom = Odometry()
+    odom.pose.pose.orientation.w = 1.0
+    pub_odom.publish(odom)
+    assert spin_until(executor, lambda: commands)
+    assert not controller.core.in_failsafe
+
+
 @pytest.mark.parametrize(
     ('override', 'message'),
     [('attitude_bandwidth:=19.0', 'motor_gain'), ('max_speed:=0.0', 'max_speed'),
