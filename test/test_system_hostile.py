@@ -71,10 +71,6 @@ def polyline(*corners, step=0.05):
     return np.array(out)
 
 
-def ns(stamp) -> int:
-    return stamp.sec * 1_000_000_000 + stamp.nanosec
-
-
 class Attacker:
     """Called every tick of the runner (``on_tick``): one attack after another."""
 
@@ -125,7 +121,7 @@ class Attacker:
             self.sent['plan through the post'] = t
             self.step += 1
         elif self.step == 2 and t >= 2.0 and self.matched(self.cmd_pub, topics.ROTOR_SPEED_CMD):
-            self.command(ns(odom.header.stamp) + 5_000_000_000)  # 5 s ahead
+            self.command(odom.stamp_ns + 5_000_000_000)  # 5 s ahead
             self.sent['command ahead'] = t
             self.step += 1
         elif self.step == 3 and t >= 2.5:
@@ -137,7 +133,7 @@ class Attacker:
             if time.monotonic() - self.stopped_at > 3.0:  # below the lockstep timeout
                 self.resume()
                 return
-            stamp = ns(odom.header.stamp)
+            stamp = odom.stamp_ns
             if stamp != self.last_stamp:  # the simulator moved: wait until it waits
                 self.last_stamp = stamp
                 if len(self.applied) >= HELD_PERIODS:
