@@ -7,9 +7,11 @@ Figures per run:
 - flight wall time and real-time factor: sim seconds flown per wall second, from the
   first odometry to the end of the flight (what lockstep allows on this machine);
 - total wall time: start-up, flight, shutdown, analysis and plots included;
-- the same mission without the recorder (the baseline of the recorder's cost), with a
-  100 Hz lockstep (twice the round trips per sim second), and with rclpy's classic
-  SingleThreadedExecutor in every node instead of its EventsExecutor;
+- the same mission without the recorder (the baseline of the recorder's cost), without
+  the CPU placement of the lockstep pair (``--no-cpu-placement``), with a 100 Hz lockstep
+  (twice the round trips per sim second), and with rclpy's classic
+  SingleThreadedExecutor in every node instead of its EventsExecutor; the configurations
+  take turns, one run each per round;
 - for the default configuration, whose runs draw the plots as `make run` does: the wall
   time per phase of the run (median), with the imports of a new `apf_mission` process,
   and the whole run's real-time factor beside the flight phase's.
@@ -45,20 +47,23 @@ TARGET_RTF = 20.0
 TARGET_COMMAND_S = 3.0  # wall s from the command to the printed report
 
 
-# (name, record, node parameters, environment): the mission as `apf_mission` runs it (a
-# 50 Hz lockstep, the nodes on rclpy's EventsExecutor), the same without the recorder (the
-# baseline of the recorder's cost), with a 100 Hz lockstep (the nodes' own defaults), and
-# with the classic SingleThreadedExecutor in every node.
+# (name, record, node parameters, environment, CPU placement): the mission as
+# `apf_mission` runs it (a 50 Hz lockstep, the nodes on rclpy's EventsExecutor, the
+# lockstep pair on a CPU of its own), the same without the recorder (the baseline of the
+# recorder's cost), without the CPU placement, with a 100 Hz lockstep (the nodes' own
+# defaults), and with the classic SingleThreadedExecutor in every node.
 CONFIGURATIONS = (
-    ('no recorder (baseline)', False, {}, {}),
-    ('apf_mission (default)', True, {}, {}),
+    ('no recorder (baseline)', False, {}, {}, True),
+    ('apf_mission (default)', True, {}, {}, True),
+    ('no CPU placement', True, {}, {}, False),
     (
         '100 Hz lockstep',
         True,
         {'sim': {'odom_rate': 100.0}, 'controller': {'control_rate': 100.0}},
         {},
+        True,
     ),
-    ('SingleThreadedExecutor', True, {}, {'APF_EXECUTOR': 'single'}),
+    ('SingleThreadedExecutor', True, {}, {'APF_EXECUTOR': 'single'}, True),
 )
 DEFAULT = CONFIGURATIONS[1][0]  # as `make run` flies it: its runs also draw the plots
 
@@ -96,7 +101,9 @@ def command_time(scenario: str | None, out: Path, index: int) -> tuple[float, fl
     return report, ended
 
 
-def fly(scenario: str | None, record: bool, params: dict, out: Path, plots: bool) -> dict:
+def fly(
+    scenario: str | None, record: bool, params: dict, out: Path, plots: bool, place: bool = True
+) -> dict:
     started = time.monotonic()
     result = run_mission(
         MissionConfig(
@@ -105,6 +112,7 @@ def fly(scenario: str | None, record: bool, params: dict, out: Path, plots: bool
             record=record,
             analyze=record,
             plots=plots,
+            place_cpus=place,
             quiet=True,
             node_params=params,
             limits=Limits(sim_time=120.0, wall_time=900.0),
@@ -141,24 +149,25 @@ def main() -> int:
         '(the cores are shared: figures vary with what else runs)'
     )
     print(f'scenario: {args.scenario or "paper (embedded)"}; lockstep, real_time_factor 0\n')
-    rows = []
     with tempfile.TemporaryDirectory() as tmp:
         configurations = [c for c in CONFIGURATIONS if c[0] == DEFAULT or not args.default_only]
-        for name, record, params, env in configurations:
-            saved = {key: os.environ.get(key) for key in env}
-            os.environ.update(env)  # inherited by the node processes
-            try:
-                runs = [
-                    fly(args.scenario, record, params, Path(tmp), plots=name == DEFAULT)
-                    for _ in range(args.runs)
-                ]
-            finally:
-                for key, value in saved.items():
-                    if value is None:
-                        os.environ.pop(key, None)
-                    else:
-                        os.environ[key] = value
-            rows.append((name, runs))
+        runs_of: dict[str, list[dict]] = {c[0]: [] for c in configurations}
+        # Round by round, every configuration once per round: a load that drifts during
+        # the bench weighs on all of them alike.
+        for _ in range(args.runs):
+            for name, record, params, env, place in configurations:
+                saved = {key: os.environ.get(key) for key in env}
+                os.environ.update(env)  # inherited by the node processes
+                try:
+                    run = fly(args.scenario, record, params, Path(tmp), name == DEFAULT, place)
+                finally:
+                    for key, value in saved.items():
+                        if value is None:
+                            os.environ.pop(key, None)
+                        else:
+                            os.environ[key] = value
+                runs_of[name].append(run)
+        rows = list(runs_of.items())
         commands = [command_time(args.scenario, Path(tmp), i) for i in range(args.runs)]
     header = (
         f'{"configuration":24s} {"outcome":10s} {"sim s":>7s} {"flight wall s":>13s} '

@@ -8,6 +8,7 @@ flown again, this time through the `apf_mission` command, ends in the same state
 
 import itertools
 import json
+import os
 import subprocess
 from pathlib import Path
 
@@ -18,6 +19,7 @@ from mcap_ros2.decoder import DecoderFactory
 from ros_helpers import executable, scenario_path
 from rosbags.highlevel import AnyReader
 
+from apf_mission.cpu_placement import usable_cpus
 from apf_mission.mission import PHASES, MissionConfig, format_report, run_mission
 from apf_mission.mission_core import GoalCriteria, Limits, Outcome
 
@@ -43,6 +45,16 @@ def logs(result) -> str:
     )
 
 
+AFFINITY: dict[str, set[int]] = {}  # process name -> its CPUs, seen in flight
+
+
+def look_at_affinity(monitor, processes) -> None:
+    if AFFINITY or monitor.judge.sim_time is None or monitor.judge.sim_time < 1.0:
+        return
+    for name, proc in processes.items():
+        AFFINITY[name] = set(os.sched_getaffinity(proc.pid))
+
+
 @pytest.fixture(scope='module')
 def flight(tmp_path_factory):
     out = tmp_path_factory.mktemp('mission')
@@ -52,6 +64,7 @@ def flight(tmp_path_factory):
             bag=out / 'small.mcap',
             quiet=True,
             limits=Limits(sim_time=60.0, wall_time=240.0),
+            on_tick=look_at_affinity,
         )
     )
 
@@ -100,6 +113,23 @@ def test_small_scenario_is_flown_to_its_goal_without_collision(flight):
     assert list(flight.phase_walls) == list(PHASES)
     assert all(wall >= 0.0 for wall in flight.phase_walls.values())
     assert sum(flight.phase_walls.values()) >= flight.wall_time
+
+
+def test_the_lockstep_pair_flies_on_a_cpu_of_its_own(flight):
+    """The simulator and the controller share one CPU in flight; the other nodes run on
+    the rest (apf_mission.cpu_placement)."""
+    assert flight.outcome is Outcome.REACHED
+    cpus = usable_cpus()
+    if len(cpus) < 2:  # nothing to place: said so in the report
+        assert flight.cpu_placement == {}
+        return
+    pair = {min(cpus)}
+    assert AFFINITY['quad_sim'] == AFFINITY['quad_controller'] == pair
+    for name in ('apf_planner', 'mission_monitor', 'apf_record'):
+        assert AFFINITY[name] == cpus - pair, name
+    report = json.loads((flight.report_dir / 'report.json').read_text())
+    assert report['cpu_placement']['quad_sim'] == sorted(pair)
+    assert report['cpu_placement']['apf_record'] == sorted(cpus - pair)
 
 
 def test_the_bag_decodes_fully_with_independent_readers(flight):

@@ -58,6 +58,7 @@ from apf_bag.recorder import LOST_MARKER, default_bag_path
 from apf_common import topics
 from apf_common.dds import use_discovery_profile
 from apf_common.sim_status import command_counts, command_warning
+from apf_mission.cpu_placement import describe, place, placement, usable_cpus
 from apf_mission.mission_core import (
     PAPER_PATH_LENGTH_M,
     FleetJudge,
@@ -163,6 +164,9 @@ class MissionConfig:
     # it sees the flight from t = 0; a launch file, which has no such node, sets False.
     watch_in_process: bool = True
     graph_wait: float = GRAPH_WAIT  # wall s of discovery before that look
+    # The lockstep pair (simulator, controller) on one CPU, the other nodes on the rest
+    # (apf_mission.cpu_placement); a single vehicle in lockstep on two CPUs or more only.
+    place_cpus: bool = True
     out: TextIO | None = None  # progress and report; None: sys.stdout
     # Where report.json goes when the folder beside the bag cannot take it (a full disk);
     # None: <temporary folder>/apf_mission_reports.
@@ -275,6 +279,8 @@ class MissionResult:
     log_errors: dict[str, str] = field(default_factory=dict)  # node -> why its log is short
     # A fleet's vehicles, in the scenario's order (empty for one vehicle).
     vehicles: list[VehicleResult] = field(default_factory=list)
+    # Process name -> the CPUs it was placed on (apf_mission.cpu_placement); empty: not.
+    cpu_placement: dict[str, list[int]] = field(default_factory=dict)
 
     @property
     def exit_code(self) -> int:
@@ -350,6 +356,7 @@ class MissionResult:
             'plots_error': self.plots_error,
             'log_errors': self.log_errors,
             'node_exit_codes': self.node_exit_codes,
+            'cpu_placement': self.cpu_placement or None,
             **(
                 {
                     'vehicles': [v.summary() for v in self.vehicles],
@@ -995,6 +1002,7 @@ class Mission:
         self._flight_stop: _Background | None = None
         self._recorder_stop: _Background | None = None
         self._plot_workers: PlotWorkers | None = None  # started by launch, used by report
+        self.cpu_placement: dict[str, list[int]] = {}  # key -> CPUs (launch: cpu_placement)
         self._made_report_dir = False
 
     # -- phases ---------------------------------------------------------------------------
@@ -1040,7 +1048,7 @@ class Mission:
         started them held). None waits for another: the simulator's start gate holds sim
         time at 0 until every one is subscribed to what it needs, the recorder to every
         flight topic."""
-        setup = self.setup
+        setup, config = self.setup, self.config
         self.started = time.monotonic()
         if setup.scenario.is_fleet:
             where = 'vehicles ' + ', '.join(
@@ -1057,7 +1065,13 @@ class Mission:
         )
         if not self._held:
             self._held = {key: self._process(key) for key in self._start_keys()}
+        plan = None
+        if config.place_cpus:
+            plan = placement(self._held, usable_cpus(), config.lockstep, setup.scenario.is_fleet)
         for key, proc in self._held.items():
+            # Before the release: the threads its DDS participant starts inherit it.
+            if plan is not None and place(proc.pid, plan[key]):
+                self.cpu_placement[key] = sorted(plan[key])
             proc.release()
             self.printer.note(f'started {proc.name} (pid {proc.pid})')
             if key == 'recorder':
@@ -1065,7 +1079,10 @@ class Mission:
             else:
                 self.flight.append(proc)
         self._held = {}
-        config = self.config
+        if self.cpu_placement:
+            names = {key: self.setup.commands[key].name for key in self.cpu_placement}
+            placed = {key: set(cpus) for key, cpus in self.cpu_placement.items()}
+            self.printer.note(describe(placed, names))
         if self.recorder is not None and config.analyze and config.plots:
             # It imports matplotlib during the start gate, then waits (no CPU) for the
             # flight to be over and the bag analysed.
@@ -1240,6 +1257,7 @@ class Mission:
             plots_error=plots_error,
             log_errors={p.name: p.log_error for p in self.processes if p.log_error},
             vehicles=self.vehicle_results(analysis, wall_time),
+            cpu_placement={self.setup.commands[k].name: c for k, c in self.cpu_placement.items()},
         )
         try:
             result.report_path, result.report_error = write_report(

@@ -139,6 +139,13 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument('--no-plots', action='store_true', help='do not write plots')
     parser.add_argument('--quiet', action='store_true', help='no progress lines')
     parser.add_argument(
+        '--no-cpu-placement',
+        action='store_true',
+        help='leave the node processes where the scheduler puts them (default in lockstep '
+        'on 2+ CPUs: the simulator and the controller share one CPU, the other nodes the '
+        'rest)',
+    )
+    parser.add_argument(
         '--json', action='store_true', help='print the report as one JSON object instead of text'
     )
     return parser
@@ -203,6 +210,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         bag=args.bag,
         record=not args.no_bag,
         plots=not args.no_plots,
+        place_cpus=not args.no_cpu_placement,
         criteria=GoalCriteria(args.goal_tolerance, args.hover_speed, args.hold_time),
         limits=Limits(sim_time=args.timeout, wall_time=args.wall_timeout),
         real_time_factor=args.realtime_factor,
