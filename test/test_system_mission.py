@@ -53,6 +53,7 @@ def look_at_affinity(monitor, processes) -> None:
         return
     for name, proc in processes.items():
         AFFINITY[name] = set(os.sched_getaffinity(proc.pid))
+    AFFINITY['runner'] = set(os.sched_getaffinity(0))  # run_mission runs in this process
 
 
 @pytest.fixture(scope='module')
@@ -125,8 +126,9 @@ def test_the_lockstep_pair_flies_on_a_cpu_of_its_own(flight):
         return
     pair = {min(cpus)}
     assert AFFINITY['quad_sim'] == AFFINITY['quad_controller'] == pair
-    for name in ('apf_planner', 'mission_monitor', 'apf_record'):
+    for name in ('apf_planner', 'mission_monitor', 'apf_record', 'runner'):
         assert AFFINITY[name] == cpus - pair, name
+    assert set(os.sched_getaffinity(0)) == cpus  # the runner has every CPU back
     report = json.loads((flight.report_dir / 'report.json').read_text())
     assert report['cpu_placement']['quad_sim'] == sorted(pair)
     assert report['cpu_placement']['apf_record'] == sorted(cpus - pair)

@@ -1003,6 +1003,7 @@ class Mission:
         self._recorder_stop: _Background | None = None
         self._plot_workers: PlotWorkers | None = None  # started by launch, used by report
         self.cpu_placement: dict[str, list[int]] = {}  # key -> CPUs (launch: cpu_placement)
+        self._runner_cpus: set[int] | None = None  # the runner's own, while it is placed
         self._made_report_dir = False
 
     # -- phases ---------------------------------------------------------------------------
@@ -1089,6 +1090,12 @@ class Mission:
             from apf_analysis.plot_worker import PlotWorkers
 
             self._plot_workers = PlotWorkers()
+        if plan is not None:
+            # The runner too, off the pair's CPU while it watches the flight (after its
+            # plot process started, which stays where the scheduler puts it); stop() gives
+            # it back every CPU it had for the analysis.
+            self._runner_cpus = usable_cpus()
+            place(os.getpid(), plan['planner'])
 
     def start_gate(self) -> None:
         """Phase 3: wait until sim time moves: the simulator's start gate has seen every
@@ -1134,6 +1141,9 @@ class Mission:
         if self._closed:
             return
         self._discard_held()  # started by check_graph, never released (an interruption)
+        if self._runner_cpus is not None:  # every CPU back, for the stop and the analysis
+            place(os.getpid(), self._runner_cpus)
+            self._runner_cpus = None
         monitor = self.monitor
         self.printer.progress(self.progress_line(), monitor.wall(), force=True)
         self.printer.end()
