@@ -62,7 +62,7 @@ from quad_controller.flight import FlightController, StepResult
 from quad_controller.plan_check import TOO_LONG, KnownWorld, PlanLimits, PlanRefusedError
 from quad_controller.reactive import EvasionSettings
 from quad_controller.trajectory import ReferencePoint, TrajectoryError, TrajectoryLimits
-from quad_model.rotation import quaternion_from_euler_zxy, rotation_from_quaternion
+from quad_model.rotation import quaternion_from_yaw, rotation_from_quaternion
 from quad_model.vehicle import (
     PROPELLER_RADIUS,
     VehicleParamsError,
@@ -373,7 +373,7 @@ def fill_trajectory_point(
     point: MultiDOFJointTrajectoryPoint, ref: ReferencePoint, time_from_start: float
 ) -> MultiDOFJointTrajectoryPoint:
     """Fill a RotorS point (one transform, velocity and acceleration, world) in place."""
-    qx, qy, qz, qw = quaternion_from_euler_zxy(0.0, 0.0, ref.yaw)
+    qx, qy, qz, qw = quaternion_from_yaw(ref.yaw)
     transform = point.transforms[0]
     t = transform.translation
     t.x, t.y, t.z = float(ref.position[0]), float(ref.position[1]), float(ref.position[2])

@@ -109,6 +109,14 @@ def quaternion_from_euler_zxy(roll: float, pitch: float, yaw: float) -> np.ndarr
     return quaternion_from_rotation(rotation_matrix_zxy(roll, pitch, yaw))
 
 
+def quaternion_from_yaw(yaw: float) -> tuple[float, float, float, float]:
+    """``[x, y, z, w]`` of eq. 1's rotation with roll = pitch = 0 (a rotation about z):
+    ``quaternion_from_euler_zxy(0, 0, yaw)`` to rounding, with ``w >= 0`` for yaw in
+    [-pi, pi], without building the matrix (the controller's reference, every period)."""
+    half = 0.5 * yaw
+    return (0.0, 0.0, math.sin(half), math.cos(half))
+
+
 def euler_rates_matrix(roll: float, pitch: float) -> np.ndarray:
     """Eq. 3 (corrected): ``[p, q, r] = W(roll, pitch) [roll_dot, pitch_dot, yaw_dot]``.
 

@@ -10,7 +10,9 @@ from quad_model.rotation import (
     euler_rates_from_body_rates,
     euler_rates_matrix,
     euler_zxy,
+    quaternion_from_euler_zxy,
     quaternion_from_rotation,
+    quaternion_from_yaw,
     rotation_from_quaternion,
     rotation_matrix_zxy,
     skew,
@@ -114,3 +116,10 @@ def test_eq3_as_printed_disagrees_with_the_rotation():
 def test_skew_is_the_cross_product():
     a, b = RNG.normal(size=3), RNG.normal(size=3)
     np.testing.assert_allclose(skew(a) @ b, np.cross(a, b), atol=1e-15)
+
+
+def test_the_yaw_quaternion_is_eq1_s_with_no_roll_or_pitch():
+    for yaw in np.linspace(-math.pi, math.pi, 2001):
+        expected = quaternion_from_euler_zxy(0.0, 0.0, float(yaw))
+        assert np.allclose(quaternion_from_yaw(float(yaw)), expected, rtol=0.0, atol=1e-15)
+    assert quaternion_from_yaw(0.0) == (0.0, 0.0, 0.0, 1.0)
