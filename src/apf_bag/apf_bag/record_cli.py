@@ -20,7 +20,7 @@ from apf_bag.bag_writer import (
     DEFAULT_FLUSH_LOG_INTERVAL,
     BagError,
 )
-from apf_bag.recorder import RecorderNode
+from apf_bag.recorder import RecorderNode, prepare_types
 from apf_common.argtypes import non_negative_float, positive_float, positive_int
 from apf_common.dds import use_discovery_profile
 from apf_common.node_main import check_command_line, held, profiled, wait_for_start
@@ -196,9 +196,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         signal.signal(signal.SIGTERM, request_stop)
 
     own_handlers()
-    # Started held by a runner (apf_mission): join the graph only once it says so.
-    if held() and not wait_for_start(lambda: bool(stop_requested)):
-        return 0
+    # Started held by a runner (apf_mission): join the graph only once it says so, with
+    # the message types of the graph imported meanwhile.
+    if held():
+        prepare_types()
+        if not wait_for_start(lambda: bool(stop_requested)):
+            return 0
     context = rclpy.context.Context()
     try:
         use_discovery_profile()

@@ -47,6 +47,39 @@ DRAIN_LIMIT = 100
 BEHIND_NS = 2_000_000
 
 
+# The message types of this project's graph (docs/interfaces.md, 'Topics') and of every
+# ROS 2 node's own topics: what a mission's recorder subscribes to in its first second.
+GRAPH_TYPES = (
+    'rosgraph_msgs/msg/Clock',
+    'nav_msgs/msg/Odometry',
+    'nav_msgs/msg/Path',
+    'sensor_msgs/msg/JointState',
+    'trajectory_msgs/msg/MultiDOFJointTrajectory',
+    'visualization_msgs/msg/MarkerArray',
+    'geometry_msgs/msg/PoseStamped',
+    'std_msgs/msg/String',
+    'diagnostic_msgs/msg/DiagnosticStatus',
+    'rcl_interfaces/msg/Log',
+    'rcl_interfaces/msg/ParameterEvent',
+    'tf2_msgs/msg/TFMessage',
+)
+
+
+def prepare_types(type_names: Sequence[str] = GRAPH_TYPES) -> list[str]:
+    """Import the message classes of ``type_names`` and read their definitions ahead
+    (both are cached), as a runner's held recorder does before it joins the graph: its
+    first subscriptions then cost no imports (the first message module with an array
+    field imports numpy, 0.2 s). Returns the types that are not installed (skipped)."""
+    missing = []
+    for type_name in type_names:
+        try:
+            message_class(type_name)
+            full_definition(type_name)
+        except (ValueError, MessageDefinitionError):
+            missing.append(type_name)
+    return missing
+
+
 def default_bag_path(
     name: str = 'apf',
     directory: str | Path = DEFAULT_DIRECTORY,

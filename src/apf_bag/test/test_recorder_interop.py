@@ -8,6 +8,8 @@ from __future__ import annotations
 import array
 import dataclasses
 import json
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -289,3 +291,19 @@ def _first_difference(a, b, where=''):
                 return found
         return None
     return None if a == b else f'{where}: {a!r} != {b!r}'
+
+
+def test_the_graph_s_types_are_prepared_ahead_and_missing_ones_named():
+    """A held recorder imports the graph's message classes before it joins the graph;
+    a type that is not installed is named, not raised. In a process of its own: this
+    module has imported the message packages already."""
+    code = (
+        'import sys\n'
+        'from apf_bag.recorder import prepare_types\n'
+        "assert 'visualization_msgs.msg' not in sys.modules\n"
+        "print(prepare_types(('visualization_msgs/msg/MarkerArray', 'no_pkg/msg/Nothing')))\n"
+        "assert 'visualization_msgs.msg' in sys.modules\n"
+    )
+    out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.strip() == "['no_pkg/msg/Nothing']"
