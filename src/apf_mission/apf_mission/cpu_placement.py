@@ -70,7 +70,7 @@ def describe(plan: dict[str, set[int]], names: dict[str, str]) -> str:
         by_cpus.setdefault(tuple(sorted(cpus)), []).append(names.get(key, key))
     parts = [
         f'{", ".join(who)} on CPU{"s" if len(cpus) > 1 else ""} {_ranges(cpus)}'
-        for cpus, who in by_cpus.items()
+        for cpus, who in sorted(by_cpus.items())
     ]
     return 'CPU placement: ' + '; '.join(parts)
 
