@@ -268,9 +268,12 @@ def plan(
             # Time along the path: the snapshot's plan stands when no moving obstacle comes
             # near it at a time the vehicle may be there; otherwise sweep those that do.
             first = plan(scenario, method, start, potential_field, should_stop)
-            only = conflicts(scenario, first.waypoints, prediction_horizon, prediction_speed)
-            if not only and first.success:
-                return first
+            if first.success:
+                only = conflicts(scenario, first.waypoints, prediction_horizon, prediction_speed)
+                if not only:
+                    return first
+            # else: a failed snapshot (a mover on the goal now, say) says nothing of which
+            # movers matter: all are swept, each where the vehicle may meet it (only=None).
         predicted = predicted_scenario(scenario, prediction_horizon, start, prediction_speed, only)
         scenario, potential_field = predicted, None
     method = method or scenario.planner.method

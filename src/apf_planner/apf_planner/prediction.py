@@ -142,7 +142,14 @@ def swept_obstacles(
         keep = [True] * len(track)
         for k, at in enumerate(track):
             if k == 0:
-                continue  # where it is now stays, even at the start (the plan then fails)
+                # Where it is now stays, even at the start (the plan then fails), unless,
+                # with time along the path, the vehicle cannot be there yet: a mover on
+                # the goal now, gone when the vehicle gets there, blocks nothing.
+                if speed > 0.0:
+                    early, _ = _arrival_window(max(float(at.signed_distance(start)[0]), 0.0),
+                                               speed)  # fmt: skip
+                    keep[0] = early <= 0.0 or _keeps_clear(at, [goal], keep_clear)
+                continue
             if not _keeps_clear(at, [start], keep_clear):
                 keep[k:] = [False] * (len(track) - k)  # it reaches the vehicle: cut here
                 break

@@ -119,3 +119,22 @@ def test_time_along_the_path_keeps_a_plan_no_mover_comes_near_when_the_vehicle_i
     timed = plan(crossing, 'hybrid', prediction_horizon=HORIZON, prediction_speed=1.0)
     assert timed.success
     assert not np.array_equal(timed.waypoints, plan(crossing, 'hybrid').waypoints)
+
+
+def test_a_mover_on_the_goal_now_does_not_block_it_when_it_will_have_left():
+    """A mover on the goal (within the robot radius), leaving at 0.8 m/s, the vehicle
+    11 m away: the snapshot cannot reach the goal, but with time along the path the mover
+    is gone when the vehicle gets there, so the goal is planned to (it was kept where it
+    is now and every plan failed until it had left)."""
+    scenario = _crossing()
+    mover = Obstacle('mover', 1.0, center=np.array([12.5, 3.45]), radius=0.4,
+                     velocity=np.array([0.0, 0.8]))  # fmt: skip
+    scenario = scenario.with_obstacles((mover,))  # 0.05 m from the goal
+    assert not plan(scenario, 'hybrid').success
+    pieces = swept_obstacles(scenario, HORIZON, speed=1.0)
+    keep = scenario.planner.robot_radius + scenario.planner.clearance_margin
+    assert all(float(p.signed_distance(scenario.goal)[0]) > keep for p in pieces)
+    timed = plan(scenario, 'hybrid', prediction_horizon=HORIZON, prediction_speed=1.0)
+    assert timed.success
+    # Without time along the path (the whole horizon swept) it still stays where it is.
+    assert not plan(scenario, 'hybrid', prediction_horizon=HORIZON).success
