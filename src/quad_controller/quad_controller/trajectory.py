@@ -28,6 +28,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from apf_world.clearance import point_segment_distance
+
 # Bounds on what one design may allocate, whatever the waypoints: a plan 1e9 m long once
 # asked for a terabyte. The time grid of 500,000 samples is 83 min of flight at 10 ms
 # (about 120 MB at the peak of a design); the arc-length grid of 1,000,000 nodes is
@@ -196,13 +198,16 @@ def _raw_motion(
     start_speed: float = 0.0,
     incoming: np.ndarray | None = None,
     start_caps: tuple[tuple[float, float], ...] = (),
+    free_arc: float = 0.0,
 ) -> RawMotion:
     """Raw motion along the polyline ``points`` on the time grid, ending at rest.
 
     Trapezoidal speed profile on an arc-length grid: forward pass (accelerate at
     ``max_acceleration`` from ``start_speed``), backward pass (stop at the end), corner caps
     held over the filters' reach around each vertex; ``start_caps`` (arc length, cap) hold
-    from the start (the caps of a corner just passed before a replan).
+    from the start (the caps of a corner just passed before a replan). ``free_arc`` > 0:
+    the vertices closer than that to the start, and ``start_caps``, are not capped (a
+    replan's link, whose cut :func:`_link_design` measures instead).
     """
     dt = limits.sample_period
     if len(points) < 2:
@@ -223,6 +228,8 @@ def _raw_motion(
     n1, n2 = limits.filter_lengths
     reach = 0.5 * (n1 + n2) * dt  # s of raw motion the filters average on each side
     vertex_caps = _corner_speed_caps(points, limits, incoming)
+    if free_arc > 0.0:
+        vertex_caps[vertex_s < free_arc] = limits.max_speed
     for s_i, v_c in zip(vertex_s, vertex_caps, strict=True):
         if v_c < limits.max_speed:
             half = v_c * reach
@@ -359,6 +366,26 @@ class Trajectory:
         k = math.floor(min(max((t - self.start_time) / dt, 0.0), len(self._raw)) + 1e-9)
         return self._raw_start + dt * self._raw[:k].sum(axis=0)
 
+    def deviation_near_start(self, traversed: np.ndarray, free_arc: float) -> float:
+        """The farthest the reference gets from the polyline ``traversed`` (the raw
+        motion's way: its history, then its path), from the start until the filters no
+        longer see the raw motion's first ``free_arc`` metres."""
+        n1, n2 = self.limits.filter_lengths
+        k_free = int(np.searchsorted(self._motion.arc, free_arc))
+        end = min(len(self._position), k_free + n1 + n2 + 1)
+        # The part of the polyline the filters can have seen by then (and a little more).
+        reach = free_arc + 2.0 * (n1 + n2) * self.limits.sample_period * self.limits.max_speed
+        h = len(traversed) - len(self._motion.path)
+        ahead = np.concatenate(([0.0], np.cumsum(
+            np.linalg.norm(np.diff(self._motion.path, axis=0), axis=1))))  # fmt: skip
+        last = h + int(np.searchsorted(ahead, reach)) + 1
+        poly = traversed[: min(last + 1, len(traversed))]
+        points = self._position[:end]
+        if len(poly) < 2:
+            return float(np.linalg.norm(points - poly[0], axis=1).max())
+        d = point_segment_distance(points[:, None, :], poly[None, :-1], poly[None, 1:])
+        return float(d.min(axis=1).max())
+
     # -- replanning ---------------------------------------------------------------------
     def replanned(
         self, waypoints: np.ndarray, t: float, limits: TrajectoryLimits | None = None
@@ -388,13 +415,16 @@ class Trajectory:
         incoming = u[h + k - 1] if k > 0 else np.zeros(3)
         path = np.vstack([raw_here, tail_from_nearest(points, raw_here)])
         arc_here = self._motion.arc[min(k, len(self._motion.arc) - 1)]
-        motion = _raw_motion(
-            clean_waypoints(path), self.limits, float(np.linalg.norm(incoming)), incoming,
-            tuple(self._motion.caps_ahead(arc_here, self.limits)),
-        )  # fmt: skip
-        return Trajectory(
-            self.start_time + k * dt, self._position[min(k, len(self._position) - 1)],
-            motion, history, self.limits, self.yaw, points,
+
+        def make(motion: RawMotion) -> Trajectory:
+            return Trajectory(
+                self.start_time + k * dt, self._position[min(k, len(self._position) - 1)],
+                motion, history, self.limits, self.yaw, points,
+            )  # fmt: skip
+
+        return _link_design(
+            make, clean_waypoints(path), self.limits, float(np.linalg.norm(incoming)), incoming,
+            tuple(self._motion.caps_ahead(arc_here, self.limits)), history,
         )  # fmt: skip
 
     def _replanned_with(
@@ -422,6 +452,48 @@ class Trajectory:
         return Trajectory(
             self.start_time + k * old_dt, position, motion, history, limits, self.yaw, points
         )
+
+
+def _link_design(
+    make,
+    path: np.ndarray,
+    limits: TrajectoryLimits,
+    speed: float,
+    incoming: np.ndarray,
+    start_caps: tuple[tuple[float, float], ...],
+    history: np.ndarray,
+) -> Trajectory:
+    """The trajectory ``make(raw motion)`` along ``path`` (the raw motion's link onto a
+    new plan, then the plan), its caps near the start measured rather than bounded.
+
+    :func:`_corner_speed_caps` bounds the cut of a corner passed at the same speed on
+    both sides. The link's corners are not: the raw motion arrives at them at the speed
+    it has (the filters' ``history``), often slowly (a vehicle that holds, turns back or
+    crawls between plans), and a corner entered slowly is hardly cut whatever the speed
+    after it (the kernel average of positions leaves the polyline by about
+    ``min(B, A) sin(theta)``, B and A the kernel-weighted arc lengths before and after
+    the vertex). So the vertices within LINK_ARC of the start (and the caps carried over
+    from the last plan) are first left uncapped, and that design is kept when its
+    reference stays within ``corner_tolerance`` of the polyline the raw motion traverses
+    (its history, then ``path``), measured over the time the free part acts; else only
+    the link itself (the vertices before the plan's first segment) is left uncapped, on
+    the same test; else the caps of :func:`_raw_motion` as they are. A design with no cap
+    near the start is the same either way.
+    """
+    capped = _raw_motion(path, limits, speed, incoming, start_caps)
+    link = float(np.linalg.norm(path[1] - path[0])) if len(path) > 1 else 0.0
+    tolerance = limits.corner_tolerance
+    near = capped.vertex_arc < link + 2.0 * tolerance
+    if np.all(capped.vertex_caps[near] >= limits.max_speed):
+        return make(capped)
+    dt = limits.sample_period
+    # The polyline the raw motion traverses: its history back from path[0], then path.
+    back = path[0] - np.cumsum(history[::-1], axis=0) * dt
+    free = link + 2.0 * tolerance
+    trial = make(_raw_motion(path, limits, speed, incoming, start_caps, free_arc=free))
+    if trial.deviation_near_start(np.vstack([back[::-1], path]), free) <= tolerance:
+        return trial
+    return make(capped)
 
 
 def tail_from_nearest(points: np.ndarray, p: np.ndarray) -> np.ndarray:
@@ -493,6 +565,9 @@ def design_from_state(
     n1, n2 = limits.filter_lengths
     raw_here = position + lead_distance(limits, velocity)
     path = np.vstack([raw_here, tail_from_nearest(points, raw_here)])
-    motion = _raw_motion(clean_waypoints(path), limits, speed, velocity)
     history = np.tile(velocity, (n1 + n2, 1))
-    return Trajectory(start_time, position, motion, history, limits, yaw, points)
+
+    def make(motion: RawMotion) -> Trajectory:
+        return Trajectory(start_time, position, motion, history, limits, yaw, points)
+
+    return _link_design(make, clean_waypoints(path), limits, speed, velocity, (), history)

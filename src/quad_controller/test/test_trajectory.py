@@ -9,7 +9,9 @@ from quad_controller.trajectory import (
     TrajectoryError,
     TrajectoryLimits,
     clean_waypoints,
+    design_from_state,
     design_trajectory,
+    lead_distance,
 )
 
 DT = 0.001  # sampling finer than the design grid, to see the interpolation too
@@ -124,7 +126,9 @@ def test_single_waypoint_holds():
 def test_frequent_replans_of_the_same_plan_do_not_slow_it_down():
     """A planner that republishes its path every 0.25 s (moving obstacles): each replan
     joins the same polyline where the raw motion already is, so the reference barely
-    changes (the short link onto the new plan is not taken for a corner)."""
+    changes (the short link onto the new plan is not taken for a corner). A replan may
+    pass the corner a little sooner than the single design: its caps near the start are
+    measured (the cut it makes), not bounded, and must stay within the tolerance."""
     once = design_trajectory(L_PATH)
     chain = [once]
     for t in np.arange(0.25, once.duration, 0.25):
@@ -138,7 +142,32 @@ def test_frequent_replans_of_the_same_plan_do_not_slow_it_down():
     def arrival(p):
         return times[np.argmax(np.linalg.norm(p - L_PATH[-1], axis=1) < 1e-3)]
 
-    assert abs(arrival(p_chain) - arrival(p_once)) < 0.1
-    assert np.abs(p_chain - p_once).max() < 0.08  # a few cm behind, along the path
+    assert arrival(p_once) - 0.5 < arrival(p_chain) < arrival(p_once) + 0.1  # never slower
     # As close to the polyline as a single design (the corner's caps are carried over).
     assert distance_to_polyline(p_chain, L_PATH).max() <= 1.2 * TrajectoryLimits().corner_tolerance
+
+
+def test_a_slow_vehicle_turns_onto_a_new_plan_without_a_speed_dip():
+    """Crawling at 0.1 m/s across a new plan that leaves at a right angle: the corner is
+    entered so slowly that the filters hardly cut it, so the link is not capped (it was
+    held at 0.2 m/s over the filters' reach) and the reference stays within the
+    tolerance of the way the raw motion goes."""
+    limits = TrajectoryLimits()
+    position, velocity = np.array([2.0, 2.0, 1.0]), np.array([0.1, 0.0, 0.0])
+    plan = np.array([[2.0, 2.0, 1.0], [2.0, 6.0, 1.0]])
+    trajectory = design_from_state(plan, limits, position, velocity, 0.0)
+    times, p, v, _ = dense(trajectory, 0.0, trajectory.end_time)
+    speed = np.linalg.norm(v, axis=1)
+    assert times[np.argmax(speed >= 0.9 * limits.max_speed)] < 3.0  # 4.2 s when capped
+    lead = 2.0 + lead_distance(limits, velocity)[0]
+    assert p[:, 0].max() <= lead + limits.corner_tolerance
+    assert p[:, 0].min() >= 2.0 - limits.corner_tolerance
+
+
+def test_a_link_whose_cut_would_exceed_the_tolerance_keeps_its_caps():
+    """At 0.6 m/s the filters carry the reference well past a right-angled plan: the
+    measured cut exceeds the tolerance, so the link's corners are capped as before."""
+    limits = TrajectoryLimits()
+    plan = np.array([[2.0, 2.0, 1.0], [2.0, 6.0, 1.0]])
+    trajectory = design_from_state(plan, limits, plan[0], np.array([0.6, 0.0, 0.0]), 0.0)
+    assert trajectory._motion.vertex_caps[:2].max() < limits.max_speed
