@@ -49,11 +49,13 @@ from apf_planner.navigation import (  # PlanCancelled: what plan() raises, for c
     NavigationSettings,
     PlanCancelled,  # noqa: F401
     ShouldStop,
+    _round_corners,
+    _shortcut,
     check_stop,
     navigate,
 )
 from apf_planner.prediction import conflicts, predicted_scenario
-from apf_world.clearance import source_clearances
+from apf_world.clearance import path_clearance, source_clearances
 from apf_world.geometry import polyline_length
 from apf_world.scenario import PLANNER_METHODS, Scenario
 from apf_world.walls import WALL_NAMES
@@ -70,6 +72,7 @@ MAX_EVENTS = 20
 CHECK_PAIRS = 200_000
 FREE_STEPS = 3  # fast-forward when no boundary point is within d0 + R + this many steps
 CHECK_RESOLUTION = 0.01  # m between samples where a segment's first contact is located
+SMOOTH_CORNER = 1.0  # m: a plan around swept regions has its corners rounded from this far
 
 
 @dataclass
@@ -275,7 +278,9 @@ def plan(
             # else: a failed snapshot (a mover on the goal now, say) says nothing of which
             # movers matter: all are swept, each where the vehicle may meet it (only=None).
         predicted = predicted_scenario(scenario, prediction_horizon, start, prediction_speed, only)
-        scenario, potential_field = predicted, None
+        result = plan(predicted, method, start, None, should_stop)
+        result = _straightened(predicted, result, should_stop)
+        return replace(result, plan_time_s=time.perf_counter() - t0)
     method = method or scenario.planner.method
     if method not in PLANNER_METHODS:
         raise ValueError(f'method: expected one of {", ".join(PLANNER_METHODS)}, got {method!r}')
@@ -288,6 +293,60 @@ def plan(
     if method == 'hybrid':
         return _hybrid(scenario, fld, result, t0, should_stop)
     return result
+
+
+def _straightened(
+    scenario: Scenario, result: PlanResult, should_stop: ShouldStop = None
+) -> PlanResult:
+    """A plan around swept regions, shortened by line of sight and rounded at its corners.
+
+    A path that follows the edge of a swept region (the potential field's slide along it,
+    the navigation function's corners round its end) zig-zags, and every turn is a corner
+    the controller slows down for. Shortcuts and rounded corners are kept only where they
+    stay as clear as the stretch they replace, up to ``robot_radius`` + the influence
+    distance d0 (so never closer to a swept region or an obstacle than the path was, where
+    it was within d0 of it), checked exactly against the geometry; the corners are
+    rounded from up to SMOOTH_CORNER before them. Only plans made against swept regions
+    come here: a scenario with no moving obstacle is planned as the paper's.
+    """
+    if not result.success or len(result.waypoints) <= 2:
+        return result
+    check_stop(should_stop)
+    p = scenario.planner
+    margin = p.influence_distance
+    original = result.waypoints
+    path = _shortcut(scenario, original, p.robot_radius, margin)
+    path = _round_corners(scenario, path, p.robot_radius, margin, SMOOTH_CORNER)
+    clearance = float(path_clearance(scenario, path).min())
+    if not clearance > p.robot_radius:  # never expected: every piece was checked exactly
+        return result
+    return replace(
+        result, waypoints=path, min_clearance_m=clearance,
+        segments=_remapped(result.segments, original, path),
+    )  # fmt: skip
+
+
+def _remapped(
+    segments: list[dict[str, Any]], original: np.ndarray, path: np.ndarray
+) -> list[dict[str, Any]]:
+    """``segments`` (waypoint index ranges of ``original``) as index ranges of ``path``,
+    a shortened and rounded ``original``: each point of ``path`` counts for the last
+    point of ``original`` it is, or (a rounded corner's) the next one after it."""
+    source = np.zeros(len(path), dtype=int)
+    j = 0
+    for i, point in enumerate(path):
+        hit = np.flatnonzero(np.all(original[j:] == point, axis=1))
+        if len(hit):
+            j += int(hit[0])
+            source[i] = j
+        else:
+            source[i] = min(j + 1, len(original) - 1)
+    out = []
+    for seg in segments:
+        inside = np.flatnonzero((source >= seg['from_index']) & (source <= seg['to_index']))
+        if len(inside):
+            out.append(_segment(seg['method'], int(inside[0]), int(inside[-1])))
+    return out
 
 
 def _plan_field(
