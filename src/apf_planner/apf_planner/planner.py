@@ -46,11 +46,11 @@ import numpy as np
 
 from apf_planner.field import LocalField, PotentialField, field_from_scenario
 from apf_planner.navigation import (  # PlanCancelled: what plan() raises, for callers
+    ROUND_SAMPLES,
+    SHORTCUT_WINDOW,
     NavigationSettings,
     PlanCancelled,  # noqa: F401
     ShouldStop,
-    _round_corners,
-    _shortcut,
     check_stop,
     navigate,
 )
@@ -305,18 +305,19 @@ def _straightened(
     the controller slows down for. Shortcuts and rounded corners are kept only where they
     stay as clear as the stretch they replace, up to ``robot_radius`` + the influence
     distance d0 (so never closer to a swept region or an obstacle than the path was, where
-    it was within d0 of it), checked exactly against the geometry; the corners are
-    rounded from up to SMOOTH_CORNER before them. Only plans made against swept regions
-    come here: a scenario with no moving obstacle is planned as the paper's.
+    it was within d0 of it), checked exactly against the geometry and against each source
+    on its own (a shortcut may not trade a wall's clearance for a swept region's); the
+    corners are rounded from up to SMOOTH_CORNER before them. Only plans made against
+    swept regions come here: a scenario with no moving obstacle is planned as the paper's.
     """
     if not result.success or len(result.waypoints) <= 2:
         return result
     check_stop(should_stop)
     p = scenario.planner
-    margin = p.influence_distance
     original = result.waypoints
-    path = _shortcut(scenario, original, p.robot_radius, margin)
-    path = _round_corners(scenario, path, p.robot_radius, margin, SMOOTH_CORNER)
+    reach = p.robot_radius + p.influence_distance
+    path = _shortcut_each(scenario, original, p.robot_radius, reach)
+    path = _round_each(scenario, path, p.robot_radius, reach, SMOOTH_CORNER)
     clearance = float(path_clearance(scenario, path).min())
     if not clearance > p.robot_radius:  # never expected: every piece was checked exactly
         return result
@@ -324,6 +325,70 @@ def _straightened(
         result, waypoints=path, min_clearance_m=clearance,
         segments=_remapped(result.segments, original, path),
     )  # fmt: skip
+
+
+def _need(clearances: np.ndarray, radius: float, reach: float) -> np.ndarray:
+    """What a replacement must keep from each source: what the stretch it replaces kept
+    (``clearances``, per source), up to ``reach``, and more than ``radius``."""
+    return np.maximum(np.minimum(clearances, reach), np.nextafter(radius, np.inf))
+
+
+def _shortcut_each(
+    scenario: Scenario, path: np.ndarray, radius: float, reach: float
+) -> np.ndarray:
+    """Greedy line-of-sight shortening: from each kept point, the farthest later point
+    (within SHORTCUT_WINDOW) whose straight segment keeps, from every source (obstacle,
+    swept region, wall) on its own, what the stretch it replaces kept from it (up to
+    ``reach``), checked exactly."""
+    n = len(path)
+    cap = reach + 0.1  # farther sources read this (a lower bound): they never bind
+    seg = source_clearances(scenario, path[:-1], path[1:], cap)  # (n - 1, sources)
+    keep = [0]
+    i = 0
+    while i < n - 1:
+        js = np.arange(i + 1, min(n, i + 1 + SHORTCUT_WINDOW))
+        need = _need(np.minimum.accumulate(seg[i : js[-1]], axis=0), radius, reach)
+        chord = source_clearances(scenario, np.repeat(path[i][None], len(js), 0), path[js], cap)
+        clear = (chord >= need).all(axis=1)
+        clear[0] = True  # the path's own segment
+        i = int(js[np.flatnonzero(clear)[-1]])
+        keep.append(i)
+    return path[keep]
+
+
+def _round_each(
+    scenario: Scenario, path: np.ndarray, radius: float, reach: float, corner: float
+) -> np.ndarray:
+    """Each interior corner replaced by a quadratic Bezier from ``corner`` before it to
+    ``corner`` after it (at most a third of each leg; halved up to four times), kept only
+    where its chords keep from every source what the corner's two legs kept from it (up to
+    ``reach``)."""
+    if len(path) <= 2:
+        return path
+    out = [path[0]]
+    cap = reach + 0.1
+    t = np.linspace(0.0, 1.0, ROUND_SAMPLES + 2)[:, None]
+    for k in range(1, len(path) - 1):
+        a, v, b = out[-1], path[k], path[k + 1]
+        la, lb = np.linalg.norm(v - a), np.linalg.norm(b - v)
+        legs = source_clearances(scenario, np.array([a, v]), np.array([v, b]), cap)
+        need = _need(legs.min(axis=0), radius, reach)
+        rounded = None
+        d = min(corner, la / 3.0, lb / 3.0)
+        for _ in range(5):
+            if d < 1e-3:
+                break
+            p0 = v + (a - v) * (d / la)
+            p2 = v + (b - v) * (d / lb)
+            curve = (1 - t) ** 2 * p0 + 2 * (1 - t) * t * v + t**2 * p2
+            pts = np.vstack([a, curve, b])
+            if (source_clearances(scenario, pts[:-1], pts[1:], cap) >= need).all():
+                rounded = curve
+                break
+            d *= 0.5
+        out.extend([v] if rounded is None else rounded)
+    out.append(path[-1])
+    return np.asarray(out)
 
 
 def _remapped(
