@@ -257,6 +257,13 @@ def _within(run: Run, static: Run) -> bool:
     return run.reached and static.reached and run.time_to_goal <= 2.0 * static.time_to_goal
 
 
+def _ratio(run: Run, static: Run) -> float:
+    """The time to the goal over the static field's (inf when either was not reached)."""
+    if not (run.reached and static.reached):
+        return math.inf
+    return run.time_to_goal / static.time_to_goal
+
+
 def _row(kind: str, radius: float, config: str, runs: list[tuple[Run, Run, float]]) -> str:
     n = len(runs)
     closest = [run.closest for run, _, _ in runs if math.isfinite(run.closest)]
@@ -332,7 +339,8 @@ def main(argv: list[str] | None = None) -> int:
             f'{config}: reached {sum(r.reached for r, _, _ in runs)}/{n}, within 2x the static '
             f'time {sum(_within(r, s) for r, s, _ in runs)}/{n}, collisions '
             f'{sum(r.collided for r, _, _ in runs)} ({slower} where every obstacle is slower '
-            "than the vehicle's 1.0 m/s)"
+            "than the vehicle's 1.0 m/s), median time / static time "
+            f'{_median([_ratio(r, s) for r, s, _ in runs]):.2f}'
         )
     for kind, radius, seed, _, runs in results:
         if not runs['static'].reached:
