@@ -20,7 +20,9 @@ limit, so the field reaches farther for an obstacle that comes fast. It acts whe
 the next ``horizon``. Its direction is away from ``x0``, turned towards the side of the
 obstacle's relative motion the vehicle is on, so that an obstacle coming head-on is
 side-stepped rather than fled from (about head-on: that side unless it has no room and
-the other has more).
+the other has more). Where that push runs into a static obstacle or a wall within
+``static_influence``, its part into it is turned along it, to the vehicle's side of the
+mover: squeezed between the two, the vehicle slides out of the gap.
 
 The command. With ``w`` in [0, 1] (0 at the edge of the influence, 1 from half of d0 in)
 and eq. 11's gains, the command is ``(1 - w) a_track + w a_ev``: the planned reference's
@@ -275,6 +277,38 @@ def _constrain(
     return _clip_norm(a, a_max), constrained
 
 
+def _slide(
+    settings: EvasionSettings,
+    push: np.ndarray,
+    x: np.ndarray,
+    obstacles: Sequence[Obstacle],
+    threats: Sequence[Threat],
+) -> np.ndarray:
+    """The evasion's push, turned along a static obstacle or wall it runs into.
+
+    A mover closing on the vehicle against a static obstacle or a wall pushes it straight
+    into that; :func:`_constrain` then takes the push away and brakes the approach, which
+    is towards the mover: the vehicle is squeezed where it is. Within ``static_influence``
+    of such a source, the part of the push into it is turned along it instead, to the
+    side the vehicle is on from the main threat's centre, so the vehicle slides out of
+    the closing gap rather than waiting in it."""
+    main = max(threats, key=lambda t: t.weight)
+    mover = next(o for o in obstacles if o.name == main.name)
+    centre = mover.center if mover.is_circle else mover.centroid()
+    out = np.asarray(push, dtype=float).copy()
+    for _, signed, normal in _static_sources(obstacles, settings.field_size, x):
+        if signed - settings.robot_radius > settings.static_influence:
+            continue
+        into = -float(out @ normal)
+        if into <= 0.0:
+            continue
+        tangent = np.array([-normal[1], normal[0]])
+        if float((x - centre) @ tangent) < 0.0:
+            tangent = -tangent
+        out = out + into * (normal + tangent)
+    return out
+
+
 def evade(
     settings: EvasionSettings,
     planned: ReferencePoint,
@@ -337,6 +371,8 @@ def evade(
     weight = max((t.weight for t in threats), default=0.0)
     if not threats and not in_episode:
         return Evasion(planned, 0.0, zero)
+    if threats:
+        total = _slide(settings, total, x, obstacles, threats)
     accel = _clip_norm(total, a_max)
     w = weight
     # The command eq. 11 will give: the planned reference's (its position error clipped),

@@ -205,3 +205,16 @@ def test_the_node_defaults_are_the_core_defaults():
     for name in ('repulsive_gain', 'influence_distance', 'max_acceleration', 'reaction_time',
                  'horizon', 'static_influence', 'tracking_error_limit'):  # fmt: skip
         assert defaults[f'evasion_{name}'] == getattr(core, name), name
+
+
+def test_squeezed_against_a_wall_it_slides_out_along_it():
+    """A mover passing 0.18 m from a vehicle that is 0.28 m from the south wall pushes it
+    almost straight into the wall: that part of the push is turned along the wall, to
+    the vehicle's side of the mover (west here), instead of being taken away (which
+    left 0.54 m/s^2 of the 2.5 allowed)."""
+    x = np.array([5.0, 0.6, 1.0])
+    passing = _mover([5.2, 1.5], [0.5, 0.0])  # north of it, a little east, going east
+    out = evade(SETTINGS, _hold(x), x, np.zeros(3), [passing])
+    a = out.reference.acceleration[:2]
+    assert out.active and a[1] >= -1e-9  # never into the wall
+    assert a[0] < -2.0  # out of the gap, west, at about a_max
