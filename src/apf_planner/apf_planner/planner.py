@@ -46,8 +46,6 @@ import numpy as np
 
 from apf_planner.field import LocalField, PotentialField, field_from_scenario
 from apf_planner.navigation import (  # PlanCancelled: what plan() raises, for callers
-    ROUND_SAMPLES,
-    SHORTCUT_WINDOW,
     NavigationSettings,
     PlanCancelled,  # noqa: F401
     ShouldStop,
@@ -55,7 +53,7 @@ from apf_planner.navigation import (  # PlanCancelled: what plan() raises, for c
     navigate,
 )
 from apf_planner.prediction import conflicts, predicted_scenario
-from apf_world.clearance import path_clearance, source_clearances
+from apf_world.clearance import source_clearances
 from apf_world.geometry import polyline_length
 from apf_world.scenario import PLANNER_METHODS, Scenario
 from apf_world.walls import WALL_NAMES
@@ -72,7 +70,6 @@ MAX_EVENTS = 20
 CHECK_PAIRS = 200_000
 FREE_STEPS = 3  # fast-forward when no boundary point is within d0 + R + this many steps
 CHECK_RESOLUTION = 0.01  # m between samples where a segment's first contact is located
-SMOOTH_CORNER = 1.0  # m: a plan around swept regions has its corners rounded from this far
 
 
 @dataclass
@@ -278,9 +275,7 @@ def plan(
             # else: a failed snapshot (a mover on the goal now, say) says nothing of which
             # movers matter: all are swept, each where the vehicle may meet it (only=None).
         predicted = predicted_scenario(scenario, prediction_horizon, start, prediction_speed, only)
-        result = plan(predicted, method, start, None, should_stop)
-        result = _straightened(predicted, result, should_stop)
-        return replace(result, plan_time_s=time.perf_counter() - t0)
+        scenario, potential_field = predicted, None
     method = method or scenario.planner.method
     if method not in PLANNER_METHODS:
         raise ValueError(f'method: expected one of {", ".join(PLANNER_METHODS)}, got {method!r}')
@@ -293,125 +288,6 @@ def plan(
     if method == 'hybrid':
         return _hybrid(scenario, fld, result, t0, should_stop)
     return result
-
-
-def _straightened(
-    scenario: Scenario, result: PlanResult, should_stop: ShouldStop = None
-) -> PlanResult:
-    """A plan around swept regions, shortened by line of sight and rounded at its corners.
-
-    A path that follows the edge of a swept region (the potential field's slide along it,
-    the navigation function's corners round its end) zig-zags, and every turn is a corner
-    the controller slows down for. Shortcuts and rounded corners are kept only where they
-    stay as clear as the stretch they replace, up to ``robot_radius`` + the influence
-    distance d0 (so never closer to a swept region or an obstacle than the path was, where
-    it was within d0 of it), checked exactly against the geometry and against each source
-    on its own (a shortcut may not trade a wall's clearance for a swept region's); the
-    corners are rounded from up to SMOOTH_CORNER before them. Only plans made against
-    swept regions come here: a scenario with no moving obstacle is planned as the paper's.
-    """
-    if not result.success or len(result.waypoints) <= 2:
-        return result
-    check_stop(should_stop)
-    p = scenario.planner
-    original = result.waypoints
-    reach = p.robot_radius + p.influence_distance
-    path = _shortcut_each(scenario, original, p.robot_radius, reach)
-    path = _round_each(scenario, path, p.robot_radius, reach, SMOOTH_CORNER)
-    clearance = float(path_clearance(scenario, path).min())
-    if not clearance > p.robot_radius:  # never expected: every piece was checked exactly
-        return result
-    return replace(
-        result, waypoints=path, min_clearance_m=clearance,
-        segments=_remapped(result.segments, original, path),
-    )  # fmt: skip
-
-
-def _need(clearances: np.ndarray, radius: float, reach: float) -> np.ndarray:
-    """What a replacement must keep from each source: what the stretch it replaces kept
-    (``clearances``, per source), up to ``reach``, and more than ``radius``."""
-    return np.maximum(np.minimum(clearances, reach), np.nextafter(radius, np.inf))
-
-
-def _shortcut_each(
-    scenario: Scenario, path: np.ndarray, radius: float, reach: float
-) -> np.ndarray:
-    """Greedy line-of-sight shortening: from each kept point, the farthest later point
-    (within SHORTCUT_WINDOW) whose straight segment keeps, from every source (obstacle,
-    swept region, wall) on its own, what the stretch it replaces kept from it (up to
-    ``reach``), checked exactly."""
-    n = len(path)
-    cap = reach + 0.1  # farther sources read this (a lower bound): they never bind
-    seg = source_clearances(scenario, path[:-1], path[1:], cap)  # (n - 1, sources)
-    keep = [0]
-    i = 0
-    while i < n - 1:
-        js = np.arange(i + 1, min(n, i + 1 + SHORTCUT_WINDOW))
-        need = _need(np.minimum.accumulate(seg[i : js[-1]], axis=0), radius, reach)
-        chord = source_clearances(scenario, np.repeat(path[i][None], len(js), 0), path[js], cap)
-        clear = (chord >= need).all(axis=1)
-        clear[0] = True  # the path's own segment
-        i = int(js[np.flatnonzero(clear)[-1]])
-        keep.append(i)
-    return path[keep]
-
-
-def _round_each(
-    scenario: Scenario, path: np.ndarray, radius: float, reach: float, corner: float
-) -> np.ndarray:
-    """Each interior corner replaced by a quadratic Bezier from ``corner`` before it to
-    ``corner`` after it (at most a third of each leg; halved up to four times), kept only
-    where its chords keep from every source what the corner's two legs kept from it (up to
-    ``reach``)."""
-    if len(path) <= 2:
-        return path
-    out = [path[0]]
-    cap = reach + 0.1
-    t = np.linspace(0.0, 1.0, ROUND_SAMPLES + 2)[:, None]
-    for k in range(1, len(path) - 1):
-        a, v, b = out[-1], path[k], path[k + 1]
-        la, lb = np.linalg.norm(v - a), np.linalg.norm(b - v)
-        legs = source_clearances(scenario, np.array([a, v]), np.array([v, b]), cap)
-        need = _need(legs.min(axis=0), radius, reach)
-        rounded = None
-        d = min(corner, la / 3.0, lb / 3.0)
-        for _ in range(5):
-            if d < 1e-3:
-                break
-            p0 = v + (a - v) * (d / la)
-            p2 = v + (b - v) * (d / lb)
-            curve = (1 - t) ** 2 * p0 + 2 * (1 - t) * t * v + t**2 * p2
-            pts = np.vstack([a, curve, b])
-            if (source_clearances(scenario, pts[:-1], pts[1:], cap) >= need).all():
-                rounded = curve
-                break
-            d *= 0.5
-        out.extend([v] if rounded is None else rounded)
-    out.append(path[-1])
-    return np.asarray(out)
-
-
-def _remapped(
-    segments: list[dict[str, Any]], original: np.ndarray, path: np.ndarray
-) -> list[dict[str, Any]]:
-    """``segments`` (waypoint index ranges of ``original``) as index ranges of ``path``,
-    a shortened and rounded ``original``: each point of ``path`` counts for the last
-    point of ``original`` it is, or (a rounded corner's) the next one after it."""
-    source = np.zeros(len(path), dtype=int)
-    j = 0
-    for i, point in enumerate(path):
-        hit = np.flatnonzero(np.all(original[j:] == point, axis=1))
-        if len(hit):
-            j += int(hit[0])
-            source[i] = j
-        else:
-            source[i] = min(j + 1, len(original) - 1)
-    out = []
-    for seg in segments:
-        inside = np.flatnonzero((source >= seg['from_index']) & (source <= seg['to_index']))
-        if len(inside):
-            out.append(_segment(seg['method'], int(inside[0]), int(inside[-1])))
-    return out
 
 
 def _plan_field(

@@ -138,35 +138,3 @@ def test_a_mover_on_the_goal_now_does_not_block_it_when_it_will_have_left():
     assert timed.success
     # Without time along the path (the whole horizon swept) it still stays where it is.
     assert not plan(scenario, 'hybrid', prediction_horizon=HORIZON).success
-
-
-def _turning(waypoints, sharpest=False):
-    """The path's turning in all (rad), or at its sharpest vertex."""
-    d = np.diff(waypoints, axis=0)
-    turns = np.abs(np.diff(np.unwrap(np.arctan2(d[:, 1], d[:, 0]))))
-    return float(turns.max() if sharpest else turns.sum())
-
-
-@pytest.mark.parametrize('robot_radius', [0.0, 0.37])
-def test_a_plan_round_swept_regions_is_straightened_but_never_closer_to_them(robot_radius):
-    """The potential field's path along the edge of a swept region zig-zags (35-49 rad of
-    turning in all here, 70 degrees at its sharpest vertex): it is shortened and rounded,
-    so it turns far less and is no longer, and it is never closer to any swept region,
-    obstacle or wall than the path it straightens, where that was within robot_radius +
-    d0 of them."""
-    scenario = _crossing(velocity=(0.3, 0.3), center=(5.0, 2.2), robot_radius=robot_radius)
-    predicted = predicted_scenario(scenario, HORIZON)
-    raw = plan(predicted, 'hybrid')
-    straight = plan(scenario, 'hybrid', prediction_horizon=HORIZON)
-    assert raw.success and straight.success and raw.segments[0]['method'] == 'verlet'
-    assert _turning(straight.waypoints) < 0.05 * _turning(raw.waypoints)
-    assert _turning(straight.waypoints, sharpest=True) < 0.5 * _turning(raw.waypoints, True)
-    assert straight.path_length_m <= raw.path_length_m + 1e-9
-    d0 = scenario.planner.influence_distance
-
-    def clearance(waypoints):  # per source: swept regions, obstacles, walls
-        return source_clearances(predicted, waypoints[:-1], waypoints[1:]).min(axis=0)
-
-    need = np.minimum(clearance(raw.waypoints), robot_radius + d0)
-    assert (clearance(straight.waypoints) >= need - 1e-9).all()
-    assert np.array_equal(straight.waypoints[[0, -1]], raw.waypoints[[0, -1]])
