@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import struct
 from dataclasses import dataclass
+from typing import Any
 
 from nav_msgs.msg import Odometry
 
@@ -109,6 +110,18 @@ def read_odometry(data: bytes | Odometry | OdometrySample) -> OdometrySample:
     return OdometrySample(
         sec, nanosec, frame_id, child_frame_id, pose[:3], pose[3:], twist[:3], twist[3:]
     )
+
+
+def read_odometry_or_warn(
+    data: bytes | Odometry | OdometrySample, logger: Any, topic: str, throttle_s: float
+) -> OdometrySample | None:
+    """:func:`read_odometry`, or None after a warning on ``logger`` (an rclpy node's),
+    at most one line per ``throttle_s``: anyone can publish bytes on a topic."""
+    try:
+        return read_odometry(data)
+    except OdometryDecodeError as err:
+        logger.warning(f'{topic}: {err}: ignored', throttle_duration_sec=throttle_s)
+        return None
 
 
 def _align(offset: int, to: int) -> int:

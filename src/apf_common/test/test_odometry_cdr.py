@@ -113,3 +113,20 @@ def test_random_bytes_never_raise_anything_but_a_decode_error():
                 data[rng.randrange(len(data))] = rng.randrange(256)
         with contextlib.suppress(OdometryDecodeError):  # anything else fails the test
             read_odometry(bytes(data))
+
+
+def test_bytes_that_are_not_an_odometry_give_none_and_one_throttled_warning():
+    from apf_common.odometry_cdr import read_odometry_or_warn
+
+    lines = []
+
+    class Logger:
+        def warning(self, text, throttle_duration_sec=None):
+            lines.append((text, throttle_duration_sec))
+
+    msg = _random_odometry(random.Random(9))
+    good = read_odometry_or_warn(serialize_message(msg), Logger(), 'quad/odom', 5.0)
+    assert good == OdometrySample.from_message(msg) and not lines
+    assert read_odometry_or_warn(b'\x07\x07', Logger(), 'quad/odom', 5.0) is None
+    assert len(lines) == 1 and lines[0][0].startswith('quad/odom: not CDR')
+    assert lines[0][1] == 5.0

@@ -28,7 +28,7 @@ from std_msgs.msg import String
 from apf_common import mission_status as ms
 from apf_common import qos, topics
 from apf_common.node_main import WARN_THROTTLE_S, run_node
-from apf_common.odometry_cdr import OdometryDecodeError, read_odometry
+from apf_common.odometry_cdr import read_odometry_or_warn
 from apf_common.params import ParameterError, ParamSpec, declare_parameters
 from apf_mission.mission_core import GoalCriteria, Limits, MissionJudge, Outcome
 from apf_world.scenario import ScenarioError, check_robot_fits, load_vehicle_scenario
@@ -138,12 +138,8 @@ class MonitorNode(Node):
         return time.monotonic()
 
     def _on_odom(self, msg: bytes | Odometry) -> None:
-        try:
-            odometry = read_odometry(msg)
-        except OdometryDecodeError as err:
-            self.get_logger().warning(
-                f'{topics.ODOM}: {err}: ignored', throttle_duration_sec=WARN_THROTTLE_S
-            )
+        odometry = read_odometry_or_warn(msg, self.get_logger(), topics.ODOM, WARN_THROTTLE_S)
+        if odometry is None:
             return
         t = odometry.stamp
         vx, vy, vz = odometry.linear

@@ -38,7 +38,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from apf_common import planner_events, qos, topics
 from apf_common.node_main import WARN_THROTTLE_S, run_node, stop_requested
-from apf_common.odometry_cdr import OdometryDecodeError, read_odometry
+from apf_common.odometry_cdr import read_odometry_or_warn
 from apf_common.params import ParameterError, ParamSpec, declare_parameters
 from apf_common.replan_sync import ReplanSchedule, StampedBuffer, SyncAnswer
 from apf_planner.planner import PlanCancelled, PlanResult, plan
@@ -275,12 +275,8 @@ class PlannerNode(Node):
 
     # --- inputs -------------------------------------------------------------------------
     def on_odom(self, msg: bytes | Odometry) -> None:
-        try:
-            odometry = read_odometry(msg)
-        except OdometryDecodeError as err:
-            self.get_logger().warning(
-                f'{topics.ODOM}: {err}: ignored', throttle_duration_sec=WARN_THROTTLE_S
-            )
+        odometry = read_odometry_or_warn(msg, self.get_logger(), topics.ODOM, WARN_THROTTLE_S)
+        if odometry is None:
             return
         self.position = np.array(odometry.position[:2])
         if self.next_check_ns is not None and self.check_input is None:
