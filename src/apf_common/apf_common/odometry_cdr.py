@@ -14,7 +14,8 @@ second byte 1: little endian, 0: big endian), then, aligned from the end of that
 child_frame_id``, ``pose.pose`` (7 float64: position x y z, orientation x y z w),
 ``pose.covariance`` (36 float64), ``twist.twist`` (6 float64: linear, angular),
 ``twist.covariance`` (36 float64). A string is a ``uint32`` length that counts its
-terminating NUL, then its bytes.
+terminating NUL, then its bytes. Bytes in another representation (XCDR2, which a
+middleware may be configured to write) are handed to rclpy's own reader instead.
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from nav_msgs.msg import Odometry
+from rclpy.serialization import deserialize_message
 
 ENCAPSULATION = 4  # bytes before the data; CDR alignment counts from their end
 COVARIANCE = 36 * 8
@@ -90,10 +92,15 @@ def read_odometry(data: bytes | Odometry | OdometrySample) -> OdometrySample:
     view = memoryview(data)
     size = len(view)
     if size < ENCAPSULATION or view[0] != 0 or view[1] not in (0, 1):
-        raise OdometryDecodeError(
-            'not CDR: expected the encapsulation 00 00 or 00 01, got '
-            + (bytes(view[:2]).hex(' ') if size >= 2 else f'{size} bytes')
-        )
+        # Not plain CDR (another middleware's representation, XCDR2): rclpy's own reading,
+        # which knows what the middleware writes; else refused.
+        try:
+            return OdometrySample.from_message(deserialize_message(bytes(data), Odometry))
+        except Exception:
+            raise OdometryDecodeError(
+                'not CDR: expected the encapsulation 00 00 or 00 01, got '
+                + (bytes(view[:2]).hex(' ') if size >= 2 else f'{size} bytes')
+            ) from None
     stamp_s, length_s, pose_s, twist_s = _LITTLE if view[1] == 1 else _BIG
     try:
         sec, nanosec = stamp_s.unpack_from(view, ENCAPSULATION)

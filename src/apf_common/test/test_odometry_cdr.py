@@ -130,3 +130,22 @@ def test_bytes_that_are_not_an_odometry_give_none_and_one_throttled_warning():
     assert read_odometry_or_warn(b'\x07\x07', Logger(), 'quad/odom', 5.0) is None
     assert len(lines) == 1 and lines[0][0].startswith('quad/odom: not CDR')
     assert lines[0][1] == 5.0
+
+
+def test_another_representation_is_left_to_rclpy_s_reader(monkeypatch):
+    """Bytes not in plain CDR (XCDR2, another middleware's) are read by rclpy, which
+    knows what the middleware writes; only what it cannot read either is refused."""
+    import apf_common.odometry_cdr as cdr
+
+    msg = _random_odometry(random.Random(13))
+    seen = []
+
+    def reader(data, kind):
+        seen.append(data[:2])
+        return msg
+
+    monkeypatch.setattr(cdr, 'deserialize_message', reader)
+    assert cdr.read_odometry(b'\x00\x07\x00\x00' + b'\x00' * 8) == OdometrySample.from_message(msg)
+    assert seen == [b'\x00\x07']
+    assert cdr.read_odometry(serialize_message(msg)) == OdometrySample.from_message(msg)
+    assert len(seen) == 1  # plain CDR never goes through it
