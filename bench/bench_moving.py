@@ -6,7 +6,8 @@ obstacles), each at the planner's robot radius 0 (the paper's point robot) and 0
 Every field is flown three times, in the same run:
 
 - ``static``: the field with its moving obstacles removed (the time to beat: the target
-  is reaching the goal within twice this time);
+  is reaching the goal within twice this time; a field whose static flight does not reach
+  has no time to beat and is listed, not scored);
 - ``today``: the planner and controller as they were (snapshot plans, no prediction, no
   reactive layer);
 - ``moving``: the planner's prediction (``prediction_horizon``) and the reactive layer.
@@ -257,6 +258,13 @@ def _within(run: Run, static: Run) -> bool:
     return run.reached and static.reached and run.time_to_goal <= 2.0 * static.time_to_goal
 
 
+def _scored(runs: list[tuple[Run, Run, float]]) -> int:
+    """The fields with a static time to compare with: those whose static flight reached
+    (one that did not, say a robot radius 0 plan the controller refuses for passing within
+    the vehicle's radius of a box, has no time to beat; it is listed, not counted)."""
+    return sum(static.reached for _, static, _ in runs)
+
+
 def _ratio(run: Run, static: Run) -> float:
     """The time to the goal over the static field's (inf when either was not reached)."""
     if not (run.reached and static.reached):
@@ -270,7 +278,7 @@ def _row(kind: str, radius: float, config: str, runs: list[tuple[Run, Run, float
     times = [run.time_to_goal for run, _, _ in runs if run.reached]
     return (
         f'| {kind} | {radius:g} | {n} | {config} | {sum(r.reached for r, _, _ in runs)}/{n} | '
-        f'{sum(_within(r, s) for r, s, _ in runs)}/{n} | '
+        f'{sum(_within(r, s) for r, s, _ in runs)}/{_scored(runs)} | '
         f'{sum(r.collided for r, _, _ in runs)} | '
         f'{_median(closest):.2f} / {min(closest, default=math.nan):.2f} | '
         f'{_median(times):.1f} | {sum(r.evasions for r, _, _ in runs)} |'
@@ -319,7 +327,8 @@ def main(argv: list[str] | None = None) -> int:
     else:
         results = [_job(j) for j in jobs]
     print(
-        '| class | robot radius | n | config | reached | within 2x static | collisions | '
+        '| class | robot radius | n | config | reached | within 2x static (of those with a '
+        'static time) | collisions | '
         'closest approach median / min (m) | time to goal median (s) | evasive actions |'
     )
     print('| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |')
@@ -337,14 +346,18 @@ def main(argv: list[str] | None = None) -> int:
         slower = sum(run.collided for run, _, speed in runs if speed < 1.0)
         print(
             f'{config}: reached {sum(r.reached for r, _, _ in runs)}/{n}, within 2x the static '
-            f'time {sum(_within(r, s) for r, s, _ in runs)}/{n}, collisions '
+            f'time {sum(_within(r, s) for r, s, _ in runs)}/{_scored(runs)} (of the fields whose '
+            f'static flight reached), collisions '
             f'{sum(r.collided for r, _, _ in runs)} ({slower} where every obstacle is slower '
             "than the vehicle's 1.0 m/s), median time / static time "
             f'{_median([_ratio(r, s) for r, s, _ in runs]):.2f}'
         )
     for kind, radius, seed, _, runs in results:
         if not runs['static'].reached:
-            print(f'static field not reached: {kind} R={radius:g} seed {seed}')
+            print(
+                f'static field not reached (not scored within 2x): {kind} R={radius:g} seed '
+                f'{seed}; moving {"reached" if runs["moving"].reached else "not reached"}'
+            )
     for kind, radius, seed, speed, runs in results:
         if runs['moving'].collided:
             print(

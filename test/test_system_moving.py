@@ -48,14 +48,16 @@ def test_an_obstacle_crossing_the_line_is_planned_around(tmp_path):
 
 def test_an_obstacle_driving_at_a_hovering_vehicle_is_dodged(tmp_path):
     # The goal is 0.2 m from the start: the vehicle hovers there while 'charger' comes at
-    # it from the north at 0.5 m/s, passes, bounces off the walls and comes again.
+    # it from the north at 0.5 m/s, passes, bounces off the south wall and comes again.
     result, text = fly('hovering', tmp_path / 'hovering.mcap', hold_time=3.0)
     actions = result.analysis['evasive_actions']
     starts = [a for a in actions if a['kind'] == 'evasion_start']
     assert starts and starts[0]['obstacle'] == 'charger', text
     assert 'evasive actions' in text and 'start evading charger' in text
-    # The first pass comes within the first few seconds, while the vehicle hovers.
+    # The first pass comes within the first few seconds, while the vehicle hovers; back
+    # from the south wall, it is dodged again.
     assert starts[0]['stamp'] < 4.0
+    assert any(a['stamp'] > 10.0 for a in starts), text
 
 
 def test_a_head_on_mover_is_side_stepped_and_the_flight_repeats_to_the_bit(tmp_path):

@@ -109,6 +109,17 @@ PARAMS = (
         dynamic=True,
     ),
     ParamSpec(
+        'open_corner_tolerance',
+        0.3,
+        'how far the trajectory may cut a corner of the plan where the static obstacles and '
+        'walls of the scenario leave room (vehicle radius + 0.1 m kept; never less than '
+        'corner_tolerance)',
+        min=0.005,
+        max=2.0,
+        unit='m',
+        dynamic=True,
+    ),
+    ParamSpec(
         'position_kp_xy',
         1.0,
         'eq. 11 kp for x and y (Table II: 1)',
@@ -329,7 +340,9 @@ PARAMS = (
 )
 
 
-LIMIT_PARAMS = frozenset(('max_speed', 'max_acceleration', 'max_jerk', 'corner_tolerance'))
+LIMIT_PARAMS = frozenset(
+    ('max_speed', 'max_acceleration', 'max_jerk', 'corner_tolerance', 'open_corner_tolerance')
+)
 MAX_TRAJECTORY_POINTS = 10_000  # points of one quad/trajectory message
 MAX_PENDING_PLANS = 16  # replan_sync: plans held for their time (anyone can publish plan)
 SYNC_CHECK_PERIOD = 0.5  # wall s between looks at a wait for the planner
@@ -548,6 +561,7 @@ class ControllerNode(Node):
         return TrajectoryLimits(
             max_speed=p['max_speed'], max_acceleration=p['max_acceleration'],
             max_jerk=p['max_jerk'], corner_tolerance=p['corner_tolerance'],
+            open_corner_tolerance=p['open_corner_tolerance'],
         ).validated()  # fmt: skip
 
     def _on_parameters(self, changed: dict[str, Any]) -> None:

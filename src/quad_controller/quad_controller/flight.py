@@ -170,8 +170,9 @@ class FlightController:
             self.world.check_link(start, points[0])
         try:
             return design_trajectory(
-                points, self.limits, start_position=start, start_time=now, yaw=self.yaw
-            )
+                points, self.limits, start_position=start, start_time=now, yaw=self.yaw,
+                corner_room=self.corner_room,
+            )  # fmt: skip
         except TrajectoryError as err:
             raise PlanRefusedError(UNFLYABLE, str(err)) from None
 
@@ -187,9 +188,17 @@ class FlightController:
                 ahead = here + lead_distance(self.limits, velocity)
                 self.world.check_link(here, ahead)
                 self.world.check_link(ahead, tail_from_nearest(points, ahead)[0])
-            return design_from_state(points, self.limits, here, velocity, now, self.yaw or 0.0)
+            return design_from_state(
+                points, self.limits, here, velocity, now, self.yaw or 0.0, self.corner_room
+            )
         except (PlanRefusedError, TrajectoryError):
             return self._design(tail_from_nearest(points, here), here, now)
+
+    @property
+    def corner_room(self):
+        """The known world's room to cut the trajectory's corners (None: no world known,
+        corners are cut by ``corner_tolerance`` only)."""
+        return None if self.world is None else self.world.corner_room
 
     def set_obstacles(self, stamp: float, obstacles: tuple) -> None:
         """The obstacles as a ``world/obstacles`` message stamped ``stamp`` (sim s) has them

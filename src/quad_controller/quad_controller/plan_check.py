@@ -36,6 +36,7 @@ OBSTACLE = 'obstacle'
 UNFLYABLE = 'unflyable'  # the trajectory design refused it (sample cap)
 
 DUPLICATE_DISTANCE = 1e-9  # m: consecutive waypoints this close are one waypoint
+CORNER_MARGIN = 0.1  # m beyond the vehicle radius that a cut corner keeps from what is known
 SEGMENT_CHUNK = 256  # segments measured at once: bounds the clearance arrays' size
 
 
@@ -145,6 +146,21 @@ class KnownWorld:
         ends = path[:, :2]
         a, b = (ends[:-1], ends[1:]) if len(ends) > 1 else (ends, ends)
         self._check_segments(a, b, 'segment')
+
+    def corner_room(self, points: np.ndarray) -> np.ndarray:
+        """How far (m) the reference may leave each point (N, 3) of a polyline and still
+        keep ``radius`` + CORNER_MARGIN from every static obstacle and wall: the room the
+        trajectory's corners may be cut by (:data:`quad_controller.trajectory.CornerRoom`).
+        Moving obstacles give no room and take none: the planner plans around where they
+        are going, the reactive layer around where they are."""
+        p = np.atleast_2d(np.asarray(points, dtype=float))[:, :2]
+        cap = self.radius + CORNER_MARGIN + 1.0  # beyond any open_corner_tolerance in use
+        room = np.empty(len(p))
+        for first in range(0, len(p), SEGMENT_CHUNK):
+            chunk = p[first : first + SEGMENT_CHUNK]
+            d = source_clearances(self._scenario, chunk, chunk, cap)
+            room[first : first + SEGMENT_CHUNK] = d.min(axis=1)
+        return room - self.radius - CORNER_MARGIN
 
     def check_link(self, start: np.ndarray, end: np.ndarray) -> None:
         """Refuse the straight flight from ``start`` (where the vehicle's motion is now)

@@ -24,6 +24,7 @@ interpolates linearly, so position, velocity and acceleration are continuous in 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -36,6 +37,10 @@ from apf_world.clearance import point_segment_distance
 # 10 km at 1 cm.
 MAX_SAMPLES = 500_000
 MAX_ARC_NODES = 1_000_000
+
+# Room to cut corners (m) at each point (N, 3) of a polyline: how far the reference may
+# leave it there before it comes too near something known (plan_check.KnownWorld).
+CornerRoom = Callable[[np.ndarray], np.ndarray]
 
 
 class TrajectoryError(ValueError):
@@ -51,10 +56,13 @@ class TrajectoryLimits:
     max_jerk: float = 5.0  # m/s^3
     corner_tolerance: float = 0.1  # m, how much the filters may cut a corner
     sample_period: float = 0.01  # s, the grid
+    # m: how much they may cut a corner with room around it (a design given a CornerRoom);
+    # never less than corner_tolerance.
+    open_corner_tolerance: float = 0.3
 
     def validated(self) -> TrajectoryLimits:
         for key in ('max_speed', 'max_acceleration', 'max_jerk', 'corner_tolerance',
-                    'sample_period'):  # fmt: skip
+                    'sample_period', 'open_corner_tolerance'):  # fmt: skip
             value = getattr(self, key)
             if not math.isfinite(value) or value <= 0.0:
                 raise TrajectoryError(f'{key} must be positive and finite, got {value}')
@@ -113,17 +121,64 @@ def _kernel_moments(n1: int, n2: int, dt: float) -> tuple[float, float]:
     return float(np.sum(kernel * np.abs(tau))), float(np.sum(kernel * tau * tau))
 
 
+def _window_min(values: np.ndarray, s: np.ndarray, half: float) -> np.ndarray:
+    """The least of ``values`` within ``half`` of arc (``s``, ascending) of each point (a
+    sparse table of range minima: O(N log N))."""
+    lo = np.searchsorted(s, s - half, side='left')
+    hi = np.searchsorted(s, s + half, side='right')  # [lo, hi), never empty
+    level = np.floor(np.log2(hi - lo)).astype(int)
+    out = np.empty(len(values))
+    table = np.asarray(values, dtype=float)
+    for j in range(int(level.max()) + 1):
+        pick = level == j
+        if pick.any():
+            out[pick] = np.minimum(table[lo[pick]], table[hi[pick] - (1 << j)])
+        table = np.minimum(table[: -(1 << j)], table[(1 << j) :]) if len(table) > 1 << j else table
+    return out
+
+
+ROOM_SPACING = 0.1  # m between the points of a polyline its room is measured at
+MAX_ROOM_POINTS = 5000  # ... and no more of them than this (longer plans: farther apart)
+
+
+def corner_tolerances(
+    points: np.ndarray, limits: TrajectoryLimits, corner_room: CornerRoom | None = None
+) -> np.ndarray | float:
+    """The cut allowed at each vertex: ``corner_tolerance``, or, given ``corner_room``,
+    the least room along the polyline (measured every ROOM_SPACING, vertices included)
+    within the filters' reach at ``max_speed`` of the vertex, kept within
+    [corner_tolerance, open_corner_tolerance]: a corner is cut only as far as nothing
+    known comes near the cut."""
+    tol = limits.corner_tolerance
+    if corner_room is None or len(points) < 2:
+        return tol
+    n1, n2 = limits.filter_lengths
+    reach = 0.5 * (n1 + n2) * limits.sample_period * limits.max_speed
+    vertex_s = np.concatenate(([0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))))
+    spacing = max(ROOM_SPACING, vertex_s[-1] / MAX_ROOM_POINTS)
+    grid = np.union1d(vertex_s, np.arange(0.0, vertex_s[-1], spacing))
+    where = np.column_stack([np.interp(grid, vertex_s, points[:, k]) for k in range(3)])
+    room = np.asarray(corner_room(where), dtype=float)
+    room = np.nan_to_num(room, nan=tol, posinf=np.inf)
+    least = _window_min(room, grid, reach)[np.searchsorted(grid, vertex_s)]
+    return np.clip(least, tol, max(tol, limits.open_corner_tolerance))
+
+
 def _corner_speed_caps(
-    points: np.ndarray, limits: TrajectoryLimits, incoming: np.ndarray | None = None
+    points: np.ndarray,
+    limits: TrajectoryLimits,
+    incoming: np.ndarray | None = None,
+    tolerance: np.ndarray | float | None = None,
 ) -> np.ndarray:
-    """Speed allowed at each vertex so that the filters cut it by ~corner_tolerance.
+    """Speed allowed at each vertex so that the filters cut it by ~corner_tolerance (or by
+    ``tolerance`` at each vertex, :func:`corner_tolerances`).
 
     The filters replace the raw position by a kernel average. At an isolated corner of
     turning angle theta passed at speed v, the average lies ``v E|tau| sin(theta/2)`` from
     the vertex; along a curve of curvature kappa it moves inwards by
     ``v^2 Var(tau) kappa / 2``. Both are bounded by ``corner_tolerance``. The angle and the
-    curvature are measured between the points ``2 corner_tolerance`` of arc before and
-    after the vertex, so that wiggles smaller than the tolerance (the potential field's
+    curvature are measured between the points twice the vertex's tolerance of arc before
+    and after it, so that wiggles smaller than the tolerance (the potential field's
     zig-zag at a local-minimum escape, the short link onto a new plan) do not slow the
     vehicle down. ``incoming``: the raw motion's direction before ``points[0]`` (a
     replan); without it the path is taken to continue straight before its start.
@@ -134,17 +189,18 @@ def _corner_speed_caps(
         return caps
     n1, n2 = limits.filter_lengths
     mean_abs, variance = _kernel_moments(n1, n2, limits.sample_period)
-    tol = limits.corner_tolerance
-    h = 2.0 * tol
+    tol = np.broadcast_to(limits.corner_tolerance if tolerance is None else tolerance, (n,))
+    h = 2.0 * tol  # the baseline: wiggles within a vertex's tolerance do not count
+    h_end = float(np.max(h))
     first = points[1] - points[0]
     if incoming is not None and np.linalg.norm(incoming) > 1e-9:
         first = np.asarray(incoming, dtype=float)
     last = points[-1] - points[-2]
     # Straight extensions before and after, so that every vertex has a full baseline.
     ext = np.vstack([
-        points[0] - h * first / np.linalg.norm(first),
+        points[0] - h_end * first / np.linalg.norm(first),
         points,
-        points[-1] + h * last / np.linalg.norm(last),
+        points[-1] + h_end * last / np.linalg.norm(last),
     ])  # fmt: skip
     vertex_s = np.concatenate(([0.0], np.cumsum(np.linalg.norm(np.diff(ext, axis=0), axis=1))))
 
@@ -199,6 +255,7 @@ def _raw_motion(
     incoming: np.ndarray | None = None,
     start_caps: tuple[tuple[float, float], ...] = (),
     free_arc: float = 0.0,
+    tolerance: np.ndarray | float | None = None,
 ) -> RawMotion:
     """Raw motion along the polyline ``points`` on the time grid, ending at rest.
 
@@ -207,7 +264,8 @@ def _raw_motion(
     held over the filters' reach around each vertex; ``start_caps`` (arc length, cap) hold
     from the start (the caps of a corner just passed before a replan). ``free_arc`` > 0:
     the vertices closer than that to the start, and ``start_caps``, are not capped (a
-    replan's link, whose cut :func:`_link_design` measures instead).
+    replan's link, whose cut :func:`_link_design` measures instead). ``tolerance``: the
+    cut allowed at each vertex (:func:`corner_tolerances`; None: ``corner_tolerance``).
     """
     dt = limits.sample_period
     if len(points) < 2:
@@ -227,7 +285,7 @@ def _raw_motion(
     cap = np.full(len(s), limits.max_speed)
     n1, n2 = limits.filter_lengths
     reach = 0.5 * (n1 + n2) * dt  # s of raw motion the filters average on each side
-    vertex_caps = _corner_speed_caps(points, limits, incoming)
+    vertex_caps = _corner_speed_caps(points, limits, incoming, tolerance)
     if free_arc > 0.0:
         vertex_caps[vertex_s < free_arc] = limits.max_speed
     for s_i, v_c in zip(vertex_s, vertex_caps, strict=True):
@@ -282,10 +340,13 @@ class Trajectory:
         limits: TrajectoryLimits,
         yaw: float,
         waypoints: np.ndarray,
+        corner_room: CornerRoom | None = None,
     ) -> None:
         """``motion``: the raw motion from ``start_time``; ``history`` (n1 + n2, 3): the raw
-        velocities on the grid intervals just before (the filters' memory)."""
+        velocities on the grid intervals just before (the filters' memory);
+        ``corner_room``: what the designs of its replans cut corners by."""
         self.limits = limits
+        self.corner_room = corner_room
         self.start_time = float(start_time)
         self.yaw = float(yaw)
         self.waypoints = waypoints
@@ -419,12 +480,12 @@ class Trajectory:
         def make(motion: RawMotion) -> Trajectory:
             return Trajectory(
                 self.start_time + k * dt, self._position[min(k, len(self._position) - 1)],
-                motion, history, self.limits, self.yaw, points,
+                motion, history, self.limits, self.yaw, points, self.corner_room,
             )  # fmt: skip
 
         return _link_design(
             make, clean_waypoints(path), self.limits, float(np.linalg.norm(incoming)), incoming,
-            tuple(self._motion.caps_ahead(arc_here, self.limits)), history,
+            tuple(self._motion.caps_ahead(arc_here, self.limits)), history, self.corner_room,
         )  # fmt: skip
 
     def _replanned_with(
@@ -444,14 +505,16 @@ class Trajectory:
         # Filters full of a constant velocity lag their input by (n1 + n2 - 2) / 2 samples:
         # the raw motion starts that far ahead, so that the reference ends at the goal.
         raw_here = position + velocity * dt * (n1 + n2 - 2) / 2.0
-        path = np.vstack([raw_here, tail_from_nearest(points, raw_here)])
+        path = clean_waypoints(np.vstack([raw_here, tail_from_nearest(points, raw_here)]))
         motion = _raw_motion(
-            clean_waypoints(path), limits, float(np.linalg.norm(velocity)), velocity
-        )
+            path, limits, float(np.linalg.norm(velocity)), velocity,
+            tolerance=corner_tolerances(path, limits, self.corner_room),
+        )  # fmt: skip
         history = np.tile(velocity, (n1 + n2, 1))
         return Trajectory(
-            self.start_time + k * old_dt, position, motion, history, limits, self.yaw, points
-        )
+            self.start_time + k * old_dt, position, motion, history, limits, self.yaw, points,
+            self.corner_room,
+        )  # fmt: skip
 
 
 def _link_design(
@@ -462,6 +525,7 @@ def _link_design(
     incoming: np.ndarray,
     start_caps: tuple[tuple[float, float], ...],
     history: np.ndarray,
+    corner_room: CornerRoom | None = None,
 ) -> Trajectory:
     """The trajectory ``make(raw motion)`` along ``path`` (the raw motion's link onto a
     new plan, then the plan), its caps near the start measured rather than bounded.
@@ -472,25 +536,26 @@ def _link_design(
     crawls between plans), and a corner entered slowly is hardly cut whatever the speed
     after it (the kernel average of positions leaves the polyline by about
     ``min(B, A) sin(theta)``, B and A the kernel-weighted arc lengths before and after
-    the vertex). So the vertices within LINK_ARC of the start (and the caps carried over
-    from the last plan) are first left uncapped, and that design is kept when its
-    reference stays within ``corner_tolerance`` of the polyline the raw motion traverses
-    (its history, then ``path``), measured over the time the free part acts; else only
-    the link itself (the vertices before the plan's first segment) is left uncapped, on
-    the same test; else the caps of :func:`_raw_motion` as they are. A design with no cap
-    near the start is the same either way.
+    the vertex). So the link's vertices and those ``2 corner_tolerance`` beyond it (and
+    the caps carried over from the last plan) are first left uncapped, and that design is
+    kept when its reference stays within the tolerance there (``corner_tolerance``, or
+    the least of :func:`corner_tolerances` over those vertices given ``corner_room``) of
+    the polyline the raw motion traverses (its history, then ``path``), measured over the
+    time the free part acts; else the caps of :func:`_raw_motion` as they are. A design
+    with no cap near the start is the same either way.
     """
-    capped = _raw_motion(path, limits, speed, incoming, start_caps)
+    tolerances = corner_tolerances(path, limits, corner_room)
+    capped = _raw_motion(path, limits, speed, incoming, start_caps, tolerance=tolerances)
     link = float(np.linalg.norm(path[1] - path[0])) if len(path) > 1 else 0.0
-    tolerance = limits.corner_tolerance
-    near = capped.vertex_arc < link + 2.0 * tolerance
+    free = link + 2.0 * limits.corner_tolerance
+    near = capped.vertex_arc < free
     if np.all(capped.vertex_caps[near] >= limits.max_speed):
         return make(capped)
+    tolerance = float(np.broadcast_to(tolerances, (len(path),))[near].min())
     dt = limits.sample_period
     # The polyline the raw motion traverses: its history back from path[0], then path.
     back = path[0] - np.cumsum(history[::-1], axis=0) * dt
-    free = link + 2.0 * tolerance
-    trial = make(_raw_motion(path, limits, speed, incoming, start_caps, free_arc=free))
+    trial = make(_raw_motion(path, limits, speed, incoming, start_caps, free, tolerances))
     if trial.deviation_near_start(np.vstack([back[::-1], path]), free) <= tolerance:
         return trial
     return make(capped)
@@ -517,9 +582,11 @@ def design_trajectory(
     start_position: np.ndarray | None = None,
     start_time: float = 0.0,
     yaw: float = 0.0,
+    corner_room: CornerRoom | None = None,
 ) -> Trajectory:
     """A trajectory from rest at ``start_position`` (default: the first waypoint) through
-    ``waypoints`` (N, 3), ending at rest at the last one, with constant yaw ``yaw``."""
+    ``waypoints`` (N, 3), ending at rest at the last one, with constant yaw ``yaw``;
+    ``corner_room``: corners are cut as far as it allows (:func:`corner_tolerances`)."""
     limits = (limits or TrajectoryLimits()).validated()
     points = clean_waypoints(waypoints)
     start = points[0] if start_position is None else np.asarray(start_position, dtype=float)
@@ -527,8 +594,10 @@ def design_trajectory(
         raise TrajectoryError(f'start_position must be a finite 3-vector, got {start}')
     path = clean_waypoints(np.vstack([start, points]))
     n1, n2 = limits.filter_lengths
-    motion = _raw_motion(path, limits)
-    return Trajectory(start_time, start, motion, np.zeros((n1 + n2, 3)), limits, yaw, points)
+    motion = _raw_motion(path, limits, tolerance=corner_tolerances(path, limits, corner_room))
+    return Trajectory(
+        start_time, start, motion, np.zeros((n1 + n2, 3)), limits, yaw, points, corner_room
+    )
 
 
 def lead_distance(limits: TrajectoryLimits, velocity: np.ndarray) -> np.ndarray:
@@ -545,6 +614,7 @@ def design_from_state(
     velocity: np.ndarray,
     start_time: float,
     yaw: float = 0.0,
+    corner_room: CornerRoom | None = None,
 ) -> Trajectory:
     """A trajectory from ``position`` moving at ``velocity`` (the vehicle's state) onto
     ``waypoints`` (N, 3): from their point nearest to where the raw motion is, to their end.
@@ -568,6 +638,8 @@ def design_from_state(
     history = np.tile(velocity, (n1 + n2, 1))
 
     def make(motion: RawMotion) -> Trajectory:
-        return Trajectory(start_time, position, motion, history, limits, yaw, points)
+        return Trajectory(start_time, position, motion, history, limits, yaw, points, corner_room)
 
-    return _link_design(make, clean_waypoints(path), limits, speed, velocity, (), history)
+    return _link_design(
+        make, clean_waypoints(path), limits, speed, velocity, (), history, corner_room
+    )

@@ -1,6 +1,9 @@
 """quad_controller_node's parameters at run time: each is applied (the node's behaviour
 changes) or refused as read-only. Callbacks are driven directly, in sim time."""
 
+import os
+import tempfile
+
 import numpy as np
 import pytest
 import rclpy
@@ -114,6 +117,43 @@ def applies_corner_tolerance(node):
     assert cut(node.core.trajectory) < wide / 2
 
 
+OPEN_FIELD = """name: open
+field:
+  size: [40.0, 40.0]
+start: [2.0, 2.0]
+goal: [30.0, 30.0]
+altitude: 1.0
+obstacles: []
+"""
+
+
+def applies_open_corner_tolerance(_node):
+    # Corners are cut by the room the scenario leaves: a node that knows a world.
+    with tempfile.TemporaryDirectory() as folder:
+        path = os.path.join(folder, 'open.yaml')
+        with open(path, 'w') as f:
+            f.write(OPEN_FIELD)
+        context = Context()
+        rclpy.init(context=context)
+        node = ControllerNode(
+            context=context,
+            parameter_overrides=[
+                Parameter('use_sim_time', value=True),
+                Parameter('scenario_file', value=path),
+            ],
+        )
+        node._traj_pub.publish = lambda _msg: None
+        try:
+            points = ((2.0, 2.0, 1.0), (20.0, 2.0, 1.0), (20.0, 20.0, 1.0))
+            wide = flying(node, points).duration
+            set_ok(node, 'open_corner_tolerance', 0.1)  # = corner_tolerance: no room taken
+            assert node.core.limits.open_corner_tolerance == 0.1
+            assert node.core.trajectory.duration > wide + 0.5
+        finally:
+            node.destroy_node()
+            context.try_shutdown()
+
+
 def applies_wait_for_plan(node):
     odometry(node, 0.0)
     assert node.commands_sent == 0  # waits for a plan
@@ -138,6 +178,7 @@ APPLIED = {
     'max_acceleration': applies_max_acceleration,
     'max_jerk': applies_max_jerk,
     'corner_tolerance': applies_corner_tolerance,
+    'open_corner_tolerance': applies_open_corner_tolerance,
     'wait_for_plan': applies_wait_for_plan,
     'trajectory_sample_period': applies_trajectory_sample_period,
 }
