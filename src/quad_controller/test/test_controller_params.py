@@ -1,6 +1,7 @@
 """quad_controller_node's parameters at run time: each is applied (the node's behaviour
 changes) or refused as read-only. Callbacks are driven directly, in sim time."""
 
+import contextlib
 import os
 import tempfile
 
@@ -16,23 +17,29 @@ from apf_common import topics
 from quad_controller.controller_node import PARAMS, ControllerNode
 
 
-@pytest.fixture
-def controller():
+@contextlib.contextmanager
+def controller_node(*overrides: Parameter):
+    """A controller node on sim time with ``overrides``, in a context of its own."""
     context = Context()
     rclpy.init(context=context)
-    # These plans lie in no scenario: only the checks that need no world apply.
     node = ControllerNode(
         context=context,
-        parameter_overrides=[
-            Parameter('use_sim_time', value=True),
-            Parameter('plan_world_check', value=False),
-        ],
+        parameter_overrides=[Parameter('use_sim_time', value=True), *overrides],
     )
     node.trajectories = []
     node._traj_pub.publish = node.trajectories.append  # what the node publishes
-    yield node
-    node.destroy_node()
-    context.try_shutdown()
+    try:
+        yield node
+    finally:
+        node.destroy_node()
+        context.try_shutdown()
+
+
+@pytest.fixture
+def controller():
+    # These plans lie in no scenario: only the checks that need no world apply.
+    with controller_node(Parameter('plan_world_check', value=False)) as node:
+        yield node
 
 
 def plan(node, points, frame=topics.MAP_FRAME):
@@ -133,25 +140,12 @@ def applies_open_corner_tolerance(_node):
         path = os.path.join(folder, 'open.yaml')
         with open(path, 'w') as f:
             f.write(OPEN_FIELD)
-        context = Context()
-        rclpy.init(context=context)
-        node = ControllerNode(
-            context=context,
-            parameter_overrides=[
-                Parameter('use_sim_time', value=True),
-                Parameter('scenario_file', value=path),
-            ],
-        )
-        node._traj_pub.publish = lambda _msg: None
-        try:
+        with controller_node(Parameter('scenario_file', value=path)) as node:
             points = ((2.0, 2.0, 1.0), (20.0, 2.0, 1.0), (20.0, 20.0, 1.0))
             wide = flying(node, points).duration
             set_ok(node, 'open_corner_tolerance', 0.1)  # = corner_tolerance: no room taken
             assert node.core.limits.open_corner_tolerance == 0.1
             assert node.core.trajectory.duration > wide + 0.5
-        finally:
-            node.destroy_node()
-            context.try_shutdown()
 
 
 def applies_wait_for_plan(node):

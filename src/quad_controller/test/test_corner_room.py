@@ -1,11 +1,10 @@
 """Corners cut by the room the known world leaves: open corners faster, corners by an
 obstacle no closer to it than ``corner_tolerance`` allows."""
 
-import itertools
-
 import numpy as np
 import pytest
 
+from apf_world.clearance import point_segment_distance
 from apf_world.scenario import Obstacle, PlannerSettings, Scenario
 from quad_controller.flight import FlightController
 from quad_controller.plan_check import CORNER_MARGIN, KnownWorld
@@ -24,11 +23,7 @@ OPEN = lambda points: np.full(len(points), 10.0)  # noqa: E731 (nothing near any
 
 
 def distance_to_polyline(points, polyline):
-    best = np.full(len(points), np.inf)
-    for a, b in itertools.pairwise(polyline):
-        w = np.clip((points - a) @ (b - a) / ((b - a) @ (b - a)), 0.0, 1.0)
-        best = np.minimum(best, np.linalg.norm(points - (a + np.outer(w, b - a)), axis=1))
-    return best
+    return point_segment_distance(points[:, None], polyline[None, :-1], polyline[None, 1:]).min(1)
 
 
 def reference(trajectory):
