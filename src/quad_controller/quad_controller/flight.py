@@ -37,6 +37,7 @@ from quad_controller.plan_check import (
 )
 from quad_controller.reactive import Evasion, EvasionSettings, ObstacleTrack, evade
 from quad_controller.trajectory import (
+    CornerRoom,
     ReferencePoint,
     Trajectory,
     TrajectoryError,
@@ -195,7 +196,7 @@ class FlightController:
             return self._design(tail_from_nearest(points, here), here, now)
 
     @property
-    def corner_room(self):
+    def corner_room(self) -> CornerRoom | None:
         """The known world's room to cut the trajectory's corners (None: no world known,
         corners are cut by ``corner_tolerance`` only)."""
         return None if self.world is None else self.world.corner_room

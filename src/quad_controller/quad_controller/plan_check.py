@@ -154,7 +154,7 @@ class KnownWorld:
         Moving obstacles give no room and take none: the planner plans around where they
         are going, the reactive layer around where they are."""
         p = np.atleast_2d(np.asarray(points, dtype=float))[:, :2]
-        cap = self.radius + CORNER_MARGIN + 1.0  # beyond any open_corner_tolerance in use
+        cap = self.radius + CORNER_MARGIN + 2.0  # the node's largest open_corner_tolerance
         room = np.empty(len(p))
         for first in range(0, len(p), SEGMENT_CHUNK):
             chunk = p[first : first + SEGMENT_CHUNK]
