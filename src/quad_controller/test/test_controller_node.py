@@ -171,7 +171,9 @@ def test_plan_and_odometry_give_commands_at_the_control_rate(graph):
     assert replanned.points[-1].transforms[0].translation.z == pytest.approx(1.2)
 
 
-def test_nan_odometry_gives_the_hover_command(graph):
+def _planned(graph):
+    """A plan taken by the controller: (controller, executor, the rotor commands it sends,
+    a publisher of odometry to it)."""
     controller, probe, executor = graph
     commands = []
     probe.create_subscription(JointState, topics.ROTOR_SPEED_CMD, commands.append, qos.CONTROL)
@@ -179,6 +181,11 @@ def test_nan_odometry_gives_the_hover_command(graph):
     pub_plan = probe.create_publisher(Path, topics.PLAN, qos.LATCHED)
     pub_plan.publish(path_message([(0.0, 0.0, 1.0), (2.0, 0.0, 1.0)]))
     assert spin_until(executor, lambda: controller.core.plan is not None)
+    return controller, executor, commands, pub_odom
+
+
+def test_nan_odometry_gives_the_hover_command(graph):
+    controller, executor, commands, pub_odom = _planned(graph)
     odom = Odometry()
     odom.pose.pose.orientation.w = 1.0
     odom.pose.pose.position.x = float('nan')
@@ -193,13 +200,7 @@ def test_bytes_that_are_not_an_odometry_are_counted_and_never_answered(graph):
     """The controller reads quad/odom from its bytes: a peer that publishes anything else
     on the topic (serialized junk) gets no command out of it, and good odometry after it
     is flown as before."""
-    controller, probe, executor = graph
-    commands = []
-    probe.create_subscription(JointState, topics.ROTOR_SPEED_CMD, commands.append, qos.CONTROL)
-    pub_odom = probe.create_publisher(Odometry, topics.ODOM, qos.CONTROL)
-    pub_plan = probe.create_publisher(Path, topics.PLAN, qos.LATCHED)
-    pub_plan.publish(path_message([(0.0, 0.0, 1.0), (2.0, 0.0, 1.0)]))
-    assert spin_until(executor, lambda: controller.core.plan is not None)
+    controller, executor, commands, pub_odom = _planned(graph)
     for junk in (b'\x00\x01\x00\x00' + b'\xff' * 40, b'\x07\x07'):
         pub_odom.publish(junk)  # bytes: published as they are
     assert spin_until(executor, lambda: controller.odometry_undecodable == 2)
