@@ -12,7 +12,12 @@ Run: .venv/bin/python bench/bench_controller.py [--repeats N]
 2. Step time: FlightController.on_odometry (reference sample + eqs. 10-12 + mixer) against
    two baselines measured here: the bare eq. 11 arithmetic in numpy, and the simulator's
    cost of one control period (10 RK4 steps), which the controller runs beside.
-3. Plans from the graph (docs/controller.md, 'Plans from the graph'): the cost of the
+3. The reactive layer (docs/controller.md, 'The reactive layer', 'The escape check'):
+   quad_controller.reactive.evade cruising at 1 m/s with no mover within reach, with
+   four movers within reach of a plan that stays clear of them, and with one that the
+   plan meets (the escape check flies its fan of commands forward), against the
+   controller step above.
+4. Plans from the graph (docs/controller.md, 'Plans from the graph'): the cost of the
    checks on the paper's plan and on 100,000 waypoints in its field, of designing a
    plan at the default length limit (1000 m), and the time and peak memory of refusing
    the design of a plan to (1e9, 1e9).
@@ -30,11 +35,18 @@ import tracemalloc
 import numpy as np
 
 from apf_common.argtypes import positive_int
+from apf_world.scenario import Obstacle
 from quad_controller.closed_loop import fly
 from quad_controller.control import NestedPDController
 from quad_controller.flight import FlightController
 from quad_controller.plan_check import KnownWorld, PlanLimits, checked_waypoints
-from quad_controller.trajectory import TrajectoryError, TrajectoryLimits, design_trajectory
+from quad_controller.reactive import EvasionSettings, evade
+from quad_controller.trajectory import (
+    ReferencePoint,
+    TrajectoryError,
+    TrajectoryLimits,
+    design_trajectory,
+)
 from quad_model.vehicle import VehicleParams, vehicle_radius
 from quad_sim.dynamics import QuadrotorDynamics
 
@@ -160,8 +172,46 @@ def main(argv: list[str] | None = None) -> int:
     print(f'{"trajectory design, paper path":44} {t_design * 1e6:9.0f} {t_design / t_ctrl:7.0f}')
     print(f'{"replan mid-flight, paper path":44} {t_replan * 1e6:9.0f} {t_replan / t_ctrl:7.0f}')
     print(f'\ncontrol budget at 100 Hz: {t_ctrl / 0.01 * 100:.2f} % of a core')
+    reactive_steps(args.repeats, t_ctrl)
     plan_checks(params, path)
     return 0
+
+
+def reactive_steps(repeats: int, t_ctrl: float) -> None:
+    settings = EvasionSettings(field_size=(14.0, 8.0))
+    x, v = np.array([5.0, 4.0, 1.0]), np.array([1.0, 0.0, 0.0])
+    planned = ReferencePoint(0.0, x.copy(), v.copy(), np.zeros(3), 0.0)
+
+    def movers(y0: float) -> list[Obstacle]:
+        return [
+            Obstacle(
+                f'mover_{i}',
+                1.0,
+                center=np.array([7.0 + 0.3 * i, y0 - 0.2 * i]),
+                radius=0.3,
+                velocity=np.array([0.0, 0.6]),
+            )
+            for i in range(4)
+        ]
+
+    def straight_on(times: np.ndarray) -> np.ndarray:
+        return x[:2] + np.outer(times, v[:2])
+
+    cases = (
+        ('no mover within reach', [], None),
+        ('4 movers within reach, plan clear', movers(6.5), straight_on),
+        ('4 movers, the plan meets one: escape', movers(3.0), straight_on),
+    )
+    print(f'\n{"reactive layer step (evade)":44} {"us/call":>9} {"ratio":>7}')
+    for name, obstacles, path in cases:
+        out = evade(settings, planned, x, v, obstacles, planned_path=path)
+
+        def step(o: list[Obstacle] = obstacles, p=path) -> None:
+            evade(settings, planned, x, v, o, planned_path=p)
+
+        t = time_per_call(step, max(1, repeats // 10))
+        note = ' (escaped)' if out.escaped else ''
+        print(f'{name + note:44} {t * 1e6:9.1f} {t / t_ctrl:7.2f}')
 
 
 def plan_checks(params: VehicleParams, path: np.ndarray) -> None:

@@ -10,7 +10,8 @@ Every field is flown three times, in the same run:
   has no time to beat and is listed, not scored);
 - ``today``: the planner and controller as they were (snapshot plans, no prediction, no
   reactive layer);
-- ``moving``: the planner's prediction (``prediction_horizon``) and the reactive layer.
+- ``moving``: the planner's prediction (``prediction_horizon``) and the reactive layer,
+  with its escape check (the defaults).
 
 The flights run through the same cores as the nodes, in-process and in lockstep (not
 through the ROS nodes): the planner core (``apf_planner.planner.plan``, method hybrid)

@@ -3,8 +3,8 @@ of an evasive action of the controller's reactive layer, read by the mission mon
 the analysis and the plots. No ROS here.
 
 A start has ``stamp`` (the odometry's, sim s), ``obstacle`` and ``clearance_m`` (from the
-vehicle's surface); an end has ``stamp``, ``started``, ``duration_s``, ``obstacles`` and
-``min_clearance_m``.
+vehicle's surface); an end has ``stamp``, ``started``, ``duration_s``, ``obstacles``,
+``min_clearance_m`` and ``escape_steps`` (absent from records of older bags).
 """
 
 from __future__ import annotations
@@ -39,7 +39,9 @@ def describe(record: dict[str, Any]) -> str:
         near = f', closest {clearance:.2f} m' if isinstance(clearance, int | float) else ''
         duration = record.get('duration_s')
         took = f' after {duration:.2f} s' if isinstance(duration, int | float) else ''
-        return f'{when}end evading {which}{took}{near}'
+        steps = record.get('escape_steps')
+        escaped = f', escape check {steps} steps' if isinstance(steps, int) and steps > 0 else ''
+        return f'{when}end evading {which}{took}{near}{escaped}'
     clearance = record.get('clearance_m')
     near = f' at {clearance:.2f} m' if isinstance(clearance, int | float) else ''
     kind = 'start' if is_start(record) else str(record.get('kind', '?'))

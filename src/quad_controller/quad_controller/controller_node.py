@@ -277,7 +277,7 @@ PARAMS = (
     ),
     ParamSpec(
         'evasion_influence_distance',
-        0.5,
+        0.3,
         'd0 of the reactive layer (Table I: threshold distance to realize the impact): it acts '
         "where the effective distance from the robot's surface is within this",
         min=0.05,
@@ -309,6 +309,25 @@ PARAMS = (
         min=0.0,
         max=60.0,
         unit='s',
+    ),
+    ParamSpec(
+        'evasion_escape_horizon',
+        2.0,
+        "the escape check: the layer's command is flown forward this long against the movers' "
+        'predicted tracks; one that comes within evasion_escape_margin is replaced by the '
+        'nearest command at a_max that keeps it (0: no check)',
+        min=0.0,
+        max=10.0,
+        unit='s',
+    ),
+    ParamSpec(
+        'evasion_escape_margin',
+        0.2,
+        "the escape check: the least predicted clearance of the robot's surface to a mover, "
+        'static obstacle or wall that a command must keep',
+        min=0.0,
+        max=5.0,
+        unit='m',
     ),
     ParamSpec(
         'evasion_static_influence',
@@ -551,6 +570,8 @@ class ControllerNode(Node):
             max_acceleration=p['evasion_max_acceleration'],
             reaction_time=p['evasion_reaction_time'],
             horizon=p['evasion_horizon'],
+            escape_horizon=p['evasion_escape_horizon'],
+            escape_margin=p['evasion_escape_margin'],
             tracking_error_limit=p['evasion_tracking_error_limit'],
             static_influence=p['evasion_static_influence'],
             field_size=tuple(float(v) for v in scenario.field_size),

@@ -313,8 +313,22 @@ class FlightController:
         the vehicle's state onto the plan (or, with no plan, the vehicle holds where it is).
         """
         obstacles = self.obstacles.at(stamp)
+        path = None
+        if self.trajectory is not None:
+            trajectory = self.trajectory
+
+            def path(times: np.ndarray) -> np.ndarray:  # where the plan will have it
+                return trajectory.sample_many(stamp + times)[0]
+
         ev: Evasion = evade(
-            self.evasion, planned, position, velocity, obstacles, self.evading, acceleration
+            self.evasion,
+            planned,
+            position,
+            velocity,
+            obstacles,
+            self.evading,
+            acceleration,
+            path,
         )
         record = None
         if ev.active:
@@ -335,8 +349,9 @@ class FlightController:
                     'mode': TRACKING if self.trajectory is not None else HOLDING,
                 }
                 self._episode = {'start': stamp, 'min_clearance': threat.clearance,
-                                 'obstacles': []}  # fmt: skip
+                                 'obstacles': [], 'escape_steps': 0}  # fmt: skip
             episode = self._episode
+            episode['escape_steps'] += int(ev.escaped)
             for t in ev.threats:
                 episode['min_clearance'] = min(episode['min_clearance'], t.clearance)
                 if t.name not in episode['obstacles']:
@@ -362,7 +377,12 @@ class FlightController:
                 handback = 'previous trajectory'
         else:
             self.hold_position = np.array([position[0], position[1], self.hold_position[2]])
-        episode = self._episode or {'start': stamp, 'min_clearance': math.inf, 'obstacles': []}
+        episode = self._episode or {
+            'start': stamp,
+            'min_clearance': math.inf,
+            'obstacles': [],
+            'escape_steps': 0,
+        }
         record = {
             'kind': 'evasion_end',
             'stamp': stamp,
@@ -371,6 +391,7 @@ class FlightController:
             'duration_s': round(stamp - episode['start'], 6),
             'obstacles': episode['obstacles'],
             'min_clearance_m': round(float(episode['min_clearance']), 4),
+            'escape_steps': episode['escape_steps'],
             'position': [round(float(v), 4) for v in position[:2]],
             'handback': handback,
         }

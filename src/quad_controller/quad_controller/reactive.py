@@ -33,13 +33,20 @@ or wall whose effective distance is within ``static_influence`` (it brakes the a
 instead). The reference handed to eq. 11 is ``(x, v, command)`` in x and y: no position or
 velocity error, so eq. 11 commands exactly that. Outside an evasive action the reference
 is the planned one, exactly. :func:`evade` is a pure function of its inputs: the odometry
-at t, the obstacles where they are at t, the planned reference at t.
+at t, the obstacles where they are at t, the planned reference at t (and where it will be).
+
+The escape check (:mod:`quad_controller.escape`). The command is flown forward for
+``escape_horizon`` against the movers' predicted tracks; one that would come within
+``escape_margin`` of a mover, static obstacle or wall is replaced by the nearest command
+of a fan at a_max that keeps it. With no action under way and the field not acting, the
+planned reference flown forward the same way raises the alarm: the check then acts on the
+plan's own command, and an action starts before the field would.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -47,6 +54,7 @@ import numpy as np
 from apf_world.motion import propagate
 from apf_world.scenario import Obstacle
 from apf_world.walls import WALL_NAMES, wall_gaps
+from quad_controller.escape import STEP, escape, mover_track, predicted_clearance
 from quad_controller.trajectory import ReferencePoint
 
 MIN_DISTANCE = 0.02  # m: the effective distance is floored here (the repulsion is unbounded)
@@ -66,7 +74,7 @@ class EvasionSettings:
 
     enabled: bool = True
     repulsive_gain: float = 0.5  # RFC of the layer, m^3/s^2 (an acceleration at 1 m is RFC)
-    influence_distance: float = 0.5  # d0: acts within this (effective) surface distance, m
+    influence_distance: float = 0.3  # d0: acts within this (effective) surface distance, m
     robot_radius: float = 0.322  # R: distances are from the robot's surface, m
     max_speed: float = 1.0  # m/s: the evasion never speeds the vehicle beyond this
     max_acceleration: float = 2.5  # a_max: the evasion's acceleration limit, m/s^2
@@ -74,6 +82,8 @@ class EvasionSettings:
     tracking_error_limit: float = 0.3  # m: the pull back to the plan during an episode
     static_influence: float = 0.5  # m: statics and walls constrain the evasion within this
     horizon: float = 3.0  # s: an obstacle whose relative motion passes farther than d0 is ignored
+    escape_horizon: float = 2.0  # s: the command is flown forward this long (0: no check)
+    escape_margin: float = 0.2  # m: the predicted clearance a command must keep
     position_gains: tuple[float, float] = (1.0, 1.0)  # eq. 11's kp, kd in x and y
     field_size: tuple[float, float] | None = None  # the walls (None: no walls)
 
@@ -83,7 +93,7 @@ class EvasionSettings:
             if not math.isfinite(value) or value <= 0.0:
                 raise EvasionError(f'{key} must be positive and finite, got {value}')
         for key in ('robot_radius', 'reaction_time', 'tracking_error_limit', 'static_influence',
-                    'horizon'):  # fmt: skip
+                    'horizon', 'escape_horizon', 'escape_margin'):  # fmt: skip
             value = getattr(self, key)
             if not math.isfinite(value) or value < 0.0:
                 raise EvasionError(f'{key} must be non-negative and finite, got {value}')
@@ -110,10 +120,11 @@ class Evasion:
     acceleration: np.ndarray  # a_ev (xy, m/s^2)
     threats: tuple[Threat, ...] = field(default_factory=tuple)
     constrained: bool = False  # a static obstacle or wall constrained the command
+    escaped: bool = False  # the escape check replaced the command (quad_controller.escape)
 
     @property
     def active(self) -> bool:
-        return self.weight > 0.0
+        return self.weight > 0.0 or self.escaped
 
     @property
     def main_threat(self) -> Threat | None:
@@ -181,6 +192,47 @@ class ObstacleTrack:
         return tuple(propagate(o, t - stamp, self.field_size) for o in obstacles)
 
 
+def _within_reach(o: Obstacle, x: np.ndarray, horizon: float, settings: EvasionSettings) -> bool:
+    """Whether mover ``o`` can come within reach of the vehicle over ``horizon``."""
+    speed = math.hypot(*np.asarray(o.velocity, dtype=float)[:2])
+    reach = (speed + settings.max_speed) * horizon + settings.robot_radius
+    return _boundary(o, x)[0] <= reach
+
+
+def _plan_alarm(
+    settings: EvasionSettings,
+    planned_path: Callable[[np.ndarray], np.ndarray] | None,
+    x: np.ndarray,
+    v: np.ndarray,
+    movers: Sequence[Obstacle],
+    tracks: dict[str, np.ndarray],
+) -> Threat | None:
+    """A mover the planned reference meets before the field acts: the planned positions
+    over the escape horizon come within the escape margin of its predicted track. The
+    threat has weight 0: the escape check alone acts on it."""
+    if planned_path is None or not movers:
+        return None
+    steps = _escape_steps(settings)
+    path = np.asarray(planned_path(STEP * np.arange(1, steps + 1)), dtype=float)[None, :, :2]
+    worst = None
+    for o in movers:
+        clear = float(predicted_clearance(path, [o], None, settings.robot_radius, tracks)[0])
+        if clear < settings.escape_margin and (worst is None or clear < worst[1]):
+            worst = (o, clear)
+    if worst is None:
+        return None
+    o, _ = worst
+    signed, normal = _boundary(o, x)
+    s = signed - settings.robot_radius
+    closing = max(0.0, float((np.asarray(o.velocity, dtype=float) - v) @ normal))
+    s_eff = s - closing**2 / (2.0 * settings.max_acceleration) - closing * settings.reaction_time
+    return Threat(o.name, float(s), float(s_eff), closing, 0.0)
+
+
+def _escape_steps(settings: EvasionSettings) -> int:
+    return max(1, math.ceil(settings.escape_horizon / STEP - 1e-9))
+
+
 def _clip_norm(v: np.ndarray, limit: float) -> np.ndarray:
     n = math.hypot(v[0], v[1])
     return v * (limit / n) if n > limit else v
@@ -229,6 +281,7 @@ def _constrain(
     v: np.ndarray,
     obstacles: Sequence[Obstacle],
     v_soon: np.ndarray | None = None,
+    sources: list[tuple[str, float, np.ndarray]] | None = None,
 ) -> tuple[np.ndarray, bool]:
     """The command within the limits, during an evasion: never towards a static obstacle or
     wall whose effective distance (as for the moving ones, at the speed towards it) is
@@ -236,13 +289,16 @@ def _constrain(
     ``max_acceleration``, and never speeding up beyond ``max_speed``. Also says whether a
     static obstacle or wall constrained it. ``v_soon``: the velocity the vehicle will have
     once its tilt follows (the attitude loop lags the command): the speed limit and the
-    braking look at the larger of it and ``v``."""
+    braking look at the larger of it and ``v``. ``sources``: :func:`_static_sources` at
+    ``x``, when already made."""
     if v_soon is None:
         v_soon = v
     a_max, tau = settings.max_acceleration, settings.reaction_time
     a = _clip_norm(command, a_max)
     constrained = False
-    for _, signed, normal in _static_sources(obstacles, settings.field_size, x):
+    if sources is None:
+        sources = _static_sources(obstacles, settings.field_size, x)
+    for _, signed, normal in sources:
         s = signed - settings.robot_radius
         approach = max(0.0, -float(v @ normal), -float(v_soon @ normal))
         if s - approach * approach / (2.0 * a_max) - approach * tau > settings.static_influence:
@@ -317,6 +373,7 @@ def evade(
     obstacles: Sequence[Obstacle],
     in_episode: bool = False,
     acceleration: np.ndarray | None = None,
+    planned_path: Callable[[np.ndarray], np.ndarray] | None = None,
 ) -> Evasion:
     """The reference to track at this step (see the module's docstring).
 
@@ -325,7 +382,10 @@ def evade(
     ``in_episode``: an evasion is under way (its tail, w = 0, keeps the tracking error
     clipped until the controller hands back to the plan). ``acceleration``: the vehicle's
     horizontal acceleration now (from its tilt); the limits are kept on the velocity it
-    leads to over the reaction time.
+    leads to over the reaction time, and the escape check starts from it.
+    ``planned_path``: where the planned reference will be (positions, xy) at the times
+    (s from now) it is given; with it, a plan that meets a mover's predicted track within
+    the escape margin starts the escape check before the field acts.
     """
     zero = np.zeros(2)
     if not settings.enabled:
@@ -369,9 +429,23 @@ def evade(
         weight = min(1.0, max(0.0, 2.0 * (d0 - s_eff) / d0))
         threats.append(Threat(o.name, float(s), float(s_eff), float(closing), float(weight)))
     weight = max((t.weight for t in threats), default=0.0)
+    checked = settings.escape_horizon > 0.0 and (
+        bool(threats) or (not in_episode and planned_path is not None)
+    )
+    movers, tracks = [], {}
+    if checked:
+        # The movers that can come within reach over the escape horizon, and their tracks.
+        horizon, steps = settings.escape_horizon, _escape_steps(settings)
+        movers = [o for o in obstacles if o.is_moving and _within_reach(o, x, horizon, settings)]
+        tracks = {o.name: mover_track(o, steps, settings.field_size) for o in movers}
     if not threats and not in_episode:
-        return Evasion(planned, 0.0, zero)
-    if threats:
+        # The plan meeting a mover starts an action before the field acts (its tail is
+        # left to the field: an alarm renewed all along it delayed the hand-back).
+        alarm = _plan_alarm(settings, planned_path, x, v, movers, tracks) if checked else None
+        if alarm is None:
+            return Evasion(planned, 0.0, zero)
+        threats.append(alarm)
+    if weight > 0.0:
         total = _slide(settings, total, x, obstacles, threats)
     accel = _clip_norm(total, a_max)
     w = weight
@@ -386,6 +460,18 @@ def evade(
     command, constrained = _constrain(
         settings, (1.0 - w) * track + w * accel, x, v, obstacles, v_soon
     )
+    escaped = False
+    if threats and checked:
+        # The command flown forward must keep clear (quad_controller.escape).
+        a_now = zero if acceleration is None else np.asarray(acceleration, dtype=float)[:2]
+        statics = [o for o in obstacles if not o.is_moving]
+        sources = _static_sources(obstacles, settings.field_size, x)
+        command, _, escaped = escape(
+            command, x, v, a_now if np.all(np.isfinite(a_now)) else zero, statics + movers,
+            settings.field_size, radius, settings.max_speed, a_max, settings.reaction_time,
+            settings.escape_horizon, settings.escape_margin,
+            lambda a: _constrain(settings, a, x, v, obstacles, v_soon, sources)[0], tracks,
+        )  # fmt: skip
     position_ref = planned.position.copy()
     velocity_ref = planned.velocity.copy()
     acceleration_ref = planned.acceleration.copy()
@@ -398,4 +484,4 @@ def evade(
     reference = ReferencePoint(
         planned.time, position_ref, velocity_ref, acceleration_ref, planned.yaw, jerk_ref
     )
-    return Evasion(reference, w, accel, tuple(threats), constrained)
+    return Evasion(reference, w, accel, tuple(threats), constrained, escaped)

@@ -1,6 +1,8 @@
 """quad_controller_node in-process: a Path and odometry in, rotor-speed commands out at the
 control rate (lockstep: stamped like the odometry), the trajectory and the reference out."""
 
+import math
+
 import numpy as np
 import pytest
 import rclpy
@@ -475,7 +477,9 @@ def test_a_mover_on_world_obstacles_makes_an_evasive_action_on_quad_evasion(grap
     assert record['kind'] == 'evasion_start' and record['obstacle'] == 'mover'
     assert record['action'] == 1 and 0.0 <= record['stamp'] < 0.6
     assert record['closing_speed_mps'] == pytest.approx(0.8)
-    # The reference now asks to move away (-x) and aside, where the hold asked nothing.
+    # The reference now asks to move away (-x), where the hold asked nothing. (Held still by
+    # the test's odometry, the vehicle can no longer side-step a mover 0.4 m off: the
+    # escape check's prediction leaves it straight back.)
     assert spin_until(executor, lambda: len(references) >= 60)
     a = references[-1].points[0].accelerations[0].linear
-    assert a.x < -0.3 and abs(a.y) > 0.1
+    assert a.x < -0.3 and math.hypot(a.x, a.y) <= 2.5 + 1e-9

@@ -22,7 +22,8 @@ from quad_model.vehicle import VehicleParams
 from quad_sim.dynamics import QuadrotorDynamics, QuadState
 
 FIELD = (14.0, 6.0)
-SETTINGS = EvasionSettings(field_size=FIELD)
+# The field's cases were set up at Table I's d0, 0.5 m (the layer's default is 0.3 m).
+SETTINGS = EvasionSettings(field_size=FIELD, influence_distance=0.5)
 
 
 def _mover(center, velocity, radius=0.4, name='mover') -> Obstacle:
@@ -180,6 +181,7 @@ def test_evasive_actions_are_recorded_and_handed_back_to_the_plan():
     start_record, end_record = records[0], records[1]
     assert start_record['obstacle'] == 'mover' and start_record['action'] == 1
     assert end_record['handback'] == 'plan' and end_record['duration_s'] > 0.0
+    assert isinstance(end_record['escape_steps'], int) and end_record['escape_steps'] >= 0
     assert end_record['stamp'] > start_record['stamp']
     assert np.linalg.norm(state.position[:2] - [12.0, 3.0]) < 0.5  # on to the goal
 
@@ -203,7 +205,8 @@ def test_the_node_defaults_are_the_core_defaults():
     defaults = {p.name: p.default for p in PARAMS}
     core = EvasionSettings()
     for name in ('repulsive_gain', 'influence_distance', 'max_acceleration', 'reaction_time',
-                 'horizon', 'static_influence', 'tracking_error_limit'):  # fmt: skip
+                 'horizon', 'escape_horizon', 'escape_margin', 'static_influence',
+                 'tracking_error_limit'):  # fmt: skip
         assert defaults[f'evasion_{name}'] == getattr(core, name), name
 
 
