@@ -17,7 +17,8 @@ to every mover, static obstacle and wall.
 The choice. A command whose predicted clearance is at least ``margin`` is kept. Otherwise
 a fan of commands at ``a_max`` (and one against the velocity) is predicted the same way.
 The one nearest the field's command that keeps ``margin`` is taken (of equally near ones,
-the one with the most clearance); when none does, the one with the most clearance.
+the one with the most clearance); when none does, the one with the most clearance, unless
+that has no more than the command itself.
 No ROS, numpy only.
 """
 
@@ -159,7 +160,7 @@ def escape(
     layer would actually give (its limits); the identity when None. ``tracks``: the
     movers' :func:`mover_track` by name, when already made."""
     limit = constrain or (lambda a: a)
-    commands = np.vstack([np.asarray(command, dtype=float)[None, :2]])
+    commands = np.asarray(command, dtype=float)[None, :2]
     paths = predicted_motion(
         position, velocity, acceleration, commands, horizon, reaction_time, max_speed
     )
