@@ -454,22 +454,22 @@ def evade(
     kp, kd = settings.position_gains
     error = _clip_norm(planned.position[:2] - x, settings.tracking_error_limit)
     track = planned.acceleration[:2] + kd * (planned.velocity[:2] - v) + kp * error
-    v_soon = v
+    a_now = zero  # the horizontal acceleration now, when known and finite
     if acceleration is not None and np.all(np.isfinite(acceleration)):
-        v_soon = v + settings.reaction_time * np.asarray(acceleration, dtype=float)[:2]
+        a_now = np.asarray(acceleration, dtype=float)[:2]
+    v_soon = v + settings.reaction_time * a_now
+    sources = _static_sources(obstacles, settings.field_size, x)
     command, constrained = _constrain(
-        settings, (1.0 - w) * track + w * accel, x, v, obstacles, v_soon
+        settings, (1.0 - w) * track + w * accel, x, v, obstacles, v_soon, sources
     )
     escaped = False
     if threats and checked:
         # The command flown forward must keep clear (quad_controller.escape).
-        a_now = zero if acceleration is None else np.asarray(acceleration, dtype=float)[:2]
         statics = [o for o in obstacles if not o.is_moving]
-        sources = _static_sources(obstacles, settings.field_size, x)
         command, _, escaped = escape(
-            command, x, v, a_now if np.all(np.isfinite(a_now)) else zero, statics + movers,
-            settings.field_size, radius, settings.max_speed, a_max, settings.reaction_time,
-            settings.escape_horizon, settings.escape_margin,
+            command, x, v, a_now, statics + movers, settings.field_size, radius,
+            settings.max_speed, a_max, settings.reaction_time, settings.escape_horizon,
+            settings.escape_margin,
             lambda a: _constrain(settings, a, x, v, obstacles, v_soon, sources)[0], tracks,
         )  # fmt: skip
     position_ref = planned.position.copy()
