@@ -86,7 +86,13 @@ def default_bag_path(
     taken: Callable[[Path], bool] | None = None,
 ) -> Path:
     """``<directory>/<name>_YYYYmmdd_HHMMSS.mcap``, with a suffix if that name is taken:
-    the file exists, or ``taken(path)`` says so (never overwrite)."""
+    the file exists, or ``taken(path)`` says so (never overwrite). ``name`` is part of a
+    file name: one with a path separator or a control character (which would put the bag
+    outside ``directory``, or into a terminal) raises ValueError."""
+    if not name or '/' in name or any(ord(c) < 0x20 or 0x7F <= ord(c) <= 0x9F for c in name):
+        raise ValueError(
+            f'{name!r} cannot be part of a file name (empty, a separator or a control character)'
+        )
     stamp = _dt.datetime.now().strftime('%Y%m%d_%H%M%S')
     directory = Path(directory)
     path = directory / f'{name}_{stamp}.mcap'

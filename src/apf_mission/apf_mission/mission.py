@@ -41,6 +41,7 @@ import sys
 import tempfile
 import threading
 import time
+import traceback
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -59,6 +60,22 @@ from apf_common import topics
 from apf_common.dds import use_discovery_profile
 from apf_common.sim_status import command_counts, command_warning
 from apf_mission.cpu_placement import describe, place, placement, usable_cpus
+from apf_mission.mission_checks import (
+    DOMAIN_VARIABLE,
+    NODE_NUMBERS,
+    RUNNER_NUMBERS,
+    MissionConfigError,
+    check_argv,
+    check_bag_path,
+    check_inside,
+    check_numbers,
+    check_owned,
+    check_path_name,
+    check_regular_file,
+    control_character,
+    printable,
+    ros_domain_id,
+)
 from apf_mission.mission_core import (
     PAPER_PATH_LENGTH_M,
     FleetJudge,
@@ -82,6 +99,7 @@ from apf_mission.mission_launch import (
 from apf_mission.mission_monitor import MissionMonitor, PlanInfo
 from apf_world.geometry import polyline_length
 from apf_world.scenario import Scenario, embedded_scenario_path, load_scenario
+from quad_model.vehicle import VehicleParamsError, load_vehicle_params
 
 if TYPE_CHECKING:  # apf_analysis is imported when the report is made
     from apf_analysis.plot_worker import PlotWorkers
@@ -311,11 +329,14 @@ class MissionResult:
             notes.append(f'the bag misses {self.messages_lost}')
         a = self.analysis or {}
         end, period = a.get('flight_end_s'), a.get('odometry_period_s') or 0.0
-        cut_short = end is not None and end < self.sim_time - 2.0 * period - 1e-9
+        verdict_at = self.sim_time
+        cut_short = (
+            end is not None and verdict_at is not None and end < verdict_at - 2.0 * period - 1e-9
+        )
         if a and cut_short and a.get('flight_end') == _end_of_recording():
             notes.append(
                 f'the bag ends at t = {end:.2f} s, before the verdict at t = '
-                f'{self.sim_time:.2f} s: the recorder fell behind the flight'
+                f'{verdict_at:.2f} s: the recorder fell behind the flight'
             )
         # The analysis's own (odometry gaps, a flight cut short): said where they are seen.
         notes += a.get('warnings') or []
@@ -366,6 +387,24 @@ class MissionResult:
                 else {}
             ),
         }
+
+
+def essential_summary(result: MissionResult, why: str) -> dict:
+    """What ``report.json`` holds when the full report cannot be made (``why``): the
+    verdict, the exit status, the bag and the nodes' exit statuses, as in the full one."""
+    return {
+        'scenario': result.scenario.name,
+        'outcome': result.outcome.value,
+        'reason': result.reason,
+        'exit_code': result.exit_code,
+        'sim_time_s': result.sim_time,
+        'wall_time_s': result.wall_time,
+        'bag': str(result.bag) if result.bag else None,
+        'bag_finalized': result.bag_finalized,
+        'report_dir': str(result.report_dir),
+        'node_exit_codes': {str(k): v for k, v in result.node_exit_codes.items()},
+        'report_error': f'the full report could not be made: {why}',
+    }
 
 
 def scenario_file(path: str | Path | None) -> str:
@@ -652,18 +691,27 @@ class MissionConflictError(RuntimeError):
     """Another mission's nodes are on the graph: their topics would mix with this one's."""
 
 
-def domain_lock(domain: str) -> TextIO:
-    """This machine's lock of ROS domain ``domain`` for one mission (an exclusive
-    ``flock`` on a file in the temporary folder; the kernel releases it when the process
-    ends, however it ends). Raises :class:`MissionConflictError` when another mission
-    holds it."""
-    path = Path(tempfile.gettempdir()) / f'apf_mission-domain-{domain}.lock'
-    handle = open(path, 'a+')  # noqa: SIM115 - held open for the mission's life
+def domain_lock(domain: int) -> TextIO:
+    """This machine's lock of ROS domain ``domain`` for one mission: an exclusive
+    ``flock`` on a file in the temporary folder (the kernel releases it when the process
+    ends, however it ends), keyed on the number rcl reads
+    (:func:`apf_mission.mission_checks.ros_domain_id`: ``7`` and ``" 7"`` are one domain).
+    Raises :class:`MissionConflictError` when another mission holds it, or its file
+    cannot be opened (another user's)."""
+    path = Path(tempfile.gettempdir()) / f'apf_mission-domain-{int(domain)}.lock'
+    try:
+        handle = open(path, 'a+')  # noqa: SIM115 - held open for the mission's life
+    except OSError as err:
+        raise MissionConflictError(
+            f'cannot take the lock of ROS_DOMAIN_ID={domain} on this machine ({path}: '
+            f'{err.strerror or err}): another user may be flying in it; set ROS_DOMAIN_ID '
+            'to a free domain'
+        ) from None
     try:
         fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
     except OSError:
         handle.seek(0)
-        holder = handle.read().strip() or 'another process'
+        holder = printable(handle.read(200).strip()) or 'another process'
         handle.close()
         raise MissionConflictError(
             f'another mission ({holder}) is flying in ROS_DOMAIN_ID={domain} on this '
@@ -687,6 +735,7 @@ def graph_conflict(
     until: Callable[[], bool] = lambda: True,
     longest: float = HELD_WAIT,
     vehicles: Sequence[str] = (),
+    domain: int | None = None,
 ) -> str:
     """Why this mission cannot start here ('' when it can): nodes of another mission seen.
 
@@ -695,6 +744,7 @@ def graph_conflict(
     longer costs nothing then), at most ``longest``; answers as soon as it sees one.
     ``vehicles``: a fleet's names: its flight nodes are looked for in the root namespace
     (the simulator) and in every vehicle's, its odometry on every vehicle's topic.
+    ``domain``: the ROS domain named in the answer (None: ``ROS_DOMAIN_ID``'s).
     """
     started = time.monotonic()
     spaces = {node.get_namespace(), *(f'/{v}' for v in vehicles), *(['/'] if vehicles else [])}
@@ -712,7 +762,8 @@ def graph_conflict(
         elapsed = time.monotonic() - started
         if elapsed >= longest or (elapsed >= wait and until()):
             return ''
-    domain = os.environ.get('ROS_DOMAIN_ID', '0')
+    if domain is None:
+        domain = ros_domain_id()
     known = [name for name in odom if not name.startswith('_')]  # names come a bit later
     by = f' ({", ".join(known)})' if known else ''
     what = ', '.join(found) if found else f'a publisher of {odom_topics[0]}{by}'
@@ -816,10 +867,12 @@ class _Printer:
             self._pending = False
 
     def note(self, text: str) -> None:
+        """A note on lines of its own (its control characters escaped: names, paths and
+        node output come from the user and the nodes)."""
         if self.quiet:
             return
         self._clear()
-        self._write(text + '\n')
+        self._write(printable(text, newlines=True) + '\n')
 
     def progress(self, line: str, now: float, force: bool = False) -> None:
         if self.quiet:
@@ -828,6 +881,7 @@ class _Printer:
         if not force and now - self._last < period:
             return
         self._last = now
+        line = printable(line)
         if self.tty:
             self._write('\r\033[K' + line)
             self._pending = not self.quiet
@@ -904,29 +958,40 @@ class MissionSetup:
     report_dir: Path
     goal: list[float]
     commands: dict[str, NodeCommand]
+    domain_id: int = 0  # ROS_DOMAIN_ID as rcl reads it (mission_checks.ros_domain_id)
 
 
 def validate(config: MissionConfig) -> MissionSetup:
-    """Phase 1: check the scenario and the bag path, build the command lines and have
-    the nodes check the parameters given to them (:func:`check_node_parameters`).
+    """Phase 1: check the configuration, the ROS domain, the scenario, the bag path, the
+    files the nodes will read and the command lines, and have the nodes check the
+    parameters given to them (:func:`check_node_parameters`).
 
-    Raises :class:`apf_world.scenario.ScenarioError` for an invalid scenario,
-    :class:`FileExistsError` when the bag already exists,
-    :class:`apf_bag.bag_writer.BagError` when its folder cannot take it and
+    Raises :class:`apf_mission.mission_checks.MissionConfigError` for a configuration
+    that cannot start (a number out of its range, a parameter the mission sets itself,
+    a malformed ``ROS_DOMAIN_ID``, a vehicle or parameter file that is not a regular
+    file, a control character in a command line, a bag name that cannot be a file),
+    :class:`apf_world.scenario.ScenarioError` for an invalid scenario,
+    :class:`apf_bag.bag_writer.BagError` when the bag's folder cannot take it and
     :class:`NodeParameterError` when a node refuses its parameters (nothing has started).
     """
+    check_config(config)
+    domain = ros_domain_id()
+    if config.scenario_path is not None:
+        bad = control_character(str(config.scenario_path))
+        if bad:
+            shown = printable(str(config.scenario_path))
+            raise MissionConfigError(
+                f'scenario {shown}: the file name has a control character ({bad})'
+            )
     scenario = load_scenario(config.scenario_path)
+    for index, spec in enumerate(scenario.vehicles if scenario.is_fleet else ()):
+        for node, params in spec.parameters.items():
+            check_owned(f'vehicles[{index}] ({spec.name}) parameters', node, params, None)
     scenario_path = scenario_file(config.scenario_path)
-    if config.bag is not None:
-        bag = Path(config.bag)
-        if bag.exists():
-            raise FileExistsError(f'{bag} exists: a bag is never overwritten')
-    else:
-        bag = default_bag_path(
-            scenario.name, config.bag_directory, taken=lambda p: report_dir_for(p).exists()
-        )
+    bag = mission_bag_path(config, scenario)
     goal = [float(scenario.goal[0]), float(scenario.goal[1]), float(scenario.altitude)]
     commands = node_commands(config, scenario_path, bag, scenario)
+    check_command_files(config, commands)
     check_node_parameters(config, commands, scenario)
     if config.record:  # last: it makes the bag's folder
         check_bag_folder(bag)
@@ -938,7 +1003,77 @@ def validate(config: MissionConfig) -> MissionSetup:
         report_dir=report_dir_for(bag),
         goal=goal,
         commands=commands,
+        domain_id=domain,
     )
+
+
+def check_config(config: MissionConfig) -> None:
+    """The configuration's own numbers and node parameters (before any file is read):
+    :class:`MissionConfigError` for a number out of its range or a parameter the mission
+    sets itself (``node_params``)."""
+    default = MissionConfig()
+    values, defaults = {}, {}
+    for option in (*NODE_NUMBERS, *RUNNER_NUMBERS):
+        values[option] = _option(config, option)
+        defaults[option] = _option(default, option)
+    check_numbers(values, defaults)
+    for node, params in config.node_params.items():
+        check_owned('node_params', node, params, 'node_params')
+
+
+def _option(config: MissionConfig, option: str) -> Any:
+    """The value of a (dotted) MissionConfig option: ``limits.sim_time``."""
+    value: Any = config
+    for part in option.split('.'):
+        value = getattr(value, part)
+    return value
+
+
+def mission_bag_path(config: MissionConfig, scenario: Scenario) -> Path:
+    """The bag: the given one, else a new one in the bag folder named after the scenario
+    (``apf_bag.recorder.default_bag_path``), which must stay inside that folder; either
+    must be a name the mission can write with its report folder beside it
+    (:func:`apf_mission.mission_checks.check_bag_path`)."""
+    if config.bag is not None:
+        bag = Path(config.bag)
+        check_bag_path(bag, 'bag')
+        return bag
+    folder = Path(config.bag_directory)
+    check_path_name(folder, 'bag folder')
+    try:
+        bag = default_bag_path(scenario.name, folder, taken=lambda p: report_dir_for(p).exists())
+    except (ValueError, OSError) as err:
+        raise MissionConfigError(
+            f'scenario name {printable(repr(scenario.name))}: cannot name the bag after it: '
+            f'{printable(str(getattr(err, "strerror", None) or err))}',
+            'bag',
+        ) from None
+    check_inside(bag, folder)
+    check_bag_path(bag, 'bag')
+    return bag
+
+
+def check_command_files(config: MissionConfig, commands: dict[str, NodeCommand]) -> None:
+    """Every command line without a control character, every parameter file a regular
+    file, and every vehicle file a node will read (the mission's, a fleet vehicle's, one
+    given as a node parameter) loaded as the nodes will (``quad_model``'s loader), once
+    ``stat`` said it is a regular file: :class:`MissionConfigError` for the first one
+    that is not."""
+    for command in commands.values():
+        check_argv(command.name, command.argv(command.executable))
+    for path in dict.fromkeys(config.params_files):
+        check_regular_file(str(path), 'params file')
+    vehicle_files: dict[str, str] = {}
+    for command in commands.values():
+        path = command.params.get('vehicle_file')
+        if isinstance(path, str) and path:
+            vehicle_files.setdefault(path, f'vehicle_file of {command.name}')
+    for path, what in vehicle_files.items():
+        check_regular_file(path, what)
+        try:
+            load_vehicle_params(path)
+        except VehicleParamsError as err:
+            raise MissionConfigError(f'{what}: {printable(str(err))}', 'vehicle_file') from None
 
 
 class Mission:
@@ -974,7 +1109,15 @@ class Mission:
         self.context = Context()
         # Every node a process, the simulator, the recorder and this one.
         use_discovery_profile(len(setup.commands) + 1)
-        rclpy.init(args=[], context=self.context, signal_handler_options=SignalHandlerOptions.NO)
+        # The domain as validate parsed it, for this process and every node it starts (rcl
+        # reads "7 " as 7: each reads the same number).
+        rclpy.init(
+            args=[],
+            context=self.context,
+            domain_id=setup.domain_id,
+            signal_handler_options=SignalHandlerOptions.NO,
+        )
+        self.environment = {**os.environ, DOMAIN_VARIABLE: str(setup.domain_id)}
         # name -> watcher ('' the one vehicle's); self.monitor is the first (on_tick's).
         self.monitors: dict[str, MissionMonitor] = {}
         for name, judge in judges.items() or [('', self.judge)]:
@@ -1023,13 +1166,14 @@ class Mission:
         if not self.config.check_graph:
             return
         try:
-            self._lock = domain_lock(os.environ.get('ROS_DOMAIN_ID', '0'))
+            self._lock = domain_lock(self.setup.domain_id)
             self._start_held()
             conflict = graph_conflict(
                 self.monitor.node,
                 self.executor,
                 self.config.graph_wait,
                 vehicles=[name for name in self.monitors if name],
+                domain=self.setup.domain_id,
                 until=lambda: all(
                     p.ready.is_set() or p.poll() is not None for p in self._held.values()
                 ),
@@ -1270,8 +1414,13 @@ class Mission:
             cpu_placement={self.setup.commands[k].name: c for k, c in self.cpu_placement.items()},
         )
         try:
+            summary = result.summary()
+            json.dumps(summary)
+        except Exception as err:  # a bug: the verdict and what is known still go out
+            summary = essential_summary(result, f'{type(err).__name__}: {err}')
+        try:
             result.report_path, result.report_error = write_report(
-                result.summary(), report_dir, config.report_fallback
+                summary, report_dir, config.report_fallback
             )
         except (TypeError, ValueError) as err:  # a value JSON cannot hold: a bug, said so
             result.report_error = f'the report cannot be written as JSON: {err}'
@@ -1379,6 +1528,20 @@ class Mission:
             or self.judge.verdict(self.monitor.wall()) is not None
         )
 
+    def runner_failed(self, err: BaseException) -> None:
+        """The runner itself failed in a phase (a bug, the machine): the mission fails
+        like a node, its traceback goes to ``logs/apf_mission.log`` in the report folder
+        and the stop and the report follow as always."""
+        log = self.setup.report_dir / 'logs' / f'{RUNNER_NODE}.log'
+        kept = ''
+        with contextlib.suppress(OSError):
+            log.parent.mkdir(parents=True, exist_ok=True)
+            log.write_text(''.join(traceback.format_exception(err)))
+            kept = f'; its traceback is in {log}'
+        self.judge.fail(
+            Outcome.NODE_FAILED, f'{RUNNER_NODE} failed: {type(err).__name__}: {err}{kept}'
+        )
+
     def wait_for(self, condition: Callable[[], bool], timeout: float, what: str) -> bool:
         """Tick until ``condition()``; False when it did not come (the mission was
         stopped, or ``timeout`` wall seconds passed: then say so and go on)."""
@@ -1423,7 +1586,8 @@ class Mission:
 
     def _process(self, key: str, hold: bool = False) -> NodeProcess:
         cmd = self.setup.commands[key]
-        return NodeProcess(cmd, self.setup.report_dir / 'logs' / f'{cmd.name}.log', hold=hold)
+        log = self.setup.report_dir / 'logs' / f'{cmd.name}.log'
+        return NodeProcess(cmd, log, env=self.environment, hold=hold)
 
     def _start_held(self) -> None:
         """Start every node process held (:meth:`check_graph`). The report folder, made
@@ -1481,6 +1645,8 @@ def run_mission(config: MissionConfig | None = None) -> MissionResult:
             phases.mark(PHASES[4])
         except LaunchError as err:
             mission.judge.fail(Outcome.NODE_FAILED, str(err))
+        except Exception as err:  # the runner's own failure: the nodes stopped, a report
+            mission.runner_failed(err)
         finally:
             mission.stop()
             phases.mark(PHASES[5])
@@ -1529,8 +1695,17 @@ def _end_of_recording() -> str:
 def format_report(result: MissionResult) -> str:
     """The report ``apf_mission`` prints at the end: the verdict and the flight's figures
     (a fleet's: one row per vehicle), then the bag, the plots, the logs."""
-    lines = _fleet_lines(result) if result.vehicles else _flight_lines(result)
-    return '\n'.join(lines + _record_lines(result))
+    try:
+        lines = _fleet_lines(result) if result.vehicles else _flight_lines(result)
+        lines += _record_lines(result)
+    except Exception as err:  # a bug: the verdict is still said, and report.json has the rest
+        lines = [
+            f'== mission {result.scenario.name}: {result.outcome.value.upper()} ({result.reason})',
+            f'  report                 cannot be shown in full ({type(err).__name__}: {err})',
+            f'  report and node logs   {result.report_dir}/',
+        ]
+    # Names, paths and reasons come from the user and the nodes: no raw control characters.
+    return '\n'.join(printable(line) for line in lines)
 
 
 def _flight_lines(result: MissionResult) -> list[str]:

@@ -10,6 +10,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from apf_common.argtypes import non_negative_float, positive_float
+from apf_mission.mission_checks import MissionConfigError, printable
 from apf_mission.mission_core import EXIT_BAD_INPUT, GoalCriteria, Limits, Outcome
 from apf_world.scenario import ScenarioError, load_scenario
 
@@ -24,6 +25,19 @@ Every node runs as its own process with use_sim_time:=true; the simulator in loc
 (each control period waits for its command), so a run gives the same flight on a busy
 machine. Node logs, report.json and the plots go to <bag>_report/ beside the bag.
 """
+
+
+# The options of MissionConfig's numbers and node parameters (a refusal names them).
+OPTIONS = {
+    'limits.sim_time': '--timeout',
+    'limits.wall_time': '--wall-timeout',
+    'criteria.tolerance': '--goal-tolerance',
+    'criteria.max_speed': '--hover-speed',
+    'criteria.hold_time': '--hold-time',
+    'real_time_factor': '--realtime-factor',
+    'control_rate': '--control-rate',
+    'node_params': '-p',
+}
 
 
 def _node_param(text: str) -> tuple[str, str, str]:
@@ -166,31 +180,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
 
     def refuse(message: str) -> int:
-        print(f'apf_mission: {message}', file=sys.stderr)
+        print(f'apf_mission: {printable(message)}', file=sys.stderr)
         return EXIT_BAD_INPUT
 
-    # Everything is checked before anything starts.
+    # Everything is checked before anything starts (the scenario first: it is quick; the
+    # rest in apf_mission.mission.validate).
     try:
         load_scenario(args.scenario)
     except ScenarioError as err:
         return refuse(str(err))
-    if args.bag is not None:
-        if args.bag.exists():
-            return refuse(f'--bag {args.bag}: exists (a bag is never overwritten)')
-        if args.bag.suffix != '.mcap':
-            return refuse(f'--bag {args.bag}: expected a .mcap file name')
-    for path in [args.vehicle, *args.params_file]:
-        if path and not Path(path).is_file():
-            return refuse(f'{path}: no such file')
-    if args.vehicle:
-        try:
-            from quad_model.vehicle import load_vehicle_params
-
-            load_vehicle_params(args.vehicle)
-        except ImportError:
-            pass
-        except (ValueError, OSError) as err:
-            return refuse(f'--vehicle {args.vehicle}: {err}')
     node_params: dict[str, dict] = {}
     for node, name, value in args.param:
         node_params.setdefault(node, {})[name] = _parse_value(value)
@@ -215,8 +213,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         limits=Limits(sim_time=args.timeout, wall_time=args.wall_timeout),
         real_time_factor=args.realtime_factor,
         control_rate=args.control_rate,
-        vehicle_file=str(Path(args.vehicle).resolve()) if args.vehicle else '',
-        params_files=[str(Path(p).resolve()) for p in args.params_file],
+        # Absolute, without looking at the files (validate does: a symbolic link loop).
+        vehicle_file=os.path.abspath(args.vehicle) if args.vehicle else '',
+        params_files=[os.path.abspath(p) for p in args.params_file],
         node_params=node_params,
         quiet=args.quiet or args.json,
     )
@@ -225,6 +224,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:  # a Ctrl-C before the nodes were started or after the report
         print('apf_mission: interrupted', file=sys.stderr)
         return 130
+    except MissionConfigError as err:
+        option = OPTIONS.get(err.option or '')
+        return refuse(f'{option}: {err}' if option else str(err))
     except (
         ScenarioError,
         FileExistsError,
@@ -237,7 +239,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f'apf_mission: {err}', file=sys.stderr)
         return Outcome.NODE_FAILED.exit_code
     except OSError as err:
-        return refuse(f'cannot write the bag or the report: {err}')
+        return refuse(f'cannot write the bag or the report: {err.strerror or err}')
     text = json.dumps(result.summary(), indent=2) if args.json else format_report(result)
     try:
         print(text, flush=True)

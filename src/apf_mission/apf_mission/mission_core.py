@@ -141,9 +141,9 @@ class MissionJudge:
             where = status.get('position')
             at = ''
             if isinstance(where, list | tuple) and len(where) >= 2:
-                at = ' at (' + ', '.join(f'{float(v):.2f}' for v in where) + ')'
+                at = ' at (' + ', '.join(_number_text(v) for v in where) + ')'
             t = status.get('time')
-            when = f' t = {float(t):.2f} s' if isinstance(t, int | float) else ''
+            when = f' t = {_number_text(t)} s' if _is_number(t) else ''
             self._verdict = Verdict(
                 Outcome.COLLIDED,
                 f'collision with {what}' + (f' ({kind})' if kind else '') + at + when,
@@ -406,14 +406,25 @@ def format_fleet_progress(progress: FleetProgress) -> str:
     return f't {t} s | {progress.vehicles} vehicles: {", ".join(parts)} | {rtf}x real time'
 
 
+def _is_number(value: object) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool)
+
+
+def _number_text(value: object, digits: int = 2) -> str:
+    """A number of a message (anyone can publish on the topics) as text; '?' if it is
+    none."""
+    return f'{value:.{digits}f}' if _is_number(value) else '?'
+
+
 def format_event(event: dict) -> str:
     """A ``planner/events`` event as one line: a local minimum in the paper's terms, or
-    where the navigation function took over."""
+    where the navigation function took over. Anyone can publish on the topic: what is
+    not the type it should be reads as '?'."""
 
     def xy(key: str) -> str:
         value = event.get(key)
         if isinstance(value, list | tuple) and len(value) >= 2:
-            return f'({float(value[0]):.2f}, {float(value[1]):.2f})'
+            return f'({_number_text(value[0])}, {_number_text(value[1])})'
         return '?'
 
     if event_kind(event) == FALLBACK:
@@ -421,9 +432,14 @@ def format_event(event: dict) -> str:
             f'verlet {event.get("verlet_status", "?")}: the navigation function took over at '
             f'{xy("position")} (plan {event.get("status", "?")})'
         )
-    distances = event.get('distances_m') or {}
-    dist = ', '.join(f'{name} {float(d):.3f} m' for name, d in distances.items())
-    neglected = ', '.join(event.get('neglected') or []) or 'none'
+    distances = event.get('distances_m')
+    if not isinstance(distances, dict):
+        distances = {}
+    dist = ', '.join(f'{name} {_number_text(d, 3)} m' for name, d in distances.items())
+    neglected = event.get('neglected')
+    if not isinstance(neglected, list | tuple):
+        neglected = []
+    neglected = ', '.join(map(str, neglected)) or 'none'
     return (
         f'local minimum predicted at {xy("predicted")} from {xy("position")}; '
         f'distances: {dist or "?"}; neglected: {neglected}'

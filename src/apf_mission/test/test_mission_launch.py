@@ -253,7 +253,7 @@ def test_every_node_takes_the_command_line_the_mission_gives_it(tmp_path):
     ('config', 'named'),
     [
         ({'node_params': {'controller': {'max_sped': 2.0}}}, "unknown parameter 'max_sped'"),
-        ({'node_params': {'sim': {'odom_rate': 'fast'}}}, 'odom_rate must be a number'),
+        ({'node_params': {'sim': {'physics_step': 'fast'}}}, 'physics_step must be a number'),
     ],
 )
 def test_a_parameter_a_node_refuses_stops_the_mission_before_it_starts(tmp_path, config, named):
