@@ -105,6 +105,7 @@ if TYPE_CHECKING:  # apf_analysis is imported when the report is made
     from apf_analysis.plot_worker import PlotWorkers
 
 RECORDER_NODE = 'apf_recorder'
+RECORDER_PROCESS = 'apf_record'  # its NodeCommand's name
 NODE_KEYS = ('sim', 'planner', 'controller', 'monitor')  # node_params keys; each a ROS node
 PLANNER_NODE = 'apf_planner'
 CONTROLLER_NODE = 'quad_controller'
@@ -340,6 +341,11 @@ class MissionResult:
             )
         # The analysis's own (odometry gaps, a flight cut short): said where they are seen.
         notes += a.get('warnings') or []
+        # A node that failed only as it stopped, after the verdict: the verdict stands.
+        for name, code in self.node_exit_codes.items():
+            recorder = name == RECORDER_PROCESS and self.recording_error
+            if code not in (0, None) and name not in self.reason and not recorder:
+                notes.append(f'{name} exited with status {code} as the mission stopped')
         return [note for note in notes if note]
 
     def summary(self) -> dict:
@@ -655,7 +661,7 @@ def node_commands(
             )
     if config.record and bag is not None:
         commands['recorder'] = NodeCommand(
-            'apf_record', 'apf_bag', 'apf_record', ['--output', str(bag), '--use-sim-time']
+            RECORDER_PROCESS, 'apf_bag', 'apf_record', ['--output', str(bag), '--use-sim-time']
         )
     return commands
 

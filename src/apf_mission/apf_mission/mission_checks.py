@@ -232,7 +232,7 @@ def check_regular_file(path: str, what: str) -> None:
     """Refuse ``path`` unless it is a regular file of at most ``MAX_BYTES`` (a FIFO, a
     device, a directory, a symlink loop, a missing file): looked at with ``stat``, never
     opened, so a FIFO with no writer cannot block and ``/dev/zero`` is never read."""
-    shown = f'{what} {printable(path)}'
+    shown = f'{what}: {printable(path)}'
     bad = control_character(path)
     if bad:
         raise MissionConfigError(f'{shown}: the file name has a control character ({bad})')

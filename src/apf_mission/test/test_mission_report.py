@@ -135,3 +135,98 @@ def test_without_a_bag_the_report_gives_the_evasive_actions_the_runner_saw():
     assert 'closest approach' not in text
     assert result.summary()['evasive_actions'] == result.evasions
     assert 'evasive actions' not in format_report(result_with([{'collided': False}]))
+
+
+def nothing_measured(**changes) -> MissionResult:
+    """A mission that failed before sim time moved: no sim time, no position, no rate."""
+    from dataclasses import replace
+
+    failed = {
+        'outcome': Outcome.NODE_FAILED,
+        'reason': 'quad_sim exited with status -9 during the mission',
+        'sim_time': None,
+        'wall_time': 0.0,
+        'real_time_factor': None,
+        'final_position': None,
+        'node_exit_codes': {'quad_sim': -9, 'apf_planner': 0},
+    }
+    return replace(result_with([]), **{**failed, **changes})
+
+
+def test_a_mission_that_never_flew_has_its_report_and_its_printout():
+    import json
+
+    # The bag of a flight that never started: its analysis has an end, the verdict no time.
+    analysis = {
+        'flight_end': 'end of the recording',
+        'flight_end_s': 0.0,
+        'odometry_period_s': 0.02,
+        'flight_time_s': None,
+        'topics': {'/clock': 1},
+    }
+    for result in (nothing_measured(), nothing_measured(analysis=analysis)):
+        assert result.warnings == []  # nothing to say: the reason names the node
+        summary = json.loads(json.dumps(result.summary()))
+        assert summary['sim_time_s'] is None and summary['final_goal_error_m'] is None
+        assert summary['exit_code'] == 3
+        text = format_report(result)
+        assert text.startswith('== mission paper: NODE FAILED (quad_sim exited with status -9')
+        assert (
+            'final goal error       n/a' in text and 'node exit codes        quad_sim -9' in text
+        )
+
+
+def test_a_fleet_that_never_flew_has_its_printout():
+    from apf_mission.mission import VehicleResult
+
+    vehicles = [
+        VehicleResult('uav1', None, 'no verdict', [1.0, 2.0, 1.0], None, None),
+        VehicleResult('uav2', None, 'no verdict', [3.0, 2.0, 1.0], None, None),
+    ]
+    result = nothing_measured(vehicles=vehicles)
+    lines = format_report(result).splitlines()
+    assert lines[0].startswith('== mission paper (2 vehicles): NODE FAILED')
+    assert any(line.split()[:2] == ['uav1', 'FLYING'] for line in lines)
+    assert [v['flight_time_s'] for v in result.summary()['vehicles']] == [None, None]
+
+
+def test_a_hostile_event_or_status_reads_as_question_marks_not_a_traceback():
+    from apf_mission.mission_core import MissionJudge, format_event
+
+    event = {'position': ['x', None], 'predicted': [1e308, 'nan'], 'distances_m': [1, 2],
+             'neglected': [1, None, {'a': 1}]}  # fmt: skip
+    line = format_event(event)
+    assert line.startswith('local minimum predicted at (' + f'{1e308:.2f}' + ', ?) from (?, ?)')
+    assert 'neglected: 1, None' in line
+    fallback = {'kind': 'fallback', 'position': 'here', 'verlet_status': None}
+    assert 'took over at ?' in format_event(fallback)
+    judge = MissionJudge([1.0, 1.0, 1.0], external=True)
+    judge.on_status({'collided': True, 'position': ['a', None, 1], 'time': 'soon', 'kind': 2})
+    assert judge.verdict(0.0).reason == 'collision with something (2) at (?, ?, 1.00)'
+    result = nothing_measured(events=[event], fallbacks=[fallback])
+    assert 'local-minimum events   1' in format_report(result)
+
+
+def test_control_characters_in_names_and_reasons_are_printed_escaped():
+    from dataclasses import replace
+
+    scenario = replace(paper_scenario(), name='\x1b]0;pwned\x07\x1b[2J')
+    result = nothing_measured(scenario=scenario, reason='apf_planner: bad \x1b[31mred\x00')
+    text = format_report(result)
+    assert '\x1b' not in text and '\x07' not in text and '\x00' not in text
+    assert '== mission \\x1b]0;pwned\\x07\\x1b[2J: NODE FAILED' in text
+
+
+def test_a_report_that_cannot_be_formatted_still_gives_the_verdict(monkeypatch):
+    from apf_mission import mission as mission_module
+
+    def broken(result):
+        raise KeyError('a bug')
+
+    monkeypatch.setattr(mission_module, '_flight_lines', broken)
+    lines = format_report(nothing_measured()).splitlines()
+    assert (
+        lines[0]
+        == '== mission paper: NODE FAILED (quad_sim exited with status -9 during the mission)'
+    )
+    assert 'cannot be shown in full (KeyError' in lines[1]
