@@ -22,6 +22,12 @@ MISSION_YAML = ROOT / 'src' / 'apf_mission' / 'config' / 'mission.yaml'
 WORKERS = 4
 TIMEOUT = 60.0  # a refusal takes a second or two; a node that started runs on
 
+# Two vehicles; the last one's entry is open for one more key.
+FLEET = (
+    'name: swap\nfield: {size: [14.0, 6.0]}\naltitude: 1.0\nvehicles:\n'
+    '  - {name: uav1, start: [0.98, 5.26], goal: [12.02, 2.4]}\n'
+    '  - name: uav2\n    start: [12.02, 2.4]\n    goal: [0.98, 5.26]\n'
+)
 FILES: dict[str, bytes] = {
     'binary.yaml': bytes(range(256)) * 8,
     'deep.yaml': (
@@ -41,7 +47,12 @@ FILES: dict[str, bytes] = {
     'value_first.yaml': b'apf_planner:\n  method: plain\n',
     'other_node_only.yaml': b'/**/some_other_node:\n  ros__parameters:\n    anything: 1\n',
     'wrong_type.yaml': b'/**/quad_controller:\n  ros__parameters:\n    max_speed: fast\n',
+    # fleets whose vehicles ask for what the mission refuses (the NUL as a YAML escape)
+    'fleet_nul.yaml': (FLEET + '    parameters: {planner: {frame_id: "map\\0x"}}\n').encode(),
+    'fleet_zero.yaml': (FLEET + '    vehicle_file: /dev/zero\n').encode(),
+    'fleet_clock.yaml': (FLEET + '    parameters: {controller: {use_sim_time: false}}\n').encode(),
 }
+FIFO = 'fifo.yaml'  # made by the fixture: no writer, so a reader opening it would block
 
 
 @dataclass(frozen=True)
@@ -50,6 +61,7 @@ class Case:
     args: tuple[str, ...]
     named: tuple[str, ...]  # what the one line must name
     status: int = 2
+    env: tuple[tuple[str, str], ...] = ()  # set for the case (ROS_DOMAIN_ID)
 
 
 def node(exe: str, *ros_args: str, named: tuple[str, ...] | str, status: int = 2) -> Case:
@@ -57,10 +69,11 @@ def node(exe: str, *ros_args: str, named: tuple[str, ...] | str, status: int = 2
     return Case(exe, ('--ros-args', *ros_args), named, status)
 
 
-def mission(*args: str, named: tuple[str, ...] | str) -> Case:
+def mission(*args: str, named: tuple[str, ...] | str, domain: str | None = None) -> Case:
     named = (named,) if isinstance(named, str) else named
+    env = () if domain is None else (('ROS_DOMAIN_ID', domain),)
     # If a case got through, the flight would be short and leave nothing behind.
-    return Case('apf_mission', ('--no-bag', '--wall-timeout', '5', *args), named)
+    return Case('apf_mission', ('--no-bag', '--wall-timeout', '5', *args), named, env=env)
 
 
 PLANNER, SIM, CONTROLLER = 'apf_planner_node', 'quad_sim_node', 'quad_controller_node'
@@ -127,6 +140,56 @@ CASES: dict[str, Case] = {
     'mission: out of range with its own file': mission(
         '--params-file', str(MISSION_YAML), '-p', 'controller:max_speed=30', named='max_speed'
     ),
+    # numbers the mission gives its nodes, beyond their ranges: refused before they start
+    'mission: control rate too high': mission(
+        '--control-rate', '5000', named=('--control-rate', 'odom_rate', '1000')
+    ),
+    'mission: control rate near the float limit': mission(
+        '--control-rate', '1.7e308', named='--control-rate'
+    ),
+    'mission: sim-time limit too long': mission('--timeout', '1e300', named='--timeout'),
+    'mission: hold time too long': mission('--hold-time', '1e6', named='--hold-time'),
+    'mission: goal tolerance too fine': mission(
+        '--goal-tolerance', '1e-300', named='--goal-tolerance'
+    ),
+    'mission: real-time factor too high': mission(
+        '--realtime-factor', '1e9', named='--realtime-factor'
+    ),
+    'mission: wall timeout too long': mission('--wall-timeout', '1e12', named='--wall-timeout'),
+    # parameters the mission sets itself
+    'mission: use_sim_time off': mission(
+        '-p', 'controller:use_sim_time=false', named=('use_sim_time', 'set by the mission')
+    ),
+    'mission: use_sim_time on the clock source': mission(
+        '-p', 'sim:use_sim_time=true', named='use_sim_time'
+    ),
+    'mission: the lockstep off': mission('-p', 'sim:lockstep=false', named='lockstep'),
+    "mission: a vehicle's clock in the scenario": mission(
+        'fleet_clock.yaml', named=('vehicles[1] (uav2)', 'use_sim_time')
+    ),
+    # vehicle files that are not
+    'mission: vehicle /dev/zero': mission('--vehicle', '/dev/zero', named='character device'),
+    'mission: vehicle a FIFO': mission('--vehicle', FIFO, named='FIFO'),
+    'mission: vehicle a directory': mission('--vehicle', '.', named='directory'),
+    'mission: vehicle /etc/passwd': mission('--vehicle', '/etc/passwd', named='/etc/passwd'),
+    'mission: vehicle missing': mission('--vehicle', 'missing.yaml', named='No such file'),
+    'mission: vehicle binary': mission('--vehicle', 'binary.yaml', named='UTF-8'),
+    "mission: a fleet vehicle's /dev/zero": mission('fleet_zero.yaml', named='/dev/zero'),
+    'mission: params file a FIFO': mission('--params-file', FIFO, named='FIFO'),
+    # names, paths and values
+    'mission: a NUL in a scenario value': mission('fleet_nul.yaml', named='U+0000'),
+    'mission: an escape in a -p value': mission(
+        '-p', 'planner:frame_id=map\x1b[2J', named=('apf_planner', 'U+001B')
+    ),
+    'mission: a bag name of 300 characters': mission(
+        '--bag', 'b' * 300 + '.mcap', named=('bag', 'longer than')
+    ),
+    'mission: an escape in the bag name': mission('--bag', 'x\x1b[2J.mcap', named='U+001B'),
+    # the ROS domain, as rcl reads it
+    **{
+        f'mission: ROS_DOMAIN_ID={domain!r}': mission(named='ROS_DOMAIN_ID', domain=domain)
+        for domain in (' ', '-1', '999999', '0x10', '1e3', 'abc', '0 ', '233', '010', '\x1b[2J')
+    },
 }
 
 ACCEPTED: dict[str, Case] = {
@@ -160,7 +223,7 @@ def run(case: Case, cwd: Path) -> Run:
             text=True,
             errors='replace',
             timeout=TIMEOUT,
-            env=dict(os.environ),
+            env={**os.environ, **dict(case.env)},
         )
     except subprocess.TimeoutExpired:  # it started instead of refusing: killed
         return Run(-1, '', f'still running after {TIMEOUT:g} s: not refused\n')
@@ -172,6 +235,7 @@ def results(tmp_path_factory) -> dict[str, Run]:
     cwd = tmp_path_factory.mktemp('fuzz_parameters')
     for name, data in FILES.items():
         (cwd / name).write_bytes(data)
+    os.mkfifo(cwd / FIFO)
     every = {**CASES, **ACCEPTED}
     with ThreadPoolExecutor(max_workers=WORKERS) as pool:
         futures = {name: pool.submit(run, case, cwd) for name, case in every.items()}
@@ -197,6 +261,7 @@ def test_refused_in_one_line_with_status_2(results, name):
     for what in case.named:
         assert what in line, f'{name}: {what!r} not named in: {line}'
     assert 'Traceback' not in got.stderr + got.stdout
+    assert '\x1b' not in got.stderr and '\x00' not in got.stderr  # shown escaped
     assert len(line) < 400
 
 

@@ -225,8 +225,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         print('apf_mission: interrupted', file=sys.stderr)
         return 130
     except MissionConfigError as err:
-        option = OPTIONS.get(err.option or '')
-        return refuse(f'{option}: {err}' if option else str(err))
+        option, text = OPTIONS.get(err.option or ''), str(err)
+        if option and text.startswith(f'{err.option} '):  # node_params planner:x: ...
+            return refuse(f'{option} {text.removeprefix(f"{err.option} ")}')
+        return refuse(f'{option}: {text}' if option else text)
     except (
         ScenarioError,
         FileExistsError,
