@@ -13,7 +13,13 @@ from pathlib import Path
 import pytest
 from ros_helpers import executable, scenario_path, start, stop
 
-from apf_mission.mission import MCAP_MAGIC, MissionConfig, MissionConflictError, run_mission
+from apf_mission.mission import (
+    MCAP_MAGIC,
+    MissionConfig,
+    MissionConflictError,
+    format_report,
+    run_mission,
+)
 from apf_mission.mission_core import Limits, Outcome
 
 pytestmark = pytest.mark.ros
@@ -89,6 +95,38 @@ def test_a_node_that_dies_mid_flight_ends_the_mission_and_the_bag_is_kept(tmp_pa
     assert result.analysis is not None, result.analysis_error
     # The bag holds the flight up to the kill (odometry every 20 ms, flushed on close).
     assert result.analysis['flight_time_s'] >= killed['at'] - 0.1
+
+
+def test_a_node_that_dies_before_sim_time_moves_fails_the_mission_with_its_report(tmp_path):
+    """Killed at the release, the controller never answers t = 0: the simulator holds it
+    (its start gate waits for the controller), the bag holds that (a flight that ends at
+    t = 0) and the runner has no sim time: the report is written all the same."""
+    killed = []
+
+    def kill_controller(monitor, processes) -> None:
+        if not killed:
+            processes['quad_controller'].signal(signal.SIGKILL)
+            killed.append(monitor.judge.sim_time)
+
+    result = run_mission(
+        MissionConfig(
+            scenario_path=scenario_path('small'),
+            bag=tmp_path / 'early.mcap',
+            plots=False,
+            quiet=True,
+            on_tick=kill_controller,
+        )
+    )
+    assert killed == [None], killed  # before sim time moved
+    assert result.outcome is Outcome.NODE_FAILED and result.exit_code == 3
+    assert 'quad_controller exited with status -9' in result.reason
+    report = json.loads((tmp_path / 'early_report' / 'report.json').read_text())
+    assert report['outcome'] == 'node failed' and report['exit_code'] == 3
+    assert report['node_exit_codes']['quad_controller'] == -9
+    assert report['sim_time_s'] in (None, 0.0) and 'report_error' not in report
+    text = format_report(result)
+    assert text.startswith('== mission small: NODE FAILED (quad_controller exited with status -9')
+    assert result.bag_finalized
 
 
 def test_ctrl_c_stops_every_node_and_keeps_the_bag(tmp_path):
