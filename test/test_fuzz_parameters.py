@@ -51,6 +51,7 @@ FILES: dict[str, bytes] = {
     'fleet_nul.yaml': (FLEET + '    parameters: {planner: {frame_id: "map\\0x"}}\n').encode(),
     'fleet_zero.yaml': (FLEET + '    vehicle_file: /dev/zero\n').encode(),
     'fleet_clock.yaml': (FLEET + '    parameters: {controller: {use_sim_time: false}}\n').encode(),
+    'clock_off.yaml': b'/**:\n  ros__parameters:\n    use_sim_time: false\n',
 }
 FIFO = 'fifo.yaml'  # made by the fixture: no writer, so a reader opening it would block
 
@@ -164,6 +165,9 @@ CASES: dict[str, Case] = {
         '-p', 'sim:use_sim_time=true', named='use_sim_time'
     ),
     'mission: the lockstep off': mission('-p', 'sim:lockstep=false', named='lockstep'),
+    'mission: the clock off in a params file': mission(
+        '--params-file', 'clock_off.yaml', named=('clock_off.yaml', 'use_sim_time')
+    ),
     "mission: a vehicle's clock in the scenario": mission(
         'fleet_clock.yaml', named=('vehicles[1] (uav2)', 'use_sim_time')
     ),

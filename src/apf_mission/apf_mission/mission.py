@@ -58,6 +58,8 @@ from apf_bag.bag_writer import BagError
 from apf_bag.recorder import LOST_MARKER, default_bag_path
 from apf_common import topics
 from apf_common.dds import use_discovery_profile
+from apf_common.ros_args import RosArgsError, read_params_file
+from apf_common.safe_yaml import excerpt
 from apf_common.sim_status import command_counts, command_warning
 from apf_mission.cpu_placement import describe, place, placement, usable_cpus
 from apf_mission.mission_checks import (
@@ -666,6 +668,34 @@ def node_commands(
     return commands
 
 
+def check_file_clocks(config: MissionConfig, commands: dict[str, NodeCommand]) -> None:
+    """Refuse a parameter file that gives a node another ``use_sim_time`` than the
+    mission does (the lockstep depends on it; rclpy refuses to change it later): the
+    value of the file's section for that node, else of its section for every node
+    (``/**``), as rclpy takes them. A file the nodes will refuse anyway is left to them
+    (:func:`check_node_parameters`)."""
+    try:
+        sections = [s for path in config.params_files for s in read_params_file(str(path))]
+    except RosArgsError:
+        return
+    for key, command in commands.items():
+        if key == 'recorder':
+            continue
+        name = command.name.rpartition('/')[2]
+        fqn = f'{command.namespace.rstrip("/")}/{name}'
+        given = [s for s in sections if 'use_sim_time' in s.params and s.applies_to(fqn)]
+        chosen = [s for s in given if not s.shared][-1:] or given[-1:]
+        mission_value = command.params.get('use_sim_time', False)
+        if chosen and chosen[0].params['use_sim_time'] != mission_value:
+            value = chosen[0].params['use_sim_time']
+            raise MissionConfigError(
+                f'{printable(chosen[0].source)}: use_sim_time {excerpt(value)} for '
+                f'{command.name}, which the mission runs with use_sim_time {mission_value} '
+                '(set by the mission itself: the lockstep needs each node on the clock the '
+                'mission gives it)'
+            )
+
+
 class NodeParameterError(ValueError):
     """A node refuses the parameters the mission would start it with (its one line)."""
 
@@ -1069,6 +1099,7 @@ def check_command_files(config: MissionConfig, commands: dict[str, NodeCommand])
         check_argv(command.name, command.argv(command.executable))
     for path in dict.fromkeys(config.params_files):
         check_regular_file(str(path), 'params file')
+    check_file_clocks(config, commands)
     vehicle_files: dict[str, str] = {}
     for command in commands.values():
         path = command.params.get('vehicle_file')

@@ -379,3 +379,25 @@ def test_the_check_of_a_refused_mission_uses_no_process(bag, monkeypatch):
 
     monkeypatch.setattr(mission_module, 'check_commands', started)
     refused(MissionConfig(bag=bag, node_params={'planner': {'use_sim_time': False}}))
+
+
+@pytest.mark.parametrize(
+    ('text', 'named'),
+    [
+        ('/**:\n  ros__parameters:\n    use_sim_time: false\n', 'quad_controller'),
+        ('/**/quad_sim:\n  ros__parameters:\n    use_sim_time: true\n', 'quad_sim'),
+        ('apf_planner:\n  ros__parameters:\n    use_sim_time: false\n', 'apf_planner'),
+    ],
+)
+def test_a_parameter_file_may_not_change_a_node_s_clock(tmp_path, bag, text, named):
+    path = tmp_path / 'clock.yaml'
+    path.write_text(text)
+    line = refused(MissionConfig(bag=bag, params_files=[str(path)]), 'use_sim_time', named)
+    assert 'set by the mission itself' in line
+
+
+def test_the_installed_parameter_file_gives_every_node_the_mission_s_clock(bag, monkeypatch):
+    installed = Path(mission_module.__file__).parents[1] / 'config' / 'mission.yaml'
+    monkeypatch.setattr(mission_module, 'check_commands', lambda commands: [])  # no processes
+    setup = validate(MissionConfig(bag=bag, record=False, params_files=[str(installed)]))
+    assert setup.commands['sim'].params_files == [str(installed)]
