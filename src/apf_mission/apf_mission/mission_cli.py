@@ -15,11 +15,14 @@ from apf_mission.mission_core import EXIT_BAD_INPUT, GoalCriteria, Limits, Outco
 from apf_world.scenario import ScenarioError, load_scenario
 
 EPILOG = """\
-exit status: 0 goal reached; 1 collision or time limit; 2 bad input (nothing started; also
+exit status: 0 goal reached; 1 collision or time limit; 2 bad input (nothing started: also
+a number beyond the range of the node parameter it becomes, a parameter the mission sets
+itself, a vehicle or parameter file that is not a regular file, a malformed ROS_DOMAIN_ID,
 a bag folder that cannot take the bag: unwritable, or its disk full); 3 a node failed
-(died, never started, or the simulation stalled), or the recording failed (a disk that
-filled up: the recorder's reason is in the report); 130 interrupted (Ctrl-C, the bag is
-kept and analysed).
+(died, never started, or the simulation stalled; or apf_mission itself failed), or the
+recording failed (a disk that filled up: the recorder's reason is in the report); 130
+interrupted (Ctrl-C, the bag is kept and analysed). Once a node started, report.json is
+written however the mission ends.
 
 Every node runs as its own process with use_sim_time:=true; the simulator in lockstep
 (each control period waits for its command), so a run gives the same flight on a busy
