@@ -201,6 +201,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         MissionConfig,
         MissionConflictError,
         NodeParameterError,
+        essential_summary,
         format_report,
         run_mission,
     )
@@ -245,7 +246,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         return Outcome.NODE_FAILED.exit_code
     except OSError as err:
         return refuse(f'cannot write the bag or the report: {err.strerror or err}')
-    text = json.dumps(result.summary(), indent=2) if args.json else format_report(result)
+    if args.json:
+        try:
+            text = json.dumps(result.summary(), indent=2)
+        except Exception as err:  # a bug: the verdict still goes out, as in report.json
+            text = json.dumps(essential_summary(result, f'{type(err).__name__}: {err}'))
+    else:
+        text = format_report(result)
     try:
         print(text, flush=True)
     except BrokenPipeError:  # `apf_mission | head`: the reader went; report.json has it all
