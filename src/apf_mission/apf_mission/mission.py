@@ -662,8 +662,9 @@ def node_commands(
                 namespace=f'/{name}' if name else '',
             )
     if config.record and bag is not None:
+        output = f'./{bag}' if str(bag).startswith('-') else str(bag)  # not an option
         commands['recorder'] = NodeCommand(
-            RECORDER_PROCESS, 'apf_bag', 'apf_record', ['--output', str(bag), '--use-sim-time']
+            RECORDER_PROCESS, 'apf_bag', 'apf_record', ['--output', output, '--use-sim-time']
         )
     return commands
 

@@ -401,3 +401,8 @@ def test_the_installed_parameter_file_gives_every_node_the_mission_s_clock(bag, 
     monkeypatch.setattr(mission_module, 'check_commands', lambda commands: [])  # no processes
     setup = validate(MissionConfig(bag=bag, record=False, params_files=[str(installed)]))
     assert setup.commands['sim'].params_files == [str(installed)]
+
+
+def test_a_bag_named_like_an_option_reaches_the_recorder_as_a_file():
+    commands = node_commands(MissionConfig(), scenario_file(None), Path('-b.mcap'))
+    assert commands['recorder'].args[:2] == ['--output', './-b.mcap']
