@@ -672,8 +672,8 @@ def node_commands(
 def check_file_clocks(config: MissionConfig, commands: dict[str, NodeCommand]) -> None:
     """Refuse a parameter file that gives a node another ``use_sim_time`` than the
     mission does (the lockstep depends on it; rclpy refuses to change it later): the
-    value of the file's section for that node, else of its section for every node
-    (``/**``), as rclpy takes them. A file the nodes will refuse anyway is left to them
+    value of the last section naming that node, else of the last one for every node
+    (``/**``). A file the nodes will refuse anyway is left to them
     (:func:`check_node_parameters`)."""
     try:
         sections = [s for path in config.params_files for s in read_params_file(str(path))]
@@ -995,7 +995,8 @@ class MissionSetup:
     report_dir: Path
     goal: list[float]
     commands: dict[str, NodeCommand]
-    domain_id: int = 0  # ROS_DOMAIN_ID as rcl reads it (mission_checks.ros_domain_id)
+    # ROS_DOMAIN_ID as rcl reads it (mission_checks.ros_domain_id); None: read it again.
+    domain_id: int | None = None
 
 
 def validate(config: MissionConfig) -> MissionSetup:
@@ -1149,13 +1150,14 @@ class Mission:
         use_discovery_profile(len(setup.commands) + 1)
         # The domain as validate parsed it, for this process and every node it starts (rcl
         # reads "7 " as 7: each reads the same number).
+        self.domain = ros_domain_id() if setup.domain_id is None else setup.domain_id
         rclpy.init(
             args=[],
             context=self.context,
-            domain_id=setup.domain_id,
+            domain_id=self.domain,
             signal_handler_options=SignalHandlerOptions.NO,
         )
-        self.environment = {**os.environ, DOMAIN_VARIABLE: str(setup.domain_id)}
+        self.environment = {**os.environ, DOMAIN_VARIABLE: str(self.domain)}
         # name -> watcher ('' the one vehicle's); self.monitor is the first (on_tick's).
         self.monitors: dict[str, MissionMonitor] = {}
         for name, judge in judges.items() or [('', self.judge)]:
@@ -1204,14 +1206,14 @@ class Mission:
         if not self.config.check_graph:
             return
         try:
-            self._lock = domain_lock(self.setup.domain_id)
+            self._lock = domain_lock(self.domain)
             self._start_held()
             conflict = graph_conflict(
                 self.monitor.node,
                 self.executor,
                 self.config.graph_wait,
                 vehicles=[name for name in self.monitors if name],
-                domain=self.setup.domain_id,
+                domain=self.domain,
                 until=lambda: all(
                     p.ready.is_set() or p.poll() is not None for p in self._held.values()
                 ),
