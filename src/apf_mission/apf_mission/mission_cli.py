@@ -242,7 +242,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     ) as err:
         return refuse(str(err))
     except LaunchError as err:  # a node executable to check the parameters is missing
-        print(f'apf_mission: {err}', file=sys.stderr)
+        print(f'apf_mission: {printable(str(err))}', file=sys.stderr)
         return Outcome.NODE_FAILED.exit_code
     except OSError as err:
         return refuse(f'cannot write the bag or the report: {err.strerror or err}')
