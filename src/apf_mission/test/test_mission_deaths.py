@@ -235,3 +235,13 @@ def test_a_fleet_whose_node_dies_before_sim_time_moves_keeps_its_report(tmp_path
     report = kept_report(result)
     assert [v['outcome'] for v in report['vehicles']] == [None, None]
     assert 'FLYING' in format_report(result)
+
+
+def test_a_recorder_killed_before_sim_time_moves_fails_the_mission(tmp_path, fakes):
+    fakes['recorder'] = 'die-after:0.3'
+    result = run_mission(config(tmp_path, record=True, plots=False))
+    assert result.outcome is Outcome.NODE_FAILED and result.exit_code == 3
+    assert 'apf_record exited with status -9' in result.reason
+    report = kept_report(result)
+    assert report['bag_finalized'] is False and report['analysis'] is None
+    assert report['analysis_error'] == 'no bag to analyse: apf_record exited with status -9'
