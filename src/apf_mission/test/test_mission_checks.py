@@ -406,3 +406,13 @@ def test_the_installed_parameter_file_gives_every_node_the_mission_s_clock(bag, 
 def test_a_bag_named_like_an_option_reaches_the_recorder_as_a_file():
     commands = node_commands(MissionConfig(), scenario_file(None), Path('-b.mcap'))
     assert commands['recorder'].args[:2] == ['--output', './-b.mcap']
+
+
+def test_more_hostile_names_and_links_are_refused(tmp_path, bag):
+    refused(MissionConfig(bag=bag, node_params={'planner': {'frame\x1bid': 'map'}}), 'U+001B')
+    refused(MissionConfig(scenario_path=tmp_path / 'evil\u202eyaml.txt', bag=bag), 'U+202E')
+    link = tmp_path / 'looks_fine.yaml'
+    link.symlink_to('/dev/zero')  # a regular-looking name for a device
+    refused(MissionConfig(bag=bag, vehicle_file=str(link)), 'character device')
+    refused(MissionConfig(bag_directory=tmp_path / ('d' * 300)), 'bag folder', 'longer than')
+    refused(MissionConfig(bag=bag, vehicle_file=str(tmp_path / 'x\n.yaml')), 'U+000A')
