@@ -463,6 +463,20 @@ def test_the_launch_file_of_one_vehicle_is_as_before(monkeypatch, tmp_path):
     assert [type(a).__name__ for a in finish] == ['LogInfo', 'EmitEvent']
 
 
+def test_the_launch_file_refuses_what_apf_mission_refuses(tmp_path, monkeypatch):
+    from apf_mission.mission_checks import MissionConfigError
+
+    arguments = {'bag': str(tmp_path / 'l.mcap'), 'record': 'false', 'use_lockstep': 'true'}
+    launch = load_launch_file(monkeypatch, {**arguments, 'rate': '1e9'})
+    out_of_range = r'real_time_factor = 1000000000.0 is out of range \[0, 1000\]'
+    with pytest.raises(MissionConfigError, match=out_of_range):
+        launch._nodes(None)
+    monkeypatch.setenv('ROS_DOMAIN_ID', '0x10')
+    launch = load_launch_file(monkeypatch, {**arguments, 'rate': '0'})
+    with pytest.raises(MissionConfigError, match="ROS_DOMAIN_ID='0x10'"):
+        launch._nodes(None)
+
+
 def test_the_report_names_the_fleet_s_figures_folder_by_folder(fleet_file):
     from dataclasses import replace
 
