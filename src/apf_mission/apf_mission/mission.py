@@ -1188,6 +1188,7 @@ class Mission:
         self.cpu_placement: dict[str, list[int]] = {}  # key -> CPUs (launch: cpu_placement)
         self._runner_cpus: set[int] | None = None  # the runner's own, while it is placed
         self._made_report_dir = False
+        self._spin_failed = False  # a callback failed while stopping (said once)
 
     # -- phases ---------------------------------------------------------------------------
     def check_graph(self) -> None:
@@ -1345,7 +1346,7 @@ class Mission:
             node = self.monitor.node
             names = {p.name for p in self.flight}
             while not self._flight_stop.done():
-                self.executor.spin_once(timeout_sec=TICK / 4)
+                self._spin_stopping(TICK / 4)
                 running = {p.name for p in self.flight if p.poll() is None}
                 if not running & names & _graph_names(node):
                     break
@@ -1358,13 +1359,27 @@ class Mission:
             )
             bag = self.setup.bag
             while not self._recorder_stop.done() and not bag_is_finalized(bag):
-                self.executor.spin_once(timeout_sec=TICK / 4)
+                self._spin_stopping(TICK / 4)
         else:
             self._stopped_processes()
         # Late messages (the last plan, events) still in the queue.
         for _ in range(20):
-            self.executor.spin_once(timeout_sec=0.0)
+            self._spin_stopping(0.0)
         self._close_ros()
+
+    def _spin_stopping(self, timeout: float) -> None:
+        """One look at the graph while stopping: a callback's failure (a message it could
+        not take) is said once and ends no more than that look, so the stop and the
+        report go on."""
+        try:
+            self.executor.spin_once(timeout_sec=timeout)
+        except Exception as err:
+            if not self._spin_failed:
+                self._spin_failed = True
+                self.printer.note(
+                    f'apf_mission: warning: a message could not be taken while stopping '
+                    f'({type(err).__name__}: {err})'
+                )
 
     def _close_plot_workers(self) -> None:
         if self._plot_workers is not None:
@@ -1405,7 +1420,10 @@ class Mission:
             finally:
                 self._close_plot_workers()
         self._close_plot_workers()
-        self._stopped_processes()
+        try:
+            self._stopped_processes()
+        except Exception as err:  # the stop's own failure: the statuses it did not get
+            self.printer.note(f'apf_mission: warning: exit statuses incomplete: {err}')
         verdict = judge.verdict(wall_time)
         if verdict is None:  # only when an exception escaped the flight
             outcome, reason = Outcome.INTERRUPTED, 'stopped'

@@ -245,3 +245,38 @@ def test_a_recorder_killed_before_sim_time_moves_fails_the_mission(tmp_path, fak
     report = kept_report(result)
     assert report['bag_finalized'] is False and report['analysis'] is None
     assert report['analysis_error'] == 'no bag to analyse: apf_record exited with status -9'
+
+
+def test_a_message_the_runner_cannot_take_ends_the_mission_with_its_report(
+    tmp_path, fakes, monkeypatch
+):
+    """A callback of the runner's watcher that fails (here: its event formatting made to
+    fail) ends the flight as the runner's failure; the same failure again while stopping
+    is said once and the stop and the report go on."""
+    from std_msgs.msg import String
+
+    from apf_common import qos, topics
+    from apf_mission import mission_monitor
+
+    def broken(event):
+        raise ValueError('cannot format this event')
+
+    monkeypatch.setattr(mission_monitor, 'format_event', broken)
+    sent = {}
+
+    def publish(judge, processes, t) -> None:
+        monitor = sent['monitor']
+        publisher = monitor.node.create_publisher(String, topics.PLANNER_EVENTS, qos.EVENTS)
+        for _ in range(3):
+            publisher.publish(String(data='{"kind": "local_minimum"}'))
+
+    tick = flying(publish)
+
+    def on_tick(monitor, processes) -> None:
+        sent['monitor'] = monitor
+        tick(monitor, processes)
+
+    result = run_mission(config(tmp_path, on_tick=on_tick))
+    assert result.outcome is Outcome.NODE_FAILED and result.exit_code == 3
+    assert 'apf_mission failed: ValueError: cannot format this event' in result.reason
+    kept_report(result)
