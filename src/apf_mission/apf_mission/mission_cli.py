@@ -10,20 +10,37 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from apf_common.argtypes import non_negative_float, positive_float
+from apf_mission.mission_checks import MissionConfigError, printable
 from apf_mission.mission_core import EXIT_BAD_INPUT, GoalCriteria, Limits, Outcome
 from apf_world.scenario import ScenarioError, load_scenario
 
 EPILOG = """\
-exit status: 0 goal reached; 1 collision or time limit; 2 bad input (nothing started; also
+exit status: 0 goal reached; 1 collision or time limit; 2 bad input (nothing started: also
+a number beyond the range of the node parameter it becomes, a parameter the mission sets
+itself, a vehicle or parameter file that is not a regular file, a malformed ROS_DOMAIN_ID,
 a bag folder that cannot take the bag: unwritable, or its disk full); 3 a node failed
-(died, never started, or the simulation stalled), or the recording failed (a disk that
-filled up: the recorder's reason is in the report); 130 interrupted (Ctrl-C, the bag is
-kept and analysed).
+(died, never started, or the simulation stalled; or apf_mission itself failed), or the
+recording failed (a disk that filled up: the recorder's reason is in the report); 130
+interrupted (Ctrl-C, the bag is kept and analysed). Once a node started, report.json is
+written however the mission ends.
 
 Every node runs as its own process with use_sim_time:=true; the simulator in lockstep
 (each control period waits for its command), so a run gives the same flight on a busy
 machine. Node logs, report.json and the plots go to <bag>_report/ beside the bag.
 """
+
+
+# The options of MissionConfig's numbers and node parameters (a refusal names them).
+OPTIONS = {
+    'limits.sim_time': '--timeout',
+    'limits.wall_time': '--wall-timeout',
+    'criteria.tolerance': '--goal-tolerance',
+    'criteria.max_speed': '--hover-speed',
+    'criteria.hold_time': '--hold-time',
+    'real_time_factor': '--realtime-factor',
+    'control_rate': '--control-rate',
+    'node_params': '-p',
+}
 
 
 def _node_param(text: str) -> tuple[str, str, str]:
@@ -166,31 +183,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
 
     def refuse(message: str) -> int:
-        print(f'apf_mission: {message}', file=sys.stderr)
+        print(f'apf_mission: {printable(message)}', file=sys.stderr)
         return EXIT_BAD_INPUT
 
-    # Everything is checked before anything starts.
+    # Everything is checked before anything starts (the scenario first: it is quick; the
+    # rest in apf_mission.mission.validate).
     try:
         load_scenario(args.scenario)
     except ScenarioError as err:
         return refuse(str(err))
-    if args.bag is not None:
-        if args.bag.exists():
-            return refuse(f'--bag {args.bag}: exists (a bag is never overwritten)')
-        if args.bag.suffix != '.mcap':
-            return refuse(f'--bag {args.bag}: expected a .mcap file name')
-    for path in [args.vehicle, *args.params_file]:
-        if path and not Path(path).is_file():
-            return refuse(f'{path}: no such file')
-    if args.vehicle:
-        try:
-            from quad_model.vehicle import load_vehicle_params
-
-            load_vehicle_params(args.vehicle)
-        except ImportError:
-            pass
-        except (ValueError, OSError) as err:
-            return refuse(f'--vehicle {args.vehicle}: {err}')
     node_params: dict[str, dict] = {}
     for node, name, value in args.param:
         node_params.setdefault(node, {})[name] = _parse_value(value)
@@ -200,6 +201,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         MissionConfig,
         MissionConflictError,
         NodeParameterError,
+        essential_summary,
         format_report,
         run_mission,
     )
@@ -215,8 +217,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         limits=Limits(sim_time=args.timeout, wall_time=args.wall_timeout),
         real_time_factor=args.realtime_factor,
         control_rate=args.control_rate,
-        vehicle_file=str(Path(args.vehicle).resolve()) if args.vehicle else '',
-        params_files=[str(Path(p).resolve()) for p in args.params_file],
+        # Absolute, without looking at the files (validate does: a symbolic link loop).
+        vehicle_file=os.path.abspath(args.vehicle) if args.vehicle else '',
+        params_files=[os.path.abspath(p) for p in args.params_file],
         node_params=node_params,
         quiet=args.quiet or args.json,
     )
@@ -225,6 +228,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:  # a Ctrl-C before the nodes were started or after the report
         print('apf_mission: interrupted', file=sys.stderr)
         return 130
+    except MissionConfigError as err:
+        option, text = OPTIONS.get(err.option or ''), str(err)
+        if option and text.startswith(f'{err.option} '):  # node_params planner:x: ...
+            return refuse(f'{option} {text.removeprefix(f"{err.option} ")}')
+        return refuse(f'{option}: {text}' if option else text)
     except (
         ScenarioError,
         FileExistsError,
@@ -234,11 +242,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     ) as err:
         return refuse(str(err))
     except LaunchError as err:  # a node executable to check the parameters is missing
-        print(f'apf_mission: {err}', file=sys.stderr)
+        print(f'apf_mission: {printable(str(err))}', file=sys.stderr)
         return Outcome.NODE_FAILED.exit_code
     except OSError as err:
-        return refuse(f'cannot write the bag or the report: {err}')
-    text = json.dumps(result.summary(), indent=2) if args.json else format_report(result)
+        return refuse(f'cannot write the bag or the report: {err.strerror or err}')
+    if args.json:
+        try:
+            text = json.dumps(result.summary(), indent=2)
+        except Exception as err:  # a bug: the verdict still goes out, as in report.json
+            text = json.dumps(essential_summary(result, f'{type(err).__name__}: {err}'))
+    else:
+        text = format_report(result)
     try:
         print(text, flush=True)
     except BrokenPipeError:  # `apf_mission | head`: the reader went; report.json has it all
