@@ -281,6 +281,8 @@ class MissionResult:
     vehicles: list[VehicleResult] = field(default_factory=list)
     # Process name -> the CPUs it was placed on (apf_mission.cpu_placement); empty: not.
     cpu_placement: dict[str, list[int]] = field(default_factory=dict)
+    # A second source of /clock or odometry (MissionMonitor.graph_warnings).
+    graph_warnings: list[str] = field(default_factory=list)
 
     @property
     def exit_code(self) -> int:
@@ -319,6 +321,7 @@ class MissionResult:
             )
         # The analysis's own (odometry gaps, a flight cut short): said where they are seen.
         notes += a.get('warnings') or []
+        notes += self.graph_warnings
         return [note for note in notes if note]
 
     def summary(self) -> dict:
@@ -983,6 +986,7 @@ class Mission:
                 judge,
                 on_text=self._vehicle_note(name),
                 namespace=f'/{name}' if name else None,
+                scenario=setup.scenario.for_vehicle(name),
             )
         self.monitor = next(iter(self.monitors.values()))
         self.executor = SingleThreadedExecutor(context=self.context)
@@ -1268,6 +1272,9 @@ class Mission:
             log_errors={p.name: p.log_error for p in self.processes if p.log_error},
             vehicles=self.vehicle_results(analysis, wall_time),
             cpu_placement={self.setup.commands[k].name: c for k, c in self.cpu_placement.items()},
+            graph_warnings=list(
+                dict.fromkeys(w for m in self.monitors.values() for w in m.graph_warnings)
+            ),
         )
         try:
             result.report_path, result.report_error = write_report(

@@ -22,6 +22,7 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry, Path
+from rclpy.clock import Clock, ClockType
 from rclpy.context import Context
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -29,8 +30,10 @@ from std_msgs.msg import String
 
 from apf_common import evasion, qos, topics
 from apf_common.mission_status import MissionStatus, parse_status
+from apf_common.node_main import WARN_THROTTLE_S
 from apf_common.odometry_cdr import OdometryDecodeError, OdometrySample, read_odometry
 from apf_common.planner_events import FALLBACK, event_kind
+from apf_common.time_sources import BackwardsStamps, extra_publishers
 from apf_mission.mission_core import (
     MissionJudge,
     Progress,
@@ -38,6 +41,8 @@ from apf_mission.mission_core import (
     format_event,
 )
 from apf_world.geometry import polyline_length
+from apf_world.goals import goal_refusal
+from apf_world.scenario import Scenario
 
 NEWEST_ONLY = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
@@ -55,6 +60,37 @@ EVASION_READER = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
 )
+
+
+GRAPH_CHECK_PERIOD = 1.0  # wall s between looks at the publishers of /clock and quad/odom
+# Lines of one kind said freely before they are throttled (NoteThrottle).
+NOTE_BURST = 10
+
+
+class NoteThrottle:
+    """The watcher's lines of one kind (a plan, a goal, an event): anyone on the graph can
+    publish those topics at will, so after the first ``burst`` lines of a kind, one per
+    ``period`` wall seconds, with how many of that kind came so far."""
+
+    def __init__(
+        self, say: Callable[[str], None], burst: int = NOTE_BURST, period: float = WARN_THROTTLE_S
+    ) -> None:
+        self.say = say
+        self.burst = burst
+        self.period = period
+        self.counts: dict[str, int] = {}
+        self._last: dict[str, float] = {}
+
+    def note(self, kind: str, text: str, now: float) -> bool:
+        """Say ``text`` unless throttled; True when said."""
+        count = self.counts[kind] = self.counts.get(kind, 0) + 1
+        if count > self.burst:
+            if now - self._last.get(kind, -math.inf) < self.period:
+                return False
+            text = f'{text} ({count} {kind} so far; one line per {self.period:g} s)'
+        self._last[kind] = now
+        self.say(text)
+        return True
 
 
 def stamp_seconds(stamp) -> float:
@@ -77,7 +113,9 @@ class MissionMonitor:
 
     ``on_text`` receives one human line per notable thing (a local-minimum event, a plan,
     the sim's status). ``namespace``: the vehicle watched (a fleet's ``/uav1``: the node
-    runs there, so every relative topic is that vehicle's); None: the root.
+    runs there, so every relative topic is that vehicle's); None: the root. ``scenario``:
+    the vehicle's (:meth:`Scenario.for_vehicle`), whose goals are taken by the planner's
+    rule (:func:`apf_world.goals.goal_refusal`); None: any goal in ``map`` that is finite.
     """
 
     def __init__(
@@ -88,11 +126,15 @@ class MissionMonitor:
         node_name: str = 'apf_mission',
         goal_listeners: tuple[str, ...] = ('apf_planner', 'mission_monitor'),
         namespace: str | None = None,
+        scenario: Scenario | None = None,
     ) -> None:
         self.node = Node(node_name, namespace=namespace, context=context)
         self.judge = judge
+        self.scenario = scenario
         self.rate = RateMeter()
         self.on_text = on_text or (lambda text: None)
+        self.notes = NoteThrottle(self.on_text)
+        self.goals_refused = 0
         self.events: list[dict] = []  # local minima
         self.fallbacks: list[dict] = []  # plans the navigation function took over
         self.plans: list[PlanInfo] = []
@@ -123,6 +165,11 @@ class MissionMonitor:
         self._pending_goal: PoseStamped | None = None
         # A new goal goes out once these nodes read goal_pose (and every reader is matched).
         self.goal_listeners = set(goal_listeners)
+        # A second source of sim time or odometry, said under the verdict (graph_warnings).
+        self.backwards = BackwardsStamps(node.resolve_topic_name(topics.ODOM))
+        self._extra_sources: dict[str, str] = {}  # topic -> the first line about it
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        node.create_timer(GRAPH_CHECK_PERIOD, self.check_sources, clock=steady)
 
     def wall(self) -> float:
         return time.monotonic() - self._t0
@@ -142,6 +189,8 @@ class MissionMonitor:
         position = np.array(odometry.position)
         vx, vy, vz = odometry.linear  # body frame: its norm is the speed all the same
         speed = math.sqrt(vx * vx + vy * vy + vz * vz)
+        if self.backwards.update(t) and self.backwards.count == 1:
+            self.on_text(self.backwards.note())
         self.last_odometry = odometry
         self.odometry.append((t, position))
         wall = self.wall()
@@ -179,14 +228,15 @@ class MissionMonitor:
             self.fallbacks.append(event)
         else:
             self.events.append(event)
-        self.on_text(format_event(event))
+        self.notes.note('events', format_event(event), self.wall())
 
     def _on_evasion(self, msg: String) -> None:
         action = self._json_object(topics.EVASION, msg.data)
         if action is None:
             return
         self.evasions.append(action)
-        self.on_text(f'evasive action: {evasion.describe(action)}')
+        text = f'evasive action: {evasion.describe(action)}'
+        self.notes.note('evasive actions', text, self.wall())
 
     def _on_mission_status(self, msg: DiagnosticStatus) -> None:
         self.callbacks += 1
@@ -211,17 +261,36 @@ class MissionMonitor:
         ending = ''
         if len(waypoints):
             ending = f', ends at ({waypoints[-1, 0]:.2f}, {waypoints[-1, 1]:.2f})'
-        self.on_text(
-            f'plan {len(self.plans)}: {len(waypoints)} waypoints, {plan.length:.2f} m{ending}'
-        )
+        text = f'plan {len(self.plans)}: {len(waypoints)} waypoints, {plan.length:.2f} m{ending}'
+        self.notes.note('plans', text, self.wall())
 
     def _on_goal(self, msg: PoseStamped) -> None:
         self.callbacks += 1
-        goal = (msg.pose.position.x, msg.pose.position.y)
-        if not all(math.isfinite(v) for v in goal):
+        x, y = msg.pose.position.x, msg.pose.position.y
+        reason = goal_refusal(msg.header.frame_id, x, y, self.scenario)
+        if reason is not None:
+            self.goals_refused += 1
+            self.notes.note('goals refused', f'{reason}: not a goal for the mission', self.wall())
             return
-        self.judge.set_goal(goal)
-        self.on_text(f'new goal: ({goal[0]:.2f}, {goal[1]:.2f})')
+        self.judge.set_goal((x, y))
+        self.notes.note('goals', f'new goal: ({x:.2f}, {y:.2f})', self.wall())
+
+    def check_sources(self) -> None:
+        """Look for a second publisher of ``/clock`` or of this vehicle's ``quad/odom``;
+        each topic said once, when first seen."""
+        for topic in (topics.CLOCK, topics.ODOM):
+            line = extra_publishers(self.node, topic)
+            if line is not None and topic not in self._extra_sources:
+                self._extra_sources[topic] = line
+                self.on_text(line)
+
+    @property
+    def graph_warnings(self) -> list[str]:
+        """What the verdict must say about the graph: a second publisher of /clock or of
+        the odometry, odometry stamps that went back in time."""
+        lines = list(self._extra_sources.values())
+        backwards = self.backwards.note()
+        return lines + ([backwards] if backwards else [])
 
     # -- actions --------------------------------------------------------------------------
 

@@ -30,13 +30,16 @@ from apf_common import qos, topics
 from apf_common.node_main import WARN_THROTTLE_S, run_node
 from apf_common.odometry_cdr import read_odometry_or_warn
 from apf_common.params import ParameterError, ParamSpec, declare_parameters
+from apf_common.time_sources import BackwardsStamps, extra_publishers
 from apf_mission.mission_core import GoalCriteria, Limits, MissionJudge, Outcome
-from apf_world.scenario import ScenarioError, check_robot_fits, load_vehicle_scenario
+from apf_world.goals import goal_refusal
+from apf_world.scenario import ScenarioError, load_vehicle_scenario
 
 NODE_NAME = 'mission_monitor'
 SUMMARY = 'Judges the mission (at the goal, collided, timed out); publishes mission/status.'
 
 TICK = 0.1  # wall s between looks at the wall-clock limit
+SOURCES_EVERY = 10  # ticks between looks at the publishers of /clock and quad/odom
 EXIT_GRACE = 0.5  # wall s between the verdict and the exit, for the status to go out
 
 PARAMS = (
@@ -116,6 +119,8 @@ class MonitorNode(Node):
         self._last_status = -math.inf
         self.exit_code: int | None = None  # set: the node's main loop ends (run_node)
         self.vehicle = self.get_namespace()
+        self.goals_taken = 0
+        self.goals_refused = 0
         self.pub = self.create_publisher(DiagnosticStatus, topics.MISSION_STATUS, qos.LATCHED)
         self._msg = DiagnosticStatus(name=ms.NAME, hardware_id=self.vehicle)
         # Every odometry message, in order: the verdict's time is then the stamp the hover
@@ -125,6 +130,10 @@ class MonitorNode(Node):
         self.create_subscription(Odometry, topics.ODOM, self._on_odom, qos.STREAM, raw=True)
         self.create_subscription(String, topics.SIM_STATUS, self._on_sim_status, qos.LATCHED)
         self.create_subscription(PoseStamped, topics.GOAL_POSE, self._on_goal, qos.CONTROL)
+        # A second source of sim time or odometry: logged when first seen (sources_seen).
+        self.backwards = BackwardsStamps(self.resolve_topic_name(topics.ODOM))
+        self.sources_seen: dict[str, str] = {}
+        self._ticks = 0
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(TICK, self._on_tick, clock=steady)
         self.publish_status()
@@ -144,6 +153,11 @@ class MonitorNode(Node):
         t = odometry.stamp
         vx, vy, vz = odometry.linear
         speed = math.sqrt(vx * vx + vy * vy + vz * vz)  # body frame: same norm
+        if self.backwards.update(t):
+            self.get_logger().warning(
+                f'{self.backwards.note()}; the verdict may judge it',
+                throttle_duration_sec=WARN_THROTTLE_S,
+            )
         if self.flight_start is None:
             self.flight_start = t
         self.judge.on_odometry(t, odometry.position, speed, self._wall())
@@ -162,25 +176,47 @@ class MonitorNode(Node):
             self._judge()
 
     def _on_goal(self, msg: PoseStamped) -> None:
+        """A new goal, taken by the planner's rule (:func:`apf_world.goals.goal_refusal`):
+        the goal judged is the goal flown to. Anyone may publish goal_pose: one line per
+        WARN_THROTTLE_S either way, with the count so far."""
         x, y = msg.pose.position.x, msg.pose.position.y
-        s = self.scenario
-        try:
-            if not (math.isfinite(x) and math.isfinite(y)):
-                raise ScenarioError(f'goal [{x}, {y}] is not finite')
-            if not (0.0 < x < s.field_size[0] and 0.0 < y < s.field_size[1]):
-                raise ScenarioError(f'goal [{x:g}, {y:g}] is outside the field')
-            check_robot_fits('goal', (x, y), s.field_size, s.obstacles, s.planner.robot_radius)
-        except ScenarioError as err:  # the planner refuses it too: keep the old goal
-            self.get_logger().warning(
-                f'{err}: not a goal for the mission', throttle_duration_sec=5.0
+        reason = goal_refusal(msg.header.frame_id, x, y, self.scenario)
+        log = self.get_logger()
+        if reason is not None:  # the planner refuses it too: keep the old goal
+            self.goals_refused += 1
+            log.warning(
+                f'{reason}: not a goal for the mission ({self.goals_refused} refused so far)',
+                throttle_duration_sec=WARN_THROTTLE_S,
             )
             return
+        self.goals_taken += 1
         self.judge.set_goal((x, y))
-        self.get_logger().info(f'new goal ({x:.2f}, {y:.2f})')
+        log.info(
+            f'new goal ({x:.2f}, {y:.2f}) ({self.goals_taken} taken so far)',
+            throttle_duration_sec=WARN_THROTTLE_S,
+        )
         self.publish_status()
+
+    def check_sources(self) -> None:
+        """Log a second publisher of /clock or of the vehicle's quad/odom, once per topic
+        when first seen (and a changed one throttled: publishers come and go at will)."""
+        for topic in (topics.CLOCK, topics.ODOM):
+            line = extra_publishers(self, topic)
+            if line is None or self.sources_seen.get(topic) == line:
+                continue
+            first = topic not in self.sources_seen
+            self.sources_seen[topic] = line
+            text = f'{line}; the verdict may judge it'
+            if first:
+                self.get_logger().warning(text)
+            else:
+                self.get_logger().warning(text, throttle_duration_sec=WARN_THROTTLE_S)
 
     def _on_tick(self) -> None:
         now = self._wall()
+        self._ticks += 1
+        if self._ticks % SOURCES_EVERY == 0:
+            self.check_sources()
         if self._verdict_wall is not None:
             if self.params['exit_on_verdict'] and now - self._verdict_wall >= EXIT_GRACE:
                 self.exit_code = 0 if self.phase == ms.REACHED else 1

@@ -110,6 +110,7 @@ def test_a_goal_outside_the_field_is_not_the_missions(graph):
     spin(executor, 2.0, until=lambda: goals.get_subscription_count() > 0)
     for x, y in ((50.0, 2.0), (3.0, 2.0)):
         msg = PoseStamped()
+        msg.header.frame_id = 'map'
         msg.pose.position.x, msg.pose.position.y = x, y
         goals.publish(msg)
         spin(executor, 0.3)

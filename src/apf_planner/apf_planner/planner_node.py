@@ -42,6 +42,7 @@ from apf_common.odometry_cdr import read_odometry_or_warn
 from apf_common.params import ParameterError, ParamSpec, declare_parameters
 from apf_common.replan_sync import ReplanSchedule, StampedBuffer, SyncAnswer
 from apf_planner.planner import PlanCancelled, PlanResult, plan
+from apf_world.goals import goal_refusal
 from apf_world.markers import obstacle_marker, obstacles_from_markers, shape_marker, walls_marker
 from apf_world.scenario import (
     PLANNER_METHODS,
@@ -231,6 +232,8 @@ class PlannerNode(Node):
         self.goal = np.asarray(scenario.goal, dtype=float)
         self.plan_id = 0
         self.goals_refused = 0
+        self.goals_taken = 0
+        self.methods_set = 0  # run-time sets of method (the parameter service)
         self.last_result: PlanResult | None = None
         self.path_pub = self.create_publisher(Path, topics.PLAN, qos.LATCHED)
         self.marker_pub = self.create_publisher(MarkerArray, topics.PLANNER_MARKERS, qos.LATCHED)
@@ -286,23 +289,17 @@ class PlannerNode(Node):
                 self.try_check()
 
     def on_goal(self, msg: PoseStamped) -> None:
-        goal = np.array([msg.pose.position.x, msg.pose.position.y])
-        lx, ly = self.scenario.field_size
-        if not (0.0 < goal[0] < lx and 0.0 < goal[1] < ly):
-            self.refuse_goal(f'goal {goal.tolist()} is outside the field')
+        """A new goal, taken by the rule every reader of goal_pose shares
+        (:func:`apf_world.goals.goal_refusal`: frame map, in the field, room for the
+        robot clear of the still obstacles), so the monitors judge the goal flown to."""
+        x, y = msg.pose.position.x, msg.pose.position.y
+        reason = goal_refusal(msg.header.frame_id, x, y, self.scenario)
+        if reason is not None:
+            self.refuse_goal(reason)
             return
-        for o in self.world:
-            if not o.vehicle and o.signed_distance(goal)[0] <= 0.0:
-                self.refuse_goal(f'goal {goal.tolist()} is inside {o.name}')
-                return
-        try:
-            radius = self.scenario.planner.robot_radius
-            check_robot_fits('goal', goal, self.scenario.field_size, self.world, radius)
-        except ScenarioError as err:
-            self.refuse_goal(str(err))
-            return
-        self.goal = goal
-        self.replan_now_or_at_check('new goal')
+        self.goal = np.array([x, y], dtype=float)
+        self.goals_taken += 1
+        self.replan_now_or_at_check(f'new goal, {self.goals_taken} taken so far')
 
     def replan_now_or_at_check(self, reason: str) -> None:
         """Replan now; under replan_sync with checks, at the next check instead (so the
@@ -333,7 +330,10 @@ class PlannerNode(Node):
     def on_parameters(self, changed: dict[str, Any]) -> None:
         """Run-time parameter changes (``method``, the only dynamic one): replan now."""
         if 'method' in changed:
-            self.replan_now_or_at_check(f'method {changed["method"]}')
+            self.methods_set += 1
+            self.replan_now_or_at_check(
+                f'method {changed["method"]}, {self.methods_set} set so far'
+            )
 
     def on_timer(self) -> None:
         reason = self.world_changed()
@@ -478,11 +478,15 @@ class PlannerNode(Node):
             f'{len(result.local_minima)} local minima, {result.plan_time_s * 1e3:.1f} ms'
             + (f'; {result.failure} at {result.failure_point}' if result.failure else '')
         )
-        if result.success:
-            self.get_logger().info(text)
+        # Throttled when anyone may ask for it at will (a goal, a method: the reason's
+        # count says how many so far); failures always, as every new goal replans.
+        log = self.get_logger()
+        if not result.success:
+            log.warning(text, throttle_duration_sec=WARN_THROTTLE_S)
+        elif reason.startswith(('new goal', 'method')):
+            log.info(text, throttle_duration_sec=WARN_THROTTLE_S)
         else:
-            # Throttled: every new goal replans, and goals come from anyone.
-            self.get_logger().warning(text, throttle_duration_sec=WARN_THROTTLE_S)
+            log.info(text)
         stamp = self.get_clock().now() if stamp_ns is None else Time(nanoseconds=stamp_ns)
         self.path_pub.publish(self.path_message(waypoints, stamp.to_msg()))
         self.marker_pub.publish(self.markers(scenario, result, stamp.to_msg()))

@@ -196,6 +196,7 @@ def test_a_flood_of_bad_goals_is_refused_with_one_warning_and_no_replan(graph, c
     goal_pub = probe.create_publisher(PoseStamped, topics.GOAL_POSE, qos.CONTROL)
     assert spin_until(executor, lambda: goal_pub.get_subscription_count() > 0)
     goal = PoseStamped()
+    goal.header.frame_id = 'map'
     for k in range(1, 31):  # outside the field, inside an obstacle, not finite
         x, y = [(1e9, 1e9), (2.97, 2.97), (float('nan'), 1.0)][k % 3]
         goal.pose.position.x, goal.pose.position.y = x, y
@@ -319,6 +320,7 @@ def test_lockstep_replans_without_a_changing_world_have_no_checks(graph):
     assert planner.next_check_ns is None
     goal_pub = probe.create_publisher(PoseStamped, topics.GOAL_POSE, qos.CONTROL)
     goal = PoseStamped()
+    goal.header.frame_id = 'map'
     goal.pose.position.x, goal.pose.position.y = 8.0, 1.0
     assert spin_until(executor, lambda: goal_pub.get_subscription_count() > 0)
     goal_pub.publish(goal)
