@@ -41,6 +41,7 @@ FILES: dict[str, bytes] = {
     'value_first.yaml': b'apf_planner:\n  method: plain\n',
     'other_node_only.yaml': b'/**/some_other_node:\n  ros__parameters:\n    anything: 1\n',
     'wrong_type.yaml': b'/**/quad_controller:\n  ros__parameters:\n    max_speed: fast\n',
+    'int_for_double.yaml': b'/**/quad_controller:\n  ros__parameters:\n    max_speed: 2\n',
 }
 
 
@@ -101,6 +102,15 @@ CASES: dict[str, Case] = {
     'wrong type in a file': node(
         CONTROLLER, '--params-file', 'wrong_type.yaml', named=('max_speed', 'wrong_type.yaml')
     ),
+    # a parameter keeps its declared type, as in ROS (rclpy refuses the others)
+    'an integer for a double': node(CONTROLLER, '-p', 'max_speed:=2', named=('max_speed', '2.0')),
+    'an integer for a double in a file': node(
+        CONTROLLER, '--params-file', 'int_for_double.yaml', named=('max_speed', '2.0')
+    ),
+    'a bool for a double': node(SIM, '-p', 'odom_rate:=true', named='odom_rate'),
+    'a double for a bool': node(PLANNER, '-p', 'replan_sync:=1.0', named='replan_sync'),
+    'an integer for a string': node(PLANNER, '-p', 'frame_id:=1', named=('frame_id', 'quote')),
+    'an integer for a double of the monitor': node(MONITOR, '-p', 'hold_time:=1', named='1.0'),
     # names the node does not declare
     'unknown -p': node(CONTROLLER, '-p', 'max_sped:=2.0', named=("'max_sped'", 'max_speed')),
     'unknown in its file section': node(

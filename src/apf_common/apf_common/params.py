@@ -69,11 +69,9 @@ class ParamSpec:
 
     def descriptor(self) -> ParameterDescriptor:
         text = self.description + (f' [{self.unit}]' if self.unit else '')
-        # A float parameter also takes an integer (`-p rate:=100`); check() converts it.
-        is_float = isinstance(self.default, float)
-        descriptor = ParameterDescriptor(
-            description=text, read_only=self.read_only, dynamic_typing=is_float
-        )
+        # Statically typed, as rclpy's default: a value of another type is refused, never
+        # taken with its own (an integer set on a double would become an integer).
+        descriptor = ParameterDescriptor(description=text, read_only=self.read_only)
         if self.choices:
             descriptor.additional_constraints = 'one of: ' + ', '.join(self.choices)
         if self.min is not None or self.max is not None:
@@ -102,11 +100,8 @@ class ParamSpec:
         wrong_type = self._wrong_type(value)
         if wrong_type:
             return f'{self.name} must be {wrong_type}, got {value!r}'
-        if isinstance(self.default, float):
-            if isinstance(value, bool) or not isinstance(value, int | float):
-                return f'{self.name} must be a number, got {value!r}'
-            if not math.isfinite(value):
-                return f'{self.name} must be finite, got {value}'
+        if isinstance(self.default, float) and not math.isfinite(value):
+            return f'{self.name} must be finite, got {value}'
         if isinstance(value, int | float) and not isinstance(value, bool):
             low = -math.inf if self.min is None else self.min
             high = math.inf if self.max is None else self.max
@@ -118,8 +113,12 @@ class ParamSpec:
         return None
 
     def _wrong_type(self, value: Any) -> str | None:
-        """What ``value`` should have been when its type is not the default's (a float
-        parameter also takes an integer)."""
+        """What ``value`` should have been when its type is not the default's: as ROS, a
+        parameter keeps its type, so a double takes no integer (``2.0``, not ``2``)."""
+        if isinstance(self.default, float):
+            if isinstance(value, int) and not isinstance(value, bool):
+                return f'a number with a decimal point (write {value}.0: ROS keeps the type)'
+            return None if isinstance(value, float) else 'a number'
         if isinstance(self.default, bool):
             return None if isinstance(value, bool) else 'true or false'
         if isinstance(self.default, int):
@@ -130,6 +129,17 @@ class ParamSpec:
 
     def convert(self, value: Any) -> Any:
         return float(value) if isinstance(self.default, float) else value
+
+
+def typed_like(specs: Iterable[ParamSpec], name: str, value: Any) -> Any:
+    """``value`` in the type of the parameter ``name`` of ``specs`` where that loses
+    nothing (an integer for a double: 2 -> 2.0), else as it is; for a launcher that
+    writes the command line a node checks."""
+    spec = next((spec for spec in specs if spec.name == name), None)
+    is_int = isinstance(value, int) and not isinstance(value, bool)
+    if spec is not None and isinstance(spec.default, float) and is_int and abs(value) < 2**53:
+        return float(value)
+    return value
 
 
 # Declared by rclpy itself on every node: always accepted, checked like the node's own.
@@ -190,7 +200,8 @@ def declare_parameters(
             param = node.declare_parameter(spec.name, spec.default, spec.descriptor())
         except InvalidParameterTypeException as err:
             raise ParameterError(
-                f'parameter {spec.name!r}: expected {type(spec.default).__name__}: {err}'
+                f'parameter {spec.name}: {err.args[0]} (ROS keeps the type a parameter is '
+                'declared with: a double is written 2.0, a string quoted)'
             ) from None
         except InvalidParameterValueException:
             unit = f' {spec.unit}' if spec.unit else ''

@@ -53,10 +53,47 @@ def test_defaults_are_declared_with_descriptions_and_ranges(context):
     node.destroy_node()
 
 
-def test_integer_given_for_a_float_parameter_is_accepted_as_float(context):
+def test_an_integer_for_a_double_at_start_up_is_refused_as_ros_does(context):
     node = make_node(context, {'rate': 50})
-    values = declare_parameters(node, SPECS, Recorder())
-    assert values['rate'] == 50.0 and isinstance(values['rate'], float)
+    with pytest.raises(ParameterError, match=r'^parameter rate: .*INTEGER.*DOUBLE.*2\.0'):
+        declare_parameters(node, SPECS, Recorder())
+    node.destroy_node()
+
+
+def test_the_command_line_check_says_how_to_write_a_double():
+    reason = SPECS[0].check(50)
+    assert reason == (
+        'rate must be a number with a decimal point (write 50.0: ROS keeps the type), got 50'
+    )
+    assert SPECS[0].check(True) == 'rate must be a number, got True'
+    assert SPECS[0].check(50.0) is None
+
+
+@pytest.mark.parametrize(
+    ('name', 'value'),
+    [
+        ('rate', 20),  # an integer on a double
+        ('rate', True),  # a bool on a double
+        ('rate', 'fast'),  # a string on a double
+        ('count', '5'),  # a string on an integer
+        ('count', 5.0),  # a double on an integer
+        ('enabled', 1),  # an integer on a bool
+        ('method', 1),  # an integer on a string
+        ('rate', [1.0, 2.0]),  # an array on a double
+    ],
+)
+def test_a_value_of_another_type_at_run_time_is_refused_and_the_type_kept(context, name, value):
+    node = make_node(context, {})
+    changes = Recorder()
+    values = declare_parameters(node, SPECS, changes)
+    before = node.get_parameter(name)
+    result = node.set_parameters([Parameter(name, value=value)])[0]
+    assert not result.successful
+    # rclpy's reason for a statically typed parameter; read-only ones are refused first
+    assert 'Wrong parameter type' in result.reason or 'read-only' in result.reason
+    after = node.get_parameter(name)
+    assert after.type_ == before.type_ and after.value == before.value
+    assert values[name] == before.value and changes.calls == []
     node.destroy_node()
 
 
@@ -104,8 +141,7 @@ def test_a_dynamic_parameter_is_applied_after_it_is_set(context):
     node = make_node(context, {})
     changes = Recorder()
     values = declare_parameters(node, SPECS, changes)
-    assert node.set_parameters([Parameter('rate', value=20)])[0].successful
-    # converted like at start-up (an integer for a float), in the live values too
+    assert node.set_parameters([Parameter('rate', value=20.0)])[0].successful
     assert changes.calls == [{'rate': 20.0}] and isinstance(changes.calls[0]['rate'], float)
     assert values['rate'] == 20.0
     node.set_parameters_atomically(

@@ -264,12 +264,21 @@ def test_unknown_names_and_bad_values_are_refused(name, value, message):
 
 def test_good_values_and_rclpys_own_parameters_pass():
     given = [
-        Override('max_speed', 2, '-p'),
+        Override('max_speed', 2.0, '-p'),
         Override('use_sim_time', True, '-p'),
         Override('start_type_description_service', False, '-p'),
         Override('enabled', False, '-p'),
     ]
     check_overrides('quad', SPECS, given)
+
+
+def test_an_integer_for_a_double_is_refused_in_one_line_as_ros_does():
+    with pytest.raises(ParameterError) as err:
+        check_overrides('quad', SPECS, [Override('max_speed', 2, '-p')])
+    assert str(err.value) == (
+        'parameter max_speed must be a number with a decimal point (write 2.0: ROS keeps '
+        'the type), got 2 (-p)'
+    )
 
 
 def test_a_shared_section_may_hold_other_nodes_parameters(tmp_path):

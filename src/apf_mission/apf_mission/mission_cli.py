@@ -161,6 +161,20 @@ def _parse_value(text: str) -> object:
         return text
 
 
+def _as_declared(node: str, name: str, value: object) -> object:
+    """A -p value in the type its node declares: ``controller:max_speed=2`` a double
+    (a node, as ROS, refuses an integer for a double parameter)."""
+    from apf_common.params import typed_like
+
+    if node == 'planner':
+        from apf_planner.planner_node import PARAMS
+    elif node == 'sim':
+        from quad_sim.sim_node import PARAMS
+    else:
+        from quad_controller.controller_node import PARAMS
+    return typed_like(PARAMS, name, value)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -193,7 +207,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             return refuse(f'--vehicle {args.vehicle}: {err}')
     node_params: dict[str, dict] = {}
     for node, name, value in args.param:
-        node_params.setdefault(node, {})[name] = _parse_value(value)
+        node_params.setdefault(node, {})[name] = _as_declared(node, name, _parse_value(value))
 
     from apf_bag.bag_writer import BagError
     from apf_mission.mission import (
