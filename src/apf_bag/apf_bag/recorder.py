@@ -30,7 +30,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from apf_bag.bag_writer import BagError, BagWriter
 from apf_bag.msg_definitions import MessageDefinitionError, full_definition, message_class
 from apf_common.node_main import WARN_THROTTLE_S
-from apf_common.topics import CLOCK
+from apf_common.topics import CLOCK, GOAL_POSE
 
 DEFAULT_DIRECTORY = 'bags'
 # Starts the recorder's closing line on messages DDS reported lost (RecorderNode.close).
@@ -45,6 +45,28 @@ DRAIN_LIMIT = 100
 # A message received longer ago than this (wall ns) means the recorder is behind: it then
 # takes everything queued at once (RecorderNode._on_message).
 BEHIND_NS = 2_000_000
+# 'subscribed to' lines said one by one (a mission's graph has fewer topics); beyond them,
+# one per WARN_THROTTLE_S with the count.
+SUBSCRIBED_LINES = 60
+
+
+# Topics a peer may publish on once, right after making its publisher (RViz's goal tool,
+# ``ros2 topic pub --once``), by their last name: (type, the QoS such a publisher offers).
+# A recorder that waits to discover the publisher subscribes after the message is gone, so
+# these are subscribed up front (in the recorder's namespace) and wherever anyone reads
+# them (a fleet's ``/uav1/goal_pose``, once its planner is up), before any publisher.
+ONE_SHOT_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=10,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
+ONE_SHOT_TOPICS = {GOAL_POSE: 'geometry_msgs/msg/PoseStamped'}
+
+
+def one_shot_type(topic: str) -> str | None:
+    """The type of ``topic`` when it is one of ONE_SHOT_TOPICS (by its last name)."""
+    return ONE_SHOT_TOPICS.get(topic.rsplit('/', 1)[-1])
 
 
 # The message types of this project's graph (docs/interfaces.md, 'Topics') and of every
@@ -197,6 +219,11 @@ class RecorderNode(Node):
         self._lost: dict[str, int] = {}
         self.failed: str | None = None
         self._bag_closed = False
+        self._subscribed_notes = 0  # 'subscribed to' lines so far (throttled: peers make topics)
+        for name in ONE_SHOT_TOPICS:
+            topic = self.resolve_topic_name(name)
+            if not self._wanted_topics or topic in self._wanted_topics:
+                self._subscribe(topic, ONE_SHOT_TOPICS[name], ())
         self.discover()
         # Wall-clock timers: discovery and flushing must go on while sim time stands still.
         steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -239,6 +266,10 @@ class RecorderNode(Node):
             if not self._wanted_topics and _is_hidden(topic):
                 continue
             publishers = self.get_publishers_info_by_topic(topic)
+            one_shot = one_shot_type(topic)
+            if not publishers and one_shot in types:
+                self._subscribe(topic, one_shot, ())  # read by someone: a one-shot may come
+                continue
             if not publishers:
                 continue  # QoS is adapted to the publishers: wait for one
             self._subscribe(topic, types[0], publishers)
@@ -250,6 +281,8 @@ class RecorderNode(Node):
                 )
 
     def _subscribe(self, topic: str, type_name: str, publishers: Sequence[Any]) -> None:
+        """Record ``topic``, with a QoS adapted to its ``publishers``; none (a one-shot
+        topic, ONE_SHOT_TOPICS): with the QoS its publishers offer (ONE_SHOT_QOS)."""
         try:
             msg_type = message_class(type_name)
             definition = full_definition(type_name)
@@ -283,13 +316,21 @@ class RecorderNode(Node):
             msg_type,
             topic,
             on_message,
-            adapted_qos(offered),
+            adapted_qos(offered) if offered else ONE_SHOT_QOS,
             raw=True,
             event_callbacks=SubscriptionEventCallbacks(message_lost=on_lost),
         )
         self._recorded[topic] = subscription
         self._types[topic] = msg_type
-        self.get_logger().info(f'subscribed to {topic} [{type_name}]')
+        self._subscribed_notes += 1
+        text = f'subscribed to {topic} [{type_name}]'
+        if self._subscribed_notes <= SUBSCRIBED_LINES:
+            self.get_logger().info(text)
+        else:  # any peer can make topics, as many as it likes
+            self.get_logger().info(
+                f'{text} ({self._subscribed_notes} topics so far)',
+                throttle_duration_sec=WARN_THROTTLE_S,
+            )
 
     # -- recording -----------------------------------------------------------------------
 
