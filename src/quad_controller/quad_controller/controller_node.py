@@ -493,6 +493,8 @@ class ControllerNode(Node):
         self.commands_sent = 0
         self.odometry_received = 0
         self.odometry_undecodable = 0  # quad/odom messages that were not an Odometry's bytes
+        self.plans_taken = 0  # plans flown (logged throttled, with this count)
+        self.limit_sets = 0  # run-time sets of the trajectory limits (the parameter service)
         self._frame_checks = (
             FrameCheck(topics.PLAN, 'header.frame_id', p['plan_frame']),
             FrameCheck(topics.ODOM, 'header.frame_id', p['odom_frame']),
@@ -592,14 +594,22 @@ class ControllerNode(Node):
             self.core.evasion = replace(self.core.evasion, max_speed=self.params['max_speed'])
         if LIMIT_PARAMS & changed.keys():
             t = self._last_control_stamp if self._last_control_stamp is not None else self._now()
+            # Throttled, with the count: anyone on the graph may set parameters at will.
+            self.limit_sets += 1
+            count = f' ({self.limit_sets} limit sets so far)'
             try:
                 self.core.set_limits(self._limits(), t)
             except TrajectoryError as err:
                 # The limits hold from the next plan; the trajectory in flight is kept.
-                self.get_logger().warning(f'trajectory not replanned with the new limits: {err}')
+                self.get_logger().warning(
+                    f'trajectory not replanned with the new limits: {err}{count}',
+                    throttle_duration_sec=WARN_THROTTLE_S,
+                )
             self.get_logger().info(
                 'trajectory limits: '
                 + ', '.join(f'{name} {self.params[name]:g}' for name in sorted(LIMIT_PARAMS))
+                + count,
+                throttle_duration_sec=WARN_THROTTLE_S,
             )
             self._publish_trajectory()
 
@@ -652,10 +662,12 @@ class ControllerNode(Node):
         except PlanRefusedError as err:
             self._refused(err)
             return
+        self.plans_taken += 1
         self.get_logger().info(
             f'plan of {len(points)} waypoints'
-            + (f', trajectory {trajectory.duration:.1f} s' if trajectory is not None else ''),
-            throttle_duration_sec=1.0,  # a planner replans at most a few times a second
+            + (f', trajectory {trajectory.duration:.1f} s' if trajectory is not None else '')
+            + f' ({self.plans_taken} plans taken so far)',
+            throttle_duration_sec=WARN_THROTTLE_S,  # anyone may publish a plan
         )
         self._publish_trajectory()
 
@@ -839,17 +851,21 @@ class ControllerNode(Node):
             if self._evasion_pub is None:
                 self._evasion_pub = self.create_publisher(String, topics.EVASION, qos.EVENTS)
             self._evasion_pub.publish(String(data=json.dumps(record)))
+            # Throttled (the action's number counts them; quad/evasion has every one): any
+            # peer can publish obstacles on world/obstacles that start and end actions.
             if record['kind'] == 'evasion_start':
                 self.get_logger().info(
                     f'evasive action {record["action"]} at t = {record["stamp"]:.2f} s: '
                     f'{record["obstacle"]} {record["clearance_m"]:.2f} m from the vehicle, '
-                    f'closing at {record["closing_speed_mps"]:.2f} m/s'
+                    f'closing at {record["closing_speed_mps"]:.2f} m/s',
+                    throttle_duration_sec=WARN_THROTTLE_S,
                 )
             else:
                 self.get_logger().info(
                     f'evasive action {record["action"]} ended at t = {record["stamp"]:.2f} s '
                     f'({record["duration_s"]:.2f} s, closest {record["min_clearance_m"]:.2f} m); '
-                    f'handed back: {record["handback"]}'
+                    f'handed back: {record["handback"]}',
+                    throttle_duration_sec=WARN_THROTTLE_S,
                 )
         speeds = np.asarray(result.rotor_speeds, dtype=float)
         if not np.all(np.isfinite(speeds)):  # never reached: the core guards it

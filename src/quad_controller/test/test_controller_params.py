@@ -4,6 +4,7 @@ changes) or refused as read-only. Callbacks are driven directly, in sim time."""
 import contextlib
 import os
 import tempfile
+import time
 
 import numpy as np
 import pytest
@@ -14,6 +15,7 @@ from rclpy.context import Context
 from rclpy.parameter import Parameter
 
 from apf_common import topics
+from apf_common.node_main import WARN_THROTTLE_S
 from quad_controller.controller_node import PARAMS, ControllerNode
 
 
@@ -266,3 +268,21 @@ def test_the_expected_frames_are_parameters():
     finally:
         node.destroy_node()
         context.try_shutdown()
+
+
+def test_a_flood_of_plans_and_limit_sets_gives_one_line_of_each_with_a_count(controller, capfd):
+    """Anyone may publish plans and set parameters at will: one line per WARN_THROTTLE_S
+    (wall time) of each kind, with how many so far."""
+    capfd.readouterr()
+    start = time.monotonic()
+    flying(controller)
+    for k in range(50):
+        plan(controller, ((0.0, 0.0, 1.0), (10.0 + 0.01 * k, 0.0, 1.0)))
+        set_ok(controller, 'max_speed', 1.0 + 0.001 * k)
+    most = 1 + int((time.monotonic() - start) / WARN_THROTTLE_S) + 1
+    err = capfd.readouterr().err.splitlines()
+    plans = [line for line in err if 'plan of 2 waypoints' in line]
+    limits = [line for line in err if 'trajectory limits:' in line]
+    assert controller.plans_taken == 51 and controller.limit_sets == 50
+    assert 1 <= len(plans) <= most and '(1 plans taken so far)' in plans[0], plans[:3]
+    assert 1 <= len(limits) <= most and '(1 limit sets so far)' in limits[0], limits[:3]
