@@ -17,10 +17,18 @@ EVASION = 'quad/evasion'  # std_msgs/String, one JSON object per evasive action'
 CLOCK = '/clock'  # rosgraph_msgs/Clock (absolute: the clock is global)
 MISSION_STATUS = 'mission/status'  # diagnostic_msgs/DiagnosticStatus, latched (mission_status)
 # tf2's topics (absolute, as tf2_ros has them); published only where tf2_msgs is installed.
-TF = '/tf'  # tf2_msgs/TFMessage: odom -> base_link, with each odometry
-TF_STATIC = '/tf_static'  # tf2_msgs/TFMessage: map -> odom (the identity), once
+TF = '/tf'  # tf2_msgs/TFMessage: odom -> base_link of every vehicle, with each odometry
+TF_STATIC = '/tf_static'  # tf2_msgs/TFMessage: map -> odom (the identity) of each, once
 
 ROTOR_NAMES = ('rotor_1', 'rotor_2', 'rotor_3', 'rotor_4')
-MAP_FRAME = 'map'
+MAP_FRAME = 'map'  # REP 105's world frame, shared by every vehicle: never prefixed
 ODOM_FRAME = 'odom'  # REP 105: the odometry's frame, child of map (identity here)
 BODY_FRAME = 'base_link'
+
+
+def vehicle_frame(namespace: str, frame: str) -> str:
+    """A vehicle's own frame (``odom``, ``base_link``) as named among several vehicles:
+    under its namespace ('/uav1' -> 'uav1/base_link'), as is at the root. A ``frame`` that
+    holds a '/' is a full name already and is kept."""
+    prefix = namespace.strip('/')
+    return f'{prefix}/{frame}' if prefix and '/' not in frame else frame

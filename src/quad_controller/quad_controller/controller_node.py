@@ -252,12 +252,13 @@ PARAMS = (
         'odom_frame',
         topics.ODOM_FRAME,
         'frame expected of the odometry pose (header.frame_id); taken to be the plan frame '
-        '(map -> odom is the identity)',
+        "(map -> odom is the identity); in a namespace, under it ('uav1/odom')",
     ),
     ParamSpec(
         'base_frame',
         topics.BODY_FRAME,
-        "frame expected of the odometry twist (child_frame_id); the trajectory's joint name",
+        "frame expected of the odometry twist (child_frame_id); the trajectory's joint name; "
+        "in a namespace without a '/' of its own, under it ('uav1/base_link')",
     ),
     # The reactive layer (docs/controller.md, 'The reactive layer'), with the paper's symbols.
     ParamSpec(
@@ -495,18 +496,23 @@ class ControllerNode(Node):
         self.odometry_undecodable = 0  # quad/odom messages that were not an Odometry's bytes
         self.plans_taken = 0  # plans flown (logged throttled, with this count)
         self.limit_sets = 0  # run-time sets of the trajectory limits (the parameter service)
+        # The vehicle's own frames carry its namespace, as the simulator names them
+        # ('uav1/base_link' in /uav1); map is every vehicle's.
+        ns = self.get_namespace()
+        self.odom_frame = topics.vehicle_frame(ns, p['odom_frame'])
+        self.base_frame = topics.vehicle_frame(ns, p['base_frame'])
         self._frame_checks = (
             FrameCheck(topics.PLAN, 'header.frame_id', p['plan_frame']),
-            FrameCheck(topics.ODOM, 'header.frame_id', p['odom_frame']),
-            FrameCheck(topics.ODOM, 'child_frame_id', p['base_frame']),
+            FrameCheck(topics.ODOM, 'header.frame_id', self.odom_frame),
+            FrameCheck(topics.ODOM, 'child_frame_id', self.base_frame),
         )
 
         self._cmd_msg = JointState()
-        self._cmd_msg.header.frame_id = p['base_frame']
+        self._cmd_msg.header.frame_id = self.base_frame
         self._cmd_msg.name = list(topics.ROTOR_NAMES)
         self._ref_msg = MultiDOFJointTrajectory()
         self._ref_msg.header.frame_id = p['plan_frame']
-        self._ref_msg.joint_names = [p['base_frame']]
+        self._ref_msg.joint_names = [self.base_frame]
         self._ref_msg.points = [
             MultiDOFJointTrajectoryPoint(
                 transforms=[Transform()], velocities=[Twist()], accelerations=[Twist()]
@@ -896,7 +902,7 @@ class ControllerNode(Node):
         msg = MultiDOFJointTrajectory()
         msg.header.stamp = Time(nanoseconds=round(trajectory.start_time * 1e9)).to_msg()
         msg.header.frame_id = self.params['plan_frame']
-        msg.joint_names = [self.params['base_frame']]
+        msg.joint_names = [self.base_frame]
         msg.points = [
             trajectory_point(trajectory.sample(trajectory.start_time + t), float(t)) for t in times
         ]

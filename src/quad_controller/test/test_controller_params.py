@@ -270,6 +270,34 @@ def test_the_expected_frames_are_parameters():
         context.try_shutdown()
 
 
+def test_in_a_namespace_the_vehicles_frames_are_under_it_as_the_simulator_names_them():
+    context = Context()
+    rclpy.init(context=context)
+    node = ControllerNode(
+        context=context,
+        namespace='/uav1',
+        parameter_overrides=[
+            Parameter('use_sim_time', value=True),
+            Parameter('plan_world_check', value=False),
+        ],
+    )
+    try:
+        records = []
+        node.get_logger = lambda: _Recorder(records)
+        plan(node, ((0.0, 0.0, 1.0), (5.0, 0.0, 1.0)))  # map: every vehicle's
+        odometry(node, 0.0, frame='uav1/odom', child='uav1/base_link')
+        assert [r for r in records if r[0] == 'warning'] == []
+        assert list(node._ref_msg.joint_names) == ['uav1/base_link']
+        assert node._cmd_msg.header.frame_id == 'uav1/base_link'
+        odometry(node, 0.02, frame='odom', child='uav2/base_link')  # not this vehicle's
+        warned = [m for level, m in records if level == 'warning']
+        assert len(warned) == 2 and "expected 'uav1/odom'" in warned[0]
+        assert "'uav2/base_link', expected 'uav1/base_link'" in warned[1]
+    finally:
+        node.destroy_node()
+        context.try_shutdown()
+
+
 def test_a_flood_of_plans_and_limit_sets_gives_one_line_of_each_with_a_count(controller, capfd):
     """Anyone may publish plans and set parameters at will: one line per WARN_THROTTLE_S
     (wall time) of each kind, with how many so far."""

@@ -7,6 +7,9 @@ onto :class:`quad_sim.fleet.Fleet` with each vehicle's topics under its name
 so its own timers run on the steady wall clock, never on sim time. Frames are REP 105's:
 odometry in ``odom``, which is ``map`` (the identity: the odometry is ground truth); where
 tf2_msgs is installed, ``map -> odom`` goes on /tf_static and ``odom -> base_link`` on /tf.
+A namespaced or fleet vehicle's frames carry its name (``uav1/odom``, ``uav1/base_link``:
+:func:`apf_common.topics.vehicle_frame`); ``map`` is every vehicle's, and one /tf message
+per period holds every vehicle's body.
 """
 
 from __future__ import annotations
@@ -145,7 +148,8 @@ PARAMS = (
     ParamSpec(
         'publish_tf',
         True,
-        'publish map -> odom on /tf_static and odom -> base_link on /tf (needs tf2_msgs)',
+        'publish map -> odom on /tf_static and odom -> base_link on /tf (needs tf2_msgs); a '
+        "fleet's: every vehicle's, its frames under its name (uav1/odom), one message each",
     ),
 )
 
@@ -199,7 +203,6 @@ TF_UNAVAILABLE = (
     '/tf and /tf_static are not published: tf2_msgs cannot be imported (it is not among '
     'the ROS 2 PyPI wheels; a full ROS install has it)'
 )
-TF_FLEET = '/tf and /tf_static are not published for a fleet: one tree holds one vehicle'
 
 
 def fleet_phase(phases: Sequence[str]) -> str:
@@ -252,9 +255,14 @@ class VehicleLink:
                 lambda msg: node._on_sync(self, msg),
                 qos.SYNC,
             )
+        # REP 105's frames of this vehicle: under the node's namespace and the vehicle's
+        # name ('uav1/odom', 'uav1/base_link'), as they are for the root's one vehicle.
+        owner = '/'.join(part for part in (node.get_namespace().strip('/'), name) if part)
+        self.odom_frame = topics.vehicle_frame(owner, topics.ODOM_FRAME)
+        self.body_frame = topics.vehicle_frame(owner, topics.BODY_FRAME)
         self.odom = Odometry()
-        self.odom.header.frame_id = topics.ODOM_FRAME
-        self.odom.child_frame_id = topics.BODY_FRAME
+        self.odom.header.frame_id = self.odom_frame
+        self.odom.child_frame_id = self.body_frame
         self.rotors = JointState()
         self.rotors.name = list(topics.ROTOR_NAMES)
         self.rejected = 0  # invalid commands (not finite, negative, wrong size or names)
@@ -364,18 +372,20 @@ class SimNode(Node):
         fleet_names = [v.name for v in scenario.vehicles] if self.fleet is not None else []
         self.gate = StartGate(self, p['start_gate'], p['start_gate_timeout'], fleet_names)
         self.pub_tf = None
-        if p['publish_tf'] and self.fleet is not None:
-            log.info(TF_FLEET)
-        elif p['publish_tf'] and TFMessage is None:
+        if p['publish_tf'] and TFMessage is None:
             log.info(TF_UNAVAILABLE)
         elif p['publish_tf']:
-            self._body_tf = identity_transform(topics.ODOM_FRAME, topics.BODY_FRAME)
-            self._tf = TFMessage(transforms=[self._body_tf])
+            # One tree for every vehicle: map -> <vehicle>/odom -> <vehicle>/base_link,
+            # every vehicle's body in one /tf message per period.
+            self._body_tfs = [identity_transform(k.odom_frame, k.body_frame) for k in self.links]
+            self._tf = TFMessage(transforms=self._body_tfs)
             self._tf_stamp_ns = -1  # the stamp last sent on /tf
             self.pub_tf = self.create_publisher(TFMessage, topics.TF, qos.TF)
             self.pub_tf_static = self.create_publisher(TFMessage, topics.TF_STATIC, qos.TF_STATIC)
-            static = identity_transform(topics.MAP_FRAME, topics.ODOM_FRAME, self.now_ns)
-            self.pub_tf_static.publish(TFMessage(transforms=[static]))
+            static = [
+                identity_transform(topics.MAP_FRAME, k.odom_frame, self.now_ns) for k in self.links
+            ]
+            self.pub_tf_static.publish(TFMessage(transforms=static))
         # Messages are built once and refilled: rclpy serializes at publish time.
         self._clock = ClockMsg()
 
@@ -729,26 +739,20 @@ class SimNode(Node):
         stamp_ns = self.now_ns
         _stamp(stamp_ns, self._clock.clock)
         self.pub_clock.publish(self._clock)
-        if self.fleet is not None:
-            for link, s in zip(self.links, self.fleet.vectors, strict=True):
-                link.pub_odom.publish(fill_odometry(link.odom, stamp_ns, s))
-                _stamp(stamp_ns, link.rotors.header.stamp)
-                link.rotors.velocity = s[13:17]
-                link.pub_rotors.publish(link.rotors)
-            return
-        s = self.sim.vector
-        link = self.links[0]
-        link.pub_odom.publish(fill_odometry(link.odom, stamp_ns, s))
+        vectors = self.fleet.vectors if self.fleet is not None else [self.sim.vector]
+        for link, s in zip(self.links, vectors, strict=True):
+            link.pub_odom.publish(fill_odometry(link.odom, stamp_ns, s))
         # A stamp once only: lockstep republishes t_0 while it waits, and tf2 listeners
         # warn about (and drop) a transform repeated with the same stamp.
         if self.pub_tf is not None and stamp_ns != self._tf_stamp_ns:
             self._tf_stamp_ns = stamp_ns
-            fill_body_transform(self._body_tf, stamp_ns, s)
+            for transform, s in zip(self._body_tfs, vectors, strict=True):
+                fill_body_transform(transform, stamp_ns, s)
             self.pub_tf.publish(self._tf)
-
-        _stamp(stamp_ns, link.rotors.header.stamp)
-        link.rotors.velocity = s[13:17]
-        link.pub_rotors.publish(link.rotors)
+        for link, s in zip(self.links, vectors, strict=True):
+            _stamp(stamp_ns, link.rotors.header.stamp)
+            link.rotors.velocity = s[13:17]
+            link.pub_rotors.publish(link.rotors)
 
     def _publish_status(self, link: VehicleLink) -> None:
         contact = self._contact(link)
