@@ -27,7 +27,8 @@ Definitions (all lengths in metres, times in seconds of the odometry header stam
 - ``planned_path_length_m``: length of the last ``plan`` (3-D polyline of its poses).
 - ``first_planned_path_length_m``: length of the first ``plan`` (from the start); ``plans``:
   how many plans came.
-- goal (``goal_source`` says which): the last ``goal_pose`` if one was sent, else the
+- goal (``goal_source`` says which): the last ``goal_pose`` taken by the planner's rule
+  (:func:`apf_world.goals.goal_refusal`: not one in another frame than ``map``), else the
   scenario's goal when a scenario is given, else the goal of the recorded
   ``mission/status``, else none (``reached_goal`` is then null). Never the end of a plan:
   a plan ends wherever the planner stopped, which is not where the vehicle was sent.
@@ -86,6 +87,7 @@ from apf_common.mission_status import MissionStatus, parse_status
 from apf_common.planner_events import FALLBACK, event_kind
 from apf_common.sim_status import command_counts, command_warning
 from apf_world.geometry import polyline_length
+from apf_world.goals import goal_refusal
 from apf_world.markers import markers_to_obstacles
 from apf_world.scenario import DEFAULT_VEHICLE_RADIUS, Obstacle, Scenario
 from apf_world.walls import WALL_NAMES, wall_gaps
@@ -370,9 +372,10 @@ def load_flight(
         ).reshape(-1, 3)
         flight.plans.append((_stamp(path.header) or t, poses))
     for t, pose in messages(names.GOAL_POSE):
-        flight.goal_poses.append(
-            (_stamp(pose.header) or t, np.array([pose.pose.position.x, pose.pose.position.y]))
-        )
+        x, y = pose.pose.position.x, pose.pose.position.y
+        if goal_refusal(pose.header.frame_id, x, y, scenario) is not None:
+            continue  # the planner and the monitors refused it too (docs/interfaces.md)
+        flight.goal_poses.append((_stamp(pose.header) or t, np.array([x, y])))
     reference = [
         (_stamp(m.header), m.points[0].transforms[0].translation)
         for _, m in messages(names.REFERENCE)

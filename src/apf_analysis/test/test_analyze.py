@@ -177,6 +177,7 @@ def write_flight(
     *,
     skip=(),
     goal_pose=None,
+    goal_frame: str = 'map',
     first_k: int = 0,
     t0: float = 0.0,
     hover_s: float = 0.0,
@@ -225,6 +226,7 @@ def write_flight(
     ]
     if goal_pose is not None:
         goal = PoseStamped()
+        goal.header.frame_id = goal_frame
         goal.pose.position.x, goal.pose.position.y = goal_pose
         timeline.append((pre, topics.GOAL_POSE, goal))
     if verdict is not None:
@@ -313,6 +315,15 @@ def test_goal_pose_overrides_the_mission_status_goal(tmp_path):
     assert metrics['goal'] == [5.0, 4.5] and metrics['goal_source'] == 'goal_pose'
     assert metrics['final_goal_error_m'] == pytest.approx(0.6)
     assert metrics['reached_goal'] is False
+
+
+@pytest.mark.parametrize('frame', ['base_link', '', 'MAP', 'uav2/map'])
+def test_a_goal_pose_the_planner_refuses_is_not_the_goal(tmp_path, frame):
+    """The planner and the monitors refuse a goal in another frame than map (the recorder
+    has it: docs/bags.md); the analysis judges the goal they kept."""
+    bag = write_flight(tmp_path / 'refused.mcap', goal_pose=(5.0, 4.5), goal_frame=frame)
+    metrics, _, _ = analyze_bag(bag)
+    assert metrics['goal_source'] == 'mission status' and metrics['goal'] == [5.0, 4.0]
 
 
 def test_missing_topics_are_marked_not_guessed(tmp_path):
