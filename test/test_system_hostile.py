@@ -13,6 +13,11 @@ The controller must refuse both plans (one throttled warning, a count by reason 
 shutdown) and fly on along the planner's plan; the simulator must ignore the command
 stamped ahead, clip and count the others, and publish the counts on quad/status; the
 report must show them under the verdict; no node may crash and nothing may be hit.
+
+A second flight meets the graph's other surfaces: a goal in ``base_link`` sent once, a
+flood of goals in frames other than ``map``, a second publisher of ``/clock`` and of the
+odometry; the goal is refused by every reader yet recorded, the flood says little, and
+the second sources are under the verdict.
 """
 
 from __future__ import annotations
@@ -23,11 +28,15 @@ import time
 
 import numpy as np
 import pytest
+import rclpy
 from geometry_msgs.msg import PoseStamped
-from nav_msgs.msg import Path
+from nav_msgs.msg import Odometry, Path
+from rclpy.serialization import deserialize_message
 from ros_helpers import scenario_path
+from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
+from apf_bag.bag_reader import read_bag
 from apf_common import qos, topics
 from apf_mission.mission import MissionConfig, format_report, run_mission
 from apf_mission.mission_core import GoalCriteria, Limits, Outcome
@@ -198,3 +207,93 @@ def test_hostile_plans_and_rotor_commands_mid_flight_leave_the_flight_safe(tmp_p
     report = format_report(result).splitlines()
     assert report[1].startswith('  WARNING') and 'beyond the rotor limits' in report[1]
     assert result.summary()['exit_code'] == 0  # the verdict is the flight's, unchanged
+
+
+class GraphAttacker:
+    """Another participant on the domain (its own context): mid-flight it sends one goal in
+    base_link at once as its writer matches the planner (as `ros2 topic pub --once`), then
+    a flood of goals in frames the planner refuses, and makes a second publisher of /clock
+    and of the vehicle's odometry (which publish nothing)."""
+
+    FLOOD_FRAMES = ('', 'MAP', 'map ', 'uav2/map', '/map')
+
+    def __init__(self) -> None:
+        self.context = rclpy.context.Context()
+        rclpy.init(context=self.context)
+        self.node = rclpy.create_node('graph_attacker', context=self.context)
+        self.goal_pub = None
+        self.sent: dict[str, float] = {}
+        self.flooded = 0
+
+    def goal(self, x: float, y: float, frame: str) -> PoseStamped:
+        msg = PoseStamped()
+        msg.header.frame_id = frame
+        msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = x, y, 1.0
+        msg.pose.orientation.w = 1.0
+        return msg
+
+    def __call__(self, monitor, processes) -> None:
+        t = monitor.judge.sim_time
+        if t is None or not monitor.plans:
+            return
+        if self.goal_pub is None and t >= 1.0:
+            self.goal_pub = self.node.create_publisher(PoseStamped, topics.GOAL_POSE, qos.CONTROL)
+            self.node.create_publisher(Clock, topics.CLOCK, qos.STREAM)
+            self.node.create_publisher(Odometry, '/' + topics.ODOM, qos.STREAM)
+        elif 'base_link goal' not in self.sent and self.goal_pub is not None:
+            if self.goal_pub.get_subscription_count() >= 1:
+                self.goal_pub.publish(self.goal(1.0, 1.0, 'base_link'))  # in the field
+                self.sent['base_link goal'] = t
+        elif 'base_link goal' in self.sent and self.flooded < 2000:
+            for k in range(500):
+                frame = self.FLOOD_FRAMES[k % len(self.FLOOD_FRAMES)]
+                self.goal_pub.publish(self.goal(1.0 + 0.001 * k, 1.0, frame))
+            self.flooded += 500
+            self.sent['flood'] = t
+
+    def close(self) -> None:
+        self.node.destroy_node()
+        self.context.try_shutdown()
+
+
+@pytest.mark.ros
+def test_goals_in_other_frames_a_flood_and_second_sources_mid_flight(tmp_path):
+    """The goal in base_link is refused by the planner and both monitors (the flight
+    reaches the scenario's goal, exit 0) and is in the bag; the flood gives one line per
+    5 s; the second /clock and odometry publishers are WARNINGs under the verdict."""
+    attacker = GraphAttacker()
+    try:
+        result = run_mission(
+            MissionConfig(
+                scenario_path=scenario_path('small'),
+                bag=tmp_path / 'graph.mcap',
+                plots=False,
+                quiet=True,
+                on_tick=attacker,
+                limits=Limits(sim_time=60.0, wall_time=240.0),
+            )
+        )
+    finally:
+        attacker.close()
+    text = logs(result)
+    assert attacker.flooded == 2000, f'the attacks did not all happen: {attacker.sent}\n{text}'
+    assert result.outcome is Outcome.REACHED and result.exit_code == 0, result.reason
+    assert result.goal[:2] == list(GOAL)
+    final = np.asarray(result.final_position)
+    assert np.linalg.norm(final - [*GOAL, 1.0]) <= GoalCriteria().tolerance
+    most = 2 + int(result.wall_time / 5.0)  # one line per WARN_THROTTLE_S, the first too
+    for node, marker in (('apf_planner', 'goals refused so far'), ('mission_monitor', 'refused')):
+        log = (result.report_dir / 'logs' / f'{node}.log').read_text()
+        lines = [line for line in log.splitlines() if marker in line]
+        assert 1 <= len(lines) <= most, (node, len(lines), lines[:3])
+        assert "frame 'base_link'" in lines[0], lines[0]
+        assert 'new goal' not in log
+    assert any('/clock has 2 publishers' in w for w in result.warnings), result.warnings
+    assert any('/quad/odom has 2 publishers' in w for w in result.warnings), result.warnings
+    assert 'WARNING' in format_report(result)
+    bag = read_bag(result.bag)
+    frames = [
+        deserialize_message(m.data, PoseStamped).header.frame_id for m in bag.on('/goal_pose')
+    ]
+    assert frames[0] == 'base_link' and len(frames) > 1, frames[:3]
+    assert result.analysis['goal_source'] != 'goal_pose'
