@@ -13,6 +13,7 @@ from __future__ import annotations
 import contextlib
 import faulthandler
 import io
+import json
 import os
 import select
 import signal
@@ -44,6 +45,10 @@ ACK_WAIT_S = 2.0
 WARN_THROTTLE_S = 5.0
 EXIT_BAD_INPUT = 2
 CHECK_PARAMS = '--check-params'
+# Alone after the program: print the type of each declared parameter (JSON: name -> float,
+# int, bool or str) and start nothing; a launcher that writes -p values reads it
+# (apf_mission gives an integer meant for a double as a double).
+PARAM_TYPES = '--param-types'
 # A runner that starts its nodes before it has looked at the graph (apf_mission) sets this
 # variable to 1 in their environment: the node then imports everything and checks its
 # command line, but joins the graph (rclpy.init) only once START_LINE comes on its stdin.
@@ -211,6 +216,9 @@ def run_node(
     specs = list(specs)
     if wants_help(argv):
         print(format_help(executable, summary, specs))
+        return 0
+    if argv[1:] == [PARAM_TYPES]:
+        print(json.dumps({spec.name: type(spec.default).__name__ for spec in specs}))
         return 0
     try:
         check_only = _check_only(check_command_line(argv, node_name, specs).own)

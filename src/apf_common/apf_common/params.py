@@ -131,17 +131,6 @@ class ParamSpec:
         return float(value) if isinstance(self.default, float) else value
 
 
-def typed_like(specs: Iterable[ParamSpec], name: str, value: Any) -> Any:
-    """``value`` in the type of the parameter ``name`` of ``specs`` where that loses
-    nothing (an integer for a double: 2 -> 2.0), else as it is; for a launcher that
-    writes the command line a node checks."""
-    spec = next((spec for spec in specs if spec.name == name), None)
-    is_int = isinstance(value, int) and not isinstance(value, bool)
-    if spec is not None and isinstance(spec.default, float) and is_int and abs(value) < 2**53:
-        return float(value)
-    return value
-
-
 # Declared by rclpy itself on every node: always accepted, checked like the node's own.
 STANDARD_PARAMS = (
     ParamSpec('use_sim_time', False, "rclpy's: the node's clock follows /clock"),

@@ -161,18 +161,29 @@ def _parse_value(text: str) -> object:
         return text
 
 
-def _as_declared(node: str, name: str, value: object) -> object:
-    """A -p value in the type its node declares: ``controller:max_speed=2`` a double
-    (a node, as ROS, refuses an integer for a double parameter)."""
-    from apf_common.params import typed_like
+# The -p NODE keys: (package, executable), as apf_mission.mission.node_commands starts them.
+NODE_EXECUTABLES = {
+    'planner': ('apf_planner', 'apf_planner_node'),
+    'sim': ('quad_sim', 'quad_sim_node'),
+    'controller': ('quad_controller', 'quad_controller_node'),
+}
 
-    if node == 'planner':
-        from apf_planner.planner_node import PARAMS
-    elif node == 'sim':
-        from quad_sim.sim_node import PARAMS
-    else:
-        from quad_controller.controller_node import PARAMS
-    return typed_like(PARAMS, name, value)
+
+def as_declared(node_params: dict[str, dict]) -> dict[str, dict]:
+    """Each integer of ``node_params`` that its node declares a double, as that double
+    (``controller:max_speed=2`` -> 2.0; a node, as ROS, refuses an integer for a double):
+    the node says its types (``--param-types``), asked only when an integer is given."""
+    for node, params in node_params.items():
+        ints = [k for k, v in params.items() if isinstance(v, int) and not isinstance(v, bool)]
+        if not ints:
+            continue
+        from apf_mission.mission_launch import declared_types
+
+        types = declared_types(*NODE_EXECUTABLES[node])
+        for name in ints:
+            if types.get(name) == 'float' and abs(params[name]) < 2**53:
+                params[name] = float(params[name])
+    return node_params
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -207,7 +218,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return refuse(f'--vehicle {args.vehicle}: {err}')
     node_params: dict[str, dict] = {}
     for node, name, value in args.param:
-        node_params.setdefault(node, {})[name] = _as_declared(node, name, _parse_value(value))
+        node_params.setdefault(node, {})[name] = _parse_value(value)
+    node_params = as_declared(node_params)
 
     from apf_bag.bag_writer import BagError
     from apf_mission.mission import (

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import collections
 import contextlib
+import json
 import os
 import shutil
 import signal
@@ -25,7 +26,7 @@ from typing import TextIO
 
 import yaml
 
-from apf_common.node_main import HOLD_VARIABLE, READY_LINE, START_LINE
+from apf_common.node_main import HOLD_VARIABLE, PARAM_TYPES, READY_LINE, START_LINE
 
 
 class LaunchError(RuntimeError):
@@ -119,6 +120,25 @@ class CheckResult:
     command: NodeCommand
     status: int
     refusal: str | None
+
+
+def declared_types(package: str, executable: str) -> dict[str, str]:
+    """The type of each parameter a node executable declares (``--param-types``: name ->
+    float, int, bool or str); empty when it does not say (it is then refused at its own
+    check, which names why)."""
+    try:
+        result = subprocess.run(
+            [find_executable(package, executable), PARAM_TYPES],
+            capture_output=True,
+            text=True,
+            errors='replace',
+            timeout=CHECK_TIMEOUT,
+            stdin=subprocess.DEVNULL,
+        )
+        types = json.loads(result.stdout) if result.returncode == 0 else {}
+    except (LaunchError, OSError, ValueError, subprocess.TimeoutExpired):
+        return {}
+    return types if isinstance(types, dict) else {}
 
 
 def check_commands(commands: Sequence[NodeCommand]) -> list[CheckResult]:
