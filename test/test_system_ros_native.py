@@ -81,7 +81,9 @@ def test_a_namespaced_graph_started_by_hand_records_from_t0_and_ends_at_the_verd
     # After the verdict sim time stopped: the last odometry is at the verdict.
     last = max(stamp(m) for m in odom)
     assert verdict is not None and last - verdict <= 0.1
-    assert all(m.header.frame_id and m.child_frame_id == 'base_link' for m in odom)
+    # The vehicle's frames under its namespace (REP 105 among several vehicles).
+    frames = {(m.header.frame_id, m.child_frame_id) for m in odom}
+    assert frames == {(f'{NS.strip("/")}/odom', f'{NS.strip("/")}/base_link')}, frames
     position = odom[-1].pose.pose.position
     assert np.hypot(position.x - 5.0, position.y - 3.0) < 0.25
 
