@@ -55,3 +55,17 @@ def test_evasive_actions_reach_the_monitor_from_either_kind_of_writer():
         peer.destroy_node()
         monitor.destroy()
         rclpy.try_shutdown(context=context)
+
+
+def test_note_throttle_says_a_burst_then_one_line_per_period_with_the_count():
+    from apf_mission.mission_monitor import NoteThrottle
+
+    said: list[str] = []
+    notes = NoteThrottle(said.append, burst=3, period=5.0)
+    results = [notes.note('goals', f'goal {k}', now=0.1 * k) for k in range(10)]
+    assert results == [True] * 3 + [False] * 7 and said == ['goal 0', 'goal 1', 'goal 2']
+    assert notes.note('plans', 'plan 1', now=1.0)  # another kind has its own burst
+    assert notes.note('goals', 'goal 10', now=7.1)  # 5 s after the last line said
+    assert said[-1] == 'goal 10 (11 goals so far; one line per 5 s)'
+    assert not notes.note('goals', 'goal 11', now=12.0)  # within 5 s of that one
+    assert notes.counts == {'goals': 12, 'plans': 1}
