@@ -90,3 +90,8 @@ def test_four_vehicles_cross_at_the_centre(tmp_path):
         points = np.array(list(track.values()))
         assert np.linalg.norm(points[:, :2] - [5.0, 5.0], axis=1).min() < 2.0, name
     assert len(result.analysis['fleet']['pairs']) == 6, text
+    # Each vehicle's odometry in its own frames, as its controller expects them.
+    logs = sorted((result.report_dir / 'logs').rglob('*controller*.log'))
+    assert len(logs) == 4, logs
+    for log in logs:
+        assert 'frame_id' not in log.read_text(), log.read_text()[-2000:]

@@ -75,7 +75,11 @@ PARAMS = (
         choices=PLANNER_METHODS,
         dynamic=True,
     ),
-    ParamSpec('frame_id', topics.MAP_FRAME, 'frame of the published path and markers'),
+    ParamSpec(
+        'frame_id',
+        topics.MAP_FRAME,
+        'frame of the published path and markers (goals are taken in map whatever it is)',
+    ),
     ParamSpec('attractive_gain', -1.0, 'AFC; negative: the scenario value', min=-1.0, max=100.0),
     ParamSpec(
         'robot_radius',
