@@ -12,7 +12,12 @@ from apf_planner.field import field_from_scenario
 from apf_planner.navigation import navigate
 from apf_planner.planner import _check_path, plan
 from apf_world.clearance import path_clearance, source_clearances
-from apf_world.scenario import _parse_obstacle, paper_scenario, parse_scenario
+from apf_world.scenario import (
+    DEFAULT_VEHICLE_RADIUS,
+    _parse_obstacle,
+    paper_scenario,
+    parse_scenario,
+)
 
 
 def scenario(obstacles, start, goal, radius=0.0, size=(14.0, 6.0), **planner):
@@ -180,6 +185,8 @@ def corridor_fields(draw):
             :, 0
         ].min()
         > radius + 0.1
+        # and the vehicle fits at the start (the loader refuses a start it touches)
+        and _parse_obstacle(o, k, 1.0).signed_distance(start)[0] > DEFAULT_VEHICLE_RADIUS
     ]
     return scenario(keep, start, goal, radius)
 

@@ -16,6 +16,23 @@ from typing import Any
 
 import numpy as np
 
+from apf_common.limits import (
+    MAX_BOUNDARY_POINTS,
+    MAX_FIELD_SIDE,
+    MAX_GAIN,
+    MAX_ITERATIONS,
+    MAX_NAME,
+    MAX_OBSTACLE_SPEED,
+    MAX_OBSTACLES,
+    MAX_OUTSIDE,
+    MAX_ROBOT_RADIUS,
+    MAX_SCENARIO_NAME,
+    MAX_VEHICLE_NAME,
+    MAX_VEHICLES,
+    MAX_VERTICES,
+    MIN_FIELD_SIDE,
+    MIN_LENGTH,
+)
 from apf_common.safe_yaml import excerpt, read_yaml_file
 from apf_world.geometry import polygon_is_simple, polygon_signed_distance
 from apf_world.walls import WALL_NAMES, wall_gaps
@@ -25,30 +42,21 @@ from apf_world.walls import WALL_NAMES, wall_gaps
 PLANNER_METHODS = ('hybrid', 'verlet', 'plain', 'navigation')
 
 
-# Limits on what a scenario may ask for, checked before anything plans or flies: each is
-# far beyond a real mission and far below what would exhaust this machine.
-MAX_FIELD_SIDE = 10_000.0  # m
-MAX_OBSTACLES = 5_000
-MAX_VERTICES = 1_000  # per polygon
-MAX_ITERATIONS = 1_000_000  # path steps
-MAX_BOUNDARY_POINTS = 2_000_000  # equidistant points on the walls and obstacles
-MIN_LENGTH = 1e-4  # m: the finest step, spacing, tolerance or grid
-MAX_NAME = 200  # characters
-MAX_VEHICLES = 64  # a fleet's vehicles (each runs three nodes)
+# Limits on what a scenario may ask for, checked before anything plans or flies
+# (apf_common.limits; docs/scenarios.md, 'Limits').
 # The simulator's collision sphere of Table II's vehicle (its arm plus a propeller): the
 # size another vehicle has in a vehicle's world until the simulator says otherwise.
 DEFAULT_VEHICLE_RADIUS = 0.3216  # m
-# A vehicle's name is its namespace: one ROS name token.
-VEHICLE_NAME = re.compile(r'[A-Za-z][A-Za-z0-9_]{0,63}')
+# A vehicle's name is its namespace: one ROS name token (a letter, then letters, digits
+# and single underscores, not ending in one: rcl refuses '__', and a trailing '_' would
+# join the next token with one).
+VEHICLE_NAME = re.compile(rf'(?=.{{1,{MAX_VEHICLE_NAME}}}$)[A-Za-z](?:_?[A-Za-z0-9])*')
+# The scenario's name becomes part of file names (the bag's): plain, and never hidden.
+SCENARIO_NAME = re.compile(rf'(?=.{{1,{MAX_SCENARIO_NAME}}}$)[A-Za-z0-9_-][A-Za-z0-9_.-]*')
+# Control characters (C0, DEL, C1): refused in every string of a scenario.
+CONTROL = re.compile(r'[\x00-\x1f\x7f-\x9f]')
 # The nodes of a vehicle that a scenario may give parameters to.
 VEHICLE_NODES = ('planner', 'controller', 'monitor')
-_RESOLUTION_KEYS = (
-    'point_spacing',
-    'step_size',
-    'goal_tolerance',
-    'grid_resolution',
-    'min_grid_resolution',
-)
 
 
 class ScenarioError(ValueError):
@@ -215,18 +223,39 @@ _TOP_KEYS = {'name', 'field', 'start', 'goal', 'altitude', 'obstacles', 'planner
 _VEHICLE_KEYS = {'name', 'start', 'goal', 'vehicle_file', 'parameters'}
 _OBSTACLE_KEYS = {'name', 'circle', 'polygon', 'repulsive_gain', 'velocity'}
 _PLANNER_KEYS = set(PlannerSettings.__dataclass_fields__)
-_POSITIVE_PLANNER_KEYS = {
-    'influence_distance',
-    'point_spacing',
-    'attractive_threshold',
-    'step_size',
-    'goal_tolerance',
-    'grid_resolution',
-    'min_grid_resolution',
+# The numeric planner keys and their limits (docs/scenarios.md, 'Limits').
+_LENGTH = {'positive': True, 'low': MIN_LENGTH, 'high': MAX_FIELD_SIDE, 'unit': 'm'}
+_GAIN = {'non_negative': True, 'high': MAX_GAIN}
+_MARGIN = {'non_negative': True, 'high': MAX_FIELD_SIDE, 'unit': 'm'}
+_PLANNER_LIMITS: dict[str, dict[str, Any]] = {
+    'attractive_gain': _GAIN,
+    'repulsive_gain': _GAIN,
+    'repulsion_weight': _GAIN,
+    'influence_distance': _LENGTH,
+    'point_spacing': _LENGTH,
+    'attractive_threshold': _LENGTH,
+    'step_size': _LENGTH,
+    'goal_tolerance': _LENGTH,
+    'grid_resolution': _LENGTH,
+    'min_grid_resolution': _LENGTH,
+    'robot_radius': {'non_negative': True, 'high': MAX_ROBOT_RADIUS, 'unit': 'm'},
+    'clearance_margin': _MARGIN,
+    'corner_radius': _MARGIN,
 }
 
 
-def _number(value: Any, key: str, *, positive: bool = False, non_negative: bool = False) -> float:
+def _number(
+    value: Any,
+    key: str,
+    *,
+    positive: bool = False,
+    non_negative: bool = False,
+    low: float | None = None,
+    high: float | None = None,
+    unit: str = '',
+) -> float:
+    """A finite number of ``key``; ``low`` and ``high`` (inclusive): the Limits of
+    docs/scenarios.md."""
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise ScenarioError(f'{key}: expected a number, got {excerpt(value)}')
     value = float(value)
@@ -236,13 +265,31 @@ def _number(value: Any, key: str, *, positive: bool = False, non_negative: bool 
         raise ScenarioError(f'{key}: must be positive, got {value}')
     if non_negative and value < 0.0:
         raise ScenarioError(f'{key}: must not be negative, got {value}')
+    unit = f' {unit}' if unit else ''
+    if low is not None and value < low:
+        raise ScenarioError(f'{key}: {value:g}{unit} is below the limit {low:g}{unit}')
+    if high is not None and value > high:
+        raise ScenarioError(f'{key}: {value:g}{unit} is above the limit {high:g}{unit}')
     return value
 
 
-def _vector(value: Any, key: str, *, positive: bool = False) -> np.ndarray:
+def _vector(value: Any, key: str, **limits: Any) -> np.ndarray:
+    """[x, y] of ``key``, each checked by :func:`_number` with ``limits``."""
     if not isinstance(value, list | tuple) or len(value) != 2:
         raise ScenarioError(f'{key}: expected [x, y], got {excerpt(value)}')
-    return np.array([_number(v, f'{key}[{i}]', positive=positive) for i, v in enumerate(value)])
+    return np.array([_number(v, f'{key}[{i}]', **limits) for i, v in enumerate(value)])
+
+
+def _plain_string(value: Any, key: str, what: str = 'a non-empty string') -> str:
+    """A non-empty string without control characters (NUL, ESC, ...), or refused."""
+    if not isinstance(value, str) or not value:
+        raise ScenarioError(f'{key}: expected {what}, got {excerpt(value)}')
+    bad = CONTROL.search(value)
+    if bad:
+        raise ScenarioError(
+            f'{key}: has a control character ({bad.group()!r} at {bad.start()}): refused'
+        )
+    return value
 
 
 def _mapping(value: Any, key: str, allowed: set[str]) -> dict:
@@ -257,18 +304,30 @@ def _mapping(value: Any, key: str, allowed: set[str]) -> dict:
     return value
 
 
+# An obstacle's coordinates: within MAX_OUTSIDE of the field's largest extent.
+_COORDINATE = {'low': -MAX_OUTSIDE, 'high': MAX_FIELD_SIDE + MAX_OUTSIDE, 'unit': 'm'}
+_SPEED = {'low': -MAX_OBSTACLE_SPEED, 'high': MAX_OBSTACLE_SPEED, 'unit': 'm/s'}
+
+
 def _parse_obstacle(raw: Any, index: int, default_gain: float) -> Obstacle:
     key = f'obstacles[{index}]'
     raw = _mapping(raw, key, _OBSTACLE_KEYS)
-    name = raw.get('name', f'obstacle_{index}')
-    if not isinstance(name, str) or not name or len(name) > MAX_NAME:
-        raise ScenarioError(f'{key}.name: expected a non-empty string, got {excerpt(name)}')
+    name = _plain_string(raw.get('name', f'obstacle_{index}'), f'{key}.name')
+    if len(name) > MAX_NAME:
+        raise ScenarioError(f'{key}.name: {len(name)} characters, more than {MAX_NAME}')
     gain = default_gain
     if 'repulsive_gain' in raw:
-        gain = _number(raw['repulsive_gain'], f'{key}.repulsive_gain', non_negative=True)
+        gain = _number(
+            raw['repulsive_gain'], f'{key}.repulsive_gain', non_negative=True, high=MAX_GAIN
+        )
     velocity = np.zeros(2)
     if 'velocity' in raw:
-        velocity = _vector(raw['velocity'], f'{key}.velocity')
+        velocity = _vector(raw['velocity'], f'{key}.velocity', **_SPEED)
+        speed = float(np.hypot(*velocity))
+        if speed > MAX_OBSTACLE_SPEED:
+            raise ScenarioError(
+                f'{key}.velocity: {speed:g} m/s is above the limit {MAX_OBSTACLE_SPEED:g} m/s'
+            )
     has_circle, has_polygon = 'circle' in raw, 'polygon' in raw
     if has_circle == has_polygon:
         raise ScenarioError(f'{key}: give exactly one of circle or polygon')
@@ -277,15 +336,20 @@ def _parse_obstacle(raw: Any, index: int, default_gain: float) -> Obstacle:
         for sub in ('center', 'radius'):
             if sub not in circle:
                 raise ScenarioError(f'{key}.circle.{sub}: missing')
-        center = _vector(circle['center'], f'{key}.circle.center')
-        radius = _number(circle['radius'], f'{key}.circle.radius', positive=True)
+        center = _vector(circle['center'], f'{key}.circle.center', **_COORDINATE)
+        radius = _number(
+            circle['radius'], f'{key}.circle.radius', positive=True, high=MAX_FIELD_SIDE,
+            unit='m',
+        )  # fmt: skip
         return Obstacle(name, gain, center=center, radius=radius, velocity=velocity)
     polygon = raw['polygon']
     if not isinstance(polygon, list) or len(polygon) < 3:
         raise ScenarioError(f'{key}.polygon: needs at least 3 vertices [[x, y], ...]')
     if len(polygon) > MAX_VERTICES:
         raise ScenarioError(f'{key}.polygon: {len(polygon)} vertices, more than {MAX_VERTICES}')
-    vertices = np.array([_vector(v, f'{key}.polygon[{i}]') for i, v in enumerate(polygon)])
+    vertices = np.array(
+        [_vector(v, f'{key}.polygon[{i}]', **_COORDINATE) for i, v in enumerate(polygon)]
+    )
     if not polygon_is_simple(vertices):
         raise ScenarioError(f'{key}.polygon: intersects itself (or has zero area)')
     return Obstacle(name, gain, vertices=vertices, velocity=velocity)
@@ -297,10 +361,12 @@ def check_robot_fits(
     size: np.ndarray,
     obstacles: tuple[Obstacle, ...],
     robot_radius: float,
+    what: str = 'planner.robot_radius',
 ) -> None:
-    """Refuse a ``point`` (the ``key`` start or goal) closer than ``robot_radius`` to an
-    obstacle or wall (no check for the point robot, ``robot_radius`` 0). Other vehicles
-    are not checked: they move on (the fleet's own starts and goals are kept apart)."""
+    """Refuse a ``point`` (the ``key`` start or goal) closer than ``robot_radius`` (named
+    ``what`` in the message) to an obstacle or wall (no check for the point robot,
+    ``robot_radius`` 0). Other vehicles are not checked: they move on (the fleet's own
+    starts and goals are kept apart)."""
     if robot_radius <= 0.0:
         return
     point = np.asarray(point, dtype=float)
@@ -311,13 +377,13 @@ def check_robot_fits(
         if d <= robot_radius:
             raise ScenarioError(
                 f'{key}: {point.tolist()} is {d:.3f} m from obstacles[{i}] ({obstacle.name}), '
-                f'not more than planner.robot_radius {robot_radius:g} m'
+                f'not more than {what} {robot_radius:g} m'
             )
     for wall, d in zip(WALL_NAMES, wall_gaps(point[0], point[1], size), strict=True):
         if d <= robot_radius:
             raise ScenarioError(
                 f'{key}: {point.tolist()} is {d:.3f} m from {wall}, '
-                f'not more than planner.robot_radius {robot_radius:g} m'
+                f'not more than {what} {robot_radius:g} m'
             )
 
 
@@ -343,7 +409,9 @@ def _check_point(
     key: str, value: Any, size: np.ndarray, obstacles: tuple[Obstacle, ...], robot_radius: float
 ) -> np.ndarray:
     """A start or goal ``value`` as [x, y], refused outside the field, inside an obstacle
-    or within ``robot_radius`` of one or of a wall."""
+    or within ``robot_radius`` of one or of a wall; a start also where the vehicle of
+    Table II (``DEFAULT_VEHICLE_RADIUS``) would touch one, which the simulator refuses (a
+    goal there is the point robot's to plan to, and a flight's to be judged on)."""
     point = _vector(value, key)
     if np.any(point <= 0.0) or np.any(point >= size):
         raise ScenarioError(
@@ -354,6 +422,8 @@ def _check_point(
             raise ScenarioError(
                 f'{key}: {point.tolist()} is inside obstacles[{i}] ({obstacle.name})'
             )
+    if key.endswith('start') and robot_radius < DEFAULT_VEHICLE_RADIUS:
+        check_robot_fits(key, point, size, obstacles, DEFAULT_VEHICLE_RADIUS, 'the vehicle radius')
     check_robot_fits(key, point, size, obstacles, robot_radius)
     return point
 
@@ -371,11 +441,15 @@ def _parameters(raw: Any, key: str) -> dict[str, dict[str, Any]]:
             items = value if isinstance(value, list) else [value]
             if not isinstance(name, str) or not name:
                 raise ScenarioError(f'{key}.{node}: a parameter name must be a string')
+            _plain_string(name, f'{key}.{node}')
             if not all(isinstance(v, bool | int | float | str) for v in items):
                 raise ScenarioError(
                     f'{key}.{node}.{name}: expected a number, string, boolean or a list of '
                     f'them, got {excerpt(value)}'
                 )
+            for v in items:
+                if isinstance(v, str) and v:
+                    _plain_string(v, f'{key}.{node}.{name}')
         out[node] = dict(params)
     return out
 
@@ -404,8 +478,8 @@ def _parse_vehicles(
         name = entry['name']
         if not isinstance(name, str) or not VEHICLE_NAME.fullmatch(name):
             raise ScenarioError(
-                f'{key}.name: {excerpt(name)} is not a namespace name (a letter, then up to '
-                '63 letters, digits or _)'
+                f'{key}.name: {excerpt(name)} is not a namespace name (a letter, then letters, '
+                f'digits and single _ between them, {MAX_VEHICLE_NAME} characters at most)'
             )
         if any(s.name == name for s in specs):
             raise ScenarioError(f'vehicles: duplicate name {name!r}')
@@ -416,10 +490,7 @@ def _parse_vehicles(
         goal = _check_point(f'{key}.goal', entry['goal'], size, obstacles, planner.robot_radius)
         vehicle_file = entry.get('vehicle_file')
         if vehicle_file is not None:
-            if not isinstance(vehicle_file, str) or not vehicle_file:
-                raise ScenarioError(
-                    f'{key}.vehicle_file: expected a file name, got {excerpt(vehicle_file)}'
-                )
+            _plain_string(vehicle_file, f'{key}.vehicle_file', 'a file name')
             path = Path(vehicle_file)
             if not path.is_absolute() and base_dir is not None:
                 path = base_dir / path
@@ -456,17 +527,19 @@ def parse_scenario(raw: Any, base_dir: Path | None = None) -> Scenario:
         for required in ('start', 'goal'):
             if required not in raw:
                 raise ScenarioError(f'{required}: missing')
-    name = raw.get('name', 'scenario')
-    if not isinstance(name, str) or not name or len(name) > MAX_NAME:
-        raise ScenarioError(f'name: expected a non-empty string, got {excerpt(name)}')
+    name = _plain_string(raw.get('name', 'scenario'), 'name')
+    if not SCENARIO_NAME.fullmatch(name):
+        raise ScenarioError(
+            f'name: {excerpt(name)} is not a plain name (up to {MAX_SCENARIO_NAME} letters, '
+            'digits, _, - or ., not starting with .): it names the bag file'
+        )
     field_raw = _mapping(raw['field'], 'field', {'size'})
     if 'size' not in field_raw:
         raise ScenarioError('field.size: missing')
-    size = _vector(field_raw['size'], 'field.size', positive=True)
-    if size.max() > MAX_FIELD_SIDE:
-        raise ScenarioError(
-            f'field.size: {size.tolist()} m: a side longer than {MAX_FIELD_SIDE:g} m'
-        )
+    size = _vector(
+        field_raw['size'], 'field.size', positive=True, low=MIN_FIELD_SIDE, high=MAX_FIELD_SIDE,
+        unit='m',
+    )  # fmt: skip
     planner_raw = _mapping(raw.get('planner', {}) or {}, 'planner', _PLANNER_KEYS)
     planner_values: dict[str, Any] = {}
     for key, value in planner_raw.items():
@@ -488,26 +561,20 @@ def parse_scenario(raw: Any, base_dir: Path | None = None) -> Scenario:
                     f'got {excerpt(value)}'
                 )
             planner_values[key] = value
-        elif key in _POSITIVE_PLANNER_KEYS:
-            planner_values[key] = _number(value, f'planner.{key}', positive=True)
         else:
-            planner_values[key] = _number(value, f'planner.{key}', non_negative=True)
+            planner_values[key] = _number(value, f'planner.{key}', **_PLANNER_LIMITS[key])
     planner = PlannerSettings(**planner_values)
     if planner.min_grid_resolution > planner.grid_resolution:
         raise ScenarioError(
             f'planner.min_grid_resolution: {planner.min_grid_resolution:g} m is coarser than '
             f'planner.grid_resolution {planner.grid_resolution:g} m'
         )
-    for key in _RESOLUTION_KEYS:
-        value = getattr(planner, key)
-        if value < MIN_LENGTH:
-            raise ScenarioError(
-                f'planner.{key}: {value:g} m is finer than {MIN_LENGTH:g} m (the planner would '
-                'need more memory and time than any field is worth)'
-            )
-    altitude = _number(raw.get('altitude', 1.0), 'altitude', positive=True)
-    if altitude > MAX_FIELD_SIDE:
-        raise ScenarioError(f'altitude: {altitude:g} m, higher than {MAX_FIELD_SIDE:g} m')
+    altitude = _number(raw.get('altitude', 1.0), 'altitude', positive=True, high=MAX_FIELD_SIDE)
+    if altitude <= DEFAULT_VEHICLE_RADIUS:
+        raise ScenarioError(
+            f'altitude: {altitude:g} m: the vehicle (radius {DEFAULT_VEHICLE_RADIUS:g} m) would '
+            'touch the ground'
+        )
     obstacles_raw = raw.get('obstacles', []) or []
     if not isinstance(obstacles_raw, list):
         raise ScenarioError(f'obstacles: expected a list, got {excerpt(obstacles_raw)}')

@@ -91,13 +91,14 @@ CASES.update(
 
 
 def test_robot_radius_checks_start_and_goal():
-    # 0.3 m from obstacle a: fine for the point robot and a 0.29 m one, not for 0.37 m.
+    # 0.35 m from obstacle a: fine for the point robot and a 0.29 m one (the vehicle of
+    # Table II, 0.3216 m, fits), not for 0.37 m.
     for radius in (0.0, 0.29):
-        assert parse_scenario(with_robot('start', [4.0, 4.1], radius)).planner.robot_radius == (
+        assert parse_scenario(with_robot('start', [4.0, 4.15], radius)).planner.robot_radius == (
             radius
         )
     with pytest.raises(ScenarioError) as err:
-        parse_scenario(with_robot('start', [4.0, 4.1]))
+        parse_scenario(with_robot('start', [4.0, 4.15]))
     assert 'obstacles[0] (a)' in str(err.value) and 'planner.robot_radius 0.37' in str(err.value)
     with pytest.raises(ScenarioError) as err:
         parse_scenario(with_robot('goal', [13.0, 5.7]))

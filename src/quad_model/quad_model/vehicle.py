@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from apf_common.limits import VEHICLE_LIMITS
 from apf_common.safe_yaml import excerpt, read_yaml_file
 
 RPM_SQUARED_TO_RAD_PER_S_SQUARED = (60.0 / (2.0 * math.pi)) ** 2
@@ -155,12 +156,24 @@ class VehicleParams:
                 'rotor_positions, rotor_directions: the rotors cannot produce every '
                 'thrust and moment (the allocation matrix is singular)'
             )
+        self._check_limits()
         if self.hover_rotor_speed >= self.rotor_speed_max:
             raise VehicleParamsError(
                 f'rotor_speed_max: {self.rotor_speed_max} rad/s cannot lift the vehicle '
                 f'(hover needs {self.hover_rotor_speed:.1f} rad/s)'
             )
         return self
+
+    def _check_limits(self) -> None:
+        """Refuse a value outside ``VEHICLE_LIMITS`` (docs/scenarios.md, 'Limits')."""
+        for key, (low, high, unit) in VEHICLE_LIMITS.items():
+            value = self.rotor_xy if key == 'rotor_positions' else getattr(self, key)
+            values = np.ravel(np.asarray(value, dtype=float))
+            for value in values:
+                if not low <= value <= high:
+                    raise VehicleParamsError(
+                        f'{key}: {value:g} {unit} is outside the limits [{low:g}, {high:g}] {unit}'
+                    )
 
 
 def vehicle_radius(params: VehicleParams, radius: float = 0.0) -> float:
