@@ -33,8 +33,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from apf_common.limits import MAX_EVALUATION_CELLS
 from apf_world.scenario import Obstacle, Scenario
 from apf_world.walls import WALL_NAMES, wall_corners, wall_gaps
+
+
+def row_chunks(rows: int, columns: int) -> list[slice]:
+    """Slices of ``rows`` query points whose (query x boundary point) arrays hold at most
+    ``MAX_EVALUATION_CELLS`` values (one row at least): the memory budget of an evaluation."""
+    step = max(1, MAX_EVALUATION_CELLS // max(1, columns))
+    return [slice(lo, lo + step) for lo in range(0, rows, step)]
 
 
 def circle_points(center: np.ndarray, radius: float, spacing: float) -> np.ndarray:
@@ -150,6 +158,9 @@ class PotentialField:
     def repulsive_force(self, X: np.ndarray, neglected: np.ndarray | None = None) -> np.ndarray:
         """Section II.B, summed over every boundary point within the influence distance."""
         X = np.atleast_2d(np.asarray(X, dtype=float))
+        chunks = row_chunks(len(X), len(self.points))
+        if len(chunks) > 1:
+            return np.vstack([self.repulsive_force(X[c], neglected) for c in chunks])
         r2 = self._r2(X)
         r, s = self._surface(r2)
         w = np.where(r2 <= self._reach_sq, self._gains(neglected) / (r * s * s), 0.0)
@@ -164,6 +175,9 @@ class PotentialField:
     def potential(self, X: np.ndarray, neglected: np.ndarray | None = None) -> np.ndarray:
         """U = U_att + U_rep at each of ``X`` (K,); F = -grad U off the influence spheres."""
         X = np.atleast_2d(np.asarray(X, dtype=float))
+        chunks = row_chunks(len(X), len(self.points))
+        if len(chunks) > 1:
+            return np.concatenate([self.potential(X[c], neglected) for c in chunks])
         rho = np.linalg.norm(self.goal - X, axis=1)
         afc, d_t = self.params.attractive_gain, self.params.attractive_threshold
         u_att = np.where(rho <= d_t, 0.5 * afc * rho**2, afc * d_t * (rho - 0.5 * d_t))
@@ -200,7 +214,9 @@ class PotentialField:
         over the sources."""
         X = np.atleast_2d(np.asarray(X, dtype=float))
         reach = self.params.influence_reach + margin
-        near = (self._r2(X) <= reach * reach).any(axis=0)
+        near = np.zeros(len(self.points), dtype=bool)
+        for rows in row_chunks(len(X), len(self.points)):
+            near |= (self._r2(X[rows]) <= reach * reach).any(axis=0)
         acting = np.bincount(self.owner[near], minlength=len(self.names)) > 0
         if neglected is not None:
             acting &= ~neglected
@@ -276,6 +292,9 @@ class LocalField:
     def potential(self, x: np.ndarray, X: np.ndarray) -> np.ndarray:
         """Potential U at each row of ``X`` (K, 2), all near the robot position ``x``."""
         self._update(x)
+        chunks = row_chunks(len(X), len(self._points))
+        if len(chunks) > 1:
+            return np.concatenate([self.potential(x, X[c]) for c in chunks])
         _, r = self._distances(X)
         u = self._gains * (1.0 / self._surface(r) - 1.0 / self.field.params.influence_distance)
         u[r > self._reach] = 0.0

@@ -40,6 +40,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from apf_common.limits import MAX_GRID_CELLS
 from apf_world.clearance import path_clearance, segment_clearance
 from apf_world.scenario import Scenario
 
@@ -55,6 +56,26 @@ ROUND_SAMPLES = 6  # points on each rounded corner
 _EIGHT = np.ones((3, 3), dtype=bool)
 
 ShouldStop = Callable[[], bool] | None  # asked between steps: True gives the plan up
+
+
+class GridBudgetError(Exception):
+    """A grid would have more than ``MAX_GRID_CELLS`` cells: refused before it is made
+    (:class:`NavigationGrid`); :func:`navigate` answers it as its reason."""
+
+
+def grid_cells(width: float, height: float, h: float) -> int:
+    """Cells of a grid of squares ``h`` wide over a ``width`` x ``height`` window (as
+    :class:`NavigationGrid` makes it)."""
+    return max(1, math.ceil(width / h - 1e-9)) * max(1, math.ceil(height / h - 1e-9))
+
+
+def coarse_resolution(width: float, height: float, resolution: float) -> float:
+    """The first grid's cell size: ``resolution``, coarsened until the grid has at most
+    MAX_COARSE_CELLS cells (a long narrow field too, whose short side rounds up)."""
+    h = max(resolution, math.sqrt(width * height / MAX_COARSE_CELLS))
+    while grid_cells(width, height, h) > MAX_COARSE_CELLS:
+        h *= 1.25
+    return h
 
 
 class PlanCancelled(Exception):  # noqa: N818 - a request, not an error
@@ -121,6 +142,11 @@ class NavigationGrid:
             max(1, math.ceil((y1 - y0) / h - 1e-9)),
         )
         nx, ny = self.shape
+        if nx * ny > MAX_GRID_CELLS:
+            raise GridBudgetError(
+                f'a {h:g} m grid over {x1 - x0:.4g} m x {y1 - y0:.4g} m has {nx * ny} cells, '
+                f'more than {MAX_GRID_CELLS}'
+            )
         self.xs = x0 + (np.arange(nx) + 0.5) * h
         self.ys = y0 + (np.arange(ny) + 0.5) * h
         radius, d0 = robot_radius, influence_distance
@@ -396,7 +422,7 @@ def navigate(
     last = len(prefix) - 1
     goal = np.asarray(scenario.goal, dtype=float)
     lx, ly = (float(v) for v in scenario.field_size)
-    h = max(settings.resolution, math.sqrt(lx * ly / MAX_COARSE_CELLS))
+    h = coarse_resolution(lx, ly, settings.resolution)
 
     def failure(reason: str, cells: int = 0, levels: int = 0) -> NavigationResult:
         return NavigationResult(False, start[None], reason, h, cells, levels, last)
@@ -409,6 +435,29 @@ def navigate(
         )
     if segment_clearance(scenario, start, goal)[0] > radius + settings.clearance_margin:
         return NavigationResult(True, np.array([start, goal]), None, h, 0, 0, last)
+    try:
+        return _navigate_grids(scenario, start, goal, prefix, settings, h, should_stop)
+    except GridBudgetError as err:
+        return failure(f'no passage found within the grid budget: {err}')
+
+
+def _navigate_grids(
+    scenario: Scenario,
+    start: np.ndarray,
+    goal: np.ndarray,
+    prefix: np.ndarray,
+    settings: NavigationSettings,
+    h: float,
+    should_stop: ShouldStop,
+) -> NavigationResult:
+    """:func:`navigate` from its first grid of cell size ``h`` on."""
+    p = scenario.planner
+    radius = p.robot_radius
+    last = len(prefix) - 1
+
+    def failure(reason: str, cells: int = 0, levels: int = 0) -> NavigationResult:
+        return NavigationResult(False, start[None], reason, h, cells, levels, last)
+
     levels = 0
     while True:
         check_stop(should_stop)

@@ -37,6 +37,7 @@ from std_msgs.msg import String
 from visualization_msgs.msg import Marker, MarkerArray
 
 from apf_common import planner_events, qos, topics
+from apf_common.limits import MAX_GAIN, MAX_ROBOT_RADIUS, MAX_VEHICLE_SPEED
 from apf_common.node_main import WARN_THROTTLE_S, run_node, stop_requested
 from apf_common.odometry_cdr import read_odometry_or_warn
 from apf_common.params import ParameterError, ParamSpec, declare_parameters
@@ -75,14 +76,16 @@ PARAMS = (
         dynamic=True,
     ),
     ParamSpec('frame_id', topics.MAP_FRAME, 'frame of the published path and markers'),
-    ParamSpec('attractive_gain', -1.0, 'AFC; negative: the scenario value', min=-1.0, max=100.0),
+    ParamSpec(
+        'attractive_gain', -1.0, 'AFC; negative: the scenario value', min=-1.0, max=MAX_GAIN
+    ),
     ParamSpec(
         'robot_radius',
         -1.0,
         'robot size: paths keep more than this from obstacles and walls; negative: the '
         "scenario's planner.robot_radius",
         min=-1.0,
-        max=10.0,
+        max=MAX_ROBOT_RADIUS,
         unit='m',
     ),
     ParamSpec(
@@ -133,7 +136,7 @@ PARAMS = (
         'obstacle comes near at those times is kept as it is; 0: sweep every moving obstacle '
         'over the whole horizon',
         min=0.0,
-        max=20.0,
+        max=MAX_VEHICLE_SPEED,
         unit='m/s',
     ),
     ParamSpec(

@@ -8,6 +8,7 @@ obstacles with their equidistant points and the walls.
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import matplotlib
@@ -18,8 +19,13 @@ import numpy as np
 from matplotlib import patheffects
 from matplotlib.patches import Circle, Polygon
 
-from apf_planner.field import PotentialField, obstacle_points
+from apf_planner.field import PotentialField, obstacle_points, row_chunks
 from apf_planner.planner import PlanResult
+
+# The heat map's budget: a larger field (or one of more boundary points) gets a coarser
+# grid, so that a plot takes at most a few seconds and tens of MB.
+MAX_PLOT_CELLS = 200_000
+MAX_PLOT_TERMS = 500_000_000  # cells x boundary points
 
 MAX_EVENT_PANELS = 3
 _OUTLINE = [patheffects.Stroke(linewidth=3.2, foreground='k'), patheffects.Normal()]
@@ -28,9 +34,12 @@ _OUTLINE = [patheffects.Stroke(linewidth=3.2, foreground='k'), patheffects.Norma
 def _clearance(fld: PotentialField, grid: np.ndarray) -> np.ndarray:
     """Distance (m) from each of ``grid`` (K, 2) to the nearest obstacle or wall."""
     lx, ly = (float(v) for v in fld.scenario.field_size)
-    columns = [o.signed_distance(grid) for o in fld.scenario.obstacles]
-    columns += [grid[:, 1], lx - grid[:, 0], ly - grid[:, 1], grid[:, 0]]
-    return np.column_stack(columns).min(axis=1)
+    out = np.minimum.reduce([grid[:, 1], lx - grid[:, 0], ly - grid[:, 1], grid[:, 0]])
+    for o in fld.scenario.obstacles:
+        edges = 1 if o.is_circle else len(o.vertices)
+        for rows in row_chunks(len(grid), edges):
+            out[rows] = np.minimum(out[rows], o.signed_distance(grid[rows]))
+    return out
 
 
 def _field_background(ax, fld: PotentialField, gx, gy, u, neglected: set[str], clearance):
@@ -89,6 +98,9 @@ def plot_plan(
     result get a panel each (at most three), then a panel with every complete path."""
     scenario = fld.scenario
     lx, ly = (float(v) for v in scenario.field_size)
+    # The budgets: at most MAX_PLOT_CELLS cells, MAX_PLOT_TERMS cells x boundary points.
+    cells = min(MAX_PLOT_CELLS, MAX_PLOT_TERMS / len(fld.points))
+    resolution = max(resolution, math.sqrt(lx * ly / cells))
     xs = np.arange(resolution / 2, lx, resolution)
     ys = np.arange(resolution / 2, ly, resolution)
     gx, gy = np.meshgrid(xs, ys)

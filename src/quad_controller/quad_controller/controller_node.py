@@ -47,6 +47,7 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectory
 from visualization_msgs.msg import MarkerArray
 
 from apf_common import qos, topics
+from apf_common.limits import MAX_VEHICLE_RADIUS, MAX_VEHICLE_SPEED
 from apf_common.node_main import WARN_THROTTLE_S, run_node
 from apf_common.odometry_cdr import OdometryDecodeError, OdometrySample, read_odometry
 from apf_common.params import ParameterError, ParamSpec, declare_parameters
@@ -85,7 +86,13 @@ PARAMS = (
     ParamSpec('wait_for_plan', True, 'send no command before the first plan', dynamic=True),
     # The trajectory limits: set at run time, a trajectory in flight is replanned with them.
     ParamSpec(
-        'max_speed', 1.0, 'trajectory speed limit', min=0.05, max=20.0, unit='m/s', dynamic=True
+        'max_speed',
+        1.0,
+        'trajectory speed limit',
+        min=0.05,
+        max=MAX_VEHICLE_SPEED,
+        unit='m/s',
+        dynamic=True,
     ),
     ParamSpec(
         'max_acceleration',
@@ -216,7 +223,7 @@ PARAMS = (
         'the vehicle as a sphere, for plan_world_check; 0: arm_length + propeller radius '
         f'({PROPELLER_RADIUS} m), as the simulator',
         min=0.0,
-        max=5.0,
+        max=MAX_VEHICLE_RADIUS,
         unit='m',
     ),
     ParamSpec(

@@ -29,6 +29,7 @@ from std_msgs.msg import String
 from visualization_msgs.msg import MarkerArray
 
 from apf_common import qos, topics
+from apf_common.limits import MAX_FIELD_SIDE, MAX_VEHICLE_RADIUS
 from apf_common.mission_status import COLLIDED, REACHED, parse_status
 from apf_common.node_main import WARN_THROTTLE_S, run_node
 from apf_common.params import ParameterError, ParamSpec, declare_parameters
@@ -110,9 +111,17 @@ PARAMS = (
         max=3600.0,
         unit='s',
     ),
-    ParamSpec('initial_x', -1.0, 'initial x; negative: the scenario start', unit='m'),
-    ParamSpec('initial_y', -1.0, 'initial y; negative: the scenario start', unit='m'),
-    ParamSpec('initial_z', -1.0, 'initial z; negative: the scenario altitude', unit='m'),
+    *(
+        ParamSpec(
+            f'initial_{axis}',
+            -1.0,
+            f'initial {axis}; negative: the scenario {what}',
+            min=-MAX_FIELD_SIDE,
+            max=MAX_FIELD_SIDE,
+            unit='m',
+        )
+        for axis, what in (('x', 'start'), ('y', 'start'), ('z', 'altitude'))
+    ),
     ParamSpec(
         'initial_yaw', 0.0, 'initial heading (Z-X-Y yaw)', min=-math.pi, max=math.pi, unit='rad'
     ),
@@ -139,7 +148,7 @@ PARAMS = (
         0.0,
         f'collision sphere radius; 0: arm_length + propeller radius ({PROPELLER_RADIUS} m)',
         min=0.0,
-        max=5.0,
+        max=MAX_VEHICLE_RADIUS,
         unit='m',
     ),
     ParamSpec(
