@@ -1,15 +1,23 @@
 """Hostile scenario files: each is refused with one line and exit status 2, before
-anything plans or flies, in bounded time and memory (no traceback, no huge message)."""
+anything plans or flies, in bounded time and memory (no traceback, no huge message);
+a value inside the Limits (docs/scenarios.md) plans without a float warning."""
 
 from __future__ import annotations
 
+import copy
 import math
 import subprocess
 
+import numpy as np
 import pytest
+import yaml
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 from ros_helpers import executable
 
+from apf_common.limits import MAX_FIELD_SIDE, MAX_GAIN, MAX_OBSTACLE_SPEED, MIN_FIELD_SIDE
 from apf_planner.plan_cli import main as apf_plan
+from apf_world.scenario import ScenarioError, parse_scenario
 
 GOOD = """name: ok
 field: {size: [14.0, 6.0]}
@@ -149,3 +157,243 @@ def test_apf_mission_refuses_it_before_starting_anything(name, tmp_path):
     assert run.returncode == 2, run.stdout + run.stderr
     assert 'Traceback' not in run.stderr and len(run.stderr.strip().splitlines()) == 1
     assert not (tmp_path / 'b.mcap').exists()
+
+
+# --- magnitudes, sizes and strings: every numeric key and every string of the format ---
+
+BASE: dict = {
+    'name': 'hostile',
+    'field': {'size': [14.0, 6.0]},
+    'start': [1.0, 1.0],
+    'goal': [13.0, 5.0],
+    'altitude': 1.0,
+    'obstacles': [
+        {
+            'name': 'a',
+            'circle': {'center': [7.0, 3.0], 'radius': 0.5},
+            'repulsive_gain': 1.0,
+            'velocity': [0.0, 0.0],
+        },
+        {'name': 'b', 'polygon': [[3.0, 4.0], [4.0, 4.0], [4.0, 5.0]]},
+    ],
+    'planner': {
+        'attractive_gain': 0.8,
+        'repulsive_gain': 1.0,
+        'influence_distance': 0.5,
+        'point_spacing': 0.2,
+        'attractive_threshold': 1.0,
+        'step_size': 0.05,
+        'goal_tolerance': 0.1,
+        'max_iterations': 4000,
+        'robot_radius': 0.0,
+        'grid_resolution': 0.1,
+        'min_grid_resolution': 0.0005,
+        'repulsion_weight': 0.25,
+        'clearance_margin': 0.05,
+        'corner_radius': 0.3,
+    },
+}
+NUMERIC_KEYS = [
+    ('field', 'size', 0),
+    ('field', 'size', 1),
+    ('start', 0),
+    ('start', 1),
+    ('goal', 0),
+    ('goal', 1),
+    ('altitude',),
+    ('obstacles', 0, 'circle', 'center', 0),
+    ('obstacles', 0, 'circle', 'radius'),
+    ('obstacles', 0, 'repulsive_gain'),
+    ('obstacles', 0, 'velocity', 0),
+    ('obstacles', 1, 'polygon', 2, 0),
+    *(('planner', key) for key in BASE['planner'] if key != 'max_iterations'),
+]
+HUGE = (1e308, -1e308, 1e12, -1e12)  # refused: no such mission
+TINY = (5e-324, 1e-300, -5e-324)  # refused, or planned without a warning
+HUGE_COUNTS = (10**18, 2**63, -(2**63))
+
+
+def key_name(path: tuple) -> str:
+    return '.'.join(map(str, path))
+
+
+def with_value(path: tuple, value) -> dict:
+    raw = copy.deepcopy(BASE)
+    node = raw
+    for step in path[:-1]:
+        node = node[step]
+    node[path[-1]] = value
+    return raw
+
+
+def with_planner(**values) -> dict:
+    raw = copy.deepcopy(BASE)
+    raw['planner'].update(values)
+    return raw
+
+
+def with_vehicles(*vehicles: dict) -> dict:
+    raw = copy.deepcopy(BASE)
+    del raw['start'], raw['goal']
+    raw['vehicles'] = list(vehicles)
+    return raw
+
+
+def vehicle(name='uav1', **extra) -> dict:
+    return {'name': name, 'start': [1.0, 1.0], 'goal': [13.0, 5.0], **extra}
+
+
+REFUSED: dict[str, dict] = {
+    **{
+        f'{key_name(path)} = {value:g}': with_value(path, value)
+        for path in NUMERIC_KEYS
+        for value in HUGE
+    },
+    **{
+        f'planner.max_iterations = {value}': with_planner(max_iterations=value)
+        for value in HUGE_COUNTS
+    },
+    # sizes: a field that is no field, fine steps on a large one
+    'field 10 km x 1 mm': with_value(('field', 'size'), [10_000.0, 0.001]),
+    'field 10 km x 10 km, 1 mm spacing': {
+        **with_planner(point_spacing=0.001),
+        'field': {'size': [10_000.0, 10_000.0]},
+    },
+    'a mover at 1e300 m/s': with_value(('obstacles', 0, 'velocity'), [1e300, 0.0]),
+    'a mover at 71 + 71 m/s': with_value(('obstacles', 0, 'velocity'), [71.0, 71.0]),
+    'a robot of 1 km': with_planner(robot_radius=1000.0),
+    'a start touching the west wall': with_value(('start',), [0.2, 3.0]),
+    'a start touching obstacle a': with_value(('start',), [7.0, 3.7]),
+    'a goal on the wall, robot 0.37 m': {**with_planner(robot_radius=0.37), 'goal': [13.8, 3.0]},
+    'an altitude the vehicle touches the ground at': with_value(('altitude',), 0.3),
+    # names that look like paths, control characters, long strings
+    **{
+        f'name {text!r}': with_value(('name',), text)
+        for text in (
+            '/etc/x',
+            '../../x',
+            'a/b',
+            '.hidden',
+            '..',
+            'a b',
+            'a\x00b',
+            'a\x1b[31mb',
+            'a\nb',
+            'caf\xe9',
+            'n' * 65,
+            '',
+        )
+    },
+    **{
+        f'vehicle name {text!r}': with_vehicles(vehicle(text))
+        for text in ('a__b', '1a', 'a_', '_a', '/uav1', 'uav 1', 'u\x00', 'u\x1b', 'u' * 65)
+    },
+    'obstacle name with ESC': with_value(('obstacles', 0, 'name'), 'a\x1b]0;owned\x07'),
+    'obstacle name with NUL': with_value(('obstacles', 0, 'name'), 'a\x00'),
+    'vehicle_file with NUL': with_vehicles(vehicle(vehicle_file='heavy\x00.yaml')),
+    'vehicle_file with ESC': with_vehicles(vehicle(vehicle_file='\x1b[2Jheavy.yaml')),
+    'a parameter value with NUL': with_vehicles(
+        vehicle(parameters={'planner': {'frame_id': 'map\x00'}})
+    ),
+    'a parameter name with ESC': with_vehicles(
+        vehicle(parameters={'controller': {'\x1b[31mmax_speed': 1.0}})
+    ),
+    '65 vehicles': with_vehicles(
+        *(
+            {'name': f'v{k}', 'start': [0.5 + k * 0.2, 1.0], 'goal': [0.5 + k * 0.2, 5.0]}
+            for k in range(65)
+        )
+    ),
+}
+SURVIVE: dict[str, dict] = {
+    f'{key_name(path)} = {value:g}': with_value(path, value)
+    for path in NUMERIC_KEYS
+    for value in TINY
+}
+SURVIVE.update(
+    {
+        # the largest the limits allow: planned in bounded memory, or refused in one line
+        'field 10 km x 0.7 m, 0.1 mm grid': {
+            **with_planner(method='navigation', grid_resolution=1e-4, min_grid_resolution=1e-4),
+            'field': {'size': [10_000.0, 0.7]},
+            'start': [0.35, 0.35],
+            'goal': [9_999.5, 0.35],
+            'obstacles': [],
+        },
+        'spacing 0.1 mm, influence 10 km': with_planner(
+            point_spacing=1e-4, influence_distance=1e4
+        ),
+        'every gain at its limit': with_planner(
+            attractive_gain=100.0, repulsive_gain=100.0, repulsion_weight=100.0
+        ),
+    }
+)
+
+
+def apf_plan_on(raw: dict, tmp_path) -> str:
+    path = tmp_path / 'hostile.yaml'
+    path.write_text(yaml.safe_dump(raw, allow_unicode=False))
+    return str(path)
+
+
+def test_every_numeric_key_is_probed():
+    assert len(NUMERIC_KEYS) == 12 + len(BASE['planner']) - 1
+    assert len(REFUSED) + len(SURVIVE) > 150
+
+
+@pytest.mark.filterwarnings('error::RuntimeWarning')
+@pytest.mark.parametrize('name', sorted(REFUSED))
+def test_an_insane_magnitude_or_string_is_refused_in_one_line(name, tmp_path, capsys):
+    path = apf_plan_on(REFUSED[name], tmp_path)
+    assert apf_plan([path]) == 2
+    out, err = capsys.readouterr()
+    lines = err.strip().splitlines()
+    assert out == '' and len(lines) == 1, err[:2000]
+    assert lines[0].startswith(f'apf_plan: invalid scenario: {path}: ')
+    assert len(lines[0]) < 400 + len(path)
+    assert not any(c in lines[0] for c in '\x00\x1b\x07\n'), 'a control character printed'
+
+
+@pytest.mark.filterwarnings('error::RuntimeWarning')
+@pytest.mark.parametrize('name', sorted(SURVIVE))
+def test_a_tiny_or_largest_allowed_value_plans_or_is_refused_cleanly(name, tmp_path, capsys):
+    # A RuntimeWarning (an overflow, a division by zero in the field's math) is an error.
+    path = apf_plan_on(SURVIVE[name], tmp_path)
+    status = apf_plan([path])
+    out, err = capsys.readouterr()
+    if status == 2:
+        assert out == '' and len(err.strip().splitlines()) == 1, err[:2000]
+    else:
+        assert status in (0, 1) and err == '', err[:2000]
+        assert out.startswith('scenario hostile, method ')
+
+
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    path=st.sampled_from(NUMERIC_KEYS),
+    value=st.one_of(
+        st.floats(allow_nan=True, allow_infinity=True),
+        st.integers(min_value=-(2**70), max_value=2**70),
+        st.text(max_size=5),
+        st.booleans(),
+        st.none(),
+    ),
+)
+def test_any_value_of_any_key_loads_or_is_one_scenario_error(path, value):
+    # The loader alone (no plan): a Scenario whose numbers are inside the Limits, or a
+    # ScenarioError of one line naming the key; never another exception.
+    try:
+        scenario = parse_scenario(with_value(path, value))
+    except ScenarioError as err:
+        message = str(err)
+        assert '\n' not in message and ': ' in message
+        return
+    assert (
+        MIN_FIELD_SIDE
+        <= scenario.field_size.min()
+        <= scenario.field_size.max()
+        <= (MAX_FIELD_SIDE)
+    )
+    p = scenario.planner
+    assert max(p.attractive_gain, p.repulsive_gain, p.repulsion_weight) <= MAX_GAIN
+    assert all(np.hypot(*o.velocity) <= MAX_OBSTACLE_SPEED for o in scenario.obstacles)

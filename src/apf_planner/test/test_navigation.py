@@ -8,8 +8,9 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from apf_planner import navigation
 from apf_planner.field import field_from_scenario
-from apf_planner.navigation import navigate
+from apf_planner.navigation import MAX_COARSE_CELLS, coarse_resolution, grid_cells, navigate
 from apf_planner.planner import _check_path, plan
 from apf_world.clearance import path_clearance, source_clearances
 from apf_world.scenario import (
@@ -293,3 +294,34 @@ def test_a_passage_a_few_millimetres_narrower_than_the_robot_is_unreachable():
     result = plan(scenario([upper, lower], [1, 3], [13, 3], 0.37))
     assert result.status == 'unreachable'
     assert 'cut off' in result.failure or 'no passage' in result.failure
+
+
+# --- the memory budget --------------------------------------------------------------------
+
+
+def test_a_grid_over_the_budget_is_refused_before_it_is_made(monkeypatch):
+    # The 4 mm passage of the test above needs finer grids: with a budget smaller than
+    # they are, the plan fails with the reason, and no such grid is made.
+    made = []
+    original = navigation.NavigationGrid.__init__
+
+    def counted(self, *args, **kwargs):
+        original(self, *args, **kwargs)
+        made.append(self.cells)
+
+    monkeypatch.setattr(navigation.NavigationGrid, '__init__', counted)
+    monkeypatch.setattr(navigation, 'MAX_GRID_CELLS', 30_000)
+    half = (0.37 + 0.002) / math.cos(math.atan(0.3))
+    upper = {'polygon': [[6.0, 3.0 + half], [7.0, 3.3 + half], [7.0, 5.99], [6.0, 5.99]]}
+    lower = {'polygon': [[6.0, 0.01], [7.0, 0.01], [7.0, 3.3 - half], [6.0, 3.0 - half]]}
+    result = plan(scenario([upper, lower], [1, 3], [13, 3], 0.37), 'navigation')
+    assert not result.success and result.status == 'unreachable'
+    assert 'grid budget' in result.failure and 'more than 30000' in result.failure
+    assert made and max(made) <= 30_000
+
+
+@pytest.mark.parametrize('size', [(10_000.0, 0.7), (0.7, 10_000.0), (10_000.0, 10_000.0)])
+def test_the_first_grid_of_any_field_keeps_to_its_budget(size):
+    for resolution in (1e-4, 0.1):
+        h = coarse_resolution(*size, resolution)
+        assert grid_cells(*size, h) <= MAX_COARSE_CELLS
