@@ -46,8 +46,9 @@ MAX_VEHICLE_NAME = 64  # characters of a fleet vehicle's name (its namespace)
 
 # A vehicle file's values (quad_model.vehicle): (least, most, unit), the moments of
 # inertia and the rotor coordinates each. From a 10 g micro quadrotor to a 1 t lifter;
-# gravity from a small moon to 10 g; the motor lag of RK4 stays stable at the simulator's
-# largest physics_step (0.01 s: motor_gain x step <= 2).
+# gravity from a small moon to 10 g; a motor lag from 0.1 s (the attitude loop's default
+# poles need motor_gain > 8.4 1/s) to 1 ms. The simulator also needs motor_gain x
+# physics_step <= MAX_MOTOR_STEP for its RK4 to stay stable.
 VEHICLE_LIMITS: dict[str, tuple[float, float, str]] = {
     'mass': (0.01, 1000.0, 'kg'),
     'gravity': (0.1, 100.0, 'm/s^2'),
@@ -55,8 +56,9 @@ VEHICLE_LIMITS: dict[str, tuple[float, float, str]] = {
     'inertia': (1e-6, 1e4, 'kg m^2'),
     'thrust_coefficient': (1e-10, 1.0, 'N/(rad/s)^2'),
     'moment_coefficient': (1e-12, 1.0, 'N m/(rad/s)^2'),
-    'motor_gain': (0.1, 200.0, '1/s'),
+    'motor_gain': (10.0, 1000.0, '1/s'),
     'rotor_speed_min': (0.0, 1e5, 'rad/s'),
     'rotor_speed_max': (1.0, 1e5, 'rad/s'),
     'rotor_positions': (-4.0, 4.0, 'm'),
 }
+MAX_MOTOR_STEP = 2.0  # motor_gain x physics_step (RK4 is stable below 2.78)

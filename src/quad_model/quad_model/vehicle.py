@@ -125,11 +125,6 @@ class VehicleParams:
             raise VehicleParamsError(
                 f'inertia: must be three positive moments [Ixx, Iyy, Izz], got {self.inertia}'
             )
-        ixx, iyy, izz = inertia
-        if ixx + iyy < izz or iyy + izz < ixx or izz + ixx < iyy:
-            raise VehicleParamsError(
-                f'inertia: {self.inertia} violates the triangle inequality of a rigid body'
-            )
         positions = self.rotor_xy
         if positions.shape != (ROTOR_COUNT, 2) or not np.all(np.isfinite(positions)):
             raise VehicleParamsError(
@@ -142,6 +137,12 @@ class VehicleParams:
             raise VehicleParamsError(
                 f'rotor_directions: expected {ROTOR_COUNT} of 1 or -1, got '
                 f'{list(self.rotor_directions)}'
+            )
+        self._check_limits()  # before the sums below, which overflow on huge values
+        ixx, iyy, izz = inertia
+        if ixx + iyy < izz or iyy + izz < ixx or izz + ixx < iyy:
+            raise VehicleParamsError(
+                f'inertia: {self.inertia} violates the triangle inequality of a rigid body'
             )
         allocation = np.vstack(
             [
@@ -156,7 +157,6 @@ class VehicleParams:
                 'rotor_positions, rotor_directions: the rotors cannot produce every '
                 'thrust and moment (the allocation matrix is singular)'
             )
-        self._check_limits()
         if self.hover_rotor_speed >= self.rotor_speed_max:
             raise VehicleParamsError(
                 f'rotor_speed_max: {self.rotor_speed_max} rad/s cannot lift the vehicle '

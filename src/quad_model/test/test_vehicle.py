@@ -1,11 +1,15 @@
 """Vehicle parameters with the rotor geometry as data; the mixer and its inverse."""
 
+import math
 from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
+from apf_common.limits import VEHICLE_LIMITS
 from quad_model.mixer import EQ9_MATRIX, Mixer, allocation_matrix, rotor_wrench
 from quad_model.vehicle import (
     PLUS_DIRECTIONS,
@@ -134,3 +138,52 @@ def test_a_missing_or_endless_vehicle_file_is_refused(tmp_path):
         load_vehicle_params(tmp_path / 'none.yaml')
     with pytest.raises(VehicleParamsError, match='not a regular file'):
         load_vehicle_params('/dev/zero')
+
+
+def _with(key: str, value: float) -> dict:
+    if key == 'inertia':
+        return {key: [value, value, value]}
+    if key == 'rotor_positions':  # the '+' layout at +-value (value itself if no number)
+        minus = -value if isinstance(value, int | float) else value
+        return {key: [[value, 0.0], [0.0, value], [minus, 0.0], [0.0, minus]]}
+    return {key: value}
+
+
+@pytest.mark.parametrize('key', sorted(VEHICLE_LIMITS))
+@pytest.mark.parametrize('value', [1e308, -1e308, 5e-324, 1e-300, 'below', 'above'])
+def test_a_value_outside_its_limits_is_refused_naming_the_key(key, value):
+    low, high, _ = VEHICLE_LIMITS[key]
+    value = {'below': low - 1e-3 * max(low, 1.0), 'above': 2.0 * high}.get(value, value)
+    if key == 'rotor_positions' and value < 0.0:
+        value = -value  # the '+' layout puts both signs on each axis
+    try:
+        params = vehicle_params_from_dict(_with(key, value))
+    except VehicleParamsError as err:
+        message = str(err)
+        assert '\n' not in message and len(message) < 300
+        # the key, or what its value breaks (a rotor too slow to lift the vehicle)
+        named = message.split(':')[0]
+        assert named.startswith(key) or named in {'rotor_speed_max', 'rotor_speed_min'}, message
+        return
+    assert low <= value <= high, f'{key} = {value:g} accepted outside [{low:g}, {high:g}]'
+    assert math.isfinite(params.hover_rotor_speed)
+
+
+def test_table_ii_is_inside_the_limits():
+    for key, (low, high, _) in VEHICLE_LIMITS.items():
+        values = PARAMS.rotor_xy if key == 'rotor_positions' else getattr(PARAMS, key)
+        assert np.all((low <= np.asarray(values)) & (np.asarray(values) <= high)), key
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    key=st.sampled_from(sorted(VEHICLE_LIMITS)),
+    value=st.one_of(st.floats(), st.integers(-(2**70), 2**70), st.text(max_size=3), st.none()),
+)
+def test_any_value_of_any_key_loads_or_is_one_vehicle_error(key, value):
+    try:
+        params = vehicle_params_from_dict(_with(key, value))
+    except VehicleParamsError as err:
+        assert '\n' not in str(err)
+        return
+    assert math.isfinite(params.hover_rotor_speed) and params.hover_rotor_speed > 0.0

@@ -29,7 +29,7 @@ from std_msgs.msg import String
 from visualization_msgs.msg import MarkerArray
 
 from apf_common import qos, topics
-from apf_common.limits import MAX_FIELD_SIDE, MAX_VEHICLE_RADIUS
+from apf_common.limits import MAX_FIELD_SIDE, MAX_MOTOR_STEP, MAX_VEHICLE_RADIUS
 from apf_common.mission_status import COLLIDED, REACHED, parse_status
 from apf_common.node_main import WARN_THROTTLE_S, run_node
 from apf_common.params import ParameterError, ParamSpec, declare_parameters
@@ -329,6 +329,13 @@ class SimNode(Node):
                 )
             vehicles = [vehicle]
             self.sim = Simulation(QuadrotorDynamics(vehicle), world, initial, self.step_ns * 1e-9)
+        for params in vehicles:
+            if params.motor_gain * p['physics_step'] > MAX_MOTOR_STEP:
+                raise ParameterError(
+                    f'parameter physics_step: {p["physics_step"]:g} s is too long for a '
+                    f'motor_gain of {params.motor_gain:g} 1/s (RK4 needs motor_gain x '
+                    f'physics_step <= {MAX_MOTOR_STEP:g})'
+                )
         if abs(self.period - 1.0 / p['odom_rate']) > 1e-9:
             log.warning(
                 f'odometry period rounded to {self.steps_per_period} physics steps '

@@ -295,6 +295,10 @@ def test_invalid_vehicle_parameters_and_initial_pose_are_refused(context, scenar
         _sim(context, scenario_file, vehicle_file=str(bad))
     with pytest.raises(ParameterError, match="touches obstacle 'pillar'"):
         _sim(context, scenario_file, initial_x=5.0, initial_y=4.0)
+    fast = tmp_path / 'fast.yaml'
+    fast.write_text('motor_gain: 1000.0\n')  # RK4 of a 10 ms step diverges on it
+    with pytest.raises(ParameterError, match=r'physics_step: 0.01 s is too long .* 1000'):
+        _sim(context, scenario_file, vehicle_file=str(fast), physics_step=0.01)
 
 
 def test_the_executable_exits_2_with_one_line_on_bad_vehicle_parameters(tmp_path):
