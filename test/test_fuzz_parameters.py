@@ -22,6 +22,7 @@ MISSION_YAML = ROOT / 'src' / 'apf_mission' / 'config' / 'mission.yaml'
 WORKERS = 4
 TIMEOUT = 60.0  # a refusal takes a second or two; a node that started runs on
 
+SCENARIO = b'name: ok\nfield: {size: [14.0, 6.0]}\nstart: [1.0, 1.0]\ngoal: [13.0, 5.0]\n'
 FILES: dict[str, bytes] = {
     'binary.yaml': bytes(range(256)) * 8,
     'deep.yaml': (
@@ -41,6 +42,12 @@ FILES: dict[str, bytes] = {
     'value_first.yaml': b'apf_planner:\n  method: plain\n',
     'other_node_only.yaml': b'/**/some_other_node:\n  ros__parameters:\n    anything: 1\n',
     'wrong_type.yaml': b'/**/quad_controller:\n  ros__parameters:\n    max_speed: fast\n',
+    # scenarios whose numbers and names are beyond what a mission can mean
+    'mover.yaml': SCENARIO + b'obstacles: [{circle: {center: [7, 3], radius: 0.5}, '
+    b'velocity: [1.0e300, 0]}]\n',
+    'wall_start.yaml': SCENARIO.replace(b'[1.0, 1.0]', b'[0.1, 3.0]'),
+    'evil_name.yaml': SCENARIO.replace(b'name: ok', b'name: ../../x'),
+    'escape_name.yaml': SCENARIO.replace(b'name: ok', b'name: "a\\e[2Jb"'),
 }
 
 
@@ -100,6 +107,33 @@ CASES: dict[str, Case] = {
     'a list of two types': node(SIM, '-p', 'initial_x:=[1.0, x]', named=('initial_x', 'one type')),
     'wrong type in a file': node(
         CONTROLLER, '--params-file', 'wrong_type.yaml', named=('max_speed', 'wrong_type.yaml')
+    ),
+    # magnitudes near the float limits, and scenarios no mission can mean
+    'initial pose at 1e308': node(SIM, '-p', 'initial_x:=1e308', named=('initial_x', '10000')),
+    'a speed of 1e308': node(CONTROLLER, '-p', 'max_speed:=1e308', named='max_speed'),
+    'a robot of -1e308': node(PLANNER, '-p', 'robot_radius:=-1e308', named='robot_radius'),
+    'a vehicle of 1e308': node(SIM, '-p', 'vehicle_radius:=1e308', named='vehicle_radius'),
+    'a gain of 1e308': node(PLANNER, '-p', 'attractive_gain:=1.0e308', named='attractive_gain'),
+    'a time limit of 1e308': node(MONITOR, '-p', 'sim_time_limit:=1e308', named='sim_time_limit'),
+    'a count of 2**63': node(
+        CONTROLLER, '-p', f'max_plan_waypoints:={2**63}', named='max_plan_waypoints'
+    ),
+    'a tolerance of 5e-324': node(MONITOR, '-p', 'goal_tolerance:=5e-324', named='goal_tolerance'),
+    'a mover at 1e300 m/s': node(
+        CONTROLLER, '-p', 'scenario_file:=mover.yaml', named=('velocity', '100 m/s')
+    ),
+    'a start touching a wall': node(
+        SIM, '-p', 'scenario_file:=wall_start.yaml', named=('start', 'wall_west')
+    ),
+    'a scenario named ../../x': node(PLANNER, '-p', 'scenario_file:=evil_name.yaml', named='name'),
+    'a scenario named with ESC': node(
+        MONITOR, '-p', 'scenario_file:=escape_name.yaml', named=('name', 'control character')
+    ),
+    'mission: a start touching a wall': mission('wall_start.yaml', named=('start', 'wall_west')),
+    'mission: a scenario named ../../x': mission('evil_name.yaml', named=('name', 'bag')),
+    'mission: a mover at 1e300 m/s': mission('mover.yaml', named='velocity'),
+    'mission: a vehicle of 1e308': mission(
+        '-p', 'controller:vehicle_radius=1e308', named='vehicle_radius'
     ),
     # names the node does not declare
     'unknown -p': node(CONTROLLER, '-p', 'max_sped:=2.0', named=("'max_sped'", 'max_speed')),
