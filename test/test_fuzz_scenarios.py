@@ -275,6 +275,7 @@ REFUSED: dict[str, dict] = {
             'a/b',
             '.hidden',
             '..',
+            '-rf',
             'a b',
             'a\x00b',
             'a\x1b[31mb',

@@ -51,8 +51,9 @@ DEFAULT_VEHICLE_RADIUS = 0.3216  # m
 # and single underscores, not ending in one: rcl refuses '__', and a trailing '_' would
 # join the next token with one).
 VEHICLE_NAME = re.compile(rf'(?=.{{1,{MAX_VEHICLE_NAME}}}$)[A-Za-z](?:_?[A-Za-z0-9])*')
-# The scenario's name becomes part of file names (the bag's): plain, and never hidden.
-SCENARIO_NAME = re.compile(rf'(?=.{{1,{MAX_SCENARIO_NAME}}}$)[A-Za-z0-9_-][A-Za-z0-9_.-]*')
+# The scenario's name becomes part of file names (the bag's): plain, never hidden, never
+# taken for an option.
+SCENARIO_NAME = re.compile(rf'(?=.{{1,{MAX_SCENARIO_NAME}}}$)[A-Za-z0-9_][A-Za-z0-9_.-]*')
 # Control characters (C0, DEL, C1): refused in every string of a scenario.
 CONTROL = re.compile(r'[\x00-\x1f\x7f-\x9f]')
 # The nodes of a vehicle that a scenario may give parameters to.
@@ -531,7 +532,7 @@ def parse_scenario(raw: Any, base_dir: Path | None = None) -> Scenario:
     if not SCENARIO_NAME.fullmatch(name):
         raise ScenarioError(
             f'name: {excerpt(name)} is not a plain name (up to {MAX_SCENARIO_NAME} letters, '
-            'digits, _, - or ., not starting with .): it names the bag file'
+            'digits, _, - or ., not starting with . or -): it names the bag file'
         )
     field_raw = _mapping(raw['field'], 'field', {'size'})
     if 'size' not in field_raw:
