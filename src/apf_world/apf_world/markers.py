@@ -26,6 +26,7 @@ from geometry_msgs.msg import Point
 from visualization_msgs.msg import Marker, MarkerArray
 
 from apf_common import topics
+from apf_common.limits import MAX_OBSTACLE_SPEED
 from apf_world.scenario import Obstacle
 from apf_world.walls import wall_corners
 
@@ -140,6 +141,19 @@ def walls_marker(
     return marker
 
 
+def arrow_velocity(marker: Marker) -> np.ndarray | None:
+    """The velocity (m/s) of an ``obstacle_velocities`` arrow; None when it has not two
+    points, is not finite or is faster than ``MAX_OBSTACLE_SPEED`` (docs/scenarios.md,
+    'Limits': no obstacle a scenario may give, so a corrupt or hostile message)."""
+    if len(marker.points) != 2:
+        return None
+    a, b = marker.points
+    v = np.array([b.x - a.x, b.y - a.y])
+    if not np.all(np.isfinite(v)) or float(np.hypot(*v)) > MAX_OBSTACLE_SPEED:
+        return None
+    return v
+
+
 def obstacles_from_markers(
     msg: MarkerArray, current: tuple[Obstacle, ...]
 ) -> tuple[Obstacle, ...]:
@@ -156,11 +170,9 @@ def obstacles_from_markers(
     for marker in msg.markers:
         if marker.ns == VELOCITIES_NS and marker.action == Marker.ADD:
             index = marker.id if 0 <= marker.id < len(current) else by_name.get(marker.text)
-            if index is not None and len(marker.points) == 2:
-                a, b = marker.points
-                v = np.array([b.x - a.x, b.y - a.y])
-                if np.all(np.isfinite(v)):
-                    velocities[index] = v
+            v = arrow_velocity(marker)
+            if index is not None and v is not None:
+                velocities[index] = v
     for marker in msg.markers:
         if marker.ns != OBSTACLES_NS or marker.action != Marker.ADD:
             continue
@@ -191,9 +203,9 @@ def world_obstacles(msg: MarkerArray) -> tuple[Obstacle, ...]:
     of its ``obstacle_velocities`` arrow (same ``id``; none: at rest), named by ``text``
     (gains 0: whoever needs a gain has its own). Needs no scenario."""
     velocities = {
-        m.id: np.array([m.points[1].x - m.points[0].x, m.points[1].y - m.points[0].y])
+        m.id: arrow_velocity(m)
         for m in msg.markers
-        if m.ns == VELOCITIES_NS and m.action == Marker.ADD and len(m.points) == 2
+        if m.ns == VELOCITIES_NS and m.action == Marker.ADD
     }
     out: list[Obstacle] = []
     for marker in msg.markers:
@@ -203,8 +215,8 @@ def world_obstacles(msg: MarkerArray) -> tuple[Obstacle, ...]:
         shapes, _ = markers_to_obstacles(single)
         if not shapes:
             continue
-        velocity = velocities.get(marker.id, np.zeros(2))
-        if not np.all(np.isfinite(velocity)):
+        velocity = velocities.get(marker.id)
+        if velocity is None:
             velocity = np.zeros(2)
         out.append(replace(shapes[0], velocity=velocity))
     return tuple(out)

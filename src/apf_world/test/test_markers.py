@@ -109,3 +109,21 @@ def test_moving_obstacles_carry_their_velocity_and_static_worlds_are_unchanged()
     # The analysis's reader takes the arrows for neither obstacles nor walls.
     obstacles, walls = markers_to_obstacles(msg)
     assert [o.name for o in obstacles] == ['pillar', 'block'] and walls == []
+
+
+def test_an_arrow_faster_than_any_scenario_allows_is_read_as_none():
+    from dataclasses import replace
+
+    from apf_world.markers import VELOCITIES_NS, world_obstacles
+
+    pillar, block = SCENARIO.obstacles
+    moving = (replace(pillar, velocity=np.array([0.3, 0.0])), replace(block, velocity=np.ones(2)))
+    msg = obstacle_markers(moving, HEIGHT, 0)
+    arrow = next(m for m in msg.markers if m.ns == VELOCITIES_NS and m.id == 1)
+    for speed in (1e300, 101.0, float('nan')):
+        arrow.points[1].x = arrow.points[0].x + speed
+        for back in (obstacles_from_markers(msg, SCENARIO.obstacles), world_obstacles(msg)):
+            assert np.allclose(back[0].velocity, [0.3, 0.0])  # the sane one stays
+            assert np.all(back[1].velocity == 0.0)
+    arrow.points[1].x = arrow.points[0].x + 99.0
+    assert obstacles_from_markers(msg, SCENARIO.obstacles)[1].velocity[0] == 99.0
