@@ -294,9 +294,14 @@ def test_a_start_pose_for_one_vehicle_and_touching_starts_are_refused(
     with pytest.raises(ParameterError, match=r"vehicle uav1: .* touches vehicle 'uav2'"):
         _sim(context, fleet_file, vehicle_radius=0.7)
     near = tmp_path / 'near.yaml'
+    # 0.3 m from the pillar: the scenario loader refuses it for Table II's vehicle ...
     near.write_text(FLEET.replace('[5.2, 4.0], goal', '[2.0, 5.2], goal'))
-    with pytest.raises(ParameterError, match=r"vehicle uav2: .* touches obstacle 'pillar'"):
+    with pytest.raises(ParameterError, match=r'vehicles\[1\]\.start: .* \(pillar\), not more '):
         _sim(context, str(near))
+    # ... and 0.4 m from it, the simulator for a vehicle of 0.45 m.
+    near.write_text(FLEET.replace('[5.2, 4.0], goal', '[2.0, 5.1], goal'))
+    with pytest.raises(ParameterError, match=r"vehicle uav2: .* touches obstacle 'pillar'"):
+        _sim(context, str(near), vehicle_radius=0.45)
 
 
 def test_a_vehicle_file_of_the_scenario_is_that_vehicles(context, tmp_path):
