@@ -291,6 +291,8 @@ REFUSED: dict[str, dict] = {
     },
     'obstacle name with ESC': with_value(('obstacles', 0, 'name'), 'a\x1b]0;owned\x07'),
     'obstacle name with NUL': with_value(('obstacles', 0, 'name'), 'a\x00'),
+    'obstacle name with a bidi override': with_value(('obstacles', 0, 'name'), 'a\u202eb'),
+    'obstacle name with a zero-width space': with_value(('obstacles', 0, 'name'), 'a\u200b'),
     'vehicle_file with NUL': with_vehicles(vehicle(vehicle_file='heavy\x00.yaml')),
     'vehicle_file with ESC': with_vehicles(vehicle(vehicle_file='\x1b[2Jheavy.yaml')),
     'a parameter value with NUL': with_vehicles(

@@ -54,8 +54,9 @@ VEHICLE_NAME = re.compile(rf'(?=.{{1,{MAX_VEHICLE_NAME}}}$)[A-Za-z](?:_?[A-Za-z0
 # The scenario's name becomes part of file names (the bag's): plain, never hidden, never
 # taken for an option.
 SCENARIO_NAME = re.compile(rf'(?=.{{1,{MAX_SCENARIO_NAME}}}$)[A-Za-z0-9_][A-Za-z0-9_.-]*')
-# Control characters (C0, DEL, C1): refused in every string of a scenario.
-CONTROL = re.compile(r'[\x00-\x1f\x7f-\x9f]')
+# Control characters (C0, DEL, C1) and the invisible ones that reorder or hide text (bidi
+# overrides, zero-width, line separators, BOM): refused in every string of a scenario.
+CONTROL = re.compile(r'[\x00-\x1f\x7f-\x9f\u200b-\u200f\u2028-\u202e\u2060-\u206f\ufeff]')
 # The nodes of a vehicle that a scenario may give parameters to.
 VEHICLE_NODES = ('planner', 'controller', 'monitor')
 
