@@ -19,8 +19,8 @@ MAX_ROBOT_RADIUS = 10.0  # the robot's radius for planning (the planner node's t
 MAX_VEHICLE_RADIUS = 5.0  # the simulator's and the controller's collision sphere
 
 # Speeds (m/s).
-MAX_OBSTACLE_SPEED = 100.0  # a moving obstacle: five times a car in town, 60 x Table I's
 MAX_VEHICLE_SPEED = 20.0  # the trajectory's speed limit (and the planner's prediction)
+MAX_OBSTACLE_SPEED = 100.0  # a moving obstacle: five times the fastest vehicle
 
 # Gains of the field (dimensionless in the paper): 20 x the paper's largest RFC (5). With
 # the surface distance floored at 1 um, a boundary point's force is at most 1e18 x this,
@@ -36,7 +36,7 @@ MAX_VEHICLES = 64  # a fleet's vehicles (each runs three nodes)
 
 # Memory budgets of the planner's arrays, in cells or points (each about 8 bytes per
 # array): what it computes from its inputs and refuses (or coarsens) before allocating.
-MAX_GRID_CELLS = 1_000_000  # one navigation function grid (about 250 B a cell in all)
+MAX_GRID_CELLS = 1_000_000  # one navigation function grid (about 270 B a cell in all)
 MAX_EVALUATION_CELLS = 4_000_000  # query points x boundary points in one array
 
 # Names.

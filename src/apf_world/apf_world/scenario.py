@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from apf_common.limits import (
+from apf_common.limits import (  # what a scenario may ask for (docs/scenarios.md, 'Limits')
     MAX_BOUNDARY_POINTS,
     MAX_FIELD_SIDE,
     MAX_GAIN,
@@ -42,14 +42,12 @@ from apf_world.walls import WALL_NAMES, wall_gaps
 PLANNER_METHODS = ('hybrid', 'verlet', 'plain', 'navigation')
 
 
-# Limits on what a scenario may ask for, checked before anything plans or flies
-# (apf_common.limits; docs/scenarios.md, 'Limits').
 # The simulator's collision sphere of Table II's vehicle (its arm plus a propeller): the
 # size another vehicle has in a vehicle's world until the simulator says otherwise.
 DEFAULT_VEHICLE_RADIUS = 0.3216  # m
-# A vehicle's name is its namespace: one ROS name token (a letter, then letters, digits
-# and single underscores, not ending in one: rcl refuses '__', and a trailing '_' would
-# join the next token with one).
+# A vehicle's name is its namespace: one ROS name token, plain (a letter, then letters,
+# digits and single underscores between them: rcl refuses a leading digit, '__' is ROS's
+# own (__ns, __node), a leading '_' hides topics, a trailing one reads as a typo of them).
 VEHICLE_NAME = re.compile(rf'(?=.{{1,{MAX_VEHICLE_NAME}}}$)[A-Za-z](?:_?[A-Za-z0-9])*')
 # The scenario's name becomes part of file names (the bag's): plain, never hidden, never
 # taken for an option.
