@@ -44,7 +44,7 @@ from typing import Any
 
 import numpy as np
 
-from apf_planner.field import LocalField, PotentialField, field_from_scenario
+from apf_planner.field import LocalField, PotentialField, field_from_scenario, row_chunks
 from apf_planner.navigation import (  # PlanCancelled: what plan() raises, for callers
     NavigationSettings,
     PlanCancelled,  # noqa: F401
@@ -690,9 +690,19 @@ def _segment_clears(
     fld: PotentialField, index: int, a: np.ndarray, b: np.ndarray, margin: float
 ) -> bool:
     """True when the segment a-b stays more than ``margin`` from obstacle ``index``."""
+    obstacle = fld.scenario.obstacles[index]
+    samples = _samples(a, b)
+    edges = 1 if obstacle.is_circle else len(obstacle.vertices)
+    return all(
+        obstacle.signed_distance(samples[rows]).min() > margin
+        for rows in row_chunks(len(samples), edges)
+    )
+
+
+def _samples(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Points from ``a`` to ``b`` CHECK_RESOLUTION apart (both ends included)."""
     n = max(2, math.ceil(float(np.linalg.norm(b - a)) / CHECK_RESOLUTION) + 1)
-    samples = a + np.linspace(0.0, 1.0, n)[:, None] * (b - a)
-    return bool(fld.scenario.obstacles[index].signed_distance(samples).min() > margin)
+    return a + np.linspace(0.0, 1.0, n)[:, None] * (b - a)
 
 
 def _check_path(
@@ -728,10 +738,13 @@ def _check_path(
     first, source = hit_at
     name = fld.names[source]
     # Where along that segment it first comes within the radius (for the report).
-    seg_a, seg_b = a[first], b[first]
-    n = max(2, math.ceil(float(np.linalg.norm(seg_b - seg_a)) / CHECK_RESOLUTION) + 1)
-    samples = seg_a + np.linspace(0.0, 1.0, n)[:, None] * (seg_b - seg_a)
-    d = source_clearances(fld.scenario, samples, samples)[:, source]
-    within = np.flatnonzero(d <= fld.params.robot_radius)
-    point = samples[within[0]] if len(within) else samples[int(np.argmin(d))]
-    return True, clearance, (first, point, name)
+    samples = _samples(a[first], b[first])
+    nearest, least = samples[0], math.inf
+    for rows in row_chunks(len(samples), boundaries):  # the memory budget of the field's
+        d = source_clearances(fld.scenario, samples[rows], samples[rows])[:, source]
+        within = np.flatnonzero(d <= fld.params.robot_radius)
+        if len(within):
+            return True, clearance, (first, samples[rows][within[0]], name)
+        if float(d.min()) < least:
+            nearest, least = samples[rows][int(np.argmin(d))], float(d.min())
+    return True, clearance, (first, nearest, name)

@@ -24,6 +24,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from apf_common.limits import MAX_EVALUATION_CELLS
 from apf_world.motion import trajectory
 from apf_world.scenario import Obstacle, Scenario
 
@@ -199,7 +200,8 @@ def conflicts(scenario: Scenario, waypoints: np.ndarray, horizon: float, speed: 
     if len(waypoints) > 1:
         seg = np.linalg.norm(np.diff(waypoints, axis=0), axis=1)
         arc = np.concatenate(([0.0], np.cumsum(seg)))
-        s = np.arange(0.0, arc[-1] + CHECK_SPACING, CHECK_SPACING).clip(max=arc[-1])
+        spacing = max(CHECK_SPACING, arc[-1] / MAX_EVALUATION_CELLS)  # the memory budget
+        s = np.arange(0.0, arc[-1] + spacing, spacing).clip(max=arc[-1])
         points = np.column_stack([np.interp(s, arc, waypoints[:, k]) for k in range(2)])
     else:
         s, points = np.zeros(1), waypoints[:1]

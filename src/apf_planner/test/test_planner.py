@@ -7,6 +7,7 @@ import pytest
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
+from apf_planner import field as field_module
 from apf_planner import planner as planner_module
 from apf_planner.field import field_from_scenario
 from apf_planner.planner import PlanCancelled, _check_path, plan
@@ -273,3 +274,36 @@ def test_the_path_check_in_chunks_finds_what_the_whole_check_finds(monkeypatch):
     assert chunked[1] == whole[1]
     assert chunked[2][0] == whole[2][0] and chunked[2][2] == whole[2][2]
     np.testing.assert_array_equal(chunked[2][1], whole[2][1])
+
+
+def test_the_path_check_in_chunks_of_the_memory_budget_finds_the_same_first_contact(
+    monkeypatch,
+):
+    # A 13 m segment through a box and past a circle: the contact found with the whole
+    # segment's samples in one array, and again in chunks of 50 values.
+    s = parse_scenario(
+        {
+            'field': {'size': [14.0, 6.0]},
+            'start': [1.0, 1.0],
+            'goal': [13.0, 5.0],
+            'obstacles': [
+                {'polygon': [[6.0, 2.0], [8.0, 2.0], [8.0, 4.0], [6.0, 4.0]]},
+                {'circle': {'center': [3.0, 3.0], 'radius': 0.5}},
+            ],
+        }
+    )
+    fld = field_from_scenario(s)
+    path = np.array([[1.0, 1.0], [13.0, 5.0]])
+    whole = _check_path(fld, path)
+    monkeypatch.setattr(field_module, 'MAX_EVALUATION_CELLS', 50)
+    chunked = _check_path(fld, path)
+    assert whole[0] and chunked[0] and whole[2][2] == chunked[2][2] == 'obstacle_0'
+    np.testing.assert_array_equal(whole[2][1], chunked[2][1])
+    assert whole[1] == chunked[1]
+    # The field's own evaluations agree in chunks too.
+    X = np.column_stack([np.linspace(0.5, 13.5, 40), np.full(40, 2.5)])
+    monkeypatch.setattr(field_module, 'MAX_EVALUATION_CELLS', 4_000_000)
+    u, f = fld.potential(X), fld.force(X)
+    monkeypatch.setattr(field_module, 'MAX_EVALUATION_CELLS', 500)
+    np.testing.assert_allclose(fld.potential(X), u)
+    np.testing.assert_allclose(fld.force(X), f)
