@@ -28,6 +28,7 @@ FLEET = (
     '  - {name: uav1, start: [0.98, 5.26], goal: [12.02, 2.4]}\n'
     '  - name: uav2\n    start: [12.02, 2.4]\n    goal: [0.98, 5.26]\n'
 )
+SCENARIO = b'name: ok\nfield: {size: [14.0, 6.0]}\nstart: [1.0, 1.0]\ngoal: [13.0, 5.0]\n'
 FILES: dict[str, bytes] = {
     'binary.yaml': bytes(range(256)) * 8,
     'deep.yaml': (
@@ -53,6 +54,12 @@ FILES: dict[str, bytes] = {
     'fleet_clock.yaml': (FLEET + '    parameters: {controller: {use_sim_time: false}}\n').encode(),
     'clock_off.yaml': b'/**:\n  ros__parameters:\n    use_sim_time: false\n',
     'int_for_double.yaml': b'/**/quad_controller:\n  ros__parameters:\n    max_speed: 2\n',
+    # scenarios whose numbers and names are beyond what a mission can mean
+    'mover.yaml': SCENARIO + b'obstacles: [{circle: {center: [7, 3], radius: 0.5}, '
+    b'velocity: [1.0e300, 0]}]\n',
+    'wall_start.yaml': SCENARIO.replace(b'[1.0, 1.0]', b'[0.1, 3.0]'),
+    'evil_name.yaml': SCENARIO.replace(b'name: ok', b'name: ../../x'),
+    'escape_name.yaml': SCENARIO.replace(b'name: ok', b'name: "a\\e[2Jb"'),
 }
 FIFO = 'fifo.yaml'  # made by the fixture: no writer, so a reader opening it would block
 
@@ -125,6 +132,33 @@ CASES: dict[str, Case] = {
     'a double for a bool': node(PLANNER, '-p', 'replan_sync:=1.0', named='replan_sync'),
     'an integer for a string': node(PLANNER, '-p', 'frame_id:=1', named=('frame_id', 'quote')),
     'an integer for a double of the monitor': node(MONITOR, '-p', 'hold_time:=1', named='1.0'),
+    # magnitudes near the float limits, and scenarios no mission can mean
+    'initial pose at 1e308': node(SIM, '-p', 'initial_x:=1e308', named=('initial_x', '10000')),
+    'a speed of 1e308': node(CONTROLLER, '-p', 'max_speed:=1e308', named='max_speed'),
+    'a robot of -1e308': node(PLANNER, '-p', 'robot_radius:=-1e308', named='robot_radius'),
+    'a vehicle of 1e308': node(SIM, '-p', 'vehicle_radius:=1e308', named='vehicle_radius'),
+    'a gain of 1e308': node(PLANNER, '-p', 'attractive_gain:=1.0e308', named='attractive_gain'),
+    'a time limit of 1e308': node(MONITOR, '-p', 'sim_time_limit:=1e308', named='sim_time_limit'),
+    'a count of 2**63': node(
+        CONTROLLER, '-p', f'max_plan_waypoints:={2**63}', named='max_plan_waypoints'
+    ),
+    'a tolerance of 5e-324': node(MONITOR, '-p', 'goal_tolerance:=5e-324', named='goal_tolerance'),
+    'a mover at 1e300 m/s': node(
+        CONTROLLER, '-p', 'scenario_file:=mover.yaml', named=('velocity', '100 m/s')
+    ),
+    'a start touching a wall': node(
+        SIM, '-p', 'scenario_file:=wall_start.yaml', named=('start', 'wall_west')
+    ),
+    'a scenario named ../../x': node(PLANNER, '-p', 'scenario_file:=evil_name.yaml', named='name'),
+    'a scenario named with ESC': node(
+        MONITOR, '-p', 'scenario_file:=escape_name.yaml', named=('name', 'control character')
+    ),
+    'mission: a start touching a wall': mission('wall_start.yaml', named=('start', 'wall_west')),
+    'mission: a scenario named ../../x': mission('evil_name.yaml', named=('name', 'bag')),
+    'mission: a mover at 1e300 m/s': mission('mover.yaml', named='velocity'),
+    'mission: a vehicle of 1e308': mission(
+        '-p', 'controller:vehicle_radius=1e308', named='vehicle_radius'
+    ),
     # names the node does not declare
     'unknown -p': node(CONTROLLER, '-p', 'max_sped:=2.0', named=("'max_sped'", 'max_speed')),
     'unknown in its file section': node(
@@ -191,7 +225,9 @@ CASES: dict[str, Case] = {
     "mission: a fleet vehicle's /dev/zero": mission('fleet_zero.yaml', named='/dev/zero'),
     'mission: params file a FIFO': mission('--params-file', FIFO, named='FIFO'),
     # names, paths and values
-    'mission: a NUL in a scenario value': mission('fleet_nul.yaml', named='U+0000'),
+    'mission: a NUL in a scenario value': mission(
+        'fleet_nul.yaml', named=('frame_id', 'control character')
+    ),
     'mission: an escape in a -p value': mission(
         '-p', 'planner:frame_id=map\x1b[2J', named=('apf_planner', 'U+001B')
     ),

@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from apf_common.limits import VEHICLE_LIMITS
 from apf_common.safe_yaml import excerpt, read_yaml_file
 
 RPM_SQUARED_TO_RAD_PER_S_SQUARED = (60.0 / (2.0 * math.pi)) ** 2
@@ -124,11 +125,6 @@ class VehicleParams:
             raise VehicleParamsError(
                 f'inertia: must be three positive moments [Ixx, Iyy, Izz], got {self.inertia}'
             )
-        ixx, iyy, izz = inertia
-        if ixx + iyy < izz or iyy + izz < ixx or izz + ixx < iyy:
-            raise VehicleParamsError(
-                f'inertia: {self.inertia} violates the triangle inequality of a rigid body'
-            )
         positions = self.rotor_xy
         if positions.shape != (ROTOR_COUNT, 2) or not np.all(np.isfinite(positions)):
             raise VehicleParamsError(
@@ -141,6 +137,12 @@ class VehicleParams:
             raise VehicleParamsError(
                 f'rotor_directions: expected {ROTOR_COUNT} of 1 or -1, got '
                 f'{list(self.rotor_directions)}'
+            )
+        self._check_limits()  # before the sums below, which overflow on huge values
+        ixx, iyy, izz = inertia
+        if ixx + iyy < izz or iyy + izz < ixx or izz + ixx < iyy:
+            raise VehicleParamsError(
+                f'inertia: {self.inertia} violates the triangle inequality of a rigid body'
             )
         allocation = np.vstack(
             [
@@ -161,6 +163,17 @@ class VehicleParams:
                 f'(hover needs {self.hover_rotor_speed:.1f} rad/s)'
             )
         return self
+
+    def _check_limits(self) -> None:
+        """Refuse a value outside ``VEHICLE_LIMITS`` (docs/scenarios.md, 'Limits')."""
+        for key, (low, high, unit) in VEHICLE_LIMITS.items():
+            value = self.rotor_xy if key == 'rotor_positions' else getattr(self, key)
+            values = np.ravel(np.asarray(value, dtype=float))
+            for value in values:
+                if not low <= value <= high:
+                    raise VehicleParamsError(
+                        f'{key}: {value:g} {unit} is outside the limits [{low:g}, {high:g}] {unit}'
+                    )
 
 
 def vehicle_radius(params: VehicleParams, radius: float = 0.0) -> float:

@@ -32,6 +32,7 @@ from std_msgs.msg import String
 from visualization_msgs.msg import MarkerArray
 
 from apf_common import qos, topics
+from apf_common.limits import MAX_FIELD_SIDE, MAX_MOTOR_STEP, MAX_VEHICLE_RADIUS
 from apf_common.mission_status import COLLIDED, REACHED, parse_status
 from apf_common.node_main import WARN_THROTTLE_S, run_node
 from apf_common.params import ParameterError, ParamSpec, declare_parameters
@@ -113,9 +114,17 @@ PARAMS = (
         max=3600.0,
         unit='s',
     ),
-    ParamSpec('initial_x', -1.0, 'initial x; negative: the scenario start', unit='m'),
-    ParamSpec('initial_y', -1.0, 'initial y; negative: the scenario start', unit='m'),
-    ParamSpec('initial_z', -1.0, 'initial z; negative: the scenario altitude', unit='m'),
+    *(
+        ParamSpec(
+            f'initial_{axis}',
+            -1.0,
+            f'initial {axis}; negative: the scenario {what}',
+            min=-MAX_FIELD_SIDE,
+            max=MAX_FIELD_SIDE,
+            unit='m',
+        )
+        for axis, what in (('x', 'start'), ('y', 'start'), ('z', 'altitude'))
+    ),
     ParamSpec(
         'initial_yaw', 0.0, 'initial heading (Z-X-Y yaw)', min=-math.pi, max=math.pi, unit='rad'
     ),
@@ -142,7 +151,7 @@ PARAMS = (
         0.0,
         f'collision sphere radius; 0: arm_length + propeller radius ({PROPELLER_RADIUS} m)',
         min=0.0,
-        max=5.0,
+        max=MAX_VEHICLE_RADIUS,
         unit='m',
     ),
     ParamSpec(
@@ -328,6 +337,13 @@ class SimNode(Node):
                 )
             vehicles = [vehicle]
             self.sim = Simulation(QuadrotorDynamics(vehicle), world, initial, self.step_ns * 1e-9)
+        for params in vehicles:
+            if params.motor_gain * p['physics_step'] > MAX_MOTOR_STEP:
+                raise ParameterError(
+                    f'parameter physics_step: {p["physics_step"]:g} s is too long for a '
+                    f'motor_gain of {params.motor_gain:g} 1/s (RK4 needs motor_gain x '
+                    f'physics_step <= {MAX_MOTOR_STEP:g})'
+                )
         if abs(self.period - 1.0 / p['odom_rate']) > 1e-9:
             log.warning(
                 f'odometry period rounded to {self.steps_per_period} physics steps '
