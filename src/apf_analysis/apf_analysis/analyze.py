@@ -71,7 +71,8 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Iterable, Sequence
+from array import array
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -141,6 +142,24 @@ FLIGHT_TOPICS = (
 )
 
 
+# The type each topic read here must have (docs/interfaces.md): a channel of another type
+# on one of these names is reported and not decoded.
+TOPIC_TYPES = {
+    names.ODOM: 'nav_msgs/msg/Odometry',
+    names.PLAN: 'nav_msgs/msg/Path',
+    names.GOAL_POSE: 'geometry_msgs/msg/PoseStamped',
+    names.REFERENCE: 'trajectory_msgs/msg/MultiDOFJointTrajectory',
+    names.SIM_STATUS: 'std_msgs/msg/String',
+    names.MISSION_STATUS: 'diagnostic_msgs/msg/DiagnosticStatus',
+    names.PLANNER_EVENTS: 'std_msgs/msg/String',
+    names.EVASION: 'std_msgs/msg/String',
+    names.WORLD_OBSTACLES: 'visualization_msgs/msg/MarkerArray',
+    names.PLANNER_MARKERS: 'visualization_msgs/msg/MarkerArray',
+    names.ROTOR_SPEEDS: 'sensor_msgs/msg/JointState',
+    names.CLOCK: 'rosgraph_msgs/msg/Clock',
+}
+
+
 class AnalysisError(ValueError):
     """The bag cannot be analysed at all (not a bag, nothing of a flight in it)."""
 
@@ -171,6 +190,10 @@ class FlightData:
     namespace: str | None = None  # the vehicle analysed ('/' the root); None: not known
     scenario_goal: np.ndarray | None = None  # [x, y], when a scenario was given
     warnings: list[str] = field(default_factory=list)
+    # Why the odometry is not measured (two sources on it, a channel of the wrong type):
+    # one line, None when it is.
+    odometry_problem: str | None = None
+    clock_problem: str | None = None  # /clock going back (a second publisher), or None
 
     @property
     def plan(self) -> np.ndarray | None:
@@ -276,21 +299,100 @@ def _stamp(header: Any) -> float:
     return header.stamp.sec + header.stamp.nanosec * 1e-9
 
 
+def _same_type(recorded: str, expected: str) -> bool:
+    """Whether a recorded type name is ``expected`` (``pkg/msg/Type`` or ``pkg/Type``)."""
+    return recorded.replace('/msg/', '/') == expected.replace('/msg/', '/')
+
+
+def wrong_type_warning(topic: str, recorded: str, expected: str, count: int) -> str:
+    """The one line on a channel of the wrong type."""
+    return (
+        f'{topic}: {count} message(s) recorded as {recorded or "an unknown type"}, not '
+        f'{expected}: not decoded, not measured'
+    )
+
+
+def _odometry_sources(topic: str, channels: set[int], t: np.ndarray, p: np.ndarray) -> str | None:
+    """Why the odometry samples (in the order recorded) are not one vehicle's stream: several
+    channels on the topic, stamps going back, or one stamp with two positions (a second
+    publisher, a spoofer, interleaved); None when they are."""
+    if len(channels) > 1:
+        return (
+            f'{topic} is recorded from {len(channels)} channels: two odometry sources, not '
+            'measured as one path'
+        )
+    steps = np.diff(t)
+    back = int(np.count_nonzero(steps < 0.0))
+    moved = np.any(np.diff(p, axis=0) != 0.0, axis=1) if len(p) > 1 else np.zeros(0, bool)
+    twice = int(np.count_nonzero((steps == 0.0) & moved))
+    if not back and not twice:
+        return None
+    parts = []
+    if back:
+        parts.append(f'its stamps go back {back} time(s) (by up to {-steps.min():.3f} s)')
+    if twice:
+        parts.append(f'{twice} stamp(s) come twice with different positions')
+    return (
+        f'{topic} holds two interleaved odometry sources ({"; ".join(parts)}): a second '
+        'publisher; not measured as one path'
+    )
+
+
+def clock_problem(bag: Bag) -> str | None:
+    """Why the recorded ``/clock`` is not one clock (it goes back: a second publisher), or
+    None."""
+    from apf_bag.recorder import clock_time_ns
+
+    expected = TOPIC_TYPES[names.CLOCK]
+    last = None
+    back, largest, at = 0, 0, 0
+    for message in bag.on(names.CLOCK):
+        if not _same_type(message.channel.type_name, expected):
+            continue
+        now = clock_time_ns(message.data)
+        if now is None:
+            continue
+        if last is not None and now < last:
+            back, largest, at = back + 1, max(largest, last - now), last
+        last = now if last is None else max(last, now)
+    if not back:
+        return None
+    return (
+        f'{names.CLOCK} goes back {back} time(s), by up to {largest * 1e-9:.3f} s (after '
+        f't = {at * 1e-9:.2f} s): a second clock publisher; the log times are not one clock'
+    )
+
+
+# A channel whose first messages all fail to decode holds no messages of its type (a
+# foreign or hostile writer's): the rest of it is counted undecodable without trying
+# (a failed deserialization costs rclpy 0.1 ms; a bomb holds millions).
+DECODE_TRIES = 100
+
+
 def _decoder():
     from rclpy.serialization import deserialize_message
 
     from apf_bag.msg_definitions import message_class
 
     classes: dict[str, type] = {}
+    decoded_some: set[int] = set()  # channel ids
+    failed: dict[int, int] = {}  # channel id -> failures before the first success
 
     def decode(message) -> Any | None:
-        type_name = message.channel.type_name
+        type_name, cid = message.channel.type_name, message.channel.id
+        if cid not in decoded_some and failed.get(cid, 0) >= DECODE_TRIES:
+            return None
         try:
+            if len(message.data) < 4:  # not even CDR's encapsulation header
+                raise ValueError('too short')
             if type_name not in classes:
                 classes[type_name] = message_class(type_name)
-            return deserialize_message(message.data, classes[type_name])
+            msg = deserialize_message(message.data, classes[type_name])
         except Exception:  # a damaged or foreign message: skip it, counted by the caller
+            failed[cid] = failed.get(cid, 0) + 1
             return None
+        decoded_some.add(cid)
+        return msg
 
     return decode
 
@@ -322,65 +424,61 @@ def load_flight(
     elif scenario is not None:
         flight.scenario_goal = np.asarray(scenario.goal, dtype=float)
     undecodable = 0
+    wrong: dict[tuple[str, str, str], int] = {}  # (topic, recorded, expected) -> messages
 
-    def decoded(topic: str) -> list[tuple[float, Any]]:
+    def decoded(topic: str, name: str | None = None) -> Iterator[tuple[float, Any]]:
+        """(log time s, message) of the messages on ``topic`` of the type ``name`` must
+        have, decoded one at a time (never all of a topic at once)."""
         nonlocal undecodable
-        out = []
+        expected = TOPIC_TYPES.get(name or '')
         for message in bag.on(topic):
+            recorded = message.channel.type_name
+            if expected is not None and not _same_type(recorded, expected):
+                key = (topic, recorded, expected)
+                wrong[key] = wrong.get(key, 0) + 1
+                continue
             msg = decode(message)
             if msg is None:
                 undecodable += 1
                 continue
-            out.append((message.log_time * 1e-9, msg))
-        return out
+            yield message.log_time * 1e-9, msg
 
-    def messages(name: str) -> list[tuple[float, Any]]:
+    def messages(name: str) -> Iterator[tuple[float, Any]]:
         topic = _topic_in(bag, name, vehicle)
         if topic is None:
-            return []
+            return iter(())
         flight.present.add(name)
-        return decoded(topic)
+        return decoded(topic, name)
 
-    odom = messages(names.ODOM)
-    if odom:
-        flight.odom_t = np.array([_stamp(m.header) for _, m in odom])
-        flight.odom_p = np.array(
-            [
-                [m.pose.pose.position.x, m.pose.pose.position.y, m.pose.pose.position.z]
-                for _, m in odom
-            ]
-        )
-        # Body-frame velocity (docs/interfaces.md): its norm is the speed all the same.
-        flight.odom_speed = np.array(
-            [
-                math.sqrt(
-                    m.twist.twist.linear.x**2
-                    + m.twist.twist.linear.y**2
-                    + m.twist.twist.linear.z**2
-                )
-                for _, m in odom
-            ]
-        )
-        order = np.argsort(flight.odom_t, kind='stable')
-        flight.odom_t, flight.odom_p = flight.odom_t[order], flight.odom_p[order]
-        flight.odom_speed = flight.odom_speed[order]
+    _load_odometry(bag, flight, _topic_in(bag, names.ODOM, vehicle), decoded)
     for t, path in messages(names.PLAN):
         poses = np.array(
             [[p.pose.position.x, p.pose.position.y, p.pose.position.z] for p in path.poses]
         ).reshape(-1, 3)
         flight.plans.append((_stamp(path.header) or t, poses))
     for t, pose in messages(names.GOAL_POSE):
-        flight.goal_poses.append(
-            (_stamp(pose.header) or t, np.array([pose.pose.position.x, pose.pose.position.y]))
-        )
-    reference = [
-        (_stamp(m.header), m.points[0].transforms[0].translation)
-        for _, m in messages(names.REFERENCE)
-        if m.points and m.points[0].transforms
-    ]
-    if reference:
-        flight.reference_t = np.array([t for t, _ in reference])
-        flight.reference_p = np.array([[v.x, v.y, v.z] for _, v in reference])
+        xy = np.array([pose.pose.position.x, pose.pose.position.y])
+        if not np.isfinite(xy).all():
+            flight.warnings.append(
+                f'{names.GOAL_POSE}: a goal with NaN or infinite x, y: not used'
+            )
+            continue
+        flight.goal_poses.append((_stamp(pose.header) or t, xy))
+    reference_t, reference_p = array('d'), array('d')
+    for _, m in messages(names.REFERENCE):
+        if m.points and m.points[0].transforms:
+            v = m.points[0].transforms[0].translation
+            reference_t.append(_stamp(m.header))
+            reference_p.extend((v.x, v.y, v.z))
+    if reference_t:
+        t, xyz = np.array(reference_t), np.array(reference_p).reshape(-1, 3)
+        finite = np.isfinite(xyz).all(axis=1)
+        if not finite.all():
+            flight.warnings.append(
+                f'{names.REFERENCE}: {int(np.count_nonzero(~finite))} references hold NaN or '
+                'infinite positions: left out'
+            )
+        flight.reference_t, flight.reference_p = t[finite], xyz[finite]
     for t, status in messages(names.SIM_STATUS):
         parsed = _json(status.data)
         if parsed is not None:
@@ -413,7 +511,7 @@ def load_flight(
     if world_topic is not None:
         flight.present.add(names.WORLD_OBSTACLES)
     worlds = []  # (the markers' stamp, the log time, obstacles)
-    for t, markers in decoded(world_topic) if world_topic is not None else []:
+    for t, markers in decoded(world_topic, names.WORLD_OBSTACLES) if world_topic else []:
         obstacles, walls = markers_to_obstacles(markers)
         wall_points += walls
         stamp = max((_stamp(m.header) for m in markers.markers), default=0.0)
@@ -429,11 +527,13 @@ def load_flight(
             if obstacles:
                 flight.obstacles.append((-math.inf, tuple(obstacles)))
     flight.obstacles.sort(key=lambda item: item[0])
-    rotors = messages(names.ROTOR_SPEEDS)
-    rotors = [(t, m) for t, m in rotors if len(m.velocity) >= 4]
-    if rotors:
-        flight.rotor_t = np.array([_stamp(m.header) or t for t, m in rotors])
-        flight.rotor_w = np.array([list(m.velocity[:4]) for _, m in rotors])
+    rotor_t, rotor_w = array('d'), array('d')
+    for t, m in messages(names.ROTOR_SPEEDS):
+        if len(m.velocity) >= 4:
+            rotor_t.append(_stamp(m.header) or t)
+            rotor_w.extend(m.velocity[:4])
+    if rotor_t:
+        flight.rotor_t, flight.rotor_w = np.array(rotor_t), np.array(rotor_w).reshape(-1, 4)
     if scenario is not None:
         flight.field_bounds = (
             0.0,
@@ -449,26 +549,74 @@ def load_flight(
         flight.field_bounds = (float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1]))
     if undecodable:
         flight.warnings.append(f'{undecodable} messages could not be decoded')
+    flight.warnings += [wrong_type_warning(*key, n) for key, n in sorted(wrong.items())]
+    flight.clock_problem = clock_problem(bag)
+    if flight.clock_problem is not None:
+        flight.warnings.append(flight.clock_problem)
     return flight
+
+
+def _load_odometry(bag: Bag, flight: FlightData, topic: str | None, decoded) -> None:
+    """The vehicle's odometry as arrays, sorted by stamp: the samples with NaN or infinite
+    values left out (a warning), none at all when the topic holds two sources
+    (``flight.odometry_problem``: a second publisher, interleaved or on its own channel)."""
+    if topic is None:
+        return
+    flight.present.add(names.ODOM)
+    t, xyz, speed = array('d'), array('d'), array('d')
+    expected = TOPIC_TYPES[names.ODOM]
+    channels, wrong_types = set(), set()
+    for message in bag.on(topic):
+        if _same_type(message.channel.type_name, expected):
+            channels.add(message.channel.id)
+        else:
+            wrong_types.add(message.channel.type_name or 'an unknown type')
+    for _, m in decoded(topic, names.ODOM):
+        position, v = m.pose.pose.position, m.twist.twist.linear
+        t.append(_stamp(m.header))
+        xyz.extend((position.x, position.y, position.z))
+        # Body-frame velocity (docs/interfaces.md): its norm is the speed all the same.
+        speed.append(math.hypot(v.x, v.y, v.z))
+    if not t:
+        if wrong_types:  # the messages' own warning says how many
+            flight.odometry_problem = (
+                f'{topic} is recorded as {", ".join(sorted(wrong_types))}, not {expected}'
+            )
+        return
+    stamps, positions, speeds = np.array(t), np.array(xyz).reshape(-1, 3), np.array(speed)
+    finite = np.isfinite(positions).all(axis=1) & np.isfinite(speeds)
+    if not finite.all():
+        flight.warnings.append(
+            f'{topic}: {int(np.count_nonzero(~finite))} of {len(finite)} odometry samples hold '
+            'NaN or infinite values: left out'
+        )
+        stamps, positions, speeds = stamps[finite], positions[finite], speeds[finite]
+    problem = _odometry_sources(topic, channels, stamps, positions)
+    if problem is not None:
+        flight.odometry_problem = problem
+        flight.warnings.append(problem)
+        return
+    order = np.argsort(stamps, kind='stable')
+    flight.odom_t, flight.odom_p = stamps[order], positions[order]
+    flight.odom_speed = speeds[order]
 
 
 def _load_mission_statuses(bag: Bag, flight: FlightData, vehicle, messages, decoded) -> None:
     """The vehicle's ``mission/status`` messages, in the order recorded: those on its own
     topic, else those on any other ``mission/status`` topic naming it in ``hardware_id``."""
-    own = messages(names.MISSION_STATUS)
+    own = [(t, parse_status(msg)) for t, msg in messages(names.MISSION_STATUS)]
     if own:
         candidates = own
     elif vehicle is not None:
         candidates = [
-            item
+            (t, parse_status(msg))
             for topic in sorted(bag.channels)
             if _namespace_of(topic, names.MISSION_STATUS) is not None
-            for item in decoded(topic)
+            for t, msg in decoded(topic, names.MISSION_STATUS)
         ]
     else:
         candidates = []
-    for t, msg in candidates:
-        status = parse_status(msg)
+    for t, status in candidates:
         if status is None:
             continue
         if not own and normalize_namespace(status.vehicle) != vehicle:
@@ -733,7 +881,7 @@ def compute_metrics(
         for key in keys:
             missing.setdefault(key, reason)
 
-    no_odom = f'no messages on {names.ODOM}'
+    no_odom = flight.odometry_problem or f'no messages on {names.ODOM}'
     goal, goal_source = flight.goal_and_source
     t_end, end_rule, end_note = flight_end(flight, goal_tolerance)
     start_problem = missed_start(flight.odom_t, flight.odom_speed)
@@ -743,6 +891,8 @@ def compute_metrics(
     metrics['flight_end_s'] = t_end
     metrics['flight_end'] = end_rule
     metrics['odometry_period_s'] = odometry_period(flight.odom_t)
+    metrics['odometry_problem'] = flight.odometry_problem
+    metrics['clock_problem'] = flight.clock_problem
     verdict = flight.verdict
     metrics['mission_status'] = (
         None
@@ -759,7 +909,8 @@ def compute_metrics(
     if have_odom:
         end = max(1, int(np.searchsorted(flight.odom_t, t_end + 1e-9, side='right')))
         metrics['flight_time_s'] = float(t_end - flight.odom_t[0])
-        metrics['flown_path_length_m'] = polyline_length(flight.odom_p[:end])
+        metrics['flown_path_length_m'] = _finite(polyline_length(flight.odom_p[:end]))
+        need(('flown_path_length_m',), 'the odometry positions are too large to measure')
         metrics['recorded_after_flight_s'] = float(flight.odom_t[-1] - t_end)
         gaps = odometry_gaps(flight.odom_t[:end], metrics['odometry_period_s'])
         metrics['odometry_gaps'] = [list(gap) for gap in gaps]
@@ -783,7 +934,9 @@ def compute_metrics(
             f'no messages on {names.PLAN}',
         )
     if goal is not None and have_odom:
-        metrics['final_goal_error_m'] = float(np.linalg.norm(flight.odom_p[end - 1, :2] - goal))
+        error = float(np.linalg.norm(flight.odom_p[end - 1, :2] - goal))
+        metrics['final_goal_error_m'] = _finite(error)
+        need(('final_goal_error_m',), 'the final position is too far out to measure')
     else:
         need(
             ('final_goal_error_m', 'reached_goal', 'goal'),
@@ -805,6 +958,13 @@ def compute_metrics(
         )
     clearance, what = clearances(flight)
     clearance, what = clearance[:end], what[:end]
+    unknown = np.isnan(clearance)
+    if unknown.any():
+        gap_notes.append(
+            f'{int(np.count_nonzero(unknown))} odometry samples have no clearance (an obstacle '
+            'with NaN or infinite values): left out of min_clearance_m'
+        )
+        clearance = np.where(unknown, np.inf, clearance)
     if have_odom and np.isfinite(clearance).any():
         row = int(np.argmin(clearance))
         metrics['min_clearance_m'] = float(clearance[row])
@@ -873,6 +1033,11 @@ def compute_metrics(
     return metrics
 
 
+def _finite(value: float) -> float | None:
+    """``value``, or None when it is NaN or infinite (a measure that overflowed)."""
+    return value if math.isfinite(value) else None
+
+
 def analyze_bag(
     path: str | Path | Bag,
     scenario: Scenario | None = None,
@@ -909,6 +1074,7 @@ def bag_state(bag: Bag) -> dict[str, Any]:
         'damage': [d.describe() for d in bag.damage],
         'messages_lost': bag.messages_lost,
         'lost': None if bag.lost is None else dict(bag.lost),
+        'over_limit': bag.over_limit,
     }
 
 

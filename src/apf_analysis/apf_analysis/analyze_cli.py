@@ -116,6 +116,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (BagError, AnalysisError) as err:
         print(f'apf_analyze: {err}', file=sys.stderr)
         return EXIT_BAD_INPUT
+    except MemoryError:  # the reader's limits keep far below; a machine short of memory
+        print(f'apf_analyze: {args.bag}: not enough memory to analyse it', file=sys.stderr)
+        return EXIT_BAD_INPUT
     metrics['bag']['path'] = args.bag
     if not metrics['bag']['complete']:
         print(f'apf_analyze: warning: {args.bag}: {metrics["bag"]["problem"]}', file=sys.stderr)

@@ -19,9 +19,12 @@ the messages lost per topic (None where the file does not tell).
 
 from __future__ import annotations
 
+import mmap
 import os
+import stat
 import struct
 import zlib
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -32,9 +35,16 @@ from mcap.records import Statistics
 from apf_bag.bag_writer import METADATA_KEY, METADATA_NAME, BagError, parse_qos_profiles
 
 MCAP_MAGIC = b'\x89MCAP0\r\n'
-# No chunk this project writes comes near it; a damaged size field must not make the
-# reader try to decompress gigabytes.
+# What one chunk may expand to: no chunk this project writes comes near it (512 KiB by
+# default); a damaged size field must not make the reader try to decompress gigabytes.
 MAX_CHUNK_BYTES = 256 * 2**20
+# What one read keeps in memory in all: the messages (their data and the objects holding
+# them, MESSAGE_COST each), schemas and channels. A mission's bag keeps a few MB, a
+# 16-vehicle fleet's minute under 100 MB; a decompression bomb (a 21 kB chunk of 250 MB of
+# tiny messages) is cut here instead of growing to gigabytes.
+MAX_KEPT_BYTES = 384 * 2**20
+MESSAGE_COST = 200  # bytes a kept message costs beside its data (measured: 150-220)
+PIECE_BYTES = 2**20  # a chunk is decompressed this much at a time
 COMPRESSIONS = ('', 'zstd', 'lz4')
 
 # MCAP record opcodes (https://mcap.dev/spec).
@@ -42,6 +52,7 @@ HEADER, FOOTER, SCHEMA, CHANNEL, MESSAGE, CHUNK = 0x01, 0x02, 0x03, 0x04, 0x05, 
 MESSAGE_INDEX, CHUNK_INDEX, ATTACHMENT, ATTACHMENT_INDEX = 0x07, 0x08, 0x09, 0x0A
 STATISTICS, METADATA, METADATA_INDEX, SUMMARY_OFFSET, DATA_END = 0x0B, 0x0C, 0x0D, 0x0E, 0x0F
 RECORD_HEADER = 9  # opcode (1) and length (8)
+MESSAGE_FIELDS = struct.Struct('<HIQQ')  # channel id, sequence, log time, publish time
 FOOTER_RECORD = RECORD_HEADER + 20
 DATA_END_RECORD = RECORD_HEADER + 4
 # Opcodes 0x80 and up are for private records, which readers skip; 0x00 and 0x10-0x7F are
@@ -81,13 +92,15 @@ class BagChannel:
     metadata: dict[str, str]
 
 
-@dataclass
+@dataclass(slots=True)
 class BagMessage:
+    """One message as recorded (slots: a bag keeps hundreds of thousands)."""
+
     topic: str
     log_time: int  # ns, receive time on the recorder's clock
     publish_time: int  # ns
     data: bytes  # CDR
-    channel: BagChannel
+    channel: BagChannel | None  # None only while the bag is being read
 
 
 @dataclass
@@ -140,6 +153,9 @@ class Bag:
     statistics: Statistics | None = None  # the summary's, when the summary verified
     complete: bool = False  # read to the footer, every check passed, nothing missing
     truncated: bool = False  # the file ends early (a recorder killed or out of disk)
+    # Why reading stopped before the end (one line): the bag holds more than the reader
+    # keeps in memory (MAX_KEPT_BYTES); what was read before verified.
+    over_limit: str | None = None
     damage: list[BagDamage] = field(default_factory=list)
     # Messages lost per topic: the summary's (or the metadata record's) counts minus
     # those read; from the damaged chunks' message indexes without counts; None when
@@ -256,8 +272,10 @@ def _chunk_fields(view: memoryview, body: int, end: int) -> _Chunk:
     return chunk
 
 
-def _decompress(chunk: _Chunk) -> bytes:
-    """The chunk's records, uncompressed; never more than its declared size."""
+def _pieces(chunk: _Chunk) -> Iterator[bytes]:
+    """The chunk's records, uncompressed, PIECE_BYTES at a time; never more than its declared
+    size plus one byte (the declared size alone is not trusted: a chunk that expands to
+    more is found out after one byte more, not after gigabytes)."""
     size = chunk.uncompressed_size
     if chunk.compression not in COMPRESSIONS:
         raise _MalformedError(f'unknown compression {chunk.compression!r}')
@@ -265,41 +283,48 @@ def _decompress(chunk: _Chunk) -> bytes:
         raise _MalformedError(
             f'declares {size} bytes uncompressed, over the limit {MAX_CHUNK_BYTES}'
         )
+    if not chunk.compression:
+        for at in range(0, len(chunk.records), PIECE_BYTES):
+            yield bytes(chunk.records[at : at + PIECE_BYTES])
+        return
+    left = size + 1
     try:
         if chunk.compression == 'zstd':
             import zstandard
 
             # A stream reader, not decompress(): a frame header can declare any size,
             # which decompress() would allocate.
-            reader = zstandard.ZstdDecompressor().stream_reader(bytes(chunk.records))
-            data = bytearray()
-            while len(data) <= size:
-                piece = reader.read(size + 1 - len(data))
-                if not piece:
-                    break
-                data += piece
-            data = bytes(data)
-        elif chunk.compression == 'lz4':
-            import lz4.frame
-
-            data = lz4.frame.LZ4FrameDecompressor().decompress(
-                bytes(chunk.records), max_length=size + 1
-            )
+            reader = zstandard.ZstdDecompressor().stream_reader(chunk.records)
+            pieces = iter(lambda: reader.read(min(PIECE_BYTES, left)), b'')
         else:
-            data = bytes(chunk.records)
+            pieces = _lz4_pieces(chunk.records, lambda: left)
+        for piece in pieces:
+            left -= len(piece)
+            yield piece
+            if left <= 0:
+                return
+    except _MalformedError:
+        raise
     except Exception as err:  # zstd/lz4 errors on damaged data have no common base
         raise _MalformedError(f'its {chunk.compression} data do not decompress ({err})') from None
-    if len(data) != size:
-        raise _MalformedError(f'it decompresses to {len(data)} bytes, not the {size} it declares')
-    return data
 
 
-@dataclass
-class _RawMessage:
-    channel_id: int
-    log_time: int
-    publish_time: int
-    data: memoryview
+def _lz4_pieces(data: memoryview, left) -> Iterator[bytes]:
+    """An LZ4 frame decompressed at most PIECE_BYTES (and ``left()``) at a time."""
+    import lz4.frame
+
+    decompressor = lz4.frame.LZ4FrameDecompressor()
+    source = bytes(data)
+    while not decompressor.eof and left() > 0:
+        piece = decompressor.decompress(source, max_length=min(PIECE_BYTES, left()))
+        source = b''
+        if not piece:
+            return  # the frame ends early: the size check says so
+        yield piece
+
+
+class _OverLimitError(Exception):
+    """The bag holds more than the reader keeps in memory (MAX_KEPT_BYTES)."""
 
 
 def _parse_inner(opcode: int, f: _Fields) -> tuple:
@@ -319,13 +344,101 @@ def _parse_inner(opcode: int, f: _Fields) -> tuple:
         f.done()
         return CHANNEL, cid, (topic, encoding, sid, metadata)
     cid, _sequence, log_time, publish_time = f.u16(), f.u32(), f.u64(), f.u64()
-    return MESSAGE, cid, _RawMessage(cid, log_time, publish_time, f.take(f.end - f.pos))
+    return MESSAGE, cid, (cid, log_time, publish_time, bytes(f.take(f.end - f.pos)))
+
+
+def _cost(kind: int, value: tuple) -> int:
+    """What keeping a parsed record costs in memory (bytes, about)."""
+    if kind == MESSAGE:
+        return len(value[3]) + MESSAGE_COST
+    if kind == SCHEMA:
+        return len(value[2]) + MESSAGE_COST
+    return MESSAGE_COST + sum(len(k) + len(v) for k, v in value[3].items())
+
+
+class _ChunkRecords:
+    """The records of one chunk, parsed as its pieces come (a record split between
+    pieces waits for the rest), kept up to MAX_KEPT_BYTES in all (``kept``: what the read
+    keeps already)."""
+
+    def __init__(self, size: int, kept: int) -> None:
+        self.size, self.kept = size, kept  # the chunk's declared uncompressed size
+        self.parsed: list[tuple] = []
+        self.pending = bytearray()
+        self.offset = 0  # of pending's start in the chunk
+        self.malformed: str | None = None
+        self.over_limit = False
+
+    def feed(self, piece: bytes) -> None:
+        if self.malformed is not None or self.over_limit:
+            return
+        self.pending += piece
+        try:
+            used = self._parse()
+        except _MalformedError as err:
+            self.malformed = str(err)
+            return
+        except _OverLimitError:
+            self.over_limit = True
+            return
+        del self.pending[:used]
+        self.offset += used
+
+    def _parse(self) -> int:
+        """Parse the whole records in ``pending``; how many bytes they took."""
+        with memoryview(self.pending) as view:
+            inner, size = 0, len(view)
+            while inner + RECORD_HEADER <= size:
+                opcode = view[inner]
+                (length,) = struct.unpack_from('<Q', view, inner + 1)
+                stop = inner + RECORD_HEADER + length
+                if self.offset + stop > self.size:
+                    raise _MalformedError('a record runs past the end of the chunk')
+                if opcode not in (SCHEMA, CHANNEL, MESSAGE):
+                    # (Skipping them would let a bomb of empty records cost minutes.)
+                    name = RECORD_NAMES.get(opcode, f'opcode {opcode:#04x}')
+                    raise _MalformedError(
+                        f'a {name} record inside it (a chunk holds schemas, channels and messages)'
+                    )
+                if self.kept + length > MAX_KEPT_BYTES:
+                    raise _OverLimitError
+                if stop > size:
+                    break
+                if opcode == MESSAGE:  # the bulk of every chunk: parsed in one go
+                    if length < MESSAGE_FIELDS.size:
+                        raise _MalformedError('a message record is shorter than its fields')
+                    cid, _, log_time, publish_time = MESSAGE_FIELDS.unpack_from(
+                        view, inner + RECORD_HEADER
+                    )
+                    data = bytes(view[inner + RECORD_HEADER + MESSAGE_FIELDS.size : stop])
+                    if self.kept + len(data) + MESSAGE_COST > MAX_KEPT_BYTES:
+                        raise _OverLimitError
+                    self.kept += len(data) + MESSAGE_COST
+                    self.parsed.append((MESSAGE, cid, (cid, log_time, publish_time, data)))
+                else:
+                    kind, key, value = _parse_inner(
+                        opcode, _Fields(view, inner + RECORD_HEADER, stop)
+                    )
+                    cost = _cost(kind, value)
+                    if self.kept + cost > MAX_KEPT_BYTES:
+                        raise _OverLimitError
+                    self.kept += cost
+                    self.parsed.append((kind, key, value))
+                inner = stop
+            return inner
+
+    def problem(self) -> str | None:
+        """Why the records do not fit the chunk, None when they do (or the reading
+        stopped at the limit)."""
+        if self.malformed is None and self.pending and not self.over_limit:
+            return 'a record runs past the end of the chunk'
+        return self.malformed
 
 
 class _Reader:
     """One pass over the file: the data section, then the summary, then the counts."""
 
-    def __init__(self, path: Path, data: bytes) -> None:
+    def __init__(self, path: Path, data: bytes | mmap.mmap) -> None:
         self.path = path
         self.data = data
         self.view = memoryview(data)
@@ -333,7 +446,8 @@ class _Reader:
         self.bag = Bag(path=path)
         self.schemas: dict[int, tuple[str, str, bytes]] = {}
         self.channels: dict[int, tuple[str, str, int, dict[str, str]]] = {}
-        self.raw: list[_RawMessage] = []
+        self.raw: list[tuple[int, int, int, bytes]] = []  # channel id, log, publish, data
+        self.kept = 0  # bytes kept in memory (about: _cost)
         self.seen_header = False
         self.chunks = 0
         self.data_end: int | None = None  # offset of the DataEnd record
@@ -392,6 +506,9 @@ class _Reader:
                     self._message_index(body, end, damaged_chunk)
                 else:
                     self._record(opcode, body, end)
+            except _OverLimitError:
+                self._stop_over_limit(pos)
+                break
             except _MalformedError as err:
                 name = RECORD_NAMES.get(opcode, f'opcode {opcode:#04x}')
                 pos = self._broken(pos, f'the {name} record is malformed: {err}')
@@ -407,7 +524,7 @@ class _Reader:
         at = self.size - len(MCAP_MAGIC) - FOOTER_RECORD
         self.footer_ok = (
             at >= len(MCAP_MAGIC)
-            and self.data.endswith(MCAP_MAGIC)
+            and self.data[-len(MCAP_MAGIC) :] == MCAP_MAGIC
             and self.view[at] == FOOTER
             and struct.unpack_from('<Q', self.view, at + 1)[0] == 20
         )
@@ -486,7 +603,22 @@ class _Reader:
         # attachments, summary records in the data section and private records: skipped
 
     def _inner(self, opcode: int, f: _Fields) -> None:
-        self._commit([_parse_inner(opcode, f)])
+        kind, key, value = _parse_inner(opcode, f)
+        self._keep(_cost(kind, value))
+        self._commit([(kind, key, value)])
+
+    def _keep(self, cost: int) -> None:
+        """Count ``cost`` bytes more kept in memory; _OverLimitError past MAX_KEPT_BYTES."""
+        if self.kept + cost > MAX_KEPT_BYTES:
+            raise _OverLimitError
+        self.kept += cost
+
+    def _stop_over_limit(self, pos: int) -> None:
+        self.bag.over_limit = (
+            f'the bag holds more than the reader keeps in memory '
+            f'({MAX_KEPT_BYTES // 2**20} MiB of messages): {len(self.raw)} messages read, '
+            f'up to the record at offset {pos}; the rest of the file is not read'
+        )
 
     def _commit(self, records: list[tuple]) -> None:
         for kind, key, value in records:
@@ -498,37 +630,42 @@ class _Reader:
                 self.raw.append(value)
 
     def _chunk(self, pos: int, body: int, end: int) -> BagDamage | None:
-        """Verify and read one chunk; a damaged one is reported (returned, so that the
-        message indexes after it can tell what it held) and skipped."""
+        """Verify and read one chunk, decompressed a piece at a time; a damaged one is
+        reported (returned, so that the message indexes after it can tell what it held)
+        and skipped. When the records kept reach MAX_KEPT_BYTES, the rest of the chunk
+        is only checked (its size and CRC), those before it are kept if it verifies, and
+        _OverLimitError stops the reading."""
         index = self._chunk_index(pos)
         self.chunks += 1
         chunk = _chunk_fields(self.view, body, end)  # malformed: the caller resyncs
+        parser = _ChunkRecords(chunk.uncompressed_size, self.kept)
+        crc, size = 0, 0
         try:
-            records = _decompress(chunk)
+            for piece in _pieces(chunk):
+                crc, size = zlib.crc32(piece, crc), size + len(piece)
+                if size > chunk.uncompressed_size:
+                    break
+                parser.feed(piece)
         except _MalformedError as err:
             return self._damaged_chunk(pos, index, str(err))
-        if chunk.crc and zlib.crc32(records) != chunk.crc:
+        declared = chunk.uncompressed_size
+        if size > declared:
+            detail = f'it decompresses to more than the {declared} bytes it declares'
+            return self._damaged_chunk(pos, index, detail)
+        if size < declared:
+            detail = f'it decompresses to {size} bytes, not the {declared} it declares'
+            return self._damaged_chunk(pos, index, detail)
+        if chunk.crc and crc != chunk.crc:
             return self._damaged_chunk(pos, index, 'CRC mismatch (its data are damaged)')
-        view = memoryview(records)
-        inner, size = 0, len(records)
-        parsed: list[tuple] = []
-        try:
-            while inner < size:
-                if inner + RECORD_HEADER > size:
-                    raise _MalformedError('a record header runs past the end of the chunk')
-                opcode = view[inner]
-                (length,) = struct.unpack_from('<Q', view, inner + 1)
-                stop = inner + RECORD_HEADER + length
-                if stop > size:
-                    raise _MalformedError('a record runs past the end of the chunk')
-                if opcode in (SCHEMA, CHANNEL, MESSAGE):
-                    parsed.append(_parse_inner(opcode, _Fields(view, inner + RECORD_HEADER, stop)))
-                inner = stop
-        except _MalformedError as err:
+        problem = parser.problem()
+        if problem is not None:
             # Its CRC verified, so this is a writer's bug; half a chunk would be silently
             # short, so none of it is taken.
-            return self._damaged_chunk(pos, index, f'its records are malformed ({err})')
-        self._commit(parsed)
+            return self._damaged_chunk(pos, index, f'its records are malformed ({problem})')
+        self.kept = parser.kept
+        self._commit(parser.parsed)
+        if parser.over_limit:
+            raise _OverLimitError
         return None
 
     def _damaged_chunk(self, pos: int, index: int, detail: str) -> BagDamage:
@@ -617,7 +754,7 @@ class _Reader:
             pos += RECORD_HEADER + length
             if pos > self.size:
                 return True
-        return pos == self.size and not self.data.endswith(MCAP_MAGIC)
+        return pos == self.size and self.data[-len(MCAP_MAGIC) :] != MCAP_MAGIC
 
     def _footer_record(self, pos: int, body: int, end: int) -> None:
         if end + len(MCAP_MAGIC) != self.size or self.data[end:] != MCAP_MAGIC:
@@ -667,7 +804,7 @@ class _Reader:
 
     def _finish(self) -> Bag:
         bag = self.bag
-        if not self.seen_header and not self.raw:
+        if not self.seen_header and not self.raw and self.bag.over_limit is None:
             reason = self.ends_early or '; '.join(d.describe() for d in bag.damage)
             raise BagError(f'{self.path}: not a readable MCAP file ({reason or "no header"})')
         if not self.seen_header and not any(d.offset == len(MCAP_MAGIC) for d in bag.damage):
@@ -677,14 +814,14 @@ class _Reader:
             by_id[cid] = _channel(cid, topic, encoding, metadata, self.schemas.get(sid))
             bag.channels.setdefault(topic, by_id[cid])
         orphans: dict[int, int] = {}
-        for raw in self.raw:
-            channel = by_id.get(raw.channel_id)
+        self.raw.reverse()  # popped from the end: each raw record freed as its message is made
+        while self.raw:
+            cid, log_time, publish_time, data = self.raw.pop()
+            channel = by_id.get(cid)
             if channel is None:
-                orphans[raw.channel_id] = orphans.get(raw.channel_id, 0) + 1
+                orphans[cid] = orphans.get(cid, 0) + 1
                 continue
-            bag.messages.append(
-                BagMessage(channel.topic, raw.log_time, raw.publish_time, bytes(raw.data), channel)
-            )
+            bag.messages.append(BagMessage(channel.topic, log_time, publish_time, data, channel))
         if orphans:
             ids = ', '.join(str(c) for c in sorted(orphans))
             self._damage(
@@ -706,6 +843,7 @@ class _Reader:
             and not bag.damage
             and not bag.truncated
             and self.ends_early is None
+            and bag.over_limit is None
         )
         if not bag.complete:
             bag.problem = self._problem()
@@ -743,11 +881,11 @@ class _Reader:
                     'messages',
                     f'more messages than {bag.counts_source} count: {_count_text(extra)}',
                 )
-            if lost and not bag.damage and not bag.truncated:
+            if lost and not bag.damage and not bag.truncated and bag.over_limit is None:
                 self._damage(0, 'messages', f'fewer messages than {bag.counts_source} count')
             bag.lost = lost
-        elif bag.truncated or self.ends_early:
-            bag.lost = None  # a cut file: how much is gone is not known
+        elif bag.truncated or self.ends_early or bag.over_limit:
+            bag.lost = None  # a cut file (or one not read to its end): how much is not known
         else:
             lost: dict[str, int] = {}
             for entry in bag.damage:
@@ -763,7 +901,9 @@ class _Reader:
         parts = [d.describe() for d in bag.damage[:3]]
         if len(bag.damage) > 3:
             parts.append(f'and {len(bag.damage) - 3} more damaged parts')
-        if self.ends_early:
+        if bag.over_limit:
+            parts.append(bag.over_limit)
+        elif self.ends_early:
             parts.append(self.ends_early)
         elif self.data_end is None and not bag.truncated:
             parts.append('no DataEnd record: the end of the data section is lost')
@@ -771,6 +911,8 @@ class _Reader:
             parts.append(f'lost in all: {_count_text(bag.lost)} (per {bag.counts_source})')
         elif bag.lost is None and (bag.damage or bag.truncated or self.ends_early):
             parts.append('how many messages are lost is not known (no summary)')
+        elif bag.lost is None and bag.over_limit:
+            parts.append('how many messages the rest holds is not known')
         if not parts:
             parts.append('the file is not complete')
         if (bag.truncated or self.ends_early) and self.data_end is None:
@@ -819,23 +961,63 @@ def _metadata_counts(metadata: dict[str, Any]) -> dict[str, int] | None:
     return counts
 
 
+FILE_KINDS = (
+    (stat.S_ISDIR, 'a directory'),
+    (stat.S_ISFIFO, 'a FIFO'),
+    (stat.S_ISCHR, 'a character device'),
+    (stat.S_ISBLK, 'a block device'),
+    (stat.S_ISSOCK, 'a socket'),
+)
+
+
+def _not_regular(mode: int) -> str | None:
+    """What a file of ``mode`` is when it is not a regular file (None when it is)."""
+    if stat.S_ISREG(mode):
+        return None
+    return next((kind for test, kind in FILE_KINDS if test(mode)), 'not a regular file')
+
+
+def open_bag_file(path: Path) -> bytes | mmap.mmap:
+    """The bytes of the bag file at ``path``, mapped read-only (nothing is copied into
+    memory). Only a regular file is opened, so a FIFO never blocks and ``/dev/zero`` is
+    never read: the type is checked before opening (``stat``, through symlinks) and again
+    on the file opened (``O_NONBLOCK``: a FIFO put in its place meanwhile does not block).
+    Raises :class:`BagError`."""
+    try:
+        kind = _not_regular(os.stat(path).st_mode)
+        if kind is None:
+            fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | os.O_CLOEXEC)
+            try:
+                info = os.fstat(fd)
+                kind = _not_regular(info.st_mode)
+                if kind is None:
+                    if info.st_size == 0:
+                        return b''
+                    return mmap.mmap(fd, 0, access=mmap.ACCESS_READ)
+            finally:
+                os.close(fd)
+    except OSError as err:
+        raise BagError(f'{path}: cannot read: {err.strerror or err}') from None
+    raise BagError(f'{path}: not a bag file: it is {kind}, not a regular file')
+
+
 def read_bag(path: str | os.PathLike) -> Bag:
     """Read and verify all records of an MCAP bag.
 
-    Raises :class:`BagError` when the file cannot be read, is not MCAP, or nothing in it
-    is readable. A file that ends early or is damaged is returned with what verified
-    (``complete`` False, ``problem`` and ``damage`` say what is missing and why).
+    Raises :class:`BagError` when the file cannot be read, is not a regular file, is not
+    MCAP, or nothing in it is readable. A file that ends early or is damaged is returned
+    with what verified (``complete`` False, ``problem`` and ``damage`` say what is missing
+    and why); so is one that holds more than the reader keeps in memory
+    (``over_limit``: read up to MAX_KEPT_BYTES of messages).
     """
     path = Path(path)
-    try:
-        data = path.read_bytes()
-    except OSError as err:
-        raise BagError(f'{path}: cannot read: {err.strerror or err}') from None
-    except MemoryError:
-        raise BagError(f'{path}: too large to read into memory') from None
-    if not data.startswith(MCAP_MAGIC):
+    data = open_bag_file(path)
+    if data[: len(MCAP_MAGIC)] != MCAP_MAGIC:
         raise BagError(f'{path}: not an MCAP file (no MCAP magic at the start)')
-    return _Reader(path, data).read()
+    try:
+        return _Reader(path, data).read()
+    except MemoryError:
+        raise BagError(f'{path}: too large to read in the memory there is') from None
 
 
 def _load_yaml(text: str) -> dict[str, Any] | None:

@@ -146,6 +146,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (BagError, ValueError) as err:
         print(f'apf_play: {err}', file=sys.stderr)
         return EXIT_BAD_INPUT
+    except MemoryError:  # the reader's limits keep far below; a machine short of memory
+        print(f'apf_play: {args.bag}: not enough memory to read it', file=sys.stderr)
+        return EXIT_BAD_INPUT
     if bag.damaged and not args.skip_damaged:
         print(
             f'apf_play: {args.bag}: damaged, not played (--skip-damaged plays what '
