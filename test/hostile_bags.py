@@ -127,3 +127,25 @@ def bomb(
     records = repeated(message(1, 1, data), total)
     path.write_bytes(mcap(schema(1, type_name), channel(1, 1, topic), chunk(records, compression)))
     return path
+
+
+def write_messages(path: Path, messages: Iterable[tuple[str, str, int, bytes, int]]) -> Path:
+    """A bag of ``messages`` (topic, type name, log time ns, CDR data, source): one channel
+    per (topic, type, source), so one topic can have several channels, as two recorders'
+    bags merged or a writer of another kind would have it."""
+    from mcap.writer import CompressionType, Writer
+
+    with open(path, 'wb') as stream:
+        writer = Writer(stream, compression=CompressionType.ZSTD)
+        writer.start(profile='ros2', library='hostile test')
+        schemas: dict[str, int] = {}
+        channels: dict[tuple[str, str, int], int] = {}
+        for topic, type_name, log_time, data, source in messages:
+            if type_name not in schemas:
+                schemas[type_name] = writer.register_schema(type_name, 'ros2msg', b'')
+            key = (topic, type_name, source)
+            if key not in channels:
+                channels[key] = writer.register_channel(topic, 'cdr', schemas[type_name])
+            writer.add_message(channels[key], log_time, data, log_time)
+        writer.finish()
+    return path

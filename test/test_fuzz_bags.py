@@ -11,17 +11,27 @@ traceback, never ``complete: true`` with data other than the original's.
 from __future__ import annotations
 
 import json
+import math
 import random
+import resource
 import struct
 import subprocess
 import sys
+import tracemalloc
 from collections import Counter
 from pathlib import Path
 
+import hostile_bags
 import pytest
+from builtin_interfaces.msg import Time
 from flight_bag import write_flight_bag
+from nav_msgs.msg import Odometry
+from rclpy.serialization import deserialize_message, serialize_message
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import String
 
 from apf_analysis.analyze import AnalysisError, analyze_bag
+from apf_bag import bag_reader
 from apf_bag.bag_reader import read_bag
 from apf_bag.bag_writer import BagError
 
@@ -251,3 +261,296 @@ def test_the_commands_on_damaged_bags(corpus, tmp_path):
     assert played.returncode == 3, played.stderr
     (line,) = played.stderr.strip().splitlines()
     assert 'damaged, not played' in line and '--skip-damaged' in line
+
+
+# -- hostile bags: bombs, lying sizes, foreign channels, spoofed odometry ------------------
+
+MIB = 2**20
+
+
+def flight_messages(path: Path) -> list[tuple[str, str, int, bytes, int]]:
+    """The messages of a bag as (topic, type, log time, data, source 0)."""
+    return [(m.topic, m.channel.type_name, m.log_time, m.data, 0) for m in read_bag(path).messages]
+
+
+def edited_odometry(messages, edit) -> list:
+    """``messages`` with each odometry replaced by ``edit(k, odometry)``'s list of
+    (odometry, source) (k: the sample's index)."""
+    out, k = [], 0
+    for topic, type_name, log_time, data, source in messages:
+        if topic != '/quad/odom':
+            out.append((topic, type_name, log_time, data, source))
+            continue
+        for odom, new_source in edit(k, deserialize_message(data, Odometry)):
+            out.append((topic, type_name, log_time, serialize_message(odom), new_source))
+        k += 1
+    return out
+
+
+def moved(odom: Odometry, x: float, y: float) -> Odometry:
+    copy = deserialize_message(serialize_message(odom), Odometry)
+    copy.pose.pose.position.x, copy.pose.pose.position.y = x, y
+    return copy
+
+
+def bounded_read(path: Path, monkeypatch, limit: int = 4 * MIB):
+    """The bag read with MAX_KEPT_BYTES = ``limit``, and the peak of Python's allocations."""
+    monkeypatch.setattr(bag_reader, 'MAX_KEPT_BYTES', limit)
+    tracemalloc.start()
+    try:
+        bag = read_bag(path)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    return bag, peak
+
+
+@pytest.mark.parametrize('compression', ['zstd', 'lz4'])
+def test_a_decompression_bomb_is_cut_at_the_limit_in_bounded_memory(
+    tmp_path, monkeypatch, compression
+):
+    """250 MB of tiny messages in one small chunk (its header true): read up to the limit,
+    the chunk's CRC still checked, the cut said in one line."""
+    path = hostile_bags.bomb(tmp_path / 'bomb.mcap', compression=compression)
+    assert path.stat().st_size < 2 * MIB
+    bag, peak = bounded_read(path, monkeypatch)
+    assert peak < 24 * MIB, peak  # the limit, two pieces and the parser's buffer
+    assert not bag.complete and bag.over_limit and not bag.damage
+    assert 'more than the reader keeps in memory' in bag.problem and '\n' not in bag.problem
+    assert 0 < len(bag.messages) <= 4 * MIB // bag_reader.MESSAGE_COST
+    metrics, _, _ = analyze_bag(bag)
+    assert metrics['bag']['over_limit'] == bag.over_limit
+    assert metrics['reached_goal'] is None and metrics['flown_path_length_m'] is None
+
+
+@pytest.mark.parametrize('compression', ['zstd', 'lz4'])
+def test_a_chunk_that_expands_past_its_declared_size_is_damaged_not_decompressed(
+    tmp_path, monkeypatch, compression
+):
+    records = hostile_bags.repeated(hostile_bags.message(1, 1, b'\0' * 8), 200 * MIB)
+    lying = hostile_bags.chunk(records, compression, declared=MIB)
+    path = tmp_path / 'lying.mcap'
+    path.write_bytes(
+        hostile_bags.mcap(
+            hostile_bags.schema(1, 'nav_msgs/msg/Odometry'),
+            hostile_bags.channel(1, 1, '/quad/odom'),
+            lying,
+        )
+    )
+    bag, peak = bounded_read(path, monkeypatch, limit=64 * MIB)
+    assert peak < 24 * MIB, peak
+    (damage,) = bag.damage
+    assert damage.what == 'chunk' and f'more than the {MIB} bytes it declares' in damage.detail
+    assert not bag.messages and not bag.complete
+
+
+def test_huge_declared_lengths_cost_no_memory(tmp_path, monkeypatch):
+    """A message record inside a chunk declaring 2**40 bytes, an attachment declaring 2**62,
+    a chunk declaring 2**40 uncompressed: each damaged, none allocated."""
+    schema = hostile_bags.schema(1, 'nav_msgs/msg/Odometry')
+    channel = hostile_bags.channel(1, 1, '/quad/odom')
+    huge_message = bytes([hostile_bags.MESSAGE]) + struct.pack('<Q', 2**40) + b'\0' * 22
+    cases = {
+        'message': hostile_bags.mcap(schema, channel, hostile_bags.chunk([huge_message])),
+        'attachment': hostile_bags.mcap(schema, channel, hostile_bags.attachment(2**62, b'x')),
+        'chunk size': hostile_bags.mcap(
+            schema, channel, hostile_bags.chunk([hostile_bags.message(1, 1)], declared=2**40)
+        ),
+    }
+    for name, data in cases.items():
+        path = tmp_path / f'{name}.mcap'
+        path.write_bytes(data)
+        bag, peak = bounded_read(path, monkeypatch)
+        assert peak < 8 * MIB, (name, peak)
+        assert bag.damage and not bag.complete, name
+        assert '\n' not in bag.problem, name
+
+
+def test_a_large_attachment_is_skipped_without_reading_it_into_memory(tmp_path, monkeypatch):
+    """32 MB of attachment beside one message: the file is mapped, never copied."""
+    size = 32 * MIB
+    path = tmp_path / 'attachment.mcap'
+    path.write_bytes(
+        hostile_bags.mcap(
+            hostile_bags.schema(1, 'std_msgs/msg/String'),
+            hostile_bags.channel(1, 1, '/chatter'),
+            hostile_bags.attachment(size, bytes(size)),
+            hostile_bags.chunk([hostile_bags.message(1, 5, b'\0\x01\0\0\x01\0\0\0\0\0\0\0')]),
+        )
+    )
+    bag, peak = bounded_read(path, monkeypatch)
+    assert peak < 4 * MIB, peak
+    assert bag.complete and len(bag.messages) == 1
+
+
+def test_empty_records_in_a_chunk_make_it_damaged_at_once(tmp_path, monkeypatch):
+    """250 MB of empty private records (9 bytes each) in one chunk: a chunk holds only
+    schemas, channels and messages, so it is damaged at its first, not parsed for minutes."""
+    records = hostile_bags.repeated(bytes([0x80]) + struct.pack('<Q', 0), 250 * MIB)
+    path = tmp_path / 'empty_records.mcap'
+    path.write_bytes(hostile_bags.mcap(hostile_bags.chunk(records)))
+    bag, peak = bounded_read(path, monkeypatch)
+    assert peak < 24 * MIB
+    (damage,) = bag.damage
+    assert 'inside it' in damage.detail and not bag.messages
+
+
+def test_a_bomb_cut_short_is_read_as_cut(tmp_path, monkeypatch):
+    data = hostile_bags.bomb(tmp_path / 'bomb.mcap').read_bytes()
+    path = tmp_path / 'cut.mcap'
+    path.write_bytes(data[: len(data) // 2])
+    bag, peak = bounded_read(path, monkeypatch)
+    assert peak < 8 * MIB and not bag.complete and bag.truncated
+    assert '\n' not in bag.problem
+
+
+def test_the_bomb_through_apf_analyze_in_one_gib(tmp_path):
+    """The tester's bomb (a 24 kB file of one zstd chunk of 250 MB of tiny odometry
+    records) through the command with its address space limited to 1 GiB: one warning
+    line, a report that says the bag was cut, exit 0; never a MemoryError."""
+    path = hostile_bags.bomb(tmp_path / 'bomb.mcap')
+
+    def limit() -> None:
+        resource.setrlimit(resource.RLIMIT_AS, (2**30, 2**30))
+
+    result = subprocess.run(
+        [str(BIN / 'apf_analyze'), str(path), '--json'],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        preexec_fn=limit,
+    )
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert 'Traceback' not in result.stderr and 'MemoryError' not in result.stderr
+    (line,) = result.stderr.strip().splitlines()
+    assert line.startswith('apf_analyze: warning: ') and 'keeps in memory' in line
+    report = json.loads(result.stdout)
+    assert report['bag']['complete'] is False and report['bag']['over_limit']
+    assert report['reached_goal'] is None
+
+
+def odometry_report(path: Path) -> dict:
+    metrics, _, _ = analyze_bag(path)
+    return metrics
+
+
+def test_an_odometry_channel_of_another_type_is_reported_not_measured(corpus, tmp_path):
+    original, _ = corpus
+    messages = [
+        (t, 'std_msgs/msg/String', log, serialize_message(String(data='x')), s)
+        if t == '/quad/odom'
+        else (t, ty, log, d, s)
+        for t, ty, log, d, s in flight_messages(original)
+    ]
+    path = hostile_bags.write_messages(tmp_path / 'wrong_type.mcap', messages)
+    metrics = odometry_report(path)
+    assert 'std_msgs/msg/String' in metrics['odometry_problem']
+    assert metrics['flown_path_length_m'] is None and metrics['reached_goal'] is None
+    assert 'std_msgs/msg/String' in metrics['missing']['flown_path_length_m']
+    (line,) = [w for w in metrics['warnings'] if 'not decoded, not measured' in w]
+    assert line.startswith('/quad/odom: ')
+    result = run('apf_analyze', str(path))
+    assert result.returncode == 0 and 'Traceback' not in result.stderr
+    assert 'warning: /quad/odom: ' in result.stdout
+
+
+def test_a_wrong_type_beside_the_right_one_is_left_out(corpus, tmp_path):
+    """A String channel on /quad/odom beside the Odometry one: reported, and the flight is
+    measured from the odometry."""
+    original, _ = corpus
+    messages = flight_messages(original)
+    messages.append(('/quad/odom', 'std_msgs/msg/String', 10, serialize_message(String()), 1))
+    metrics = odometry_report(hostile_bags.write_messages(tmp_path / 'beside.mcap', messages))
+    assert metrics['odometry_problem'] is None and metrics['reached_goal'] is True
+    assert any('std_msgs/msg/String' in w for w in metrics['warnings'])
+
+
+def test_nan_and_infinite_odometry_samples_are_left_out(corpus, tmp_path):
+    original, _ = corpus
+    good = odometry_report(original)
+
+    def poison(k: int, odom: Odometry):
+        if k % 10 == 5:
+            odom.pose.pose.position.x = math.nan if k % 20 == 5 else math.inf
+        if k == 17:
+            odom.twist.twist.linear.y = 1e308  # finite, its speed is not
+            odom.twist.twist.linear.x = 1e308
+        return [(odom, 0)]
+
+    path = hostile_bags.write_messages(
+        tmp_path / 'nan.mcap', edited_odometry(flight_messages(original), poison)
+    )
+    metrics = odometry_report(path)
+    assert any('NaN or infinite values: left out' in w for w in metrics['warnings'])
+    assert math.isfinite(metrics['flown_path_length_m'])
+    assert metrics['flown_path_length_m'] == pytest.approx(good['flown_path_length_m'], abs=0.01)
+    assert metrics['reached_goal'] is True
+
+
+def test_all_nan_odometry_gives_no_verdict(corpus, tmp_path):
+    original, _ = corpus
+
+    def poison(k: int, odom: Odometry):
+        odom.pose.pose.position.x = math.nan
+        return [(odom, 0)]
+
+    path = hostile_bags.write_messages(
+        tmp_path / 'all_nan.mcap', edited_odometry(flight_messages(original), poison)
+    )
+    metrics = odometry_report(path)
+    assert metrics['reached_goal'] is None and metrics['flown_path_length_m'] is None
+    assert metrics['final_goal_error_m'] is None
+
+
+def test_odometry_near_the_float_limit_gives_no_infinite_path(corpus, tmp_path):
+    original, _ = corpus
+
+    def huge(k: int, odom: Odometry):
+        return [(moved(odom, 1.7e308 * (-1) ** k, 1.0), 0)]
+
+    path = hostile_bags.write_messages(
+        tmp_path / 'huge.mcap', edited_odometry(flight_messages(original), huge)
+    )
+    metrics = odometry_report(path)
+    assert metrics['flown_path_length_m'] is None
+    assert 'too large' in metrics['missing']['flown_path_length_m']
+    assert metrics['reached_goal'] is not True
+
+
+@pytest.mark.parametrize(
+    'how',
+    ['two channels', 'interleaved, same stamps', 'interleaved, stamps behind'],
+)
+def test_two_odometry_sources_are_reported_not_measured_as_one_path(corpus, tmp_path, how):
+    """A spoofer on /quad/odom (its own channel, or interleaved on the recorded one with
+    the vehicle's stamps or older ones): no path of 1000 m, no verdict from it, a warning."""
+    original, _ = corpus
+
+    def spoof(k: int, odom: Odometry):
+        fake = moved(odom, 40.0, -30.0)
+        if how == 'interleaved, stamps behind':
+            fake.header.stamp.sec = max(0, fake.header.stamp.sec - 1)
+        return [(odom, 0), (fake, 1 if how == 'two channels' else 0)]
+
+    path = hostile_bags.write_messages(
+        tmp_path / 'spoofed.mcap', edited_odometry(flight_messages(original), spoof)
+    )
+    metrics = odometry_report(path)
+    assert metrics['odometry_problem'] and 'odometry sources' in metrics['odometry_problem']
+    assert metrics['flown_path_length_m'] is None and metrics['reached_goal'] is None
+    assert metrics['odometry_problem'] in metrics['warnings']
+    assert 'odometry sources' in metrics['missing']['flown_path_length_m']
+
+
+def test_a_clock_going_back_is_flagged(corpus, tmp_path):
+    original, _ = corpus
+    messages = []
+    for topic, type_name, log, data, source in flight_messages(original):
+        messages.append((topic, type_name, log, data, source))
+        if topic == '/clock' and log > 10**9:
+            back = serialize_message(Clock(clock=Time(sec=0, nanosec=5)))
+            messages.append((topic, type_name, log, back, source))
+    metrics = odometry_report(hostile_bags.write_messages(tmp_path / 'clock.mcap', messages))
+    assert metrics['clock_problem'] and 'goes back' in metrics['clock_problem']
+    assert metrics['clock_problem'] in metrics['warnings']
+    assert metrics['reached_goal'] is True  # the odometry itself is one stream

@@ -312,6 +312,7 @@ def wrong_type_warning(topic: str, recorded: str, expected: str, count: int) -> 
     )
 
 
+@np.errstate(over='ignore', invalid='ignore')  # positions near the float limit
 def _odometry_sources(topic: str, channels: set[int], t: np.ndarray, p: np.ndarray) -> str | None:
     """Why the odometry samples (in the order recorded) are not one vehicle's stream: several
     channels on the topic, stamps going back, or one stamp with two positions (a second
@@ -868,6 +869,8 @@ def closest_approaches(flight: FlightData, end: int | None = None) -> list[dict[
     return sorted(out, key=lambda item: item['closest_approach_m'])
 
 
+# Positions near the float limit overflow in the lengths: reported as unknown, not warned.
+@np.errstate(over='ignore', invalid='ignore')
 def compute_metrics(
     flight: FlightData, goal_tolerance: float = DEFAULT_GOAL_TOLERANCE
 ) -> dict[str, Any]:

@@ -600,7 +600,20 @@ class _Reader:
             f.done()
             if name == METADATA_NAME and METADATA_KEY in values:
                 self.bag.metadata = _load_yaml(values[METADATA_KEY])
-        # attachments, summary records in the data section and private records: skipped
+        elif opcode == ATTACHMENT:
+            self._attachment(f, body)
+        # summary records in the data section and private records: skipped
+
+    def _attachment(self, f: _Fields, body: int) -> None:
+        """An attachment is not kept; its fields must fit its record, and its CRC (of
+        everything before it) match, where it has one."""
+        f.u64(), f.u64(), f.string(), f.string()
+        f.take(f.u64())
+        covered = f.pos - body
+        crc = f.u32()
+        f.done()
+        if crc and zlib.crc32(self.view[body : body + covered]) != crc:
+            self._damage(body - RECORD_HEADER, 'record', 'an attachment: CRC mismatch')
 
     def _inner(self, opcode: int, f: _Fields) -> None:
         kind, key, value = _parse_inner(opcode, f)
