@@ -1,5 +1,6 @@
 """The mission's bag when things go wrong: the recorder killed mid-flight, the disk filling
-up mid-flight, a bag folder that is full or read-only from the start.
+up mid-flight, a bag folder that is full or read-only from the start; and the bag
+commands handed special files instead of a bag (a FIFO, /dev/zero, a directory, ...).
 
 The disks are small tmpfs mounts (``mount -t tmpfs``: the tests run as root, as on the
 project's machine and CI), unmounted at the end of each test.
@@ -11,6 +12,7 @@ import contextlib
 import errno
 import io
 import json
+import os
 import signal
 import subprocess
 import time
@@ -207,3 +209,61 @@ def test_a_bag_folder_full_or_read_only_from_the_start_is_refused(tmp_path, stat
         assert recorder.returncode == 2 and why in recorder.stderr
         assert 'Traceback' not in recorder.stderr
         assert sorted(p.name for p in disk.iterdir()) == before  # not even a 0-byte file
+
+
+@pytest.fixture
+def special_files(tmp_path) -> dict[str, Path]:
+    """Paths that are not bag files: a FIFO nobody writes to, /dev/zero, a directory, a
+    symlink to /dev/zero, a missing file, /etc/passwd, an empty file, and a file whose
+    name holds a newline and a control character."""
+    fifo = tmp_path / 'fifo.mcap'
+    os.mkfifo(fifo)
+    link = tmp_path / 'zero.mcap'
+    link.symlink_to('/dev/zero')
+    folder = tmp_path / 'folder.mcap'
+    folder.mkdir()
+    empty = tmp_path / 'empty.mcap'
+    empty.touch()
+    odd = tmp_path / 'two\nlines\x1b.mcap'
+    odd.write_bytes(b'not a bag')
+    return {
+        'FIFO': fifo,
+        '/dev/zero': Path('/dev/zero'),
+        'directory': folder,
+        'symlink to /dev/zero': link,
+        'missing': tmp_path / 'missing.mcap',
+        '/etc/passwd': Path('/etc/passwd'),
+        'empty file': empty,
+        'name with a newline': odd,
+    }
+
+
+EXPECTED_REFUSAL = {
+    'FIFO': 'it is a FIFO, not a regular file',
+    '/dev/zero': 'it is a character device, not a regular file',
+    'directory': 'it is a directory, not a regular file',
+    'symlink to /dev/zero': 'it is a character device, not a regular file',
+    'missing': 'No such file or directory',
+    '/etc/passwd': 'not an MCAP file',
+    'empty file': 'not an MCAP file',
+    'name with a newline': 'not an MCAP file',
+}
+
+
+@pytest.mark.parametrize(
+    'command', [['apf_analyze'], ['apf_play'], ['apf_record', '--recover']], ids=str
+)
+def test_special_files_are_refused_by_type_in_one_line(special_files, tmp_path, command):
+    """Each refused before it is read (a FIFO never blocks, /dev/zero is never read): one
+    line naming what it is, exit status 2, no traceback, within the timeout."""
+    for name, path in special_files.items():
+        args = [executable(command[0]), *command[1:], str(path)]
+        if command[0] == 'apf_record':
+            args += ['--output', str(tmp_path / f'recovered_{len(name)}.mcap')]
+        result = subprocess.run(args, capture_output=True, text=True, timeout=60)
+        assert result.returncode == 2, (name, result.stderr)
+        assert 'Traceback' not in result.stderr, (name, result.stderr)
+        (line,) = result.stderr.strip().splitlines()
+        assert line.startswith(f'{command[0]}: '), (name, line)
+        assert EXPECTED_REFUSAL[name] in line, (name, line)
+    assert not list(tmp_path.glob('recovered_*'))

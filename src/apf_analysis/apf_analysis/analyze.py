@@ -313,7 +313,7 @@ def wrong_type_warning(topic: str, recorded: str, expected: str, count: int) -> 
 
 
 @np.errstate(over='ignore', invalid='ignore')  # positions near the float limit
-def _odometry_sources(topic: str, channels: set[int], t: np.ndarray, p: np.ndarray) -> str | None:
+def odometry_sources(topic: str, channels: set[int], t: np.ndarray, p: np.ndarray) -> str | None:
     """Why the odometry samples (in the order recorded) are not one vehicle's stream: several
     channels on the topic, stamps going back, or one stamp with two positions (a second
     publisher, a spoofer, interleaved); None when they are."""
@@ -592,7 +592,7 @@ def _load_odometry(bag: Bag, flight: FlightData, topic: str | None, decoded) -> 
             'NaN or infinite values: left out'
         )
         stamps, positions, speeds = stamps[finite], positions[finite], speeds[finite]
-    problem = _odometry_sources(topic, channels, stamps, positions)
+    problem = odometry_sources(topic, channels, stamps, positions)
     if problem is not None:
         flight.odometry_problem = problem
         flight.warnings.append(problem)

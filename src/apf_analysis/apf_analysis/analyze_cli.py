@@ -17,7 +17,7 @@ from apf_analysis.analyze import (
     format_fleet_summary,
     format_summary,
 )
-from apf_bag.bag_reader import read_bag
+from apf_bag.bag_reader import printable, read_bag
 from apf_bag.bag_writer import BagError
 from apf_common.argtypes import positive_float
 
@@ -114,14 +114,15 @@ def main(argv: Sequence[str] | None = None) -> int:
                 bag, scenario, args.goal_tolerance, namespace=args.namespace
             )
     except (BagError, AnalysisError) as err:
-        print(f'apf_analyze: {err}', file=sys.stderr)
+        print(f'apf_analyze: {printable(err)}', file=sys.stderr)
         return EXIT_BAD_INPUT
     except MemoryError:  # the reader's limits keep far below; a machine short of memory
-        print(f'apf_analyze: {args.bag}: not enough memory to analyse it', file=sys.stderr)
+        print(f'apf_analyze: {printable(args.bag)}: not enough memory', file=sys.stderr)
         return EXIT_BAD_INPUT
     metrics['bag']['path'] = args.bag
+    shown = printable(args.bag)
     if not metrics['bag']['complete']:
-        print(f'apf_analyze: warning: {args.bag}: {metrics["bag"]["problem"]}', file=sys.stderr)
+        print(f'apf_analyze: warning: {shown}: {metrics["bag"]["problem"]}', file=sys.stderr)
     status = 0
     if args.plots:
         from apf_analysis.plots import write_fleet_plots, write_plots
@@ -149,7 +150,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         for plot in metrics.get('plots', []):
             print(f'plot: {plot}')
     if status == EXIT_NOTHING_PLOTTED:
-        print(f'apf_analyze: {args.bag}: nothing to plot', file=sys.stderr)
+        print(f'apf_analyze: {shown}: nothing to plot', file=sys.stderr)
     return status
 
 

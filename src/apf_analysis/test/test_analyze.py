@@ -34,6 +34,7 @@ from apf_analysis.analyze import (
     missed_start,
     obstacle_tracks,
     odometry_period,
+    odometry_sources,
 )
 from apf_analysis.analyze_cli import main as analyze_main
 from apf_analysis.plot_worker import PlotWorkers
@@ -921,3 +922,18 @@ def test_unused_workers_exit_at_once_without_drawing(tmp_path):
     workers.close()
     assert [p.returncode for p in procs] == [0] * len(plot_worker.default_groups())
     assert not any(Path(tmp_path).iterdir())
+
+
+def test_one_odometry_stream_is_one_source_even_when_lockstep_repeats_a_stamp():
+    """The lockstep simulator republishes its first stamp while it waits (same position):
+    one source. Stamps going back, one stamp at two positions, two channels: two."""
+    t = np.array([0.0, 0.0, 0.0, 0.02, 0.04, 0.06])
+    p = np.array([[1.0, 1.0, 1.0]] * 3 + [[1.01, 1.0, 1.0], [1.02, 1.0, 1.0], [1.03, 1.0, 1.0]])
+    assert odometry_sources('/quad/odom', {1}, t, p) is None
+    back = odometry_sources('/quad/odom', {1}, t[[0, 3, 4, 3, 5]], p[[0, 3, 4, 3, 5]])
+    assert back and 'go back 1 time' in back and 'odometry sources' in back
+    spoofed = p.copy()
+    spoofed[4] = [40.0, -30.0, 1.0]
+    twice = odometry_sources('/quad/odom', {1}, np.array([0, 0.02, 0.04, 0.04, 0.06]), spoofed[1:])
+    assert twice and 'come twice with different positions' in twice
+    assert 'from 2 channels' in odometry_sources('/quad/odom', {1, 2}, t, p)

@@ -974,6 +974,12 @@ def _metadata_counts(metadata: dict[str, Any]) -> dict[str, int] | None:
     return counts
 
 
+def printable(text: str) -> str:
+    """``text`` with its control characters escaped (``\\n``, ``\\x00``): a file name
+    that holds a newline still makes one line."""
+    return ''.join(c if c.isprintable() else repr(c)[1:-1] for c in str(text))
+
+
 FILE_KINDS = (
     (stat.S_ISDIR, 'a directory'),
     (stat.S_ISFIFO, 'a FIFO'),

@@ -26,7 +26,7 @@ from builtin_interfaces.msg import Time
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
-from apf_bag.bag_reader import Bag, BagChannel, read_bag
+from apf_bag.bag_reader import Bag, BagChannel, printable, read_bag
 from apf_bag.bag_writer import BagError
 from apf_bag.msg_definitions import message_class
 from apf_common import qos, topics
@@ -144,20 +144,20 @@ def main(argv: Sequence[str] | None = None) -> int:
         channels = _selected(bag, args.topics)
         classes = {t: message_class(c.type_name) for t, c in channels.items()}
     except (BagError, ValueError) as err:
-        print(f'apf_play: {err}', file=sys.stderr)
+        print(f'apf_play: {printable(err)}', file=sys.stderr)
         return EXIT_BAD_INPUT
     except MemoryError:  # the reader's limits keep far below; a machine short of memory
-        print(f'apf_play: {args.bag}: not enough memory to read it', file=sys.stderr)
+        print(f'apf_play: {printable(args.bag)}: not enough memory to read it', file=sys.stderr)
         return EXIT_BAD_INPUT
     if bag.damaged and not args.skip_damaged:
         print(
-            f'apf_play: {args.bag}: damaged, not played (--skip-damaged plays what '
+            f'apf_play: {printable(args.bag)}: damaged, not played (--skip-damaged plays what '
             f'verified): {bag.problem}',
             file=sys.stderr,
         )
         return EXIT_DAMAGED
     if not bag.complete:
-        print(f'apf_play: warning: {args.bag}: {bag.problem}', file=sys.stderr)
+        print(f'apf_play: warning: {printable(args.bag)}: {bag.problem}', file=sys.stderr)
     messages = [m for m in bag.messages if m.topic in channels]
     stop: list[int] = []
     context = rclpy.context.Context()

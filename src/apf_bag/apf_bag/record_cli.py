@@ -121,13 +121,13 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def recover(source: str, output: str | None) -> int:
-    from apf_bag.bag_reader import recover_bag
+    from apf_bag.bag_reader import printable, recover_bag
 
     target = output or str(Path(source).with_suffix('')) + '.recovered.mcap'
     try:
         bag = recover_bag(source, target)
     except BagError as err:
-        print(f'apf_record: {err}', file=sys.stderr)
+        print(f'apf_record: {printable(err)}', file=sys.stderr)
         return 2
     if bag.complete:
         state = 'was complete'

@@ -1,5 +1,6 @@
-"""The reader checks every CRC and says what is damaged; the writer stores them, closes
-chunks on sim time, and leaves no empty file when the disk is full from the start."""
+"""The reader checks every CRC and says what is damaged, decompresses a piece at a time and
+keeps no more than its limit; the writer stores the CRCs, closes chunks on sim time, and
+leaves no empty file when the disk is full from the start."""
 
 from __future__ import annotations
 
@@ -13,7 +14,8 @@ from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
 
-from apf_bag.bag_reader import MAX_CHUNK_BYTES, read_bag, recover_bag
+from apf_bag import bag_reader
+from apf_bag.bag_reader import MAX_CHUNK_BYTES, printable, read_bag, recover_bag
 from apf_bag.bag_writer import BagError, BagWriter
 from apf_bag.recorder import clock_time_ns
 
@@ -234,3 +236,58 @@ def test_a_disk_full_mid_recording_keeps_the_chunks_on_disk(tmp_path):
     assert path.stat().st_size == size  # no half record after the last complete one
     assert kept.truncated and not kept.damaged
     assert [m.data for m in kept.messages] == [odometry(k) for k in range(len(kept.messages))]
+
+
+@pytest.mark.parametrize('compression', ['zstd', 'lz4', 'none'])
+def test_records_split_between_decompressed_pieces_are_read_whole(tmp_path, compression):
+    """One chunk of 3.5 MB, messages of many sizes (up to 1.2 MB, over a piece): each read
+    as written, though pieces of 1 MiB cut records anywhere."""
+    sizes = [1, 7, 5000, 1_200_000, 3, 700_000, 65_536, 1_048_576, 11, 400_000]
+    written = [bytes([k % 251]) * size for k, size in enumerate(sizes * 2)]
+    path = tmp_path / 'pieces.mcap'
+    with BagWriter(path, compression=compression, chunk_size=16 * 2**20) as bag:
+        bag.add_topic('/blob', 'std_msgs/msg/String')
+        for k, data in enumerate(written):
+            bag.write('/blob', data, k * MS)
+    read = read_bag(path)
+    assert read.complete, read.problem
+    assert [m.data for m in read.messages] == written
+    assert [m.log_time for m in read.messages] == [k * MS for k in range(len(written))]
+
+
+def test_a_bag_over_the_memory_limit_is_read_up_to_it_and_says_so(tmp_path, monkeypatch):
+    path = write(tmp_path / 'run.mcap', count=3000)
+    whole = read_bag(path)
+    monkeypatch.setattr(bag_reader, 'MAX_KEPT_BYTES', 200_000)
+    bag = read_bag(path)
+    assert not bag.complete and bag.over_limit and not bag.damage and bag.lost is None
+    assert 0 < len(bag.messages) < len(whole.messages)
+    assert [m.data for m in bag.messages] == [m.data for m in whole.messages[: len(bag.messages)]]
+    assert bag.over_limit in bag.problem and '\n' not in bag.problem
+    kept = sum(len(m.data) + bag_reader.MESSAGE_COST for m in bag.messages)
+    assert kept <= 200_000
+
+
+def test_a_chunk_with_a_record_a_chunk_cannot_hold_is_damaged(tmp_path):
+    """A chunk holds schemas, channels and messages: anything else (here the header record)
+    is a malformed chunk, whose CRC verified."""
+    import zlib
+
+    inner = b'\x01' + struct.pack('<Q', 8) + struct.pack('<I', 0) * 2
+    body = struct.pack('<QQQI', 0, 0, len(inner), zlib.crc32(inner))
+    body += struct.pack('<I', 0) + struct.pack('<Q', len(inner)) + inner
+    chunk = b'\x06' + struct.pack('<Q', len(body)) + body
+    header = b'\x01' + struct.pack('<Q', 8) + struct.pack('<I', 0) * 2
+    end = b'\x0f' + struct.pack('<Q', 4) + struct.pack('<I', 0)
+    footer = b'\x02' + struct.pack('<Q', 20) + bytes(20)
+    path = tmp_path / 'odd_chunk.mcap'
+    magic = b'\x89MCAP0\r\n'
+    path.write_bytes(magic + header + chunk + end + footer + magic)
+    bag = read_bag(path)
+    (damage,) = bag.damage
+    assert 'a header record inside it' in damage.detail and not bag.complete
+
+
+def test_printable_escapes_control_characters():
+    assert printable('bags/two\nlines\x00\x1b.mcap') == 'bags/two\\nlines\\x00\\x1b.mcap'
+    assert printable('plain é.mcap') == 'plain é.mcap'
