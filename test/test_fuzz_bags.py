@@ -404,22 +404,27 @@ def test_a_bomb_cut_short_is_read_as_cut(tmp_path, monkeypatch):
     assert '\n' not in bag.problem
 
 
-def test_the_bomb_through_apf_analyze_in_one_gib(tmp_path):
-    """The tester's bomb (a 24 kB file of one zstd chunk of 250 MB of tiny odometry
-    records) through the command with its address space limited to 1 GiB: one warning
-    line, a report that says the bag was cut, exit 0; never a MemoryError."""
-    path = hostile_bags.bomb(tmp_path / 'bomb.mcap')
+def in_one_gib(*args: str) -> subprocess.CompletedProcess:
+    """A command run with its address space limited to 1 GiB."""
 
     def limit() -> None:
         resource.setrlimit(resource.RLIMIT_AS, (2**30, 2**30))
 
-    result = subprocess.run(
-        [str(BIN / 'apf_analyze'), str(path), '--json'],
+    return subprocess.run(
+        [str(BIN / args[0]), *args[1:]],
         capture_output=True,
         text=True,
         timeout=600,
         preexec_fn=limit,
     )
+
+
+def test_the_bomb_through_apf_analyze_in_one_gib(tmp_path):
+    """The tester's bomb (a 24 kB file of one zstd chunk of 250 MB of tiny odometry
+    records) through the command with its address space limited to 1 GiB: one warning
+    line, a report that says the bag was cut, exit 0; never a MemoryError."""
+    path = hostile_bags.bomb(tmp_path / 'bomb.mcap')
+    result = in_one_gib('apf_analyze', str(path), '--json')
     assert result.returncode == 0, result.stderr[-2000:]
     assert 'Traceback' not in result.stderr and 'MemoryError' not in result.stderr
     (line,) = result.stderr.strip().splitlines()
@@ -427,6 +432,28 @@ def test_the_bomb_through_apf_analyze_in_one_gib(tmp_path):
     report = json.loads(result.stdout)
     assert report['bag']['complete'] is False and report['bag']['over_limit']
     assert report['reached_goal'] is None
+
+
+def test_a_bomb_of_whole_odometry_messages_in_one_gib_ends_in_one_line(tmp_path):
+    """1.5 GB of valid odometry in six chunks of a 145 kB file: under the reader's limit of
+    1 GiB kept the command needs more than the 1 GiB it is given, and says so in one line
+    (exit 2), or analyses what it read; never a traceback."""
+    odom = hostile_bags.message(1, 1, serialize_message(Odometry()))
+    chunks = [hostile_bags.chunk(hostile_bags.repeated(odom, 250 * MIB)) for _ in range(6)]
+    path = tmp_path / 'odometry_bomb.mcap'
+    path.write_bytes(
+        hostile_bags.mcap(
+            hostile_bags.schema(1, 'nav_msgs/msg/Odometry'),
+            hostile_bags.channel(1, 1, '/quad/odom'),
+            *chunks,
+        )
+    )
+    result = in_one_gib('apf_analyze', str(path))
+    assert 'Traceback' not in result.stderr and 'MemoryError' not in result.stderr
+    (line,) = result.stderr.strip().splitlines()
+    assert result.returncode in (0, 2), line
+    assert line.startswith('apf_analyze: ')
+    assert ('memory' in line) and ('warning' in line) == (result.returncode == 0)
 
 
 def odometry_report(path: Path) -> dict:

@@ -29,11 +29,12 @@ is analysed vehicle by vehicle, plus the closest approach of every pair of vehic
 --namespace picks one; the JSON then has `vehicles` (name -> metrics) and `fleet`, and
 --plots writes each vehicle's figures into DIR/<name>/ and the fleet's (fleet.png) into DIR.
 
-exit status: 0 analysed (check bag.complete: a cut or damaged bag is analysed over what
-verified); 2 bad input (not a readable bag, no flight topic, a vehicle in the root
-namespace beside namespaced ones without --namespace, a bad option or scenario, a plot
-folder that cannot be written); 3 --plots was given and not one figure could be drawn (the
-report is still printed).
+exit status: 0 analysed (check bag.complete: a cut or damaged bag, or one over the
+reader's memory limit, is analysed over what verified); 2 bad input (not a regular file,
+not a readable bag, too large for the memory there is, no flight topic, a vehicle in the
+root namespace beside namespaced ones without --namespace, a bad option or scenario, a
+plot folder that cannot be written); 3 --plots was given and not one figure could be drawn
+(the report is still printed).
 """
 
 

@@ -39,10 +39,12 @@ MCAP_MAGIC = b'\x89MCAP0\r\n'
 # default); a damaged size field must not make the reader try to decompress gigabytes.
 MAX_CHUNK_BYTES = 256 * 2**20
 # What one read keeps in memory in all: the messages (their data and the objects holding
-# them, MESSAGE_COST each), schemas and channels. A mission's bag keeps a few MB, a
-# 16-vehicle fleet's minute under 100 MB; a decompression bomb (a 21 kB chunk of 250 MB of
-# tiny messages) is cut here instead of growing to gigabytes.
-MAX_KEPT_BYTES = 384 * 2**20
+# them, MESSAGE_COST each), schemas and channels, and how many of them. A mission's bag
+# keeps a few MB; a 16-vehicle fleet's, whose worlds are 7.7 kB a vehicle a period, about
+# 6 MB and 6000 messages a second of sim time. A decompression bomb (a 24 kB chunk of 250
+# MB of tiny messages) is cut here instead of growing to gigabytes.
+MAX_KEPT_BYTES = 2**30
+MAX_KEPT_RECORDS = 2_000_000
 MESSAGE_COST = 200  # bytes a kept message costs beside its data (measured: 150-220)
 PIECE_BYTES = 2**20  # a chunk is decompressed this much at a time
 COMPRESSIONS = ('', 'zstd', 'lz4')
@@ -358,11 +360,12 @@ def _cost(kind: int, value: tuple) -> int:
 
 class _ChunkRecords:
     """The records of one chunk, parsed as its pieces come (a record split between
-    pieces waits for the rest), kept up to MAX_KEPT_BYTES in all (``kept``: what the read
-    keeps already)."""
+    pieces waits for the rest), kept up to MAX_KEPT_BYTES and MAX_KEPT_RECORDS in all
+    (``kept``, ``records``: what the read keeps already)."""
 
-    def __init__(self, size: int, kept: int) -> None:
-        self.size, self.kept = size, kept  # the chunk's declared uncompressed size
+    def __init__(self, size: int, kept: int, records: int) -> None:
+        self.size = size  # the chunk's declared uncompressed size
+        self.kept, self.records = kept, records  # bytes and records the read keeps
         self.parsed: list[tuple] = []
         self.pending = bytearray()
         self.offset = 0  # of pending's start in the chunk
@@ -400,7 +403,7 @@ class _ChunkRecords:
                     raise _MalformedError(
                         f'a {name} record inside it (a chunk holds schemas, channels and messages)'
                     )
-                if self.kept + length > MAX_KEPT_BYTES:
+                if self.kept + length > MAX_KEPT_BYTES or self.records >= MAX_KEPT_RECORDS:
                     raise _OverLimitError
                 if stop > size:
                     break
@@ -414,6 +417,7 @@ class _ChunkRecords:
                     if self.kept + len(data) + MESSAGE_COST > MAX_KEPT_BYTES:
                         raise _OverLimitError
                     self.kept += len(data) + MESSAGE_COST
+                    self.records += 1
                     self.parsed.append((MESSAGE, cid, (cid, log_time, publish_time, data)))
                 else:
                     kind, key, value = _parse_inner(
@@ -423,6 +427,7 @@ class _ChunkRecords:
                     if self.kept + cost > MAX_KEPT_BYTES:
                         raise _OverLimitError
                     self.kept += cost
+                    self.records += 1
                     self.parsed.append((kind, key, value))
                 inner = stop
             return inner
@@ -448,6 +453,7 @@ class _Reader:
         self.channels: dict[int, tuple[str, str, int, dict[str, str]]] = {}
         self.raw: list[tuple[int, int, int, bytes]] = []  # channel id, log, publish, data
         self.kept = 0  # bytes kept in memory (about: _cost)
+        self.records = 0  # schemas, channels and messages kept
         self.seen_header = False
         self.chunks = 0
         self.data_end: int | None = None  # offset of the DataEnd record
@@ -621,16 +627,18 @@ class _Reader:
         self._commit([(kind, key, value)])
 
     def _keep(self, cost: int) -> None:
-        """Count ``cost`` bytes more kept in memory; _OverLimitError past MAX_KEPT_BYTES."""
-        if self.kept + cost > MAX_KEPT_BYTES:
+        """Count one record of ``cost`` bytes more kept in memory; _OverLimitError past
+        MAX_KEPT_BYTES or MAX_KEPT_RECORDS."""
+        if self.kept + cost > MAX_KEPT_BYTES or self.records >= MAX_KEPT_RECORDS:
             raise _OverLimitError
         self.kept += cost
+        self.records += 1
 
     def _stop_over_limit(self, pos: int) -> None:
         self.bag.over_limit = (
-            f'the bag holds more than the reader keeps in memory '
-            f'({MAX_KEPT_BYTES // 2**20} MiB of messages): {len(self.raw)} messages read, '
-            f'up to the record at offset {pos}; the rest of the file is not read'
+            f'the bag holds more than the reader keeps in memory ({MAX_KEPT_RECORDS} '
+            f'messages or {MAX_KEPT_BYTES // 2**20} MiB): {len(self.raw)} messages read, up '
+            f'to the record at offset {pos}; the rest of the file is not read'
         )
 
     def _commit(self, records: list[tuple]) -> None:
@@ -651,7 +659,7 @@ class _Reader:
         index = self._chunk_index(pos)
         self.chunks += 1
         chunk = _chunk_fields(self.view, body, end)  # malformed: the caller resyncs
-        parser = _ChunkRecords(chunk.uncompressed_size, self.kept)
+        parser = _ChunkRecords(chunk.uncompressed_size, self.kept, self.records)
         crc, size = 0, 0
         try:
             for piece in _pieces(chunk):
@@ -675,7 +683,7 @@ class _Reader:
             # Its CRC verified, so this is a writer's bug; half a chunk would be silently
             # short, so none of it is taken.
             return self._damaged_chunk(pos, index, f'its records are malformed ({problem})')
-        self.kept = parser.kept
+        self.kept, self.records = parser.kept, parser.records
         self._commit(parser.parsed)
         if parser.over_limit:
             raise _OverLimitError

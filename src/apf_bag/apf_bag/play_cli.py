@@ -9,7 +9,9 @@ it, is republished like any topic, so nodes with ``use_sim_time`` follow the bag
 A damaged bag (a CRC that does not match, a record that cannot be read: its messages
 would be wrong or missing in the middle) is refused with exit status 3, unless
 ``--skip-damaged`` asks for the part that verified, played with a warning. A bag that is
-only cut short (a killed recorder's) is played up to its cut, with a warning.
+only cut short (a killed recorder's), or holds more than the reader keeps in memory, is
+played up to its cut, with a warning. A path that is not a regular file (a FIFO,
+``/dev/zero``) is refused before it is read (exit status 2).
 """
 
 from __future__ import annotations

@@ -266,6 +266,11 @@ def test_a_bag_over_the_memory_limit_is_read_up_to_it_and_says_so(tmp_path, monk
     assert bag.over_limit in bag.problem and '\n' not in bag.problem
     kept = sum(len(m.data) + bag_reader.MESSAGE_COST for m in bag.messages)
     assert kept <= 200_000
+    monkeypatch.setattr(bag_reader, 'MAX_KEPT_BYTES', 2**30)
+    monkeypatch.setattr(bag_reader, 'MAX_KEPT_RECORDS', 100)
+    counted = read_bag(path)
+    assert counted.over_limit and '100 messages' in counted.over_limit
+    assert 0 < len(counted.messages) <= 100 - 4  # two schemas and two channels kept too
 
 
 def test_a_chunk_with_a_record_a_chunk_cannot_hold_is_damaged(tmp_path):
