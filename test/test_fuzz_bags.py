@@ -540,13 +540,18 @@ def test_odometry_near_the_float_limit_gives_no_infinite_path(corpus, tmp_path):
     )
     metrics = odometry_report(path)
     assert metrics['flown_path_length_m'] is None
-    assert 'too large' in metrics['missing']['flown_path_length_m']
-    assert metrics['reached_goal'] is not True
+    assert 'faster than 100 m/s' in metrics['missing']['flown_path_length_m']
+    assert metrics['reached_goal'] is None
 
 
 @pytest.mark.parametrize(
     'how',
-    ['two channels', 'interleaved, same stamps', 'interleaved, stamps behind'],
+    [
+        'two channels',
+        'interleaved, same stamps',
+        'interleaved, stamps behind',
+        'interleaved, stamps between',
+    ],
 )
 def test_two_odometry_sources_are_reported_not_measured_as_one_path(corpus, tmp_path, how):
     """A spoofer on /quad/odom (its own channel, or interleaved on the recorded one with
@@ -557,6 +562,8 @@ def test_two_odometry_sources_are_reported_not_measured_as_one_path(corpus, tmp_
         fake = moved(odom, 40.0, -30.0)
         if how == 'interleaved, stamps behind':
             fake.header.stamp.sec = max(0, fake.header.stamp.sec - 1)
+        if how == 'interleaved, stamps between':  # 1 ms after the vehicle's: always later
+            fake.header.stamp.nanosec += 1_000_000
         return [(odom, 0), (fake, 1 if how == 'two channels' else 0)]
 
     path = hostile_bags.write_messages(

@@ -142,6 +142,9 @@ FLIGHT_TOPICS = (
 )
 
 
+# Faster than this between two odometry samples, the samples are not one vehicle's (the
+# vehicles here fly a few m/s): a second source interleaved with its own positions.
+MAX_ODOMETRY_SPEED = 100.0  # m/s
 # The type each topic read here must have (docs/interfaces.md): a channel of another type
 # on one of these names is reported and not decoded.
 TOPIC_TYPES = {
@@ -312,27 +315,31 @@ def wrong_type_warning(topic: str, recorded: str, expected: str, count: int) -> 
     )
 
 
-@np.errstate(over='ignore', invalid='ignore')  # positions near the float limit
+@np.errstate(over='ignore', invalid='ignore', divide='ignore')  # near the float limit
 def odometry_sources(topic: str, channels: set[int], t: np.ndarray, p: np.ndarray) -> str | None:
     """Why the odometry samples (in the order recorded) are not one vehicle's stream: several
-    channels on the topic, stamps going back, or one stamp with two positions (a second
-    publisher, a spoofer, interleaved); None when they are."""
+    channels on the topic, stamps going back, one stamp with two positions, or positions
+    that jump faster than :data:`MAX_ODOMETRY_SPEED` (a second publisher, a spoofer,
+    interleaved); None when they are."""
     if len(channels) > 1:
         return (
             f'{topic} is recorded from {len(channels)} channels: two odometry sources, not '
             'measured as one path'
         )
     steps = np.diff(t)
+    jumps = np.linalg.norm(np.diff(p, axis=0), axis=1) if len(p) > 1 else np.zeros(0)
     back = int(np.count_nonzero(steps < 0.0))
-    moved = np.any(np.diff(p, axis=0) != 0.0, axis=1) if len(p) > 1 else np.zeros(0, bool)
-    twice = int(np.count_nonzero((steps == 0.0) & moved))
-    if not back and not twice:
+    twice = int(np.count_nonzero((steps == 0.0) & (jumps != 0.0)))
+    fast = int(np.count_nonzero((steps > 0.0) & ~(jumps <= MAX_ODOMETRY_SPEED * steps)))
+    if not back and not twice and not fast:
         return None
     parts = []
     if back:
         parts.append(f'its stamps go back {back} time(s) (by up to {-steps.min():.3f} s)')
     if twice:
         parts.append(f'{twice} stamp(s) come twice with different positions')
+    if fast:
+        parts.append(f'it jumps faster than {MAX_ODOMETRY_SPEED:g} m/s {fast} time(s)')
     return (
         f'{topic} holds two interleaved odometry sources ({"; ".join(parts)}): a second '
         'publisher; not measured as one path'

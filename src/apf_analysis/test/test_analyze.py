@@ -937,3 +937,8 @@ def test_one_odometry_stream_is_one_source_even_when_lockstep_repeats_a_stamp():
     twice = odometry_sources('/quad/odom', {1}, np.array([0, 0.02, 0.04, 0.04, 0.06]), spoofed[1:])
     assert twice and 'come twice with different positions' in twice
     assert 'from 2 channels' in odometry_sources('/quad/odom', {1, 2}, t, p)
+    far = p.copy()
+    far[4] = [2.5, 1.0, 1.0]  # 1.5 m in 0.02 s and back: 75 m/s
+    assert odometry_sources('/quad/odom', {1}, t, far) is None
+    far[4] = [3.1, 1.0, 1.0]  # 2.1 m: 105 m/s, and back
+    assert 'faster than 100 m/s 2 time' in odometry_sources('/quad/odom', {1}, t, far)
