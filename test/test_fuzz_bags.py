@@ -588,3 +588,39 @@ def test_a_clock_going_back_is_flagged(corpus, tmp_path):
     assert metrics['clock_problem'] and 'goes back' in metrics['clock_problem']
     assert metrics['clock_problem'] in metrics['warnings']
     assert metrics['reached_goal'] is True  # the odometry itself is one stream
+
+
+# Nine levels of nine aliases: 9**9 strings when expanded.
+ALIAS_BOMB = 'a: &a [x, x, x, x, x, x, x, x, x]\n' + ''.join(
+    f'{c}: &{c} [{", ".join(["*" + p] * 9)}]\n'
+    for p, c in zip('abcdefgh', 'bcdefghi', strict=True)
+)
+
+
+@pytest.mark.parametrize(
+    'document',
+    [
+        '[' * 100_000 + ']' * 100_000,
+        ALIAS_BOMB,
+    ],
+    ids=['nested 100000 deep', 'alias bomb'],
+)
+def test_a_hostile_rosbag2_metadata_record_is_not_used(tmp_path, document):
+    """The metadata record's YAML (what gives the counts when there is no summary) read
+    within the safe loader's bounds: not used, never a RecursionError."""
+    entry = hostile_bags.string('serialized_metadata') + hostile_bags.string(document)
+    body = hostile_bags.string('rosbag2') + struct.pack('<I', len(entry)) + entry
+    odom = serialize_message(Odometry())
+    path = tmp_path / 'metadata.mcap'
+    path.write_bytes(
+        hostile_bags.mcap(
+            hostile_bags.schema(1, 'nav_msgs/msg/Odometry'),
+            hostile_bags.channel(1, 1, '/quad/odom'),
+            hostile_bags.chunk([hostile_bags.message(1, 1, odom)]),
+            hostile_bags.record(METADATA, body),
+        )
+    )
+    bag = read_bag(path)
+    assert bag.metadata is None and len(bag.messages) == 1
+    result = run('apf_analyze', str(path))
+    assert result.returncode == 0 and 'Traceback' not in result.stderr, result.stderr[-2000:]

@@ -29,10 +29,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import yaml
 from mcap.records import Statistics
 
 from apf_bag.bag_writer import METADATA_KEY, METADATA_NAME, BagError, parse_qos_profiles
+from apf_common.safe_yaml import YamlError, load_yaml
 
 MCAP_MAGIC = b'\x89MCAP0\r\n'
 # What one chunk may expand to: no chunk this project writes comes near it (512 KiB by
@@ -1048,9 +1048,11 @@ def read_bag(path: str | os.PathLike) -> Bag:
 
 
 def _load_yaml(text: str) -> dict[str, Any] | None:
+    """rosbag2's metadata YAML, read within the safe loader's bounds (an alias bomb, a
+    document nested 100,000 deep); None when it is not one."""
     try:
-        loaded = yaml.safe_load(text)
-    except yaml.YAMLError:
+        loaded = load_yaml(text)
+    except YamlError:
         return None
     if isinstance(loaded, dict) and 'rosbag2_bagfile_information' in loaded:
         loaded = loaded['rosbag2_bagfile_information']
