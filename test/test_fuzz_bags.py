@@ -624,3 +624,19 @@ def test_a_hostile_rosbag2_metadata_record_is_not_used(tmp_path, document):
     assert bag.metadata is None and len(bag.messages) == 1
     result = run('apf_analyze', str(path))
     assert result.returncode == 0 and 'Traceback' not in result.stderr, result.stderr[-2000:]
+
+
+def test_play_leaves_out_a_second_channel_of_another_type(corpus, tmp_path):
+    """A String channel on /quad/odom beside the Odometry one: its bytes would go out as
+    Odometry; apf_play leaves them out with one line."""
+    from apf_bag.play_cli import playable
+
+    original, _ = corpus
+    messages = flight_messages(original)
+    messages.append(('/quad/odom', 'std_msgs/msg/String', 10, serialize_message(String()), 1))
+    bag = read_bag(hostile_bags.write_messages(tmp_path / 'second.mcap', messages))
+    played, lines = playable(bag, dict(bag.channels))
+    assert len(played) == len(messages) - 1
+    assert all(m.channel.type_name == bag.channels[m.topic].type_name for m in played)
+    (line,) = lines
+    assert line.startswith('/quad/odom: 1 message(s) of a second channel') and 'not played' in line

@@ -28,7 +28,7 @@ from builtin_interfaces.msg import Time
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
-from apf_bag.bag_reader import Bag, BagChannel, printable, read_bag
+from apf_bag.bag_reader import Bag, BagChannel, BagMessage, printable, read_bag
 from apf_bag.bag_writer import BagError
 from apf_bag.msg_definitions import message_class
 from apf_common import qos, topics
@@ -129,6 +129,29 @@ def _selected(bag: Bag, wanted: Sequence[str] | None) -> dict[str, BagChannel]:
     return chosen
 
 
+def playable(bag: Bag, channels: dict[str, BagChannel]) -> tuple[list[BagMessage], list[str]]:
+    """The messages of ``channels`` to play, and one line per topic on those left out: a
+    topic's publisher has its first channel's type, so messages of a second channel of
+    another type on it (a merged or hostile bag) would go out as that type, and are not
+    played."""
+    kept, foreign = [], {}
+    for message in bag.messages:
+        channel = channels.get(message.topic)
+        if channel is None:
+            continue
+        if message.channel is not None and message.channel.type_name != channel.type_name:
+            key = (message.topic, message.channel.type_name)
+            foreign[key] = foreign.get(key, 0) + 1
+            continue
+        kept.append(message)
+    lines = [
+        f'{topic}: {n} message(s) of a second channel, of type {type_name or "unknown"}, not '
+        f'{channels[topic].type_name}: not played'
+        for (topic, type_name), n in sorted(foreign.items())
+    ]
+    return kept, lines
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     ros_args: list[str] = []
@@ -160,7 +183,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_DAMAGED
     if not bag.complete:
         print(f'apf_play: warning: {printable(args.bag)}: {bag.problem}', file=sys.stderr)
-    messages = [m for m in bag.messages if m.topic in channels]
+    messages, foreign = playable(bag, channels)
+    for line in foreign:
+        print(f'apf_play: warning: {printable(args.bag)}: {line}', file=sys.stderr)
     stop: list[int] = []
     context = rclpy.context.Context()
     try:
