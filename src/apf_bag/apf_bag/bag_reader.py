@@ -9,6 +9,12 @@ which offset, the topics and messages it held); reading goes on at the next chun
 verifies, so the rest of the bag is read. Every length field is checked against the
 file before anything is sliced or decompressed, so a damaged length costs no memory.
 
+Memory is bounded whatever the file says: only a regular file is opened (a FIFO or a
+device is refused by its type), and it is mapped, not copied; a chunk is decompressed
+PIECE_BYTES at a time and never past its declared size (at most MAX_CHUNK_BYTES); what
+the read keeps is at most MAX_KEPT_RECORDS records and MAX_KEPT_BYTES, past which it
+stops and says so (:attr:`Bag.over_limit`).
+
 The summary at the end of an MCAP file is only an index: every schema, channel and
 message is also in the data section. A file cut off by SIGKILL therefore reads up to its
 last complete chunk (:attr:`Bag.truncated`). :attr:`Bag.complete` is True only for a file
