@@ -465,13 +465,9 @@ def load_flight(
         ).reshape(-1, 3)
         flight.plans.append((_stamp(path.header) or t, poses))
     for t, pose in messages(names.GOAL_POSE):
-        xy = np.array([pose.pose.position.x, pose.pose.position.y])
-        if not np.isfinite(xy).all():
-            flight.warnings.append(
-                f'{names.GOAL_POSE}: a goal with NaN or infinite x, y: not used'
-            )
-            continue
-        flight.goal_poses.append((_stamp(pose.header) or t, xy))
+        flight.goal_poses.append(
+            (_stamp(pose.header) or t, np.array([pose.pose.position.x, pose.pose.position.y]))
+        )
     reference_t, reference_p = array('d'), array('d')
     for _, m in messages(names.REFERENCE):
         if m.points and m.points[0].transforms:
