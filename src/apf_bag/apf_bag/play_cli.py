@@ -9,7 +9,9 @@ it, is republished like any topic, so nodes with ``use_sim_time`` follow the bag
 A damaged bag (a CRC that does not match, a record that cannot be read: its messages
 would be wrong or missing in the middle) is refused with exit status 3, unless
 ``--skip-damaged`` asks for the part that verified, played with a warning. A bag that is
-only cut short (a killed recorder's) is played up to its cut, with a warning.
+only cut short (a killed recorder's), or holds more than the reader keeps in memory, is
+played up to its cut, with a warning. A path that is not a regular file (a FIFO,
+``/dev/zero``) is refused before it is read (exit status 2).
 """
 
 from __future__ import annotations
@@ -26,7 +28,7 @@ from builtin_interfaces.msg import Time
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
-from apf_bag.bag_reader import Bag, BagChannel, read_bag
+from apf_bag.bag_reader import Bag, BagChannel, BagMessage, printable, read_bag
 from apf_bag.bag_writer import BagError
 from apf_bag.msg_definitions import message_class
 from apf_common import qos, topics
@@ -127,6 +129,29 @@ def _selected(bag: Bag, wanted: Sequence[str] | None) -> dict[str, BagChannel]:
     return chosen
 
 
+def playable(bag: Bag, channels: dict[str, BagChannel]) -> tuple[list[BagMessage], list[str]]:
+    """The messages of ``channels`` to play, and one line per topic on those left out: a
+    topic's publisher has its first channel's type, so messages of a second channel of
+    another type on it (a merged or hostile bag) would go out as that type, and are not
+    played."""
+    kept, foreign = [], {}
+    for message in bag.messages:
+        channel = channels.get(message.topic)
+        if channel is None:
+            continue
+        if message.channel is not None and message.channel.type_name != channel.type_name:
+            key = (message.topic, message.channel.type_name)
+            foreign[key] = foreign.get(key, 0) + 1
+            continue
+        kept.append(message)
+    lines = [
+        f'{topic}: {n} message(s) of a second channel, of type {type_name or "unknown"}, not '
+        f'{channels[topic].type_name}: not played'
+        for (topic, type_name), n in sorted(foreign.items())
+    ]
+    return kept, lines
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     ros_args: list[str] = []
@@ -144,18 +169,23 @@ def main(argv: Sequence[str] | None = None) -> int:
         channels = _selected(bag, args.topics)
         classes = {t: message_class(c.type_name) for t, c in channels.items()}
     except (BagError, ValueError) as err:
-        print(f'apf_play: {err}', file=sys.stderr)
+        print(f'apf_play: {printable(err)}', file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except MemoryError:  # the reader's limits keep far below; a machine short of memory
+        print(f'apf_play: {printable(args.bag)}: not enough memory to read it', file=sys.stderr)
         return EXIT_BAD_INPUT
     if bag.damaged and not args.skip_damaged:
         print(
-            f'apf_play: {args.bag}: damaged, not played (--skip-damaged plays what '
+            f'apf_play: {printable(args.bag)}: damaged, not played (--skip-damaged plays what '
             f'verified): {bag.problem}',
             file=sys.stderr,
         )
         return EXIT_DAMAGED
     if not bag.complete:
-        print(f'apf_play: warning: {args.bag}: {bag.problem}', file=sys.stderr)
-    messages = [m for m in bag.messages if m.topic in channels]
+        print(f'apf_play: warning: {printable(args.bag)}: {bag.problem}', file=sys.stderr)
+    messages, foreign = playable(bag, channels)
+    for line in foreign:
+        print(f'apf_play: warning: {printable(args.bag)}: {line}', file=sys.stderr)
     stop: list[int] = []
     context = rclpy.context.Context()
     try:
