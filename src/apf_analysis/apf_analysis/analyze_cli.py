@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import json
-import math
 import sys
 from collections.abc import Sequence
 
@@ -17,9 +15,10 @@ from apf_analysis.analyze import (
     format_fleet_summary,
     format_summary,
 )
-from apf_bag.bag_reader import printable, read_bag
+from apf_bag.bag_reader import read_bag
 from apf_bag.bag_writer import BagError
 from apf_common.argtypes import positive_float
+from apf_common.untrusted import json_text, printable
 
 EXIT_BAD_INPUT = 2
 EXIT_NOTHING_PLOTTED = 3
@@ -83,17 +82,6 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _clean(value):
-    """JSON without NaN/inf (not valid JSON): they become null."""
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    if isinstance(value, dict):
-        return {k: _clean(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_clean(v) for v in value]
-    return value
-
-
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     scenario = None
@@ -145,7 +133,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         if not written:
             status = EXIT_NOTHING_PLOTTED
     if args.json:
-        print(json.dumps(_clean(metrics), indent=2))
+        print(json_text(metrics, indent=2))
     else:
         print(format_fleet_summary(metrics) if flights is not None else format_summary(metrics))
         for plot in metrics.get('plots', []):

@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import mmap
 import os
-import stat
 import struct
 import zlib
 from collections.abc import Iterator
@@ -39,6 +38,7 @@ from mcap.records import Statistics
 
 from apf_bag.bag_writer import METADATA_KEY, METADATA_NAME, BagError, parse_qos_profiles
 from apf_common.safe_yaml import YamlError, load_yaml
+from apf_common.untrusted import file_kind
 
 MCAP_MAGIC = b'\x89MCAP0\r\n'
 # What one chunk may expand to: no chunk this project writes comes near it (512 KiB by
@@ -988,28 +988,6 @@ def _metadata_counts(metadata: dict[str, Any]) -> dict[str, int] | None:
     return counts
 
 
-def printable(text: str) -> str:
-    """``text`` with its control characters escaped (``\\n``, ``\\x00``): a file name
-    that holds a newline still makes one line."""
-    return ''.join(c if c.isprintable() else repr(c)[1:-1] for c in str(text))
-
-
-FILE_KINDS = (
-    (stat.S_ISDIR, 'a directory'),
-    (stat.S_ISFIFO, 'a FIFO'),
-    (stat.S_ISCHR, 'a character device'),
-    (stat.S_ISBLK, 'a block device'),
-    (stat.S_ISSOCK, 'a socket'),
-)
-
-
-def _not_regular(mode: int) -> str | None:
-    """What a file of ``mode`` is when it is not a regular file (None when it is)."""
-    if stat.S_ISREG(mode):
-        return None
-    return next((kind for test, kind in FILE_KINDS if test(mode)), 'not a regular file')
-
-
 def open_bag_file(path: Path) -> bytes | mmap.mmap:
     """The bytes of the bag file at ``path``, mapped read-only (nothing is copied into
     memory). Only a regular file is opened, so a FIFO never blocks and ``/dev/zero`` is
@@ -1017,12 +995,12 @@ def open_bag_file(path: Path) -> bytes | mmap.mmap:
     on the file opened (``O_NONBLOCK``: a FIFO put in its place meanwhile does not block).
     Raises :class:`BagError`."""
     try:
-        kind = _not_regular(os.stat(path).st_mode)
+        kind = file_kind(os.stat(path).st_mode)
         if kind is None:
             fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | os.O_CLOEXEC)
             try:
                 info = os.fstat(fd)
-                kind = _not_regular(info.st_mode)
+                kind = file_kind(info.st_mode)
                 if kind is None:
                     if info.st_size == 0:
                         return b''

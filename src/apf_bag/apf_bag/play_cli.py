@@ -28,7 +28,7 @@ from builtin_interfaces.msg import Time
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
-from apf_bag.bag_reader import Bag, BagChannel, BagMessage, printable, read_bag
+from apf_bag.bag_reader import Bag, BagChannel, BagMessage, read_bag
 from apf_bag.bag_writer import BagError
 from apf_bag.msg_definitions import message_class
 from apf_common import qos, topics
@@ -37,6 +37,7 @@ from apf_common.dds import use_discovery_profile
 from apf_common.node_main import check_command_line
 from apf_common.params import ParameterError
 from apf_common.ros_args import RosArgsError
+from apf_common.untrusted import printable
 
 # Recorded publisher QoS has no history depth (DDS does not announce it): keep enough
 # that a latched topic still hands late joiners what it published.

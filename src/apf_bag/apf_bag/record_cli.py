@@ -121,7 +121,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def recover(source: str, output: str | None) -> int:
-    from apf_bag.bag_reader import printable, recover_bag
+    from apf_bag.bag_reader import recover_bag
+    from apf_common.untrusted import printable
 
     target = output or str(Path(source).with_suffix('')) + '.recovered.mcap'
     try:

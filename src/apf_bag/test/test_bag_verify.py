@@ -15,7 +15,7 @@ from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
 
 from apf_bag import bag_reader
-from apf_bag.bag_reader import MAX_CHUNK_BYTES, printable, read_bag, recover_bag
+from apf_bag.bag_reader import MAX_CHUNK_BYTES, read_bag, recover_bag
 from apf_bag.bag_writer import BagError, BagWriter
 from apf_bag.recorder import clock_time_ns
 
@@ -291,8 +291,3 @@ def test_a_chunk_with_a_record_a_chunk_cannot_hold_is_damaged(tmp_path):
     bag = read_bag(path)
     (damage,) = bag.damage
     assert 'a header record inside it' in damage.detail and not bag.complete
-
-
-def test_printable_escapes_control_characters():
-    assert printable('bags/two\nlines\x00\x1b.mcap') == 'bags/two\\nlines\\x00\\x1b.mcap'
-    assert printable('plain é.mcap') == 'plain é.mcap'

@@ -34,7 +34,6 @@ from __future__ import annotations
 import contextlib
 import errno
 import fcntl
-import json
 import os
 import signal
 import sys
@@ -61,6 +60,7 @@ from apf_common.dds import use_discovery_profile
 from apf_common.ros_args import RosArgsError, read_params_file
 from apf_common.safe_yaml import excerpt
 from apf_common.sim_status import command_counts, command_warning
+from apf_common.untrusted import control_character, json_text, printable
 from apf_mission.cpu_placement import describe, place, placement, usable_cpus
 from apf_mission.mission_checks import (
     DOMAIN_VARIABLE,
@@ -74,8 +74,6 @@ from apf_mission.mission_checks import (
     check_owned,
     check_path_name,
     check_regular_file,
-    control_character,
-    printable,
     ros_domain_id,
 )
 from apf_mission.mission_core import (
@@ -450,7 +448,7 @@ def write_report(
     """Write ``report.json`` beside the bag, else in :func:`fallback_report_dir` (under
     ``fallback``); never a partial file (written aside, then renamed). Returns (where it
     went, why it is not beside the bag / not anywhere)."""
-    text = json.dumps(summary, indent=2) + '\n'
+    text = json_text(summary, indent=2) + '\n'
     errors = []
     for folder in (report_dir, fallback_report_dir(report_dir, fallback)):
         target = folder / 'report.json'
@@ -1480,7 +1478,7 @@ class Mission:
         )
         try:
             summary = result.summary()
-            json.dumps(summary)
+            json_text(summary)
         except Exception as err:  # a bug: the verdict and what is known still go out
             summary = essential_summary(result, f'{type(err).__name__}: {err}')
         try:

@@ -6,7 +6,8 @@ numbers of :class:`apf_mission.mission.MissionConfig` against the ranges of the 
 parameters they become, the parameters the mission sets itself, the bag's name, the
 files the nodes will read (regular files only, looked at with ``stat`` before they are
 opened) and the command lines (no control character may reach a process). Nothing here
-starts a process or joins a ROS graph. :func:`printable` is how user text is shown.
+starts a process or joins a ROS graph. User text is shown through
+``apf_common.untrusted.printable``.
 """
 
 from __future__ import annotations
@@ -15,13 +16,13 @@ import importlib
 import math
 import os
 import re
-import stat
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
 from apf_common.params import ParamSpec
 from apf_common.safe_yaml import MAX_BYTES, excerpt
+from apf_common.untrusted import control_character, file_kind, printable
 
 
 class MissionConfigError(ValueError):
@@ -35,30 +36,6 @@ class MissionConfigError(ValueError):
 
 
 # -- what the terminal is shown -----------------------------------------------------------
-
-# Characters that move the cursor, clear the screen or reorder what follows (C0, DEL, C1,
-# and the bidirectional overrides and isolates): shown escaped, never raw.
-_UNPRINTABLE = re.compile('[\x00-\x1f\x7f-\x9f\u202a-\u202e\u2066-\u2069]')
-
-
-def _escaped(match: re.Match) -> str:
-    code = ord(match.group())
-    return f'\\x{code:02x}' if code < 0x100 else f'\\u{code:04x}'
-
-
-def printable(text: str, newlines: bool = False) -> str:
-    """``text`` with every control character escaped (``\\x1b``, ``\\u202e``); with
-    ``newlines``, line breaks are kept (a note of several lines)."""
-    if newlines:
-        return '\n'.join(printable(line) for line in text.split('\n'))
-    return _UNPRINTABLE.sub(_escaped, text)
-
-
-def control_character(text: str) -> str | None:
-    """The first control character of ``text``, as ``U+001B``; None when it has none."""
-    found = _UNPRINTABLE.search(text)
-    return None if found is None else f'U+{ord(found.group()):04X}'
-
 
 # -- the ROS domain -----------------------------------------------------------------------
 
@@ -240,26 +217,13 @@ def check_regular_file(path: str, what: str) -> None:
         info = os.stat(path)
     except OSError as err:
         raise MissionConfigError(f'{shown}: cannot read: {err.strerror or err}') from None
-    if not stat.S_ISREG(info.st_mode):
-        kind = _file_kind(info.st_mode)
+    kind = file_kind(info.st_mode)
+    if kind is not None:
         raise MissionConfigError(f'{shown}: not a regular file ({kind})')
     if info.st_size > MAX_BYTES:
         raise MissionConfigError(f'{shown}: {info.st_size} bytes: larger than {MAX_BYTES} bytes')
     if not os.access(path, os.R_OK):
         raise MissionConfigError(f'{shown}: cannot read: permission denied')
-
-
-def _file_kind(mode: int) -> str:
-    for test, kind in (
-        (stat.S_ISDIR, 'a directory'),
-        (stat.S_ISFIFO, 'a FIFO'),
-        (stat.S_ISCHR, 'a character device'),
-        (stat.S_ISBLK, 'a block device'),
-        (stat.S_ISSOCK, 'a socket'),
-    ):
-        if test(mode):
-            return kind
-    return 'not a file'
 
 
 # -- the bag's name -----------------------------------------------------------------------

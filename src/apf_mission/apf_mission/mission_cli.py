@@ -3,14 +3,14 @@
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
 
 from apf_common.argtypes import non_negative_float, positive_float
-from apf_mission.mission_checks import MissionConfigError, printable
+from apf_common.untrusted import json_text, printable
+from apf_mission.mission_checks import MissionConfigError
 from apf_mission.mission_core import EXIT_BAD_INPUT, GoalCriteria, Limits, Outcome
 from apf_world.scenario import ScenarioError, load_scenario
 
@@ -274,9 +274,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return refuse(f'cannot write the bag or the report: {err.strerror or err}')
     if args.json:
         try:
-            text = json.dumps(result.summary(), indent=2)
+            text = json_text(result.summary(), indent=2)
         except Exception as err:  # a bug: the verdict still goes out, as in report.json
-            text = json.dumps(essential_summary(result, f'{type(err).__name__}: {err}'))
+            text = json_text(essential_summary(result, f'{type(err).__name__}: {err}'))
     else:
         text = format_report(result)
     try:

@@ -34,6 +34,7 @@ from apf_common.limits import (  # what a scenario may ask for (docs/scenarios.m
     MIN_LENGTH,
 )
 from apf_common.safe_yaml import excerpt, read_yaml_file
+from apf_common.untrusted import control_character
 from apf_world.geometry import polygon_is_simple, polygon_signed_distance
 from apf_world.walls import WALL_NAMES, wall_gaps
 
@@ -52,9 +53,6 @@ VEHICLE_NAME = re.compile(rf'(?=.{{1,{MAX_VEHICLE_NAME}}}$)[A-Za-z](?:_?[A-Za-z0
 # The scenario's name becomes part of file names (the bag's): plain, never hidden, never
 # taken for an option.
 SCENARIO_NAME = re.compile(rf'(?=.{{1,{MAX_SCENARIO_NAME}}}$)[A-Za-z0-9_][A-Za-z0-9_.-]*')
-# Control characters (C0, DEL, C1) and the invisible ones that reorder or hide text (bidi
-# overrides, zero-width, line separators, BOM): refused in every string of a scenario.
-CONTROL = re.compile(r'[\x00-\x1f\x7f-\x9f\u200b-\u200f\u2028-\u202e\u2060-\u206f\ufeff]')
 # The nodes of a vehicle that a scenario may give parameters to.
 VEHICLE_NODES = ('planner', 'controller', 'monitor')
 
@@ -281,14 +279,13 @@ def _vector(value: Any, key: str, **limits: Any) -> np.ndarray:
 
 
 def _plain_string(value: Any, key: str, what: str = 'a non-empty string') -> str:
-    """A non-empty string without control characters (NUL, ESC, ...), or refused."""
+    """A non-empty string without control characters (``apf_common.untrusted.CONTROL``:
+    NUL, ESC, bidi overrides, ...), or refused."""
     if not isinstance(value, str) or not value:
         raise ScenarioError(f'{key}: expected {what}, got {excerpt(value)}')
-    bad = CONTROL.search(value)
+    bad = control_character(value)
     if bad:
-        raise ScenarioError(
-            f'{key}: has a control character ({bad.group()!r} at {bad.start()}): refused'
-        )
+        raise ScenarioError(f'{key}: has a control character ({bad}): refused')
     return value
 
 
