@@ -8,7 +8,7 @@ Published latched on ``mission/status`` (:data:`apf_common.topics.MISSION_STATUS
 - ``name``: ``mission``; ``hardware_id``: the vehicle's namespace (``/`` for none);
 - ``message``: the phase, one of :data:`PHASES`;
 - ``level``: OK while waiting or flying and when reached, WARN when timed out, ERROR when
-  collided;
+  collided or failed (sim time stopped advancing while flying);
 - ``values`` (strings): ``phase``, ``reason``, ``goal_x``, ``goal_y``, ``goal_z`` (m),
   ``distance_to_goal_m``, ``sim_time_s`` (when this status was made), ``flight_start_s``
   (sim time when the vehicle was first seen flying) and ``verdict_time_s`` (sim time of
@@ -22,6 +22,7 @@ fields.
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -31,13 +32,17 @@ FLYING = 'flying'
 REACHED = 'reached'
 COLLIDED = 'collided'
 TIMED_OUT = 'timed_out'
-PHASES = (WAITING, FLYING, REACHED, COLLIDED, TIMED_OUT)
-TERMINAL = (REACHED, COLLIDED, TIMED_OUT)
+FAILED = 'failed'  # the flight cannot go on: sim time stopped advancing while flying
+PHASES = (WAITING, FLYING, REACHED, COLLIDED, TIMED_OUT, FAILED)
+TERMINAL = (REACHED, COLLIDED, TIMED_OUT, FAILED)
 NAME = 'mission'
 
 # diagnostic_msgs/DiagnosticStatus levels
 OK, WARN, ERROR = 0, 1, 2
-LEVELS = {WAITING: OK, FLYING: OK, REACHED: OK, COLLIDED: ERROR, TIMED_OUT: WARN}
+LEVELS = {WAITING: OK, FLYING: OK, REACHED: OK, COLLIDED: ERROR, TIMED_OUT: WARN, FAILED: ERROR}
+# The line the mission monitor logs at its verdict; a launch file reads it from the
+# monitor's output (apf_mission.launch_judge).
+_VERDICT_LINE = re.compile(r'\bmission (' + '|'.join(TERMINAL) + r'): (.*)$')
 
 
 @dataclass(frozen=True)
@@ -77,6 +82,22 @@ class MissionStatus:
 
 def _number(value: float | None) -> str:
     return '' if value is None or not math.isfinite(value) else repr(float(value))
+
+
+def verdict_line(phase: str, reason: str) -> str:
+    """The monitor's log line at its verdict: ``mission reached: hovering at the goal ...``."""
+    if phase not in TERMINAL:
+        raise ValueError(f'{phase!r} is not a verdict')
+    return f'mission {phase}: ' + ' '.join(reason.split())
+
+
+def parse_verdict_line(line: str) -> tuple[str, str] | None:
+    """(phase, reason) of a verdict line (:func:`verdict_line`) anywhere in ``line`` (a log
+    line with its severity, time and logger before it), else None."""
+    found = _VERDICT_LINE.search(line)
+    if found is None:
+        return None
+    return found.group(1), found.group(2).strip()
 
 
 def _parse_number(text: str) -> float | None:

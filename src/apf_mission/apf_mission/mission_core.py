@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from apf_common.hover import GoalCriteria, HoverDetector
-from apf_common.mission_status import COLLIDED, REACHED, MissionStatus
+from apf_common.mission_status import COLLIDED, FAILED, REACHED, MissionStatus
 from apf_common.planner_events import FALLBACK, event_kind
 
 # The hover-at-goal rule (GoalCriteria, HoverDetector) lives in apf_common, since
@@ -66,6 +66,9 @@ class Limits:
     wall_time: float = 900.0  # s of wall time for the whole flight
     startup: float = 90.0  # wall s until the first odometry
     stall: float = 60.0  # wall s without sim time advancing
+    # False: the stall is counted only once sim time has moved (a start gate may hold the
+    # first stamp for as long as its nodes take to come; the monitor node's case).
+    stall_from_start: bool = True
 
 
 class MissionJudge:
@@ -128,9 +131,11 @@ class MissionJudge:
             self.goal = np.asarray(status.goal, dtype=float)
         if not status.terminal or self._verdict is not None:
             return
-        outcome = {REACHED: Outcome.REACHED, COLLIDED: Outcome.COLLIDED}.get(
-            status.phase, Outcome.TIMEOUT
-        )
+        outcome = {
+            REACHED: Outcome.REACHED,
+            COLLIDED: Outcome.COLLIDED,
+            FAILED: Outcome.NODE_FAILED,
+        }.get(status.phase, Outcome.TIMEOUT)
         sim_time = status.verdict_time_s if status.verdict_time_s is not None else self.sim_time
         self._verdict = Verdict(outcome, status.reason or status.phase, sim_time)
 
@@ -208,8 +213,15 @@ class MissionJudge:
                     Outcome.NODE_FAILED,
                     f'no odometry from the simulator within {lim.startup:g} s',
                 )
-        elif wall - self._last_advance_wall > lim.stall:
-            cause = 'no plan from the planner' if self.plans == 0 else 'no rotor commands?'
+        elif wall - self._last_advance_wall > lim.stall and (
+            lim.stall_from_start or self.sim_time > self.first_sim_time
+        ):
+            if self.plans:
+                cause = 'no rotor commands?'
+            elif self.sim_time == self.first_sim_time:
+                cause = 'no plan from the planner'
+            else:
+                cause = 'the simulator stopped, or waits for a command'
             self._verdict = Verdict(
                 Outcome.NODE_FAILED,
                 f'sim time stalled at {self.sim_time:.2f} s for {lim.stall:g} s ({cause})',

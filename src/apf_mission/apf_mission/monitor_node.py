@@ -5,10 +5,12 @@ the goal and slow for long enough, a collision reported by the simulator, a sim-
 wall-clock limit), as a node, so that a launch file, ``ros2 run`` and ``apf_mission`` fly
 the same graph (docs/mission.md). It publishes the phase latched on ``mission/status``
 (``diagnostic_msgs/DiagnosticStatus``, contract in docs/interfaces.md): ``waiting`` until
-sim time moves, ``flying``, then the verdict, ``reached``, ``collided`` or ``timed_out``.
-At the verdict it logs it on /rosout; the simulator, which listens, holds its clock, and
-the node exits (``exit_on_verdict``) with status 0 when the goal was reached and 1
-otherwise, which ends a launch.
+sim time moves, ``flying``, then the verdict, ``reached``, ``collided``, ``timed_out``, or
+``failed`` when sim time stops advancing while flying (for ``stall_limit`` wall seconds:
+the simulator died or hangs). At the verdict it logs it (one line,
+:func:`apf_common.mission_status.verdict_line`, which a launch file reads) on /rosout; the
+simulator, which listens, holds its clock, and the node exits (``exit_on_verdict``) with
+``apf_mission``'s status for it: 0 reached, 1 collided or timed out, 3 failed.
 """
 
 from __future__ import annotations
@@ -79,13 +81,22 @@ PARAMS = (
         max=60.0,
         unit='s',
     ),
-    ParamSpec('exit_on_verdict', True, 'exit after the verdict (0 reached, 1 not)'),
+    ParamSpec(
+        'stall_limit',
+        Limits().stall,
+        'failed when sim time stands still this long (wall) while flying',
+        min=0.1,
+        max=1e6,
+        unit='s',
+    ),
+    ParamSpec('exit_on_verdict', True, 'exit after the verdict (0 reached, 1 not, 3 failed)'),
 )
 
 PHASE_OF = {
     Outcome.REACHED: ms.REACHED,
     Outcome.COLLIDED: ms.COLLIDED,
     Outcome.TIMEOUT: ms.TIMED_OUT,
+    Outcome.NODE_FAILED: ms.FAILED,
 }
 
 
@@ -103,9 +114,15 @@ class MonitorNode(Node):
             raise ParameterError(f'parameter scenario_file: {err}') from None
         self.scenario = scenario
         criteria = GoalCriteria(p['goal_tolerance'], p['hold_speed'], p['hold_time'])
-        # Start-up and stalls are the launcher's to watch (apf_mission does); the judge
-        # here only says whether the flight reached its goal.
-        limits = Limits(p['sim_time_limit'], p['wall_time_limit'], math.inf, math.inf)
+        # Start-up is the launcher's to watch (apf_mission does; by hand the nodes may come
+        # in any order); a stall counts once sim time moved (the start gate holds t_0).
+        limits = Limits(
+            p['sim_time_limit'],
+            p['wall_time_limit'],
+            startup=math.inf,
+            stall=p['stall_limit'],
+            stall_from_start=False,
+        )
         goal = [float(scenario.goal[0]), float(scenario.goal[1]), float(scenario.altitude)]
         self.judge = MissionJudge(goal, criteria, limits)
         self.phase = ms.WAITING
@@ -113,6 +130,7 @@ class MonitorNode(Node):
         self.flight_start: float | None = None  # sim s of the first odometry
         self._flying_since: float | None = None  # wall s when sim time first moved
         self._verdict_wall: float | None = None
+        self._outcome: Outcome | None = None
         self._last_status = -math.inf
         self.exit_code: int | None = None  # set: the node's main loop ends (run_node)
         self.vehicle = self.get_namespace()
@@ -146,11 +164,18 @@ class MonitorNode(Node):
         speed = math.sqrt(vx * vx + vy * vy + vz * vz)  # body frame: same norm
         if self.flight_start is None:
             self.flight_start = t
-        self.judge.on_odometry(t, odometry.position, speed, self._wall())
-        if self.phase == ms.WAITING and t > self.flight_start:
+        flying = self.phase == ms.WAITING and t > self.flight_start
+        if flying:
             self._flying_since = self._wall()
+        self.judge.on_odometry(t, odometry.position, speed, self._flight_wall())
+        if flying:
             self._set_phase(ms.FLYING, 'sim time is running')
         self._judge()
+
+    def _flight_wall(self) -> float:
+        """Wall s since sim time first moved (the wall-clock limit and the stall count from
+        there); 0 before."""
+        return 0.0 if self._flying_since is None else self._wall() - self._flying_since
 
     def _on_sim_status(self, msg: String) -> None:
         try:
@@ -183,7 +208,7 @@ class MonitorNode(Node):
         now = self._wall()
         if self._verdict_wall is not None:
             if self.params['exit_on_verdict'] and now - self._verdict_wall >= EXIT_GRACE:
-                self.exit_code = 0 if self.phase == ms.REACHED else 1
+                self.exit_code = self._outcome.exit_code
             return
         self._judge()
         if self.phase == ms.FLYING and now - self._last_status >= self.params['status_period']:
@@ -193,19 +218,18 @@ class MonitorNode(Node):
     def _judge(self) -> None:
         if self._verdict_wall is not None:
             return
-        # The wall-clock limit counts from the first motion of sim time.
-        wall = 0.0 if self._flying_since is None else self._wall() - self._flying_since
-        verdict = self.judge.verdict(wall)
+        verdict = self.judge.verdict(self._flight_wall())
         if verdict is None:
             return
-        phase = PHASE_OF.get(verdict.outcome, ms.TIMED_OUT)
+        phase = PHASE_OF[verdict.outcome]
         self._verdict_wall = self._wall()
+        self._outcome = verdict.outcome
         self._set_phase(phase, verdict.reason)
         log = self.get_logger()
-        text = f'mission {phase}: {verdict.reason}'
+        text = ms.verdict_line(phase, verdict.reason)
         if phase == ms.REACHED:
             log.info(text)
-        elif phase == ms.COLLIDED:
+        elif phase in (ms.COLLIDED, ms.FAILED):
             log.error(text)
         else:
             log.warning(text)

@@ -5,16 +5,25 @@
 
 The simulator, planner, controller, mission monitor and (``record:=true``) recorder, with
 the command lines of ``apf_mission.mission.node_commands`` (docs/mission.md). The
-scenario is validated before anything starts. The launch ends by itself when the mission
-monitor reaches its verdict (``mission/status``): exit status 0 when the goal was
-reached, 1 when the vehicle collided or the mission timed out. A fleet's scenario
-(``vehicles:``) starts one simulator and per vehicle a planner, a controller and a
-mission monitor in the vehicle's namespace (under ``namespace:=NS`` when given); the
-launch ends when every vehicle's monitor has its verdict, with status 0 when every
-vehicle reached its goal.
+arguments and the scenario are checked before anything starts (a refusal: one line, exit
+status 2). A fleet's scenario (``vehicles:``) starts one simulator and per vehicle a
+planner, a controller and a mission monitor in the vehicle's namespace.
+
+Every node is needed: what ends the launch, with which exit status and which one line, is
+decided by :class:`apf_mission.launch_judge.LaunchJudge` (``apf_mission``'s statuses):
+every monitor's verdict (0 when every vehicle reached its goal, 1 when one collided or
+timed out), any node's exit before that (3; 2 when it refused its parameters), a monitor's
+``failed`` verdict (sim time stopped while flying: 3), a Ctrl-C (130). ``launch`` itself
+exits 0 or 1 only, so the decided status is given at the process's exit (an ``atexit``
+hook, after ``launch`` has stopped every node).
 """
 
 from __future__ import annotations
+
+import atexit
+import logging
+import os
+import sys
 
 from launch import LaunchDescription
 from launch.actions import (
@@ -25,12 +34,15 @@ from launch.actions import (
     RegisterEventHandler,
     SetEnvironmentVariable,
 )
-from launch.event_handlers import OnProcessExit
+from launch.event_handlers import OnProcessExit, OnProcessIO, OnShutdown
 from launch.events import Shutdown
+from launch.logging import get_logger
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
+from apf_bag.bag_writer import BagError
 from apf_common.dds import PROFILES_VARIABLE, use_discovery_profile
+from apf_mission.launch_judge import EXIT_BAD_INPUT, LaunchEnd, LaunchJudge, read_arguments
 from apf_mission.mission import MissionConfig, node_of, validate
 
 ARGUMENTS = (
@@ -41,31 +53,63 @@ ARGUMENTS = (
     ('use_lockstep', 'true', 'advance sim time only when the control command arrived'),
     ('rate', '0.0', 'sim seconds per wall second; 0: as fast as the machine allows'),
 )
+LOGGER = 'apf_mission'
 
 
-def _flag(context, name: str) -> bool:
-    value = LaunchConfiguration(name).perform(context).strip().lower()
-    if value not in ('true', 'false'):
-        raise ValueError(f'{name}:={value}: expected true or false')
-    return value == 'true'
+class _Ending:
+    """How this launch ends: the judge's decision, given as the process's exit status."""
+
+    def __init__(self) -> None:
+        self.judge: LaunchJudge | None = None
+        self.refusal: LaunchEnd | None = None
+        self.armed = False
+
+    def arm(self) -> None:
+        """Give the decided status at the process's exit (once, for a real launch)."""
+        if not self.armed:
+            self.armed = True
+            atexit.register(self.exit)
+
+    def status(self) -> int:
+        if self.refusal is not None:
+            return self.refusal.status
+        return 0 if self.judge is None else self.judge.exit_status()
+
+    def exit(self) -> None:
+        """At the interpreter's exit (``launch`` has stopped every node): a status other
+        than 0 replaces ``launch``'s own (0, or 1 after an error of its own)."""
+        status = self.status()
+        if status == 0:
+            return
+        logging.shutdown()
+        for stream in (sys.stdout, sys.stderr):
+            stream.flush()
+        os._exit(status)
+
+
+_ENDING = _Ending()
 
 
 def _nodes(context):
-    scenario = LaunchConfiguration('scenario').perform(context) or None
-    bag = LaunchConfiguration('bag').perform(context) or None
-    namespace = LaunchConfiguration('namespace').perform(context)
-    rate_text = LaunchConfiguration('rate').perform(context)
     try:
-        rate = float(rate_text)
-    except ValueError:
-        raise ValueError(f'rate:={rate_text}: expected a number') from None
-    record = _flag(context, 'record')
+        return _start(context)
+    except (ValueError, OSError, BagError) as err:  # nothing started
+        end = LaunchEnd(EXIT_BAD_INPUT, f'mission.launch.py: {err}')
+        _ENDING.refusal = end
+        get_logger(LOGGER).error(end.line)
+        return [EmitEvent(event=Shutdown(reason=end.line))]
+
+
+def _start(context):
+    text = {name: LaunchConfiguration(name).perform(context) for name, _, _ in ARGUMENTS}
+    arguments = read_arguments(text)
+    namespace = text['namespace']
     config = MissionConfig(
-        scenario_path=scenario,
-        bag=bag,
-        record=record,
-        lockstep=_flag(context, 'use_lockstep'),
-        real_time_factor=rate,
+        scenario_path=text['scenario'] or None,
+        bag=text['bag'] or None,
+        record=arguments.record,
+        lockstep=arguments.lockstep,
+        real_time_factor=arguments.rate,
         watch_in_process=False,  # no apf_mission process here: its monitor is not awaited
     )
     setup = validate(config)  # a bad scenario or an existing bag: nothing starts
@@ -80,12 +124,15 @@ def _nodes(context):
     # (apf_common.dds); the nodes get it from their environment.
     profile = use_discovery_profile(len(setup.commands))
     actions.append(SetEnvironmentVariable(PROFILES_VARIABLE, profile))
-    if record:
+    if arguments.record:
         actions.append(LogInfo(msg=f'recording to {setup.bag}'))
-    monitors = []
-    for key, command in setup.commands.items():
+    commands = setup.commands
+    monitors = [c.name for key, c in commands.items() if node_of(key) == 'monitor']
+    judge = LaunchJudge({c.name: c.executable for c in commands.values()}, monitors)
+    _ENDING.judge = judge
+    for command in commands.values():
         params = dict(command.params)
-        if node_of(key) == 'monitor':
+        if command.name in monitors:
             params['exit_on_verdict'] = True  # its exit ends the launch
         node = Node(
             package=command.package,
@@ -96,14 +143,8 @@ def _nodes(context):
             remappings=list(command.remaps.items()),
             output='screen',
         )
-        if node_of(key) == 'monitor':
-            monitors.append((command.name, node))
-        actions.append(node)
-    verdicts = _Verdicts(len(monitors))
-    actions += [
-        RegisterEventHandler(OnProcessExit(target_action=node, on_exit=verdicts.handler(name)))
-        for name, node in monitors
-    ]
+        actions += [node, *_watch(judge, command.name, node)]
+    actions.append(RegisterEventHandler(OnShutdown(on_shutdown=_on_shutdown(judge))))
     return actions
 
 
@@ -112,31 +153,36 @@ def _within(outer: str, vehicle: str) -> str:
     return vehicle or outer
 
 
-class _Verdicts:
-    """The monitors' exits (each at its vehicle's verdict): the launch ends at the last."""
+def _watch(judge: LaunchJudge, name: str, node: Node) -> list[RegisterEventHandler]:
+    """The handlers that tell ``judge`` of the node's output and exit."""
 
-    def __init__(self, monitors: int) -> None:
-        self.waiting = monitors
-        self.failed: list[str] = []
+    def output(event) -> None:
+        judge.on_output(name, event.text)
 
-    def handler(self, name: str):
-        return lambda event, context: self.on_exit(name, event.returncode)
+    def exited(event, _context):
+        return _end(judge.on_exit(name, event.returncode))
 
-    def on_exit(self, name: str, returncode: int):
-        self.waiting -= 1
-        if returncode != 0:
-            self.failed.append(f'{name} exited with {returncode}')
-        if self.waiting > 0:
-            return None
-        if not self.failed:
-            return [
-                LogInfo(msg='mission reached: shutting down'),
-                EmitEvent(event=Shutdown(reason='mission reached')),
-            ]
-        # An exception ends the launch with a non-zero status (launch's own convention).
-        raise RuntimeError(
-            f'mission not reached ({"; ".join(self.failed)}): see the verdicts above'
-        )
+    return [
+        RegisterEventHandler(OnProcessIO(target_action=node, on_stdout=output, on_stderr=output)),
+        RegisterEventHandler(OnProcessExit(target_action=node, on_exit=exited)),
+    ]
+
+
+def _on_shutdown(judge: LaunchJudge):
+    def handler(event, _context) -> None:
+        if getattr(event, 'due_to_sigint', False):
+            _end(judge.on_interrupt('SIGINT (Ctrl-C)'), shutdown=False)
+
+    return handler
+
+
+def _end(end: LaunchEnd | None, shutdown: bool = True):
+    """The judge's end, if it decided one: its line, then (``shutdown``) stop every node."""
+    if end is None:
+        return None
+    logger = get_logger(LOGGER)
+    (logger.info if end.status == 0 else logger.error)(end.line)
+    return [EmitEvent(event=Shutdown(reason=end.line))] if shutdown else None
 
 
 def generate_launch_description() -> LaunchDescription:
@@ -144,4 +190,5 @@ def generate_launch_description() -> LaunchDescription:
         DeclareLaunchArgument(name, default_value=default, description=text)
         for name, default, text in ARGUMENTS
     ]
+    _ENDING.arm()
     return LaunchDescription([*declared, OpaqueFunction(function=_nodes)])

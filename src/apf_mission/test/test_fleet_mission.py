@@ -369,7 +369,19 @@ class _Recorded:
         self.args, self.kwargs = args, kwargs
 
 
-def load_launch_file(monkeypatch, arguments: dict[str, str]):
+class _Logger:
+    def __init__(self, name, lines):
+        self.name, self.lines = name, lines
+
+    def info(self, text):
+        self.lines.append(('info', text))
+
+    def error(self, text):
+        self.lines.append(('error', text))
+
+
+def load_launch_file(monkeypatch, arguments: dict[str, str], lines: list | None = None):
+    """The launch file over stand-ins; ``lines``: where its logger's lines go."""
     import importlib.util
     import sys
     import types
@@ -380,6 +392,8 @@ def load_launch_file(monkeypatch, arguments: dict[str, str]):
 
         def perform(self, _context):
             return arguments.get(self.name, '')
+
+    lines = [] if lines is None else lines
 
     modules = {
         'launch': {'LaunchDescription': _Recorded},
@@ -394,8 +408,12 @@ def load_launch_file(monkeypatch, arguments: dict[str, str]):
                 'SetEnvironmentVariable',
             )
         },
-        'launch.event_handlers': {'OnProcessExit': type('OnProcessExit', (_Recorded,), {})},
+        'launch.event_handlers': {
+            name: type(name, (_Recorded,), {})
+            for name in ('OnProcessExit', 'OnProcessIO', 'OnShutdown')
+        },
         'launch.events': {'Shutdown': type('Shutdown', (_Recorded,), {})},
+        'launch.logging': {'get_logger': lambda name: _Logger(name, lines)},
         'launch.substitutions': {'LaunchConfiguration': LaunchConfiguration},
         'launch_ros': {},
         'launch_ros.actions': {'Node': type('Node', (_Recorded,), {})},
@@ -411,11 +429,33 @@ def load_launch_file(monkeypatch, arguments: dict[str, str]):
     return module
 
 
+class _Event:
+    def __init__(self, returncode=None, text=b'', due_to_sigint=False):
+        self.returncode, self.text, self.due_to_sigint = returncode, text, due_to_sigint
+
+
+def _handlers(actions, kind):
+    """The launch file's handlers of one kind, by the name of the node they watch."""
+    nodes = {id(a): a for a in actions if type(a).__name__ == 'Node'}
+    found = {}
+    for action in actions:
+        if type(action).__name__ != 'RegisterEventHandler':
+            continue
+        handler = action.args[0]
+        if type(handler).__name__ != kind:
+            continue
+        node = nodes.get(id(handler.kwargs.get('target_action')))
+        key = None if node is None else (node.kwargs['namespace'], node.kwargs['executable'])
+        found[key] = handler.kwargs
+    return found
+
+
 def test_the_launch_file_starts_a_fleet_and_ends_at_the_last_verdict(fleet_file, monkeypatch):
     bag = fleet_file.with_name('l.mcap')
+    lines = []
     launch = load_launch_file(
         monkeypatch, {'scenario': str(fleet_file), 'bag': str(bag), 'record': 'true',
-                      'use_lockstep': 'true', 'rate': '0.0'},
+                      'use_lockstep': 'true', 'rate': '0.0'}, lines,
     )  # fmt: skip
     actions = launch._nodes(None)
     nodes = [a.kwargs for a in actions if type(a).__name__ == 'Node']
@@ -430,37 +470,76 @@ def test_the_launch_file_starts_a_fleet_and_ends_at_the_last_verdict(fleet_file,
     )
     monitors = [n for n in nodes if n['executable'] == 'mission_monitor_node']
     assert all(n['parameters'][0]['exit_on_verdict'] is True for n in monitors)
-    handlers = [a for a in actions if type(a).__name__ == 'RegisterEventHandler']
-    assert len(handlers) == 2  # one per vehicle's monitor
-    on_exit = [h.args[0].kwargs['on_exit'] for h in handlers]
-
-    class Exit:
-        def __init__(self, code):
-            self.returncode = code
-
-    assert on_exit[0](Exit(0), None) is None  # uav1 reached: uav2 still flying
-    with pytest.raises(RuntimeError, match='uav2/mission_monitor exited with 1'):
-        on_exit[1](Exit(1), None)
-    # A namespace for a fleet is refused: each vehicle's nodes need /<name>.
+    # Every node's output and exit are watched: any of them can end the launch.
+    exits, outputs = _handlers(actions, 'OnProcessExit'), _handlers(actions, 'OnProcessIO')
+    assert (
+        sorted(exits)
+        == sorted(outputs)
+        == sorted((n['namespace'], n['executable']) for n in nodes)
+    )
+    assert len(_handlers(actions, 'OnShutdown')) == 1
+    uav1, uav2 = (('/' + v, 'mission_monitor_node') for v in ('uav1', 'uav2'))
+    outputs[uav1]['on_stderr'](_Event(text=b'[INFO] [uav1.mission_monitor]: mission reached: h\n'))
+    assert exits[uav1]['on_exit'](_Event(0), None) is None  # uav1 reached: uav2 still flying
+    outputs[uav2]['on_stderr'](_Event(text=b'[ERROR] [x]: mission collided: with uav1\n'))
+    (stop,) = exits[uav2]['on_exit'](_Event(1), None)
+    assert type(stop).__name__ == 'EmitEvent'
+    assert lines[-1] == ('error', 'mission not reached: uav2/mission_monitor collided (with uav1)')
+    assert launch._ENDING.status() == 1
+    # A namespace for a fleet is refused (each vehicle's nodes need /<name>): one line, 2.
     other = load_launch_file(
         monkeypatch, {'scenario': str(fleet_file), 'bag': str(bag.with_name('m.mcap')),
                       'record': 'false', 'use_lockstep': 'true', 'rate': '0', 'namespace': 'x'},
+        lines,
     )  # fmt: skip
-    with pytest.raises(ValueError, match='namespace:=x'):
-        other._nodes(None)
+    assert [type(a).__name__ for a in other._nodes(None)] == ['EmitEvent']
+    assert lines[-1][0] == 'error' and 'namespace:=x' in lines[-1][1]
+    assert other._ENDING.status() == 2
 
 
-def test_the_launch_file_of_one_vehicle_is_as_before(monkeypatch, tmp_path):
+def test_the_launch_file_of_one_vehicle_ends_at_any_nodes_exit(monkeypatch, tmp_path):
+    lines = []
     launch = load_launch_file(
         monkeypatch, {'bag': str(tmp_path / 'o.mcap'), 'record': 'false',
-                      'use_lockstep': 'true', 'rate': '0', 'namespace': 'uav7'},
+                      'use_lockstep': 'true', 'rate': '0', 'namespace': 'uav7'}, lines,
     )  # fmt: skip
     actions = launch._nodes(None)
     nodes = [a.kwargs for a in actions if type(a).__name__ == 'Node']
     assert [n['namespace'] for n in nodes] == ['uav7'] * 4
-    (handler,) = [a for a in actions if type(a).__name__ == 'RegisterEventHandler']
-    finish = handler.args[0].kwargs['on_exit'](type('E', (), {'returncode': 0})(), None)
-    assert [type(a).__name__ for a in finish] == ['LogInfo', 'EmitEvent']
+    exits = _handlers(actions, 'OnProcessExit')
+    finish = exits[('uav7', 'quad_sim_node')]['on_exit'](_Event(-9), None)
+    assert [type(a).__name__ for a in finish] == ['EmitEvent']
+    assert lines[-1] == ('error', 'mission failed: quad_sim exited with SIGKILL')
+    assert launch._ENDING.status() == 3
+    # The stop that follows (the monitor exits 0 without a verdict) changes nothing.
+    assert exits[('uav7', 'mission_monitor_node')]['on_exit'](_Event(0), None) is None
+    assert launch._ENDING.status() == 3
+
+
+def test_the_launch_file_says_130_at_ctrl_c_and_2_for_a_bad_rate(monkeypatch, tmp_path):
+    lines = []
+    launch = load_launch_file(
+        monkeypatch, {'bag': str(tmp_path / 'c.mcap'), 'record': 'false',
+                      'use_lockstep': 'true', 'rate': '0'}, lines,
+    )  # fmt: skip
+    actions = launch._nodes(None)
+    (shutdown,) = _handlers(actions, 'OnShutdown').values()
+    shutdown['on_shutdown'](_Event(due_to_sigint=False), None)  # its own shutdown: nothing
+    assert launch._ENDING.status() == 0 and not lines
+    shutdown['on_shutdown'](_Event(due_to_sigint=True), None)
+    assert lines == [('error', 'mission interrupted by SIGINT (Ctrl-C): stopping every node')]
+    assert launch._ENDING.status() == 130
+    bad = load_launch_file(
+        monkeypatch, {'bag': str(tmp_path / 'd.mcap'), 'record': 'false',
+                      'use_lockstep': 'true', 'rate': '-1'}, lines,
+    )  # fmt: skip
+    assert [type(a).__name__ for a in bad._nodes(None)] == ['EmitEvent']  # no node
+    assert lines[-1] == (
+        'error',
+        'mission.launch.py: rate:=-1: expected a finite number >= 0 (sim seconds per wall '
+        'second; 0: as fast as the machine allows)',
+    )
+    assert bad._ENDING.status() == 2 and not bad._ENDING.armed
 
 
 def test_the_report_names_the_fleet_s_figures_folder_by_folder(fleet_file):

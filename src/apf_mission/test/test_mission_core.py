@@ -142,6 +142,19 @@ def test_judge_wall_limit_startup_and_stall_watchdogs():
     assert j.verdict(30.5).outcome is Outcome.TIMEOUT
 
 
+def test_a_stall_counted_only_in_flight_waits_out_a_start_gate_and_ends_a_frozen_flight():
+    j = judge(wall_time=1e6, startup=math.inf, stall=3.0, stall_from_start=False)
+    j.on_odometry(0.0, (1.0, 1.0, 1.0), 0.0, wall=1.0)
+    j.on_odometry(0.0, (1.0, 1.0, 1.0), 0.0, wall=500.0)  # the start gate holds t_0
+    assert j.verdict(600.0) is None
+    j.on_odometry(0.01, (1.0, 1.0, 1.0), 0.0, wall=600.0)  # flying
+    j.on_odometry(4.0, (1.1, 1.0, 1.0), 0.3, wall=610.0)
+    assert j.verdict(612.9) is None
+    v = j.verdict(613.1)  # no newer stamp for 3 s of wall time
+    assert v.outcome is Outcome.NODE_FAILED and v.outcome.exit_code == 3
+    assert 'sim time stalled at 4.00 s for 3 s' in v.reason and 'no plan' not in v.reason
+
+
 def test_judge_node_exit_and_interrupt():
     j = judge()
     j.on_process_exit('quad_sim', -11)

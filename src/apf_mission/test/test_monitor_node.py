@@ -30,13 +30,15 @@ altitude: 1.0
 
 
 @pytest.fixture
-def graph(tmp_path):
+def graph(tmp_path, request):
     path = tmp_path / 's.yaml'
     path.write_text(SCENARIO)
     ctx = Context()
     rclpy.init(context=ctx)
+    overrides = {'scenario_file': str(path), **getattr(request, 'param', {})}
     monitor = MonitorNode(
-        context=ctx, parameter_overrides=[Parameter('scenario_file', value=str(path))]
+        context=ctx,
+        parameter_overrides=[Parameter(k, value=v) for k, v in overrides.items()],
     )
     sim = Node('fake_sim', context=ctx)
     statuses = []
@@ -114,3 +116,23 @@ def test_a_goal_outside_the_field_is_not_the_missions(graph):
         goals.publish(msg)
         spin(executor, 0.3)
     assert tuple(monitor.judge.goal) == (3.0, 2.0, 1.0)  # the second one only
+
+
+@pytest.mark.parametrize('graph', [{'stall_limit': 0.5}], indirect=True)
+def test_sim_time_that_stops_in_flight_is_a_failed_verdict_and_exits_3(graph):
+    monitor, sim, executor, statuses = graph
+    odom = sim.create_publisher(Odometry, topics.ODOM, qos.CONTROL)
+    spin(executor, 2.0, until=lambda: statuses and odom.get_subscription_count())
+    for _ in range(15):  # t_0 held for 1.5 s, three stall limits: the start gate, no stall
+        odom.publish(odometry(0.0, 1.0, 1.0))
+        spin(executor, 0.1)
+    assert statuses[-1].phase == 'waiting' and not statuses[-1].terminal
+    odom.publish(odometry(0.02, 1.0, 1.0))
+    odom.publish(odometry(0.04, 1.1, 1.0))
+    spin(executor, 2.0, until=lambda: statuses[-1].phase == 'flying')
+    spin(executor, 5.0, until=lambda: statuses[-1].terminal)  # then nothing: a dead clock
+    final = statuses[-1]
+    assert final.phase == 'failed' and final.level == 2  # ERROR
+    assert 'sim time stalled at 0.04 s for 0.5 s' in final.reason
+    spin(executor, 2.0, until=lambda: monitor.exit_code is not None)
+    assert monitor.exit_code == 3  # apf_mission's 'node failed'
