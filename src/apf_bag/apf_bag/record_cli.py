@@ -23,7 +23,13 @@ from apf_bag.bag_writer import (
 from apf_bag.recorder import RecorderNode, prepare_types
 from apf_common.argtypes import non_negative_float, positive_float, positive_int
 from apf_common.dds import use_discovery_profile
-from apf_common.node_main import check_command_line, held, profiled, wait_for_start
+from apf_common.node_main import (
+    check_command_line,
+    end_at_next_signal,
+    held,
+    profiled,
+    wait_for_start,
+)
 from apf_common.params import ParameterError
 from apf_common.ros_args import RosArgsError
 
@@ -189,9 +195,13 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     def request_stop(signum: int, _frame: object) -> None:
         stop_requested.append(signum)
+        end_at_next_signal()  # a second signal ends the process at once
 
     def own_handlers() -> None:
         # The loop below finishes the bag on SIGINT and SIGTERM alike.
+        if stop_requested:
+            end_at_next_signal()
+            return
         signal.signal(signal.SIGINT, request_stop)
         signal.signal(signal.SIGTERM, request_stop)
 

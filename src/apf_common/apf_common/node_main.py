@@ -6,6 +6,9 @@ Exit status: 0 on a clean stop (SIGINT or SIGTERM) and after ``--help`` or a
 malformed ``--ros-args`` section, an unreadable parameter file, a parameter the node
 does not declare, a value of the wrong type or out of its range), with one line on
 stderr that names it and nothing started; or the status a node sets in ``exit_code``.
+No node outlives its stop: a second SIGINT or SIGTERM during it terminates the process
+at once (killed by that signal), and a stop that takes longer than :data:`STOP_LIMIT_S`
+ends with status 1; either way every thread's stack goes to stderr first.
 """
 
 from __future__ import annotations
@@ -38,6 +41,10 @@ SPIN_SLICE = 0.05  # s: how long one spin_once may block before the stop flag is
 # s, wall: at most this long a stopping node waits for its reliable readers to acknowledge
 # what it published (wait_for_acknowledgments), in all its publishers together.
 ACK_WAIT_S = 2.0
+# s, wall: the longest a node process may take from the end of its spin to its exit (its
+# teardown and the interpreter's, where the DDS participant goes); then faulthandler writes
+# every thread's stack to stderr and the process exits with status 1.
+STOP_LIMIT_S = 20.0
 # Wall s between two lines of a warning that a peer on the graph can trigger at will (a bad
 # plan, goal or command): rclpy's ``throttle_duration_sec``, so a flood gives one line per
 # period, with the count so far in it, not one per message.
@@ -128,13 +135,24 @@ def stop_requested() -> bool:
     return bool(_active_stop)
 
 
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+
 class StopFlag:
-    """SIGINT and SIGTERM set a flag that the spin loop checks between slices.
+    """The first SIGINT or SIGTERM sets a flag that the spin loop checks between slices;
+    the next one ends the process at once, whatever it is doing.
 
     rclpy's own handlers shut the context down from inside the signal, which can land in
     the middle of a callback or while a wait set is built (an RCLError or a traceback
     instead of a clean exit, seen about once in 20 stops). Here the signal only sets the
     flag, and the node is torn down in order after the current slice.
+
+    A Python signal handler runs only when the main thread runs Python code: a stop stuck
+    in C (a DDS teardown that never returns) would take every later signal into a handler
+    that never runs, and only SIGKILL would end it. So the first signal also gives both
+    signals back to the kernel's default (terminate), behind faulthandler: a second one
+    (a launcher's escalation to SIGTERM, a second Ctrl-C) first writes every thread's stack
+    to stderr (where the stop was stuck, in the node's log), then terminates the process.
     """
 
     def __init__(self) -> None:
@@ -144,23 +162,41 @@ class StopFlag:
 
     def __enter__(self) -> StopFlag:
         global _active_stop
-        for sig in (signal.SIGINT, signal.SIGTERM):
+        for sig in STOP_SIGNALS:
             self._previous[sig] = signal.signal(sig, self._handle)
         self._outer = _active_stop
         _active_stop = self
         return self
 
     def _handle(self, signum: int, _frame: FrameType | None) -> None:
+        if self.signum is not None:
+            return  # the stop is under way
         self.signum = signum
+        end_at_next_signal()
 
     def __exit__(self, *_exc: object) -> None:
+        """The handlers before, unless a signal came: the process is then on its way out,
+        and a further signal still ends it at once."""
         global _active_stop
         _active_stop = self._outer
+        if self.signum is not None:
+            return
         for sig, handler in self._previous.items():
             signal.signal(sig, handler)
 
     def __bool__(self) -> bool:
         return self.signum is not None
+
+
+def end_at_next_signal() -> None:
+    """From now on SIGINT and SIGTERM terminate the process at once, whatever its main
+    thread does, after faulthandler wrote every thread's stack to stderr: for a process
+    that took its first stop signal (:class:`StopFlag`) and is stopping."""
+    for sig in STOP_SIGNALS:
+        signal.signal(sig, signal.SIG_DFL)
+    with contextlib.suppress(AttributeError, ValueError, OSError, io.UnsupportedOperation):
+        for sig in STOP_SIGNALS:  # a stderr without a file descriptor: the default alone
+            faulthandler.register(sig, file=sys.__stderr__, all_threads=True, chain=True)
 
 
 @contextlib.contextmanager
@@ -207,6 +243,7 @@ def run_node(
     held (:data:`HOLD_VARIABLE`), the node joins the graph only on :data:`START_LINE`
     (:func:`wait_for_start`), and exits 0 without joining it when its input ends first.
     """
+    argv_given = argv is not None  # None: this process's own command line (a node process)
     argv = list(sys.argv if argv is None else argv)
     specs = list(specs)
     if wants_help(argv):
@@ -254,6 +291,7 @@ def run_node(
         except ExternalShutdownException:
             pass
         finally:
+            _bound_the_stop()
             if executor is not None:
                 if node is not None:
                     # First take the node's entities off the executor: the EventsExecutor
@@ -267,7 +305,15 @@ def run_node(
                 wait_for_readers(node, ACK_WAIT_S)
                 node.destroy_node()
             rclpy.try_shutdown()
+            if argv_given:
+                faulthandler.cancel_dump_traceback_later()  # in-process: the caller goes on
     return 0
+
+
+def _bound_the_stop() -> None:
+    """From now on the process has :data:`STOP_LIMIT_S` to exit (module docstring)."""
+    with contextlib.suppress(AttributeError, ValueError, OSError, io.UnsupportedOperation):
+        faulthandler.dump_traceback_later(STOP_LIMIT_S, exit=True, file=sys.__stderr__)
 
 
 def wait_for_readers(node: Node, timeout_s: float) -> bool:

@@ -1,0 +1,200 @@
+"""No node outlives SIGINT and SIGTERM: signals at every moment of a node's life, and a
+stop that is stuck in C (apf_common.node_main: the first signal stops the node in order,
+the next one ends it at once; a stop longer than STOP_LIMIT_S ends with status 1).
+
+A launcher (``ros2 launch``, ``apf_mission``) sends SIGINT, then SIGTERM a few seconds
+later, then SIGKILL: a node must be gone by the SIGTERM at the latest, whatever its main
+thread is doing.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+
+import pytest
+from ros_helpers import executable
+
+from apf_common.node_main import HOLD_VARIABLE, READY_LINE, START_LINE, STOP_LIMIT_S
+
+pytestmark = pytest.mark.ros
+
+# A node whose teardown deadlocks in C with the GIL held (a mutex locked twice from C):
+# no Python code, so no Python signal handler, runs in this process again.
+STUCK_NODE = """
+import ctypes
+from rclpy.node import Node
+from apf_common.node_main import run_node
+
+class StuckStop(Node):
+    def __init__(self):
+        super().__init__('stuck_stop')
+        self.create_timer(0.05, self.tick)
+        self.ticked = False
+
+    def tick(self):
+        if not self.ticked:
+            self.ticked = True
+            print('spinning', flush=True)
+
+    def destroy_node(self):
+        print('stopping', flush=True)
+        libc = ctypes.PyDLL(None)
+        mutex = ctypes.create_string_buffer(128)  # zeroes: a default (normal) mutex
+        libc.pthread_mutex_lock(mutex)
+        libc.pthread_mutex_lock(mutex)  # never returns
+        super().destroy_node()
+
+raise SystemExit(run_node(StuckStop, 'stuck_stop', 'a stop that never ends', (),
+                          node_name='stuck_stop'))
+"""
+
+
+class Output:
+    """A process's merged output, read by a thread; wait for a line that holds a text."""
+
+    def __init__(self, proc: subprocess.Popen) -> None:
+        self.proc = proc
+        self.lines: list[str] = []
+        self._thread = threading.Thread(target=self._read, daemon=True)
+        self._thread.start()
+
+    def _read(self) -> None:
+        for line in self.proc.stdout:
+            self.lines.append(line)
+
+    def wait_for(self, text: str, timeout: float = 60.0) -> bool:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if any(text in line for line in self.lines):
+                return True
+            if self.proc.poll() is not None:
+                self._thread.join(5.0)
+                return any(text in line for line in self.lines)
+            time.sleep(0.02)
+        return False
+
+    def text(self) -> str:
+        self._thread.join(5.0)
+        return ''.join(self.lines)
+
+
+def launch(argv: list[str], hold: bool = False) -> tuple[subprocess.Popen, Output]:
+    env = dict(os.environ)
+    env.pop(HOLD_VARIABLE, None)
+    if hold:
+        env[HOLD_VARIABLE] = '1'
+    proc = subprocess.Popen(
+        argv,
+        stdin=subprocess.PIPE if hold else subprocess.DEVNULL,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        env=env,
+    )
+    return proc, Output(proc)
+
+
+def ended(proc: subprocess.Popen, timeout: float) -> int | None:
+    try:
+        return proc.wait(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        return None
+
+
+def kill(proc: subprocess.Popen) -> None:
+    if proc.poll() is None:
+        proc.kill()
+        proc.wait()
+
+
+@pytest.mark.parametrize('second', [signal.SIGTERM, signal.SIGINT], ids=['SIGTERM', 'SIGINT'])
+def test_a_stop_stuck_in_c_ends_at_the_next_signal_with_every_threads_stack(tmp_path, second):
+    script = tmp_path / 'stuck_stop.py'
+    script.write_text(STUCK_NODE)
+    proc, out = launch([sys.executable, str(script)])
+    try:
+        assert out.wait_for('spinning'), out.text()
+        proc.send_signal(signal.SIGINT)
+        assert out.wait_for('stopping', 30.0), out.text()
+        time.sleep(0.5)  # inside the deadlock
+        assert proc.poll() is None  # a stop that never ends (the first signal is taken)
+        proc.send_signal(second)  # a launcher's escalation
+        code = ended(proc, 10.0)
+    finally:
+        kill(proc)
+    text = out.text()
+    assert code == -second, text  # ended by that very signal, not by SIGKILL
+    assert 'in destroy_node' in text and 'stuck_stop.py' in text, text  # where it was stuck
+
+
+def test_a_stuck_stop_without_a_second_signal_ends_within_the_stop_limit(tmp_path):
+    script = tmp_path / 'stuck_stop.py'
+    script.write_text(STUCK_NODE)
+    proc, out = launch([sys.executable, str(script)])
+    try:
+        assert out.wait_for('spinning'), out.text()
+        proc.send_signal(signal.SIGTERM)
+        assert out.wait_for('stopping', 30.0), out.text()
+        code = ended(proc, STOP_LIMIT_S + 30.0)
+    finally:
+        kill(proc)
+    text = out.text()
+    assert code == 1, text
+    assert 'Timeout (' in text and 'in destroy_node' in text, text
+
+
+# -- the real nodes, a signal at each moment of their life -----------------------------------
+# quad_sim_node in lockstep holds t_0 at its start gate, waiting for the other nodes and
+# for the controller's commands; quad_controller_node waits for odometry and a plan.
+NODES = [
+    ('quad_sim_node', 'quad_sim up'),
+    ('quad_controller_node', 'quad_controller up'),
+]
+MOMENTS = ['import', 'held', 'init', 'spin', 'stop']
+
+
+def signal_at(exe: str, up: str, moment: str, sig: int, ns: str) -> tuple[int | None, str]:
+    """Start ``exe``, send ``sig`` at ``moment`` and give it a launcher's escalation: the
+    exit status it ended with (None: it outlived SIGTERM too), and its output."""
+    argv = [executable(exe), '--ros-args', '-r', f'__ns:={ns}']
+    proc, out = launch(argv, hold=moment in ('held', 'init'))
+    try:
+        if moment == 'import':
+            time.sleep(0.05)  # the interpreter is starting, the imports under way
+        elif moment in ('held', 'init'):
+            assert out.wait_for(READY_LINE), out.text()
+            if moment == 'init':
+                proc.stdin.write(f'{START_LINE}\n')
+                proc.stdin.flush()  # it joins the graph: rclpy.init, the node, the spin
+        else:
+            assert out.wait_for(up), out.text()
+        proc.send_signal(sig)
+        if moment == 'stop':
+            time.sleep(0.02)
+            proc.send_signal(signal.SIGTERM)  # while it stops: the escalation, early
+        code = ended(proc, 15.0)
+        if code is None:
+            proc.send_signal(signal.SIGTERM)
+            code = ended(proc, 5.0)
+    finally:
+        kill(proc)
+    return code, out.text()
+
+
+@pytest.mark.parametrize(('exe', 'up'), NODES, ids=[n[0] for n in NODES])
+@pytest.mark.parametrize('moment', MOMENTS)
+def test_a_signal_at_any_moment_of_a_nodes_life_ends_it(exe, up, moment):
+    sig = signal.SIGTERM if moment == 'held' else signal.SIGINT
+    code, text = signal_at(exe, up, moment, sig, f'/signals_{exe}_{moment}')
+    assert code is not None, f'{exe} outlived SIGINT and SIGTERM:\n{text}'
+    if moment == 'import':
+        pass  # before its handlers: Python's default ends it (a KeyboardInterrupt)
+    elif moment == 'stop':
+        assert code in (0, -signal.SIGTERM), text  # stopped already, or ended at once
+    else:
+        assert code == 0 and 'Traceback' not in text, text  # a clean stop
