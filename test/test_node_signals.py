@@ -1,6 +1,6 @@
 """No node outlives SIGINT and SIGTERM: signals at every moment of a node's life, and a
 stop that is stuck in C (apf_common.node_main: the first signal stops the node in order,
-the next one ends it at once; a stop longer than STOP_LIMIT_S ends with status 1).
+a SIGTERM after it ends it at once; a stop longer than STOP_LIMIT_S ends with status 1).
 
 A launcher (``ros2 launch``, ``apf_mission``) sends SIGINT, then SIGTERM a few seconds
 later, then SIGKILL: a node must be gone by the SIGTERM at the latest, whatever its main
@@ -112,8 +112,8 @@ def kill(proc: subprocess.Popen) -> None:
         proc.wait()
 
 
-@pytest.mark.parametrize('second', [signal.SIGTERM, signal.SIGINT], ids=['SIGTERM', 'SIGINT'])
-def test_a_stop_stuck_in_c_ends_at_the_next_signal_with_every_threads_stack(tmp_path, second):
+@pytest.mark.parametrize('again', [False, True], ids=['SIGTERM', 'SIGINT then SIGTERM'])
+def test_a_stop_stuck_in_c_ends_at_sigterm_with_every_threads_stack(tmp_path, again):
     script = tmp_path / 'stuck_stop.py'
     script.write_text(STUCK_NODE)
     proc, out = launch([sys.executable, str(script)])
@@ -123,12 +123,15 @@ def test_a_stop_stuck_in_c_ends_at_the_next_signal_with_every_threads_stack(tmp_
         assert out.wait_for('stopping', 30.0), out.text()
         time.sleep(0.5)  # inside the deadlock
         assert proc.poll() is None  # a stop that never ends (the first signal is taken)
-        proc.send_signal(second)  # a launcher's escalation
+        if again:  # a non-interactive ros2 launch repeats the terminal's SIGINT: no force
+            proc.send_signal(signal.SIGINT)
+            assert ended(proc, 1.0) is None
+        proc.send_signal(signal.SIGTERM)  # a launcher's escalation
         code = ended(proc, 10.0)
     finally:
         kill(proc)
     text = out.text()
-    assert code == -second, text  # ended by that very signal, not by SIGKILL
+    assert code == -signal.SIGTERM, text  # ended by SIGTERM, not by SIGKILL
     assert 'in destroy_node' in text and 'stuck_stop.py' in text, text  # where it was stuck
 
 
@@ -155,7 +158,7 @@ NODES = [
     ('quad_sim_node', 'quad_sim up'),
     ('quad_controller_node', 'quad_controller up'),
 ]
-MOMENTS = ['import', 'held', 'init', 'spin', 'stop']
+MOMENTS = ['import', 'held', 'init', 'spin', 'twice', 'stop']
 
 
 def signal_at(exe: str, up: str, moment: str, sig: int, ns: str) -> tuple[int | None, str]:
@@ -174,6 +177,9 @@ def signal_at(exe: str, up: str, moment: str, sig: int, ns: str) -> tuple[int | 
         else:
             assert out.wait_for(up), out.text()
         proc.send_signal(sig)
+        if moment == 'twice':  # the terminal's Ctrl-C, then a non-interactive launch's
+            time.sleep(0.02)
+            proc.send_signal(signal.SIGINT)
         if moment == 'stop':
             time.sleep(0.02)
             proc.send_signal(signal.SIGTERM)  # while it stops: the escalation, early
@@ -196,5 +202,5 @@ def test_a_signal_at_any_moment_of_a_nodes_life_ends_it(exe, up, moment):
         pass  # before its handlers: Python's default ends it (a KeyboardInterrupt)
     elif moment == 'stop':
         assert code in (0, -signal.SIGTERM), text  # stopped already, or ended at once
-    else:
-        assert code == 0 and 'Traceback' not in text, text  # a clean stop
+    else:  # a clean stop, however many SIGINTs
+        assert code == 0 and 'Traceback' not in text and 'Current thread' not in text, text

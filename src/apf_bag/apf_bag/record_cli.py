@@ -25,9 +25,9 @@ from apf_common.argtypes import non_negative_float, positive_float, positive_int
 from apf_common.dds import use_discovery_profile
 from apf_common.node_main import (
     check_command_line,
-    end_at_next_signal,
     held,
     profiled,
+    signals_while_stopping,
     wait_for_start,
 )
 from apf_common.params import ParameterError
@@ -195,12 +195,12 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     def request_stop(signum: int, _frame: object) -> None:
         stop_requested.append(signum)
-        end_at_next_signal()  # a second signal ends the process at once
+        signals_while_stopping()  # a SIGTERM now ends the process at once
 
     def own_handlers() -> None:
         # The loop below finishes the bag on SIGINT and SIGTERM alike.
         if stop_requested:
-            end_at_next_signal()
+            signals_while_stopping()
             return
         signal.signal(signal.SIGINT, request_stop)
         signal.signal(signal.SIGTERM, request_stop)

@@ -106,7 +106,12 @@ def test_sigkill_leaves_a_bag_the_reader_reads(tmp_path, odometry_talker, spin_u
         assert sum(1 for _ in reader.messages()) == len(bag.messages)
 
 
-@pytest.mark.parametrize('stop', [signal.SIGINT, signal.SIGTERM])
+@pytest.mark.parametrize(
+    'stop',
+    # Twice: the terminal's Ctrl-C, then a non-interactive ros2 launch's own SIGINT.
+    [[signal.SIGINT], [signal.SIGTERM], [signal.SIGINT, signal.SIGINT]],
+    ids=['SIGINT', 'SIGTERM', 'SIGINT twice'],
+)
 def test_sigint_and_sigterm_finish_the_bag(tmp_path, odometry_talker, spin_until, stop):
     publisher, _ = odometry_talker
     bag_path = tmp_path / 'stopped.mcap'
@@ -115,7 +120,9 @@ def test_sigint_and_sigterm_finish_the_bag(tmp_path, odometry_talker, spin_until
         assert spin_until(lambda: publisher.get_subscription_count() >= 1, 30.0)
         assert wait_for_bytes(bag_path, 4_000, spin_until)
     finally:
-        recorder.send_signal(stop)
+        for k, sig in enumerate(stop):
+            time.sleep(0.02 * k)
+            recorder.send_signal(sig)
         _, err = recorder.communicate(timeout=30)
     assert recorder.returncode == 0, err
     assert 'bag closed' in err

@@ -6,9 +6,10 @@ Exit status: 0 on a clean stop (SIGINT or SIGTERM) and after ``--help`` or a
 malformed ``--ros-args`` section, an unreadable parameter file, a parameter the node
 does not declare, a value of the wrong type or out of its range), with one line on
 stderr that names it and nothing started; or the status a node sets in ``exit_code``.
-No node outlives its stop: a second SIGINT or SIGTERM during it terminates the process
-at once (killed by that signal), and a stop that takes longer than :data:`STOP_LIMIT_S`
-ends with status 1; either way every thread's stack goes to stderr first.
+No node outlives its stop: a SIGTERM during it terminates the process at once (killed by
+that signal; a further SIGINT is the same stop), and a stop that takes longer than
+:data:`STOP_LIMIT_S` ends with status 1; either way every thread's stack goes to stderr
+first.
 """
 
 from __future__ import annotations
@@ -140,7 +141,7 @@ STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
 class StopFlag:
     """The first SIGINT or SIGTERM sets a flag that the spin loop checks between slices;
-    the next one ends the process at once, whatever it is doing.
+    a SIGTERM after that ends the process at once, whatever it is doing.
 
     rclpy's own handlers shut the context down from inside the signal, which can land in
     the middle of a callback or while a wait set is built (an RCLError or a traceback
@@ -149,10 +150,13 @@ class StopFlag:
 
     A Python signal handler runs only when the main thread runs Python code: a stop stuck
     in C (a DDS teardown that never returns) would take every later signal into a handler
-    that never runs, and only SIGKILL would end it. So the first signal also gives both
-    signals back to the kernel's default (terminate), behind faulthandler: a second one
-    (a launcher's escalation to SIGTERM, a second Ctrl-C) first writes every thread's stack
-    to stderr (where the stop was stuck, in the node's log), then terminates the process.
+    that never runs, and only SIGKILL would end it. So the first signal also gives SIGTERM
+    back to the kernel's default (terminate), behind faulthandler: a launcher's escalation
+    to SIGTERM first writes every thread's stack to stderr (where the stop was stuck, in
+    the node's log), then terminates the process. A further SIGINT is the same stop (a
+    non-interactive ``ros2 launch`` sends one after the terminal's, to the same process):
+    ignored by the kernel, so that it cannot end the process while the interpreter exits
+    either (Python hands its own handlers back to the default first).
     """
 
     def __init__(self) -> None:
@@ -172,11 +176,11 @@ class StopFlag:
         if self.signum is not None:
             return  # the stop is under way
         self.signum = signum
-        end_at_next_signal()
+        signals_while_stopping()
 
     def __exit__(self, *_exc: object) -> None:
-        """The handlers before, unless a signal came: the process is then on its way out,
-        and a further signal still ends it at once."""
+        """The handlers before, unless a signal came: the process is then on its way out
+        (:func:`signals_while_stopping`)."""
         global _active_stop
         _active_stop = self._outer
         if self.signum is not None:
@@ -188,15 +192,16 @@ class StopFlag:
         return self.signum is not None
 
 
-def end_at_next_signal() -> None:
-    """From now on SIGINT and SIGTERM terminate the process at once, whatever its main
-    thread does, after faulthandler wrote every thread's stack to stderr: for a process
-    that took its first stop signal (:class:`StopFlag`) and is stopping."""
-    for sig in STOP_SIGNALS:
-        signal.signal(sig, signal.SIG_DFL)
+def signals_while_stopping() -> None:
+    """For a process that took its first stop signal and is stopping (:class:`StopFlag`):
+    from now on a SIGINT is the same stop (ignored, also while the interpreter exits) and a
+    SIGTERM terminates the process at once, whatever its main thread does, after
+    faulthandler wrote every thread's stack to stderr."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
     with contextlib.suppress(AttributeError, ValueError, OSError, io.UnsupportedOperation):
-        for sig in STOP_SIGNALS:  # a stderr without a file descriptor: the default alone
-            faulthandler.register(sig, file=sys.__stderr__, all_threads=True, chain=True)
+        # A stderr without a file descriptor: the kernel's default alone.
+        faulthandler.register(signal.SIGTERM, file=sys.__stderr__, all_threads=True, chain=True)
 
 
 @contextlib.contextmanager
