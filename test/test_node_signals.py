@@ -19,7 +19,13 @@ import time
 import pytest
 from ros_helpers import executable
 
-from apf_common.node_main import HOLD_VARIABLE, READY_LINE, START_LINE, STOP_LIMIT_S
+from apf_common.node_main import (
+    HOLD_VARIABLE,
+    LAUNCHER_VARIABLE,
+    READY_LINE,
+    START_LINE,
+    STOP_LIMIT_S,
+)
 
 pytestmark = pytest.mark.ros
 
@@ -204,3 +210,65 @@ def test_a_signal_at_any_moment_of_a_nodes_life_ends_it(exe, up, moment):
         assert code in (0, -signal.SIGTERM), text  # stopped already, or ended at once
     else:  # a clean stop, however many SIGINTs
         assert code == 0 and 'Traceback' not in text and 'Current thread' not in text, text
+
+
+# -- a launcher that dies (ros2 launch dies of a SIGTERM at once; any launcher of SIGKILL) --
+LAUNCHER = f"""
+import os, subprocess, sys
+env = dict(os.environ, {LAUNCHER_VARIABLE}=str(os.getpid()))
+node = subprocess.Popen(sys.argv[1:], env=env)
+print('node', node.pid, flush=True)
+node.wait()
+"""
+
+
+def gone(pid: int, timeout: float) -> bool:
+    """True once process ``pid`` (not our child: no status to wait for) has exited."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        try:
+            with open(f'/proc/{pid}/stat') as stat:
+                if stat.read().rsplit(')', 1)[1].split()[0] == 'Z':
+                    return True  # exited, not yet reaped by its new parent
+        except FileNotFoundError:
+            return True
+        time.sleep(0.05)
+    return False
+
+
+@pytest.mark.parametrize('sig', [signal.SIGKILL, signal.SIGTERM], ids=['SIGKILL', 'SIGTERM'])
+def test_a_node_stops_when_its_launcher_dies(sig):
+    exe = 'quad_controller_node'
+    argv = [executable(exe), '--ros-args', '-r', f'__ns:=/orphan_{sig.name.lower()}']
+    proc, out = launch([sys.executable, '-c', LAUNCHER, *argv])
+    pid = None
+    try:
+        assert out.wait_for('quad_controller up'), out.text()
+        pid = int(next(line for line in out.lines if line.startswith('node ')).split()[1])
+        proc.send_signal(sig)  # the launcher dies; nobody stops its node
+        assert proc.wait(timeout=10.0) == -sig
+        assert gone(pid, 15.0), f'{exe} outlived its launcher:\n{out.text()}'
+    finally:
+        kill(proc)
+        if pid is not None and not gone(pid, 0.0):
+            os.kill(pid, signal.SIGKILL)
+    assert 'Traceback' not in out.text()
+
+
+def test_a_node_whose_launcher_is_gone_already_never_flies():
+    dead = subprocess.Popen([sys.executable, '-c', 'pass'])
+    assert dead.wait() == 0
+    env = dict(os.environ, **{LAUNCHER_VARIABLE: str(dead.pid)})
+    proc = subprocess.Popen(
+        [executable('quad_controller_node'), '--ros-args', '-r', '__ns:=/orphan_at_start'],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        env=env,
+    )
+    try:
+        output, _ = proc.communicate(timeout=60.0)
+    finally:
+        kill(proc)
+    assert proc.returncode == 0, output
+    assert 'quad_controller up' not in output and 'Traceback' not in output

@@ -28,6 +28,7 @@ from apf_common.node_main import (
     held,
     profiled,
     signals_while_stopping,
+    stop_with_launcher,
     wait_for_start,
 )
 from apf_common.params import ParameterError
@@ -206,6 +207,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         signal.signal(signal.SIGTERM, request_stop)
 
     own_handlers()
+    stop_with_launcher()
     # Started held by a runner (apf_mission): join the graph only once it says so, with
     # the message types of the graph imported meanwhile.
     if held():

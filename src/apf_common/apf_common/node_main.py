@@ -15,6 +15,7 @@ first.
 from __future__ import annotations
 
 import contextlib
+import ctypes
 import faulthandler
 import io
 import os
@@ -56,6 +57,11 @@ CHECK_PARAMS = '--check-params'
 # variable to 1 in their environment: the node then imports everything and checks its
 # command line, but joins the graph (rclpy.init) only once START_LINE comes on its stdin.
 HOLD_VARIABLE = 'APF_HOLD_UNTIL_START'
+# A launcher that the nodes must not outlive (mission.launch.py) sets this variable to its
+# pid in their environment: each asks the kernel for a SIGTERM when its parent dies
+# (stop_with_launcher), since `ros2 launch` itself dies at once of a SIGTERM.
+LAUNCHER_VARIABLE = 'APF_LAUNCHER_PID'
+PR_SET_PDEATHSIG = 1  # prctl(2)
 PROFILE_VARIABLE = 'APF_PROFILE_DIR'  # profiled(): where the spin loop's statistics go
 START_LINE = 'start'
 # What a held process prints (stdout) once it waits for START_LINE: its imports are done.
@@ -204,6 +210,24 @@ def signals_while_stopping() -> None:
         faulthandler.register(signal.SIGTERM, file=sys.__stderr__, all_threads=True, chain=True)
 
 
+def stop_with_launcher() -> None:
+    """With :data:`LAUNCHER_VARIABLE` set: a SIGTERM (a clean stop) when this process's
+    parent dies, from the kernel (Linux's PR_SET_PDEATHSIG); at once when the launcher is
+    gone already. Call it with the stop signals handled (:class:`StopFlag`)."""
+    try:
+        launcher = int(os.environ.get(LAUNCHER_VARIABLE, ''))
+    except ValueError:
+        return
+    with contextlib.suppress(OSError, AttributeError):
+        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, int(signal.SIGTERM))
+    try:
+        os.kill(launcher, 0)
+    except ProcessLookupError:  # it died before the request above
+        os.kill(os.getpid(), signal.SIGTERM)
+    except OSError:  # not ours to signal: alive
+        pass
+
+
 @contextlib.contextmanager
 def profiled(executable: str) -> Iterator[None]:
     """With ``APF_PROFILE_DIR`` set: the block under cProfile, its statistics written to
@@ -268,8 +292,11 @@ def run_node(
         faulthandler.enable()
     use_discovery_profile()
     with StopFlag() as stop:
+        stop_with_launcher()
         if held() and not wait_for_start(lambda: bool(stop)):
             return 0  # never joined the graph
+        if stop:
+            return 0  # stopped before it joined the graph: it never does
         try:
             rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
         except Exception as err:  # what rcl refuses that the check above let through

@@ -42,6 +42,7 @@ from launch_ros.actions import Node
 
 from apf_bag.bag_writer import BagError
 from apf_common.dds import PROFILES_VARIABLE, use_discovery_profile
+from apf_common.node_main import LAUNCHER_VARIABLE
 from apf_mission.launch_judge import EXIT_BAD_INPUT, LaunchEnd, LaunchJudge, read_arguments
 from apf_mission.mission import MissionConfig, node_of, validate
 
@@ -124,6 +125,8 @@ def _start(context):
     # (apf_common.dds); the nodes get it from their environment.
     profile = use_discovery_profile(len(setup.commands))
     actions.append(SetEnvironmentVariable(PROFILES_VARIABLE, profile))
+    # `ros2 launch` dies at once of a SIGTERM (launch's own handling): its nodes stop then.
+    actions.append(SetEnvironmentVariable(LAUNCHER_VARIABLE, str(os.getpid())))
     if arguments.record:
         actions.append(LogInfo(msg=f'recording to {setup.bag}'))
     commands = setup.commands
