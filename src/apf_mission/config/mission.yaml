@@ -54,4 +54,4 @@
     hold_time: 1.0            # s: for this long
     sim_time_limit: 120.0     # s of sim time, then timed out
     wall_time_limit: 900.0    # s of wall time, then timed out
-    exit_on_verdict: true     # the monitor exits at the verdict (0 reached, 1 not)
+    exit_on_verdict: true     # the monitor exits at the verdict (0 reached, 1 not, 3 failed)
