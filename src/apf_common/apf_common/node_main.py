@@ -218,6 +218,8 @@ def stop_with_launcher() -> None:
         launcher = int(os.environ.get(LAUNCHER_VARIABLE, ''))
     except ValueError:
         return
+    if launcher <= 1:
+        return  # no launcher's pid (0, -1: groups to kill(2); 1: init)
     with contextlib.suppress(OSError, AttributeError):
         ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, int(signal.SIGTERM))
     try:
