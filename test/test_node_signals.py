@@ -272,3 +272,22 @@ def test_a_node_whose_launcher_is_gone_already_never_flies():
         kill(proc)
     assert proc.returncode == 0, output
     assert 'quad_controller up' not in output and 'Traceback' not in output
+
+
+@pytest.mark.parametrize(
+    'value', ['', 'abc', '0', '-1', '1', '1e3', ' 7 x', '99999999999999999999', str(2**22 + 1)]
+)
+def test_a_launcher_pid_that_is_no_pid_is_ignored(value):
+    code = (
+        'import time\n'
+        'from apf_common.node_main import StopFlag, stop_with_launcher\n'
+        'with StopFlag() as stop:\n'
+        '    stop_with_launcher()\n'
+        '    time.sleep(0.2)\n'
+        "    print('stopped' if stop else 'running')\n"
+    )
+    env = dict(os.environ, **{LAUNCHER_VARIABLE: value})
+    result = subprocess.run(
+        [sys.executable, '-c', code], capture_output=True, text=True, env=env, timeout=60
+    )
+    assert result.returncode == 0 and result.stdout.strip() == 'running', result.stderr

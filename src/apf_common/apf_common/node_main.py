@@ -62,6 +62,7 @@ HOLD_VARIABLE = 'APF_HOLD_UNTIL_START'
 # (stop_with_launcher), since `ros2 launch` itself dies at once of a SIGTERM.
 LAUNCHER_VARIABLE = 'APF_LAUNCHER_PID'
 PR_SET_PDEATHSIG = 1  # prctl(2)
+PID_MAX = 2**22  # the largest pid Linux gives (/proc/sys/kernel/pid_max at most)
 PROFILE_VARIABLE = 'APF_PROFILE_DIR'  # profiled(): where the spin loop's statistics go
 START_LINE = 'start'
 # What a held process prints (stdout) once it waits for START_LINE: its imports are done.
@@ -218,7 +219,7 @@ def stop_with_launcher() -> None:
         launcher = int(os.environ.get(LAUNCHER_VARIABLE, ''))
     except ValueError:
         return
-    if launcher <= 1:
+    if not 1 < launcher <= PID_MAX:
         return  # no launcher's pid (0, -1: groups to kill(2); 1: init)
     with contextlib.suppress(OSError, AttributeError):
         ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, int(signal.SIGTERM))
