@@ -6,11 +6,16 @@ Exit status: 0 on a clean stop (SIGINT or SIGTERM) and after ``--help`` or a
 malformed ``--ros-args`` section, an unreadable parameter file, a parameter the node
 does not declare, a value of the wrong type or out of its range), with one line on
 stderr that names it and nothing started; or the status a node sets in ``exit_code``.
+No node outlives its stop: a SIGTERM during it terminates the process at once (killed by
+that signal; a further SIGINT is the same stop), and a stop that takes longer than
+:data:`STOP_LIMIT_S` ends with status 1; either way every thread's stack goes to stderr
+first.
 """
 
 from __future__ import annotations
 
 import contextlib
+import ctypes
 import faulthandler
 import io
 import json
@@ -39,6 +44,10 @@ SPIN_SLICE = 0.05  # s: how long one spin_once may block before the stop flag is
 # s, wall: at most this long a stopping node waits for its reliable readers to acknowledge
 # what it published (wait_for_acknowledgments), in all its publishers together.
 ACK_WAIT_S = 2.0
+# s, wall: the longest a node process may take from the end of its spin to its exit (its
+# teardown and the interpreter's, where the DDS participant goes); then faulthandler writes
+# every thread's stack to stderr and the process exits with status 1.
+STOP_LIMIT_S = 20.0
 # Wall s between two lines of a warning that a peer on the graph can trigger at will (a bad
 # plan, goal or command): rclpy's ``throttle_duration_sec``, so a flood gives one line per
 # period, with the count so far in it, not one per message.
@@ -53,6 +62,12 @@ PARAM_TYPES = '--param-types'
 # variable to 1 in their environment: the node then imports everything and checks its
 # command line, but joins the graph (rclpy.init) only once START_LINE comes on its stdin.
 HOLD_VARIABLE = 'APF_HOLD_UNTIL_START'
+# A launcher that the nodes must not outlive (mission.launch.py) sets this variable to its
+# pid in their environment: each asks the kernel for a SIGTERM when its parent dies
+# (stop_with_launcher), since `ros2 launch` itself dies at once of a SIGTERM.
+LAUNCHER_VARIABLE = 'APF_LAUNCHER_PID'
+PR_SET_PDEATHSIG = 1  # prctl(2)
+PID_MAX = 2**22  # the largest pid Linux gives (/proc/sys/kernel/pid_max at most)
 PROFILE_VARIABLE = 'APF_PROFILE_DIR'  # profiled(): where the spin loop's statistics go
 START_LINE = 'start'
 # What a held process prints (stdout) once it waits for START_LINE: its imports are done.
@@ -133,13 +148,27 @@ def stop_requested() -> bool:
     return bool(_active_stop)
 
 
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+
 class StopFlag:
-    """SIGINT and SIGTERM set a flag that the spin loop checks between slices.
+    """The first SIGINT or SIGTERM sets a flag that the spin loop checks between slices;
+    a SIGTERM after that ends the process at once, whatever it is doing.
 
     rclpy's own handlers shut the context down from inside the signal, which can land in
     the middle of a callback or while a wait set is built (an RCLError or a traceback
     instead of a clean exit, seen about once in 20 stops). Here the signal only sets the
     flag, and the node is torn down in order after the current slice.
+
+    A Python signal handler runs only when the main thread runs Python code: a stop stuck
+    in C (a DDS teardown that never returns) would take every later signal into a handler
+    that never runs, and only SIGKILL would end it. So the first signal also gives SIGTERM
+    back to the kernel's default (terminate), behind faulthandler: a launcher's escalation
+    to SIGTERM first writes every thread's stack to stderr (where the stop was stuck, in
+    the node's log), then terminates the process. A further SIGINT is the same stop (a
+    non-interactive ``ros2 launch`` sends one after the terminal's, to the same process):
+    ignored by the kernel, so that it cannot end the process while the interpreter exits
+    either (Python hands its own handlers back to the default first).
     """
 
     def __init__(self) -> None:
@@ -149,23 +178,62 @@ class StopFlag:
 
     def __enter__(self) -> StopFlag:
         global _active_stop
-        for sig in (signal.SIGINT, signal.SIGTERM):
+        for sig in STOP_SIGNALS:
             self._previous[sig] = signal.signal(sig, self._handle)
         self._outer = _active_stop
         _active_stop = self
         return self
 
     def _handle(self, signum: int, _frame: FrameType | None) -> None:
+        if self.signum is not None:
+            return  # the stop is under way
         self.signum = signum
+        signals_while_stopping()
 
     def __exit__(self, *_exc: object) -> None:
+        """The handlers before, unless a signal came: the process is then on its way out
+        (:func:`signals_while_stopping`)."""
         global _active_stop
         _active_stop = self._outer
+        if self.signum is not None:
+            return
         for sig, handler in self._previous.items():
             signal.signal(sig, handler)
 
     def __bool__(self) -> bool:
         return self.signum is not None
+
+
+def signals_while_stopping() -> None:
+    """For a process that took its first stop signal and is stopping (:class:`StopFlag`):
+    from now on a SIGINT is the same stop (ignored, also while the interpreter exits) and a
+    SIGTERM terminates the process at once, whatever its main thread does, after
+    faulthandler wrote every thread's stack to stderr."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    with contextlib.suppress(AttributeError, ValueError, OSError, io.UnsupportedOperation):
+        # A stderr without a file descriptor: the kernel's default alone.
+        faulthandler.register(signal.SIGTERM, file=sys.__stderr__, all_threads=True, chain=True)
+
+
+def stop_with_launcher() -> None:
+    """With :data:`LAUNCHER_VARIABLE` set: a SIGTERM (a clean stop) when this process's
+    parent dies, from the kernel (Linux's PR_SET_PDEATHSIG); at once when the launcher is
+    gone already. Call it with the stop signals handled (:class:`StopFlag`)."""
+    try:
+        launcher = int(os.environ.get(LAUNCHER_VARIABLE, ''))
+    except ValueError:
+        return
+    if not 1 < launcher <= PID_MAX:
+        return  # no launcher's pid (0, -1: groups to kill(2); 1: init)
+    with contextlib.suppress(OSError, AttributeError):
+        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, int(signal.SIGTERM))
+    try:
+        os.kill(launcher, 0)
+    except ProcessLookupError:  # it died before the request above
+        os.kill(os.getpid(), signal.SIGTERM)
+    except OSError:  # not ours to signal: alive
+        pass
 
 
 @contextlib.contextmanager
@@ -212,6 +280,7 @@ def run_node(
     held (:data:`HOLD_VARIABLE`), the node joins the graph only on :data:`START_LINE`
     (:func:`wait_for_start`), and exits 0 without joining it when its input ends first.
     """
+    argv_given = argv is not None  # None: this process's own command line (a node process)
     argv = list(sys.argv if argv is None else argv)
     specs = list(specs)
     if wants_help(argv):
@@ -234,8 +303,11 @@ def run_node(
         faulthandler.enable()
     use_discovery_profile()
     with StopFlag() as stop:
+        stop_with_launcher()
         if held() and not wait_for_start(lambda: bool(stop)):
             return 0  # never joined the graph
+        if stop:
+            return 0  # stopped before it joined the graph: it never does
         try:
             rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
         except Exception as err:  # what rcl refuses that the check above let through
@@ -262,6 +334,7 @@ def run_node(
         except ExternalShutdownException:
             pass
         finally:
+            _bound_the_stop()
             if executor is not None:
                 if node is not None:
                     # First take the node's entities off the executor: the EventsExecutor
@@ -275,7 +348,15 @@ def run_node(
                 wait_for_readers(node, ACK_WAIT_S)
                 node.destroy_node()
             rclpy.try_shutdown()
+            if argv_given:
+                faulthandler.cancel_dump_traceback_later()  # in-process: the caller goes on
     return 0
+
+
+def _bound_the_stop() -> None:
+    """From now on the process has :data:`STOP_LIMIT_S` to exit (module docstring)."""
+    with contextlib.suppress(AttributeError, ValueError, OSError, io.UnsupportedOperation):
+        faulthandler.dump_traceback_later(STOP_LIMIT_S, exit=True, file=sys.__stderr__)
 
 
 def wait_for_readers(node: Node, timeout_s: float) -> bool:
