@@ -45,6 +45,7 @@ from apf_common.dds import PROFILES_VARIABLE, use_discovery_profile
 from apf_common.node_main import LAUNCHER_VARIABLE
 from apf_mission.launch_judge import EXIT_BAD_INPUT, LaunchEnd, LaunchJudge, read_arguments
 from apf_mission.mission import MissionConfig, node_of, validate
+from apf_mission.mission_checks import DOMAIN_VARIABLE
 
 ARGUMENTS = (
     ('scenario', '', 'scenario YAML (docs/scenarios.md); empty: the paper scenario'),
@@ -127,6 +128,9 @@ def _start(context):
     actions.append(SetEnvironmentVariable(PROFILES_VARIABLE, profile))
     # `ros2 launch` dies at once of a SIGTERM (launch's own handling): its nodes stop then.
     actions.append(SetEnvironmentVariable(LAUNCHER_VARIABLE, str(os.getpid())))
+    # The domain as rcl reads it (validate refused a malformed one): ' 7' reaches the nodes
+    # as '7', which rcl takes.
+    actions.append(SetEnvironmentVariable(DOMAIN_VARIABLE, str(setup.domain_id)))
     if arguments.record:
         actions.append(LogInfo(msg=f'recording to {setup.bag}'))
     commands = setup.commands

@@ -543,17 +543,19 @@ def test_the_launch_file_says_130_at_ctrl_c_and_2_for_a_bad_rate(monkeypatch, tm
 
 
 def test_the_launch_file_refuses_what_apf_mission_refuses(tmp_path, monkeypatch):
-    from apf_mission.mission_checks import MissionConfigError
-
     arguments = {'bag': str(tmp_path / 'l.mcap'), 'record': 'false', 'use_lockstep': 'true'}
-    launch = load_launch_file(monkeypatch, {**arguments, 'rate': '1e9'})
-    out_of_range = r'real_time_factor = 1000000000.0 is out of range \[0, 1000\]'
-    with pytest.raises(MissionConfigError, match=out_of_range):
-        launch._nodes(None)
-    monkeypatch.setenv('ROS_DOMAIN_ID', '0x10')
-    launch = load_launch_file(monkeypatch, {**arguments, 'rate': '0'})
-    with pytest.raises(MissionConfigError, match="ROS_DOMAIN_ID='0x10'"):
-        launch._nodes(None)
+    refusals = {
+        'real_time_factor = 1000000000.0 is out of range [0, 1000]': ({'rate': '1e9'}, '0'),
+        "ROS_DOMAIN_ID='0x10'": ({'rate': '0'}, '0x10'),
+    }
+    for named, (more, domain) in refusals.items():
+        monkeypatch.setenv('ROS_DOMAIN_ID', domain)
+        lines = []
+        launch = load_launch_file(monkeypatch, {**arguments, **more}, lines)
+        assert [type(a).__name__ for a in launch._nodes(None)] == ['EmitEvent']  # no node
+        ((level, line),) = lines
+        assert level == 'error' and line.startswith('mission.launch.py: ') and named in line
+        assert launch._ENDING.status() == 2
 
 
 def test_the_report_names_the_fleet_s_figures_folder_by_folder(fleet_file):
@@ -602,3 +604,15 @@ def test_another_fleet_s_vehicle_node_on_the_graph_is_a_conflict():
         intruder.destroy_node()
         mine.try_shutdown()
         other.try_shutdown()
+
+
+def test_the_launch_file_gives_its_nodes_the_domain_as_rcl_reads_it(monkeypatch, tmp_path):
+    monkeypatch.setenv('ROS_DOMAIN_ID', ' 7 ')  # rcl refuses the blanks; the lock takes 7
+    launch = load_launch_file(
+        monkeypatch, {'bag': str(tmp_path / 'e.mcap'), 'record': 'false',
+                      'use_lockstep': 'true', 'rate': '0'},
+    )  # fmt: skip
+    settings = [
+        a.args for a in launch._nodes(None) if type(a).__name__ == 'SetEnvironmentVariable'
+    ]
+    assert ('ROS_DOMAIN_ID', '7') in settings
