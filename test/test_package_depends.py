@@ -45,6 +45,7 @@ PYTHON_KEYS = {
     'scipy': 'python3-scipy',
     'yaml': 'python3-yaml',
     'matplotlib': 'python3-matplotlib',
+    'PIL': 'python3-pil',
 }
 # Libraries with no rosdep key: the package.xml must say so in a comment naming them
 # (how they are installed instead), rather than declare a key that does not resolve.

@@ -3,7 +3,7 @@
 <package format="3">
   <name>apf_world</name>
   <version>0.1.0</version>
-  <description>The world model shared by every package: scenario files, obstacles (circles, polygons, prisms, moving ones), walls, signed distance, and the conversion to and from markers.</description>
+  <description>The world model shared by every package: scenario files, obstacles (circles, polygons, prisms, moving ones), walls, signed distance, occupancy maps (map_server files, OccupancyGrid), and the conversion to and from markers.</description>
   <maintainer email="maintainers@apf-quadrotor.dev">APF quadrotor maintainers</maintainer>
   <license>Apache-2.0</license>
 
@@ -12,6 +12,7 @@
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-pil</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
 
   <test_depend>python3-pytest</test_depend>

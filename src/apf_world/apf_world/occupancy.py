@@ -1,0 +1,463 @@
+"""Occupancy maps as ROS users have them: map_server files and nav_msgs/OccupancyGrid (no ROS).
+
+:func:`load_map` reads a map_server YAML and its image by the rules of nav2's map server
+(docs/maps.md); :class:`OccupancyMap` holds the cells in OccupancyGrid's layout (row 0 at
+the bottom, free 0, occupied 100, unknown -1) and measures exact distances from points and
+segments to its blocked cells, each cell a closed square of side ``resolution``. Every
+refusal is one :class:`MapError` line naming the file and what is wrong.
+"""
+
+from __future__ import annotations
+
+import io
+import math
+import os
+import re
+import warnings
+from dataclasses import dataclass
+from functools import cached_property
+from pathlib import Path
+from typing import Any, NamedTuple
+
+import numpy as np
+from PIL import Image, UnidentifiedImageError
+
+from apf_common.limits import MAX_FIELD_SIDE, MAX_OUTSIDE, MIN_LENGTH
+from apf_common.safe_yaml import excerpt, read_yaml_file
+from apf_common.untrusted import control_character, file_kind, printable
+from apf_world.clearance import segment_segment_distance
+
+FREE, OCCUPIED, UNKNOWN = 0, 100, -1  # nav_msgs/OccupancyGrid's values
+MAX_MAP_CELLS = 16_000_000  # a 4000 x 4000 image: 200 m square at 5 cm
+MAX_IMAGE_BYTES = 128_000_000  # the largest RGBA image within the budget, uncompressed
+MAX_YAW = 1e-9  # rad: a rotated map is refused
+MAP_MODES = ('trinary', 'scale', 'raw')
+REQUIRED_KEYS = ('image', 'resolution', 'origin', 'negate', 'occupied_thresh', 'free_thresh')
+OPTIONAL_KEYS = ('mode',)
+# Pillow's pixel modes read, and what they become: grey or colour, 8 bits, alpha or not.
+_READ_AS = {'1': 'L', 'L': 'L', 'LA': 'LA', 'P': 'RGB', 'PA': 'RGBA', 'RGB': 'RGB', 'RGBA': 'RGBA'}
+
+
+class MapError(ValueError):
+    """A map is invalid; the message names the file (or the message) and what is wrong."""
+
+
+class GridLayout(NamedTuple):
+    """A map as nav_msgs/OccupancyGrid carries it: ``data`` flat, row-major, row 0 at the
+    bottom (the row at ``origin``'s y); the arguments of
+    :meth:`OccupancyMap.from_occupancy_grid`."""
+
+    data: np.ndarray
+    width: int
+    height: int
+    resolution: float
+    origin: tuple[float, float]
+
+
+@dataclass(frozen=True, eq=False)
+class OccupancyMap:
+    """Cells of an occupancy map: ``cells[row, column]`` is the square
+    ``[x0 + column r, x0 + (column + 1) r] x [y0 + row r, y0 + (row + 1) r]`` with
+    ``(x0, y0) = origin`` and ``r = resolution`` (row 0 at the bottom, as in
+    OccupancyGrid). A cell is blocked when its occupancy is at least ``occupied_from``
+    (1: only what the map calls free is free), or when it is unknown and
+    ``unknown_is_free`` is false. Outside the map is neither free nor blocked: ``is_free``
+    says False there, and the clearances measure to the blocked cells only."""
+
+    cells: np.ndarray
+    resolution: float
+    origin: tuple[float, float]
+    unknown_is_free: bool = False
+    occupied_from: int = 1
+
+    def __post_init__(self) -> None:
+        cells = _checked_cells(self.cells)
+        resolution, origin = _checked_frame(self.resolution, self.origin, cells.shape)
+        if not 1 <= self.occupied_from <= OCCUPIED:
+            raise MapError(f'occupied_from {self.occupied_from}: not in 1..100')
+        object.__setattr__(self, 'cells', cells)
+        object.__setattr__(self, 'resolution', resolution)
+        object.__setattr__(self, 'origin', origin)
+        if self.blocked.all():
+            raise MapError(f'no free cell in {cells.shape[1]} x {cells.shape[0]} cells')
+
+    @classmethod
+    def from_occupancy_grid(
+        cls,
+        data: Any,
+        width: int,
+        height: int,
+        resolution: float,
+        origin: tuple[float, float],
+        unknown_is_free: bool = False,
+    ) -> OccupancyMap:
+        """The map of an OccupancyGrid's ``data`` (flat, row-major, row 0 at the bottom),
+        its ``info.width``, ``info.height``, ``info.resolution`` and origin (x, y); raises
+        :class:`MapError` naming 'OccupancyGrid'."""
+        try:
+            size = _cell_count(width, height)
+            flat = np.asarray(data)
+            if flat.ndim != 1 or flat.size != size:
+                raise MapError(f'{flat.size} values for {width} x {height} cells')
+            return cls(flat.reshape(height, width), resolution, origin, unknown_is_free)
+        except MapError as err:
+            raise MapError(f'OccupancyGrid: {err}') from None
+
+    def to_occupancy_grid(self) -> GridLayout:
+        """The map as an OccupancyGrid carries it (:class:`GridLayout`)."""
+        return GridLayout(
+            self.cells.ravel(), self.width, self.height, self.resolution, self.origin
+        )
+
+    @property
+    def width(self) -> int:
+        return int(self.cells.shape[1])
+
+    @property
+    def height(self) -> int:
+        return int(self.cells.shape[0])
+
+    @cached_property
+    def blocked(self) -> np.ndarray:
+        """``cells``' shape, True where the cell is blocked (see the class)."""
+        blocked = self.cells >= self.occupied_from
+        if not self.unknown_is_free:
+            blocked |= self.cells < 0
+        blocked.setflags(write=False)
+        return blocked
+
+    def cell_of(self, x: float, y: float) -> tuple[int, int] | None:
+        """(column, row) of the cell holding the point (x, y), so ``cells[row, column]``;
+        None outside the map (a cell holds its lower and left edges)."""
+        u, v = self._grid_coordinates(np.array([[x, y]], dtype=float))
+        column, row = math.floor(u[0]), math.floor(v[0])
+        if 0 <= column < self.width and 0 <= row < self.height:
+            return column, row
+        return None
+
+    def is_free(self, x: float, y: float) -> bool:
+        """Whether (x, y) is in a cell of the map that is not blocked."""
+        cell = self.cell_of(x, y)
+        return cell is not None and not self.blocked[cell[1], cell[0]]
+
+    def clearance(self, points: Any) -> np.ndarray:
+        """The exact distance (m) from each point ((2,) or (n, 2)) to the nearest blocked
+        square: 0 in or on one (never negative), infinite on a map with none blocked."""
+        u, v = self._grid_coordinates(points)
+        return np.sqrt(self._squared_clearance(u, v)) * self.resolution
+
+    def segment_clearance(self, a: Any, b: Any) -> float:
+        """The exact least distance (m) from the segment a-b to the blocked squares: 0 when
+        it touches or crosses one, infinite on a map with none blocked."""
+        (ua, ub), (va, vb) = self._grid_coordinates(np.array([a, b], dtype=float))
+        ends = self._squared_clearance(np.array([ua, ub]), np.array([va, vb]))
+        bound = math.sqrt(float(ends.min()))
+        if bound == 0.0 or not math.isfinite(bound):
+            return bound * self.resolution
+        rows = np.arange(
+            max(0, math.floor(min(va, vb) - bound) - 1),
+            min(self.height, math.floor(max(va, vb) + bound) + 2),
+        )
+        if rows.size == 0:
+            return bound * self.resolution
+        columns = self._row_candidates(rows, (ua, va), (ub, vb))
+        distance = _segment_square_distance(
+            np.array([ua, va]), np.array([ub, vb]), columns[:, 0], columns[:, 1]
+        )
+        return float(min(bound, distance.min(initial=math.inf))) * self.resolution
+
+    # -- the exact distances, in cells -------------------------------------------------
+
+    def _grid_coordinates(self, points: Any) -> tuple[np.ndarray, np.ndarray]:
+        p = np.asarray(points, dtype=float).reshape(-1, 2)
+        if not np.isfinite(p).all():
+            raise ValueError('a point with a coordinate that is not finite')
+        return (p[:, 0] - self.origin[0]) / self.resolution, (
+            p[:, 1] - self.origin[1]
+        ) / self.resolution
+
+    @cached_property
+    def _nearest_in_row(self) -> tuple[np.ndarray, np.ndarray]:
+        """(left, right): for each cell, the column of the nearest blocked cell of its row
+        at or left of it (-1: none) and at or right of it (``width``: none)."""
+        columns = np.arange(self.width, dtype=np.int32)
+        left = np.maximum.accumulate(np.where(self.blocked, columns, -1).astype(np.int32), axis=1)
+        right = np.where(self.blocked, columns, self.width).astype(np.int32)
+        right = np.minimum.accumulate(right[:, ::-1], axis=1)[:, ::-1]
+        return left, right
+
+    def _row_gap(self, rows: np.ndarray, u: np.ndarray, columns: np.ndarray) -> np.ndarray:
+        """The distance along x from u to the nearest blocked square of each row (inf: none),
+        looked up around ``columns`` (u's column, clamped to the map)."""
+        left, right = self._nearest_in_row
+        gap = np.full(u.shape, np.inf)
+        for found, present in ((left[rows, columns], None), (right[rows, columns], self.width)):
+            ok = found >= 0 if present is None else found < present
+            g = np.maximum(0.0, np.maximum(found - u, u - found - 1.0))
+            gap = np.where(ok, np.minimum(gap, g), gap)
+        return gap
+
+    def _squared_clearance(self, u: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Squared distance (cells^2) from each (u, v) to the blocked squares: rows are
+        visited outwards from the point's own row, each by its nearest blocked square along
+        x, until no row left can be nearer (a row's gap in y only grows outwards)."""
+        best = np.full(u.shape, np.inf)
+        if not self.blocked.any():
+            return best
+        columns = np.clip(np.floor(u), 0, self.width - 1).astype(np.intp)
+        home = np.clip(np.floor(v), 0, self.height - 1).astype(np.intp)
+        for k in range(self.height):
+            visited = False
+            for rows in (home,) if k == 0 else (home + k, home - k):
+                gap_y = np.maximum(0.0, np.maximum(rows - v, v - rows - 1.0))
+                active = (rows >= 0) & (rows < self.height) & (gap_y * gap_y < best)
+                if not active.any():
+                    continue
+                visited = True
+                i = np.nonzero(active)[0]
+                gap_x = self._row_gap(rows[i], u[i], columns[i])
+                best[i] = np.minimum(best[i], gap_y[i] ** 2 + gap_x**2)
+            if not visited:
+                break
+        return best
+
+    def _row_candidates(self, rows: np.ndarray, a: tuple, b: tuple) -> np.ndarray:
+        """(column, row) of at most two blocked squares per row, among which is the one of
+        that row nearest to the segment a-b. The distance from a convex set to a square
+        sliding along x is convex in its shift, so the nearest blocked square of a row is
+        the nearest one at or left of, or at or right of, where the distance is least."""
+        (ua, va), (ub, vb) = a, b
+        low, high = np.minimum(va, vb), np.maximum(va, vb)
+        y_in = np.clip(rows.astype(float), low, high), np.clip(rows + 1.0, low, high)
+        if vb != va:  # the segment's x where it is nearest to each row's strip
+            x_at = [ua + (y - va) / (vb - va) * (ub - ua) for y in y_in]
+            x_low, x_high = np.minimum(*x_at), np.maximum(*x_at)
+        else:
+            x_low = np.full(rows.shape, min(ua, ub))
+            x_high = np.full(rows.shape, max(ua, ub))
+        left, right = self._nearest_in_row
+        at_left = np.clip(np.floor(x_high), 0, self.width - 1).astype(np.intp)
+        at_right = np.clip(np.ceil(x_low - 1.0), 0, self.width - 1).astype(np.intp)
+        found = np.concatenate([left[rows, at_left], right[rows, at_right]])
+        both = np.concatenate([rows, rows])
+        ok = (found >= 0) & (found < self.width)
+        return np.stack([found[ok], both[ok]], axis=1).astype(float)
+
+
+def _segment_square_distance(
+    a: np.ndarray, b: np.ndarray, x0: np.ndarray, y0: np.ndarray
+) -> np.ndarray:
+    """Distance from the segment a-b to the unit squares [x0, x0+1] x [y0, y0+1]: 0 where
+    an end is inside or it crosses an edge, else the least distance to the four edges."""
+    corners = np.stack(
+        [np.stack([x0 + dx, y0 + dy], axis=-1) for dx, dy in ((0, 0), (1, 0), (1, 1), (0, 1))]
+    )
+    edges = segment_segment_distance(a, b, corners, np.roll(corners, -1, axis=0))
+    inside = (x0 <= a[0]) & (a[0] <= x0 + 1.0) & (y0 <= a[1]) & (a[1] <= y0 + 1.0)
+    return np.where(inside, 0.0, edges.min(axis=0))
+
+
+def _cell_count(width: Any, height: Any) -> int:
+    for name, value in (('width', width), ('height', height)):
+        if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
+            raise MapError(f'{name} {excerpt(value)}: not a whole number of at least 1')
+    if width * height > MAX_MAP_CELLS:
+        raise MapError(f'{width} x {height} cells: more than the {MAX_MAP_CELLS} of the budget')
+    return int(width * height)
+
+
+def _checked_cells(cells: Any) -> np.ndarray:
+    array = np.asarray(cells)
+    if array.ndim != 2:
+        raise MapError(f'cells of {array.ndim} dimensions: a map has rows and columns')
+    _cell_count(array.shape[1], array.shape[0])
+    if array.dtype.kind not in 'iu':
+        raise MapError(f'cells of type {array.dtype}: occupancy is a whole number')
+    if array.size and (array.min() < UNKNOWN or array.max() > OCCUPIED):
+        raise MapError('an occupancy outside -1..100')
+    checked = array.astype(np.int8)
+    checked.setflags(write=False)
+    return checked
+
+
+def _checked_frame(resolution: Any, origin: Any, shape: tuple) -> tuple[float, tuple]:
+    resolution = _number(resolution, 'resolution')
+    if resolution < MIN_LENGTH:
+        raise MapError(f'resolution {resolution!r}: less than {MIN_LENGTH} m')
+    if max(shape) * resolution > MAX_FIELD_SIDE:
+        raise MapError(
+            f'{shape[1]} x {shape[0]} cells of {resolution} m: wider than {MAX_FIELD_SIDE} m'
+        )
+    if not isinstance(origin, list | tuple | np.ndarray) or len(origin) != 2:
+        raise MapError(f'origin {excerpt(origin)}: not [x, y]')
+    xy = tuple(_number(value, 'origin') for value in origin)
+    if max(abs(value) for value in xy) > MAX_OUTSIDE:
+        raise MapError(f'origin {list(xy)}: farther than {MAX_OUTSIDE} m')
+    return resolution, xy
+
+
+def _number(value: Any, key: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
+        raise MapError(f'{key} {excerpt(value)}: not a number')
+    if not math.isfinite(value):
+        raise MapError(f'{key} {value!r}: not finite')
+    return float(value)
+
+
+# -- map_server files ------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class MapFile:
+    """What a map_server YAML says: the image's path and how to read its shades."""
+
+    image: Path
+    resolution: float
+    origin: tuple[float, float]
+    negate: bool
+    occupied_thresh: float
+    free_thresh: float
+    mode: str = 'trinary'
+
+
+def load_map(yaml_path: str | Path, unknown_is_free: bool = False) -> OccupancyMap:
+    """The map of a map_server YAML file and its image (PGM, PNG or any 8-bit grey or colour
+    image Pillow reads), read as nav2's map server reads it (docs/maps.md); every refusal
+    is one :class:`MapError` line that starts with the file's name."""
+    shown = printable(str(yaml_path))
+    raw = read_yaml_file(yaml_path, shown, MapError)
+    try:
+        spec = parse_map_yaml(raw, Path(yaml_path).parent)
+    except MapError as err:
+        raise MapError(f'{shown}: {err}') from None
+    image = printable(str(spec.image))
+    try:
+        cells = occupancy_of_image(read_image(spec.image), spec)
+        return OccupancyMap(cells, spec.resolution, spec.origin, unknown_is_free)
+    except MapError as err:
+        raise MapError(f'{shown}: image {image}: {err}') from None
+
+
+def parse_map_yaml(raw: Any, folder: Path) -> MapFile:
+    """The :class:`MapFile` of a loaded map YAML (``image`` relative to ``folder``)."""
+    if not isinstance(raw, dict):
+        raise MapError(f'not a mapping of keys (got {excerpt(raw)})')
+    for key in raw:
+        if key not in REQUIRED_KEYS + OPTIONAL_KEYS:
+            known = ', '.join(REQUIRED_KEYS + OPTIONAL_KEYS)
+            raise MapError(f'unknown key {excerpt(key)} (a map has {known})')
+    missing = [key for key in REQUIRED_KEYS if key not in raw]
+    if missing:
+        raise MapError(f'missing key {missing[0]}')
+    image = raw['image']
+    if not isinstance(image, str) or not image:
+        raise MapError(f'image {excerpt(image)}: not a file name')
+    if control_character(image):
+        raise MapError(f'image {excerpt(image)}: a control character ({control_character(image)})')
+    origin = raw['origin']
+    if not isinstance(origin, list) or len(origin) != 3:
+        raise MapError(f'origin {excerpt(origin)}: not [x, y, yaw]')
+    x, y, yaw = (_number(value, 'origin') for value in origin)
+    if abs(yaw) > MAX_YAW:
+        raise MapError(f'origin yaw {yaw!r}: only unrotated maps (yaw 0) are read')
+    negate = raw['negate']
+    if negate not in (0, 1) or not isinstance(negate, int):
+        raise MapError(f'negate {excerpt(negate)}: not 0 or 1')
+    occupied, free = (
+        _number(raw['occupied_thresh'], 'occupied_thresh'),
+        _number(raw['free_thresh'], 'free_thresh'),
+    )
+    if not 0.0 <= free < occupied <= 1.0:
+        raise MapError(
+            f'free_thresh {free} and occupied_thresh {occupied}: not 0 <= free < occupied <= 1'
+        )
+    mode = raw.get('mode', 'trinary')
+    if not isinstance(mode, str) or mode.lower() not in MAP_MODES:
+        raise MapError(f'mode {excerpt(mode)}: not one of {", ".join(MAP_MODES)}')
+    resolution = _number(raw['resolution'], 'resolution')
+    if resolution <= 0.0:
+        raise MapError(f'resolution {resolution!r}: not positive')
+    return MapFile(
+        image=folder / image,  # an absolute image name stays as it is
+        resolution=resolution,
+        origin=(x, y),
+        negate=bool(negate),
+        occupied_thresh=occupied,
+        free_thresh=free,
+        mode=mode.lower(),
+    )
+
+
+def read_image(path: Path) -> Image.Image:
+    """The image of the regular file ``path``, opened but not decoded, its size within the
+    budget (checked from its header, before a pixel is read)."""
+    try:
+        # Non-blocking, so that opening a pipe with no writer does not wait for one.
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK)
+        try:
+            kind = file_kind(os.fstat(fd).st_mode)
+            if kind is not None:
+                raise MapError(f'{kind}, not an image file')
+            with os.fdopen(os.dup(fd), 'rb') as f:
+                data = f.read(MAX_IMAGE_BYTES + 1)
+        finally:
+            os.close(fd)
+    except OSError as err:
+        raise MapError(f'cannot read: {err.strerror or err}') from None
+    if len(data) > MAX_IMAGE_BYTES:
+        raise MapError(f'more than {MAX_IMAGE_BYTES} bytes')
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter('ignore', Image.DecompressionBombWarning)
+            image = Image.open(io.BytesIO(data))
+    except Image.DecompressionBombError as err:  # Pillow's own limit, above the budget
+        size = re.search(r'\((\d+) pixels\)', str(err))
+        pixels = size.group(1) if size else 'too many'
+        raise MapError(f'{pixels} pixels: more than the {MAX_MAP_CELLS} of the budget') from None
+    except (UnidentifiedImageError, OSError, SyntaxError, ValueError):
+        raise MapError('not an image Pillow reads') from None
+    width, height = image.size
+    if width * height > MAX_MAP_CELLS or min(width, height) < 1:
+        raise MapError(f'{width} x {height} pixels: more than the {MAX_MAP_CELLS} of the budget')
+    return image
+
+
+def occupancy_of_image(image: Image.Image, spec: MapFile) -> np.ndarray:
+    """The cells (row 0 at the bottom) of the opened ``image`` by ``spec``'s rules."""
+    mode = image.mode
+    if mode not in _READ_AS:
+        raise MapError(f'pixels of mode {mode}: only 8-bit grey or colour, alpha or not')
+    target = _READ_AS[mode]
+    if 'transparency' in image.info and target in ('L', 'RGB'):
+        target += 'A'
+    try:
+        pixels = np.asarray(image.convert(target), dtype=np.uint16)
+    except (OSError, SyntaxError, ValueError, MemoryError) as err:
+        raise MapError(f'cannot decode: {" ".join(str(err).split())[:120]}') from None
+    pixels = pixels.reshape(pixels.shape[0], pixels.shape[1], -1)
+    grey = pixels.shape[2] in (1, 2)
+    colour = 3 * pixels[..., 0] if grey else pixels[..., :3].sum(axis=2)
+    alpha = pixels[..., -1] if pixels.shape[2] in (2, 4) else None
+    if spec.mode == 'trinary' and alpha is not None:
+        cells = _shade_table(spec, 4)[colour + alpha]  # alpha averaged in, as nav2 does
+    else:
+        cells = _shade_table(spec, 3)[colour]
+    if spec.mode == 'scale' and alpha is not None:
+        cells = np.where(alpha != 255, UNKNOWN, cells).astype(np.int8)
+    return np.ascontiguousarray(cells[::-1])  # the image's top row is the map's last
+
+
+def _shade_table(spec: MapFile, channels: int) -> np.ndarray:
+    """The cell of each sum of ``channels`` 8-bit channel values (0 .. 255 channels)."""
+    shade = np.arange(255 * channels + 1) / channels / 255.0  # 0 black .. 1 white
+    if spec.mode == 'raw':  # the value itself, when it is an occupancy
+        value = np.floor(shade * 255.0 + 0.5)
+        return np.where(value <= OCCUPIED, value, UNKNOWN).astype(np.int8)
+    occ = shade if spec.negate else 1.0 - shade
+    cells = np.full(shade.shape, UNKNOWN, dtype=np.int8)
+    if spec.mode == 'scale':
+        between = (occ - spec.free_thresh) / (spec.occupied_thresh - spec.free_thresh)
+        cells = np.rint(np.clip(between, 0.0, 1.0) * 100.0).astype(np.int8)
+    cells[spec.occupied_thresh < occ] = OCCUPIED
+    cells[occ < spec.free_thresh] = FREE
+    return cells
