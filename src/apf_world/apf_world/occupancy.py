@@ -32,6 +32,7 @@ MAX_MAP_CELLS = 16_000_000  # a 4000 x 4000 image: 200 m square at 5 cm
 MAX_IMAGE_BYTES = 128_000_000  # the largest RGBA image within the budget, uncompressed
 MAX_YAW = 1e-9  # rad: a rotated map is refused
 MAP_MODES = ('trinary', 'scale', 'raw')
+_POINTS_AT_ONCE, _ROWS_AT_ONCE = 4096, 32  # a clearance's working arrays: 4096 x 63
 REQUIRED_KEYS = ('image', 'resolution', 'origin', 'negate', 'occupied_thresh', 'free_thresh')
 OPTIONAL_KEYS = ('mode',)
 # Pillow's pixel modes read, and what they become: grey or colour, 8 bits, alpha or not.
@@ -181,8 +182,8 @@ class OccupancyMap:
         """(left, right): for each cell, the column of the nearest blocked cell of its row
         at or left of it (-1: none) and at or right of it (``width``: none)."""
         columns = np.arange(self.width, dtype=np.int32)
-        left = np.maximum.accumulate(np.where(self.blocked, columns, -1).astype(np.int32), axis=1)
-        right = np.where(self.blocked, columns, self.width).astype(np.int32)
+        left = np.maximum.accumulate(np.where(self.blocked, columns, np.int32(-1)), axis=1)
+        right = np.where(self.blocked, columns, np.int32(self.width))
         right = np.minimum.accumulate(right[:, ::-1], axis=1)[:, ::-1]
         return left, right
 
@@ -199,26 +200,38 @@ class OccupancyMap:
 
     def _squared_clearance(self, u: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Squared distance (cells^2) from each (u, v) to the blocked squares: rows are
-        visited outwards from the point's own row, each by its nearest blocked square along
-        x, until no row left can be nearer (a row's gap in y only grows outwards)."""
+        visited outwards from the point's own row, a band of them at a time, each by its
+        nearest blocked square along x, until no row left can be nearer (a row's gap in y
+        only grows outwards)."""
         best = np.full(u.shape, np.inf)
         if not self.blocked.any():
             return best
         columns = np.clip(np.floor(u), 0, self.width - 1).astype(np.intp)
         home = np.clip(np.floor(v), 0, self.height - 1).astype(np.intp)
-        for k in range(self.height):
-            visited = False
-            for rows in (home,) if k == 0 else (home + k, home - k):
-                gap_y = np.maximum(0.0, np.maximum(rows - v, v - rows - 1.0))
-                active = (rows >= 0) & (rows < self.height) & (gap_y * gap_y < best)
-                if not active.any():
-                    continue
-                visited = True
-                i = np.nonzero(active)[0]
-                gap_x = self._row_gap(rows[i], u[i], columns[i])
-                best[i] = np.minimum(best[i], gap_y[i] ** 2 + gap_x**2)
-            if not visited:
+        for chunk in range(0, u.size, _POINTS_AT_ONCE):
+            at = slice(chunk, chunk + _POINTS_AT_ONCE)
+            best[at] = self._band_search(u[at], v[at], columns[at], home[at])
+        return best
+
+    def _band_search(self, u, v, columns, home) -> np.ndarray:
+        best = np.full(u.shape, np.inf)
+        for first in range(0, self.height, _ROWS_AT_ONCE):
+            k = np.arange(first, min(first + _ROWS_AT_ONCE, self.height))
+            k = np.concatenate([k, -k[k > 0]])
+            rows = home[:, None] + k[None, :]
+            gap_y = np.maximum(0.0, np.maximum(rows - v[:, None], v[:, None] - rows - 1.0))
+            active = (rows >= 0) & (rows < self.height) & (gap_y * gap_y < best[:, None])
+            if not active.any():
                 break
+            rows = np.clip(rows, 0, self.height - 1)
+            shape = rows.shape
+            gap_x = self._row_gap(
+                rows.ravel(),
+                np.broadcast_to(u[:, None], shape).ravel(),
+                np.broadcast_to(columns[:, None], shape).ravel(),
+            ).reshape(shape)
+            squared = np.where(active, gap_y * gap_y + gap_x * gap_x, np.inf)
+            best = np.minimum(best, squared.min(axis=1))
         return best
 
     def _row_candidates(self, rows: np.ndarray, a: tuple, b: tuple) -> np.ndarray:

@@ -230,6 +230,22 @@ def test_point_clearance_is_exact_against_every_blocked_square():
         np.testing.assert_allclose(got, want, rtol=0, atol=1e-9)
 
 
+def test_point_clearance_is_exact_on_a_tall_sparse_map_and_many_points():
+    """Rows far from the point's own (beyond one band of rows), points far outside the map,
+    and more points than one batch."""
+    cells = np.zeros((150, 7), dtype=int)
+    cells[[3, 80, 110], [6, 0, 3]] = 100  # far from the top row: more than one band
+    m = OccupancyMap(cells, 0.1, (0.0, 0.0))
+    rng = np.random.default_rng(7)
+    points = rng.uniform([-3.0, -20.0], [4.0, 35.0], size=(5000, 2))
+    got = m.clearance(points)
+    pick = rng.choice(len(points), 400, replace=False)
+    want = [brute_point(m, points[k]) for k in pick]
+    np.testing.assert_allclose(got[pick], want, rtol=0, atol=1e-9)
+    for a, b in rng.uniform([-3.0, -20.0], [4.0, 35.0], size=(40, 2, 2)):
+        assert m.segment_clearance(a, b) == pytest.approx(brute_segment(m, a, b), abs=1e-9)
+
+
 def test_point_clearance_is_zero_in_a_blocked_square_and_inf_with_none():
     m = OccupancyMap(np.array([[0, 100, 0]]), 1.0, (0.0, 0.0))
     assert m.clearance([[1.5, 0.5], [1.0, 0.2], [3.0, 3.0]]).tolist() == [
