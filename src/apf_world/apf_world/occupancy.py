@@ -346,9 +346,12 @@ def load_map(yaml_path: str | Path, unknown_is_free: bool = False) -> OccupancyM
     image = printable(str(spec.image))
     try:
         cells = occupancy_of_image(read_image(spec.image), spec)
-        return OccupancyMap(cells, spec.resolution, spec.origin, unknown_is_free)
     except MapError as err:
         raise MapError(f'{shown}: image {image}: {err}') from None
+    try:
+        return OccupancyMap(cells, spec.resolution, spec.origin, unknown_is_free)
+    except MapError as err:  # the image's size with the resolution, or no free cell
+        raise MapError(f'{shown}: {err}') from None
 
 
 def parse_map_yaml(raw: Any, folder: Path) -> MapFile:
@@ -390,6 +393,7 @@ def parse_map_yaml(raw: Any, folder: Path) -> MapFile:
     resolution = _number(raw['resolution'], 'resolution')
     if resolution <= 0.0:
         raise MapError(f'resolution {resolution!r}: not positive')
+    _checked_frame(resolution, (x, y), (1, 1))  # before the image is read
     return MapFile(
         image=folder / image,  # an absolute image name stays as it is
         resolution=resolution,

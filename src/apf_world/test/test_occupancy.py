@@ -337,7 +337,16 @@ def test_property_segment_and_point_clearance_match_brute_force(seed, a, b, snap
 )
 def test_hostile_map_yaml_is_refused_in_one_line(tmp_path, keys, extra, words):
     path = write_map(tmp_path, [[255, 0]], extra=extra, save_as='map.pgm', **keys)
-    assert words in refusal(path)
+    text = refusal(path)
+    assert words in text
+    # the image file is named when the image is at fault, and only then
+    read = keys.get('image') in ('missing.pgm', '/etc/passwd', '/dev/zero', '.')
+    assert (f': image {tmp_path / keys.get("image", "map.pgm")}: ' in text) == read
+
+
+def test_a_map_wider_than_the_field_limit_is_refused_naming_its_cells(tmp_path):
+    text = refusal(write_map(tmp_path, [[255] * 300], resolution=40.0))
+    assert text.endswith('300 x 1 cells of 40.0 m: wider than 10000.0 m')
 
 
 def test_hostile_map_missing_key_and_not_a_mapping(tmp_path):
@@ -352,7 +361,9 @@ def test_hostile_map_yaml_itself_a_fifo_or_a_directory(tmp_path):
     fifo = tmp_path / 'fifo.yaml'
     os.mkfifo(fifo)
     assert 'not a regular file' in refusal(fifo)
+    assert 'not a regular file' in refusal('/dev/zero')
     assert refusal(tmp_path)
+    assert 'cannot read' in refusal(tmp_path / 'absent.yaml')
 
 
 def test_hostile_map_image_a_fifo(tmp_path):
