@@ -31,6 +31,7 @@ FREE, OCCUPIED, UNKNOWN = 0, 100, -1  # nav_msgs/OccupancyGrid's values
 MAX_MAP_CELLS = 16_000_000  # a 4000 x 4000 image: 200 m square at 5 cm
 MAX_IMAGE_BYTES = 128_000_000  # the largest RGBA image within the budget, uncompressed
 MAX_YAW = 1e-9  # rad: a rotated map is refused
+MAX_POINT_CELLS = 1e12  # how far a measured point may be (its squared distance stays exact)
 MAP_MODES = ('trinary', 'scale', 'raw')
 _POINTS_AT_ONCE, _ROWS_AT_ONCE = 4096, 32  # a clearance's working arrays: 4096 x 63
 REQUIRED_KEYS = ('image', 'resolution', 'origin', 'negate', 'occupied_thresh', 'free_thresh')
@@ -74,8 +75,9 @@ class OccupancyMap:
     def __post_init__(self) -> None:
         cells = _checked_cells(self.cells)
         resolution, origin = _checked_frame(self.resolution, self.origin, cells.shape)
-        if not 1 <= self.occupied_from <= OCCUPIED:
-            raise MapError(f'occupied_from {self.occupied_from}: not in 1..100')
+        value = self.occupied_from
+        if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= OCCUPIED:
+            raise MapError(f'occupied_from {excerpt(value)}: not a whole number in 1..100')
         object.__setattr__(self, 'cells', cells)
         object.__setattr__(self, 'resolution', resolution)
         object.__setattr__(self, 'origin', origin)
@@ -97,7 +99,7 @@ class OccupancyMap:
         :class:`MapError` naming 'OccupancyGrid'."""
         try:
             size = _cell_count(width, height)
-            flat = np.asarray(data)
+            flat = _array(data)
             if flat.ndim != 1 or flat.size != size:
                 raise MapError(f'{flat.size} values for {width} x {height} cells')
             return cls(flat.reshape(height, width), resolution, origin, unknown_is_free)
@@ -173,9 +175,10 @@ class OccupancyMap:
         p = np.asarray(points, dtype=float).reshape(-1, 2)
         if not np.isfinite(p).all():
             raise ValueError('a point with a coordinate that is not finite')
-        return (p[:, 0] - self.origin[0]) / self.resolution, (
-            p[:, 1] - self.origin[1]
-        ) / self.resolution
+        offset = p - np.asarray(self.origin)
+        if np.abs(offset).max(initial=0.0) > MAX_POINT_CELLS * self.resolution:
+            raise ValueError(f'a point farther than {MAX_POINT_CELLS:.0e} cells from the map')
+        return offset[:, 0] / self.resolution, offset[:, 1] / self.resolution
 
     @cached_property
     def _nearest_in_row(self) -> tuple[np.ndarray, np.ndarray]:
@@ -279,8 +282,15 @@ def _cell_count(width: Any, height: Any) -> int:
     return int(width * height)
 
 
+def _array(values: Any) -> np.ndarray:
+    try:
+        return np.asarray(values)
+    except (ValueError, TypeError) as err:  # ragged rows, or what numpy cannot hold
+        raise MapError(f'not an array of cells: {" ".join(str(err).split())[:80]}') from None
+
+
 def _checked_cells(cells: Any) -> np.ndarray:
-    array = np.asarray(cells)
+    array = _array(cells)
     if array.ndim != 2:
         raise MapError(f'cells of {array.ndim} dimensions: a map has rows and columns')
     _cell_count(array.shape[1], array.shape[0])

@@ -120,6 +120,9 @@ def test_unknown_is_free_and_occupied_from():
     assert m.blocked.tolist() == [[False, True, True, True]]
     m = OccupancyMap(cells, 1.0, (0.0, 0.0), unknown_is_free=True, occupied_from=100)
     assert m.blocked.tolist() == [[False, False, False, True]]
+    for bad in (0, 101, 50.0, True):
+        with pytest.raises(MapError, match='occupied_from'):
+            OccupancyMap(cells, 1.0, (0.0, 0.0), occupied_from=bad)
 
 
 # -- OccupancyGrid's layout ---------------------------------------------------------------
@@ -150,6 +153,9 @@ def test_round_trip_through_the_occupancy_grid_layout():
         (([100, -1], 2, 1, 1.0, (0, 0)), 'no free cell'),
         (([], 100_000, 100_000, 1.0, (0, 0)), 'more than the 16000000'),
         (([0], 0, 1, 1.0, (0, 0)), 'width 0'),
+        (([0, [1, 2]], 2, 1, 1.0, (0, 0)), 'not an array of cells'),
+        (([0.0, 100.0], 2, 1, 1.0, (0, 0)), 'occupancy is a whole number'),
+        (([0, 0], 2, 1, 1.0, (0, 0, 0)), 'not \\[x, y\\]'),
     ],
 )
 def test_a_bad_occupancy_grid_is_refused_in_one_line(args, words):
@@ -258,10 +264,18 @@ def test_point_clearance_is_zero_in_a_blocked_square_and_inf_with_none():
     assert empty.segment_clearance([0, 0], [1, 1]) == math.inf
 
 
-def test_a_point_that_is_not_finite_is_refused():
+def test_a_point_that_is_not_finite_or_beyond_float_range_of_the_cells_is_refused():
     m = random_map(0)
     with pytest.raises(ValueError, match='not finite'):
         m.clearance([[0.0, math.nan]])
+    with pytest.raises(ValueError, match='not finite'):
+        m.is_free(math.inf, 0.0)
+    for far in ([1e300, 0.0], [0.0, -1e308]):
+        with pytest.raises(ValueError, match='farther than 1e\\+12 cells'):
+            m.segment_clearance([0.0, 0.0], far)
+    p = np.array([1e6, -3e5])  # far, still measured exactly
+    assert m.clearance(p)[0] == pytest.approx(brute_point(m, p), rel=1e-12)
+    assert m.segment_clearance(p, -p) == pytest.approx(brute_segment(m, p, -p), rel=1e-9)
 
 
 def test_segment_clearance_is_exact_against_every_blocked_square():
