@@ -63,6 +63,9 @@ while True:
     time.sleep(0.05)
 """
 NODES = ('sim', 'planner', 'controller', 'monitor')
+# How a stand-in SIGINTed before its handler is set exits: -SIGINT in its script, 1 while
+# the interpreter itself still starts (its KeyboardInterrupt then gives status 1).
+STOPPED_EARLY = (-signal.SIGINT, 1)
 NAMES = {'sim': 'quad_sim', 'planner': 'apf_planner', 'controller': 'quad_controller',
          'monitor': 'mission_monitor'}  # fmt: skip
 
@@ -142,9 +145,9 @@ def test_a_node_that_refuses_its_parameters_at_start_up_fails_the_mission(tmp_pa
     assert result.sim_time is None and result.final_position is None
     report = kept_report(result)
     assert report['sim_time_s'] is None and report['node_exit_codes']['quad_sim'] == 2
-    # The others stopped (a stand-in stopped before its handler was set dies of SIGINT).
+    # The others stopped: 0, or STOPPED_EARLY for a stand-in stopped before its handler was set.
     others = {report['node_exit_codes'][NAMES[n]] for n in NODES if n != 'sim'}
-    assert others <= {0, -signal.SIGINT}
+    assert others <= {0, *STOPPED_EARLY}
 
 
 @pytest.mark.parametrize('node', NODES)
@@ -203,7 +206,7 @@ def test_the_runner_s_own_failure_stops_the_nodes_and_keeps_the_report(tmp_path,
     log = result.report_dir / 'logs' / 'apf_mission.log'
     assert 'Traceback' in log.read_text() and 'a bug in a tick' in log.read_text()
     report = kept_report(result)
-    assert set(report['node_exit_codes'].values()) <= {0, -signal.SIGINT}  # every one stopped
+    assert set(report['node_exit_codes'].values()) <= {0, *STOPPED_EARLY}  # every one stopped
 
 
 def test_the_nodes_get_the_domain_as_rcl_reads_it(tmp_path, fakes, monkeypatch):
