@@ -86,6 +86,20 @@ def test_the_reactive_layer_s_parameters_are_documented_with_their_defaults():
         check_default('controller.md', name, rows[name][1], specs[name])
 
 
+def test_the_disturbance_rejection_s_parameters_are_documented_with_their_defaults():
+    rows = parameter_table('controller.md', '| rejection parameter | default | range |')
+    specs = {spec.name: spec for spec in CONTROLLER}
+    rejection = {name for name in specs if name.startswith('disturbance_')}
+    assert set(rows) == rejection
+    for name in rejection:
+        check_default('controller.md', name, rows[name][1], specs[name])
+        spec = specs[name]
+        if spec.choices:
+            assert [c.strip() for c in rows[name][2].split(',')] == list(spec.choices)
+        else:
+            assert rows[name][2] == f'[{spec.min:g}, {spec.max:g}]', name
+
+
 def test_the_replan_protocol_s_parameters_are_each_node_s():
     rows = parameter_table('interfaces.md', '| parameter | node | default |')
     assert rows

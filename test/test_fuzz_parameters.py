@@ -162,6 +162,24 @@ CASES: dict[str, Case] = {
     'a seed of 2**63': node(SIM, '-p', f'wind_seed:={2**63}', named='wind_seed'),
     'a seed of 2**32': node(SIM, '-p', f'wind_seed:={2**32}', named='wind_seed'),
     'a seed of 7.5': node(SIM, '-p', 'wind_seed:=7.5', named='wind_seed'),
+    'a rejection not one of the choices': node(
+        CONTROLLER, '-p', 'disturbance_rejection:=pid', named=('disturbance_rejection', 'one of')
+    ),
+    'a rejection of a number': node(
+        CONTROLLER, '-p', 'disturbance_rejection:=2', named='disturbance_rejection'
+    ),
+    'a negative integral gain': node(
+        CONTROLLER, '-p', 'disturbance_integral_gain:=-1.0', named='disturbance_integral_gain'
+    ),
+    'an observer bandwidth of nan': node(
+        CONTROLLER,
+        '-p',
+        'disturbance_observer_bandwidth:=nan',
+        named=('disturbance_observer_bandwidth', 'finite'),
+    ),
+    'a disturbance limit of 1e9': node(
+        CONTROLLER, '-p', 'disturbance_limit:=1e9', named='disturbance_limit'
+    ),
     'a gain of 1e308': node(PLANNER, '-p', 'attractive_gain:=1.0e308', named='attractive_gain'),
     'a time limit of 1e308': node(MONITOR, '-p', 'sim_time_limit:=1e308', named='sim_time_limit'),
     'a count of 2**63': node(

@@ -140,6 +140,14 @@ CASES: dict[str, bytes | str] = {
     'seed 2**64': GOOD + f'aerodynamics: true\nwind: {{gusts: light, seed: {2**64}}}\n',
     'seed of 4000 digits': GOOD + 'aerodynamics: true\nwind: {seed: ' + '9' * 4000 + '}\n',
     'seed nan': GOOD + 'aerodynamics: true\nwind: {gusts: light, seed: .nan}\n',
+    # the controller (its disturbance rejection)
+    'controller a list': GOOD + 'controller: [integral]\n',
+    'controller unknown key': GOOD + 'controller: {integral_gain: 0.3}\n',
+    'rejection unknown': GOOD + 'controller: {disturbance_rejection: pid}\n',
+    'rejection a number': GOOD + 'controller: {disturbance_rejection: 1}\n',
+    'rejection null': GOOD + 'controller: {disturbance_rejection: null}\n',
+    'rejection a list': GOOD + 'controller: {disturbance_rejection: [integral, observer]}\n',
+    'rejection of 5000 chars': GOOD + 'controller: {disturbance_rejection: ' + 'i' * 5000 + '}\n',
     'wind key unknown': GOOD + 'aerodynamics: true\nwind: {gust: light}\n',
 }
 

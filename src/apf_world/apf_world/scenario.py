@@ -35,6 +35,7 @@ from apf_common.limits import (  # what a scenario may ask for (docs/scenarios.m
 )
 from apf_common.safe_yaml import excerpt, read_yaml_file
 from apf_world.air import Air, parse_air
+from apf_world.flight_settings import FlightSettings, parse_flight_settings
 from apf_world.geometry import polygon_is_simple, polygon_signed_distance
 from apf_world.scenario_values import (
     ScenarioError,
@@ -170,6 +171,8 @@ class Scenario:
     # None: blocked cells are solid like obstacles (docs/maps.md).
     occupancy: Any = None
     air: Air = field(default_factory=Air)  # the simulator's aerodynamics and wind (apf_world.air)
+    # How the controller flies it (apf_world.flight_settings): the disturbance rejection.
+    controller: FlightSettings = field(default_factory=FlightSettings)
 
     @property
     def field_bounds(self) -> tuple[float, float, float, float]:
@@ -243,7 +246,7 @@ class Scenario:
 
 _TOP_KEYS = {
     'name', 'field', 'map', 'unknown', 'start', 'goal', 'altitude', 'obstacles', 'planner',
-    'vehicles', 'aerodynamics', 'wind',
+    'vehicles', 'aerodynamics', 'wind', 'controller',
 }  # fmt: skip
 UNKNOWN_CELLS = ('occupied', 'free')  # what a map's unknown cells are (``unknown:``)
 _VEHICLE_KEYS = {'name', 'start', 'goal', 'vehicle_file', 'parameters'}
@@ -600,6 +603,7 @@ def parse_scenario(raw: Any, base_dir: Path | None = None) -> Scenario:
         field_origin=origin,
         occupancy=occupancy,
         air=parse_air(raw),
+        controller=parse_flight_settings(raw),
     )
 
 

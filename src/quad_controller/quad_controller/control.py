@@ -20,6 +20,10 @@ Where the printed equations disagree with eq. 1 the physics is followed
   cross-coupling).
 - thrust: the vertical acceleration is divided by ``cos(phi) cos(theta)`` so that a tilted
   vehicle does not sink (the paper's eq. 10 omits it; at hover the two agree).
+
+Beyond the paper, eq. 11's command may carry a disturbance rejection
+(:mod:`quad_controller.disturbance`: an integral of the position error, or a disturbance
+estimate fed forward); ``none``, the default, is the paper's pure PD, bit for bit.
 """
 
 from __future__ import annotations
@@ -29,6 +33,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from quad_controller.disturbance import DisturbanceRejection, DisturbanceSettings
 from quad_controller.trajectory import ReferencePoint
 from quad_model.mixer import Mixer
 from quad_model.rotation import euler_zxy
@@ -139,6 +144,8 @@ class ControlOutput:
     pitch_des: float
     deviations: np.ndarray  # [dw_F, dw_phi, dw_theta, dw_psi], rad/s (eq. 10)
     wrench: np.ndarray = field(default_factory=lambda: np.zeros(4))  # [F, Mx, My, Mz]
+    # The disturbance rejection's part of acceleration_cmd (before the limits), m/s^2.
+    disturbance: np.ndarray = field(default_factory=lambda: np.zeros(3))
 
 
 class NestedPDController:
@@ -146,6 +153,8 @@ class NestedPDController:
 
     ``max_tilt`` bounds the desired roll and pitch (rad); the vertical acceleration command
     is kept within ``[-max_descent_acceleration, max_climb_acceleration]``.
+    ``disturbance``: the rejection added to eq. 11 (None: the paper's PD); it keeps
+    state, updated by the ``stamp`` given to :meth:`compute`.
     """
 
     def __init__(
@@ -158,6 +167,7 @@ class NestedPDController:
         max_descent_acceleration: float = 5.0,
         tilt_compensation: bool = True,
         rate_feedforward: bool = True,
+        disturbance: DisturbanceSettings | None = None,
     ) -> None:
         self.params = params.validated()
         self.position_gains = position_gains or PositionGains()
@@ -170,6 +180,9 @@ class NestedPDController:
         self.rate_feedforward = rate_feedforward
         w_h = self.params.hover_rotor_speed
         self._dw_f_per_acc = self.params.mass / (8.0 * self.params.thrust_coefficient * w_h)
+        self.disturbance = DisturbanceRejection(
+            disturbance or DisturbanceSettings(), self.params.mass, self.params.gravity
+        )
 
     def hover_output(self) -> ControlOutput:
         """Every rotor at w_H: exactly m g of thrust, no moment (eqs. 7-8)."""
@@ -186,8 +199,10 @@ class NestedPDController:
         velocity: np.ndarray,
         rotation: np.ndarray,
         body_rates: np.ndarray,
+        stamp: float | None = None,
     ) -> ControlOutput:
-        """Rotor speeds for the state (world position/velocity, body-to-world R, body rates).
+        """Rotor speeds for the state (world position/velocity, body-to-world R, body rates)
+        measured at ``stamp`` (sim s; the disturbance rejection's clock, None: not updated).
 
         Non-finite input gives the hover command (the failsafe decides what to do next).
         """
@@ -197,6 +212,13 @@ class NestedPDController:
             return self.hover_output()
         g = self.params.gravity
         acc = commanded_acceleration(ref, position, velocity, self.position_gains)
+        rejection = self.disturbance
+        correction = None
+        if rejection.active:
+            error = np.asarray(ref.position) - position
+            correction = rejection.correction(stamp, error, velocity, rotation)
+            acc = acc + correction
+        wanted = acc.copy()
         # Keep the desired tilt within max_tilt (the small-angle law of eq. 12 beyond it
         # would ask for more than the linearization can deliver).
         horizontal = math.hypot(acc[0], acc[1])
@@ -205,6 +227,7 @@ class NestedPDController:
             acc[:2] *= limit / horizontal
         acc[2] = min(max(acc[2], -self.max_descent), self.max_climb)
         roll_des, pitch_des = desired_roll_pitch(acc[0], acc[1], ref.yaw, g)
+        tilted = max(abs(roll_des), abs(pitch_des)) > self.max_tilt
         roll_des = min(max(roll_des, -self.max_tilt), self.max_tilt)
         pitch_des = min(max(pitch_des, -self.max_tilt), self.max_tilt)
 
@@ -231,4 +254,13 @@ class NestedPDController:
         speeds = self.mixer.speeds_from_wrench(wrench)
         if not np.all(np.isfinite(speeds)):
             return self.hover_output()
-        return ControlOutput(speeds, acc, roll_des, pitch_des, deviations, wrench)
+        if correction is None:
+            return ControlOutput(speeds, acc, roll_des, pitch_des, deviations, wrench)
+        saturated = np.zeros(3)
+        if horizontal > limit or tilted:
+            saturated[:2] = np.sign(wanted[:2])
+        if acc[2] != wanted[2]:
+            saturated[2] = np.sign(wanted[2])
+        thrust = self.params.thrust_coefficient * float(np.sum(speeds * speeds))
+        rejection.applied(thrust, saturated)
+        return ControlOutput(speeds, acc, roll_des, pitch_des, deviations, wrench, correction)

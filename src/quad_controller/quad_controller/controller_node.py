@@ -53,6 +53,7 @@ from apf_common.limits import MAX_VEHICLE_RADIUS
 from apf_common.node_main import WARN_THROTTLE_S, run_node
 from apf_common.params import FROM_FILE, ParameterError, ParamSpec, declare_parameters, specs_from
 from apf_common.settings import settings_of
+from apf_world.flight_settings import DISTURBANCE_REJECTIONS
 from apf_world.markers import markers_stamp, world_obstacles
 from apf_world.scenario import ScenarioError, load_vehicle_scenario
 from quad_controller.control import (
@@ -60,6 +61,7 @@ from quad_controller.control import (
     PositionGains,
     attitude_gains_from_poles,
 )
+from quad_controller.disturbance import FROM_SCENARIO, DisturbanceSettings, chosen_settings
 from quad_controller.flight import FlightController, StepResult
 from quad_controller.plan_check import TOO_LONG, KnownWorld, PlanLimits, PlanRefusedError
 from quad_controller.reactive import EvasionSettings
@@ -129,6 +131,14 @@ PARAMS = (
         max=50.0,
         unit='rad/s',
     ),
+    ParamSpec(
+        'disturbance_rejection',
+        FROM_SCENARIO,
+        "beyond the paper, added to eq. 11: none (the paper's PD), integral, observer; "
+        "scenario: the scenario_file's controller.disturbance_rejection, else none",
+        choices=(FROM_SCENARIO, *DISTURBANCE_REJECTIONS),
+    ),
+    *specs_from(DisturbanceSettings, 'disturbance_'),
     ParamSpec(
         'max_tilt', 0.35, 'limit of the desired roll and pitch', min=0.01, max=1.0, unit='rad'
     ),
@@ -419,7 +429,8 @@ class ControllerNode(Node):
         self.get_logger().info(
             f'quad_controller up: gains kp {position.kp} kd {position.kd}, attitude kp '
             f'{tuple(round(float(v), 1) for v in attitude.kp)} kd '
-            f'{tuple(round(float(v), 1) for v in attitude.kd)}; {checks}'
+            f'{tuple(round(float(v), 1) for v in attitude.kd)}, disturbance rejection '
+            f'{self.core.controller.disturbance.settings.rejection}; {checks}'
         )
 
     def _build_core(self, p: dict) -> tuple[Any, Any, PositionGains, Any]:
@@ -440,14 +451,14 @@ class ControllerNode(Node):
             kp=(p['position_kp_xy'], p['position_kp_xy'], p['position_kp_z']),
             kd=(p['position_kd_xy'], p['position_kd_xy'], p['position_kd_z']),
         )
-        controller = NestedPDController(vehicle, position, attitude, max_tilt=p['max_tilt'])
         plan_limits = PlanLimits(
             max_waypoints=p['max_plan_waypoints'], max_length=p['max_plan_length'],
             min_spacing=p['min_waypoint_spacing'],
         )  # fmt: skip
         world = scenario = None
         radius = vehicle_radius(vehicle, p['vehicle_radius'])
-        if p['plan_world_check'] or p['evasion']:
+        from_scenario = p['disturbance_rejection'] == FROM_SCENARIO
+        if p['plan_world_check'] or p['evasion'] or from_scenario:
             try:
                 # A fleet's controller: its vehicle's world, the others as moving obstacles.
                 scenario = load_vehicle_scenario(p['scenario_file'] or None, self.get_namespace())
@@ -455,6 +466,12 @@ class ControllerNode(Node):
                 raise ParameterError(f'parameter scenario_file: {err}') from None
         if p['plan_world_check']:
             world = KnownWorld(scenario, radius)
+        gains = {name: p[f'disturbance_{name}'] for name in settings_of(DisturbanceSettings)}
+        given = scenario.controller.disturbance_rejection if scenario is not None else None
+        rejection = chosen_settings(p['disturbance_rejection'], given, **gains)
+        controller = NestedPDController(
+            vehicle, position, attitude, max_tilt=p['max_tilt'], disturbance=rejection
+        )
         evasion = None
         if p['evasion']:
             evasion = self._evasion_settings(radius, scenario)

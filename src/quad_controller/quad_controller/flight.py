@@ -295,7 +295,7 @@ class FlightController:
             tilt = np.asarray(rotation, dtype=float)[:, 2]
             accel = self.params.gravity * tilt[:2] / max(tilt[2], 0.5)
             ref, weight, record = self._react(ref, stamp, position, self.last_velocity, accel)
-        out = self.controller.compute(ref, position, velocity, rotation, body_rates)
+        out = self.controller.compute(ref, position, velocity, rotation, body_rates, stamp)
         mode = TRACKING if self.trajectory is not None else HOLDING
         return StepResult(out.rotor_speeds, ref, mode, out, event, refused, weight, record)
 
@@ -422,6 +422,7 @@ class FlightController:
         if not self.in_failsafe:
             event = f'failsafe: {reason}'
             self.failsafe_reason = reason
+            self.controller.disturbance.reset()  # no state to estimate from: start afresh
             if self.last_position is not None:
                 self.hold_position = self.last_position.copy()
         out = self.controller.hover_output()
