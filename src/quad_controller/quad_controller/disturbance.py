@@ -47,7 +47,7 @@ class DisturbanceSettings:
         unit='1/s^3',
     )
     observer_bandwidth: float = setting(
-        4.0,
+        8.0,
         "observer: the estimate's double pole",
         min=0.1,
         max=10.0,
