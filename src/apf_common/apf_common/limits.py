@@ -24,6 +24,15 @@ MAX_OBSTACLE_SPEED = 100.0  # a moving obstacle: five times the fastest vehicle
 MAX_WIND_SPEED = 30.0  # a steady wind (component and norm): a storm no quadrotor flies in
 MAX_SEED = 2**32 - 1  # a random seed: numpy takes any, a ROS integer parameter is int64
 
+# The odometry sensor's noise (one sigma, per axis) and timing: far beyond any real
+# odometry, still a vehicle that can fly on it (docs/simulator.md, 'Odometry as a sensor').
+MAX_POSITION_NOISE = 1.0  # m
+MAX_VELOCITY_NOISE = 5.0  # m/s
+MAX_ATTITUDE_NOISE = 0.5  # rad
+MAX_RATE_NOISE = 5.0  # rad/s
+MAX_ODOMETRY_DELAY = 1.0  # s
+MAX_ODOMETRY_RATE = 1000.0  # Hz, the simulator's highest odometry rate
+
 # Gains of the field (dimensionless in the paper): 20 x the paper's largest RFC (5). With
 # the surface distance floored at 1 um, a boundary point's force is at most 1e18 x this,
 # and 2e6 points sum to well below the float limit (1.8e308).

@@ -48,7 +48,8 @@ def check_gusts(value: Any, key: str) -> str:
 
 
 def check_seed(value: Any, key: str) -> int:
-    """A gust seed, an integer in [0, ``MAX_SEED``], or ScenarioError naming ``key``."""
+    """A random seed (the gusts', the odometry's), an integer in [0, ``MAX_SEED``], or
+    ScenarioError naming ``key``."""
     if isinstance(value, bool) or not isinstance(value, int):
         raise ScenarioError(f'{key}: expected an integer in [0, {MAX_SEED}], got {excerpt(value)}')
     if value < 0 or value > MAX_SEED:

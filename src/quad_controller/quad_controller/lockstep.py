@@ -9,9 +9,12 @@ check (``k * replan_period``; after the start-up plan only while the world can c
 moving obstacles or other vehicles) and its plan takes effect ``planning_latency`` later
 (the replan-sync rule, docs/interfaces.md 'Replans in lockstep'; 0: at once); the
 controller answers the odometry of ``t_k`` with a rotor command, held by the vehicle's
-simulation over the period. The goal counts as reached by the mission's rule
-(``apf_common.contracts.hover``). Two vehicles whose collision spheres overlap at a period
-are a contact of both.
+simulation over the period. A vehicle's ``sensor`` (``quad_sim.odometry_sensor``, passed
+in) stands between the true state and the controller: the controller answers what it hands
+out at ``t_k`` (noisy, measured earlier, stamped when measured) and, in a period it hands
+out nothing, runs its stale-odometry check and the simulation holds the last command. The
+goal counts as reached by the mission's rule (``apf_common.contracts.hover``), on the true
+state. Two vehicles whose collision spheres overlap at a period are a contact of both.
 
 The planner and the simulation are passed in (``apf_planner.vehicle_planner``,
 ``quad_sim.simulation``): the controller's package imports neither (docs/interfaces.md).
@@ -88,8 +91,9 @@ class Planner(Protocol):
     def waypoints(self, position: np.ndarray, obstacles: Sequence[Obstacle]) -> np.ndarray: ...
 
 
-# What a vehicle's sensor makes of the odometry of t (a dict with stamp, position,
-# velocity, rotation, body_rates): the odometry the controller is given, or None (lost).
+# What a vehicle's sensor makes of the true odometry of t (a dict with stamp, position,
+# velocity, rotation, body_rates): the odometry the controller is given at t (its stamp
+# the time it was measured), or None (nothing this period).
 Sensor = Callable[[float, dict[str, Any]], dict[str, Any] | None]
 
 
@@ -133,14 +137,17 @@ class LockstepSettings:
 
 @dataclass(frozen=True)
 class PeriodRecord:
-    """What one vehicle did in one period: its state at ``time``, the controller's
-    answer (None: the odometry was lost and nothing was commanded) and its reference."""
+    """What one vehicle did in one period: its true state at ``time``, the controller's
+    answer (None: no odometry came and nothing was commanded), its reference and the
+    stamp of the odometry it was given (None: none this period; ``time`` without a
+    sensor)."""
 
     vehicle: int
     time: float
     state: PlantState
     result: StepResult | None
     reference: ReferencePoint
+    odometry_stamp: float | None = None
 
 
 def vehicle_obstacle(name: str, state: PlantState, radius: float, gain: float) -> Obstacle:
@@ -263,7 +270,7 @@ class LockstepSystem:
                 obstacles = self.obstacles(i) if obstacles is None else obstacles
                 self._replan(vehicle, state, obstacles)
             self._take_effect(vehicle, t)
-            result = self._odometry(vehicle, t, state)
+            result, stamp = self._odometry(vehicle, t, state)
             if result is not None:
                 vehicle.plant.command = result.rotor_speeds
             if vehicle.hover is not None and vehicle.reached_at is None:
@@ -271,7 +278,7 @@ class LockstepSystem:
                 if vehicle.hover.update(t, state.position[:2], speed, vehicle.goal):
                     vehicle.reached_at = vehicle.hover.holding_since
             reference = vehicle.flight.reference(t) if result is None else result.reference
-            records.append(PeriodRecord(i, t, state, result, reference))
+            records.append(PeriodRecord(i, t, state, result, reference, stamp))
         return records
 
     def advance(self) -> None:
@@ -327,11 +334,13 @@ class LockstepSystem:
 
     def _odometry(
         self, vehicle: LockstepVehicle, t: float, state: PlantState
-    ) -> StepResult | None:
+    ) -> tuple[StepResult | None, float | None]:
+        """The controller's answer to the odometry of ``t`` (through the sensor when there
+        is one) and that odometry's stamp (None: none came)."""
         if vehicle.sensor is None:
             return vehicle.flight.on_odometry(
                 t, t, state.position, state.velocity, state.rotation, state.body_rates
-            )
+            ), t
         odom = vehicle.sensor(
             t,
             {
@@ -343,8 +352,8 @@ class LockstepSystem:
             },
         )
         if odom is None:
-            return vehicle.flight.on_timer(t)
+            return vehicle.flight.on_timer(t), None
         return vehicle.flight.on_odometry(
             t, odom['stamp'], odom['position'], odom['velocity'], odom['rotation'],
             odom['body_rates'],
-        )  # fmt: skip
+        ), odom['stamp']  # fmt: skip

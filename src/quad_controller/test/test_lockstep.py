@@ -1,12 +1,14 @@
 """The lockstep system: the schedule of its replans and world updates, the replan-sync
 rule (a plan takes effect its latency after the check), the other vehicles as the
-obstacles each one sees, contacts between vehicles and the goal's hover rule."""
+obstacles each one sees, contacts between vehicles, the goal's hover rule and the
+odometry sensor between the true state and the controller."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
+from apf_world.odometry import OdometrySettings
 from apf_world.scenario import Obstacle, PlannerSettings, Scenario
 from apf_world.world import World
 from quad_controller.flight import FlightController
@@ -19,6 +21,7 @@ from quad_controller.lockstep import (
 )
 from quad_model.vehicle import load_vehicle_params, vehicle_radius
 from quad_sim.dynamics import QuadrotorDynamics, QuadState
+from quad_sim.odometry_sensor import OdometrySensor
 from quad_sim.simulation import Simulation
 
 PARAMS = load_vehicle_params(None)
@@ -163,3 +166,65 @@ def test_a_lost_odometry_is_the_controllers_timer_and_holds_the_command():
     # The timer answers nothing until the odometry is older than odom_timeout (0.1 s).
     assert not any(kept[5:10])
     assert all(kept[10:]) and records[10].result.mode == 'failsafe'
+
+
+def sensed_flight(settings: OdometrySettings | None, duration: float = 6.0):
+    """The field flown from its start to its goal, through the sensor of ``settings``
+    (None: no sensor): the vehicle and the records."""
+    scenario = field()
+    one = vehicle(scenario, 'uav1', scenario.start, scenario.goal, LinePlanner(scenario.goal))
+    lockstep = LockstepSettings(control_period=0.01)
+    if settings is not None:
+        one.sensor = OdometrySensor(settings, lockstep.control_period)
+    system = LockstepSystem([one], lockstep, vehicle_radius=RADIUS)
+    return one, system.run(duration)
+
+
+def test_a_perfect_sensor_flies_the_flight_without_one_to_the_bit():
+    _, bare = sensed_flight(None, 2.0)
+    _, sensed = sensed_flight(OdometrySettings(seed=4), 2.0)
+    assert len(bare) == len(sensed) == 200
+    for a, b in zip(bare, sensed, strict=True):
+        assert a.state.position.tobytes() == b.state.position.tobytes()
+        assert a.result.rotor_speeds.tobytes() == b.result.rotor_speeds.tobytes()
+        assert a.odometry_stamp == b.odometry_stamp == a.time
+
+
+def test_the_controller_answers_delayed_odometry_by_its_stamp_and_holds_between():
+    scenario = field()
+    one = vehicle(scenario, 'uav1', scenario.start, scenario.goal, LinePlanner(scenario.goal))
+    one.sensor = OdometrySensor(OdometrySettings(delay=0.02, rate=50.0), 0.01)
+    system = LockstepSystem([one], LockstepSettings(control_period=0.01), vehicle_radius=RADIUS)
+    records, commands = [], []
+    for _ in range(100):
+        before = np.array(one.plant.command, dtype=float)
+        records += system.control()
+        commands.append((before, np.array(one.plant.command, dtype=float)))
+        system.advance()
+    # Measured every other period, handed out two periods later, stamped when measured.
+    for r in records:
+        k = round(r.time / 0.01)
+        if k >= 2 and k % 2 == 0:
+            assert r.odometry_stamp == pytest.approx(r.time - 0.02, abs=1e-12)
+            assert r.result is not None and r.result.mode == 'tracking'
+            # The reference is the trajectory's at the odometry's stamp.
+            assert r.reference.time == pytest.approx(r.odometry_stamp, abs=1e-12)
+        else:
+            # Nothing came: no answer, and the simulation holds the command it had.
+            assert r.odometry_stamp is None and r.result is None
+            before, after = commands[k]
+            assert np.array_equal(before, after)
+    assert one.sensor.published == 49
+
+
+def test_a_noisy_late_sensor_still_flies_to_the_goal_measured_against_the_truth():
+    settings = OdometrySettings(position_noise=0.01, velocity_noise=0.02, attitude_noise=0.005,
+                                delay=0.02, rate=50.0, drop=0.05, seed=7)  # fmt: skip
+    one, records = sensed_flight(settings, 12.0)
+    assert one.reached_at is not None and one.contact is None
+    assert 0 < one.sensor.dropped < one.sensor.measured
+    # Tracked against the truth (the records' states): about twice the exact sensor's
+    # errors (0.014 m RMSE, 0.029 m max), within three times.
+    tracked = [r for r in records if r.result is not None]
+    error = [np.linalg.norm(r.state.position - r.reference.position) for r in tracked]
+    assert np.sqrt(np.mean(np.square(error))) < 0.042 and max(error) < 0.09
