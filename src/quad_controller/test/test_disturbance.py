@@ -8,9 +8,15 @@ import math
 import numpy as np
 import pytest
 
+from apf_world.scenario import ScenarioError, parse_scenario
 from quad_controller.closed_loop import fly
 from quad_controller.control import NestedPDController
-from quad_controller.disturbance import DisturbanceRejection, DisturbanceSettings
+from quad_controller.disturbance import (
+    FROM_SCENARIO,
+    DisturbanceRejection,
+    DisturbanceSettings,
+    chosen_settings,
+)
 from quad_controller.flight import FlightController
 from quad_controller.trajectory import ReferencePoint
 from quad_model.vehicle import VehicleParams
@@ -173,3 +179,17 @@ def test_a_gap_in_the_odometry_restarts_the_estimate():
 def test_bad_settings_are_refused(settings, message):
     with pytest.raises(ValueError, match=message):
         settings.validated()
+
+
+def test_the_scenario_s_key_chooses_unless_the_parameter_says_otherwise():
+    raw = {'name': 'windy', 'field': {'size': [14, 6]}, 'start': [1, 1], 'goal': [12, 4]}
+    assert parse_scenario(raw).controller.disturbance_rejection == 'none'
+    windy = parse_scenario({**raw, 'controller': {'disturbance_rejection': 'observer'}})
+    given = windy.controller.disturbance_rejection
+    assert given == 'observer'
+    assert chosen_settings(FROM_SCENARIO, given).rejection == 'observer'
+    assert chosen_settings(FROM_SCENARIO, None).rejection == 'none'
+    assert chosen_settings('integral', given, integral_gain=0.2).integral_gain == 0.2
+    assert chosen_settings('none', given).rejection == 'none'
+    with pytest.raises(ScenarioError, match=r'controller\.disturbance_rejection: expected one of'):
+        parse_scenario({**raw, 'controller': {'disturbance_rejection': 'pid'}})
