@@ -488,6 +488,10 @@ def main(argv: list[str] | None = None) -> int:
         ]
         for i, name, cond, run in pool.imap_unordered(_job, jobs):
             runs[(i, name, cond)] = run
+            # Each flight as it lands (a long grid on a busy machine can be read early).
+            print(f'# {scenarios[i].name:10s} {cond:32s} {name:12s} {run.mark} '
+                  f'rmse {run.rmse:.3f} max {run.max_error:.3f} clear {run.clearance:.3f} '
+                  f'time {run.time_to_goal}', flush=True)  # fmt: skip
     print(f'{len(scenarios)} fields ({", ".join(s.name for s in scenarios)}), seed {args.seed}; '
           f'{platform.machine()}, {multiprocessing.cpu_count()} cores, '
           f'{time.perf_counter() - begin:.0f} s wall')  # fmt: skip
