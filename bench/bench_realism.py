@@ -410,7 +410,8 @@ def grid(quick: bool) -> list[Condition]:
     """The air with a perfect sensor, then the sensors in still air and in the worst air.
     The delays are whole odometry periods of 20 ms: 60 ms stands for the issue's 50 ms."""
     if quick:
-        return [Condition(), Condition(6.0), Condition(6.0, 'moderate'), TARGET]
+        still = [Condition(0.0, 'none', 0.03, delay) for delay in (0.02, 0.06)]
+        return [Condition(), *still, Condition(6.0), Condition(6.0, 'moderate'), TARGET]
     air = [Condition()] + [
         Condition(wind, gusts) for gusts in ('none', 'light', 'moderate') for wind in (3.0, 6.0)
     ]
@@ -466,12 +467,19 @@ def table(runs: dict, scenarios: list[Scenario], conditions: list[Condition]) ->
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument('--quick', action='store_true', help='3 fields + the mover, 3 conditions')
+    parser.add_argument('--quick', action='store_true', help='3 fields + the mover, 6 conditions')
     parser.add_argument('--seed', type=int, default=7)
     parser.add_argument('--jobs', type=int, default=2)
+    parser.add_argument(
+        '--only', nargs='+', metavar='CONDITION',
+        help="fly only these conditions of the grid (by name, 'still air, 3 cm, 20 ms'), "
+        'and still air',
+    )  # fmt: skip
     args = parser.parse_args(argv)
     scenarios = fields(args.seed, args.quick)
     conditions = grid(args.quick)
+    if args.only:
+        conditions = [c for c in conditions if c.name in args.only or c == Condition()]
     begin = time.perf_counter()
     runs: dict = {}
     with multiprocessing.Pool(args.jobs) as pool:
