@@ -140,7 +140,33 @@ CASES: dict[str, bytes | str] = {
     'seed 2**64': GOOD + f'aerodynamics: true\nwind: {{gusts: light, seed: {2**64}}}\n',
     'seed of 4000 digits': GOOD + 'aerodynamics: true\nwind: {seed: ' + '9' * 4000 + '}\n',
     'seed nan': GOOD + 'aerodynamics: true\nwind: {gusts: light, seed: .nan}\n',
+    'field of 400 digits': GOOD.replace('[14.0, 6.0]', '[' + '9' * 400 + ', 6.0]'),
+    'goal of 400 digits': GOOD.replace('[13.0, 5.0]', '[13.0, -' + '9' * 400 + ']'),
+    'wind of 4000 digits': (
+        GOOD + 'aerodynamics: true\nwind: {velocity: [' + '9' * 4000 + ', 0, 0]}\n'
+    ),
     'wind key unknown': GOOD + 'aerodynamics: true\nwind: {gust: light}\n',
+    # the odometry sensor
+    'odometry a list': GOOD + 'odometry: [0.03, 0.05]\n',
+    'odometry a string': GOOD + 'odometry: noisy\n',
+    'odometry key unknown': GOOD + 'odometry: {position_sigma: 0.03}\n',
+    'odometry noise negative': GOOD + 'odometry: {position_noise: -0.01}\n',
+    'odometry noise nan': GOOD + 'odometry: {velocity_noise: .nan}\n',
+    'odometry noise inf': GOOD + 'odometry: {attitude_noise: .inf}\n',
+    'odometry noise 1e308': GOOD + 'odometry: {rate_noise: 1.0e308}\n',
+    'odometry noise a string': GOOD + 'odometry: {position_noise: "0.03"}\n',
+    'odometry noise a boolean': GOOD + 'odometry: {position_noise: true}\n',
+    'odometry noise a list': GOOD + 'odometry: {position_noise: [0.03, 0.03, 0.01]}\n',
+    'odometry noise of 4000 digits': GOOD + 'odometry: {position_noise: ' + '9' * 4000 + '}\n',
+    'odometry delay negative': GOOD + 'odometry: {delay: -0.02}\n',
+    'odometry delay 1e9 s': GOOD + 'odometry: {delay: 1.0e9}\n',
+    'odometry rate negative': GOOD + 'odometry: {rate: -50}\n',
+    'odometry rate 1e6 Hz': GOOD + 'odometry: {rate: 1000000}\n',
+    'odometry drop 1': GOOD + 'odometry: {drop: 1.0}\n',
+    'odometry drop negative': GOOD + 'odometry: {drop: -0.1}\n',
+    'odometry drop nan': GOOD + 'odometry: {drop: .nan}\n',
+    'odometry seed a float': GOOD + 'odometry: {seed: 7.5}\n',
+    'odometry seed 2**64': GOOD + f'odometry: {{seed: {2**64}}}\n',
 }
 
 

@@ -17,7 +17,7 @@ from typing import Any
 
 from apf_common.limits import MAX_SEED, MAX_WIND_SPEED
 from apf_common.safe_yaml import excerpt
-from apf_world.scenario_values import ScenarioError
+from apf_world.scenario_values import ScenarioError, finite_float
 
 NO_WIND = (0.0, 0.0, 0.0)
 WIND_KEYS = {'velocity', 'gusts', 'seed'}
@@ -66,6 +66,7 @@ def check_wind(value: Any, key: str) -> tuple[float, float, float]:
     for i, v in enumerate(value):
         if isinstance(v, bool) or not isinstance(v, int | float):
             raise ScenarioError(f'{key}[{i}]: expected a number, got {excerpt(v)}')
+        v = finite_float(v, f'{key}[{i}]')
         if not math.isfinite(v):
             raise ScenarioError(f'{key}[{i}]: must be finite, got {v}')
         if abs(v) > MAX_WIND_SPEED:

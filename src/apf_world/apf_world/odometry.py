@@ -17,6 +17,7 @@ import math
 from dataclasses import dataclass, fields
 from typing import Any
 
+from apf_common import topics
 from apf_common.limits import (
     MAX_ATTITUDE_NOISE,
     MAX_ODOMETRY_DELAY,
@@ -27,7 +28,7 @@ from apf_common.limits import (
 )
 from apf_common.safe_yaml import excerpt
 from apf_world.air import check_seed
-from apf_world.scenario_values import ScenarioError
+from apf_world.scenario_values import ScenarioError, finite_float
 
 EVERY_PERIOD = 0.0  # OdometrySettings.rate: a measurement every odometry period
 
@@ -78,6 +79,7 @@ def check_odometry_value(name: str, value: Any, key: str) -> float:
     ScenarioError naming ``key``."""
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise ScenarioError(f'{key}: expected a number, got {excerpt(value)}')
+    value = finite_float(value, key)
     if not math.isfinite(value):
         raise ScenarioError(f'{key}: must be finite, got {value}')
     if name == 'drop':
@@ -109,3 +111,9 @@ def parse_odometry(raw: dict) -> OdometrySettings:
         else:
             settings[name] = check_odometry_value(name, v, key)
     return OdometrySettings(**settings)
+
+
+def true_state_topic(settings: OdometrySettings) -> str:
+    """The odometry topic that carries the true state: ``quad/odom`` itself with a perfect
+    sensor, else ``quad/odom_truth`` beside it (what the mission's judges follow)."""
+    return topics.ODOM if settings.perfect else topics.ODOM_TRUTH

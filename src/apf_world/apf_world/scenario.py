@@ -36,6 +36,7 @@ from apf_common.limits import (  # what a scenario may ask for (docs/scenarios.m
 from apf_common.safe_yaml import excerpt, read_yaml_file
 from apf_world.air import Air, parse_air
 from apf_world.geometry import polygon_is_simple, polygon_signed_distance
+from apf_world.odometry import OdometrySettings, parse_odometry
 from apf_world.scenario_values import (
     ScenarioError,
     _mapping,
@@ -170,6 +171,8 @@ class Scenario:
     # None: blocked cells are solid like obstacles (docs/maps.md).
     occupancy: Any = None
     air: Air = field(default_factory=Air)  # the simulator's aerodynamics and wind (apf_world.air)
+    # What the controllers see of the state (apf_world.odometry; default: the exact state).
+    odometry: OdometrySettings = field(default_factory=OdometrySettings)
 
     @property
     def field_bounds(self) -> tuple[float, float, float, float]:
@@ -243,7 +246,7 @@ class Scenario:
 
 _TOP_KEYS = {
     'name', 'field', 'map', 'unknown', 'start', 'goal', 'altitude', 'obstacles', 'planner',
-    'vehicles', 'aerodynamics', 'wind',
+    'vehicles', 'aerodynamics', 'wind', 'odometry',
 }  # fmt: skip
 UNKNOWN_CELLS = ('occupied', 'free')  # what a map's unknown cells are (``unknown:``)
 _VEHICLE_KEYS = {'name', 'start', 'goal', 'vehicle_file', 'parameters'}
@@ -600,6 +603,7 @@ def parse_scenario(raw: Any, base_dir: Path | None = None) -> Scenario:
         field_origin=origin,
         occupancy=occupancy,
         air=parse_air(raw),
+        odometry=parse_odometry(raw),
     )
 
 

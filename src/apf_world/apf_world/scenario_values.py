@@ -17,6 +17,15 @@ class ScenarioError(ValueError):
     """A scenario is invalid; the message names the key (for example ``obstacles[1].circle``)."""
 
 
+def finite_float(value: int | float, key: str) -> float:
+    """``value`` as a float, or ScenarioError naming ``key`` for an integer beyond the float
+    range (YAML reads any run of digits as one)."""
+    try:
+        return float(value)
+    except OverflowError:
+        raise ScenarioError(f'{key}: must be finite, got {excerpt(value)}') from None
+
+
 def _number(
     value: Any,
     key: str,
@@ -31,7 +40,7 @@ def _number(
     docs/scenarios.md."""
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise ScenarioError(f'{key}: expected a number, got {excerpt(value)}')
-    value = float(value)
+    value = finite_float(value, key)
     if not math.isfinite(value):
         raise ScenarioError(f'{key}: must be finite, got {value}')
     if positive and value <= 0.0:
