@@ -117,6 +117,7 @@ CONFIGURATIONS = {
             LOCKSTEP,
             {'scenario_file': str(SCENARIOS / 'moving.yaml')},
             {'scenario_file': str(MAP_SCENARIO)},
+            {'scenario_file': str(SCENARIOS / 'noisy.yaml')},  # sensor, truth and wind
         ],
     ),
     'controller': (_controller, [{}, {'replan_sync': True}, {'evasion': False}]),

@@ -162,6 +162,22 @@ CASES: dict[str, Case] = {
     'a seed of 2**63': node(SIM, '-p', f'wind_seed:={2**63}', named='wind_seed'),
     'a seed of 2**32': node(SIM, '-p', f'wind_seed:={2**32}', named='wind_seed'),
     'a seed of 7.5': node(SIM, '-p', 'wind_seed:=7.5', named='wind_seed'),
+    # the odometry sensor
+    'odometry noise of 1e308': node(
+        SIM, '-p', 'odom_position_noise:=1e308', named='odom_position_noise'
+    ),
+    'odometry noise of nan': node(
+        SIM, '-p', 'odom_attitude_noise:=nan', named=('odom_attitude_noise', 'finite')
+    ),
+    'odometry noise an integer': node(SIM, '-p', 'odom_rate_noise:=1', named='odom_rate_noise'),
+    'a delay of a part period': node(
+        SIM, '-p', 'odom_delay:=0.015', named=('odom_delay', 'whole number')
+    ),
+    'a sensor rate not dividing': node(
+        SIM, '-p', 'odom_sensor_rate:=30.0', named=('odom_sensor_rate', 'divide')
+    ),
+    'a drop of 1': node(SIM, '-p', 'odom_drop:=1.0', named=('odom_drop', 'probability')),
+    'an odometry seed of 2**63': node(SIM, '-p', f'odom_seed:={2**63}', named='odom_seed'),
     'a gain of 1e308': node(PLANNER, '-p', 'attractive_gain:=1.0e308', named='attractive_gain'),
     'a time limit of 1e308': node(MONITOR, '-p', 'sim_time_limit:=1e308', named='sim_time_limit'),
     'a count of 2**63': node(

@@ -175,6 +175,7 @@ class GustyWind:
     def __init__(self, wind: Sequence[float], gusts: DrydenGusts) -> None:
         self.wind = tuple(float(w) for w in wind)
         self.gusts = gusts
+        self.last = self.wind  # the wind over the last step drawn (the steady one before)
 
     def winds(self, steps: int) -> list[tuple[float, float, float]]:
         """The wind (world frame, m/s) over each of the next ``steps`` physics steps."""
@@ -183,6 +184,8 @@ class GustyWind:
         for _ in range(steps):
             gx, gy, gz = self.gusts.next()
             out.append((wx + gx, wy + gy, wz + gz))
+        if out:
+            self.last = out[-1]
         return out
 
 

@@ -25,12 +25,14 @@ NOW, LATE, AHEAD = 'now', 'late', 'ahead'
 MAX_CATCH_UP = 10  # odometry periods one paced callback may integrate to catch up
 
 
-def command_timing(stamp_ns: int, now_ns: int) -> str:
+def command_timing(stamp_ns: int, now_ns: int, awaited_ns: int | None = None) -> str:
     """``NOW`` for a command stamped for the period now; ``LATE`` for an answer to an
     earlier period (applying it would make the flight depend on the timing); ``AHEAD``
     for one stamped for a period not reached (it would step the simulation for whoever
-    sent it: docs/security.md)."""
-    if stamp_ns < now_ns:
+    sent it: docs/security.md). ``awaited_ns``: the stamp of the odometry the vehicle
+    was last handed, which its command answers (measured before the period when the
+    odometry is late; default: the period's own)."""
+    if stamp_ns < (now_ns if awaited_ns is None else awaited_ns):
         return LATE
     return AHEAD if stamp_ns > now_ns else NOW
 
@@ -38,7 +40,10 @@ def command_timing(stamp_ns: int, now_ns: int) -> str:
 class LockstepTurn:
     """Whose command the period awaits. The flight starts once every vehicle has sent a
     command; then each period is integrated once every vehicle's command for it has come,
-    or, after ``timeout`` wall seconds, with the last commands held (counted)."""
+    or, after ``timeout`` wall seconds, with the last commands held (counted). A vehicle
+    handed no odometry in a period (its sensor's rate, a drop, the first periods of a
+    delay: :meth:`expect`) owes no command for it and holds its last; before the flight
+    starts, a period that awaits a command waits for it without a timeout."""
 
     def __init__(self, names: Sequence[str], timeout: float) -> None:
         self.names = list(names)
@@ -61,12 +66,20 @@ class LockstepTurn:
         """The vehicles whose command for the period has not come."""
         return [n for n, done in zip(self.names, self.answered, strict=True) if not done]
 
+    def expect(self, handed: Sequence[bool]) -> None:
+        """The period now: whether each vehicle was handed odometry (owes a command)."""
+        self.answered = [not h for h in handed]
+
+    @property
+    def all_answered(self) -> bool:
+        return all(self.answered)
+
     def due(self, waited: float) -> bool:
         """Whether the period may be integrated after ``waited`` wall s since the last;
         a timeout is counted (:attr:`timeouts`: the first is the one to log)."""
         if all(self.answered):
             return True
-        if waited < self.timeout:
+        if not self.started or waited < self.timeout:
             return False
         self.timeouts += 1
         return True

@@ -1,5 +1,9 @@
 """quad_sim_node: integrates the quadrotor and publishes quad/odom and /clock.
 
+Beyond the paper, ``quad/odom`` is what each vehicle's odometry sensor hands out
+(:mod:`quad_sim.sim_sensing`; the truth on ``quad/odom_truth`` when they differ) and, with
+the aerodynamics on, ``world/wind`` the wind each period.
+
 The node maps parameters, topics and wall timers onto :class:`quad_sim.simulation.Simulation`
 (docs/simulator.md; the lockstep protocol of docs/interfaces.md), or, for a fleet scenario,
 onto :class:`quad_sim.fleet.Fleet` with each vehicle's topics under its name
@@ -18,6 +22,7 @@ import time
 from collections.abc import Sequence
 
 from diagnostic_msgs.msg import DiagnosticStatus
+from geometry_msgs.msg import Vector3Stamped
 from nav_msgs.msg import OccupancyGrid, Odometry
 from rclpy._rclpy_pybind11 import RCLError
 from rclpy.clock import Clock, ClockType
@@ -35,7 +40,7 @@ from apf_common.contracts.sim_status import status_record
 from apf_common.limits import MAX_MOTOR_STEP
 from apf_common.node_main import WARN_THROTTLE_S, run_node
 from apf_common.params import ParameterError, declare_parameters
-from apf_world.air import NO_GUSTS, NO_WIND, Air, check_wind
+from apf_world.air import NO_GUSTS
 from apf_world.map_messages import MAP_QOS, occupancy_grid_message
 from apf_world.markers import obstacle_markers
 from apf_world.scenario import Scenario, ScenarioError, load_scenario
@@ -68,7 +73,8 @@ from quad_sim.sim_messages import (
     identity_transform,
     stamp_time,
 )
-from quad_sim.sim_params import PARAMS
+from quad_sim.sim_params import PARAMS, simulated_air, simulated_odometry
+from quad_sim.sim_sensing import VehicleSensing, sensed_settings_line
 from quad_sim.simulation import Simulation, SoleVehicle, beyond_limits, check_rotor_command
 from quad_sim.start_gate import StartGate, gate_pairs, qualified
 
@@ -142,6 +148,12 @@ class VehicleLink:
         self.odom = Odometry()
         self.odom.header.frame_id = self.odom_frame
         self.odom.child_frame_id = self.body_frame
+        self.sensing = VehicleSensing(node.odometry, node.period, index, self.odom)
+        self.pub_truth = None
+        if self.sensing.truth is not None:
+            self.pub_truth = node.create_publisher(
+                Odometry, prefix + topics.ODOM_TRUTH, qos.STREAM
+            )
         self.rotors = JointState()
         self.rotors.name = list(topics.ROTOR_NAMES)
         self.rejected = 0  # invalid commands (not finite, negative, wrong size or names)
@@ -186,6 +198,7 @@ class SimNode(Node):
         self.period = self.period_ns * 1e-9
         self.vehicle: VehicleParams = vehicle  # the node's vehicle_file (each link has its own)
         vehicles = self._build_simulation(p, scenario, vehicle)
+        self.odometry = simulated_odometry(p, scenario)  # each vehicle's sensor
         if abs(self.period - 1.0 / p['odom_rate']) > 1e-9:
             self.get_logger().warning(
                 f'odometry period rounded to {self.steps_per_period} physics steps '
@@ -215,6 +228,7 @@ class SimNode(Node):
             self.get_logger(),
         )
         self._create_timers()
+        self._sense()
         for link in self.links:
             self._publish_status(link)
         self._publish_world()
@@ -230,7 +244,7 @@ class SimNode(Node):
         self.fleet: Fleet | None = None
         self.air = air = simulated_air(p, scenario)
         # The gusts are uniform in space: one draw for the whole fleet.
-        gusts = gusty_wind(
+        self.gusts = gusts = gusty_wind(
             air.gusts, air.seed, float(scenario.altitude), air.wind, self.step_ns * 1e-9
         )
         if scenario.is_fleet:
@@ -275,6 +289,11 @@ class SimNode(Node):
         # Published every period when obstacles move: a deep history, as the streams'.
         world_qos = qos.LATCHED_STREAM if world.has_moving_obstacles else qos.LATCHED
         self.pub_world = self.create_publisher(MarkerArray, topics.WORLD_OBSTACLES, world_qos)
+        self.pub_wind = None
+        if self.air.aerodynamics:  # the air's one wind, every period
+            self.pub_wind = self.create_publisher(Vector3Stamped, topics.WIND, qos.STREAM)
+            self._wind = Vector3Stamped()
+            self._wind.header.frame_id = topics.MAP_FRAME
         self.links = [
             VehicleLink(self, i, name, params, sync)
             for i, (name, params) in enumerate(zip(names, vehicles, strict=True))
@@ -377,6 +396,8 @@ class SimNode(Node):
                     else ''
                 )
             )
+        if not self.odometry.perfect:
+            self.get_logger().info(sensed_settings_line(self.odometry))
 
     def _fleet_members(
         self, p: dict, scenario: Scenario, default: VehicleParams
@@ -450,6 +471,7 @@ class SimNode(Node):
             # the world at t waits for the message stamped t (docs/interfaces.md).
             self._publish_world()
         self._publish_vehicle_worlds()
+        self._sense()
         self._publish_state()
         for sync in self._syncs:
             sync.due(self.now_ns)  # answers whose time has passed
@@ -465,7 +487,8 @@ class SimNode(Node):
     # -- commands -------------------------------------------------------------------------
     def _on_command(self, link: VehicleLink, msg: JointState) -> None:
         stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
-        timing = command_timing(stamp, self.now_ns) if self.lockstep else None
+        sensing = link.sensing
+        timing = command_timing(stamp, self.now_ns, sensing.awaited_ns) if self.lockstep else None
         if timing == LATE:  # the start-up's t_0 is published more than once
             link.stale += 1
             return
@@ -499,7 +522,10 @@ class SimNode(Node):
                 )
                 self._status_on_first(link, link.saturated)
             self.vehicles.set_command(link.index, command)
-        if self.lockstep and self.turn.command(link.index):
+        # The answer to the odometry handed out this period (a command of the period without
+        # one, e.g. the failsafe's, is applied and answers nothing).
+        answers = sensing.handed and stamp == sensing.awaited_ns
+        if self.lockstep and answers and (self.turn.command(link.index) or self.turn.all_answered):
             self._try_lockstep()
 
     # -- command counts on quad/status ----------------------------------------------------
@@ -519,7 +545,7 @@ class SimNode(Node):
         answer = link.answers.read(msg.data)
         if answer is None:
             return
-        if link.sync is not None and link.sync.on_answer(answer) and self.turn.started:
+        if link.sync is not None and link.sync.on_answer(answer) and self._turn_open:
             self._try_lockstep()
 
     def _sync_blocks(self, now: float) -> bool:
@@ -584,12 +610,17 @@ class SimNode(Node):
             self._publish_state()
         return True
 
+    @property
+    def _turn_open(self) -> bool:
+        """Lockstep: the flight started, or the period awaits no command."""
+        return self.turn.started or self.turn.all_answered
+
     # -- timers ---------------------------------------------------------------------------
     def _on_lockstep_tick(self) -> None:
         now = time.monotonic()
         if self.held is not None:
             return
-        if not self._may_advance() or not self.turn.started:
+        if not self._may_advance() or not self._turn_open:
             # Waiting at t_0 (for the gate, or the first command): keep t_0 on the wire
             # for late subscribers and for a controller that just got its plan.
             if now - self._wall_republished >= STARTUP_REPUBLISH:
@@ -599,12 +630,18 @@ class SimNode(Node):
         self._try_lockstep()
 
     def _try_lockstep(self) -> None:
+        # On through the periods that await no command (no odometry handed out).
+        while self._lockstep_step() and self.turn.all_answered:
+            pass
+
+    def _lockstep_step(self) -> bool:
+        """Integrate the period when it is due; True when it was."""
         if not self._may_advance():
-            return
+            return False
         now = time.monotonic()
         timeouts = self.turn.timeouts
         if not self.turn.due(now - self._wall_published):
-            return
+            return False
         if self.turn.timeouts == 1 and timeouts == 0:
             missing = ', '.join(self.turn.missing)
             self.get_logger().warning(
@@ -613,12 +650,13 @@ class SimNode(Node):
                 'command (further timeouts counted)'
             )
         if self._sync_blocks(now):
-            return
+            return False
         if self.rtf > 0.0 and not self.pacer.due(now, self.now_ns):
-            return
+            return False
         self.turn.advanced()
         self._advance_period()
         self._wall_published = time.monotonic()
+        return True
 
     def _on_paced_tick(self) -> None:
         if not self._may_advance():
@@ -636,13 +674,27 @@ class SimNode(Node):
             self._advance_period()
 
     # -- publishing -----------------------------------------------------------------------
+    def _sense(self) -> None:
+        """Each vehicle's odometry of the period now, once (republished as it is)."""
+        for link, s in zip(self.links, self.vehicles.vectors, strict=True):
+            link.sensing.sense(self.now_ns, s)
+        self.turn.expect([link.sensing.handed for link in self.links])
+
     def _publish_state(self) -> None:
         stamp_ns = self.now_ns
         stamp_time(stamp_ns, self._clock.clock)
         self.pub_clock.publish(self._clock)
+        if self.pub_wind is not None:
+            wind = self.gusts.last if self.gusts is not None else self.air.wind
+            stamp_time(stamp_ns, self._wind.header.stamp)
+            self._wind.vector.x, self._wind.vector.y, self._wind.vector.z = wind
+            self.pub_wind.publish(self._wind)
         vectors = self.vehicles.vectors
-        for link, s in zip(self.links, vectors, strict=True):
-            link.pub_odom.publish(fill_odometry(link.odom, stamp_ns, s))
+        for link in self.links:
+            if link.pub_truth is not None:
+                link.pub_truth.publish(link.sensing.truth)
+            if link.sensing.handed:
+                link.pub_odom.publish(link.odom)
         # A stamp once only: lockstep republishes t_0 while it waits, and tf2 listeners
         # warn about (and drop) a transform repeated with the same stamp.
         if self.pub_tf is not None and stamp_ns != self._tf_stamp_ns:
@@ -697,29 +749,6 @@ class SimNode(Node):
                     f'{timeouts} lockstep timeouts, {link.stale} late commands ignored'
                 )
         super().destroy_node()
-
-
-def simulated_air(p: dict, scenario: Scenario) -> Air:
-    """The air the simulator flies in: aerodynamics when the parameter or the scenario
-    turns them on; the parameter's wind when it is not zero, else the scenario's; the
-    parameter's gusts when not none and seed when not negative, else the scenario's. Raises
-    ParameterError for a wind beyond the limit or a wind or gusts without aerodynamics."""
-    aerodynamics = p['aerodynamics'] or scenario.air.aerodynamics
-    wind = scenario.air.wind
-    if any(p['wind_velocity']):
-        try:
-            wind = check_wind(p['wind_velocity'], 'parameter wind_velocity')
-        except ScenarioError as err:
-            raise ParameterError(str(err)) from None
-    gusts = p['wind_gusts'] if p['wind_gusts'] != NO_GUSTS else scenario.air.gusts
-    seed = p['wind_seed'] if p['wind_seed'] >= 0 else scenario.air.seed
-    for name, on in (('wind_velocity', wind != NO_WIND), ('wind_gusts', gusts != NO_GUSTS)):
-        if on and not aerodynamics:
-            raise ParameterError(
-                f'parameter {name}: the wind acts through the drag, which is off: set '
-                'aerodynamics:=true (or aerodynamics: true in the scenario)'
-            )
-    return Air(aerodynamics, wind, gusts, seed)
 
 
 def parse_start_gate(

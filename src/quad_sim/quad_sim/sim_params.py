@@ -1,16 +1,48 @@
 """The simulator node's parameters (docs/simulator.md, 'Parameters'): one declaration
-each, with its default, range and unit."""
+each, with its default, range and unit; the air and the odometry sensor they give with the
+scenario's keys."""
 
 from __future__ import annotations
 
 import math
 
-from apf_common.limits import MAX_FIELD_SIDE, MAX_SEED, MAX_VEHICLE_RADIUS, MAX_WIND_SPEED
-from apf_common.params import FROM_FILE, ParamSpec
-from apf_world.air import GUST_LEVELS, NO_GUSTS
+from apf_common.limits import (
+    MAX_ATTITUDE_NOISE,
+    MAX_FIELD_SIDE,
+    MAX_ODOMETRY_DELAY,
+    MAX_ODOMETRY_RATE,
+    MAX_POSITION_NOISE,
+    MAX_RATE_NOISE,
+    MAX_SEED,
+    MAX_VEHICLE_RADIUS,
+    MAX_VELOCITY_NOISE,
+    MAX_WIND_SPEED,
+)
+from apf_common.params import FROM_FILE, ParameterError, ParamSpec
+from apf_world.air import GUST_LEVELS, NO_GUSTS, NO_WIND, Air, check_wind
+from apf_world.odometry import OdometrySettings
+from apf_world.scenario import Scenario, ScenarioError
 from quad_model.vehicle import PROPELLER_RADIUS
 
 FROM_SCENARIO_SEED = int(FROM_FILE)  # wind_seed: the scenario's wind.seed
+# The odometry sensor's parameters (negative: the scenario's odometry key): name, the
+# scenario's key, what, upper limit, unit.
+ODOMETRY_PARAMS = (
+    ('odom_position_noise', 'position_noise', 'position noise, one sigma per axis (world)',
+     MAX_POSITION_NOISE, 'm'),
+    ('odom_velocity_noise', 'velocity_noise', 'velocity noise, one sigma per axis',
+     MAX_VELOCITY_NOISE, 'm/s'),
+    ('odom_attitude_noise', 'attitude_noise',
+     'attitude noise, one sigma per axis of a small body-frame rotation', MAX_ATTITUDE_NOISE,
+     'rad'),
+    ('odom_rate_noise', 'rate_noise', 'body-rate noise, one sigma per axis', MAX_RATE_NOISE,
+     'rad/s'),
+    ('odom_delay', 'delay', 'measurement to publication, a whole number of odometry periods',
+     MAX_ODOMETRY_DELAY, 's'),
+    ('odom_sensor_rate', 'rate', 'the sensor rate, dividing odom_rate (0: every period)',
+     MAX_ODOMETRY_RATE, 'Hz'),
+    ('odom_drop', 'drop', 'probability that a measurement is lost, below 1', 1.0, ''),
+)  # fmt: skip
 
 PARAMS = (
     ParamSpec('physics_step', 0.001, 'fixed RK4 step', min=1e-5, max=0.01, unit='s'),
@@ -132,4 +164,61 @@ PARAMS = (
         min=FROM_SCENARIO_SEED,
         max=MAX_SEED,
     ),
+    *(
+        ParamSpec(
+            name,
+            FROM_FILE,
+            f"beyond the paper, the odometry sensor's {what}; negative: the scenario's "
+            f'odometry.{key}',
+            min=FROM_FILE,
+            max=high,
+            unit=unit,
+        )
+        for name, key, what, high, unit in ODOMETRY_PARAMS
+    ),
+    ParamSpec(
+        'odom_seed',
+        FROM_SCENARIO_SEED,
+        "the odometry noise's and drops' random seed; negative: the scenario's odometry.seed",
+        min=FROM_SCENARIO_SEED,
+        max=MAX_SEED,
+    ),
 )
+
+
+def simulated_air(p: dict, scenario: Scenario) -> Air:
+    """The air the simulator flies in: aerodynamics when the parameter or the scenario
+    turns them on; the parameter's wind when it is not zero, else the scenario's; the
+    parameter's gusts when not none and seed when not negative, else the scenario's. Raises
+    ParameterError for a wind beyond the limit or a wind or gusts without aerodynamics."""
+    aerodynamics = p['aerodynamics'] or scenario.air.aerodynamics
+    wind = scenario.air.wind
+    if any(p['wind_velocity']):
+        try:
+            wind = check_wind(p['wind_velocity'], 'parameter wind_velocity')
+        except ScenarioError as err:
+            raise ParameterError(str(err)) from None
+    gusts = p['wind_gusts'] if p['wind_gusts'] != NO_GUSTS else scenario.air.gusts
+    seed = p['wind_seed'] if p['wind_seed'] >= 0 else scenario.air.seed
+    for name, on in (('wind_velocity', wind != NO_WIND), ('wind_gusts', gusts != NO_GUSTS)):
+        if on and not aerodynamics:
+            raise ParameterError(
+                f'parameter {name}: the wind acts through the drag, which is off: set '
+                'aerodynamics:=true (or aerodynamics: true in the scenario)'
+            )
+    return Air(aerodynamics, wind, gusts, seed)
+
+
+def simulated_odometry(p: dict, scenario: Scenario) -> OdometrySettings:
+    """The odometry sensor: each ``odom_*`` parameter when it is not negative, else the
+    scenario's ``odometry`` key; ParameterError for a drop of 1."""
+    given = scenario.odometry
+    values = {}
+    for name, key, *_ in ODOMETRY_PARAMS:
+        values[key] = p[name] if p[name] >= 0.0 else getattr(given, key)
+    if values['drop'] >= 1.0:
+        raise ParameterError(
+            f'parameter odom_drop: {values["drop"]:g} is not a probability in [0, 1)'
+        )
+    values['seed'] = p['odom_seed'] if p['odom_seed'] >= 0 else given.seed
+    return OdometrySettings(**values)

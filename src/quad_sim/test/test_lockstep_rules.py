@@ -54,6 +54,34 @@ def test_the_flight_starts_once_every_vehicle_commanded_then_each_period_waits_f
     assert turn.due(6.0) and turn.timeouts == 2
 
 
+def test_a_late_odometry_is_answered_by_its_stamp():
+    # The odometry handed out at 40 ms was measured at 20 ms: its answer is stamped 20 ms.
+    assert command_timing(20 * MS, 40 * MS, 20 * MS) == NOW
+    assert command_timing(10 * MS, 40 * MS, 20 * MS) == LATE
+    assert command_timing(30 * MS, 40 * MS, 20 * MS) == NOW  # between: applied
+    assert command_timing(50 * MS, 40 * MS, 20 * MS) == AHEAD
+
+
+def test_a_period_without_odometry_awaits_no_command_of_that_vehicle():
+    turn = LockstepTurn(['uav1', 'uav2'], timeout=5.0)
+    # Before the start: a period nobody was handed odometry in may go on...
+    turn.expect([False, False])
+    assert turn.all_answered and turn.due(0.0) and not turn.started
+    # ...one that awaits a command waits for it, without a timeout.
+    turn.advanced()
+    turn.expect([True, False])
+    assert turn.missing == ['uav1'] and not turn.due(100.0) and turn.timeouts == 0
+    assert not turn.command(0)  # uav2 has not commanded yet: not started
+    assert turn.all_answered and turn.due(0.0)
+    turn.advanced()
+    turn.expect([False, True])
+    assert turn.command(1) and turn.started
+    # Started: the timeout applies again.
+    turn.advanced()
+    turn.expect([True, True])
+    assert not turn.due(4.9) and turn.due(5.0) and turn.timeouts == 1
+
+
 def follower_waiting_for(check_ns: int) -> SyncFollower:
     follower = SyncFollower()
     answer = SyncAnswer(0, 0, 0, True, check_ns, 100 * MS, 1, 'start-up')
