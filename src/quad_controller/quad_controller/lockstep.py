@@ -12,7 +12,8 @@ controller answers the odometry of ``t_k`` with a rotor command, held by the veh
 simulation over the period. A vehicle's ``sensor`` (``quad_sim.odometry_sensor``, passed
 in) stands between the true state and the controller: the controller answers what it hands
 out at ``t_k`` (noisy, measured earlier, stamped when measured) and, in a period it hands
-out nothing, runs its stale-odometry check and the simulation holds the last command. The
+out nothing, runs its stale-odometry check and the simulation holds the last command; its
+planner plans from the position the sensor last handed out (the true one before any). The
 goal counts as reached by the mission's rule (``apf_common.contracts.hover``), on the true
 state. Two vehicles whose collision spheres overlap at a period are a contact of both.
 
@@ -112,6 +113,7 @@ class LockstepVehicle:
     contact: Contact | None = None
     hover: HoverDetector | None = None
     pending: list[tuple[float, np.ndarray]] = field(default_factory=list)  # (t_e, plan)
+    seen: np.ndarray | None = None  # the position its sensor last handed out
 
     @property
     def done(self) -> bool:
@@ -261,6 +263,7 @@ class LockstepSystem:
             if vehicle.contact is not None:
                 continue
             state = self._states[i]
+            odom = self._sense(vehicle, t, state)
             sees_world = vehicle.plant.world is not None or len(self.vehicles) > 1
             obstacles: tuple[Obstacle, ...] | None = None
             if sees_world and k % self.world_every == 0:
@@ -268,9 +271,10 @@ class LockstepSystem:
                 vehicle.flight.set_obstacles(t, obstacles)
             if self.replan_due(i):
                 obstacles = self.obstacles(i) if obstacles is None else obstacles
-                self._replan(vehicle, state, obstacles)
+                seen = state.position if vehicle.seen is None else vehicle.seen
+                self._replan(vehicle, seen, obstacles)
             self._take_effect(vehicle, t)
-            result, stamp = self._odometry(vehicle, t, state)
+            result, stamp = self._answer(vehicle, t, state, odom)
             if result is not None:
                 vehicle.plant.command = result.rotor_speeds
             if vehicle.hover is not None and vehicle.reached_at is None:
@@ -318,9 +322,9 @@ class LockstepSystem:
         return records
 
     def _replan(
-        self, vehicle: LockstepVehicle, state: PlantState, obstacles: Sequence[Obstacle]
+        self, vehicle: LockstepVehicle, position: np.ndarray, obstacles: Sequence[Obstacle]
     ) -> None:
-        points = vehicle.planner.waypoints(state.position[:2], obstacles)
+        points = vehicle.planner.waypoints(position[:2], obstacles)
         if len(points):
             effective = self.period + self.latency
             vehicle.pending.append((effective, points))
@@ -332,15 +336,13 @@ class LockstepSystem:
             with contextlib.suppress(PlanRefusedError):  # refused: flies the previous one
                 vehicle.flight.set_plan(points, t)
 
-    def _odometry(
+    def _sense(
         self, vehicle: LockstepVehicle, t: float, state: PlantState
-    ) -> tuple[StepResult | None, float | None]:
-        """The controller's answer to the odometry of ``t`` (through the sensor when there
-        is one) and that odometry's stamp (None: none came)."""
+    ) -> dict[str, Any] | None:
+        """What the vehicle's sensor hands out at ``t`` (None: nothing; no sensor: None,
+        the true state is answered)."""
         if vehicle.sensor is None:
-            return vehicle.flight.on_odometry(
-                t, t, state.position, state.velocity, state.rotation, state.body_rates
-            ), t
+            return None
         odom = vehicle.sensor(
             t,
             {
@@ -351,6 +353,20 @@ class LockstepSystem:
                 'body_rates': state.body_rates.copy(),
             },
         )
+        if odom is not None:
+            vehicle.seen = np.asarray(odom['position'], dtype=float)
+        return odom
+
+    def _answer(
+        self, vehicle: LockstepVehicle, t: float, state: PlantState, odom: dict[str, Any] | None
+    ) -> tuple[StepResult | None, float | None]:
+        """The controller's answer to the odometry of ``t`` (the true state without a
+        sensor, else what it handed out: ``odom``) and that odometry's stamp (None: none
+        came)."""
+        if vehicle.sensor is None:
+            return vehicle.flight.on_odometry(
+                t, t, state.position, state.velocity, state.rotation, state.body_rates
+            ), t
         if odom is None:
             return vehicle.flight.on_timer(t), None
         return vehicle.flight.on_odometry(

@@ -228,3 +228,18 @@ def test_a_noisy_late_sensor_still_flies_to_the_goal_measured_against_the_truth(
     tracked = [r for r in records if r.result is not None]
     error = [np.linalg.norm(r.state.position - r.reference.position) for r in tracked]
     assert np.sqrt(np.mean(np.square(error))) < 0.042 and max(error) < 0.09
+
+
+def test_the_planner_plans_from_what_the_sensor_handed_out():
+    scenario = field()
+    one = vehicle(scenario, 'uav1', scenario.start, None, LinePlanner(scenario.goal))
+    one.sensor = OdometrySensor(OdometrySettings(position_noise=0.05, seed=1), 0.02)
+    LockstepSystem([one], vehicle_radius=RADIUS).step()
+    asked = one.planner.asked[0][0]
+    assert np.array_equal(asked, one.seen[:2]) and not np.array_equal(asked, scenario.start)
+    assert np.linalg.norm(asked - scenario.start) < 0.3
+    # Late: nothing handed out at the start-up check, so the true start.
+    late = vehicle(scenario, 'uav1', scenario.start, None, LinePlanner(scenario.goal))
+    late.sensor = OdometrySensor(OdometrySettings(position_noise=0.05, delay=0.04), 0.02)
+    LockstepSystem([late], vehicle_radius=RADIUS).step()
+    assert np.array_equal(late.planner.asked[0][0], scenario.start)

@@ -31,10 +31,12 @@ def command_timing(stamp_ns: int, now_ns: int, awaited_ns: int | None = None) ->
     for one stamped for a period not reached (it would step the simulation for whoever
     sent it: docs/security.md). ``awaited_ns``: the stamp of the odometry the vehicle
     was last handed, which its command answers (measured before the period when the
-    odometry is late; default: the period's own)."""
-    if stamp_ns < (now_ns if awaited_ns is None else awaited_ns):
-        return LATE
-    return AHEAD if stamp_ns > now_ns else NOW
+    odometry is late; default: the period's own); a command stamped between it and the
+    period answers no odometry (a failsafe timer's): ``LATE`` too, so that what is flown
+    does not depend on when it arrives."""
+    if stamp_ns > now_ns:
+        return AHEAD
+    return NOW if stamp_ns == (now_ns if awaited_ns is None else awaited_ns) else LATE
 
 
 class LockstepTurn:

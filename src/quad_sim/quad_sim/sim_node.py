@@ -60,6 +60,7 @@ from quad_sim.lockstep_rules import (
     AHEAD,
     LATE,
     MAX_CATCH_UP,
+    NOW,
     LockstepTurn,
     MissionVerdicts,
     Pacer,
@@ -489,6 +490,8 @@ class SimNode(Node):
         stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
         sensing = link.sensing
         timing = command_timing(stamp, self.now_ns, sensing.awaited_ns) if self.lockstep else None
+        if timing == NOW and not sensing.handed:
+            timing = LATE  # no odometry went out this period: nothing to answer
         if timing == LATE:  # the start-up's t_0 is published more than once
             link.stale += 1
             return
@@ -522,10 +525,7 @@ class SimNode(Node):
                 )
                 self._status_on_first(link, link.saturated)
             self.vehicles.set_command(link.index, command)
-        # The answer to the odometry handed out this period (a command of the period without
-        # one, e.g. the failsafe's, is applied and answers nothing).
-        answers = sensing.handed and stamp == sensing.awaited_ns
-        if self.lockstep and answers and (self.turn.command(link.index) or self.turn.all_answered):
+        if self.lockstep and (self.turn.command(link.index) or self.turn.all_answered):
             self._try_lockstep()
 
     # -- command counts on quad/status ----------------------------------------------------
@@ -551,7 +551,7 @@ class SimNode(Node):
     def _sync_blocks(self, now: float) -> bool:
         """True while the next period needs an answer of a planner that has not come;
         after ``replan_sync_timeout`` that planner is given up on (logged once)."""
-        followers = [link.sync for link in self.links]
+        followers = [None if k.sensing.input_pending(k.sync) else k.sync for k in self.links]
         next_ns = self.now_ns + self.period_ns
         blocked, given_up = self.replan_wait.blocks(followers, next_ns, self.period_ns, now)
         for link in (self.links[i] for i in given_up):

@@ -13,6 +13,7 @@ from collections.abc import Sequence
 import numpy as np
 from nav_msgs.msg import Odometry
 
+from apf_common.contracts.replan_sync import SyncFollower
 from apf_common.params import ParameterError
 from apf_world.odometry import OdometrySettings
 from quad_model.rotation import quaternion_from_rotation, rotation_entries
@@ -60,6 +61,14 @@ class VehicleSensing:
             self.truth.child_frame_id = odom.child_frame_id
         self.awaited_ns = 0
         self.handed = False
+
+    def input_pending(self, follower: SyncFollower | None) -> bool:
+        """Replan sync: the awaited check's input, the first odometry stamped at or after
+        it, is not out yet (late, at the sensor's rate, lost): the periods up to it must
+        not wait for the planner's answer, which needs it."""
+        if self.perfect or follower is None or not follower.started:
+            return False
+        return follower.expected_ns is not None and self.awaited_ns < follower.expected_ns
 
     def sense(self, stamp_ns: int, state: Sequence[float]) -> None:
         """The period at ``stamp_ns`` with the true state vector: the messages filled."""

@@ -58,7 +58,7 @@ def test_a_late_odometry_is_answered_by_its_stamp():
     # The odometry handed out at 40 ms was measured at 20 ms: its answer is stamped 20 ms.
     assert command_timing(20 * MS, 40 * MS, 20 * MS) == NOW
     assert command_timing(10 * MS, 40 * MS, 20 * MS) == LATE
-    assert command_timing(30 * MS, 40 * MS, 20 * MS) == NOW  # between: applied
+    assert command_timing(30 * MS, 40 * MS, 20 * MS) == LATE  # between: answers nothing
     assert command_timing(50 * MS, 40 * MS, 20 * MS) == AHEAD
 
 
