@@ -212,7 +212,14 @@ def load_flight(
     elif scenario is not None:
         flight.scenario_goal = np.asarray(scenario.goal, dtype=float)
     reader = _Reader(bag, vehicle, flight)
-    _load_odometry(bag, flight, topic_in(bag, names.ODOM, vehicle), reader.decoded)
+    # Against the truth when the bag has it (a flight on a sensor's odometry).
+    truth = topic_in(bag, names.ODOM_TRUTH, vehicle)
+    if truth is not None:
+        flight.odometry_topic = names.ODOM_TRUTH
+    _load_odometry(
+        bag, flight, truth or topic_in(bag, names.ODOM, vehicle), reader.decoded,
+        flight.odometry_topic,
+    )  # fmt: skip
     _load_plans_and_goals(flight, reader, scenario)
     _load_references(flight, reader)
     _load_sim_statuses(flight, reader)
@@ -382,22 +389,25 @@ def _load_map(flight: FlightData, reader: _Reader) -> None:
         flight.field_bounds = (float(x0), float(y0), float(x0 + w), float(y0 + h))
 
 
-def _load_odometry(bag: Bag, flight: FlightData, topic: str | None, decoded) -> None:
-    """The vehicle's odometry as arrays, sorted by stamp: the samples with NaN or infinite
-    values left out (a warning), none at all when the topic holds two sources
-    (``flight.odometry_problem``: a second publisher, interleaved or on its own channel)."""
+def _load_odometry(
+    bag: Bag, flight: FlightData, topic: str | None, decoded, name: str = names.ODOM
+) -> None:
+    """The vehicle's odometry (``name``: ``quad/odom`` or ``quad/odom_truth``) as arrays,
+    sorted by stamp: the samples with NaN or infinite values left out (a warning), none at
+    all when the topic holds two sources (``flight.odometry_problem``: a second publisher,
+    interleaved or on its own channel)."""
     if topic is None:
         return
     flight.present.add(names.ODOM)
     t, xyz, speed = array('d'), array('d'), array('d')
-    expected = TOPIC_TYPES[names.ODOM]
+    expected = TOPIC_TYPES[name]
     channels, wrong_types = set(), set()
     for message in bag.on(topic):
         if _same_type(message.channel.type_name, expected):
             channels.add(message.channel.id)
         else:
             wrong_types.add(message.channel.type_name or 'an unknown type')
-    for _, m in decoded(topic, names.ODOM):
+    for _, m in decoded(topic, name):
         position, v = m.pose.pose.position, m.twist.twist.linear
         t.append(_stamp(m.header))
         xyz.extend((position.x, position.y, position.z))

@@ -27,6 +27,7 @@ END_RECORDING = 'end of the recording'
 # vehicle ``/planner``.
 VEHICLE_TOPICS = (
     names.ODOM,
+    names.ODOM_TRUTH,
     names.REFERENCE,
     names.ROTOR_SPEEDS,
     names.ROTOR_SPEED_CMD,
@@ -50,6 +51,7 @@ FLIGHT_TOPICS = (
 # on one of these names is reported and not decoded.
 TOPIC_TYPES = {
     names.ODOM: 'nav_msgs/msg/Odometry',
+    names.ODOM_TRUTH: 'nav_msgs/msg/Odometry',
     names.PLAN: 'nav_msgs/msg/Path',
     names.GOAL_POSE: 'geometry_msgs/msg/PoseStamped',
     names.REFERENCE: 'trajectory_msgs/msg/MultiDOFJointTrajectory',
@@ -73,6 +75,9 @@ class AnalysisError(ValueError):
 class FlightData:
     """The decoded flight: arrays in SI units, times in seconds (sim time)."""
 
+    # The odometry measured on: the truth (quad/odom_truth) when the bag has it, beside a
+    # sensor's quad/odom; else quad/odom, the state itself in a flight without a sensor.
+    odometry_topic: str = names.ODOM
     odom_t: np.ndarray = field(default_factory=lambda: np.zeros(0))
     odom_p: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     odom_speed: np.ndarray = field(default_factory=lambda: np.zeros(0))  # |twist.linear|

@@ -6,6 +6,10 @@ Definitions (all lengths in metres, times in seconds of the odometry header stam
 - the vehicle: with ``namespace`` given, the topics ``NS/quad/odom`` etc. (``/clock`` is
   global); without, the one vehicle of the bag (:func:`vehicle_namespaces`; several are
   an :class:`AnalysisError` naming them).
+- the odometry measured on (``state_source``): ``quad/odom_truth``, the true state, when
+  the bag has it (a flight on a sensor's noisy, late ``quad/odom``: docs/simulator.md,
+  'Odometry as a sensor'); else ``quad/odom``, which is the true state without a sensor.
+  Every metric below that says odometry means this one.
 - the flight starts at the first ``quad/odom`` (t = 0 in a complete bag). ``complete_start``
   is false, with the reason under ``missing['start']``, when that first odometry is later
   than one odometry period (the median interval between stamps) after t = 0, or the
@@ -279,6 +283,7 @@ def compute_metrics(
     command_note = command_warning(metrics['rotor_commands'])
     metrics['goal'] = None if goal is None else [float(v) for v in goal]
     metrics['goal_source'] = goal_source
+    metrics['state_source'] = flight.odometry_topic
     metrics['goal_tolerance_m'] = goal_tolerance
     metrics['topics'] = dict(flight.topics)
     metrics['missing'] = {k: v for k, v in missing.reasons.items() if metrics.get(k) is None}

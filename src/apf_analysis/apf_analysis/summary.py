@@ -8,6 +8,7 @@ from typing import Any
 
 from apf_analysis.fleet import closest_to_others
 from apf_analysis.metrics import METRIC_KEYS
+from apf_common import topics as names
 from apf_common.contracts import evasion
 
 _UNITS = {
@@ -39,6 +40,9 @@ def _flight_lines(metrics: dict[str, Any]) -> list[str]:
         if after > 0.0:
             text += f'; {after:.2f} s recorded after it are left out'
         lines.append(f'{"flight end":24s} {text}')
+    if metrics.get('state_source') == names.ODOM_TRUTH:
+        lines.append(f'{"measured against":24s} the true state ({names.ODOM_TRUTH}; the '
+                     f"controller flew on {names.ODOM}, a sensor's)")  # fmt: skip
     goal = metrics.get('goal')
     if goal is not None:
         lines.append(

@@ -170,7 +170,10 @@ TYPES = {
     topics.GOAL_POSE: 'geometry_msgs/msg/PoseStamped',
     topics.MISSION_STATUS: 'diagnostic_msgs/msg/DiagnosticStatus',
     topics.EVASION: 'std_msgs/msg/String',
+    topics.ODOM_TRUTH: 'nav_msgs/msg/Odometry',
 }
+SENSOR_NOISE = 0.05  # m: a sensed flight's quad/odom, one sigma per axis
+SENSOR_DELAY = 2  # samples
 
 
 def write_flight(
@@ -187,6 +190,7 @@ def write_flight(
     moving: bool = False,
     sim_statuses: tuple[tuple[float, dict], ...] = (),
     evasions: tuple[dict, ...] = (),
+    sensed: bool = False,
 ) -> Path:
     """The synthetic flight: messages in time order, log time = sim time.
 
@@ -195,7 +199,9 @@ def write_flight(
     ``verdict``: a terminal mission status (phase, verdict time); ``collision_at``: a
     ``quad/status`` collision at that time; ``moving``: every sample says 1 m/s;
     ``sim_statuses``: more ``quad/status`` messages (time, content); ``evasions``:
-    ``quad/evasion`` messages (the topic is in the bag only with them).
+    ``quad/evasion`` messages (the topic is in the bag only with them); ``sensed``: the
+    flight on a sensor's odometry, the true track on ``quad/odom_truth`` and on
+    ``quad/odom`` every other sample, ``SENSOR_DELAY`` samples late, with noise.
     """
     last = N + round(hover_s / DT)
     t_last = t0 + last * DT
@@ -240,9 +246,19 @@ def write_flight(
         timeline.append((at, topics.SIM_STATUS, String(data=json.dumps(status))))
     for action in evasions:
         timeline.append((action['stamp'], topics.EVASION, String(data=json.dumps(action))))
+    noise = np.random.default_rng(26)
     for k in range(first_k, last + 1):
         t = t0 + k * DT
-        timeline.append((t, topics.ODOM, odometry(k, t0, moving)))
+        if not sensed:
+            timeline.append((t, topics.ODOM, odometry(k, t0, moving)))
+        else:
+            timeline.append((t, topics.ODOM_TRUTH, odometry(k, t0, moving)))
+            if k % 2 == 0 and k - SENSOR_DELAY >= first_k:
+                msg = odometry(k - SENSOR_DELAY, t0, moving)
+                p = msg.pose.pose.position
+                dx, dy, dz = noise.normal(0.0, SENSOR_NOISE, 3)
+                p.x, p.y, p.z = p.x + dx, p.y + dy, p.z + dz
+                timeline.append((t, topics.ODOM, msg))
         if k % 2 == 0:
             # References: off by DZ at first; off by 0.5 m from 1.5 s into the hover on (after
             # the hover rule's verdict at 1 s).
@@ -256,7 +272,11 @@ def write_flight(
     timeline.sort(key=lambda item: item[0])  # stable: the latched messages stay first
     with BagWriter(path) as bag:
         for topic, type_name in TYPES.items():
-            optional = {topics.GOAL_POSE: goal_pose is not None, topics.EVASION: bool(evasions)}
+            optional = {
+                topics.GOAL_POSE: goal_pose is not None,
+                topics.EVASION: bool(evasions),
+                topics.ODOM_TRUTH: sensed,
+            }
             if topic not in skip and optional.get(topic, True):
                 bag.add_topic('/' + topic, type_name)
         for t, topic, msg in timeline:
@@ -273,6 +293,29 @@ def expected_rmse() -> float:
 @pytest.fixture(scope='module')
 def flight_bag(tmp_path_factory) -> Path:
     return write_flight(tmp_path_factory.mktemp('flight') / 'flight.mcap')
+
+
+def test_a_sensed_flight_is_measured_against_the_truth(flight_bag, tmp_path):
+    exact, _, _ = analyze_bag(flight_bag)
+    assert exact['state_source'] == topics.ODOM
+    sensed, flight, _ = analyze_bag(write_flight(tmp_path / 'sensed.mcap', sensed=True))
+    assert sensed['state_source'] == flight.odometry_topic == topics.ODOM_TRUTH
+    # The truth is the exact flight's odometry: the same metrics, to the bit.
+    for key in ('tracking_rmse_m', 'max_tracking_error_m', 'min_clearance_m',
+                'flown_path_length_m', 'final_goal_error_m', 'flight_time_s'):  # fmt: skip
+        assert sensed[key] == exact[key], key
+    assert sensed['reached_goal'] is True and sensed['collided'] is False
+    text = format_summary(sensed)
+    assert 'measured against         the true state (quad/odom_truth' in text
+    assert 'measured against' not in format_summary(exact)
+    # Without the truth (a bag that did not record it) the same flight is measured on the
+    # noisy, late odometry, as bags were before: worse, and said to be.
+    noisy, _, _ = analyze_bag(
+        write_flight(tmp_path / 'noisy.mcap', sensed=True, skip=(topics.ODOM_TRUTH,))
+    )
+    assert noisy['state_source'] == topics.ODOM
+    assert noisy['tracking_rmse_m'] > exact['tracking_rmse_m'] + 0.02
+    assert noisy['flown_path_length_m'] > exact['flown_path_length_m'] + 1.0
 
 
 def test_metrics_match_the_known_answers(flight_bag):

@@ -14,6 +14,7 @@ from apf_mission.mission_config import MissionConfig
 from apf_mission.mission_launch import (
     NodeCommand,
 )
+from apf_world.odometry import true_state_topic
 from apf_world.scenario import Scenario
 
 RECORDER_NODE = 'apf_recorder'
@@ -71,17 +72,30 @@ def _in(vehicle: str, name: str) -> str:
     return f'{vehicle}/{name}' if vehicle else name
 
 
+def scenario_topics(scenario: Scenario | None) -> tuple[str, ...]:
+    """The flight topics the simulator publishes for ``scenario`` beyond the paper's, to
+    record: the truth beside a sensor's odometry (per vehicle), the wind (one)."""
+    if scenario is None:
+        return ()
+    sensed = () if scenario.odometry.perfect else (topics.ODOM_TRUTH,)
+    return sensed + ((topics.WIND,) if scenario.air.aerodynamics else ())
+
+
 def start_gate_spec(
     record: bool,
     watcher: str | None = None,
     replan_sync: bool = False,
     vehicles: Sequence[str] = ('',),
+    extra: Sequence[str] = (),
+    judged: str = topics.ODOM,
 ) -> str:
     """The simulator's ``start_gate``: who must be subscribed to what before sim time
     starts (the controller to its inputs, the planner to the vehicle and the world, the
     judge to the vehicle and the collisions, and, when recording, the recorder to every
     flight topic; ``watcher``: one more node, on ``quad/odom`` and ``plan``;
-    ``replan_sync``: the controller and the recorder on ``planner/sync`` too). For a
+    ``replan_sync``: the controller and the recorder on ``planner/sync`` too; ``extra``: the
+    recorder on these too, :func:`scenario_topics`, ``world/wind`` once; ``judged``: the
+    odometry the judges follow, ``quad/odom_truth`` beside a sensor's). For a
     fleet (``vehicles``: the names) every vehicle's nodes and topics, in its namespace,
     as entries for all of them (``*/quad_controller:*/quad/odom``), the watcher one node
     per vehicle too."""
@@ -98,13 +112,16 @@ def start_gate_spec(
             *([(_in(v, CONTROLLER_NODE), _in(v, topics.PLANNER_SYNC))] if replan_sync else []),
             (_in(v, PLANNER_NODE), _in(v, topics.ODOM)),
             (_in(v, PLANNER_NODE), _in(v, topics.WORLD_OBSTACLES)),
-            (_in(v, MONITOR_NODE), _in(v, topics.ODOM)),
+            (_in(v, MONITOR_NODE), _in(v, judged)),
             (_in(v, MONITOR_NODE), _in(v, topics.SIM_STATUS)),
         ]
         # /clock is global: once.
         recorded += [t if t.startswith('/') else _in(v, t) for t in RECORDED_BEFORE_START]
         if replan_sync:
             recorded.append(_in(v, topics.PLANNER_SYNC))
+        recorded += [_in(v, t) for t in extra if t != topics.WIND]
+    if topics.WIND in extra:
+        recorded.append(topics.WIND)  # the one air's
     if any(vehicles):
         recorded.append(topics.WORLD_OBSTACLES)  # the world's own, as the simulator has it
     if record:
@@ -112,7 +129,7 @@ def start_gate_spec(
     if watcher:
         for v in vehicles:
             pairs += [
-                (_in(v, watcher), _in(v, topics.ODOM)),
+                (_in(v, watcher), _in(v, judged)),
                 (_in(v, watcher), _in(v, topics.PLAN)),
             ]
     return ' '.join(f'{node}:{topic}' for node, topic in pairs)
@@ -136,7 +153,7 @@ def node_commands(
     files = list(config.params_files)
     fleet = scenario.vehicles if scenario is not None and scenario.is_fleet else ()
     names = [spec.name for spec in fleet] or ['']
-    sim = {**_sim_params(config, scenario_path, names), **extra.get('sim', {})}
+    sim = {**_sim_params(config, scenario_path, names, scenario), **extra.get('sim', {})}
     commands = {
         'sim': NodeCommand(
             'quad_sim', 'quad_sim', 'quad_sim_node', params=sim, params_files=files
@@ -179,7 +196,9 @@ def _with_prediction_speed(planner: dict[str, Any], controller: dict[str, Any]) 
     return {**planner, 'prediction_speed': speed}
 
 
-def _sim_params(config: MissionConfig, scenario_path: str, names: list[str]) -> dict[str, Any]:
+def _sim_params(
+    config: MissionConfig, scenario_path: str, names: list[str], scenario: Scenario | None
+) -> dict[str, Any]:
     """The simulator's parameters from the mission (``names``: a fleet's vehicles, or
     ``['']``), before the user's ``node_params``."""
     vehicle = {'vehicle_file': config.vehicle_file} if config.vehicle_file else {}
@@ -203,6 +222,8 @@ def _sim_params(config: MissionConfig, scenario_path: str, names: list[str]) -> 
             RUNNER_NODE if config.watch_in_process else None,
             config.lockstep,
             names,
+            scenario_topics(scenario),
+            topics.ODOM if scenario is None else true_state_topic(scenario.odometry),
         ),
         'start_gate_timeout': DISCOVERY_WAIT,
         **vehicle,

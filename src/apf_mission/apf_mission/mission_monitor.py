@@ -42,6 +42,7 @@ from apf_mission.mission_core import (
 )
 from apf_world.geometry import polyline_length
 from apf_world.goals import goal_refusal
+from apf_world.odometry import true_state_topic
 from apf_world.scenario import Scenario
 
 NEWEST_ONLY = QoSProfile(
@@ -147,6 +148,8 @@ class MissionMonitor:
         self.callbacks = 0  # messages taken so far (any topic): Mission.tick drains by it
         self._t0 = time.monotonic()
         node = self.node
+        # The true state: beside a sensor's quad/odom, quad/odom_truth (docs/mission.md).
+        self.odom_topic = topics.ODOM if scenario is None else true_state_topic(scenario.odometry)
         # quad/odom is taken only once a plan is here: the simulator's start gate waits
         # for this node on quad/odom, and a gate that sees a subscription does not know
         # whether the latched plan has reached it yet (it can come after a replan has
@@ -166,7 +169,7 @@ class MissionMonitor:
         # A new goal goes out once these nodes read goal_pose (and every reader is matched).
         self.goal_listeners = set(goal_listeners)
         # A second source of sim time or odometry, said under the verdict (graph_warnings).
-        self.backwards = BackwardsStamps(node.resolve_topic_name(topics.ODOM))
+        self.backwards = BackwardsStamps(node.resolve_topic_name(self.odom_topic))
         self._extra_sources: dict[str, str] = {}  # topic -> the first line about it
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         node.create_timer(GRAPH_CHECK_PERIOD, self.check_sources, clock=steady)
@@ -183,7 +186,7 @@ class MissionMonitor:
         except OdometryDecodeError as err:
             self.not_odometry += 1
             if self.not_odometry == 1:
-                self.on_text(f'{topics.ODOM}: {err} (further ones counted)')
+                self.on_text(f'{self.odom_topic}: {err} (further ones counted)')
             return
         t = odometry.stamp
         position = np.array(odometry.position)
@@ -252,7 +255,7 @@ class MissionMonitor:
         self.plans.append(plan)
         if self._odom_subscription is None:
             self._odom_subscription = self.node.create_subscription(
-                Odometry, topics.ODOM, self._on_odom, NEWEST_ONLY, raw=True
+                Odometry, self.odom_topic, self._on_odom, NEWEST_ONLY, raw=True
             )
         self.judge.on_plan()
         ending = ''
@@ -275,7 +278,7 @@ class MissionMonitor:
     def check_sources(self) -> None:
         """Look for a second publisher of ``/clock`` or of this vehicle's ``quad/odom``;
         each topic said once, when first seen."""
-        for topic in (topics.CLOCK, topics.ODOM):
+        for topic in (topics.CLOCK, self.odom_topic):
             line = extra_publishers(self.node, topic)
             if line is not None and topic not in self._extra_sources:
                 self._extra_sources[topic] = line

@@ -6,6 +6,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+from apf_common.topics import ODOM_TRUTH
 from apf_common.untrusted import printable
 from apf_mission.mission_core import (
     PAPER_PATH_LENGTH_M,
@@ -73,6 +74,7 @@ def _flight_lines(result: MissionResult) -> list[str]:
         f'  tracking RMSE / max    {_fmt(a.get("tracking_rmse_m"), "m", 3)} / '
         f'{_fmt(a.get("max_tracking_error_m"), "m", 3)}',
         f'  min clearance          {_fmt(a.get("min_clearance_m"), "m", 3)}',
+        *_truth_line(a),
         f'  collided               {_fmt(a.get("collided", result.outcome is Outcome.COLLIDED))}',
         f'  local-minimum events   {len(result.events)}   plans received {len(result.plans)}',
     ]
@@ -93,6 +95,17 @@ def _flight_lines(result: MissionResult) -> list[str]:
         lines.append(f'  navigation fallbacks   {len(result.fallbacks)}')
         lines += [f'    {i + 1}. {format_event(e)}' for i, e in enumerate(result.fallbacks)]
     return lines
+
+
+def _truth_line(analysis: dict[str, Any]) -> list[str]:
+    """Under the tracking and clearance: what they were measured against, when it is the
+    truth beside a sensor's odometry."""
+    if analysis.get('state_source') != ODOM_TRUTH:
+        return []
+    return [
+        f'  measured against       the true state ({ODOM_TRUTH}; the controller flew on a '
+        "sensor's odometry)"
+    ]
 
 
 def _record_lines(result: MissionResult) -> list[str]:

@@ -36,6 +36,7 @@ from apf_common.params import ParameterError, ParamSpec, declare_parameters
 from apf_common.time_sources import BackwardsStamps, extra_publishers
 from apf_mission.mission_core import GoalCriteria, Limits, MissionJudge, Outcome
 from apf_world.goals import goal_refusal
+from apf_world.odometry import true_state_topic
 from apf_world.scenario import ScenarioError, load_vehicle_scenario
 
 NODE_NAME = 'mission_monitor'
@@ -147,11 +148,13 @@ class MonitorNode(Node):
         # samples and moves the verdict; so would the bag's end and its analysis).
         # Raw: the stamp, position and speed read from the bytes
         # (apf_common.contracts.odometry_cdr).
-        self.create_subscription(Odometry, topics.ODOM, self._on_odom, qos.STREAM, raw=True)
+        # The true state: beside a sensor's quad/odom, quad/odom_truth (docs/mission.md).
+        self.odom_topic = true_state_topic(scenario.odometry)
+        self.create_subscription(Odometry, self.odom_topic, self._on_odom, qos.STREAM, raw=True)
         self.create_subscription(String, topics.SIM_STATUS, self._on_sim_status, qos.LATCHED)
         self.create_subscription(PoseStamped, topics.GOAL_POSE, self._on_goal, qos.CONTROL)
         # A second source of sim time or odometry: logged when first seen (sources_seen).
-        self.backwards = BackwardsStamps(self.resolve_topic_name(topics.ODOM))
+        self.backwards = BackwardsStamps(self.resolve_topic_name(self.odom_topic))
         self.sources_seen: dict[str, str] = {}
         self._ticks = 0
         steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -167,7 +170,7 @@ class MonitorNode(Node):
         return time.monotonic()
 
     def _on_odom(self, msg: bytes | Odometry) -> None:
-        odometry = read_odometry_or_warn(msg, self.get_logger(), topics.ODOM, WARN_THROTTLE_S)
+        odometry = read_odometry_or_warn(msg, self.get_logger(), self.odom_topic, WARN_THROTTLE_S)
         if odometry is None:
             return
         t = odometry.stamp
@@ -222,9 +225,9 @@ class MonitorNode(Node):
         self.publish_status()
 
     def check_sources(self) -> None:
-        """Log a second publisher of /clock or of the vehicle's quad/odom, once per topic
+        """Log a second publisher of /clock or of the vehicle's odometry, once per topic
         when first seen (and a changed one throttled: publishers come and go at will)."""
-        for topic in (topics.CLOCK, topics.ODOM):
+        for topic in (topics.CLOCK, self.odom_topic):
             line = extra_publishers(self, topic)
             if line is None or self.sources_seen.get(topic) == line:
                 continue

@@ -275,3 +275,18 @@ def test_the_planner_predicts_the_vehicle_at_the_controller_s_speed_limit(tmp_pa
         node_params={'controller': {'max_speed': 1.5}, 'planner': {'prediction_speed': 0.0}}
     )
     assert node_commands(given, '/s.yaml', bag)['planner'].params['prediction_speed'] == 0.0
+
+
+def test_a_sensors_flight_records_the_truth_and_the_wind_and_is_judged_on_the_truth(tmp_path):
+    root = Path(__file__).resolve().parents[3]
+    path = root / 'test' / 'scenarios' / 'noisy.yaml'
+    commands = node_commands(MissionConfig(), str(path), tmp_path / 'b.mcap', load_scenario(path))
+    gate = commands['sim'].params['start_gate'].split()
+    assert {'apf_recorder:quad/odom_truth', 'apf_recorder:world/wind'} <= set(gate)
+    # The judges on the truth; the controller and the planner on what the sensor gives.
+    assert 'mission_monitor:quad/odom_truth' in gate and 'apf_mission:quad/odom_truth' in gate
+    assert 'mission_monitor:quad/odom' not in gate
+    assert {'quad_controller:quad/odom', 'apf_planner:quad/odom'} <= set(gate)
+    plain = node_commands(MissionConfig(), '/s.yaml', tmp_path / 'b.mcap', load_scenario(None))
+    assert 'odom_truth' not in plain['sim'].params['start_gate']
+    assert 'world/wind' not in plain['sim'].params['start_gate']

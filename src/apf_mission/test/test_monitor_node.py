@@ -141,3 +141,41 @@ def test_sim_time_that_stops_in_flight_is_a_failed_verdict_and_exits_3(graph):
     assert 'sim time stalled at 0.04 s for 0.5 s' in final.reason
     spin(executor, 2.0, until=lambda: monitor.exit_code is not None)
     assert monitor.exit_code == 3  # apf_mission's 'node failed'
+
+
+def test_a_sensors_flight_is_judged_on_the_truth(tmp_path):
+    """With the scenario's odometry a sensor, the verdict is the true state's: hovering at
+    the goal on quad/odom_truth reaches it while quad/odom, the sensor's, is far off."""
+    path = tmp_path / 'sensed.yaml'
+    path.write_text(SCENARIO + 'odometry: {position_noise: 0.03, delay: 0.02}\n')
+    ctx = Context()
+    rclpy.init(context=ctx)
+    monitor = MonitorNode(
+        context=ctx, parameter_overrides=[Parameter('scenario_file', value=str(path))]
+    )
+    sim = Node('fake_sim', context=ctx)
+    statuses = []
+    sim.create_subscription(
+        DiagnosticStatus, topics.MISSION_STATUS, lambda m: statuses.append(parse_status(m)),
+        qos.LATCHED,
+    )  # fmt: skip
+    executor = SingleThreadedExecutor(context=ctx)
+    executor.add_node(monitor)
+    executor.add_node(sim)
+    try:
+        assert monitor.odom_topic == topics.ODOM_TRUTH
+        truth = sim.create_publisher(Odometry, topics.ODOM_TRUTH, qos.CONTROL)
+        sensed = sim.create_publisher(Odometry, topics.ODOM, qos.CONTROL)
+        spin(executor, 2.0, until=lambda: statuses and truth.get_subscription_count())
+        assert sensed.get_subscription_count() == 0
+        for k in range(100):  # the truth at the goal, the sensor somewhere else
+            truth.publish(odometry(0.02 * k, 5.0, 3.0))
+            sensed.publish(odometry(0.02 * k, 1.0, 1.0))
+            spin(executor, 0.01)
+        spin(executor, 2.0, until=lambda: statuses[-1].terminal)
+        assert statuses[-1].phase == 'reached'
+    finally:
+        executor.shutdown()
+        monitor.destroy_node()
+        sim.destroy_node()
+        rclpy.try_shutdown(context=ctx)

@@ -1,0 +1,77 @@
+"""The whole system on a sensor's odometry, beyond the paper: `apf_mission` flies the small
+scenario in a light steady wind with noisy, late, 50 Hz odometry that loses some
+measurements (test/scenarios/noisy.yaml). The controller flies on quad/odom; the bag
+holds the truth and the wind beside it, every period; the judges and the analysis measure
+against the truth and say so."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+from ros_helpers import scenario_path
+
+from apf_mission.mission import MissionConfig, format_report, run_mission
+from apf_mission.mission_core import Limits, Outcome
+
+pytestmark = pytest.mark.ros
+
+PERIOD_NS = 20_000_000  # the mission's 50 Hz lockstep
+
+
+@pytest.fixture(scope='module')
+def flight(tmp_path_factory):
+    out = tmp_path_factory.mktemp('sensed')
+    return run_mission(
+        MissionConfig(
+            scenario_path=scenario_path('noisy'),
+            bag=out / 'noisy.mcap',
+            quiet=True,
+            limits=Limits(sim_time=60.0, wall_time=240.0),
+        )
+    )
+
+
+def by_stamp(bag: Path, topic: str) -> dict[int, object]:
+    """The messages of ``topic`` by header stamp (ns), the first of each."""
+    out: dict[int, object] = {}
+    with open(bag, 'rb') as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        for _, _, _, msg in reader.iter_decoded_messages(topics=[topic]):
+            stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+            out.setdefault(stamp, msg)
+    return out
+
+
+def _xyz(msg) -> np.ndarray:
+    p = msg.pose.pose.position
+    return np.array([p.x, p.y, p.z])
+
+
+def test_the_noisy_late_flight_reaches_its_goal_measured_against_the_truth(flight):
+    assert flight.outcome is Outcome.REACHED, flight.reason
+    a = flight.analysis
+    assert a is not None, flight.analysis_error
+    assert a['state_source'] == 'quad/odom_truth'
+    assert a['collided'] is False and a['reached_goal'] is True
+    assert a['min_clearance_m'] > 0.0 and a['tracking_rmse_m'] < 0.2
+    assert 'measured against       the true state (quad/odom_truth' in format_report(flight)
+
+
+def test_the_bag_holds_the_truth_and_the_wind_every_period_beside_the_sensor(flight):
+    truth = by_stamp(flight.bag, '/quad/odom_truth')
+    wind = by_stamp(flight.bag, '/world/wind')
+    sensed = by_stamp(flight.bag, '/quad/odom')
+    end = max(truth)
+    # From t = 0 to the end, every period (the start gate waits for the recorder on them).
+    assert sorted(truth) == list(range(0, end + 1, PERIOD_NS))
+    assert sorted(wind)[: len(truth)] == sorted(truth)
+    winds = {(m.vector.x, m.vector.y, m.vector.z) for m in wind.values()}
+    assert winds == {(0.3, 0.1, 0.0)} and wind[0].header.frame_id == 'map'  # steady
+    # The sensor: measured every period, 20 ms late, about one in twenty lost; each
+    # measurement is the truth of its stamp plus 1 cm of noise per axis.
+    assert 0.85 * len(truth) < len(sensed) < 0.99 * len(truth)
+    errors = np.array([_xyz(m) - _xyz(truth[s]) for s, m in sensed.items() if s in truth])
+    assert 0.007 < errors.std() < 0.013 and np.abs(errors.mean(axis=0)).max() < 0.003
+    assert sensed[0].pose.covariance[0] == pytest.approx(1e-4)
