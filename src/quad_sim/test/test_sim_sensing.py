@@ -154,3 +154,35 @@ def test_the_parameters_override_the_scenarios_odometry(context, tmp_path):
 def test_a_bad_odometry_parameter_is_refused(context, tmp_path, params, message):
     with pytest.raises(ParameterError, match=message):
         _sim(context, tmp_path, STILL, **params)
+
+
+FLEET = """
+name: sensed_fleet
+field: {size: [14.0, 6.0]}
+aerodynamics: true
+odometry: {position_noise: 0.02, seed: 5}
+vehicles:
+  - {name: uav1, start: [1.0, 1.0], goal: [13.0, 5.0]}
+  - {name: uav2, start: [13.0, 5.0], goal: [1.0, 1.0]}
+"""
+
+
+def test_a_fleets_vehicles_each_have_a_sensor_of_their_own_and_their_truth(context, tmp_path):
+    sim = _sim(context, tmp_path, FLEET, real_time_factor=0.0)
+    try:
+        names = {t for t, _ in sim.get_topic_names_and_types()}
+        assert {'/uav1/quad/odom_truth', '/uav2/quad/odom_truth', '/world/wind'} <= names
+        assert '/uav1/world/wind' not in names  # one air for all
+        a, b = (link.sensing for link in sim.links)
+        sim._advance_period()
+        # The same seed, two streams: independent noise about each vehicle's truth.
+        errors = []
+        for sensing in (a, b):
+            sensed = sensing.odom.pose.pose.position
+            truth = sensing.truth.pose.pose.position
+            errors.append((sensed.x - truth.x, sensed.y - truth.y))
+            assert sensing.odom.header.frame_id == sensing.truth.header.frame_id
+        assert errors[0] != errors[1] and all(0.0 < abs(e) < 0.1 for e in errors[0])
+        assert a.odom.header.frame_id == 'uav1/odom' and b.odom.header.frame_id == 'uav2/odom'
+    finally:
+        sim.destroy_node()
