@@ -2,7 +2,7 @@
 scenario in a light steady wind with noisy, late, 50 Hz odometry that loses some
 measurements (test/scenarios/noisy.yaml). The controller flies on quad/odom; the bag
 holds the truth and the wind beside it, every period; the judges and the analysis measure
-against the truth and say so."""
+against the truth and say so; flown twice, the flight is the same to the bit."""
 
 from pathlib import Path
 
@@ -75,3 +75,24 @@ def test_the_bag_holds_the_truth_and_the_wind_every_period_beside_the_sensor(fli
     errors = np.array([_xyz(m) - _xyz(truth[s]) for s, m in sensed.items() if s in truth])
     assert 0.007 < errors.std() < 0.013 and np.abs(errors.mean(axis=0)).max() < 0.003
     assert sensed[0].pose.covariance[0] == pytest.approx(1e-4)
+
+
+def test_the_same_sensed_mission_twice_flies_the_same_to_the_bit(flight, tmp_path):
+    again = run_mission(
+        MissionConfig(
+            scenario_path=scenario_path('noisy'),
+            bag=tmp_path / 'again.mcap',
+            quiet=True,
+            limits=Limits(sim_time=60.0, wall_time=240.0),
+        )
+    )
+    assert again.outcome is Outcome.REACHED, again.reason
+    first, second = (by_stamp(f.bag, '/quad/odom_truth') for f in (flight, again))
+    common = sorted(set(first) & set(second))
+    assert len(common) > 0.9 * min(len(first), len(second))
+    # Lockstep on a noisy, late, lossy sensor is deterministic: the same draws, the same
+    # answers taken, the same flight.
+    assert all(np.array_equal(_xyz(first[s]), _xyz(second[s])) for s in common)
+    sensed = [by_stamp(f.bag, '/quad/odom') for f in (flight, again)]
+    shared = sorted(set(sensed[0]) & set(sensed[1]))
+    assert all(np.array_equal(_xyz(sensed[0][s]), _xyz(sensed[1][s])) for s in shared)
