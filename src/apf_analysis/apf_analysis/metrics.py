@@ -243,7 +243,7 @@ def compute_metrics(
     metrics: dict[str, Any] = dict.fromkeys(METRIC_KEYS)
     missing = _Missing()
     have_odom = len(flight.odom_t) > 0
-    no_odom = flight.odometry_problem or f'no messages on {names.ODOM}'
+    no_odom = flight.odometry_problem or f'no messages on {flight.odometry_topic}'
     goal, goal_source = flight.goal_and_source
     t_end, end_note, start_problem = _span_metrics(flight, goal_tolerance, metrics)
     # The samples of the flight: from the first odometry up to the verdict.
