@@ -14,6 +14,9 @@ from ros_helpers import scenario_path
 
 from apf_mission.mission import MissionConfig, format_report, run_mission
 from apf_mission.mission_core import Limits, Outcome
+from apf_world.odometry import OdometrySettings
+from apf_world.scenario import load_scenario
+from quad_sim.odometry_sensor import OdometrySensor
 
 pytestmark = pytest.mark.ros
 
@@ -96,3 +99,42 @@ def test_the_same_sensed_mission_twice_flies_the_same_to_the_bit(flight, tmp_pat
     sensed = [by_stamp(f.bag, '/quad/odom') for f in (flight, again)]
     shared = sorted(set(sensed[0]) & set(sensed[1]))
     assert all(np.array_equal(_xyz(sensed[0][s]), _xyz(sensed[1][s])) for s in shared)
+
+
+def longest_wait(settings: OdometrySettings, periods: int) -> float:
+    """The longest the controller goes from a measurement's stamp to the next one handed
+    out, over ``periods`` of the mission's 50 Hz (s)."""
+    sensor = OdometrySensor(settings, PERIOD_NS * 1e-9)
+    zero, last, longest = np.zeros(3), 0.0, 0.0
+    for k in range(periods):
+        if sensor.sense(k * PERIOD_NS * 1e-9, zero, zero, np.eye(3), zero) is not None:
+            t = k * PERIOD_NS * 1e-9
+            longest, last = max(longest, t - last), t
+    return longest + settings.delay
+
+
+def test_replans_around_a_mover_on_a_late_lossy_sensor_are_the_same_flown_twice(tmp_path):
+    # The premise: over the flight (20 s at most) no run of lost measurements outlasts the
+    # controller's odom_timeout (0.1 s), whose failsafe timer would race the odometry
+    # (docs/simulator.md).
+    settings = load_scenario(scenario_path('crossing_sensed')).odometry
+    assert longest_wait(settings, 1000) < 0.1 - 0.01
+    runs = [
+        run_mission(
+            MissionConfig(
+                scenario_path=scenario_path('crossing_sensed'),
+                bag=tmp_path / f'crossing_{i}.mcap',
+                quiet=True,
+                limits=Limits(sim_time=60.0, wall_time=300.0),
+            )
+        )
+        for i in range(2)
+    ]
+    for run in runs:
+        assert run.outcome is Outcome.REACHED, run.reason
+        assert run.analysis['collided'] is False and len(run.plans) > 5  # replanned
+        assert run.sim_time < 20.0
+    first, second = (by_stamp(r.bag, '/quad/odom_truth') for r in runs)
+    common = sorted(set(first) & set(second))
+    assert len(common) > 0.9 * min(len(first), len(second))
+    assert all(np.array_equal(_xyz(first[s]), _xyz(second[s])) for s in common)
