@@ -492,6 +492,21 @@ def test_a_wrong_type_beside_the_right_one_is_left_out(corpus, tmp_path):
     assert any('std_msgs/msg/String' in w for w in metrics['warnings'])
 
 
+def test_a_truth_of_another_type_is_reported_and_the_odometry_measured(corpus, tmp_path):
+    """A String channel on /quad/odom_truth (a peer's, or a damaged bag): said, and the
+    flight is measured on /quad/odom, as a bag without the truth."""
+    original, _ = corpus
+    messages = flight_messages(original)
+    messages.append(
+        ('/quad/odom_truth', 'std_msgs/msg/String', 10, serialize_message(String()), 1)
+    )
+    metrics = odometry_report(hostile_bags.write_messages(tmp_path / 'truth.mcap', messages))
+    assert metrics['state_source'] == 'quad/odom' and metrics['reached_goal'] is True
+    assert metrics['odometry_problem'] is None
+    (line,) = [w for w in metrics['warnings'] if 'measured on quad/odom instead' in w]
+    assert line.startswith('/quad/odom_truth is recorded as std_msgs/msg/String')
+
+
 def test_nan_and_infinite_odometry_samples_are_left_out(corpus, tmp_path):
     original, _ = corpus
     good = odometry_report(original)

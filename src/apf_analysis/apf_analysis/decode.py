@@ -212,14 +212,7 @@ def load_flight(
     elif scenario is not None:
         flight.scenario_goal = np.asarray(scenario.goal, dtype=float)
     reader = _Reader(bag, vehicle, flight)
-    # Against the truth when the bag has it (a flight on a sensor's odometry).
-    truth = topic_in(bag, names.ODOM_TRUTH, vehicle)
-    if truth is not None:
-        flight.odometry_topic = names.ODOM_TRUTH
-    _load_odometry(
-        bag, flight, truth or topic_in(bag, names.ODOM, vehicle), reader.decoded,
-        flight.odometry_topic,
-    )  # fmt: skip
+    _load_state(bag, flight, vehicle, reader)
     _load_plans_and_goals(flight, reader, scenario)
     _load_references(flight, reader)
     _load_sim_statuses(flight, reader)
@@ -387,6 +380,21 @@ def _load_map(flight: FlightData, reader: _Reader) -> None:
         r = flight.occupancy.resolution
         w, h = flight.occupancy.width * r, flight.occupancy.height * r
         flight.field_bounds = (float(x0), float(y0), float(x0 + w), float(y0 + h))
+
+
+def _load_state(bag: Bag, flight: FlightData, vehicle: str | None, reader: _Reader) -> None:
+    """The odometry measured on: the truth when the bag has it (a flight on a sensor's
+    odometry), else, or when the truth holds nothing usable (said), ``quad/odom``."""
+    truth = topic_in(bag, names.ODOM_TRUTH, vehicle)
+    if truth is not None:
+        _load_odometry(bag, flight, truth, reader.decoded, names.ODOM_TRUTH)
+        if len(flight.odom_t):
+            flight.odometry_topic = names.ODOM_TRUTH
+            return
+        problem = flight.odometry_problem or f'{truth} holds no usable odometry'
+        flight.warnings.append(f'{problem}: measured on {names.ODOM} instead')
+        flight.odometry_problem = None
+    _load_odometry(bag, flight, topic_in(bag, names.ODOM, vehicle), reader.decoded)
 
 
 def _load_odometry(
