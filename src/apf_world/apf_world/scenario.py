@@ -37,6 +37,7 @@ from apf_common.safe_yaml import excerpt, read_yaml_file
 from apf_world.air import Air, parse_air
 from apf_world.flight_settings import FlightSettings, parse_flight_settings
 from apf_world.geometry import polygon_is_simple, polygon_signed_distance
+from apf_world.odometry import OdometrySettings, parse_odometry
 from apf_world.scenario_values import (
     ScenarioError,
     _mapping,
@@ -173,6 +174,8 @@ class Scenario:
     air: Air = field(default_factory=Air)  # the simulator's aerodynamics and wind (apf_world.air)
     # How the controller flies it (apf_world.flight_settings): the disturbance rejection.
     controller: FlightSettings = field(default_factory=FlightSettings)
+    # What the controllers see of the state (apf_world.odometry; default: the exact state).
+    odometry: OdometrySettings = field(default_factory=OdometrySettings)
 
     @property
     def field_bounds(self) -> tuple[float, float, float, float]:
@@ -246,7 +249,7 @@ class Scenario:
 
 _TOP_KEYS = {
     'name', 'field', 'map', 'unknown', 'start', 'goal', 'altitude', 'obstacles', 'planner',
-    'vehicles', 'aerodynamics', 'wind', 'controller',
+    'vehicles', 'aerodynamics', 'wind', 'odometry', 'controller',
 }  # fmt: skip
 UNKNOWN_CELLS = ('occupied', 'free')  # what a map's unknown cells are (``unknown:``)
 _VEHICLE_KEYS = {'name', 'start', 'goal', 'vehicle_file', 'parameters'}
@@ -604,6 +607,7 @@ def parse_scenario(raw: Any, base_dir: Path | None = None) -> Scenario:
         occupancy=occupancy,
         air=parse_air(raw),
         controller=parse_flight_settings(raw),
+        odometry=parse_odometry(raw),
     )
 
 
