@@ -24,6 +24,13 @@ MAX_OBSTACLE_SPEED = 100.0  # a moving obstacle: five times the fastest vehicle
 MAX_WIND_SPEED = 30.0  # a steady wind (component and norm): a storm no quadrotor flies in
 MAX_SEED = 2**32 - 1  # a random seed: numpy takes any, a ROS integer parameter is int64
 
+# A 2D LiDAR (apf_world.lidar): its beams, range (m), rate (Hz), noise (m) and dropout.
+MAX_LIDAR_BEAMS = 4096  # a scan's beams: above the densest 2D scanners sold
+MAX_LIDAR_RANGE = 100.0  # m: the range of long-range 2D scanners
+MIN_LIDAR_RATE, MAX_LIDAR_RATE = 0.1, 100.0  # scans per s
+MAX_LIDAR_NOISE = 1.0  # m: a return's standard deviation
+MAX_LIDAR_DROPOUT = 0.99  # the share of beams dropped: at least one in a hundred returns
+
 # Gains of the field (dimensionless in the paper): 20 x the paper's largest RFC (5). With
 # the surface distance floored at 1 um, a boundary point's force is at most 1e18 x this,
 # and 2e6 points sum to well below the float limit (1.8e308).

@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 
 from apf_world.occupancy import FREE, OCCUPIED, UNKNOWN, OccupancyMap
+from apf_world.sensing import DEFAULT_UNKNOWN
 
 MAX_MAPPING_CELLS = 4_000_000  # the grid's budget (a 200 m square at 10 cm)
 
@@ -39,7 +40,7 @@ class MappingSettings:
     clamp_high: float = 3.5
     occupied_from: float = 0.5  # log-odds from which a cell reads occupied
     free_up_to: float = -0.2  # log-odds up to which it reads free
-    unknown_is_free: bool = True  # plan unknown cells as free (optimistic)
+    unknown_is_free: bool = DEFAULT_UNKNOWN == 'free'  # plan unknown cells as free
 
 
 class LogOddsGrid:
@@ -139,12 +140,14 @@ class LogOddsGrid:
         out[self.log_odds <= s.free_up_to] = FREE
         return out
 
-    def occupancy(self) -> OccupancyMap:
+    def occupancy(self, unknown_is_free: bool | None = None) -> OccupancyMap:
         """The built map as the planner plans on it: its unknown cells free or blocked by
-        ``settings.unknown_is_free`` (a grid with no cell free yet reads its unknown cells
-        as free: an OccupancyMap has a free cell)."""
+        ``unknown_is_free`` (None: ``settings.unknown_is_free``; a grid with no cell free
+        yet reads its unknown cells as free: an OccupancyMap has a free cell)."""
         cells = self.cells()
-        unknown_free = self.settings.unknown_is_free or not (cells == FREE).any()
+        if unknown_is_free is None:
+            unknown_is_free = self.settings.unknown_is_free
+        unknown_free = unknown_is_free or not (cells == FREE).any()
         return OccupancyMap(cells, self.settings.resolution, self.origin, unknown_free)
 
 

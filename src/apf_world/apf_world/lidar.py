@@ -22,13 +22,14 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from apf_world.motion import propagate
-from apf_world.scenario import Obstacle
 from apf_world.walls import wall_corners
+
+if TYPE_CHECKING:  # the scenario's sensing key reads LidarSettings: no import at load
+    from apf_world.scenario import Obstacle
 
 NO_RETURN = math.inf  # nothing within range_max (REP 117)
 PARALLEL = 1e-12  # |cross| below this: a beam parallel to an edge does not cross it
@@ -232,6 +233,8 @@ def true_ranges(
     d = ray_segments(origin, directions, wall_segments(world.size, world.origin))
     if float(position[2]) >= world.height:  # above the obstacles' tops: the walls only
         return np.where(d <= max_range, d, np.inf)
+    from apf_world.motion import propagate  # here: the scenario module imports this one
+
     dt = t - world.time
     obstacles = world.obstacles
     if dt != 0.0:

@@ -43,6 +43,7 @@ from apf_world.scenario_values import (
     _plain_string,
     _vector,
 )
+from apf_world.sensing import Sensing, parse_sensing
 from apf_world.walls import WALL_NAMES, wall_gaps
 from quad_model.vehicle import DEFAULT_VEHICLE_RADIUS
 
@@ -170,6 +171,7 @@ class Scenario:
     # None: blocked cells are solid like obstacles (docs/maps.md).
     occupancy: Any = None
     air: Air = field(default_factory=Air)  # the simulator's aerodynamics and wind (apf_world.air)
+    sensing: Sensing = field(default_factory=Sensing)  # what the vehicle knows (apf_world.sensing)
 
     @property
     def field_bounds(self) -> tuple[float, float, float, float]:
@@ -243,7 +245,7 @@ class Scenario:
 
 _TOP_KEYS = {
     'name', 'field', 'map', 'unknown', 'start', 'goal', 'altitude', 'obstacles', 'planner',
-    'vehicles', 'aerodynamics', 'wind',
+    'vehicles', 'aerodynamics', 'wind', 'sensing',
 }  # fmt: skip
 UNKNOWN_CELLS = ('occupied', 'free')  # what a map's unknown cells are (``unknown:``)
 _VEHICLE_KEYS = {'name', 'start', 'goal', 'vehicle_file', 'parameters'}
@@ -600,6 +602,7 @@ def parse_scenario(raw: Any, base_dir: Path | None = None) -> Scenario:
         field_origin=origin,
         occupancy=occupancy,
         air=parse_air(raw),
+        sensing=parse_sensing(raw),
     )
 
 

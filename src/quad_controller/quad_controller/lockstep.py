@@ -7,7 +7,10 @@ collision radius with its velocity, as the simulator publishes ``world/obstacles
 handed to the controller every ``world_period``; the planner is asked at every replan
 check (``k * replan_period``; after the start-up plan only while the world can change:
 moving obstacles or other vehicles) and its plan takes effect ``planning_latency`` later
-(the replan-sync rule, docs/interfaces.md 'Replans in lockstep'; 0: at once); the
+(the replan-sync rule, docs/interfaces.md 'Replans in lockstep'; 0: at once). A
+vehicle that flies on its scans (``sensing``) scans every scan period before anything
+else in the period, its controller sees the last scan's obstacles instead of the world's,
+and it replans at every check and at once when the scan finds its plan blocked; the
 controller answers the odometry of ``t_k`` with a rotor command, held by the vehicle's
 simulation over the period. The goal counts as reached by the mission's rule
 (``apf_common.contracts.hover``). Two vehicles whose collision spheres overlap at a period
@@ -88,6 +91,16 @@ class Planner(Protocol):
     def waypoints(self, position: np.ndarray, obstacles: Sequence[Obstacle]) -> np.ndarray: ...
 
 
+class Sensing(Protocol):
+    """A vehicle's sensing loop (``apf_planner.sensed.SensedPlanner``), every ``period``
+    s: ``sense(t, state)`` scans, updates the map and answers the scan's obstacles for
+    the controller and whether the plan is blocked (then the vehicle replans at once)."""
+
+    period: float
+
+    def sense(self, t: float, state: PlantState) -> tuple[tuple[Obstacle, ...], bool]: ...
+
+
 # What a vehicle's sensor makes of the odometry of t (a dict with stamp, position,
 # velocity, rotation, body_rates): the odometry the controller is given, or None (lost).
 Sensor = Callable[[float, dict[str, Any]], dict[str, Any] | None]
@@ -104,6 +117,10 @@ class LockstepVehicle:
     planner: Planner | None = None
     goal: np.ndarray | None = None
     sensor: Sensor | None = None
+    # Flies on its scans (None: it knows the world): the controller sees the last scan's
+    # obstacles instead of the world's.
+    sensing: Sensing | None = None
+    scanned: tuple[Obstacle, ...] = ()
     reached_at: float | None = None  # sim s the hover rule held from
     contact: Contact | None = None
     hover: HoverDetector | None = None
@@ -222,9 +239,10 @@ class LockstepSystem:
 
     def world_can_change(self, index: int) -> bool:
         """Whether vehicle ``index``'s world moves: moving obstacles or other vehicles."""
-        world = self.vehicles[index].plant.world
+        vehicle = self.vehicles[index]
+        world = vehicle.plant.world
         moving = world is not None and world.has_moving_obstacles
-        return moving or len(self.vehicles) > 1
+        return moving or len(self.vehicles) > 1 or vehicle.sensing is not None
 
     def replan_due(self, index: int) -> bool:
         """Whether vehicle ``index`` has a replan check this period: a check time, and the
@@ -234,9 +252,13 @@ class LockstepSystem:
         return self.period == 0 or self.world_can_change(index)
 
     def obstacles(self, index: int) -> tuple[Obstacle, ...]:
-        """Vehicle ``index``'s obstacles now: its world's and the other vehicles."""
-        world = self.vehicles[index].plant.world
+        """Vehicle ``index``'s obstacles now: its world's (flying on its scans: the last
+        scan's) and the other vehicles."""
+        vehicle = self.vehicles[index]
+        world = vehicle.plant.world
         own = world.obstacles if world is not None else ()
+        if vehicle.sensing is not None:
+            own = vehicle.scanned
         others = tuple(
             vehicle_obstacle(v.name, self._states[j], self.vehicle_radius, self.repulsive_gain)
             for j, v in enumerate(self.vehicles)
@@ -254,12 +276,13 @@ class LockstepSystem:
             if vehicle.contact is not None:
                 continue
             state = self._states[i]
+            blocked = self._sense(vehicle, t, state)
             sees_world = vehicle.plant.world is not None or len(self.vehicles) > 1
             obstacles: tuple[Obstacle, ...] | None = None
             if sees_world and k % self.world_every == 0:
                 obstacles = self.obstacles(i)
                 vehicle.flight.set_obstacles(t, obstacles)
-            if self.replan_due(i):
+            if self.replan_due(i) or blocked:
                 obstacles = self.obstacles(i) if obstacles is None else obstacles
                 self._replan(vehicle, state, obstacles)
             self._take_effect(vehicle, t)
@@ -309,6 +332,14 @@ class LockstepSystem:
             if self.done:
                 break
         return records
+
+    def _sense(self, vehicle: LockstepVehicle, t: float, state: PlantState) -> bool:
+        """The vehicle's sensing loop when a scan is due: whether its plan is blocked."""
+        sensing = vehicle.sensing
+        if sensing is None or self.period % self.settings.every(sensing.period):
+            return False
+        vehicle.scanned, blocked = sensing.sense(t, state)
+        return blocked
 
     def _replan(
         self, vehicle: LockstepVehicle, state: PlantState, obstacles: Sequence[Obstacle]

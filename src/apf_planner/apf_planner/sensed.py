@@ -1,0 +1,144 @@
+"""One vehicle's planner flying on its scans, beyond the paper (``sensing: {mode: lidar}``;
+no ROS): told nothing of the scenario's obstacles, it builds the map from each scan
+(:mod:`apf_planner.mapping`), plans on it as on any occupancy map, checks the plan against
+the map after each scan, and hands the scan's nearest returns to the reactive layer.
+
+The sensing loop, once a scan period: the scan from where the vehicle is, the map
+updated, then the rest of the current plan (from its point nearest the vehicle) measured
+against the map's blocked cells: nearer than ``robot_radius`` to one is blocked, and the
+caller replans at once (the lockstep: :mod:`quad_controller.lockstep`). The planner is
+asked as any vehicle's planner is (:class:`apf_planner.vehicle_planner.VehiclePlanner`,
+with the fleet's other vehicles, which say where they are), on the map as built so far;
+with the unknown cells planned occupied, a plan that finds no way through the known free
+cells is made again across the unknown ones.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import replace
+from typing import Any
+
+import numpy as np
+
+from apf_planner.mapping import LogOddsGrid, MappingSettings
+from apf_planner.vehicle_planner import VehiclePlanner, published_waypoints
+from apf_world.lidar import Scan
+from apf_world.occupancy import OccupancyMap
+from apf_world.scenario import Obstacle, Scenario
+from apf_world.sensing import told_world
+
+NEAREST_RETURNS = 16  # the returns handed to the reactive layer, nearest first
+RETURN_REACH = 2.0  # m: returns farther than this from the vehicle are not handed
+RETURN_RADIUS = 0.05  # m: each return is a circle this wide (half a map cell)
+
+# (t, position (x, y, z), yaw) -> the scan taken there then.
+ScanSource = Callable[[float, np.ndarray, float], Scan]
+
+
+def nearest_returns(scan: Scan, gain: float) -> tuple[Obstacle, ...]:
+    """The scan's returns within ``RETURN_REACH`` of the sensor, nearest first (at most
+    ``NEAREST_RETURNS``), as static circles of ``RETURN_RADIUS`` with RFC ``gain``."""
+    hit = scan.hits & (scan.ranges <= RETURN_REACH)
+    ranges = scan.ranges[hit]
+    order = np.argsort(ranges, kind='stable')[:NEAREST_RETURNS]
+    points = scan.origin + scan.directions[hit][order] * ranges[order][:, None]
+    return tuple(
+        Obstacle(f'scan_{k}', gain, center=p, radius=RETURN_RADIUS) for k, p in enumerate(points)
+    )
+
+
+def remaining_plan(points: np.ndarray, position: np.ndarray) -> np.ndarray:
+    """The plan's polyline (N, 2) from its point nearest ``position`` on."""
+    if len(points) < 2:
+        return points
+    a, b = points[:-1], points[1:]
+    e = b - a
+    length = np.maximum(np.sum(e * e, axis=1), 1e-18)
+    s = np.clip(np.sum((position - a) * e, axis=1) / length, 0.0, 1.0)
+    nearest = a + s[:, None] * e
+    k = int(np.argmin(np.linalg.norm(nearest - position, axis=1)))
+    return np.vstack([nearest[k], points[k + 1 :]])
+
+
+class SensedPlanner:
+    """The planner of one vehicle of ``scenario`` (its own start and goal) that flies on
+    the scans of ``scans`` every ``period`` s (see the module's docstring); the others as
+    :class:`VehiclePlanner`'s."""
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        scans: ScanSource,
+        period: float,
+        *,
+        mapping: MappingSettings | None = None,
+        vehicle_radius: float = 0.0,
+        **planner: Any,
+    ) -> None:
+        self.told = told_world(scenario)
+        self.scans = scans
+        self.period = float(period)
+        self.grid = LogOddsGrid(scenario.field_bounds, mapping, vehicle_radius)
+        self.planner = VehiclePlanner(self.told, **planner)
+        self.gain = scenario.planner.repulsive_gain
+        self.current: np.ndarray | None = None  # the last plan's waypoints (N, 2)
+        self.blocked = 0  # scans that found the plan blocked
+        self.last_scan: Scan | None = None
+        self._map: OccupancyMap | None = None
+        self._map_version = -1
+        self._checked_version = -1
+
+    @property
+    def plans(self) -> int:
+        return self.planner.plans
+
+    def built_map(self) -> OccupancyMap:
+        """The map as built so far, as the planner plans on it."""
+        if self._map is None or self._map_version != self.grid.version:
+            self._map, self._map_version = self.grid.occupancy(), self.grid.version
+        return self._map
+
+    def sense(self, t: float, state: Any) -> tuple[tuple[Obstacle, ...], bool]:
+        """One turn of the sensing loop at ``t`` for the vehicle's ``state`` (position,
+        ``euler``): the scan's nearest returns (for the reactive layer) and whether the
+        plan is blocked on the map the scan updated."""
+        position = np.asarray(state.position, dtype=float)
+        scan = self.scans(t, position, float(state.euler[2]))
+        self.grid.update(scan)
+        self.last_scan = scan
+        blocked = self.plan_blocked(position[:2])
+        self.blocked += blocked
+        return nearest_returns(scan, self.gain), blocked
+
+    def plan_blocked(self, position: np.ndarray) -> bool:
+        """Whether the rest of the current plan passes nearer than ``robot_radius`` to a
+        blocked cell of the map (measured when the map changed since the last check)."""
+        if self.current is None or self.grid.version == self._checked_version:
+            return False
+        self._checked_version = self.grid.version
+        rest = remaining_plan(self.current, position)
+        if len(rest) < 2:
+            return False
+        radius = self.told.planner.robot_radius
+        grid = self.built_map()
+        clearance = grid.segment_clearances(rest[:-1], rest[1:], cap=radius + grid.resolution)
+        return bool(clearance.min() < radius) if radius > 0.0 else bool(clearance.min() <= 0.0)
+
+    def waypoints(self, position: np.ndarray, obstacles: Iterable[Obstacle]) -> np.ndarray:
+        """A plan from ``position`` on the map as built, around the fleet's other vehicles
+        among ``obstacles`` (the rest, the scan's returns, are in the map): waypoints
+        (N, 3) at the altitude, as :meth:`VehiclePlanner.waypoints`."""
+        vehicles: Sequence[Obstacle] = tuple(o for o in obstacles if o.vehicle)
+        position = np.asarray(position, dtype=float)
+        self.planner.scenario = replace(self.told, occupancy=self.built_map())
+        result = self.planner.plan(position, vehicles)
+        if not result.success and not self.grid.settings.unknown_is_free:
+            # No way through what is known free: across the unknown (to go and look).
+            optimistic = self.grid.occupancy(unknown_is_free=True)
+            self.planner.scenario = replace(self.told, occupancy=optimistic)
+            result = self.planner.plan(position, vehicles)
+        points = published_waypoints(result)
+        self.current = points if len(points) else None
+        self._checked_version = self.grid.version
+        return np.column_stack([points, np.full(len(points), self.told.altitude)])
