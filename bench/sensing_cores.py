@@ -7,10 +7,11 @@ hybrid) every ``REPLAN_PERIOD`` of sim time; the controller core with the reacti
 at 50 Hz; the simulator's core. Flying on its scans (``sensing: {mode: lidar}``), the
 vehicle's planner is ``apf_planner.sensed.SensedPlanner`` (told nothing of the world but
 its field, it builds the map from the scans of ``apf_world.lidar`` ray-cast against the
-simulator's world), its controller checks plans against the field alone and sees the
-scan's nearest returns. Knowing it, the planner is the fleet's ``VehiclePlanner`` (the
-mission's flight). Every flight is judged against the true world by :func:`true_clearance`,
-which measures the flown track itself, not the simulator's contact check.
+simulator's world), its controller checks plans against the field alone, cuts corners by
+``corner_tolerance`` only and sees the scan's nearest returns. Knowing it, the planner is
+the fleet's ``VehiclePlanner`` (the mission's flight). Every flight is judged against the
+true world by :func:`true_clearance`, which measures the flown track itself, not the
+simulator's contact check.
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ from quad_controller.lockstep import (
     LockstepVehicle,
     scenario_flight,
 )
+from quad_controller.trajectory import TrajectoryLimits
 from quad_model.vehicle import load_vehicle_params, vehicle_radius
 from quad_sim.dynamics import QuadrotorDynamics, QuadState
 from quad_sim.simulation import Simulation
@@ -43,6 +45,9 @@ PHYSICS_STEP = 0.001  # s
 REPLAN_PERIOD = 0.5  # s, the planner node's default
 WORLD_PERIOD = 0.1  # s between the obstacles handed to the controller
 LOCKSTEP = LockstepSettings(CONTROL_PERIOD, PHYSICS_STEP, WORLD_PERIOD, REPLAN_PERIOD)
+# Flying on the scans, the controller knows no obstacle to give a corner room: it cuts
+# every corner by corner_tolerance at most, as a known world's tight corners.
+SENSED_LIMITS = TrajectoryLimits(open_corner_tolerance=TrajectoryLimits().corner_tolerance)
 
 
 @dataclass(frozen=True)
@@ -100,7 +105,7 @@ def fly(
         planner = SensedPlanner(
             scenario, scans, lidar.period, mapping=mapping, vehicle_radius=radius
         )
-        flight = scenario_flight(told_world(scenario), params, radius)
+        flight = scenario_flight(told_world(scenario), params, radius, limits=SENSED_LIMITS)
         vehicle = LockstepVehicle('', flight, sim, planner, goal=scenario.goal, sensing=planner)
     else:
         planner = VehiclePlanner(scenario)

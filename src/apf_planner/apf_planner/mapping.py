@@ -12,7 +12,8 @@ own radius are free: the vehicle is there. A return within a cell of the field's
 the wall, which the planner knows as the field's, and marks nothing. A cell reads
 occupied from ``occupied_from``, free up to ``free_up_to``, unknown between (and before
 any beam reached it); unknown cells are planned as free (optimistic) or as occupied, by
-``unknown_is_free``.
+``unknown_is_free``, but for those within ``shadow`` of an occupied cell, planned
+occupied: a surface seen from one side hides at least that much behind it.
 """
 
 from __future__ import annotations
@@ -41,6 +42,9 @@ class MappingSettings:
     occupied_from: float = 0.5  # log-odds from which a cell reads occupied
     free_up_to: float = -0.2  # log-odds up to which it reads free
     unknown_is_free: bool = DEFAULT_UNKNOWN == 'free'  # plan unknown cells as free
+    # m: unknown cells this near an occupied one are planned occupied (what a surface
+    # hides behind it: a wall seen from one side is at least this thick)
+    shadow: float = 0.2
 
 
 class LogOddsGrid:
@@ -147,6 +151,12 @@ class LogOddsGrid:
         cells = self.cells()
         if unknown_is_free is None:
             unknown_is_free = self.settings.unknown_is_free
+        steps = round(self.settings.shadow / self.settings.resolution)
+        if steps > 0 and (cells == OCCUPIED).any():
+            from scipy import ndimage  # here: the planner without sensing never imports it
+
+            near = ndimage.binary_dilation(cells == OCCUPIED, np.ones((3, 3), bool), steps)
+            cells[near & (cells == UNKNOWN)] = OCCUPIED
         unknown_free = unknown_is_free or not (cells == FREE).any()
         return OccupancyMap(cells, self.settings.resolution, self.origin, unknown_free)
 

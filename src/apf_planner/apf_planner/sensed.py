@@ -6,11 +6,16 @@ the map after each scan, and hands the scan's nearest returns to the reactive la
 The sensing loop, once a scan period: the scan from where the vehicle is, the map
 updated, then the rest of the current plan (from its point nearest the vehicle) measured
 against the map's blocked cells: nearer than ``robot_radius`` to one is blocked, and the
-caller replans at once (the lockstep: :mod:`quad_controller.lockstep`). The planner is
+caller replans at once (the lockstep: :mod:`quad_controller.lockstep`). A plan that
+reached the goal stands until then; one that did not (or kept less than ``robot_radius``
+from a tight place) is made again at every replan check, as is any among other vehicles.
+The planner is
 asked as any vehicle's planner is (:class:`apf_planner.vehicle_planner.VehiclePlanner`,
 with the fleet's other vehicles, which say where they are), on the map as built so far;
 with the unknown cells planned occupied, a plan that finds no way through the known free
-cells is made again across the unknown ones.
+cells is made again across the unknown ones. From a place where the map's cells come
+nearer than ``robot_radius`` (they are squares: up to a cell nearer than the surfaces they
+saw), a plan keeps the room the vehicle has rather than refusing to start.
 """
 
 from __future__ import annotations
@@ -31,6 +36,7 @@ from apf_world.sensing import told_world
 NEAREST_RETURNS = 16  # the returns handed to the reactive layer, nearest first
 RETURN_REACH = 2.0  # m: returns farther than this from the vehicle are not handed
 RETURN_RADIUS = 0.05  # m: each return is a circle this wide (half a map cell)
+ROOM_MARGIN = 0.02  # m: a plan from a tight place keeps this less than the room it has
 
 # (t, position (x, y, z), yaw) -> the scan taken there then.
 ScanSource = Callable[[float, np.ndarray, float], Scan]
@@ -88,6 +94,8 @@ class SensedPlanner:
         self._map: OccupancyMap | None = None
         self._map_version = -1
         self._checked_version = -1
+        self._plan_radius = scenario.planner.robot_radius  # what the current plan keeps
+        self._stands = False  # the current plan reached the goal keeping robot_radius
 
     @property
     def plans(self) -> int:
@@ -109,6 +117,7 @@ class SensedPlanner:
         self.last_scan = scan
         blocked = self.plan_blocked(position[:2])
         self.blocked += blocked
+        self._stands = self._stands and not blocked
         return nearest_returns(scan, self.gain), blocked
 
     def plan_blocked(self, position: np.ndarray) -> bool:
@@ -120,25 +129,47 @@ class SensedPlanner:
         rest = remaining_plan(self.current, position)
         if len(rest) < 2:
             return False
-        radius = self.told.planner.robot_radius
+        radius = self._plan_radius
         grid = self.built_map()
         clearance = grid.segment_clearances(rest[:-1], rest[1:], cap=radius + grid.resolution)
         return bool(clearance.min() < radius) if radius > 0.0 else bool(clearance.min() <= 0.0)
 
+    def _plan_on(self, grid: OccupancyMap, position: np.ndarray, vehicles: Sequence[Obstacle]):
+        """The plan from ``position`` on ``grid``. Where the map's cells come nearer the
+        vehicle than ``robot_radius`` (a cell is up to its diagonal nearer than the surface
+        it saw), the plan keeps what the vehicle has, down to its own radius less half a
+        cell (what a cell's square adds to the surface it saw, on average), rather than
+        refusing to start."""
+        told = replace(self.told, occupancy=grid)
+        radius = told.planner.robot_radius
+        room = float(grid.clearance(position)[0]) - ROOM_MARGIN
+        if room < radius:
+            least = self.grid.vehicle_radius - 0.5 * grid.resolution
+            settings = replace(told.planner, robot_radius=max(least, min(radius, room)))
+            told = replace(told, planner=settings)
+        self.planner.scenario = told
+        return self.planner.plan(position, vehicles)
+
     def waypoints(self, position: np.ndarray, obstacles: Iterable[Obstacle]) -> np.ndarray:
         """A plan from ``position`` on the map as built, around the fleet's other vehicles
         among ``obstacles`` (the rest, the scan's returns, are in the map): waypoints
-        (N, 3) at the altitude, as :meth:`VehiclePlanner.waypoints`."""
+        (N, 3) at the altitude, as :meth:`VehiclePlanner.waypoints`; none (N = 0) while
+        the current plan stands: it reached the goal keeping ``robot_radius``, no scan
+        has found it blocked since, and no other vehicle is about."""
         vehicles: Sequence[Obstacle] = tuple(o for o in obstacles if o.vehicle)
+        if self._stands and not vehicles:
+            return np.zeros((0, 3))  # the plan stands: no scan found it blocked
         position = np.asarray(position, dtype=float)
-        self.planner.scenario = replace(self.told, occupancy=self.built_map())
-        result = self.planner.plan(position, vehicles)
+        grid = self.built_map()
+        result = self._plan_on(grid, position, vehicles)
         if not result.success and not self.grid.settings.unknown_is_free:
             # No way through what is known free: across the unknown (to go and look).
             optimistic = self.grid.occupancy(unknown_is_free=True)
-            self.planner.scenario = replace(self.told, occupancy=optimistic)
-            result = self.planner.plan(position, vehicles)
+            result = self._plan_on(optimistic, position, vehicles)
         points = published_waypoints(result)
         self.current = points if len(points) else None
+        self._plan_radius = result.robot_radius_m
+        full = result.robot_radius_m >= self.told.planner.robot_radius
+        self._stands = result.success and full
         self._checked_version = self.grid.version
         return np.column_stack([points, np.full(len(points), self.told.altitude)])
