@@ -117,10 +117,14 @@ CONFIGURATIONS = {
             LOCKSTEP,
             {'scenario_file': str(SCENARIOS / 'moving.yaml')},
             {'scenario_file': str(MAP_SCENARIO)},
+            {'scenario_file': str(SCENARIOS / 'sensed.yaml')},
         ],
     ),
     'controller': (_controller, [{}, {'replan_sync': True}, {'evasion': False}]),
-    'planner': (_planner, [{}, {'replan_sync': True}]),
+    'planner': (
+        _planner,
+        [{}, {'replan_sync': True}, {'scenario_file': str(SCENARIOS / 'sensed.yaml')}],
+    ),
     'mission monitor': (_monitor, [{}]),
 }
 

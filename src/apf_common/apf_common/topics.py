@@ -15,6 +15,8 @@ REFERENCE = 'quad/reference'  # trajectory_msgs/MultiDOFJointTrajectory, one poi
 WORLD_OBSTACLES = 'world/obstacles'  # visualization_msgs/MarkerArray from the simulator
 EVASION = 'quad/evasion'  # std_msgs/String, one JSON object per evasive action's start or end
 CLOCK = '/clock'  # rosgraph_msgs/Clock (absolute: the clock is global)
+SCAN = 'scan'  # sensor_msgs/LaserScan, frame laser: the simulated LiDAR (sensing: lidar)
+PLANNER_MAP = 'planner/map'  # nav_msgs/OccupancyGrid, latched: the map built in flight
 MAP = '/map'  # nav_msgs/OccupancyGrid, the world's map (absolute: one world for a fleet)
 MISSION_STATUS = 'mission/status'  # diagnostic_msgs/DiagnosticStatus, latched (mission_status)
 # tf2's topics (absolute, as tf2_ros has them); published only where tf2_msgs is installed.
@@ -25,6 +27,7 @@ ROTOR_NAMES = ('rotor_1', 'rotor_2', 'rotor_3', 'rotor_4')
 MAP_FRAME = 'map'  # REP 105's world frame, shared by every vehicle: never prefixed
 ODOM_FRAME = 'odom'  # REP 105: the odometry's frame, child of map (identity here)
 BODY_FRAME = 'base_link'
+LASER_FRAME = 'laser'  # the LiDAR's, under base_link (the identity: at the centre of mass)
 
 
 def vehicle_frame(namespace: str, frame: str) -> str:

@@ -46,6 +46,7 @@ from apf_common.safe_yaml import excerpt
 from apf_common.untrusted import control_character
 from apf_planner.planner import PlanCancelled, PlanResult, plan
 from apf_planner.replan_checks import ReplanChecks
+from apf_planner.sensing_link import SensingLink
 from apf_planner.vehicle_planner import given_way, planned_around, published_waypoints
 from apf_world.goals import goal_refusal
 from apf_world.map_messages import MAP_QOS, map_from_message
@@ -233,6 +234,14 @@ class PlannerNode(Node):
         self.maps_refused = 0
         self.scenario = scenario
         self.world = scenario.obstacles  # the obstacles now (world/obstacles)
+        # sensing: lidar: told nothing of the obstacles, the planner plans on the map it
+        # builds from the scans (the world's markers still place the other vehicles).
+        self.sensing: SensingLink | None = None
+        if scenario.sensing.lidar:
+            self.sensing = SensingLink(
+                self, scenario, self.replan_now_or_at_check, method=self.params['method'],
+            )  # fmt: skip
+            self.scenario = self.sensing.sensed.told
         self.planned_world: tuple[Obstacle, ...] = ()  # what the last plan used
         self.known = np.zeros(len(scenario.obstacles), dtype=bool)
         self.position = np.asarray(scenario.start, dtype=float)
@@ -249,7 +258,7 @@ class PlannerNode(Node):
         # Only moving obstacles and sensing can change the planner's world: without them
         # there is nothing to check (a new goal or method replans at once).
         self.moving = any(o.is_moving for o in scenario.obstacles)
-        self.checks = self.moving or self.params['sensing_range'] > 0.0
+        self.checks = self.moving or self.params['sensing_range'] > 0.0 or bool(self.sensing)
         try:
             self.schedule = ReplanSchedule.from_seconds(
                 self.params['replan_period'], self.params['planning_latency']
@@ -350,6 +359,8 @@ class PlannerNode(Node):
         if odometry is None:
             return
         self.position = np.array(odometry.position[:2])
+        if self.sensing is not None:
+            self.sensing.odometry(odometry)
         if self.checks_run.odometry(odometry.stamp_ns, self.position):
             self.try_check()
 
@@ -445,6 +456,9 @@ class PlannerNode(Node):
 
     def world_changed(self) -> str | None:
         """Why the world calls for a replan (an obstacle sensed or moved), or None."""
+        if self.sensing is not None:  # on the scans: the plan stands until found blocked
+            vehicles = any(o.vehicle for o in self.world)
+            return None if self.sensing.sensed.stands and not vehicles else 'sensing'
         newly_known = self.update_known()
         moved = any(
             self.known[i]
@@ -525,15 +539,17 @@ class PlannerNode(Node):
         return bool((self.known & ~before).any())
 
     # --- planning -----------------------------------------------------------------------
-    def current_scenario(self) -> Scenario:
+    def current_scenario(self, optimistic: bool = False) -> Scenario:
         """The scenario of the next plan: from where the vehicle is to its goal, around
         the known obstacles by the fleet's rules (apf_planner.vehicle_planner)."""
         known = tuple(o for o, k in zip(self.world, self.known, strict=True) if k)
+        base = self.scenario
+        if self.sensing is not None:  # the map built so far; of the world, the vehicles
+            known = tuple(o for o in known if o.vehicle)
+            base = self.sensing.sensed.planning_scenario(self.position, optimistic)
         ends = (self.position, self.goal)
-        kept = planned_around(known, self.given_way, ends, self.scenario.planner)
-        return replace(
-            self.scenario, obstacles=kept, start=self.position.copy(), goal=self.goal.copy()
-        )
+        kept = planned_around(known, self.given_way, ends, base.planner)
+        return replace(base, obstacles=kept, start=self.position.copy(), goal=self.goal.copy())
 
     def replan(self, reason: str, stamp_ns: int | None = None) -> PlanResult | None:
         """Plan now and publish it, stamped ``stamp_ns`` (the time it takes effect; None:
@@ -541,18 +557,17 @@ class PlannerNode(Node):
         at its next step, so the node stops promptly."""
         scenario = self.current_scenario()
         try:
-            result = plan(
-                scenario,
-                self.params['method'],
-                start=self.position,
-                should_stop=stop_requested,
-                prediction_horizon=self.params['prediction_horizon'],
-                prediction_speed=self.params['prediction_speed'],
-            )
+            result = self.plan_in(scenario)
+            if self.sensing is not None and not (result.success or self.sensing.optimistic):
+                # No way through what is known free: across the unknown (to go and look).
+                scenario = self.current_scenario(optimistic=True)
+                result = self.plan_in(scenario)
         except PlanCancelled:
             self.get_logger().info(f'plan {self.plan_id + 1} ({reason}) given up: stopping')
             return None
         self.planned_world = self.world
+        if self.sensing is not None:
+            self.sensing.sensed.took(result)
         self.plan_id += 1
         self.last_result = result
         waypoints = published_waypoints(result)
@@ -577,6 +592,17 @@ class PlannerNode(Node):
             text = planner_events.encode(payload, self.plan_id, stamp.nanoseconds * 1e-9)
             self.event_pub.publish(String(data=text))
         return result
+
+    def plan_in(self, scenario: Scenario) -> PlanResult:
+        """The plan in ``scenario`` from the vehicle's position, by the parameters."""
+        return plan(
+            scenario,
+            self.params['method'],
+            start=self.position,
+            should_stop=stop_requested,
+            prediction_horizon=self.params['prediction_horizon'],
+            prediction_speed=self.params['prediction_speed'],
+        )
 
     def path_message(self, waypoints: np.ndarray, stamp: TimeMsg) -> Path:
         msg = Path()

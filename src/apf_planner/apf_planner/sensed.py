@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 
 from apf_planner.mapping import LogOddsGrid, MappingSettings
+from apf_planner.planner import PlanResult
 from apf_planner.vehicle_planner import VehiclePlanner, published_waypoints
 from apf_world.lidar import Scan
 from apf_world.occupancy import OccupancyMap
@@ -69,13 +70,13 @@ def remaining_plan(points: np.ndarray, position: np.ndarray) -> np.ndarray:
 
 class SensedPlanner:
     """The planner of one vehicle of ``scenario`` (its own start and goal) that flies on
-    the scans of ``scans`` every ``period`` s (see the module's docstring); the others as
-    :class:`VehiclePlanner`'s."""
+    the scans of ``scans`` every ``period`` s (None: the caller hands each scan to
+    :meth:`observe`; see the module's docstring); the others as :class:`VehiclePlanner`'s."""
 
     def __init__(
         self,
         scenario: Scenario,
-        scans: ScanSource,
+        scans: ScanSource | None,
         period: float,
         *,
         mapping: MappingSettings | None = None,
@@ -109,16 +110,25 @@ class SensedPlanner:
 
     def sense(self, t: float, state: Any) -> tuple[tuple[Obstacle, ...], bool]:
         """One turn of the sensing loop at ``t`` for the vehicle's ``state`` (position,
-        ``euler``): the scan's nearest returns (for the reactive layer) and whether the
-        plan is blocked on the map the scan updated."""
+        ``euler``): the scan of ``scans``, then :meth:`observe`."""
         position = np.asarray(state.position, dtype=float)
-        scan = self.scans(t, position, float(state.euler[2]))
+        return self.observe(self.scans(t, position, float(state.euler[2])), position[:2])
+
+    def observe(self, scan: Scan, position: np.ndarray) -> tuple[tuple[Obstacle, ...], bool]:
+        """A scan taken with the vehicle at ``position`` (x, y): the map updated, then the
+        scan's nearest returns (for the reactive layer) and whether the plan is blocked."""
         self.grid.update(scan)
         self.last_scan = scan
-        blocked = self.plan_blocked(position[:2])
+        blocked = self.plan_blocked(np.asarray(position, dtype=float)[:2])
         self.blocked += blocked
         self._stands = self._stands and not blocked
         return nearest_returns(scan, self.gain), blocked
+
+    @property
+    def stands(self) -> bool:
+        """The current plan reached the goal keeping ``robot_radius`` and no scan has found
+        it blocked since: it need not be made again (but among other vehicles)."""
+        return self._stands
 
     def plan_blocked(self, position: np.ndarray) -> bool:
         """Whether the rest of the current plan passes nearer than ``robot_radius`` to a
@@ -134,12 +144,14 @@ class SensedPlanner:
         clearance = grid.segment_clearances(rest[:-1], rest[1:], cap=radius + grid.resolution)
         return bool(clearance.min() < radius) if radius > 0.0 else bool(clearance.min() <= 0.0)
 
-    def _plan_on(self, grid: OccupancyMap, position: np.ndarray, vehicles: Sequence[Obstacle]):
-        """The plan from ``position`` on ``grid``. Where the map's cells come nearer the
-        vehicle than ``robot_radius`` (a cell is up to its diagonal nearer than the surface
-        it saw), the plan keeps what the vehicle has, down to its own radius less half a
-        cell (what a cell's square adds to the surface it saw, on average), rather than
-        refusing to start."""
+    def planning_scenario(self, position: np.ndarray, optimistic: bool = False) -> Scenario:
+        """The world the next plan from ``position`` is made in: the told world on the map
+        as built (``optimistic``: its unknown cells free). Where the map's cells come
+        nearer the vehicle than ``robot_radius`` (a cell is up to its diagonal nearer than
+        the surface it saw), the plan keeps what the vehicle has, down to its own radius
+        less half a cell (what a cell's square adds to the surface it saw, on average),
+        rather than refusing to start."""
+        grid = self.grid.occupancy(unknown_is_free=True) if optimistic else self.built_map()
         told = replace(self.told, occupancy=grid)
         radius = told.planner.robot_radius
         room = float(grid.clearance(position)[0]) - ROOM_MARGIN
@@ -147,8 +159,17 @@ class SensedPlanner:
             least = self.grid.vehicle_radius - 0.5 * grid.resolution
             settings = replace(told.planner, robot_radius=max(least, min(radius, room)))
             told = replace(told, planner=settings)
-        self.planner.scenario = told
-        return self.planner.plan(position, vehicles)
+        return told
+
+    def took(self, result: PlanResult) -> np.ndarray:
+        """``result`` is the current plan: its published waypoints (N, 2)."""
+        points = published_waypoints(result)
+        self.current = points if len(points) else None
+        self._plan_radius = result.robot_radius_m
+        full = result.robot_radius_m >= self.told.planner.robot_radius
+        self._stands = result.success and full
+        self._checked_version = self.grid.version
+        return points
 
     def waypoints(self, position: np.ndarray, obstacles: Iterable[Obstacle]) -> np.ndarray:
         """A plan from ``position`` on the map as built, around the fleet's other vehicles
@@ -160,16 +181,11 @@ class SensedPlanner:
         if self._stands and not vehicles:
             return np.zeros((0, 3))  # the plan stands: no scan found it blocked
         position = np.asarray(position, dtype=float)
-        grid = self.built_map()
-        result = self._plan_on(grid, position, vehicles)
+        self.planner.scenario = self.planning_scenario(position)
+        result = self.planner.plan(position, vehicles)
         if not result.success and not self.grid.settings.unknown_is_free:
             # No way through what is known free: across the unknown (to go and look).
-            optimistic = self.grid.occupancy(unknown_is_free=True)
-            result = self._plan_on(optimistic, position, vehicles)
-        points = published_waypoints(result)
-        self.current = points if len(points) else None
-        self._plan_radius = result.robot_radius_m
-        full = result.robot_radius_m >= self.told.planner.robot_radius
-        self._stands = result.success and full
-        self._checked_version = self.grid.version
+            self.planner.scenario = self.planning_scenario(position, optimistic=True)
+            result = self.planner.plan(position, vehicles)
+        points = self.took(result)
         return np.column_stack([points, np.full(len(points), self.told.altitude)])

@@ -103,6 +103,15 @@ class Scan:
         return self.origin + self.directions[hit] * self.ranges[hit][:, None]
 
 
+def heading(qx: float, qy: float, qz: float, qw: float) -> float:
+    """The yaw (rad) of the Z-X-Y Euler angles (eq. 1) of the orientation quaternion (body
+    to world, x y z w): the heading a level scan's beams are measured from."""
+    # eq. 1: R[0, 1] / R[1, 1] = -tan(yaw), from the quaternion's rotation matrix.
+    r01 = 2.0 * (qx * qy - qw * qz)
+    r11 = 1.0 - 2.0 * (qx * qx + qz * qz)
+    return math.atan2(-r01, r11)
+
+
 def ray_circles(
     origin: np.ndarray, directions: np.ndarray, centres: np.ndarray, radii: np.ndarray
 ) -> np.ndarray:

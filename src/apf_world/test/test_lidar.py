@@ -199,3 +199,13 @@ def test_the_beams_turn_with_the_heading_and_land_on_the_surfaces():
 def test_a_partial_field_of_view_spans_it_end_to_end():
     s = LidarSettings(beams=5, field_of_view=math.pi)
     np.testing.assert_allclose(s.angles, [-math.pi / 2, -math.pi / 4, 0, math.pi / 4, math.pi / 2])
+
+
+def test_the_heading_is_the_zxy_yaw_of_the_orientation():
+    from apf_world.lidar import heading
+    from quad_model.rotation import euler_zxy, quaternion_from_euler_zxy, rotation_from_quaternion
+
+    for roll, pitch, yaw in ((0.0, 0.0, 1.2), (0.1, -0.2, -2.5), (-0.3, 0.25, 3.0)):
+        q = quaternion_from_euler_zxy(roll, pitch, yaw)
+        assert heading(*q) == pytest.approx(yaw, abs=1e-12)
+        assert heading(*q) == pytest.approx(euler_zxy(rotation_from_quaternion(q))[2], abs=1e-12)

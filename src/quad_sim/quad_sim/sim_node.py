@@ -62,6 +62,7 @@ from quad_sim.lockstep_rules import (
     command_timing,
     fleet_phase,
 )
+from quad_sim.scan_publisher import ScanPublisher, laser_transforms, lidar_settings
 from quad_sim.sim_messages import (
     fill_body_transform,
     fill_odometry,
@@ -294,6 +295,8 @@ class SimNode(Node):
                 )
                 for name in names
             ]
+        lidar = lidar_settings(self.params, self.scenario)
+        self.scans = None if lidar is None else ScanPublisher(self, self.links, world, lidar)
         self._create_tf()
         self.pub_map = None
         if self.scenario.occupancy is not None:
@@ -319,6 +322,8 @@ class SimNode(Node):
             static = [
                 identity_transform(topics.MAP_FRAME, k.odom_frame, self.now_ns) for k in self.links
             ]
+            if self.scans is not None:
+                static += laser_transforms(self.links, self.now_ns, identity_transform)
             self.pub_tf_static.publish(TFMessage(transforms=static))
 
     def _create_timers(self) -> None:
@@ -654,6 +659,8 @@ class SimNode(Node):
             stamp_time(stamp_ns, link.rotors.header.stamp)
             link.rotors.velocity = s[13:17]
             link.pub_rotors.publish(link.rotors)
+        if self.scans is not None:
+            self.scans.publish(stamp_ns, vectors)
 
     def _publish_status(self, link: VehicleLink) -> None:
         contact = self._contact(link)

@@ -5,7 +5,17 @@ from __future__ import annotations
 
 import math
 
-from apf_common.limits import MAX_FIELD_SIDE, MAX_SEED, MAX_VEHICLE_RADIUS, MAX_WIND_SPEED
+from apf_common.limits import (
+    MAX_FIELD_SIDE,
+    MAX_LIDAR_BEAMS,
+    MAX_LIDAR_DROPOUT,
+    MAX_LIDAR_NOISE,
+    MAX_LIDAR_RANGE,
+    MAX_LIDAR_RATE,
+    MAX_SEED,
+    MAX_VEHICLE_RADIUS,
+    MAX_WIND_SPEED,
+)
 from apf_common.params import FROM_FILE, ParamSpec
 from apf_world.air import GUST_LEVELS, NO_GUSTS
 from quad_model.vehicle import PROPELLER_RADIUS
@@ -132,4 +142,37 @@ PARAMS = (
         min=FROM_SCENARIO_SEED,
         max=MAX_SEED,
     ),
-)
+    ParamSpec(
+        'lidar',
+        False,
+        "beyond the paper: publish each vehicle's 2D LiDAR scan (sensor_msgs/LaserScan on "
+        "scan, frame laser); false: as the scenario's sensing.mode says (lidar: published)",
+    ),
+    ParamSpec(
+        'lidar_beams', 0, "beams over a full turn; 0: the scenario's sensing.beams",
+        min=0, max=MAX_LIDAR_BEAMS,
+    ),
+    ParamSpec(
+        'lidar_range', 0.0, "the farthest return; 0: the scenario's sensing.range",
+        min=0.0, max=MAX_LIDAR_RANGE, unit='m',
+    ),
+    ParamSpec(
+        'lidar_rate', 0.0, "scans per second of sim time; 0: the scenario's sensing.rate",
+        min=0.0, max=MAX_LIDAR_RATE, unit='Hz',
+    ),
+    ParamSpec(
+        'lidar_noise', FROM_FILE,
+        "standard deviation of a return's Gaussian noise; negative: the scenario's sensing.noise",
+        min=FROM_FILE, max=MAX_LIDAR_NOISE, unit='m',
+    ),
+    ParamSpec(
+        'lidar_dropout', FROM_FILE,
+        "probability that a beam returns nothing; negative: the scenario's sensing.dropout",
+        min=FROM_FILE, max=MAX_LIDAR_DROPOUT,
+    ),
+    ParamSpec(
+        'lidar_seed', FROM_SCENARIO_SEED,
+        "the noise's and dropouts' seed; negative: the scenario's sensing.seed",
+        min=FROM_SCENARIO_SEED, max=MAX_SEED,
+    ),
+)  # fmt: skip
