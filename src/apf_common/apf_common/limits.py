@@ -31,6 +31,15 @@ MIN_LIDAR_RATE, MAX_LIDAR_RATE = 0.1, 100.0  # scans per s
 MAX_LIDAR_NOISE = 1.0  # m: a return's standard deviation
 MAX_LIDAR_DROPOUT = 0.99  # the share of beams dropped: at least one in a hundred returns
 
+# The odometry sensor's noise (one sigma, per axis) and timing: far beyond any real
+# odometry, still a vehicle that can fly on it (docs/simulator.md, 'Odometry as a sensor').
+MAX_POSITION_NOISE = 1.0  # m
+MAX_VELOCITY_NOISE = 5.0  # m/s
+MAX_ATTITUDE_NOISE = 0.5  # rad
+MAX_RATE_NOISE = 5.0  # rad/s
+MAX_ODOMETRY_DELAY = 1.0  # s
+MAX_ODOMETRY_RATE = 1000.0  # Hz, the simulator's highest odometry rate
+
 # Gains of the field (dimensionless in the paper): 20 x the paper's largest RFC (5). With
 # the surface distance floored at 1 um, a boundary point's force is at most 1e18 x this,
 # and 2e6 points sum to well below the float limit (1.8e308).
