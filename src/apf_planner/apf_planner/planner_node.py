@@ -46,6 +46,7 @@ from apf_common.safe_yaml import excerpt
 from apf_common.untrusted import control_character
 from apf_planner.planner import PlanCancelled, PlanResult, plan
 from apf_planner.replan_checks import ReplanChecks
+from apf_planner.sensed import FULL
 from apf_planner.sensing_link import SensingLink
 from apf_planner.vehicle_planner import given_way, planned_around, published_waypoints
 from apf_world.goals import goal_refusal
@@ -539,14 +540,14 @@ class PlannerNode(Node):
         return bool((self.known & ~before).any())
 
     # --- planning -----------------------------------------------------------------------
-    def current_scenario(self, optimistic: bool = False) -> Scenario:
+    def current_scenario(self, attempt: str = '') -> Scenario:
         """The scenario of the next plan: from where the vehicle is to its goal, around
         the known obstacles by the fleet's rules (apf_planner.vehicle_planner)."""
         known = tuple(o for o, k in zip(self.world, self.known, strict=True) if k)
         base = self.scenario
         if self.sensing is not None:  # the map built so far; of the world, the vehicles
             known = tuple(o for o in known if o.vehicle)
-            base = self.sensing.sensed.planning_scenario(self.position, optimistic)
+            base = self.sensing.sensed.planning_scenario(self.position, attempt or FULL)
         ends = (self.position, self.goal)
         kept = planned_around(known, self.given_way, ends, base.planner)
         return replace(base, obstacles=kept, start=self.position.copy(), goal=self.goal.copy())
@@ -555,13 +556,13 @@ class PlannerNode(Node):
         """Plan now and publish it, stamped ``stamp_ns`` (the time it takes effect; None:
         now); None when a stop (SIGINT/SIGTERM) came during the plan: the plan is given up
         at its next step, so the node stops promptly."""
-        scenario = self.current_scenario()
         try:
-            result = self.plan_in(scenario)
-            if self.sensing is not None and not (result.success or self.sensing.optimistic):
-                # No way through what is known free: across the unknown (to go and look).
-                scenario = self.current_scenario(optimistic=True)
+            attempts = self.sensing.sensed.attempts() if self.sensing is not None else ('',)
+            for attempt in attempts:  # on the scans: on narrower terms until one reaches
+                scenario = self.current_scenario(attempt)
                 result = self.plan_in(scenario)
+                if result.success:
+                    break
         except PlanCancelled:
             self.get_logger().info(f'plan {self.plan_id + 1} ({reason}) given up: stopping')
             return None

@@ -7,13 +7,15 @@ The sensing loop, once a scan period: the scan from where the vehicle is, the ma
 updated, then the rest of the current plan (from its point nearest the vehicle) measured
 against the map's blocked cells: nearer than ``robot_radius`` to one is blocked, and the
 caller replans at once (the lockstep: :mod:`quad_controller.lockstep`). A plan that
-reached the goal stands until then; one that did not (or kept less than ``robot_radius``
-from a tight place) is made again at every replan check, as is any among other vehicles.
+reached the goal stands until then; one that did not is made again at every replan
+check, as is any among other vehicles.
 The planner is
 asked as any vehicle's planner is (:class:`apf_planner.vehicle_planner.VehiclePlanner`,
 with the fleet's other vehicles, which say where they are), on the map as built so far;
-with the unknown cells planned occupied, a plan that finds no way through the known free
-cells is made again across the unknown ones. From a place where the map's cells come
+a plan that finds no way with the robot's radius is made again with the vehicle's (and 2
+cm): the map's cells narrow a passage by up to a cell each side; with the unknown cells
+planned occupied, one that still finds no way through the known free cells is made again
+across the unknown ones. From a place where the map's cells come
 nearer than ``robot_radius`` (they are squares: up to a cell nearer than the surfaces they
 saw), a plan keeps the room the vehicle has rather than refusing to start.
 """
@@ -38,6 +40,12 @@ NEAREST_RETURNS = 16  # the returns handed to the reactive layer, nearest first
 RETURN_REACH = 2.0  # m: returns farther than this from the vehicle are not handed
 RETURN_RADIUS = 0.05  # m: each return is a circle this wide (half a map cell)
 ROOM_MARGIN = 0.02  # m: a plan from a tight place keeps this less than the room it has
+NARROW_MARGIN = 0.02  # m beyond the vehicle's radius: the robot of a plan through a passage
+# The worlds a plan is tried in (SensedPlanner.planning_scenario): the map with the robot's
+# radius, then with the vehicle's and NARROW_MARGIN, then (unknown planned occupied) with
+# the unknown cells free, to go and look.
+FULL, NARROW, OPTIMISTIC = 'full', 'narrow', 'optimistic'
+ATTEMPTS = (FULL, NARROW, OPTIMISTIC)
 
 # (t, position (x, y, z), yaw) -> the scan taken there then.
 ScanSource = Callable[[float, np.ndarray, float], Scan]
@@ -96,7 +104,7 @@ class SensedPlanner:
         self._map_version = -1
         self._checked_version = -1
         self._plan_radius = scenario.planner.robot_radius  # what the current plan keeps
-        self._stands = False  # the current plan reached the goal keeping robot_radius
+        self._stands = False  # the current plan reached the goal
 
     @property
     def plans(self) -> int:
@@ -126,8 +134,8 @@ class SensedPlanner:
 
     @property
     def stands(self) -> bool:
-        """The current plan reached the goal keeping ``robot_radius`` and no scan has found
-        it blocked since: it need not be made again (but among other vehicles)."""
+        """The current plan reached the goal and no scan has found it blocked since: it
+        need not be made again (but among other vehicles)."""
         return self._stands
 
     def plan_blocked(self, position: np.ndarray) -> bool:
@@ -144,30 +152,37 @@ class SensedPlanner:
         clearance = grid.segment_clearances(rest[:-1], rest[1:], cap=radius + grid.resolution)
         return bool(clearance.min() < radius) if radius > 0.0 else bool(clearance.min() <= 0.0)
 
-    def planning_scenario(self, position: np.ndarray, optimistic: bool = False) -> Scenario:
-        """The world the next plan from ``position`` is made in: the told world on the map
-        as built (``optimistic``: its unknown cells free). Where the map's cells come
-        nearer the vehicle than ``robot_radius`` (a cell is up to its diagonal nearer than
-        the surface it saw), the plan keeps what the vehicle has, down to its own radius
-        less half a cell (what a cell's square adds to the surface it saw, on average),
-        rather than refusing to start."""
+    def planning_scenario(self, position: np.ndarray, attempt: str = FULL) -> Scenario:
+        """The world a plan from ``position`` is made in, by ``attempt`` (:data:`ATTEMPTS`):
+        the told world on the map as built (``optimistic``: its unknown cells free;
+        ``narrow``: the robot its own radius and ``NARROW_MARGIN``, for a passage the map's
+        cells narrow: a cell is up to its diagonal nearer than the surface it saw). Where
+        the map's cells come nearer the vehicle than ``robot_radius``, the plan keeps what
+        the vehicle has, down to its own radius less half a cell (what a cell's square adds
+        to the surface it saw, on average), rather than refusing to start."""
+        optimistic = attempt == OPTIMISTIC
         grid = self.grid.occupancy(unknown_is_free=True) if optimistic else self.built_map()
         told = replace(self.told, occupancy=grid)
         radius = told.planner.robot_radius
+        if attempt == NARROW:
+            radius = min(radius, self.grid.vehicle_radius + NARROW_MARGIN)
         room = float(grid.clearance(position)[0]) - ROOM_MARGIN
-        if room < radius:
-            least = self.grid.vehicle_radius - 0.5 * grid.resolution
-            settings = replace(told.planner, robot_radius=max(least, min(radius, room)))
-            told = replace(told, planner=settings)
+        least = self.grid.vehicle_radius - 0.5 * grid.resolution
+        radius = max(least, min(radius, room))
+        if radius != told.planner.robot_radius:
+            told = replace(told, planner=replace(told.planner, robot_radius=radius))
         return told
+
+    def attempts(self) -> tuple[str, ...]:
+        """The worlds a plan is tried in, in order, until one reaches the goal."""
+        return ATTEMPTS if not self.grid.settings.unknown_is_free else ATTEMPTS[:2]
 
     def took(self, result: PlanResult) -> np.ndarray:
         """``result`` is the current plan: its published waypoints (N, 2)."""
         points = published_waypoints(result)
         self.current = points if len(points) else None
         self._plan_radius = result.robot_radius_m
-        full = result.robot_radius_m >= self.told.planner.robot_radius
-        self._stands = result.success and full
+        self._stands = result.success
         self._checked_version = self.grid.version
         return points
 
@@ -175,17 +190,15 @@ class SensedPlanner:
         """A plan from ``position`` on the map as built, around the fleet's other vehicles
         among ``obstacles`` (the rest, the scan's returns, are in the map): waypoints
         (N, 3) at the altitude, as :meth:`VehiclePlanner.waypoints`; none (N = 0) while
-        the current plan stands: it reached the goal keeping ``robot_radius``, no scan
-        has found it blocked since, and no other vehicle is about."""
+        the current plan stands (:attr:`stands`) and no other vehicle is about."""
         vehicles: Sequence[Obstacle] = tuple(o for o in obstacles if o.vehicle)
         if self._stands and not vehicles:
             return np.zeros((0, 3))  # the plan stands: no scan found it blocked
         position = np.asarray(position, dtype=float)
-        self.planner.scenario = self.planning_scenario(position)
-        result = self.planner.plan(position, vehicles)
-        if not result.success and not self.grid.settings.unknown_is_free:
-            # No way through what is known free: across the unknown (to go and look).
-            self.planner.scenario = self.planning_scenario(position, optimistic=True)
+        for attempt in self.attempts():
+            self.planner.scenario = self.planning_scenario(position, attempt)
             result = self.planner.plan(position, vehicles)
+            if result.success:
+                break
         points = self.took(result)
         return np.column_stack([points, np.full(len(points), self.told.altitude)])

@@ -51,11 +51,6 @@ class SensingLink:
         node.create_subscription(LaserScan, topics.SCAN, self.on_scan, qos.STREAM)
         self.map_pub = node.create_publisher(OccupancyGrid, topics.PLANNER_MAP, MAP_QOS)
 
-    @property
-    def optimistic(self) -> bool:
-        """The map's unknown cells are planned free."""
-        return self.sensed.grid.settings.unknown_is_free
-
     def odometry(self, sample: Any) -> None:
         """A pose of the vehicle (an OdometrySample), kept by its stamp."""
         yaw = heading(*sample.orientation)

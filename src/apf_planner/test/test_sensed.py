@@ -9,6 +9,7 @@ from types import SimpleNamespace
 import numpy as np
 
 from apf_planner.mapping import MappingSettings
+from apf_planner.planner import plan
 from apf_planner.sensed import NEAREST_RETURNS, SensedPlanner, nearest_returns, remaining_plan
 from apf_world.lidar import LidarSettings, Scan, scan_world
 from apf_world.scenario import parse_scenario
@@ -94,3 +95,25 @@ def test_the_nearest_returns_within_reach_nearest_first():
     distances = [float(np.linalg.norm(o.center - [1.0, 1.0])) for o in returns]
     assert distances == sorted(distances) and distances[0] == 0.5
     assert all(not o.is_moving and o.repulsive_gain == 0.6 for o in returns)
+
+
+def test_a_passage_the_map_narrows_is_planned_at_the_vehicle_s_own_radius():
+    # Two blocks 0.8 m apart: wide enough for the robot of 0.37 m, but their cells, squares
+    # of 0.1 m, narrow the gap the map has; the plan goes through at the vehicle's radius.
+    blocks = [
+        {'name': 'low', 'polygon': [[4.0, 0.0], [5.0, 0.0], [5.0, 2.63], [4.0, 2.63]]},
+        {'name': 'high', 'polygon': [[4.0, 3.43], [5.0, 3.43], [5.0, 6.0], [4.0, 6.0]]},
+    ]
+    scenario, planner = sensed(blocks)
+    for k, x in enumerate((1.0, 2.0, 3.0)):
+        planner.sense(0.1 * k, state(x, 3.0))
+    full = planner.planning_scenario(np.array([3.0, 3.0]))
+    assert full.planner.robot_radius == 0.37
+    assert not plan(full, start=np.array([3.0, 3.0])).success  # the map's gap is too narrow
+    narrow = planner.planning_scenario(np.array([3.0, 3.0]), 'narrow')
+    assert narrow.planner.robot_radius < 0.37
+    points = planner.waypoints(np.array([3.0, 3.0]), ())
+    assert np.linalg.norm(points[-1, :2] - [9.0, 3.0]) < 0.11
+    truth = min(float(o.signed_distance(points[:, :2]).min()) for o in scenario.obstacles)
+    assert truth > 0.3216  # clear of the true blocks by the vehicle's sphere
+    assert planner.stands
