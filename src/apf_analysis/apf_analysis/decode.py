@@ -224,6 +224,7 @@ def load_flight(
     _load_field(flight, scenario, wall_points)
     if flight.occupancy is None:
         _load_map(flight, reader)
+    _load_built_map(flight, reader)
     flight.warnings += reader.warnings()
     flight.clock_problem = clock_problem(bag)
     if flight.clock_problem is not None:
@@ -380,6 +381,20 @@ def _load_map(flight: FlightData, reader: _Reader) -> None:
         r = flight.occupancy.resolution
         w, h = flight.occupancy.width * r, flight.occupancy.height * r
         flight.field_bounds = (float(x0), float(y0), float(x0 + w), float(y0 + h))
+
+
+def _load_built_map(flight: FlightData, reader: _Reader) -> None:
+    """The last map the vehicle built in flight (``planner/map``, flying on its scans),
+    its unknown cells kept as unknown and free (they are drawn apart)."""
+    last = None
+    for _, msg in reader.messages(names.PLANNER_MAP):
+        last = msg
+    if last is None:
+        return
+    try:
+        flight.built_map = map_from_message(last, unknown_is_free=True)
+    except MapError as err:
+        flight.warnings.append(f'{names.PLANNER_MAP}: {err}')
 
 
 def _load_odometry(bag: Bag, flight: FlightData, topic: str | None, decoded) -> None:

@@ -62,6 +62,7 @@ TOPIC_TYPES = {
     names.ROTOR_SPEEDS: 'sensor_msgs/msg/JointState',
     names.CLOCK: 'rosgraph_msgs/msg/Clock',
     names.MAP: 'nav_msgs/msg/OccupancyGrid',
+    names.PLANNER_MAP: 'nav_msgs/msg/OccupancyGrid',
 }
 
 
@@ -89,6 +90,7 @@ class FlightData:
     evasions: list[dict[str, Any]] = field(default_factory=list)  # quad/evasion, by stamp
     field_bounds: tuple[float, float, float, float] | None = None  # xmin, ymin, xmax, ymax
     occupancy: Any = None  # the world's occupancy map (apf_world.occupancy), when known
+    built_map: Any = None  # the last map built in flight (planner/map), unknown cells free
     rotor_t: np.ndarray = field(default_factory=lambda: np.zeros(0))
     rotor_w: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))
     topics: dict[str, int] = field(default_factory=dict)

@@ -74,7 +74,12 @@ def view_on_map(ax, occupancy, points: list[np.ndarray]) -> None:
 def plot_field(flight: FlightData, path: Path) -> Path:
     """The field from above: walls (or the map), obstacles, planned path, flown track,
     local minima."""
-    fig, ax = plt.subplots(figsize=(10, 5))
+    built = flight.built_map
+    if built is None:
+        fig, ax = plt.subplots(figsize=(10, 5))
+    else:  # flown on its scans: the world beside the map as the vehicle built it
+        fig, (ax, ax_built) = plt.subplots(1, 2, figsize=(16, 5))
+        _draw_built_map(ax_built, flight)
     if flight.occupancy is not None:
         draw_map(ax, flight.occupancy)
     if flight.field_bounds is not None:
@@ -96,6 +101,22 @@ def plot_field(flight: FlightData, path: Path) -> Path:
     ax.grid(True, alpha=0.3)
     ax.legend(loc='upper left', bbox_to_anchor=(1.01, 1.0), fontsize=8)
     return _save(fig, path)
+
+
+def _draw_built_map(ax, flight: FlightData) -> None:
+    """The map built in flight (planner/map's last): occupied dark, unknown grey, with the
+    walls and the flown track, on the same scale."""
+    draw_map(ax, flight.built_map)
+    if flight.field_bounds is not None:
+        draw_walls(ax, flight.field_bounds)
+    _draw_flown_track(ax, flight)
+    ax.set_aspect('equal')
+    ax.autoscale_view()
+    view_on_map(ax, flight.occupancy or flight.built_map, [flight.odom_p[:, :2]])
+    ax.set_xlabel('x [m]')
+    ax.set_ylabel('y [m]')
+    ax.set_title('The map built in flight from the scans (grey: unknown)')
+    ax.grid(True, alpha=0.3)
 
 
 def _draw_world_obstacles(ax, flight: FlightData) -> None:

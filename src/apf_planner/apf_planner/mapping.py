@@ -144,14 +144,15 @@ class LogOddsGrid:
         out[self.log_odds <= s.free_up_to] = FREE
         return out
 
-    def occupancy(self, unknown_is_free: bool | None = None) -> OccupancyMap:
+    def occupancy(self, unknown_is_free: bool | None = None, shadow: bool = True) -> OccupancyMap:
         """The built map as the planner plans on it: its unknown cells free or blocked by
         ``unknown_is_free`` (None: ``settings.unknown_is_free``; a grid with no cell free
-        yet reads its unknown cells as free: an OccupancyMap has a free cell)."""
+        yet reads its unknown cells as free: an OccupancyMap has a free cell), those in a
+        surface's ``shadow`` blocked (``shadow`` False: not)."""
         cells = self.cells()
         if unknown_is_free is None:
             unknown_is_free = self.settings.unknown_is_free
-        steps = round(self.settings.shadow / self.settings.resolution)
+        steps = round(self.settings.shadow / self.settings.resolution) if shadow else 0
         if steps > 0 and (cells == OCCUPIED).any():
             from scipy import ndimage  # here: the planner without sensing never imports it
 

@@ -15,7 +15,8 @@ with the fleet's other vehicles, which say where they are), on the map as built 
 a plan that finds no way with the robot's radius is made again with the vehicle's (and 2
 cm): the map's cells narrow a passage by up to a cell each side; with the unknown cells
 planned occupied, one that still finds no way through the known free cells is made again
-across the unknown ones. From a place where the map's cells come
+across the unknown ones; and last without the shadows of the surfaces seen (a gap seen
+only in part is flown to and looked at). From a place where the map's cells come
 nearer than ``robot_radius`` (they are squares: up to a cell nearer than the surfaces they
 saw), a plan keeps the room the vehicle has rather than refusing to start.
 """
@@ -43,9 +44,9 @@ ROOM_MARGIN = 0.02  # m: a plan from a tight place keeps this less than the room
 NARROW_MARGIN = 0.02  # m beyond the vehicle's radius: the robot of a plan through a passage
 # The worlds a plan is tried in (SensedPlanner.planning_scenario): the map with the robot's
 # radius, then with the vehicle's and NARROW_MARGIN, then (unknown planned occupied) with
-# the unknown cells free, to go and look.
-FULL, NARROW, OPTIMISTIC = 'full', 'narrow', 'optimistic'
-ATTEMPTS = (FULL, NARROW, OPTIMISTIC)
+# the unknown cells free, then without the shadows of the surfaces: to go and look.
+FULL, NARROW, OPTIMISTIC, BARE = 'full', 'narrow', 'optimistic', 'bare'
+ATTEMPTS = (FULL, NARROW, OPTIMISTIC, BARE)
 
 # (t, position (x, y, z), yaw) -> the scan taken there then.
 ScanSource = Callable[[float, np.ndarray, float], Scan]
@@ -154,17 +155,20 @@ class SensedPlanner:
 
     def planning_scenario(self, position: np.ndarray, attempt: str = FULL) -> Scenario:
         """The world a plan from ``position`` is made in, by ``attempt`` (:data:`ATTEMPTS`):
-        the told world on the map as built (``optimistic``: its unknown cells free;
-        ``narrow``: the robot its own radius and ``NARROW_MARGIN``, for a passage the map's
-        cells narrow: a cell is up to its diagonal nearer than the surface it saw). Where
+        the told world on the map as built; ``narrow``: the robot its own radius and
+        ``NARROW_MARGIN``, for a passage the map's cells narrow (a cell is up to its
+        diagonal nearer than the surface it saw); ``optimistic``: so, and the unknown
+        cells free; ``bare``: so, and no cell in a surface's shadow blocked. Where
         the map's cells come nearer the vehicle than ``robot_radius``, the plan keeps what
         the vehicle has, down to its own radius less half a cell (what a cell's square adds
         to the surface it saw, on average), rather than refusing to start."""
-        optimistic = attempt == OPTIMISTIC
-        grid = self.grid.occupancy(unknown_is_free=True) if optimistic else self.built_map()
+        if attempt in (FULL, NARROW):
+            grid = self.built_map()
+        else:  # across the unknown cells; bare: their shadows too
+            grid = self.grid.occupancy(unknown_is_free=True, shadow=attempt != BARE)
         told = replace(self.told, occupancy=grid)
         radius = told.planner.robot_radius
-        if attempt == NARROW:
+        if attempt != FULL:
             radius = min(radius, self.grid.vehicle_radius + NARROW_MARGIN)
         room = float(grid.clearance(position)[0]) - ROOM_MARGIN
         least = self.grid.vehicle_radius - 0.5 * grid.resolution
@@ -175,7 +179,9 @@ class SensedPlanner:
 
     def attempts(self) -> tuple[str, ...]:
         """The worlds a plan is tried in, in order, until one reaches the goal."""
-        return ATTEMPTS if not self.grid.settings.unknown_is_free else ATTEMPTS[:2]
+        if self.grid.settings.unknown_is_free:
+            return tuple(a for a in ATTEMPTS if a != OPTIMISTIC)
+        return ATTEMPTS
 
     def took(self, result: PlanResult) -> np.ndarray:
         """``result`` is the current plan: its published waypoints (N, 2)."""

@@ -55,6 +55,7 @@ from apf_common.params import FROM_FILE, ParameterError, ParamSpec, declare_para
 from apf_common.settings import settings_of
 from apf_world.markers import markers_stamp, world_obstacles
 from apf_world.scenario import ScenarioError, load_vehicle_scenario
+from apf_world.sensing import told_world
 from quad_controller.control import (
     NestedPDController,
     PositionGains,
@@ -326,6 +327,7 @@ class ControllerNode(Node):
         if 'use_sim_time' not in getattr(self, '_parameter_overrides', {}):
             self.set_parameters([Parameter('use_sim_time', Parameter.Type.BOOL, True)])
         self.params = p = declare_parameters(self, PARAMS, self._on_parameters)
+        self._told: frozenset[str] | None = None  # on the scans: the vehicles it is told of
         world, evasion, position, attitude = self._build_core(p)
         self._control_period = 1.0 / p['control_rate']
         self._last_control_stamp: float | None = None
@@ -453,6 +455,10 @@ class ControllerNode(Node):
                 scenario = load_vehicle_scenario(p['scenario_file'] or None, self.get_namespace())
             except ScenarioError as err:
                 raise ParameterError(f'parameter scenario_file: {err}') from None
+            if scenario.sensing.lidar:  # on the scans: told nothing but the other vehicles
+                scenario = told_world(scenario)
+                self._told = frozenset(o.name for o in scenario.obstacles)
+                limits = self._limits()
         if p['plan_world_check']:
             world = KnownWorld(scenario, radius)
         evasion = None
@@ -474,7 +480,10 @@ class ControllerNode(Node):
         return EvasionSettings.for_scenario(scenario, radius, p['max_speed'], **given)
 
     def _limits(self) -> TrajectoryLimits:
-        return TrajectoryLimits(**{name: self.params[name] for name in LIMIT_PARAMS}).validated()
+        limits = TrajectoryLimits(**{name: self.params[name] for name in LIMIT_PARAMS})
+        if self._told is not None:  # no obstacle known to give a corner room
+            limits = replace(limits, open_corner_tolerance=limits.corner_tolerance)
+        return limits.validated()
 
     def _on_parameters(self, changed: dict[str, Any]) -> None:
         """Run-time changes: new trajectory limits replan the flight now; wait_for_plan and
@@ -560,7 +569,10 @@ class ControllerNode(Node):
         if stamp is None:
             return
         obstacles = world_obstacles(msg)
-        self.core.set_obstacles(stamp, obstacles)
+        if self._told is None:
+            self.core.set_obstacles(stamp, obstacles)
+        else:  # on the scans: of the world's markers, only the other vehicles
+            self.core.set_obstacles(stamp, tuple(o for o in obstacles if o.name in self._told))
         if self.sync is not None:
             self.sync.world(round(stamp * 1e9), any(o.is_moving for o in obstacles))
             if self.sync.held is not None:
