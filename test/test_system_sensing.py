@@ -75,3 +75,16 @@ def test_the_bag_holds_the_scans_and_the_map_built(flight):
     assert (cells == 0).mean() > 0.5  # most of the field seen free
     scenario = load_scenario(scenario_path('sensed'))
     assert grid.info.width == round(scenario.field_size[0] / 0.1)
+
+
+def test_the_analysis_draws_the_map_built_beside_the_world(flight):
+    from PIL import Image
+
+    from apf_analysis.analyze import analyze_bag
+
+    _, data, _ = analyze_bag(flight.bag)
+    assert data.built_map is not None
+    assert data.built_map.blocked.any() and (data.built_map.cells == 0).mean() > 0.5
+    field = next(p for p in flight.plots if p.name == 'field.png')
+    width, height = Image.open(field).size
+    assert width > 2.5 * height  # two panels: the world and the map as built
