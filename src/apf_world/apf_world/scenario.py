@@ -36,6 +36,7 @@ from apf_common.limits import (  # what a scenario may ask for (docs/scenarios.m
 from apf_common.safe_yaml import excerpt, read_yaml_file
 from apf_world.air import Air, parse_air
 from apf_world.geometry import polygon_is_simple, polygon_signed_distance
+from apf_world.odometry import OdometrySettings, parse_odometry
 from apf_world.scenario_values import (
     ScenarioError,
     _mapping,
@@ -172,6 +173,8 @@ class Scenario:
     occupancy: Any = None
     air: Air = field(default_factory=Air)  # the simulator's aerodynamics and wind (apf_world.air)
     sensing: Sensing = field(default_factory=Sensing)  # what the vehicle knows (apf_world.sensing)
+    # What the controllers see of the state (apf_world.odometry; default: the exact state).
+    odometry: OdometrySettings = field(default_factory=OdometrySettings)
 
     @property
     def field_bounds(self) -> tuple[float, float, float, float]:
@@ -245,7 +248,7 @@ class Scenario:
 
 _TOP_KEYS = {
     'name', 'field', 'map', 'unknown', 'start', 'goal', 'altitude', 'obstacles', 'planner',
-    'vehicles', 'aerodynamics', 'wind', 'sensing',
+    'vehicles', 'aerodynamics', 'wind', 'sensing', 'odometry',
 }  # fmt: skip
 UNKNOWN_CELLS = ('occupied', 'free')  # what a map's unknown cells are (``unknown:``)
 _VEHICLE_KEYS = {'name', 'start', 'goal', 'vehicle_file', 'parameters'}
@@ -603,6 +606,7 @@ def parse_scenario(raw: Any, base_dir: Path | None = None) -> Scenario:
         occupancy=occupancy,
         air=parse_air(raw),
         sensing=parse_sensing(raw),
+        odometry=parse_odometry(raw),
     )
 
 
