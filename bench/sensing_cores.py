@@ -20,7 +20,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from apf_planner.mapping import LogOddsGrid, MappingSettings, map_quality, truth_clearance
+from apf_planner.mapping import (
+    LogOddsGrid,
+    MappingSettings,
+    MapQuality,
+    map_quality,
+    truth_clearance,
+)
 from apf_planner.sensed import SensedPlanner
 from apf_planner.vehicle_planner import VehiclePlanner
 from apf_world.clearance import source_clearances
@@ -127,6 +133,6 @@ def fly(
     )
 
 
-def quality(scenario: Scenario, flight: Flight):
+def quality(scenario: Scenario, flight: Flight) -> MapQuality:
     """The built map's :class:`apf_planner.mapping.MapQuality` against the truth."""
     return map_quality(flight.grid, truth_clearance(scenario, flight.grid))

@@ -8,10 +8,9 @@ updated, then the rest of the current plan (from its point nearest the vehicle) 
 against the map's blocked cells: nearer than ``robot_radius`` to one is blocked, and the
 caller replans at once (the lockstep: :mod:`quad_controller.lockstep`). A plan that
 reached the goal stands until then; one that did not is made again at every replan
-check, as is any among other vehicles.
-The planner is
-asked as any vehicle's planner is (:class:`apf_planner.vehicle_planner.VehiclePlanner`,
-with the fleet's other vehicles, which say where they are), on the map as built so far;
+check, as is any among other vehicles. The planner is asked as any vehicle's planner is
+(:class:`apf_planner.vehicle_planner.VehiclePlanner`, with the fleet's other vehicles,
+which say where they are), on the map as built so far;
 a plan that finds no way with the robot's radius is made again with the vehicle's (and 2
 cm): the map's cells narrow a passage by up to a cell each side; with the unknown cells
 planned occupied, one that still finds no way through the known free cells is made again

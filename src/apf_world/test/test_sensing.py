@@ -79,3 +79,13 @@ def test_a_sensing_vehicle_is_told_the_field_and_the_other_vehicles_only():
     assert [o.name for o in told.obstacles] == ['uav2']
     assert told.occupancy is None and list(told.field_size) == [10.0, 6.0]
     assert list(told.goal) == [9.0, 5.0]
+
+
+def test_the_shipped_sensed_map_scenario_flies_on_its_scans():
+    from apf_world.scenario import embedded_scenario_path, load_scenario
+
+    path = embedded_scenario_path().parent / 'turtlebot3_world_sensed.yaml'
+    scenario = load_scenario(path)
+    assert scenario.sensing.lidar and scenario.occupancy is not None
+    known = load_scenario(path.parent / 'turtlebot3_world.yaml')
+    assert list(scenario.start) == list(known.start) and list(scenario.goal) == list(known.goal)
