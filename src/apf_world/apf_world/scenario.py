@@ -45,6 +45,7 @@ from apf_world.scenario_values import (
     _plain_string,
     _vector,
 )
+from apf_world.sensing import Sensing, parse_sensing
 from apf_world.walls import WALL_NAMES, wall_gaps
 from quad_model.vehicle import DEFAULT_VEHICLE_RADIUS
 
@@ -174,6 +175,7 @@ class Scenario:
     air: Air = field(default_factory=Air)  # the simulator's aerodynamics and wind (apf_world.air)
     # How the controller flies it (apf_world.flight_settings): the disturbance rejection.
     controller: FlightSettings = field(default_factory=FlightSettings)
+    sensing: Sensing = field(default_factory=Sensing)  # what the vehicle knows (apf_world.sensing)
     # What the controllers see of the state (apf_world.odometry; default: the exact state).
     odometry: OdometrySettings = field(default_factory=OdometrySettings)
 
@@ -249,7 +251,7 @@ class Scenario:
 
 _TOP_KEYS = {
     'name', 'field', 'map', 'unknown', 'start', 'goal', 'altitude', 'obstacles', 'planner',
-    'vehicles', 'aerodynamics', 'wind', 'odometry', 'controller',
+    'vehicles', 'aerodynamics', 'wind', 'sensing', 'odometry', 'controller',
 }  # fmt: skip
 UNKNOWN_CELLS = ('occupied', 'free')  # what a map's unknown cells are (``unknown:``)
 _VEHICLE_KEYS = {'name', 'start', 'goal', 'vehicle_file', 'parameters'}
@@ -607,6 +609,7 @@ def parse_scenario(raw: Any, base_dir: Path | None = None) -> Scenario:
         occupancy=occupancy,
         air=parse_air(raw),
         controller=parse_flight_settings(raw),
+        sensing=parse_sensing(raw),
         odometry=parse_odometry(raw),
     )
 
