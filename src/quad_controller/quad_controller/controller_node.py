@@ -57,12 +57,12 @@ from apf_world.flight_settings import DISTURBANCE_REJECTIONS
 from apf_world.markers import markers_stamp, world_obstacles
 from apf_world.scenario import ScenarioError, load_vehicle_scenario
 from apf_world.sensing import told_world
+from quad_controller import disturbance as rejections
 from quad_controller.control import (
     NestedPDController,
     PositionGains,
     attitude_gains_from_poles,
 )
-from quad_controller.disturbance import FROM_SCENARIO, DisturbanceSettings, chosen_settings
 from quad_controller.flight import FlightController, StepResult
 from quad_controller.plan_check import TOO_LONG, KnownWorld, PlanLimits, PlanRefusedError
 from quad_controller.reactive import EvasionSettings
@@ -134,12 +134,12 @@ PARAMS = (
     ),
     ParamSpec(
         'disturbance_rejection',
-        FROM_SCENARIO,
+        rejections.FROM_SCENARIO,
         "beyond the paper, added to eq. 11: none (the paper's PD), integral, observer; "
         "scenario: the scenario_file's controller.disturbance_rejection, else none",
-        choices=(FROM_SCENARIO, *DISTURBANCE_REJECTIONS),
+        choices=(rejections.FROM_SCENARIO, *DISTURBANCE_REJECTIONS),
     ),
-    *specs_from(DisturbanceSettings, 'disturbance_'),
+    *specs_from(rejections.DisturbanceSettings, 'disturbance_'),
     ParamSpec(
         'max_tilt', 0.35, 'limit of the desired roll and pitch', min=0.01, max=1.0, unit='rad'
     ),
@@ -459,8 +459,8 @@ class ControllerNode(Node):
         )  # fmt: skip
         world = scenario = None
         radius = vehicle_radius(vehicle, p['vehicle_radius'])
-        from_scenario = p['disturbance_rejection'] == FROM_SCENARIO
-        if p['plan_world_check'] or p['evasion'] or from_scenario:
+        by_scenario = p['disturbance_rejection'] == rejections.FROM_SCENARIO
+        if p['plan_world_check'] or p['evasion'] or by_scenario:
             try:
                 # A fleet's controller: its vehicle's world, the others as moving obstacles.
                 scenario = load_vehicle_scenario(p['scenario_file'] or None, self.get_namespace())
@@ -472,9 +472,8 @@ class ControllerNode(Node):
                 limits = self._limits()
         if p['plan_world_check']:
             world = KnownWorld(scenario, radius)
-        gains = {name: p[f'disturbance_{name}'] for name in settings_of(DisturbanceSettings)}
         given = scenario.controller.disturbance_rejection if scenario is not None else None
-        rejection = chosen_settings(p['disturbance_rejection'], given, **gains)
+        rejection = rejections.settings_from_parameters(p, given)
         controller = NestedPDController(
             vehicle, position, attitude, max_tilt=p['max_tilt'], disturbance=rejection
         )

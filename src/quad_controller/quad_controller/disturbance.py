@@ -23,11 +23,13 @@ state. Steps further apart than ``MAX_GAP`` (a failsafe, lost odometry) restart 
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
-from apf_common.settings import setting
+from apf_common.settings import setting, settings_of
 from apf_world.flight_settings import DISTURBANCE_REJECTIONS, INTEGRAL, NO_REJECTION, OBSERVER
 
 MAX_GAP = 0.2  # s: a longer gap between two steps restarts the integral and the estimate
@@ -84,6 +86,14 @@ def chosen_settings(
     if given == FROM_SCENARIO:
         rejection = scenario_rejection or NO_REJECTION
     return DisturbanceSettings(rejection, **gains).validated()
+
+
+def settings_from_parameters(
+    parameters: Mapping[str, Any], scenario_rejection: str | None
+) -> DisturbanceSettings:
+    """The settings of a node's ``disturbance_*`` parameters (:func:`chosen_settings`)."""
+    gains = {name: parameters[f'disturbance_{name}'] for name in settings_of(DisturbanceSettings)}
+    return chosen_settings(parameters['disturbance_rejection'], scenario_rejection, **gains)
 
 
 class DisturbanceRejection:
