@@ -1,5 +1,6 @@
-"""A fleet with the real nodes, in lockstep: one simulator, and per vehicle a planner, a
-controller and a mission monitor in its namespace. Two vehicles swap the ends of the
+"""A fleet with the real nodes, in lockstep: one simulator, and one process per role
+hosting every vehicle's planner, controller or mission monitor, each node in its
+vehicle's namespace. Two vehicles swap the ends of the
 paper's field through its obstacles; four cross at the centre of an empty field; the
 swap flown twice ends the same, to the bit. Every vehicle reaches its goal, none touches
 another or an obstacle, and the report has a row per vehicle.
@@ -90,8 +91,29 @@ def test_four_vehicles_cross_at_the_centre(tmp_path):
         points = np.array(list(track.values()))
         assert np.linalg.norm(points[:, :2] - [5.0, 5.0], axis=1).min() < 2.0, name
     assert len(result.analysis['fleet']['pairs']) == 6, text
-    # Each vehicle's odometry in its own frames, as its controller expects them.
+    # One process per role, hosting every vehicle's node: one controller log, with each
+    # vehicle's lines under its own logger, in its own frames as its controller expects.
     logs = sorted((result.report_dir / 'logs').rglob('*controller*.log'))
-    assert len(logs) == 4, logs
-    for log in logs:
-        assert 'frame_id' not in log.read_text(), log.read_text()[-2000:]
+    assert len(logs) == 1, logs
+    text_of_log = logs[0].read_text()
+    assert 'frame_id' not in text_of_log, text_of_log[-2000:]
+    names = ['uav1', 'uav2', 'uav3', 'uav4']
+    for name in names:
+        assert f'[{name}.quad_controller]' in text_of_log, text_of_log[-2000:]
+    assert sorted(result.node_exit_codes) == sorted(
+        ['quad_sim', 'apf_planner', 'quad_controller', 'mission_monitor', 'apf_record']
+    )
+    # The graph keeps a node per vehicle and role, named as a process per node names it:
+    # each one's /rosout lines in the bag, and each vehicle's topics.
+    loggers, topics = set(), set()
+    with open(result.bag, 'rb') as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        for _, channel, _, msg in reader.iter_decoded_messages():
+            topics.add(channel.topic)
+            if channel.topic == '/rosout':
+                loggers.add(msg.name)
+    for name in names:
+        for node in ('quad_controller', 'apf_planner', 'mission_monitor'):
+            assert f'{name}.{node}' in loggers, sorted(loggers)
+        for topic in ('quad/odom', 'quad/rotor_speed_cmd', 'quad/reference', 'plan'):
+            assert f'/{name}/{topic}' in topics, sorted(topics)

@@ -32,12 +32,14 @@ from rclpy.duration import Duration
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 
 from apf_common.dds import use_discovery_profile
 from apf_common.executors import make_executor
+from apf_common.hosted_nodes import HostedNode, parse_hosted
 from apf_common.params import ParameterError, ParamSpec, check_overrides, format_help
-from apf_common.ros_args import NodeArguments, RosArgsError, parse_node_arguments
+from apf_common.ros_args import NodeArguments, Override, RosArgsError, parse_node_arguments
 from apf_common.safe_yaml import excerpt
 
 SPIN_SLICE = 0.05  # s: how long one spin_once may block before the stop flag is looked at
@@ -104,7 +106,18 @@ def check_command_line(
     a node's command line before it starts anything).
     """
     arguments = parse_node_arguments(argv[1:])
-    check_overrides(node_name, specs, arguments.overrides(node_name))
+    specs = list(specs)
+    arguments.own, hosted = parse_hosted(arguments.own)
+    if not hosted:
+        check_overrides(node_name, specs, arguments.overrides(node_name))
+    for node in hosted:
+        given = list(arguments.overrides(node_name, node.namespace))
+        given += [Override(k, v, node.source()) for k, v in node.params.items()]
+        try:
+            check_overrides(f'{node.namespace}/{node_name}', specs, given)
+        except ParameterError as err:
+            raise ParameterError(f'{node.namespace}/{node_name}: {err}') from None
+    arguments.hosted = hosted
     return arguments
 
 
@@ -292,7 +305,7 @@ def run_node(
     argv_given = argv is not None  # None: this process's own command line (a node process)
     argv = list(sys.argv if argv is None else argv)
     specs = list(specs)
-    answered = _answer_before_ros(argv, executable, summary, specs, node_name)
+    answered, hosted = _answer_before_ros(argv, executable, summary, specs, node_name)
     if answered is not None:
         return answered
     # A crash inside the C layers (DDS, the executor) prints the Python stack to stderr,
@@ -312,62 +325,93 @@ def run_node(
         except Exception as err:  # what rcl refuses that the check above let through
             print(f'{executable}: ROS refused the command line: {_one_line(err)}', file=sys.stderr)
             return EXIT_BAD_INPUT
-        return _spin(make_node, executable, stop, argv_given)
+        return _spin(make_node, executable, stop, argv_given, hosted)
 
 
 def _answer_before_ros(
     argv: list[str], executable: str, summary: str, specs: list[ParamSpec], node_name: str
-) -> int | None:
+) -> tuple[int | None, list[HostedNode]]:
     """The exit status of a command line answered without ROS (--help, --param-types,
-    --check-params, a refused one), None when the node is to start."""
+    --check-params, a refused one), None when the node is to start; and the nodes to
+    host (empty: the one node)."""
     if wants_help(argv):
         print(format_help(executable, summary, specs))
-        return 0
+        return 0, []
     if argv[1:] == [PARAM_TYPES]:
         print(json.dumps({spec.name: type(spec.default).__name__ for spec in specs}))
-        return 0
+        return 0, []
     try:
-        check_only = _check_only(check_command_line(argv, node_name, specs).own)
+        arguments = check_command_line(argv, node_name, specs)
+        check_only = _check_only(arguments.own)
     except (RosArgsError, ParameterError) as err:
         print(f'{executable}: {err}', file=sys.stderr)
-        return EXIT_BAD_INPUT
-    return 0 if check_only else None
+        return EXIT_BAD_INPUT, []
+    return (0 if check_only else None), arguments.hosted
 
 
-def _spin(make_node: Callable[[], Node], executable: str, stop: StopFlag, argv_given: bool) -> int:
-    """Create the node and spin it until the stop, its ``exit_code`` or the context's
-    end; then tear it down in order. Returns the exit status."""
-    node = None
+def _spin(
+    make_node: Callable[..., Node],
+    executable: str,
+    stop: StopFlag,
+    argv_given: bool,
+    hosted: Sequence[HostedNode] = (),
+) -> int:
+    """Create the node (or the ``hosted`` nodes, one per namespace) and spin it until the
+    stop, its ``exit_code`` (every hosted node's: then the highest) or the context's end;
+    then tear it down in order. Returns the exit status."""
+    nodes: list[Node] = []
     executor = None
+    where = ''
     try:
-        node = make_node()
+        for host in hosted or (None,):
+            where = '' if host is None else f'{host.namespace}: '
+            nodes.append(make_node() if host is None else make_node(**_node_options(host)))
+        where = ''
         executor = make_executor()
-        executor.add_node(node)
+        for node in nodes:
+            executor.add_node(node)
         with profiled(executable):
-            while not stop and rclpy.ok() and getattr(node, 'exit_code', None) is None:
+            while not stop and rclpy.ok() and _exit_code(nodes) is None:
                 executor.spin_once(timeout_sec=SPIN_SLICE)
-        code = getattr(node, 'exit_code', None)
+        code = _exit_code(nodes)
         if code is not None:
-            return int(code)
+            return code
     except ParameterError as err:
-        print(f'{executable}: {err}', file=sys.stderr)
+        print(f'{executable}: {where}{err}', file=sys.stderr)
         return EXIT_BAD_INPUT
     except (InvalidParameterTypeException, InvalidParameterValueException) as err:
-        print(f'{executable}: parameter refused by rclpy: {_one_line(err)}', file=sys.stderr)
+        print(
+            f'{executable}: {where}parameter refused by rclpy: {_one_line(err)}',
+            file=sys.stderr,
+        )
         return EXIT_BAD_INPUT
     except ExternalShutdownException:
         pass
     finally:
-        _tear_down(node, executor, argv_given)
+        _tear_down(nodes, executor, argv_given)
     return 0
 
 
-def _tear_down(node: Node | None, executor, argv_given: bool) -> None:
-    """The stop, bounded (:data:`STOP_LIMIT_S`): the node off the executor, the readers'
-    acknowledgements awaited, the node destroyed, ROS shut down."""
+def _node_options(host: HostedNode) -> dict:
+    """What :class:`rclpy.node.Node` takes to be the hosted node ``host``."""
+    overrides = [Parameter(name, value=value) for name, value in host.params.items()]
+    return {'namespace': host.namespace, 'parameter_overrides': overrides}
+
+
+def _exit_code(nodes: Sequence[Node]) -> int | None:
+    """The status once every node has set its ``exit_code``: the highest; else None."""
+    codes = [getattr(node, 'exit_code', None) for node in nodes]
+    if not codes or any(code is None for code in codes):
+        return None
+    return max(int(code) for code in codes)
+
+
+def _tear_down(nodes: Sequence[Node], executor, argv_given: bool) -> None:
+    """The stop, bounded (:data:`STOP_LIMIT_S`): the nodes off the executor, the readers'
+    acknowledgements awaited, the nodes destroyed, ROS shut down."""
     _bound_the_stop()
     if executor is not None:
-        if node is not None:
+        for node in nodes:
             # First take the node's entities off the executor: the EventsExecutor
             # sets a listener on each, which DDS may still call (a peer vanishing
             # at the same moment) while the node is destroyed; seen as a
@@ -375,8 +419,10 @@ def _tear_down(node: Node | None, executor, argv_given: bool) -> None:
             with contextlib.suppress(Exception):
                 executor.remove_node(node)
         executor.shutdown()
-    if node is not None:
-        wait_for_readers(node, ACK_WAIT_S)
+    end = time.monotonic() + ACK_WAIT_S
+    for node in nodes:
+        wait_for_readers(node, max(end - time.monotonic(), 0.0))
+    for node in nodes:
         node.destroy_node()
     rclpy.try_shutdown()
     if argv_given:

@@ -125,6 +125,8 @@ class NodeArguments:
     give: parameter sections (``-p`` and files, in order) and remapping rules."""
 
     own: list[str] = field(default_factory=list)
+    # The nodes of a process that hosts several (apf_common.hosted_nodes); empty: one.
+    hosted: list[Any] = field(default_factory=list)
     sections: list[Section] = field(default_factory=list)
     remaps: list[Remap] = field(default_factory=list)
 

@@ -105,3 +105,30 @@ def test_a_node_waits_for_its_readers_and_a_missing_ack_is_bounded():
         reader.destroy_node()
     finally:
         rclpy.try_shutdown()
+
+
+def test_one_process_hosts_a_node_per_namespace_with_its_own_values():
+    """``--node NS NAME:=VALUE``: one node per namespace, all with the executable's node
+    name, each with its own values over the command line's; the process ends once every
+    node has its exit status, with the highest."""
+    from rclpy.node import Node
+
+    from apf_common.node_main import run_node
+    from apf_common.params import ParamSpec, declare_parameters
+
+    specs = (ParamSpec('count', 3, 'how many', min=1, max=10),)
+    made = []
+
+    class Counter(Node):
+        def __init__(self, **options) -> None:
+            super().__init__('counter', **options)
+            self.count = declare_parameters(self, specs)['count']
+            made.append((self.get_fully_qualified_name(), self.count))
+            self.exit_code = self.count  # at once: the spin ends when every node has one
+
+    argv = [
+        'counter_node', '--node', '/uav1', 'count:=7', '--node', '/uav2',
+        '--ros-args', '-p', 'count:=4',
+    ]  # fmt: skip
+    assert run_node(Counter, 'counter_node', 'counts', specs, argv, node_name='counter') == 7
+    assert made == [('/uav1/counter', 7), ('/uav2/counter', 4)]

@@ -324,6 +324,21 @@ def never_made() -> Node:
         (['--ros-args', '-r', 'garbage'], "-r 'garbage'"),
         (['--verbose'], "unknown argument '--verbose'"),
         (['--check-params', '--ros-args', '-p', 'use_sim_time:=abc'], 'use_sim_time'),
+        # Several nodes in one process (apf_common.hosted_nodes): each --node's own values
+        # are checked as the node's, and a malformed --node is refused by name.
+        (['--node'], '--node needs a namespace after it'),
+        (
+            ['--node', 'uav1'],
+            "--node needs a namespace after it (/NAME, letters, digits and _), not 'uav1'",
+        ),
+        (['--node', '/1uav'], '--node needs a namespace'),
+        (['--node', '/uav1', '--node', '/uav1'], '--node /uav1 given twice'),
+        (['--node', '/uav1', 'nosuch:=1'], "unknown parameter 'nosuch' (--node /uav1"),
+        (['--node', '/uav1', '--node', '/uav2', 'count:=11'], 'count = 11 is out of range'),
+        (['--node', '/uav1', 'count:='], 'no value after :='),
+        (['--node', '/uav1', '9count:=1'], 'is not a parameter name'),
+        (['count:=1', '--node', '/uav1'], "unknown argument 'count:=1'"),
+        (['--node', '/uav1', '--ros-args', '-p', 'count:=11'], '/uav1/q'),
     ],
 )
 def test_run_node_refuses_before_ros_starts(capsys, args, named):

@@ -21,6 +21,7 @@ are the stop of the others and change nothing.
 from __future__ import annotations
 
 import math
+import re
 import signal
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
@@ -94,6 +95,9 @@ class NodeOutput:
         self.prefix = f'{executable}: '
         self.error: str | None = None
         self.verdict: tuple[str, str] | None = None
+        # Each logger's last verdict ('' a line without one): a process that hosts every
+        # vehicle's monitor has one per vehicle ('uav1/mission_monitor').
+        self.verdicts: dict[str, tuple[str, str]] = {}
         self._rest = ''
 
     def feed(self, data: bytes | str) -> None:
@@ -117,6 +121,12 @@ class NodeOutput:
         verdict = parse_verdict_line(line)
         if verdict is not None:
             self.verdict = verdict
+            logger = _LOGGER.search(line)
+            self.verdicts[logger.group(1).replace('.', '/') if logger else ''] = verdict
+
+
+# The logger of an rclpy log line: '[INFO] [1766412345.1] [uav1.mission_monitor]: ...'.
+_LOGGER = re.compile(r'\[([A-Za-z_][A-Za-z0-9_.]*)\]: ')
 
 
 def _quoted_line(text: str) -> str:
@@ -141,10 +151,14 @@ class LaunchJudge:
 
     ``nodes``: every node the launch starts, by its display name (``uav1/quad_controller``),
     with its executable; all are needed by the mission. ``monitors``: the names of those
-    that are mission monitors (one per vehicle)."""
+    that are mission monitors (one per vehicle, or one process hosting every vehicle's);
+    ``vehicles``: the verdicts awaited (default: one per monitor)."""
 
-    def __init__(self, nodes: Mapping[str, str], monitors: Iterable[str]) -> None:
+    def __init__(
+        self, nodes: Mapping[str, str], monitors: Iterable[str], vehicles: int | None = None
+    ) -> None:
         self.monitors = [name for name in monitors]
+        self.expected = len(self.monitors) if vehicles is None else vehicles
         unknown = [name for name in self.monitors if name not in nodes]
         if unknown:
             raise ValueError(f'monitors not among the nodes: {", ".join(unknown)}')
@@ -162,8 +176,13 @@ class LaunchJudge:
         output.finish()
         if self.end is not None:
             return None
-        if name in self.monitors and output.verdict is not None:
-            return self._verdict(name, output.verdict)
+        if name in self.monitors and output.verdicts:
+            for logger, verdict in output.verdicts.items():
+                # A hosted vehicle's monitor by its namespaced logger, else the process.
+                end = self._verdict(logger if '/' in logger else name, verdict)
+                if end is not None:
+                    return end
+            return None
         why = f'{name} exited with {exit_text(returncode)}'
         if name in self.monitors:
             why += ' before its verdict'
@@ -185,16 +204,16 @@ class LaunchJudge:
         if phase == FAILED:
             return self._decide(EXIT_NODE_FAILED, f'mission failed: {name}: {reason}')
         self.verdicts[name] = verdict
-        if len(self.verdicts) < len(self.monitors):
+        if len(self.verdicts) < self.expected:
             return None
-        if len(self.monitors) == 1:
+        if self.expected == 1:
             phase, reason = verdict
             status = EXIT_REACHED if phase == REACHED else EXIT_NOT_REACHED
             return self._decide(status, f'mission {phase}: {reason}')
         missed = [(n, p, r) for n, (p, r) in self.verdicts.items() if p != REACHED]
         if not missed:
             return self._decide(
-                EXIT_REACHED, f'mission reached: all {len(self.monitors)} vehicles reached'
+                EXIT_REACHED, f'mission reached: all {self.expected} vehicles reached'
             )
         parts = '; '.join(f'{n} {p} ({r})' for n, p, r in missed)
         return self._decide(EXIT_NOT_REACHED, f'mission not reached: {parts}')

@@ -437,11 +437,12 @@ class Mission(ReportPhase):
             # exited or left the graph (its node destroyed; what remains is the
             # interpreter's exit).
             node = self.monitor.node
-            names = {p.name for p in self.flight}
             while not self._flight_stop.done():
                 self._spin_stopping(TICK / 4)
-                running = {p.name for p in self.flight if p.poll() is None}
-                if not running & names & graph_names(node):
+                running = {
+                    n for p in self.flight if p.poll() is None for n in p.command.node_names
+                }
+                if not running & graph_names(node):
                     break
             # It drains what it is behind by before it exits: a fleet's streams grow with
             # its size (16 vehicles' recorder, the busiest process, was still writing at

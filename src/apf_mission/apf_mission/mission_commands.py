@@ -11,9 +11,7 @@ from typing import Any
 
 from apf_common import topics
 from apf_mission.mission_config import MissionConfig
-from apf_mission.mission_launch import (
-    NodeCommand,
-)
+from apf_mission.mission_launch import NodeCommand
 from apf_world.scenario import Scenario
 
 RECORDER_NODE = 'apf_recorder'
@@ -56,13 +54,9 @@ VEHICLE_NODES = {
 }
 
 
-def command_key(node: str, vehicle: str = '') -> str:
-    """The key of a node's command: ``planner`` (one vehicle), ``planner@uav1`` (a fleet's)."""
-    return f'{node}@{vehicle}' if vehicle else node
-
-
 def node_of(key: str) -> str:
-    """The node part of a command key (``planner`` of ``planner@uav1``)."""
+    """The node part of a command key (``planner`` of ``planner@uav1``, the form a key
+    of a process per vehicle had)."""
     return key.partition('@')[0]
 
 
@@ -127,11 +121,12 @@ def node_commands(
     """The processes with their parameters: what ``apf_mission`` starts and what
     ``mission.launch.py`` starts (``recorder`` only when ``config.record``).
 
-    One vehicle (``scenario`` None or not a fleet): ``sim``, ``planner``, ``controller``,
-    ``monitor``. A fleet: one ``sim`` (root namespace) and per vehicle ``planner@NAME``,
-    ``controller@NAME``, ``monitor@NAME`` in the namespace ``/NAME``, each with the
-    vehicle's ``parameters`` for that node over the mission's (``node_params``), and the
-    controller with the vehicle's ``vehicle_file`` (else the mission's)."""
+    ``sim``, ``planner``, ``controller``, ``monitor``, for one vehicle (``scenario`` None
+    or not a fleet) or a fleet: one ``sim`` (root namespace) and one process per other
+    role that hosts every vehicle's node of that role in the namespace ``/NAME``
+    (``--node /NAME``, :mod:`apf_common.hosted_nodes`), each node with the vehicle's
+    ``parameters`` for that node over the mission's (``node_params``), and the controller
+    with the vehicle's ``vehicle_file`` (else the mission's)."""
     extra = config.node_params
     files = list(config.params_files)
     fleet = scenario.vehicles if scenario is not None and scenario.is_fleet else ()
@@ -142,6 +137,7 @@ def node_commands(
             'quad_sim', 'quad_sim', 'quad_sim_node', params=sim, params_files=files
         ),
     }
+    chosen_by_vehicle = []
     for spec in fleet or (None,):
         name = spec.name if spec is not None else ''
         own = spec.parameters if spec is not None else {}
@@ -152,15 +148,27 @@ def node_commands(
         # The vehicle's own parameters over the mission's.
         chosen = {key: {**params[key], **extra.get(key, {}), **own.get(key, {})} for key in params}
         chosen['planner'] = _with_prediction_speed(chosen['planner'], chosen['controller'])
-        for key, (node, package, executable) in VEHICLE_NODES.items():
-            commands[command_key(key, name)] = NodeCommand(
-                _in(name, node),
-                package,
-                executable,
-                params=chosen[key],
-                params_files=files,
-                namespace=f'/{name}' if name else '',
+        chosen_by_vehicle.append((name, chosen))
+    for key, (node, package, executable) in VEHICLE_NODES.items():
+        if not fleet:
+            commands[key] = NodeCommand(
+                node, package, executable, params=chosen_by_vehicle[0][1][key], params_files=files
             )
+            continue
+        # A fleet: one process per role, hosting every vehicle's node in its namespace
+        # (apf_common.hosted_nodes); what all vehicles share on its command line once.
+        each = [(name, chosen[key]) for name, chosen in chosen_by_vehicle]
+        shared = {
+            k: v for k, v in each[0][1].items() if all(k in p and p[k] == v for _, p in each)
+        }
+        commands[key] = NodeCommand(
+            node,
+            package,
+            executable,
+            params=shared,
+            params_files=files,
+            hosted={f'/{n}': {k: v for k, v in p.items() if k not in shared} for n, p in each},
+        )
     if config.record and bag is not None:
         output = f'./{bag}' if str(bag).startswith('-') else str(bag)  # not an option
         commands['recorder'] = NodeCommand(

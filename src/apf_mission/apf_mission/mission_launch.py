@@ -26,6 +26,7 @@ from typing import TextIO
 
 import yaml
 
+from apf_common.hosted_nodes import NODE_OPTION
 from apf_common.node_main import HOLD_VARIABLE, PARAM_TYPES, READY_LINE, START_LINE
 
 
@@ -63,7 +64,7 @@ def find_executable(package: str, name: str) -> str:
 @dataclass
 class NodeCommand:
     """One process: a display name, its package and executable, its arguments, and the
-    namespace its node runs in (``/uav1``: a fleet's vehicle; '' the root, no argument)."""
+    namespace its node runs in ('' the root, no argument)."""
 
     name: str
     package: str
@@ -73,6 +74,32 @@ class NodeCommand:
     params_files: list[str] = field(default_factory=list)
     remaps: dict[str, str] = field(default_factory=dict)
     namespace: str = ''
+    # Several nodes of one role in one process (apf_common.hosted_nodes): namespace
+    # (``/uav1``) -> that node's own parameters, over ``params``; empty: its one node.
+    hosted: dict[str, dict[str, object]] = field(default_factory=dict)
+
+    @property
+    def node_names(self) -> list[str]:
+        """The graph names of its nodes, as :func:`apf_mission.mission_guard.graph_names`
+        names them (``uav1/quad_controller``)."""
+        return [f'{ns.strip("/")}/{self.name}' for ns in self.hosted] or [self.name]
+
+    def node_params(self) -> dict[str, dict[str, object]]:
+        """Each of its nodes' parameters by graph name (``params`` and its own)."""
+        if not self.hosted:
+            return {self.name: dict(self.params)}
+        return {
+            name: {**self.params, **own}
+            for name, own in zip(self.node_names, self.hosted.values(), strict=True)
+        }
+
+    def own_args(self) -> list[str]:
+        """Its arguments before ``--ros-args``: ``args``, then each hosted node's
+        ``--node NAMESPACE NAME:=VALUE ...``."""
+        out = list(self.args)
+        for namespace, own in self.hosted.items():
+            out += [NODE_OPTION, namespace, *(f'{k}:={format_param(v)}' for k, v in own.items())]
+        return out
 
     def argv(self, executable_path: str) -> list[str]:
         ros = ['-r', f'__ns:={self.namespace}'] if self.namespace else []
@@ -82,7 +109,7 @@ class NodeCommand:
             ros += ['-p', f'{key}:={format_param(value)}']
         for path in self.params_files:
             ros += ['--params-file', path]
-        return [executable_path, *self.args, *(['--ros-args', *ros] if ros else [])]
+        return [executable_path, *self.own_args(), *(['--ros-args', *ros] if ros else [])]
 
 
 def format_param(value: object) -> str:

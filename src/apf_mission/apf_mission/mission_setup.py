@@ -25,7 +25,7 @@ from apf_mission.mission_checks import (
     check_path_name,
     check_regular_file,
 )
-from apf_mission.mission_commands import NODE_KEYS, command_key, node_of
+from apf_mission.mission_commands import NODE_KEYS, node_of
 from apf_mission.mission_config import MissionConfig
 from apf_mission.mission_files import report_dir_for
 from apf_mission.mission_launch import (
@@ -102,9 +102,10 @@ def check_command_files(config: MissionConfig, commands: dict[str, NodeCommand])
     check_file_clocks(config, commands)
     vehicle_files: dict[str, str] = {}
     for command in commands.values():
-        path = command.params.get('vehicle_file')
-        if isinstance(path, str) and path:
-            vehicle_files.setdefault(path, f'vehicle_file of {command.name}')
+        for name, params in command.node_params().items():
+            path = params.get('vehicle_file')
+            if isinstance(path, str) and path:
+                vehicle_files.setdefault(path, f'vehicle_file of {name}')
     for path, what in vehicle_files.items():
         check_regular_file(path, what)
         try:
@@ -126,19 +127,24 @@ def check_file_clocks(config: MissionConfig, commands: dict[str, NodeCommand]) -
     for key, command in commands.items():
         if key == 'recorder':
             continue
-        name = command.name.rpartition('/')[2]
-        fqn = f'{command.namespace.rstrip("/")}/{name}'
-        given = [s for s in sections if 'use_sim_time' in s.params and s.applies_to(fqn)]
-        chosen = [s for s in given if not s.shared][-1:] or given[-1:]
-        mission_value = command.params.get('use_sim_time', False)
-        if chosen and chosen[0].params['use_sim_time'] != mission_value:
-            value = chosen[0].params['use_sim_time']
-            raise MissionConfigError(
-                f'{printable(chosen[0].source)}: use_sim_time {excerpt(value)} for '
-                f'{command.name}, which the mission runs with use_sim_time {mission_value} '
-                '(set by the mission itself: the lockstep needs each node on the clock the '
-                'mission gives it)'
-            )
+        for node, params in command.node_params().items():
+            _check_file_clock(sections, command.namespace, node, params)
+
+
+def _check_file_clock(sections: list, namespace: str, node: str, params: dict) -> None:
+    """:func:`check_file_clocks` for node ``node`` (its graph name) of a command."""
+    fqn = f'{namespace.rstrip("/")}/{node}' if namespace else f'/{node}'
+    given = [s for s in sections if 'use_sim_time' in s.params and s.applies_to(fqn)]
+    chosen = [s for s in given if not s.shared][-1:] or given[-1:]
+    mission_value = params.get('use_sim_time', False)
+    if chosen and chosen[0].params['use_sim_time'] != mission_value:
+        value = chosen[0].params['use_sim_time']
+        raise MissionConfigError(
+            f'{printable(chosen[0].source)}: use_sim_time {excerpt(value)} for '
+            f'{node}, which the mission runs with use_sim_time {mission_value} '
+            '(set by the mission itself: the lockstep needs each node on the clock the '
+            'mission gives it)'
+        )
 
 
 class NodeParameterError(ValueError):
@@ -156,7 +162,7 @@ def check_node_parameters(
     alone, are known good (tests keep them so) and cost no check."""
     keys = set(config.node_params) | (set(NODE_KEYS) if config.params_files else set())
     own = {
-        command_key(node, spec.name)
+        node
         for spec in (scenario.vehicles if scenario is not None else ())
         for node in spec.parameters
     }

@@ -6,8 +6,9 @@
 The simulator, planner, controller, mission monitor and (``record:=true``) recorder, with
 the command lines of ``apf_mission.mission_commands.node_commands`` (docs/mission.md). The
 arguments and the scenario are checked before anything starts (a refusal: one line, exit
-status 2). A fleet's scenario (``vehicles:``) starts one simulator and per vehicle a
-planner, a controller and a mission monitor in the vehicle's namespace.
+status 2). A fleet's scenario (``vehicles:``) starts one simulator and one process per
+other role (planners, controllers, mission monitors), each hosting every vehicle's node
+of its role in the vehicle's namespace (``--node /NAME``).
 
 Every node is needed: what ends the launch, with which exit status and which one line, is
 decided by :class:`apf_mission.launch_judge.LaunchJudge` (``apf_mission``'s statuses):
@@ -135,7 +136,8 @@ def _start(context):
         actions.append(LogInfo(msg=f'recording to {setup.bag}'))
     commands = setup.commands
     monitors = [c.name for key, c in commands.items() if node_of(key) == 'monitor']
-    judge = LaunchJudge({c.name: c.executable for c in commands.values()}, monitors)
+    vehicles = max(1, len(setup.scenario.vehicles))
+    judge = LaunchJudge({c.name: c.executable for c in commands.values()}, monitors, vehicles)
     _ENDING.judge = judge
     for command in commands.values():
         params = dict(command.params)
@@ -145,7 +147,7 @@ def _start(context):
             package=command.package,
             executable=command.executable,
             namespace=_within(namespace, command.namespace),
-            arguments=list(command.args),
+            arguments=command.own_args(),
             parameters=[params, *command.params_files] if params else command.params_files,
             remappings=list(command.remaps.items()),
             output='screen',

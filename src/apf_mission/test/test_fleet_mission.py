@@ -65,34 +65,29 @@ def commands_of(fleet_file, **config):
     return node_commands(config, str(fleet_file), fleet_file.with_name('b.mcap'), scenario)
 
 
-def test_each_vehicle_gets_its_planner_controller_and_monitor_in_its_namespace(fleet_file):
+def test_each_role_is_one_process_hosting_every_vehicle_s_node_in_its_namespace(fleet_file):
     commands = commands_of(fleet_file)
-    assert list(commands) == [
-        'sim',
-        'controller@uav1',
-        'planner@uav1',
-        'monitor@uav1',
-        'controller@uav2',
-        'planner@uav2',
-        'monitor@uav2',
-        'recorder',
-    ]
+    assert list(commands) == ['sim', 'controller', 'planner', 'monitor', 'recorder']
     assert commands['sim'].namespace == commands['recorder'].namespace == ''  # one simulator
     argv = commands['sim'].argv('/bin/quad_sim_node')
     assert not any(a.startswith('__ns:=') for a in argv)
-    for name in ('uav1', 'uav2'):
-        for node, executable in (
-            ('planner', 'apf_planner_node'),
-            ('controller', 'quad_controller_node'),
-            ('monitor', 'mission_monitor_node'),
-        ):
-            cmd = commands[f'{node}@{name}']
-            assert cmd.namespace == f'/{name}' and cmd.name.startswith(f'{name}/')
-            argv = cmd.argv(f'/bin/{executable}')
-            assert argv[1:4] == ['--ros-args', '-r', f'__ns:=/{name}']
-            assert cmd.params['scenario_file'] == str(fleet_file)
-    assert commands['planner@uav1'].name == 'uav1/apf_planner'
-    assert commands['monitor@uav2'].name == 'uav2/mission_monitor'
+    for key, node, executable in (
+        ('planner', 'apf_planner', 'apf_planner_node'),
+        ('controller', 'quad_controller', 'quad_controller_node'),
+        ('monitor', 'mission_monitor', 'mission_monitor_node'),
+    ):
+        cmd = commands[key]
+        assert cmd.namespace == '' and cmd.name == node
+        # The graph keeps a node per vehicle, named as a process per vehicle named it.
+        assert cmd.node_names == [f'uav1/{node}', f'uav2/{node}']
+        argv = cmd.argv(f'/bin/{executable}')
+        assert not any(a.startswith('__ns:=') for a in argv)
+        ros = argv.index('--ros-args')
+        hosts = [argv[i + 1] for i, a in enumerate(argv[:ros]) if a == '--node']
+        assert hosts == ['/uav1', '/uav2']
+        assert f'scenario_file:={fleet_file}' in argv[ros:]  # shared: once, for every node
+        for params in cmd.node_params().values():
+            assert params['scenario_file'] == str(fleet_file)
 
 
 def test_a_vehicle_s_file_and_parameters_go_over_the_mission_s(fleet_file):
@@ -101,18 +96,28 @@ def test_a_vehicle_s_file_and_parameters_go_over_the_mission_s(fleet_file):
         vehicle_file='/mission.yaml',
         node_params={'controller': {'max_speed': 2.0, 'control_rate': 40.0}},
     )
-    uav1, uav2 = commands['controller@uav1'], commands['controller@uav2']
-    assert uav1.params['vehicle_file'] == str(fleet_file.with_name('heavy.yaml'))
-    assert uav2.params['vehicle_file'] == '/mission.yaml'  # none of its own
+    controllers = commands['controller'].node_params()
+    uav1, uav2 = controllers['uav1/quad_controller'], controllers['uav2/quad_controller']
+    assert uav1['vehicle_file'] == str(fleet_file.with_name('heavy.yaml'))
+    assert uav2['vehicle_file'] == '/mission.yaml'  # none of its own
     assert commands['sim'].params['vehicle_file'] == '/mission.yaml'
-    assert uav1.params['max_speed'] == 2.0 and uav2.params['max_speed'] == 1.0
-    assert uav1.params['control_rate'] == uav2.params['control_rate'] == 40.0
-    assert commands['monitor@uav2'].params['hold_time'] == 2.0
-    assert commands['monitor@uav1'].params['hold_time'] == MissionConfig().criteria.hold_time
-    assert 'max_speed' not in commands['planner@uav2'].params  # only its controller's
+    assert uav1['max_speed'] == 2.0 and uav2['max_speed'] == 1.0
+    assert uav1['control_rate'] == uav2['control_rate'] == 40.0
+    # What differs is the vehicle's own, after its --node; what all share on -p once.
+    argv = commands['controller'].argv('/bin/quad_controller_node')
+    ros = argv.index('--ros-args')
+    own = argv[argv.index('/uav1') + 1 : argv.index('/uav2') - 1]
+    assert 'max_speed:=2.0' in own and 'max_speed:=1.0' in argv[argv.index('/uav2') : ros]
+    assert '-p' in argv[ros:] and 'control_rate:=40.0' in argv[ros:]
+    monitors = commands['monitor'].node_params()
+    assert monitors['uav2/mission_monitor']['hold_time'] == 2.0
+    hold = MissionConfig().criteria.hold_time
+    assert monitors['uav1/mission_monitor']['hold_time'] == hold
+    planners = commands['planner'].node_params()
+    assert 'max_speed' not in planners['uav2/apf_planner']  # only its controller's
     # Each planner predicts its own vehicle at its controller's speed limit.
-    assert commands['planner@uav1'].params['prediction_speed'] == 2.0
-    assert commands['planner@uav2'].params['prediction_speed'] == 1.0
+    assert planners['uav1/apf_planner']['prediction_speed'] == 2.0
+    assert planners['uav2/apf_planner']['prediction_speed'] == 1.0
 
 
 def test_the_start_gate_lists_every_vehicle_s_nodes_and_flight_topics(fleet_file):
@@ -146,7 +151,10 @@ def test_validate_builds_the_fleet_s_commands_and_checks_its_vehicles_parameters
     fleet_file, tmp_path
 ):
     setup = validate(MissionConfig(scenario_path=fleet_file, bag=tmp_path / 'f.mcap'))
-    assert setup.scenario.is_fleet and 'controller@uav2' in setup.commands
+    assert (
+        setup.scenario.is_fleet
+        and 'uav2/quad_controller' in setup.commands['controller'].node_names
+    )
     bad = dict(FLEET, vehicles=[FLEET['vehicles'][0], {**FLEET['vehicles'][1]}])
     bad['vehicles'][1] = {**bad['vehicles'][1], 'parameters': {'controller': {'no_such': 1}}}
     path = tmp_path / 'bad.yaml'
@@ -463,14 +471,15 @@ def test_the_launch_file_starts_a_fleet_and_ends_at_the_last_verdict(fleet_file,
     actions = launch._nodes(None)
     nodes = [a.kwargs for a in actions if type(a).__name__ == 'Node']
     spaces = sorted((n['executable'], n['namespace']) for n in nodes)
-    assert spaces == sorted(
-        [('quad_sim_node', ''), ('apf_record', '')]
-        + [
-            (executable, f'/{v}')
-            for v in ('uav1', 'uav2')
-            for executable in ('apf_planner_node', 'quad_controller_node', 'mission_monitor_node')
-        ]
-    )
+    hosts = ('apf_planner_node', 'quad_controller_node', 'mission_monitor_node')
+    assert spaces == sorted([('quad_sim_node', ''), ('apf_record', '')] + [(e, '') for e in hosts])
+    # The processes apf_mission starts: one per role, every vehicle's node in each.
+    setup = validate(MissionConfig(scenario_path=fleet_file, bag=bag.with_name('v.mcap')))
+    for n in nodes:
+        if n['executable'] in hosts:
+            (command,) = [c for c in setup.commands.values() if c.executable == n['executable']]
+            assert n['arguments'] == command.own_args()
+            assert [a for a in n['arguments'] if a.startswith('/uav')] == ['/uav1', '/uav2']
     monitors = [n for n in nodes if n['executable'] == 'mission_monitor_node']
     assert all(n['parameters'][0]['exit_on_verdict'] is True for n in monitors)
     # Every node's output and exit are watched: any of them can end the launch.
@@ -481,11 +490,14 @@ def test_the_launch_file_starts_a_fleet_and_ends_at_the_last_verdict(fleet_file,
         == sorted((n['namespace'], n['executable']) for n in nodes)
     )
     assert len(_handlers(actions, 'OnShutdown')) == 1
-    uav1, uav2 = (('/' + v, 'mission_monitor_node') for v in ('uav1', 'uav2'))
-    outputs[uav1]['on_stderr'](_Event(text=b'[INFO] [uav1.mission_monitor]: mission reached: h\n'))
-    assert exits[uav1]['on_exit'](_Event(0), None) is None  # uav1 reached: uav2 still flying
-    outputs[uav2]['on_stderr'](_Event(text=b'[ERROR] [x]: mission collided: with uav1\n'))
-    (stop,) = exits[uav2]['on_exit'](_Event(1), None)
+    monitor = ('', 'mission_monitor_node')
+    outputs[monitor]['on_stderr'](
+        _Event(text=b'[INFO] [uav1.mission_monitor]: mission reached: h\n')
+    )
+    outputs[monitor]['on_stderr'](
+        _Event(text=b'[ERROR] [uav2.mission_monitor]: mission collided: with uav1\n')
+    )
+    (stop,) = exits[monitor]['on_exit'](_Event(1), None)
     assert type(stop).__name__ == 'EmitEvent'
     assert lines[-1] == ('error', 'mission not reached: uav2/mission_monitor collided (with uav1)')
     assert launch._ENDING.status() == 1

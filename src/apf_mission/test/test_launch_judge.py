@@ -283,3 +283,22 @@ def test_the_largest_finite_rate_is_taken():
         1.7976931348623157e308
     )
     assert math.isfinite(read_arguments(args(rate='5e-324')).rate)
+
+
+def test_one_process_hosting_every_vehicles_monitor_gives_each_verdict():
+    """A fleet's monitors in one process (``--node /uavN``): a verdict per vehicle, told
+    apart by the namespaced logger of each line; the end waits for all of them."""
+    nodes = {'quad_sim': 'quad_sim_node', 'mission_monitor': 'mission_monitor_node'}
+    judge = LaunchJudge(nodes, ['mission_monitor'], vehicles=3)
+    for v in ('uav1', 'uav2'):
+        judge.on_output('mission_monitor', log('reached', 'hovering', f'{v}.mission_monitor'))
+    assert judge.on_exit('mission_monitor', 0) is None  # uav3's verdict never came
+    judge = LaunchJudge(nodes, ['mission_monitor'], vehicles=3)
+    for v in ('uav1', 'uav2', 'uav3'):
+        phase = 'collided' if v == 'uav2' else 'reached'
+        judge.on_output(
+            'mission_monitor', log(phase, 'collision with uav3', f'{v}.mission_monitor')
+        )
+    end = judge.on_exit('mission_monitor', 1)
+    assert end.status == 1
+    assert end.line == 'mission not reached: uav2/mission_monitor collided (collision with uav3)'

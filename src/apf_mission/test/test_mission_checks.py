@@ -232,7 +232,7 @@ def test_a_fleet_vehicle_s_parameters_may_not_set_what_the_mission_sets(tmp_path
     fleet['vehicles'][0]['parameters'] = {'monitor': {'hold_time': 2.0}}
     path.write_text(yaml.safe_dump(fleet))
     setup = validate(MissionConfig(scenario_path=path, bag=bag, record=False))
-    assert setup.commands['monitor@uav1'].params['hold_time'] == 2.0
+    assert setup.commands['monitor'].node_params()['uav1/mission_monitor']['hold_time'] == 2.0
 
 
 # -- vehicle and parameter files ----------------------------------------------------------
@@ -282,7 +282,9 @@ def test_a_fleet_vehicle_s_vehicle_file_is_loaded_before_anything_starts(tmp_pat
     fleet['vehicles'][0]['vehicle_file'] = 'heavy.yaml'
     path.write_text(yaml.safe_dump(fleet))
     setup = validate(MissionConfig(scenario_path=path, bag=bag, record=False))
-    assert setup.commands['controller@uav1'].params['vehicle_file'] == str(tmp_path / 'heavy.yaml')
+    assert setup.commands['controller'].node_params()['uav1/quad_controller'][
+        'vehicle_file'
+    ] == str(tmp_path / 'heavy.yaml')
 
 
 def test_a_parameter_file_that_is_a_special_file_is_refused_by_type(tmp_path, bag):
