@@ -31,6 +31,7 @@ from builtin_interfaces.msg import Time as TimeMsg
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import OccupancyGrid, Odometry, Path
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message
 from rclpy.time import Time
 from std_msgs.msg import String
 from visualization_msgs.msg import Marker, MarkerArray
@@ -49,7 +50,13 @@ from apf_planner.replan_checks import ReplanChecks
 from apf_planner.vehicle_planner import given_way, planned_around, published_waypoints
 from apf_world.goals import goal_refusal
 from apf_world.map_messages import MAP_QOS, map_from_message
-from apf_world.markers import obstacle_marker, obstacles_from_markers, shape_marker, walls_marker
+from apf_world.markers import (
+    obstacle_marker,
+    obstacles_from_markers,
+    serialized_markers_stamp_ns,
+    shape_marker,
+    walls_marker,
+)
 from apf_world.occupancy import MapError
 from apf_world.scenario import (
     PLANNER_METHODS,
@@ -265,7 +272,12 @@ class PlannerNode(Node):
         # Raw: the stamp and position read from the bytes (apf_common.contracts.odometry_cdr).
         self.create_subscription(Odometry, topics.ODOM, self.on_odom, odom_qos, raw=True)
         self.create_subscription(PoseStamped, topics.GOAL_POSE, self.on_goal, qos.CONTROL)
-        self.create_subscription(MarkerArray, topics.WORLD_OBSTACLES, self.on_world, world_qos)
+        # Raw: kept by stamp as bytes and converted only for the check that uses it (a
+        # fleet's world comes every period; a check needs one in replan_period's worth).
+        self.create_subscription(
+            MarkerArray, topics.WORLD_OBSTACLES, self.on_world, world_qos, raw=True
+        )
+        self.worlds_undecodable = 0  # world/obstacles messages that were not a MarkerArray
         if not self.sync:
             self.create_timer(self.params['replan_period'], self.on_timer)
         up = f'apf_planner up: scenario {scenario.name}, method {self.params["method"]}'
@@ -419,14 +431,38 @@ class PlannerNode(Node):
             self.get_logger().info(text, throttle_duration_sec=WARN_THROTTLE_S)
             self.replan_now_or_at_check(f'new map, {self.maps_taken} taken so far')
 
-    def on_world(self, msg: MarkerArray) -> None:
+    def on_world(self, msg: bytes | MarkerArray) -> None:
         if not self.checks_run.awaiting or not self.moving:
-            self.world = obstacles_from_markers(msg, self.world)
+            markers = self.world_markers(msg)
+            if markers is not None:
+                self.world = obstacles_from_markers(markers, self.world)
             return
         # Moving obstacles under replan_sync: kept by stamp until the check that needs it.
-        stamp = _stamp_ns(msg.markers[0].header.stamp) if msg.markers else -1
+        if isinstance(msg, bytes):
+            stamp = serialized_markers_stamp_ns(msg)
+            if stamp is None:
+                self.world_markers(b'')  # counted and said, as any undecodable one
+                return
+        else:
+            stamp = _stamp_ns(msg.markers[0].header.stamp) if msg.markers else -1
         if self.checks_run.world(stamp, msg):
             self.try_check()
+
+    def world_markers(self, msg: bytes | MarkerArray) -> MarkerArray | None:
+        """A world/obstacles message as markers; None (counted, one throttled warning)
+        for bytes that are not a MarkerArray's."""
+        if not isinstance(msg, bytes):
+            return msg
+        try:
+            return deserialize_message(msg, MarkerArray)
+        except Exception as err:  # rclpy raises what the C layer gives for garbage
+            self.worlds_undecodable += 1
+            self.get_logger().warning(
+                f'{topics.WORLD_OBSTACLES}: not a MarkerArray ({type(err).__name__}): '
+                f'ignored ({self.worlds_undecodable} so far)',
+                throttle_duration_sec=WARN_THROTTLE_S,
+            )
+            return None
 
     def on_parameters(self, changed: dict[str, Any]) -> None:
         """Run-time parameter changes (``method``, the only dynamic one): replan now."""
@@ -477,8 +513,9 @@ class PlannerNode(Node):
                 f'at {check.check_ns * 1e-9:.3f} s uses the next one',
                 throttle_duration_sec=WARN_THROTTLE_S,
             )
-        if check.world is not None:
-            self.world = obstacles_from_markers(check.world, self.world)
+        markers = self.world_markers(check.world) if check.world is not None else None
+        if markers is not None:
+            self.world = obstacles_from_markers(markers, self.world)
         self.position = check.position
         changed = self.world_changed()
         effective, reasons = self.checks_run.done(check)

@@ -306,6 +306,15 @@ def test_lockstep_replans_use_the_inputs_stamped_for_the_check(graph, tmp_path):
     assert spin_until(executor, lambda: len(answers) >= 3)
     assert answers[2]['replanned'] is False and answers[2]['plan_id'] is None
     assert answers[2]['effective_ns'] == 1_050_000_000 and len(paths) == 2
+    # The world is taken raw (converted only for the check that uses it): bytes that are
+    # no MarkerArray's are counted and ignored, kept by stamp or not.
+    planned = planner.planned_world
+    for hostile in (b'', b'\x00\x01\x00\x00\x05', bytes(range(256)), b'\x00\x01' + bytes(30)):
+        planner.on_world(hostile)
+    assert planner.worlds_undecodable >= 2 and planner.planned_world is planned
+    world_pub.publish(_world(1_500_000_000, 1.0))
+    odom_pub.publish(_odometry(1_500_000_000, 2.5))
+    assert spin_until(executor, lambda: len(answers) >= 4)  # and it goes on answering
 
 
 def test_lockstep_replans_without_a_changing_world_have_no_checks(graph):

@@ -17,6 +17,7 @@ collects wall points (the analysis, which has no scenario).
 
 from __future__ import annotations
 
+import struct
 from collections.abc import Sequence
 from dataclasses import replace
 
@@ -229,6 +230,23 @@ def markers_stamp(msg: MarkerArray) -> float | None:
         if marker.ns == OBSTACLES_NS:
             return marker.header.stamp.sec + marker.header.stamp.nanosec * 1e-9
     return None
+
+
+def serialized_markers_stamp_ns(data: bytes) -> int | None:
+    """The stamp (ns) of the first marker of a MarkerArray's CDR bytes, read without
+    converting the message: what a node that keeps ``world/obstacles`` by stamp, and
+    converts only the one it uses, needs of every message. None for bytes too short for
+    a marker, of an unknown encapsulation, or an empty array (-1 for the stamp)."""
+    if len(data) < 8 or data[0] != 0 or data[1] not in (0, 1):
+        return None
+    order = '<' if data[1] == 1 else '>'
+    (count,) = struct.unpack_from(f'{order}I', data, 4)
+    if count == 0:
+        return -1
+    if len(data) < 16:
+        return None
+    sec, nanosec = struct.unpack_from(f'{order}iI', data, 8)
+    return sec * 1_000_000_000 + nanosec
 
 
 def markers_to_obstacles(markers: MarkerArray) -> tuple[list[Obstacle], list[np.ndarray]]:

@@ -10,7 +10,7 @@ from apf_world.markers import (
     obstacles_from_markers,
     walls_marker,
 )
-from apf_world.scenario import parse_scenario
+from apf_world.scenario import paper_scenario, parse_scenario
 from apf_world.world import default_obstacle_height
 
 SCENARIO = parse_scenario(
@@ -127,3 +127,29 @@ def test_an_arrow_faster_than_any_scenario_allows_is_read_as_none():
             assert np.all(back[1].velocity == 0.0)
     arrow.points[1].x = arrow.points[0].x + 99.0
     assert obstacles_from_markers(msg, SCENARIO.obstacles)[1].velocity[0] == 99.0
+
+
+def test_the_stamp_of_serialized_markers_is_read_without_converting_them():
+    """``serialized_markers_stamp_ns``: the first marker's stamp from the CDR bytes, as
+    the message holds it; hostile bytes give None, never an exception."""
+    from rclpy.serialization import serialize_message
+
+    from apf_world.markers import serialized_markers_stamp_ns
+
+    scenario = paper_scenario()
+    for stamp_ns in (0, 1, 1_500_000_000, 2**31 * 1_000_000_000 - 1):
+        msg = obstacle_markers(scenario.obstacles, 1.0, stamp_ns)
+        data = serialize_message(msg)
+        assert serialized_markers_stamp_ns(data) == stamp_ns
+    assert serialized_markers_stamp_ns(serialize_message(MarkerArray())) == -1
+    big_endian = (
+        b'\x00\x00'
+        + b'\x00\x00'
+        + (1).to_bytes(4, 'big')
+        + (7).to_bytes(4, 'big')
+        + (5).to_bytes(4, 'big')
+    )
+    assert serialized_markers_stamp_ns(big_endian) == 7_000_000_005
+    for hostile in (b'', b'\x00', b'\x00\x01\x00\x00', b'\x01\x01' + bytes(14),
+                    b'\x00\x07' + bytes(14), b'\x00\x01\x00\x00\x01\x00\x00\x00\x05'):  # fmt: skip
+        assert serialized_markers_stamp_ns(hostile) is None, hostile
