@@ -28,6 +28,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from apf_common import topics
 from apf_common.limits import MAX_OBSTACLE_SPEED
+from apf_world.marker_cdr import MarkerArrayView
 from apf_world.scenario import Obstacle
 from apf_world.walls import wall_corners
 
@@ -200,8 +201,9 @@ def obstacles_from_markers(
     return tuple(updated)
 
 
-def world_obstacles(msg: MarkerArray) -> tuple[Obstacle, ...]:
-    """The obstacles of a ``world/obstacles`` message as they are, each with the velocity
+def world_obstacles(msg: MarkerArray | MarkerArrayView) -> tuple[Obstacle, ...]:
+    """The obstacles of a ``world/obstacles`` message (or of its bytes read by
+    :func:`apf_world.marker_cdr.read_marker_array`) as they are, each with the velocity
     of its ``obstacle_velocities`` arrow (same ``id``; none: at rest), named by ``text``
     (gains 0: whoever needs a gain has its own). Needs no scenario."""
     velocities = {
@@ -213,8 +215,7 @@ def world_obstacles(msg: MarkerArray) -> tuple[Obstacle, ...]:
     for marker in msg.markers:
         if marker.ns != OBSTACLES_NS or marker.action != Marker.ADD:
             continue
-        single = MarkerArray(markers=[marker])
-        shapes, _ = markers_to_obstacles(single)
+        shapes, _ = markers_to_obstacles(MarkerArrayView([marker]))
         if not shapes:
             continue
         velocity = velocities.get(marker.id)

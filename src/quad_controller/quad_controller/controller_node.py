@@ -53,6 +53,7 @@ from apf_common.limits import MAX_VEHICLE_RADIUS
 from apf_common.node_main import WARN_THROTTLE_S, run_node
 from apf_common.params import FROM_FILE, ParameterError, ParamSpec, declare_parameters, specs_from
 from apf_common.settings import settings_of
+from apf_world.marker_cdr import MarkerDecodeError, read_marker_array
 from apf_world.markers import markers_stamp, world_obstacles
 from apf_world.scenario import ScenarioError, load_vehicle_scenario
 from quad_controller.control import (
@@ -338,6 +339,7 @@ class ControllerNode(Node):
         self.commands_sent = 0
         self.odometry_received = 0
         self.odometry_undecodable = 0  # quad/odom messages that were not an Odometry's bytes
+        self.worlds_undecodable = 0  # world/obstacles messages that were not a MarkerArray's
         self.plans_taken = 0  # plans flown (logged throttled, with this count)
         self.limit_sets = 0  # run-time sets of the trajectory limits (the parameter service)
         # The vehicle's own frames carry its namespace, as the simulator names them
@@ -404,6 +406,7 @@ class ControllerNode(Node):
                 topics.WORLD_OBSTACLES,
                 self._on_world,
                 qos.LATCHED_STREAM if self.sync is not None else qos.LATCHED,
+                raw=True,  # read from its bytes (apf_world.marker_cdr): a fleet's, every period
             )
         # The stale-odometry check, on the node's clock (sim time): it fires while /clock
         # advances, also when odometry has stopped.
@@ -553,9 +556,19 @@ class ControllerNode(Node):
         )
         self._publish_trajectory()
 
-    def _on_world(self, msg: MarkerArray) -> None:
+    def _on_world(self, msg: bytes | MarkerArray) -> None:
         """The obstacles now, with their velocities and the message's stamp: the reactive
         layer carries them to each odometry stamp."""
+        if isinstance(msg, bytes):
+            try:
+                msg = read_marker_array(msg)
+            except MarkerDecodeError as err:
+                self.worlds_undecodable += 1
+                self.get_logger().warning(
+                    f'{topics.WORLD_OBSTACLES}: {err}: ignored ({self.worlds_undecodable} so far)',
+                    throttle_duration_sec=WARN_THROTTLE_S,
+                )
+                return
         stamp = markers_stamp(msg)
         if stamp is None:
             return

@@ -483,3 +483,9 @@ def test_a_mover_on_world_obstacles_makes_an_evasive_action_on_quad_evasion(grap
     assert spin_until(executor, lambda: len(references) >= 60)
     a = references[-1].points[0].accelerations[0].linear
     assert a.x < -0.3 and math.hypot(a.x, a.y) <= 2.5 + 1e-9
+    # The world is read from its bytes: bytes that are no MarkerArray's are counted and
+    # ignored, and the mover stays where the last good message had it.
+    seen = controller.core.evasion is not None
+    for hostile in (b'', b'\x00\x01\x00\x00\xff\xff\xff\xff', bytes(range(256))):
+        controller._on_world(hostile)
+    assert controller.worlds_undecodable == 3 and seen
