@@ -2,6 +2,7 @@
 holds, to the bit, for every marker kind the nodes publish and markers with every field
 set; hostile bytes are refused with MarkerDecodeError, never another exception."""
 
+import contextlib
 import math
 import random
 
@@ -98,7 +99,7 @@ def test_the_obstacles_read_from_the_bytes_are_those_of_the_message():
         assert a.radius == b.radius and (a.center is None) == (b.center is None)
         assert a.center is None or np.array_equal(a.center, b.center)
         assert a.vertices is None or np.array_equal(a.vertices, b.vertices)
-    current = paper_scenario().obstacles + (moving_world_obstacle(),)
+    current = (*paper_scenario().obstacles, moving_world_obstacle())
     for a, b in zip(obstacles_from_markers(view, current), obstacles_from_markers(msg, current),
                     strict=True):  # fmt: skip
         assert np.array_equal(a.velocity, b.velocity)
@@ -135,7 +136,6 @@ def test_truncated_and_flipped_bytes_are_refused_or_read_never_crash():
         flipped = bytearray(data)
         for _ in range(rng.randrange(1, 6)):
             flipped[rng.randrange(4, len(data))] = rng.randrange(256)
-        try:
-            read_marker_array(bytes(flipped))
-        except MarkerDecodeError:
-            pass
+        with contextlib.suppress(MarkerDecodeError):  # any other exception fails
+            view = read_marker_array(bytes(flipped))
+            assert all(isinstance(m.text, str) for m in view.markers)
