@@ -46,7 +46,7 @@ SPIN_SLICE = 0.05  # wall s one spin may block before the stop request is looked
 # BEHIND_NS): a wake-up of the executor (a wait set over every subscription) costs about
 # a millisecond in Python, far more than writing a message, and a mission's lockstep
 # sends six messages every few milliseconds.
-BATCH_PERIOD = 0.005
+BATCH_PERIOD = 0.02
 
 
 def build_parser() -> argparse.ArgumentParser:
