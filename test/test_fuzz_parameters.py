@@ -78,6 +78,11 @@ def node(exe: str, *ros_args: str, named: tuple[str, ...] | str, status: int = 2
     return Case(exe, ('--ros-args', *ros_args), named, status)
 
 
+def hosted(exe: str, *own: str, named: tuple[str, ...] | str) -> Case:
+    """Arguments before ``--ros-args``: the nodes a process hosts (``--node``)."""
+    return Case(exe, own, (named,) if isinstance(named, str) else named, 2)
+
+
 def mission(*args: str, named: tuple[str, ...] | str, domain: str | None = None) -> Case:
     named = (named,) if isinstance(named, str) else named
     env = () if domain is None else (('ROS_DOMAIN_ID', domain),)
@@ -116,6 +121,20 @@ CASES: dict[str, Case] = {
     'a float out of range': node(CONTROLLER, '-p', 'max_speed:=1e9', named='max_speed'),
     'nan for a float': node(SIM, '-p', 'odom_rate:=nan', named=('odom_rate', 'finite')),
     'negative hold time': node(MONITOR, '-p', 'hold_time:=-1.0', named='hold_time'),
+    'a reference rate of 0': node(CONTROLLER, '-p', 'reference_rate:=0.0', named='reference_rate'),
+    'rotor speeds at inf': node(SIM, '-p', 'rotor_speeds_rate:=inf', named='rotor_speeds_rate'),
+    # several nodes in one process: each --node's own values checked as that node's
+    'a hosted node without a namespace': hosted(CONTROLLER, '--node', named='--node needs'),
+    'a hosted node twice': hosted(PLANNER, '--node', '/uav1', '--node', '/uav1', named='twice'),
+    'a hosted node out of range': hosted(
+        CONTROLLER,
+        '--node',
+        '/uav1',
+        '--node',
+        '/uav2',
+        'max_speed:=1e9',
+        named=('/uav2/quad_controller', 'max_speed'),
+    ),  # fmt: skip
     'not one of the choices': node(PLANNER, '-p', 'method:=astar', named='method'),
     'a number for a bool': node(CONTROLLER, '-p', 'wait_for_plan:=2', named='wait_for_plan'),
     'a list for a string': node(PLANNER, '-p', 'frame_id:=[1, 2]', named='frame_id'),

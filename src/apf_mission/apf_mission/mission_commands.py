@@ -26,6 +26,17 @@ LOCKSTEP_TIMEOUT = 5.0  # wall s (the simulator's default is 1 s)
 DISCOVERY_WAIT = 30.0  # wall s for the graph to connect before the flight; then go on
 
 
+# Hz, sim time: the rate of the streams only the bag takes (quad/reference,
+# quad/rotor_speeds), below the lockstep's 50 Hz: each message is a delivery on the
+# lockstep's two cores (docs/mission.md, 'Where the wall time goes'). Defaults a user may
+# override (node_params), unlike OWNED_PARAMS.
+RECORDED_STREAM_RATE = 10.0
+MISSION_DEFAULTS = {
+    'sim': {'rotor_speeds_rate': RECORDED_STREAM_RATE},
+    'controller': {'reference_rate': RECORDED_STREAM_RATE},
+}
+
+
 # The order the node processes are started in (the planner, the slowest to import, first).
 START_ORDER = ('planner', 'sim', 'controller', 'monitor', 'recorder')
 
@@ -131,7 +142,11 @@ def node_commands(
     files = list(config.params_files)
     fleet = scenario.vehicles if scenario is not None and scenario.is_fleet else ()
     names = [spec.name for spec in fleet] or ['']
-    sim = {**_sim_params(config, scenario_path, names), **extra.get('sim', {})}
+    sim = {
+        **_sim_params(config, scenario_path, names),
+        **MISSION_DEFAULTS['sim'],
+        **extra.get('sim', {}),
+    }
     commands = {
         'sim': NodeCommand(
             'quad_sim', 'quad_sim', 'quad_sim_node', params=sim, params_files=files
@@ -230,6 +245,7 @@ def _vehicle_params(
         'controller': {
             **common,
             'control_rate': float(config.control_rate),
+            **MISSION_DEFAULTS['controller'],
             **sync,
             # Plans are checked against the field and the obstacles (docs/security.md).
             'scenario_file': scenario_path,

@@ -29,6 +29,7 @@ from apf_mission.mission import (
     scenario_file,
     validate,
 )
+from apf_mission.mission_commands import MISSION_DEFAULTS, RECORDED_STREAM_RATE
 from apf_mission.mission_checks import (
     NODE_NUMBERS,
     OWNED_PARAMS,
@@ -218,8 +219,13 @@ def test_every_parameter_the_mission_sets_is_one_it_owns_or_a_vehicle_s_criterio
     for key, command in commands.items():
         if key == 'recorder':
             continue
-        given = set(command.params) - criteria
+        given = set(command.params) - criteria - set(MISSION_DEFAULTS.get(key, {}))
         assert given <= set(OWNED_PARAMS[key]), (key, given - set(OWNED_PARAMS[key]))
+    # The mission's defaults are the user's to override, not the mission's to refuse.
+    config = MissionConfig(node_params={'controller': {'reference_rate': 50.0}})
+    commands = node_commands(config, scenario_file(None), Path('b.mcap'))
+    assert commands['controller'].params['reference_rate'] == 50.0
+    assert commands['sim'].params['rotor_speeds_rate'] == RECORDED_STREAM_RATE
 
 
 def test_a_fleet_vehicle_s_parameters_may_not_set_what_the_mission_sets(tmp_path, bag):

@@ -86,6 +86,15 @@ PARAMS = (
         max=1000.0,
         unit='Hz',
     ),
+    ParamSpec(
+        'reference_rate',
+        1000.0,
+        'quad/reference at most this often, in sim time (by stamp: the command of each '
+        'period of 1 / reference_rate has its reference)',
+        min=0.1,
+        max=1000.0,
+        unit='Hz',
+    ),
     ParamSpec('wait_for_plan', True, 'send no command before the first plan', dynamic=True),
     # The trajectory limits: set at run time, a trajectory in flight is replanned with them.
     *specs_from(TrajectoryLimits),
@@ -329,6 +338,8 @@ class ControllerNode(Node):
         self.params = p = declare_parameters(self, PARAMS, self._on_parameters)
         world, evasion, position, attitude = self._build_core(p)
         self._control_period = 1.0 / p['control_rate']
+        self._reference_period_ns = round(1e9 / p['reference_rate'])
+        self._reference_slot: int | None = None  # stamp // reference period, last published
         self._last_control_stamp: float | None = None
         self._last_control_ns: int | None = None
         # Lockstep replans (replan_sync): the planner's answers, the plans held for their
@@ -741,10 +752,13 @@ class ControllerNode(Node):
         cmd.velocity = [float(w) for w in speeds]
         self._cmd_pub.publish(cmd)
         self.commands_sent += 1
-        ref = self._ref_msg
-        ref.header.stamp = stamp
-        fill_trajectory_point(ref.points[0], result.reference, 0.0)
-        self._ref_pub.publish(ref)
+        slot = _ns(stamp) // self._reference_period_ns
+        if slot != self._reference_slot:  # the first command of each reference period
+            self._reference_slot = slot
+            ref = self._ref_msg
+            ref.header.stamp = stamp
+            fill_trajectory_point(ref.points[0], result.reference, 0.0)
+            self._ref_pub.publish(ref)
         self._publish_trajectory()
 
     def _publish_trajectory(self) -> None:

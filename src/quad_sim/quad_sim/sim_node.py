@@ -184,6 +184,8 @@ class SimNode(Node):
         self.steps_per_period = max(1, round(1.0 / (p['odom_rate'] * p['physics_step'])))
         self.period_ns = self.steps_per_period * self.step_ns
         self.period = self.period_ns * 1e-9
+        self.rotor_speeds_period_ns = round(1e9 / p['rotor_speeds_rate'])
+        self._rotor_speeds_slot: int | None = None  # stamp // that period, last published
         self.vehicle: VehicleParams = vehicle  # the node's vehicle_file (each link has its own)
         vehicles = self._build_simulation(p, scenario, vehicle)
         if abs(self.period - 1.0 / p['odom_rate']) > 1e-9:
@@ -650,6 +652,11 @@ class SimNode(Node):
             for transform, s in zip(self._body_tfs, vectors, strict=True):
                 fill_body_transform(transform, stamp_ns, s)
             self.pub_tf.publish(self._tf)
+        # The first period of each rotor-speeds period, and t_0 each time it goes out.
+        slot = stamp_ns // self.rotor_speeds_period_ns
+        if slot == self._rotor_speeds_slot and stamp_ns != 0:
+            return
+        self._rotor_speeds_slot = slot
         for link, s in zip(self.links, vectors, strict=True):
             stamp_time(stamp_ns, link.rotors.header.stamp)
             link.rotors.velocity = s[13:17]

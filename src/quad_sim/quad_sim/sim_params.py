@@ -23,6 +23,15 @@ PARAMS = (
         unit='Hz',
     ),
     ParamSpec(
+        'rotor_speeds_rate',
+        1000.0,
+        'quad/rotor_speeds at most this often, in sim time (the odometry period of each '
+        '1 / rotor_speeds_rate has them)',
+        min=0.1,
+        max=1000.0,
+        unit='Hz',
+    ),
+    ParamSpec(
         'real_time_factor',
         1.0,
         'sim seconds per wall second; 0: as fast as possible',
