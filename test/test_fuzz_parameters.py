@@ -134,7 +134,7 @@ CASES: dict[str, Case] = {
         '/uav2',
         'max_speed:=1e9',
         named=('/uav2/quad_controller', 'max_speed'),
-    ),  # fmt: skip
+    ),
     'not one of the choices': node(PLANNER, '-p', 'method:=astar', named='method'),
     'a number for a bool': node(CONTROLLER, '-p', 'wait_for_plan:=2', named='wait_for_plan'),
     'a list for a string': node(PLANNER, '-p', 'frame_id:=[1, 2]', named='frame_id'),

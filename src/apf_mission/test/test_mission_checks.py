@@ -29,7 +29,6 @@ from apf_mission.mission import (
     scenario_file,
     validate,
 )
-from apf_mission.mission_commands import MISSION_DEFAULTS, RECORDED_STREAM_RATE
 from apf_mission.mission_checks import (
     NODE_NUMBERS,
     OWNED_PARAMS,
@@ -38,6 +37,7 @@ from apf_mission.mission_checks import (
     printable,
     ros_domain_id,
 )
+from apf_mission.mission_commands import MISSION_DEFAULTS, RECORDED_STREAM_RATE
 from apf_mission.mission_core import GoalCriteria, Limits
 from apf_mission.mission_printer import Printer as _Printer
 from apf_world.scenario import ScenarioError, paper_scenario
