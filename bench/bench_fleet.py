@@ -2,13 +2,15 @@
 
 Two parts, each with its own fields drawn from a seeded distribution:
 
-- **nodes** (the default): fleets of 1, 2, 4, 8 and 16 vehicles flown end to end as
-  `apf_mission` flies them (one simulator; a planner, a controller and a mission monitor
-  per vehicle; the recorder), in lockstep as fast as the machine allows. Per fleet: the
-  verdict, the flight's real-time factor (sim s per wall s), the wall time of the whole
-  run, the growth against one vehicle, and the CPU time of each kind of process (read
-  from /proc every 0.2 s while it runs), so that where the fleet stops scaling the
-  saturated process is named.
+- **nodes** (the default): fleets of 1, 2, 4, 8, 16 and 32 vehicles flown end to end
+  as `apf_mission` flies them (one simulator; one process each hosting every vehicle's
+  planner, controller or mission monitor; the recorder), in lockstep as fast as the
+  machine allows, with the bag. Per fleet: the verdict, the flight's real-time factor
+  (sim s per wall s), the wall time of the whole run, the CPU per vehicle per sim second
+  over the flight, and that CPU by kind of process (read from /proc every 0.2 s), so
+  that where the fleet stops scaling the process is named; then the issue's targets
+  (8 vehicles >= 2x real time, 16 >= 1x, 32 >= 0.5x, the CPU per vehicle per sim second
+  at 32 within 1.5x of that at 4), met or not.
 - **cores** (``--cores``): fleets of 2, 4 and 8 vehicles in four classes (a ring whose
   vehicles all fly to the opposite side, through the centre; random starts and goals
   among static obstacles; pairs swapping ends through obstacles; two vehicles meeting
@@ -20,7 +22,7 @@ Two parts, each with its own fields drawn from a seeded distribution:
 No peer flies a fleet with potential fields (RotorPy, PythonRobotics: one vehicle), so
 the baseline is the same code without its tie-break.
 
-    python bench/bench_fleet.py [--sizes 1 2 4 8 16] [--seed N] [--runs N]
+    python bench/bench_fleet.py [--sizes 1 2 4 8 16 32] [--seed N] [--runs N]
     python bench/bench_fleet.py --cores [--fields N] [--seed N] [--jobs N]
 """
 
@@ -34,7 +36,6 @@ import platform
 import statistics
 import sys
 import tempfile
-import threading
 import time
 from pathlib import Path
 
@@ -193,57 +194,50 @@ def _cpu_seconds(pid: int) -> float | None:
     return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
 
 
-class CpuSampler:
-    """The CPU time of every descendant process of this one, by kind, sampled every
-    SAMPLE_PERIOD (a process's last sample before it ends: up to that much is missed)."""
+class FlightCpu:
+    """The CPU time of each process of a mission over its flight: read from /proc every
+    SAMPLE_PERIOD from the runner's tick (``MissionConfig.on_tick``), from the first look
+    with sim time past 0 to the last one while sim time still advanced, so the processes'
+    imports, start-up and stop are left out. The runner (this process, with its
+    in-process monitors) counts as one more kind."""
 
     def __init__(self) -> None:
-        self.last: dict[int, tuple[str, float]] = {}
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._run, daemon=True)
+        self.start: tuple[float, dict[int, tuple[str, float]]] | None = None
+        self.end: tuple[float, dict[int, tuple[str, float]]] | None = None
+        self._next = 0.0
 
-    def __enter__(self) -> CpuSampler:
-        self._thread.start()
-        return self
+    def on_tick(self, monitor, processes: dict) -> None:
+        now = time.monotonic()
+        if now < self._next:
+            return
+        self._next = now + SAMPLE_PERIOD
+        sim = monitor.progress().sim_time
+        if sim is None or sim <= 0.0:
+            return
+        cpu = {}
+        for pid, fallback in [(os.getpid(), 'runner')] + [
+            (p.pid, p.name) for p in processes.values()
+        ]:
+            seconds = _cpu_seconds(pid)
+            if seconds is not None:
+                cpu[pid] = (
+                    (_process_kind(pid) if pid != os.getpid() else None) or fallback,
+                    seconds,
+                )
+        if self.start is None:
+            self.start = (sim, cpu)
+        elif sim > (self.end or self.start)[0]:
+            self.end = (sim, cpu)
 
-    def __exit__(self, *_exc) -> None:
-        self._stop.set()
-        self._thread.join()
-
-    def _descendants(self) -> list[int]:
-        parents: dict[int, int] = {}
-        for entry in Path('/proc').iterdir():
-            if entry.name.isdigit():
-                try:
-                    stat = (entry / 'stat').read_text().rsplit(')', 1)[1].split()
-                except OSError:
-                    continue
-                parents[int(entry.name)] = int(stat[1])
-        mine, found = {os.getpid()}, []
-        changed = True
-        while changed:
-            changed = False
-            for pid, parent in parents.items():
-                if parent in mine and pid not in mine:
-                    mine.add(pid)
-                    found.append(pid)
-                    changed = True
-        return found
-
-    def _run(self) -> None:
-        while not self._stop.wait(SAMPLE_PERIOD):
-            for pid in self._descendants():
-                kind = _process_kind(pid)
-                cpu = _cpu_seconds(pid)
-                if kind is not None and cpu is not None:
-                    self.last[pid] = (kind, cpu)
-
-    def by_kind(self) -> dict[str, tuple[int, float, float]]:
-        """kind -> (processes, total CPU s, the busiest one's CPU s)."""
-        out: dict[str, list[float]] = {}
-        for kind, cpu in self.last.values():
-            out.setdefault(kind, []).append(cpu)
-        return {k: (len(v), sum(v), max(v)) for k, v in out.items()}
+    def by_kind(self) -> tuple[float, dict[str, float]]:
+        """(sim s between the two looks, kind -> CPU s over them)."""
+        if self.start is None or self.end is None:
+            return 0.0, {}
+        out: dict[str, float] = {}
+        for pid, (kind, seconds) in self.end[1].items():
+            before = self.start[1].get(pid, (kind, seconds))[1]
+            out[kind] = out.get(kind, 0.0) + seconds - before
+        return self.end[0] - self.start[0], out
 
 
 def fly_nodes(raw: dict, folder: Path) -> dict:
@@ -253,18 +247,20 @@ def fly_nodes(raw: dict, folder: Path) -> dict:
     path = folder / f'{raw["name"]}.yaml'
     path.write_text(yaml.safe_dump(raw))
     started = time.monotonic()
-    with CpuSampler() as sampler:
-        result = run_mission(
-            MissionConfig(
-                scenario_path=path,
-                bag_directory=folder,
-                plots=False,
-                quiet=True,
-                limits=Limits(sim_time=120.0, wall_time=1800.0),
-            )
+    flight_cpu = FlightCpu()
+    result = run_mission(
+        MissionConfig(
+            scenario_path=path,
+            bag_directory=folder,
+            plots=False,
+            quiet=True,
+            limits=Limits(sim_time=120.0, wall_time=3600.0),
+            on_tick=flight_cpu.on_tick,
         )
+    )
     total = time.monotonic() - started
     flight_wall = result.sim_time / result.real_time_factor if result.real_time_factor else None
+    sampled, cpu = flight_cpu.by_kind()
     return {
         'outcome': result.outcome.value,
         'reason': result.reason,
@@ -272,8 +268,14 @@ def fly_nodes(raw: dict, folder: Path) -> dict:
         'flight_wall': flight_wall,
         'rtf': result.real_time_factor,
         'total': total,
-        'cpu': sampler.by_kind(),
+        'cpu_sim': sampled,
+        'cpu': cpu,
+        'processes': len(result.node_exit_codes),
     }
+
+
+KINDS = ('quad_sim_node', 'apf_planner_node', 'quad_controller_node', 'mission_monitor_node',
+         'apf_record', 'runner')  # fmt: skip
 
 
 def run_nodes(sizes: list[int], seed: int, runs: int) -> int:
@@ -292,57 +294,54 @@ def run_nodes(sizes: list[int], seed: int, runs: int) -> int:
                 print(
                     f'  {n:2d} vehicles, run {r + 1}: {out["outcome"]}{why}, '
                     f'{out["sim_time"]:.1f} s of sim time, flight '
-                    f'{out["rtf"] or 0.0:.2f}x, {out["total"]:.1f} s in all',
+                    f'{out["rtf"] or 0.0:.2f}x, {out["total"]:.1f} s in all, '
+                    f'{out["processes"]} processes, load average {os.getloadavg()[0]:.1f}',
                     flush=True,
                 )
     print()
     print(
-        '| vehicles | verdicts | flight real-time factor | flight wall per sim s | '
-        'whole run wall | CPU per sim s: simulator / planners / controllers / monitors / '
-        'recorder |'
+        '| vehicles | verdicts | flight real-time factor | whole run wall | CPU per vehicle '
+        'per sim s | CPU per sim s: simulator / planners / controllers / monitors / recorder '
+        '/ runner |'
     )
     print('| --- | --- | --- | --- | --- | --- |')
-    base = None
+    per_vehicle = {}
     for n in sizes:
         # Figures per sim second need a flight: a run that never started has none.
-        outs = [o for m, o in rows if m == n and o['sim_time'] > 0.0] or [
+        outs = [o for m, o in rows if m == n and o['cpu_sim'] > 0.0] or [
             o for m, o in rows if m == n
         ]
         rtf = statistics.median(o['rtf'] or 0.0 for o in outs)
-        per_sim = statistics.median(
-            (o['flight_wall'] or math.nan) / max(o['sim_time'], 1e-9) for o in outs
-        )
-        if base is None:
-            base = per_sim
         total = statistics.median(o['total'] for o in outs)
         verdicts = ', '.join(sorted({o['outcome'] for o in outs}))
-        cpu = []
-        for kind in ('quad_sim_node', 'apf_planner_node', 'quad_controller_node',
-                     'mission_monitor_node', 'apf_record'):  # fmt: skip
-            values = [o['cpu'].get(kind, (0, 0.0, 0.0))[1] / max(o['sim_time'], 1e-9)
-                      for o in outs]  # fmt: skip
-            cpu.append(f'{statistics.median(values):.3f}')
+        cpu = [
+            statistics.median(o['cpu'].get(kind, 0.0) / max(o['cpu_sim'], 1e-9) for o in outs)
+            for kind in KINDS
+        ]
+        per_vehicle[n] = statistics.median(
+            sum(o['cpu'].values()) / max(o['cpu_sim'], 1e-9) / n for o in outs
+        )
         print(
-            f'| {n} | {verdicts} | {rtf:.2f}x | {per_sim:.3f} s ({per_sim / base:.1f}x one '
-            f'vehicle) | {total:.1f} s | {" / ".join(cpu)} s |'
+            f'| {n} | {verdicts} | {rtf:.2f}x | {total:.1f} s | {per_vehicle[n]:.3f} s | '
+            f'{" / ".join(f"{c:.3f}" for c in cpu)} s |'
         )
     print()
     print(
-        'CPU is the sum over the processes of a kind, in CPU seconds per sim second; the '
-        'simulator is one process, so above 1.0 CPU s per wall s it is the bottleneck: '
-        'its share is CPU per sim s x the real-time factor.'
+        'CPU: seconds of CPU per second of sim time, over the flight (from the first look '
+        'with sim time past 0 to the last while it advanced; imports, start-up and stop '
+        'left out), summed over the processes of a kind; the runner is this process.'
     )
-    for n in sizes:
-        outs = [o for m, o in rows if m == n]
-        o = outs[len(outs) // 2]
-        wall = o['flight_wall'] or math.nan
-        busiest = max(o['cpu'].items(), key=lambda kv: kv[1][2], default=None)
-        if busiest:
-            kind, (count, _, top) = busiest
-            print(
-                f'  {n:2d} vehicles: the busiest process is a {kind} ({top:.1f} CPU s over a '
-                f'{wall:.1f} s flight; {count} of its kind)'
-            )
+    targets = {8: 2.0, 16: 1.0, 32: 0.5}
+    for n, target in targets.items():
+        got = [o['rtf'] or 0.0 for m, o in rows if m == n]
+        if got:
+            rtf = statistics.median(got)
+            print(f'  target {n} vehicles >= {target}x real time: {rtf:.2f}x '
+                  f'({"met" if rtf >= target else "not met"})')  # fmt: skip
+    if 4 in per_vehicle and 32 in per_vehicle:
+        ratio = per_vehicle[32] / per_vehicle[4]
+        print(f'  target CPU per vehicle per sim s at 32 within 1.5x of 4: {ratio:.2f}x '
+              f'({"met" if ratio <= 1.5 else "not met"})')  # fmt: skip
     return 0
 
 
@@ -413,7 +412,7 @@ def run_cores(fields: int, seed: int, jobs: int) -> int:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('--cores', action='store_true', help='the in-process part')
-    parser.add_argument('--sizes', type=positive_int, nargs='+', default=[1, 2, 4, 8, 16])
+    parser.add_argument('--sizes', type=positive_int, nargs='+', default=[1, 2, 4, 8, 16, 32])
     parser.add_argument('--runs', type=positive_int, default=1, help='nodes: runs per size')
     parser.add_argument('--fields', type=positive_int, default=5, help='cores: per class')
     parser.add_argument('--seed', type=int, default=2026)
