@@ -631,3 +631,41 @@ def test_the_launch_file_gives_its_nodes_the_domain_as_rcl_reads_it(monkeypatch,
         a.args for a in launch._nodes(None) if type(a).__name__ == 'SetEnvironmentVariable'
     ]
     assert ('ROS_DOMAIN_ID', '7') in settings
+
+
+def test_the_launch_file_flies_sixteen_vehicles_in_the_processes_apf_mission_starts(
+    monkeypatch, tmp_path
+):
+    """test/scenarios/fleet_lanes16.yaml through mission.launch.py: the five processes of
+    apf_mission's commands (each role's 16 nodes in one), and the launch ends by itself
+    once the monitors' process has said every vehicle's verdict."""
+    scenario = Path(__file__).parents[3] / 'test' / 'scenarios' / 'fleet_lanes16.yaml'
+    bag = tmp_path / 'lanes.mcap'
+    lines = []
+    launch = load_launch_file(
+        monkeypatch, {'scenario': str(scenario), 'bag': str(bag), 'record': 'true',
+                      'use_lockstep': 'true', 'rate': '0.0'}, lines,
+    )  # fmt: skip
+    actions = launch._nodes(None)
+    nodes = [a.kwargs for a in actions if type(a).__name__ == 'Node']
+    setup = validate(MissionConfig(scenario_path=scenario, bag=tmp_path / 'v.mcap'))
+    assert sorted(n['executable'] for n in nodes) == sorted(
+        c.executable for c in setup.commands.values()
+    )
+    assert len(nodes) == 5
+    names = [f'/uav{k}' for k in range(1, 17)]
+    for n in nodes:
+        if n['executable'] in ('apf_planner_node', 'quad_controller_node', 'mission_monitor_node'):
+            assert [a for a in n['arguments'] if a.startswith('/uav')] == names
+    exits, outputs = _handlers(actions, 'OnProcessExit'), _handlers(actions, 'OnProcessIO')
+    monitor = ('', 'mission_monitor_node')
+    for k in range(1, 16):
+        text = f'[INFO] [uav{k}.mission_monitor]: mission reached: hovering\n'.encode()
+        outputs[monitor]['on_stderr'](_Event(text=text))
+    outputs[monitor]['on_stderr'](
+        _Event(text=b'[INFO] [uav16.mission_monitor]: mission reached: hovering\n')
+    )
+    (stop,) = exits[monitor]['on_exit'](_Event(0), None)
+    assert type(stop).__name__ == 'EmitEvent'
+    assert lines[-1] == ('info', 'mission reached: all 16 vehicles reached')
+    assert launch._ENDING.status() == 0
