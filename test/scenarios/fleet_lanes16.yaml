@@ -1,6 +1,6 @@
 # Sixteen vehicles in sixteen lanes 1.5 m apart, each flying 8 m along its lane, every
 # other one the other way: the fleet that mission.launch.py and apf_mission fly at scale
-# (docs/mission.md, 'A fleet's cost'; test/test_system_fleet.py).
+# (docs/mission.md, 'A fleet's cost'; src/apf_mission/test/test_fleet_mission.py).
 name: fleet_lanes16
 field:
   size: [12.0, 25.0]

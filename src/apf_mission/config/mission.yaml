@@ -20,6 +20,7 @@
     lockstep_timeout: 5.0     # wall s before holding the last command
     real_time_factor: 0.0     # as fast as the machine allows; 1.0 to watch it live
     odom_rate: 50.0           # the lockstep period: one command per odometry message
+    rotor_speeds_rate: 10.0   # only the bag takes them (docs/mission.md, 'A fleet's cost')
     # Sim time holds at 0 until each of these nodes subscribes to the topic (node:topic):
     # then the recorder, the controller, the planner and the monitor see the flight from
     # t = 0, whatever order they were started in.
@@ -42,6 +43,7 @@
 /**/quad_controller:
   ros__parameters:
     control_rate: 50.0        # equal to the simulator's odom_rate in lockstep
+    reference_rate: 10.0      # quad/reference: only the bag takes it
     replan_sync: true         # switch to a plan exactly at its stamp, awaiting the planner
     scenario_file: ''         # plans must keep clear of its field and static obstacles
 
