@@ -47,6 +47,15 @@ SPIN_SLICE = 0.05  # wall s one spin may block before the stop request is looked
 # a millisecond in Python, far more than writing a message, and a mission's lockstep
 # sends six messages every few milliseconds.
 BATCH_PERIOD = 0.02
+# Per recorded topic, up to MAX_BATCH_PERIOD: a wake-up's wait set and its catching-up
+# look at every topic, so a fleet's recorder (about 15 topics per vehicle) gathers longer.
+BATCH_PER_TOPIC = 0.0005
+MAX_BATCH_PERIOD = 0.25
+
+
+def batch_period(topics: int) -> float:
+    """Wall s the recorder gathers messages for after a wake-up that wrote some."""
+    return min(max(BATCH_PERIOD, BATCH_PER_TOPIC * topics), MAX_BATCH_PERIOD)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -251,7 +260,7 @@ def _record(args: argparse.Namespace, context: Context, stop_requested: list[int
                 executor.spin_once(timeout_sec=SPIN_SLICE)
                 if node.message_count != before:
                     # Let the next messages gather: the next wake-up takes them together.
-                    time.sleep(BATCH_PERIOD)
+                    time.sleep(batch_period(len(node.recorded_topics)))
                 if deadline is not None and time.monotonic() >= deadline:
                     break
         if stop_requested and node.failed is None and args.stop_grace > 0:

@@ -59,3 +59,13 @@ def test_a_topic_found_at_the_stop_gets_the_whole_grace():
     took = grace(node, total=0.6)
     assert 0.6 <= took < 1.0
     assert grace(FakeRecorder(messages_for=0.0), total=0.6) < 0.3  # without it: quiet
+
+
+def test_the_recorder_gathers_longer_the_more_topics_it_records():
+    """A wake-up looks at every topic: 20 ms for a mission's few, longer for a fleet's
+    many, and never more than MAX_BATCH_PERIOD."""
+    from apf_bag.record_cli import BATCH_PERIOD, MAX_BATCH_PERIOD, batch_period
+
+    assert batch_period(0) == batch_period(16) == BATCH_PERIOD
+    assert BATCH_PERIOD < batch_period(120) < batch_period(240) < MAX_BATCH_PERIOD
+    assert batch_period(100_000) == MAX_BATCH_PERIOD
