@@ -181,6 +181,18 @@ CASES: dict[str, Case] = {
     'a seed of 2**63': node(SIM, '-p', f'wind_seed:={2**63}', named='wind_seed'),
     'a seed of 2**32': node(SIM, '-p', f'wind_seed:={2**32}', named='wind_seed'),
     'a seed of 7.5': node(SIM, '-p', 'wind_seed:=7.5', named='wind_seed'),
+    'lidar a number': node(SIM, '-p', 'lidar:=2', named='lidar'),
+    'lidar beams negative': node(SIM, '-p', 'lidar_beams:=-3', named='lidar_beams'),
+    'lidar beams 2**63': node(SIM, '-p', f'lidar_beams:={2**63}', named='lidar_beams'),
+    'lidar beams a float': node(SIM, '-p', 'lidar_beams:=90.5', named='lidar_beams'),
+    'lidar range 1e308': node(SIM, '-p', 'lidar_range:=1e308', named='lidar_range'),
+    'lidar range nan': node(SIM, '-p', 'lidar_range:=nan', named='lidar_range'),
+    'lidar rate 1e6': node(SIM, '-p', 'lidar_rate:=1.0e6', named='lidar_rate'),
+    'lidar rate an integer': node(SIM, '-p', 'lidar_rate:=10', named='lidar_rate'),
+    'lidar noise -5': node(SIM, '-p', 'lidar_noise:=-5.0', named='lidar_noise'),
+    'lidar dropout 1': node(SIM, '-p', 'lidar_dropout:=1.0', named='lidar_dropout'),
+    'lidar seed 2**32': node(SIM, '-p', f'lidar_seed:={2**32}', named='lidar_seed'),
+    'lidar seed a string': node(SIM, '-p', 'lidar_seed:=seven', named='lidar_seed'),
     # the odometry sensor
     'odometry noise of 1e308': node(
         SIM, '-p', 'odom_position_noise:=1e308', named='odom_position_noise'

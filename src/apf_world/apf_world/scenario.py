@@ -44,6 +44,7 @@ from apf_world.scenario_values import (
     _plain_string,
     _vector,
 )
+from apf_world.sensing import Sensing, parse_sensing
 from apf_world.walls import WALL_NAMES, wall_gaps
 from quad_model.vehicle import DEFAULT_VEHICLE_RADIUS
 
@@ -171,6 +172,7 @@ class Scenario:
     # None: blocked cells are solid like obstacles (docs/maps.md).
     occupancy: Any = None
     air: Air = field(default_factory=Air)  # the simulator's aerodynamics and wind (apf_world.air)
+    sensing: Sensing = field(default_factory=Sensing)  # what the vehicle knows (apf_world.sensing)
     # What the controllers see of the state (apf_world.odometry; default: the exact state).
     odometry: OdometrySettings = field(default_factory=OdometrySettings)
 
@@ -246,7 +248,7 @@ class Scenario:
 
 _TOP_KEYS = {
     'name', 'field', 'map', 'unknown', 'start', 'goal', 'altitude', 'obstacles', 'planner',
-    'vehicles', 'aerodynamics', 'wind', 'odometry',
+    'vehicles', 'aerodynamics', 'wind', 'sensing', 'odometry',
 }  # fmt: skip
 UNKNOWN_CELLS = ('occupied', 'free')  # what a map's unknown cells are (``unknown:``)
 _VEHICLE_KEYS = {'name', 'start', 'goal', 'vehicle_file', 'parameters'}
@@ -603,6 +605,7 @@ def parse_scenario(raw: Any, base_dir: Path | None = None) -> Scenario:
         field_origin=origin,
         occupancy=occupancy,
         air=parse_air(raw),
+        sensing=parse_sensing(raw),
         odometry=parse_odometry(raw),
     )
 

@@ -56,12 +56,14 @@ from apf_common.settings import settings_of
 from apf_world.marker_cdr import MarkerDecodeError, read_marker_array
 from apf_world.markers import markers_stamp, world_obstacles
 from apf_world.scenario import ScenarioError, load_vehicle_scenario
+from apf_world.sensing import told_world
 from quad_controller.control import (
     NestedPDController,
     PositionGains,
     attitude_gains_from_poles,
 )
 from quad_controller.flight import FlightController, StepResult
+from quad_controller.frame_check import FrameCheck
 from quad_controller.plan_check import TOO_LONG, KnownWorld, PlanLimits, PlanRefusedError
 from quad_controller.reactive import EvasionSettings
 from quad_controller.synced_plans import SyncedPlans
@@ -270,31 +272,6 @@ def _ns(stamp: Any) -> int:
     return stamp.sec * 1_000_000_000 + stamp.nanosec
 
 
-class FrameCheck:
-    """Which frames a topic came in that were not the expected one: each is reported once,
-    so a publisher in the wrong frame gives one line, not one per message. A peer sending
-    a new frame id with every message gets :attr:`MAX_FRAMES` lines, then silence: the
-    set of frames seen stays bounded."""
-
-    MAX_FRAMES = 8
-
-    def __init__(self, topic: str, field: str, expected: str) -> None:
-        self.topic, self.field, self.expected = topic, field, expected
-        self.seen: set[str] = set()
-
-    def check(self, frame: str) -> str | None:
-        """The warning to log for a message in ``frame`` the first time; None otherwise."""
-        if frame == self.expected or frame in self.seen or len(self.seen) >= self.MAX_FRAMES:
-            return None
-        self.seen.add(frame)
-        last = len(self.seen) == self.MAX_FRAMES
-        return (
-            f'{self.topic} has {self.field} {frame[:100]!r}, expected {self.expected!r}: used '
-            'as is (map -> odom is taken as the identity; warned once per frame'
-            + (f', and this is the last: {self.MAX_FRAMES} frames seen)' if last else ')')
-        )
-
-
 def _duration(seconds: float) -> Duration:
     ns = max(0, round(seconds * 1e9))
     return Duration(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
@@ -336,6 +313,7 @@ class ControllerNode(Node):
         if 'use_sim_time' not in getattr(self, '_parameter_overrides', {}):
             self.set_parameters([Parameter('use_sim_time', Parameter.Type.BOOL, True)])
         self.params = p = declare_parameters(self, PARAMS, self._on_parameters)
+        self._told: frozenset[str] | None = None  # on the scans: the vehicles it is told of
         world, evasion, position, attitude = self._build_core(p)
         self._control_period = 1.0 / p['control_rate']
         self._reference_period_ns = round(1e9 / p['reference_rate'])
@@ -467,6 +445,10 @@ class ControllerNode(Node):
                 scenario = load_vehicle_scenario(p['scenario_file'] or None, self.get_namespace())
             except ScenarioError as err:
                 raise ParameterError(f'parameter scenario_file: {err}') from None
+            if scenario.sensing.lidar:  # on the scans: told nothing but the other vehicles
+                scenario = told_world(scenario)
+                self._told = frozenset(o.name for o in scenario.obstacles)
+                limits = self._limits()
         if p['plan_world_check']:
             world = KnownWorld(scenario, radius)
         evasion = None
@@ -488,7 +470,10 @@ class ControllerNode(Node):
         return EvasionSettings.for_scenario(scenario, radius, p['max_speed'], **given)
 
     def _limits(self) -> TrajectoryLimits:
-        return TrajectoryLimits(**{name: self.params[name] for name in LIMIT_PARAMS}).validated()
+        limits = TrajectoryLimits(**{name: self.params[name] for name in LIMIT_PARAMS})
+        if self._told is not None:  # no obstacle known to give a corner room
+            limits = replace(limits, open_corner_tolerance=limits.corner_tolerance)
+        return limits.validated()
 
     def _on_parameters(self, changed: dict[str, Any]) -> None:
         """Run-time changes: new trajectory limits replan the flight now; wait_for_plan and
@@ -584,7 +569,10 @@ class ControllerNode(Node):
         if stamp is None:
             return
         obstacles = world_obstacles(msg)
-        self.core.set_obstacles(stamp, obstacles)
+        if self._told is None:
+            self.core.set_obstacles(stamp, obstacles)
+        else:  # on the scans: of the world's markers, only the other vehicles
+            self.core.set_obstacles(stamp, tuple(o for o in obstacles if o.name in self._told))
         if self.sync is not None:
             self.sync.world(round(stamp * 1e9), any(o.is_moving for o in obstacles))
             if self.sync.held is not None:

@@ -9,6 +9,11 @@ import math
 from apf_common.limits import (
     MAX_ATTITUDE_NOISE,
     MAX_FIELD_SIDE,
+    MAX_LIDAR_BEAMS,
+    MAX_LIDAR_DROPOUT,
+    MAX_LIDAR_NOISE,
+    MAX_LIDAR_RANGE,
+    MAX_LIDAR_RATE,
     MAX_ODOMETRY_DELAY,
     MAX_ODOMETRY_RATE,
     MAX_POSITION_NOISE,
@@ -173,6 +178,39 @@ PARAMS = (
         min=FROM_SCENARIO_SEED,
         max=MAX_SEED,
     ),
+    ParamSpec(
+        'lidar',
+        False,
+        "beyond the paper: publish each vehicle's 2D LiDAR scan (sensor_msgs/LaserScan on "
+        "scan, frame laser); false: as the scenario's sensing.mode says (lidar: published)",
+    ),
+    ParamSpec(
+        'lidar_beams', 0, "beams over a full turn; 0: the scenario's sensing.beams",
+        min=0, max=MAX_LIDAR_BEAMS,
+    ),
+    ParamSpec(
+        'lidar_range', 0.0, "the farthest return; 0: the scenario's sensing.range",
+        min=0.0, max=MAX_LIDAR_RANGE, unit='m',
+    ),
+    ParamSpec(
+        'lidar_rate', 0.0, "scans per second of sim time; 0: the scenario's sensing.rate",
+        min=0.0, max=MAX_LIDAR_RATE, unit='Hz',
+    ),
+    ParamSpec(
+        'lidar_noise', FROM_FILE,
+        "standard deviation of a return's Gaussian noise; negative: the scenario's sensing.noise",
+        min=FROM_FILE, max=MAX_LIDAR_NOISE, unit='m',
+    ),
+    ParamSpec(
+        'lidar_dropout', FROM_FILE,
+        "probability that a beam returns nothing; negative: the scenario's sensing.dropout",
+        min=FROM_FILE, max=MAX_LIDAR_DROPOUT,
+    ),
+    ParamSpec(
+        'lidar_seed', FROM_SCENARIO_SEED,
+        "the noise's and dropouts' seed; negative: the scenario's sensing.seed",
+        min=FROM_SCENARIO_SEED, max=MAX_SEED,
+    ),
     *(
         ParamSpec(
             name,
@@ -192,7 +230,7 @@ PARAMS = (
         min=FROM_SCENARIO_SEED,
         max=MAX_SEED,
     ),
-)
+)  # fmt: skip
 
 
 def simulated_air(p: dict, scenario: Scenario) -> Air:
