@@ -53,7 +53,7 @@ from apf_common.limits import MAX_VEHICLE_RADIUS
 from apf_common.node_main import WARN_THROTTLE_S, run_node
 from apf_common.params import FROM_FILE, ParameterError, ParamSpec, declare_parameters, specs_from
 from apf_common.settings import settings_of
-from apf_world.flight_settings import DISTURBANCE_REJECTIONS
+from apf_world.marker_cdr import MarkerDecodeError, read_marker_array
 from apf_world.markers import markers_stamp, world_obstacles
 from apf_world.scenario import ScenarioError, load_vehicle_scenario
 from apf_world.sensing import told_world
@@ -64,6 +64,7 @@ from quad_controller.control import (
     attitude_gains_from_poles,
 )
 from quad_controller.flight import FlightController, StepResult
+from quad_controller.frame_check import FrameCheck
 from quad_controller.plan_check import TOO_LONG, KnownWorld, PlanLimits, PlanRefusedError
 from quad_controller.reactive import EvasionSettings
 from quad_controller.synced_plans import SyncedPlans
@@ -85,6 +86,15 @@ PARAMS = (
         100.0,
         'control loop rate, in sim time (odometry is decimated to it)',
         min=1.0,
+        max=1000.0,
+        unit='Hz',
+    ),
+    ParamSpec(
+        'reference_rate',
+        1000.0,
+        'quad/reference at most this often, in sim time (by stamp: the command of each '
+        'period of 1 / reference_rate has its reference)',
+        min=0.1,
         max=1000.0,
         unit='Hz',
     ),
@@ -137,7 +147,7 @@ PARAMS = (
         rejections.FROM_SCENARIO,
         "beyond the paper, added to eq. 11: none (the paper's PD), integral, observer; "
         "scenario: the scenario_file's controller.disturbance_rejection, else none",
-        choices=(rejections.FROM_SCENARIO, *DISTURBANCE_REJECTIONS),
+        choices=(rejections.FROM_SCENARIO, *rejections.DISTURBANCE_REJECTIONS),
     ),
     *specs_from(rejections.DisturbanceSettings, 'disturbance_'),
     ParamSpec(
@@ -271,31 +281,6 @@ def _ns(stamp: Any) -> int:
     return stamp.sec * 1_000_000_000 + stamp.nanosec
 
 
-class FrameCheck:
-    """Which frames a topic came in that were not the expected one: each is reported once,
-    so a publisher in the wrong frame gives one line, not one per message. A peer sending
-    a new frame id with every message gets :attr:`MAX_FRAMES` lines, then silence: the
-    set of frames seen stays bounded."""
-
-    MAX_FRAMES = 8
-
-    def __init__(self, topic: str, field: str, expected: str) -> None:
-        self.topic, self.field, self.expected = topic, field, expected
-        self.seen: set[str] = set()
-
-    def check(self, frame: str) -> str | None:
-        """The warning to log for a message in ``frame`` the first time; None otherwise."""
-        if frame == self.expected or frame in self.seen or len(self.seen) >= self.MAX_FRAMES:
-            return None
-        self.seen.add(frame)
-        last = len(self.seen) == self.MAX_FRAMES
-        return (
-            f'{self.topic} has {self.field} {frame[:100]!r}, expected {self.expected!r}: used '
-            'as is (map -> odom is taken as the identity; warned once per frame'
-            + (f', and this is the last: {self.MAX_FRAMES} frames seen)' if last else ')')
-        )
-
-
 def _duration(seconds: float) -> Duration:
     ns = max(0, round(seconds * 1e9))
     return Duration(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
@@ -340,6 +325,8 @@ class ControllerNode(Node):
         self._told: frozenset[str] | None = None  # on the scans: the vehicles it is told of
         world, evasion, position, attitude = self._build_core(p)
         self._control_period = 1.0 / p['control_rate']
+        self._reference_period_ns = round(1e9 / p['reference_rate'])
+        self._reference_slot: int | None = None  # stamp // reference period, last published
         self._last_control_stamp: float | None = None
         self._last_control_ns: int | None = None
         # Lockstep replans (replan_sync): the planner's answers, the plans held for their
@@ -350,6 +337,7 @@ class ControllerNode(Node):
         self.commands_sent = 0
         self.odometry_received = 0
         self.odometry_undecodable = 0  # quad/odom messages that were not an Odometry's bytes
+        self.worlds_undecodable = 0  # world/obstacles messages that were not a MarkerArray's
         self.plans_taken = 0  # plans flown (logged throttled, with this count)
         self.limit_sets = 0  # run-time sets of the trajectory limits (the parameter service)
         # The vehicle's own frames carry its namespace, as the simulator names them
@@ -416,6 +404,7 @@ class ControllerNode(Node):
                 topics.WORLD_OBSTACLES,
                 self._on_world,
                 qos.LATCHED_STREAM if self.sync is not None else qos.LATCHED,
+                raw=True,  # read from its bytes (apf_world.marker_cdr): a fleet's, every period
             )
         # The stale-odometry check, on the node's clock (sim time): it fires while /clock
         # advances, also when odometry has stopped.
@@ -459,8 +448,7 @@ class ControllerNode(Node):
         )  # fmt: skip
         world = scenario = None
         radius = vehicle_radius(vehicle, p['vehicle_radius'])
-        by_scenario = p['disturbance_rejection'] == rejections.FROM_SCENARIO
-        if p['plan_world_check'] or p['evasion'] or by_scenario:
+        if p['plan_world_check'] or p['evasion'] or rejections.scenario_decides(p):
             try:
                 # A fleet's controller: its vehicle's world, the others as moving obstacles.
                 scenario = load_vehicle_scenario(p['scenario_file'] or None, self.get_namespace())
@@ -472,8 +460,7 @@ class ControllerNode(Node):
                 limits = self._limits()
         if p['plan_world_check']:
             world = KnownWorld(scenario, radius)
-        given = scenario.controller.disturbance_rejection if scenario is not None else None
-        rejection = rejections.settings_from_parameters(p, given)
+        rejection = rejections.settings_from_parameters(p, scenario)
         controller = NestedPDController(
             vehicle, position, attitude, max_tilt=p['max_tilt'], disturbance=rejection
         )
@@ -578,9 +565,19 @@ class ControllerNode(Node):
         )
         self._publish_trajectory()
 
-    def _on_world(self, msg: MarkerArray) -> None:
+    def _on_world(self, msg: bytes | MarkerArray) -> None:
         """The obstacles now, with their velocities and the message's stamp: the reactive
         layer carries them to each odometry stamp."""
+        if isinstance(msg, bytes):
+            try:
+                msg = read_marker_array(msg)
+            except MarkerDecodeError as err:
+                self.worlds_undecodable += 1
+                self.get_logger().warning(
+                    f'{topics.WORLD_OBSTACLES}: {err}: ignored ({self.worlds_undecodable} so far)',
+                    throttle_duration_sec=WARN_THROTTLE_S,
+                )
+                return
         stamp = markers_stamp(msg)
         if stamp is None:
             return
@@ -756,10 +753,13 @@ class ControllerNode(Node):
         cmd.velocity = [float(w) for w in speeds]
         self._cmd_pub.publish(cmd)
         self.commands_sent += 1
-        ref = self._ref_msg
-        ref.header.stamp = stamp
-        fill_trajectory_point(ref.points[0], result.reference, 0.0)
-        self._ref_pub.publish(ref)
+        slot = _ns(stamp) // self._reference_period_ns
+        if slot != self._reference_slot:  # the first command of each reference period
+            self._reference_slot = slot
+            ref = self._ref_msg
+            ref.header.stamp = stamp
+            fill_trajectory_point(ref.points[0], result.reference, 0.0)
+            self._ref_pub.publish(ref)
         self._publish_trajectory()
 
     def _publish_trajectory(self) -> None:

@@ -88,12 +88,17 @@ def chosen_settings(
     return DisturbanceSettings(rejection, **gains).validated()
 
 
-def settings_from_parameters(
-    parameters: Mapping[str, Any], scenario_rejection: str | None
-) -> DisturbanceSettings:
-    """The settings of a node's ``disturbance_*`` parameters (:func:`chosen_settings`)."""
+def scenario_decides(parameters: Mapping[str, Any]) -> bool:
+    """Whether a node's ``disturbance_rejection`` parameter leaves it to the scenario."""
+    return parameters['disturbance_rejection'] == FROM_SCENARIO
+
+
+def settings_from_parameters(parameters: Mapping[str, Any], scenario: Any) -> DisturbanceSettings:
+    """The settings of a node's ``disturbance_*`` parameters and its scenario
+    (``apf_world.scenario.Scenario`` or None; :func:`chosen_settings`)."""
+    given = None if scenario is None else scenario.controller.disturbance_rejection
     gains = {name: parameters[f'disturbance_{name}'] for name in settings_of(DisturbanceSettings)}
-    return chosen_settings(parameters['disturbance_rejection'], scenario_rejection, **gains)
+    return chosen_settings(parameters['disturbance_rejection'], given, **gains)
 
 
 class DisturbanceRejection:
