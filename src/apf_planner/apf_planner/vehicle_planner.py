@@ -1,19 +1,24 @@
 """One vehicle's planner, as its planner node runs it (no ROS): the fleet's rules and the
 path it publishes.
 
-The fleet's rules (docs/fleet.md): each vehicle plans around the others as circle
-obstacles, except those that give way to it (with ``fleet_priority``, the vehicles
-listed after it: the tie-break) and one that crowds its position or its goal (a path
-could not start or end clear of it; the reactive layer keeps the two apart meanwhile).
-A plan whose path ends on an obstacle or a wall is published up to the point before.
+The fleet's rules (docs/planner.md, 'A fleet'): each vehicle plans around the others as
+circle obstacles, except those that give way to it (with ``fleet_priority``, the
+vehicles listed after it: the tie-break) and one that crowds its position or its goal (a
+path could not start or end clear of it; the reactive layer keeps the two apart
+meanwhile). A vehicle that meets one it gives way to in a passage too narrow for both
+plans to a retreat point off that vehicle's route instead of its goal, until it has
+passed (:mod:`apf_planner.give_way`). A plan whose path ends on an obstacle or a wall is
+published up to the point before.
 """
 
 from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
+from typing import Any
 
 import numpy as np
 
+from apf_planner.give_way import GiveWay
 from apf_planner.planner import PlanResult, plan
 from apf_world.scenario import Obstacle, PlannerSettings, Scenario
 
@@ -28,6 +33,18 @@ def given_way(names: Sequence[str], vehicle: str, priority: bool) -> frozenset[s
     if not priority:
         return frozenset()
     return frozenset(names[list(names).index(vehicle) + 1 :])
+
+
+def priority_goals(fleet: Scenario, vehicle: str, priority: bool) -> dict[str, np.ndarray]:
+    """The goals of the vehicles of ``fleet`` that ``vehicle`` gives way to (those it
+    plans around: all but the ones that give way to it), by name."""
+    names = [v.name for v in fleet.vehicles]
+    yielding = given_way(names, vehicle, priority)
+    return {
+        v.name: np.asarray(v.goal, dtype=float)
+        for v in fleet.vehicles
+        if v.name != vehicle and v.name not in yielding
+    }
 
 
 def crowds_an_end(other: Obstacle, ends: Iterable[np.ndarray], settings: PlannerSettings) -> bool:
@@ -57,9 +74,40 @@ def published_waypoints(result: PlanResult) -> np.ndarray:
     return result.waypoints[:-1] if result.collided else result.waypoints
 
 
+def plan_by_the_rules(
+    scenario: Scenario,
+    method: str,
+    position: np.ndarray,
+    obstacles: Sequence[Obstacle],
+    given_way: frozenset[str],
+    give_way: GiveWay | None,
+    **options: Any,
+) -> tuple[PlanResult, np.ndarray]:
+    """One vehicle's plan from ``position`` by the fleet's rules, and where it goes: to
+    the scenario's goal around ``obstacles`` (less the vehicles that give way to it and
+    those that crowd an end), or, when ``give_way`` says it must give way, to its retreat
+    point. ``options``: :func:`apf_planner.planner.plan`'s."""
+    goal = np.asarray(scenario.goal, dtype=float)
+
+    def towards(target: np.ndarray) -> PlanResult:
+        kept = planned_around(obstacles, given_way, (position, target), scenario.planner)
+        ahead = scenario.with_obstacles(kept).with_start(position).with_goal(target)
+        return plan(ahead, method, start=position, **options)
+
+    result = towards(goal)
+    if give_way is None:
+        return result, goal
+    target = give_way.target(position, goal, obstacles, result.waypoints)
+    if target is goal or np.array_equal(target, goal):
+        return result, goal
+    return towards(target), target
+
+
 class VehiclePlanner:
     """Plans for one vehicle of ``scenario`` (its own start and goal: the scenario of
-    ``Scenario.for_vehicle``) from where it is, around the obstacles as they are."""
+    ``Scenario.for_vehicle``) from where it is, around the obstacles as they are;
+    ``give_way``: the rule that turns it off the way of the vehicles it gives way to
+    (None: it never retreats)."""
 
     def __init__(
         self,
@@ -69,27 +117,30 @@ class VehiclePlanner:
         prediction_horizon: float = 0.0,
         prediction_speed: float = 0.0,
         given_way: frozenset[str] = frozenset(),
+        give_way: GiveWay | None = None,
     ) -> None:
         self.scenario = scenario
         self.method = method
         self.prediction_horizon = prediction_horizon
         self.prediction_speed = prediction_speed
         self.given_way = given_way
+        self.give_way = give_way
         self.plans = 0
 
     def plan(self, position: np.ndarray, obstacles: Iterable[Obstacle]) -> PlanResult:
         """A plan from ``position`` (x, y) around ``obstacles`` (by the fleet's rules)."""
-        scenario = self.scenario
-        ends = (position, scenario.goal)
-        kept = planned_around(obstacles, self.given_way, ends, scenario.planner)
         self.plans += 1
-        return plan(
-            scenario.with_obstacles(kept).with_start(position),
+        result, _ = plan_by_the_rules(
+            self.scenario,
             self.method,
-            start=position,
+            position,
+            tuple(obstacles),
+            self.given_way,
+            self.give_way,
             prediction_horizon=self.prediction_horizon,
             prediction_speed=self.prediction_speed,
         )
+        return result
 
     def waypoints(self, position: np.ndarray, obstacles: Iterable[Obstacle]) -> np.ndarray:
         """The published path of :meth:`plan` as waypoints (N, 3) at the scenario's
