@@ -6,7 +6,9 @@ cores as its nodes: the planner (``apf_planner.vehicle_planner``, method hybrid,
 prediction of moving obstacles) every ``REPLAN_PERIOD`` of sim time, around the other
 vehicles (circles of the collision radius, with their velocity) by the fleet's rules, as
 the planner node applies them: a vehicle on its start or goal left out, and with
-``priority`` only the vehicles listed before it; the controller core
+``priority`` only the vehicles listed before it, and with ``give_way`` the retreat of
+a vehicle that gives way in a passage too narrow for two (``apf_planner.give_way``); the
+controller core
 (``quad_controller.flight.FlightController``, with the reactive layer on every other
 vehicle) at 50 Hz; the simulator's core
 (``quad_sim.simulation.Simulation``) for each vehicle, with a contact between two
@@ -17,11 +19,12 @@ checks at every physics step). The goal counts as reached by the mission's rule
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
-from apf_planner.vehicle_planner import VehiclePlanner, given_way
+from apf_planner.give_way import GiveWay
+from apf_planner.vehicle_planner import VehiclePlanner, given_way, priority_goals
 from apf_world.scenario import Scenario
 from apf_world.world import World
 from quad_controller.lockstep import (
@@ -56,6 +59,8 @@ class FleetRun:
     vehicles: tuple[VehicleRun, ...]
     closest: float  # m, the smallest distance between two vehicles' centres
     end: float  # sim s
+    # (periods, vehicles, 3): every vehicle's position at every control period, m
+    track: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 3)), repr=False)
 
     @property
     def contacts(self) -> int:
@@ -71,9 +76,12 @@ class FleetRun:
         return sum(v.reached_at is None and v.contact is None for v in self.vehicles)
 
 
-def fly_fleet(scenario: Scenario, *, priority: bool = True, max_time: float = 90.0) -> FleetRun:
+def fly_fleet(
+    scenario: Scenario, *, priority: bool = True, max_time: float = 90.0, give_way: bool = True
+) -> FleetRun:
     """Fly the fleet of ``scenario`` in lockstep through the cores (see the module's
-    docstring); ``priority``: the planners' tie-break (``fleet_priority``)."""
+    docstring); ``priority``: the planners' tie-break (``fleet_priority``); ``give_way``:
+    the give-way rule."""
     params = load_vehicle_params(None)
     radius = vehicle_radius(params)
     names = [v.name for v in scenario.vehicles]
@@ -87,13 +95,21 @@ def fly_fleet(scenario: Scenario, *, priority: bool = True, max_time: float = 90
             prediction_horizon=PREDICTION_HORIZON,
             prediction_speed=PREDICTION_SPEED,
             given_way=given_way(names, spec.name, priority),
+            give_way=GiveWay(seen, priority_goals(scenario, spec.name, priority))
+            if give_way
+            else None,
         )
         flight = scenario_flight(seen, params, radius)
         vehicles.append(LockstepVehicle(spec.name, flight, sim, planner, goal=spec.goal))
     system = LockstepSystem(
         vehicles, LOCKSTEP, vehicle_radius=radius, repulsive_gain=scenario.planner.repulsive_gain
     )
-    system.run(max_time)
+    track = []
+    for _ in range(round(max_time / CONTROL_PERIOD)):
+        track.append([v.plant.state.position.copy() for v in vehicles])
+        system.step()
+        if system.done:
+            break
     runs = tuple(
         VehicleRun(
             v.name,
@@ -105,4 +121,5 @@ def fly_fleet(scenario: Scenario, *, priority: bool = True, max_time: float = 90
         )
         for v in vehicles
     )
-    return FleetRun(runs, system.closest, (system.period - 1) * CONTROL_PERIOD)
+    end = (system.period - 1) * CONTROL_PERIOD
+    return FleetRun(runs, system.closest, end, np.array(track))
