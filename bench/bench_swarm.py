@@ -50,8 +50,8 @@ from quad_model.vehicle import load_vehicle_params, vehicle_radius
 
 sys.path.insert(0, str(Path(__file__).parent))
 
-from bench_fleet import ROBOT_RADIUS, make_fleet  # noqa: E402
-from fleet_cores import fly_fleet  # noqa: E402
+from bench_fleet import ROBOT_RADIUS, make_fleet
+from fleet_cores import fly_fleet
 
 RADIUS = vehicle_radius(load_vehicle_params(None))  # m, the collision sphere
 MAX_SPEED = TrajectoryLimits().max_speed  # m/s, the controller's
@@ -177,8 +177,13 @@ def judge(raw: dict, times: np.ndarray, track: np.ndarray) -> dict:
         arrival = times[last_off[-1] + 1] if len(last_off) else times[0]
         straight = float(np.hypot(*(goals[i] - starts[i]))) / MAX_SPEED
         ratios.append(arrival / straight)
-    return {'reached': len(ratios), 'vehicles': n, 'contacts': int(hit.sum()), 'gap': gap,
-            'ratios': ratios}  # fmt: skip
+    return {
+        'reached': len(ratios),
+        'vehicles': n,
+        'contacts': int(hit.sum()),
+        'gap': gap,
+        'ratios': ratios,
+    }
 
 
 # --- the flights ------------------------------------------------------------------------------
@@ -202,23 +207,38 @@ def fly_orca(raw: dict) -> tuple[np.ndarray, np.ndarray]:
 
     scenario = parse_scenario(raw)
     sim = pyrvo.RVOSimulator(
-        ORCA_STEP, ORCA_NEIGHBOUR_DISTANCE, ORCA_MAX_NEIGHBOURS, ORCA_TIME_HORIZON,
-        ORCA_TIME_HORIZON_OBSTACLES, RADIUS, MAX_SPEED,
-    )  # fmt: skip
+        ORCA_STEP,
+        ORCA_NEIGHBOUR_DISTANCE,
+        ORCA_MAX_NEIGHBOURS,
+        ORCA_TIME_HORIZON,
+        ORCA_TIME_HORIZON_OBSTACLES,
+        RADIUS,
+        MAX_SPEED,
+    )
     for o in raw['obstacles']:
         if 'circle' in o:
             (cx, cy), r = o['circle']['center'], o['circle']['radius']
             r /= math.cos(math.pi / CIRCLE_SIDES)  # circumscribed
-            sim.add_obstacle([(cx + r * math.cos(a), cy + r * math.sin(a))
-                              for a in np.linspace(0, 2 * math.pi, CIRCLE_SIDES, endpoint=False)])  # fmt: skip
+            sim.add_obstacle(
+                [
+                    (cx + r * math.cos(a), cy + r * math.sin(a))
+                    for a in np.linspace(0, 2 * math.pi, CIRCLE_SIDES, endpoint=False)
+                ]
+            )
         else:
             vertices = [tuple(v) for v in o['polygon']]
-            area = sum(x0 * y1 - x1 * y0 for (x0, y0), (x1, y1) in
-                       zip(vertices, vertices[1:] + vertices[:1], strict=True))  # fmt: skip
+            area = sum(
+                x0 * y1 - x1 * y0
+                for (x0, y0), (x1, y1) in zip(vertices, vertices[1:] + vertices[:1], strict=True)
+            )
             sim.add_obstacle(vertices if area > 0 else vertices[::-1])
     w, h = raw['field']['size']
-    for box in (_box(-1, -1, w + 1, 0), _box(w, -1, w + 1, h + 1), _box(-1, h, w + 1, h + 1),
-                _box(-1, -1, 0, h + 1)):  # fmt: skip
+    for box in (
+        _box(-1, -1, w + 1, 0),
+        _box(w, -1, w + 1, h + 1),
+        _box(-1, h, w + 1, h + 1),
+        _box(-1, -1, 0, h + 1),
+    ):
         sim.add_obstacle(box)
     sim.process_obstacles()
     routes = []
@@ -232,7 +252,7 @@ def fly_orca(raw: dict) -> tuple[np.ndarray, np.ndarray]:
     steps = round(max_time(raw) / ORCA_STEP)
     track = np.zeros((steps + 1, len(routes), 2))
     for k in range(steps + 1):
-        for i, route in enumerate(routes):
+        for i in range(len(routes)):
             p = sim.get_agent_position(i)
             track[k, i] = (p.x, p.y)
         if k == steps:
@@ -277,25 +297,36 @@ def main(argv: list[str] | None = None) -> int:
     with multiprocessing.Pool(args.jobs) as pool:
         results = pool.map(_job, jobs, chunksize=1)
     print(f'({time.monotonic() - started:.0f} s)\n')
-    print('| field | vehicles | method | fields all reached | vehicles reached | contacts | '
-          'smallest gap | time / straight-line, median / max | wall per field |')  # fmt: skip
+    print(
+        '| field | vehicles | method | fields all reached | vehicles reached | contacts | '
+        'smallest gap | time / straight-line, median / max | wall per field |'
+    )
     print('| --- | --- | --- | --- | --- | --- | --- | --- | --- |')
-    keys = sorted({(k, len(r['vehicles'])) for k, _, r, _, _ in results},
-                  key=lambda kn: (['ring', 'corridor', 'bottleneck', 'random'].index(kn[0]), kn[1]))  # fmt: skip
+    keys = sorted(
+        {(k, len(r['vehicles'])) for k, _, r, _, _ in results},
+        key=lambda kn: (['ring', 'corridor', 'bottleneck', 'random'].index(kn[0]), kn[1]),
+    )
     for kind, n in keys:
         for method in ('cores', 'ORCA'):
-            rows = [(m, w) for k, me, r, m, w in results
-                    if k == kind and me == method and len(r['vehicles']) == n]  # fmt: skip
+            rows = [
+                (m, w)
+                for k, me, r, m, w in results
+                if k == kind and me == method and len(r['vehicles']) == n
+            ]
             full = sum(m['reached'] == m['vehicles'] for m, _ in rows)
             reached = sum(m['reached'] for m, _ in rows)
             ratios = [x for m, _ in rows for x in m['ratios']]
             ratio = f'{statistics.median(ratios):.2f} / {max(ratios):.2f}' if ratios else '-'
             wall = statistics.median(w for _, w in rows)
-            print(f'| {kind} | {n} | {method} | {full}/{len(rows)} | {reached}/{n * len(rows)} | '
-                  f'{sum(m["contacts"] for m, _ in rows)} | '
-                  f'{min(m["gap"] for m, _ in rows):.3f} m | {ratio} | {wall:.0f} s |')  # fmt: skip
-    print(f'\nsmallest gap: between two collision spheres ({RADIUS:.4f} m), centres less '
-          f'{2 * RADIUS:.4f} m; contacts: vehicles that touched another or an obstacle or wall.')  # fmt: skip
+            print(
+                f'| {kind} | {n} | {method} | {full}/{len(rows)} | {reached}/{n * len(rows)} | '
+                f'{sum(m["contacts"] for m, _ in rows)} | '
+                f'{min(m["gap"] for m, _ in rows):.3f} m | {ratio} | {wall:.0f} s |'
+            )
+    print(
+        f'\nsmallest gap: between two collision spheres ({RADIUS:.4f} m), centres less '
+        f'{2 * RADIUS:.4f} m; contacts: vehicles that touched another or an obstacle or wall.'
+    )
     return 0
 
 

@@ -44,9 +44,16 @@ from apf_common.node_main import WARN_THROTTLE_S, run_node, stop_requested
 from apf_common.params import FROM_FILE, ParameterError, ParamSpec, declare_parameters
 from apf_common.safe_yaml import excerpt
 from apf_common.untrusted import control_character
-from apf_planner.planner import PlanCancelled, PlanResult, plan
+from apf_planner.give_way import GiveWay
+from apf_planner.planner import PlanCancelled, PlanResult
 from apf_planner.replan_checks import ReplanChecks
-from apf_planner.vehicle_planner import given_way, planned_around, published_waypoints
+from apf_planner.vehicle_planner import (
+    given_way,
+    plan_by_the_rules,
+    planned_around,
+    priority_goals,
+    published_waypoints,
+)
 from apf_world.goals import goal_refusal
 from apf_world.map_messages import MAP_QOS, map_from_message
 from apf_world.markers import obstacle_marker, obstacles_from_markers, shape_marker, walls_marker
@@ -290,6 +297,7 @@ class PlannerNode(Node):
         scenario = fleet.for_vehicle(vehicle)
         names = [v.name for v in fleet.vehicles]
         self.given_way = given_way(names, vehicle, self.params['fleet_priority'])
+        goals = priority_goals(fleet, vehicle, self.params['fleet_priority'])
         if self.params['attractive_gain'] >= 0.0:
             settings = replace(scenario.planner, attractive_gain=self.params['attractive_gain'])
             scenario = replace(scenario, planner=settings)
@@ -309,6 +317,8 @@ class PlannerNode(Node):
                     )
             except ScenarioError as err:
                 raise ParameterError(f'parameter robot_radius: {err}') from None
+        # The fleet's give-way rule (apf_planner.give_way); a lone vehicle has none.
+        self.give_way = GiveWay(scenario, goals) if goals else None
         return scenario
 
     def resolved_map_topic(self, name: str) -> str:
@@ -454,6 +464,8 @@ class PlannerNode(Node):
         )
         if newly_known or moved:
             return 'obstacle sensed' if newly_known else 'obstacle moved'
+        if self.give_way is not None and self.give_way.yielding_to:
+            return 'giving way'  # until the other is through, whether it moves or not
         return None
 
     # --- replans in lockstep (replan_sync) ------------------------------------------------
@@ -539,12 +551,16 @@ class PlannerNode(Node):
         """Plan now and publish it, stamped ``stamp_ns`` (the time it takes effect; None:
         now); None when a stop (SIGINT/SIGTERM) came during the plan: the plan is given up
         at its next step, so the node stops promptly."""
-        scenario = self.current_scenario()
+        known = tuple(o for o, k in zip(self.world, self.known, strict=True) if k)
+        here = replace(self.scenario, start=self.position.copy(), goal=self.goal.copy())
         try:
-            result = plan(
-                scenario,
+            result, target = plan_by_the_rules(
+                here,
                 self.params['method'],
-                start=self.position,
+                self.position,
+                known,
+                self.given_way,
+                self.give_way,
                 should_stop=stop_requested,
                 prediction_horizon=self.params['prediction_horizon'],
                 prediction_speed=self.params['prediction_speed'],
@@ -560,7 +576,10 @@ class PlannerNode(Node):
             f'plan {self.plan_id} ({reason}): {result.status}, {result.path_length_m:.2f} m, '
             f'{len(result.local_minima)} local minima, {result.plan_time_s * 1e3:.1f} ms'
             + (f'; {result.failure} at {result.failure_point}' if result.failure else '')
-        )
+            + (f'; giving way to {", ".join(self.give_way.yielding_to)}: retreat to '
+               f'({target[0]:.2f}, {target[1]:.2f})' if self.give_way and self.give_way.yielding_to
+               else '')
+        )  # fmt: skip
         # Throttled when anyone may ask for it at will (a goal, a method: the reason's
         # count says how many so far); failures always, as every new goal replans.
         log = self.get_logger()
@@ -572,7 +591,7 @@ class PlannerNode(Node):
             log.info(text)
         stamp = self.get_clock().now() if stamp_ns is None else Time(nanoseconds=stamp_ns)
         self.path_pub.publish(self.path_message(waypoints, stamp.to_msg()))
-        self.marker_pub.publish(self.markers(scenario, result, stamp.to_msg()))
+        self.marker_pub.publish(self.markers(self.current_scenario(), result, stamp.to_msg()))
         for payload in plan_events(result):
             text = planner_events.encode(payload, self.plan_id, stamp.nanoseconds * 1e-9)
             self.event_pub.publish(String(data=text))
