@@ -22,7 +22,7 @@ is when it came there, over the straight-line time (distance / ``max_speed``).
 
     python bench/bench_swarm.py [--quick] [--seed N] [--jobs N] [--rings 4 8 16 32]
 
-The rings: N vehicles evenly on a circle (radius the larger of 4 m and 1.5 m x N / 2 pi,
+The rings: N vehicles evenly on a circle (radius the larger of 8 m and 1.5 m x N / 2 pi,
 so that neighbours start 1.5 m apart), each flying to the opposite point (RVO2's Circle
 example). The other classes are drawn from ``--seed``: corridors and random fleets as
 bench/bench_fleet.py draws them, bottlenecks here (a wall across the field with a gap
@@ -56,7 +56,8 @@ from fleet_cores import fly_fleet
 RADIUS = vehicle_radius(load_vehicle_params(None))  # m, the collision sphere
 MAX_SPEED = TrajectoryLimits().max_speed  # m/s, the controller's
 GOAL_TOLERANCE = 0.25  # m, the mission's (apf_common.contracts.hover.GoalCriteria)
-RING_SPACING = 1.5  # m between neighbours on a ring
+RING_SPACING = 1.5  # m between neighbours on a ring, at least
+RING_RADIUS = float(__import__('os').environ.get('RING_RADIUS', 8.0))  # m, at least
 # RVO2's Circle example scaled to the vehicle: its neighbour distance is 10 radii.
 ORCA_STEP = 0.1  # s
 ORCA_NEIGHBOUR_DISTANCE = 10.0 * RADIUS  # m
@@ -71,7 +72,7 @@ CIRCLE_SIDES = 32
 # --- fields -------------------------------------------------------------------------------
 def ring(n: int) -> dict:
     """``n`` vehicles on a ring, each flying to the opposite point."""
-    radius = max(4.0, RING_SPACING * n / (2.0 * math.pi))
+    radius = max(RING_RADIUS, RING_SPACING * n / (2.0 * math.pi))
     size = 2.0 * radius + 4.0
     c = size / 2.0
     vehicles = []
@@ -86,7 +87,7 @@ def ring(n: int) -> dict:
 def bottleneck(n: int, rng: np.random.Generator) -> dict:
     """A wall across a 12 x 8 m field with one gap that fits one vehicle; half the fleet
     on each side, each flying to the other side."""
-    gap = float(rng.uniform(0.95, 1.3))
+    gap = float(rng.uniform(0.9, 1.2))
     y = float(rng.uniform(2.5, 5.5))
     x0, x1 = 5.8, 6.2
     obstacles = [

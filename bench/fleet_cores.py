@@ -6,8 +6,9 @@ cores as its nodes: the planner (``apf_planner.vehicle_planner``, method hybrid,
 prediction of moving obstacles) every ``REPLAN_PERIOD`` of sim time, around the other
 vehicles (circles of the collision radius, with their velocity) by the fleet's rules, as
 the planner node applies them: a vehicle on its start or goal left out, and with
-``priority`` only the vehicles listed before it, and with ``give_way`` the retreat of
-a vehicle that gives way in a passage too narrow for two (``apf_planner.give_way``); the
+``priority`` only the vehicles listed before it, and with ``give_way`` the fleet's
+give-way rules (``apf_planner.give_way``: the retreat of a vehicle that gives way in a
+passage too narrow for two, the right-hand side rule of head-on meetings); the
 controller core
 (``quad_controller.flight.FlightController``, with the reactive layer on every other
 vehicle) at 50 Hz; the simulator's core
@@ -23,7 +24,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from apf_planner.give_way import GiveWay
+from apf_planner.give_way import GiveWay, KeepRight
 from apf_planner.vehicle_planner import VehiclePlanner, given_way, priority_goals
 from apf_world.scenario import Scenario
 from apf_world.world import World
@@ -81,7 +82,7 @@ def fly_fleet(
 ) -> FleetRun:
     """Fly the fleet of ``scenario`` in lockstep through the cores (see the module's
     docstring); ``priority``: the planners' tie-break (``fleet_priority``); ``give_way``:
-    the give-way rule."""
+    the give-way rules."""
     params = load_vehicle_params(None)
     radius = vehicle_radius(params)
     names = [v.name for v in scenario.vehicles]
@@ -98,6 +99,7 @@ def fly_fleet(
             give_way=GiveWay(seen, priority_goals(scenario, spec.name, priority))
             if give_way
             else None,
+            keep_right=KeepRight(speed=PREDICTION_SPEED) if give_way else None,
         )
         flight = scenario_flight(seen, params, radius)
         vehicles.append(LockstepVehicle(spec.name, flight, sim, planner, goal=spec.goal))

@@ -46,6 +46,7 @@ from apf_world.clearance import segment_clearance
 from apf_world.scenario import Obstacle, Scenario
 
 SAME_WAY = 0.5  # cos of the largest angle between two routes that go the same way
+STILL = 0.1  # m/s: another vehicle slower than this meets any heading head-on
 POCKET_BATCH = 512  # candidate retreat points measured at a time, nearest first
 
 
@@ -264,6 +265,72 @@ class GiveWay:
             if clear.any():
                 return cells[batch[int(np.argmax(clear))]].copy()
         return None
+
+
+@dataclass(frozen=True)
+class KeepRight:
+    """The side rule of the open field (docs/controller.md, 'Give-way and retreat'):
+    ORCA's right-hand convention for planners. Two vehicles that meet head-on (headings
+    within 60 degrees of opposite, or the other still) and would come within ``abreast``
+    of each other over ``horizon`` s (the other at its velocity, the vehicle at ``speed``
+    towards its goal) both pass their meeting point (the middle of their closest
+    approach) on their right: each plans around a disc of its own, ``disc`` in radius, on
+    its left of that point, its edge ``abreast / 2`` less the robot radius short of it.
+    Every vehicle applies it to every other, whoever gives way, so that where several
+    meet they turn about the meeting point the same way, and each keeps its side from
+    replan to replan."""
+
+    horizon: float = 4.0  # s
+    speed: float = 1.0  # m/s: the vehicle's own, towards its goal
+    passing_gap: float = GiveWaySettings.passing_gap
+    disc: float = 0.5  # m
+    # cos of the largest angle between the other's heading and the opposite of the own
+    # for a meeting to count as head-on (60 degrees)
+    head_on: float = 0.5
+
+    def discs(
+        self,
+        position: np.ndarray,
+        goal: np.ndarray,
+        vehicles: Iterable[Obstacle],
+        robot_radius: float,
+    ) -> tuple[Obstacle, ...]:
+        """The discs of the vehicle at ``position`` flying to ``goal`` among the other
+        ``vehicles``."""
+        to_goal = np.asarray(goal, dtype=float) - position
+        distance = math.hypot(*to_goal)
+        if distance < 1e-9:
+            return ()
+        u = to_goal / distance
+        own = u * self.speed
+        out = []
+        for o in vehicles:
+            abreast = robot_radius + float(o.radius) + self.passing_gap
+            p = o.center - position
+            w = np.asarray(o.velocity, dtype=float)[:2] - own
+            w2 = float(w @ w)
+            if w2 < 1e-12:
+                continue
+            t = min(max(-float(p @ w) / w2, 0.0), self.horizon)
+            if t <= 0.0 or math.hypot(*(p + w * t)) >= abreast:
+                continue  # moving apart, or passing clear
+            v = np.asarray(o.velocity, dtype=float)[:2]
+            speed = math.hypot(*v)
+            if speed > STILL and -float(v @ u) / speed < self.head_on:
+                continue  # crossing, not head-on: the planner's prediction handles it
+            meeting = position + 0.5 * (own * t + p + v * t)
+            left = np.array([-u[1], u[0]])
+            shift = self.disc + max(0.0, 0.5 * abreast - robot_radius)
+            out.append(
+                Obstacle(
+                    f'{o.name}/keep_right',
+                    o.repulsive_gain,
+                    center=meeting + left * shift,
+                    radius=self.disc,
+                    vehicle=True,
+                )
+            )
+        return tuple(out)
 
 
 def _polyline_distances(points: np.ndarray, polyline: np.ndarray) -> np.ndarray:

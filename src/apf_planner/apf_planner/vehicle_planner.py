@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from apf_planner.give_way import GiveWay
+from apf_planner.give_way import GiveWay, KeepRight
 from apf_planner.planner import PlanResult, plan
 from apf_world.scenario import Obstacle, PlannerSettings, Scenario
 
@@ -81,6 +81,7 @@ def plan_by_the_rules(
     obstacles: Sequence[Obstacle],
     given_way: frozenset[str],
     give_way: GiveWay | None,
+    keep_right: KeepRight | None = None,
     **options: Any,
 ) -> tuple[PlanResult, np.ndarray]:
     """One vehicle's plan from ``position`` by the fleet's rules, and where it goes: to
@@ -90,7 +91,11 @@ def plan_by_the_rules(
     goal = np.asarray(scenario.goal, dtype=float)
 
     def towards(target: np.ndarray) -> PlanResult:
-        kept = planned_around(obstacles, given_way, (position, target), scenario.planner)
+        around = tuple(obstacles)
+        if keep_right is not None:
+            others = [o for o in around if o.vehicle]
+            around += keep_right.discs(position, target, others, scenario.planner.robot_radius)
+        kept = planned_around(around, given_way, (position, target), scenario.planner)
         ahead = scenario.with_obstacles(kept).with_start(position).with_goal(target)
         return plan(ahead, method, start=position, **options)
 
@@ -118,6 +123,7 @@ class VehiclePlanner:
         prediction_speed: float = 0.0,
         given_way: frozenset[str] = frozenset(),
         give_way: GiveWay | None = None,
+        keep_right: KeepRight | None = None,
     ) -> None:
         self.scenario = scenario
         self.method = method
@@ -125,6 +131,7 @@ class VehiclePlanner:
         self.prediction_speed = prediction_speed
         self.given_way = given_way
         self.give_way = give_way
+        self.keep_right = keep_right
         self.plans = 0
 
     def plan(self, position: np.ndarray, obstacles: Iterable[Obstacle]) -> PlanResult:
@@ -137,6 +144,7 @@ class VehiclePlanner:
             tuple(obstacles),
             self.given_way,
             self.give_way,
+            self.keep_right,
             prediction_horizon=self.prediction_horizon,
             prediction_speed=self.prediction_speed,
         )
