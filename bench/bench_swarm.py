@@ -57,7 +57,7 @@ RADIUS = vehicle_radius(load_vehicle_params(None))  # m, the collision sphere
 MAX_SPEED = TrajectoryLimits().max_speed  # m/s, the controller's
 GOAL_TOLERANCE = 0.25  # m, the mission's (apf_common.contracts.hover.GoalCriteria)
 RING_SPACING = 1.5  # m between neighbours on a ring, at least
-RING_RADIUS = float(__import__('os').environ.get('RING_RADIUS', 8.0))  # m, at least
+RING_RADIUS = 8.0  # m, at least: legs of 16 m
 # RVO2's Circle example scaled to the vehicle: its neighbour distance is 10 radii.
 ORCA_STEP = 0.1  # s
 ORCA_NEIGHBOUR_DISTANCE = 10.0 * RADIUS  # m

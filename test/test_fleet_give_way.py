@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from apf_world.scenario import parse_scenario
+from apf_world.scenario import load_scenario, parse_scenario
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'bench'))
 
@@ -46,3 +46,15 @@ def test_a_bottleneck_that_fits_one_clears_both_ways():
     flown = judged(raw, max_time=60.0)
     assert flown['reached'] == 2
     assert flown['contacts'] == 0
+
+
+def test_the_ring_scenarios_are_the_benchs_rings():
+    root = Path(__file__).resolve().parent / 'scenarios'
+    for n in (8, 16):
+        flown = load_scenario(str(root / f'fleet_ring{n}.yaml'))
+        drawn = parse_scenario(bench_swarm.ring(n))
+        assert len(flown.vehicles) == n
+        for a, b in zip(flown.vehicles, drawn.vehicles, strict=True):
+            np.testing.assert_allclose(a.start, b.start, atol=1e-3)
+            np.testing.assert_allclose(a.goal, b.goal, atol=1e-3)
+            np.testing.assert_allclose(a.start, -(a.goal - 10.0) + 10.0, atol=2e-4)  # opposite

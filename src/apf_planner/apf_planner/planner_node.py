@@ -44,7 +44,7 @@ from apf_common.node_main import WARN_THROTTLE_S, run_node, stop_requested
 from apf_common.params import FROM_FILE, ParameterError, ParamSpec, declare_parameters
 from apf_common.safe_yaml import excerpt
 from apf_common.untrusted import control_character
-from apf_planner.give_way import GiveWay
+from apf_planner.give_way import GiveWay, KeepRight
 from apf_planner.planner import PlanCancelled, PlanResult
 from apf_planner.replan_checks import ReplanChecks
 from apf_planner.vehicle_planner import (
@@ -317,8 +317,11 @@ class PlannerNode(Node):
                     )
             except ScenarioError as err:
                 raise ParameterError(f'parameter robot_radius: {err}') from None
-        # The fleet's give-way rule (apf_planner.give_way); a lone vehicle has none.
+        # The fleet's give-way rules (apf_planner.give_way); a lone vehicle has none.
         self.give_way = GiveWay(scenario, goals) if goals else None
+        self.keep_right = None
+        if len(fleet.vehicles) > 1:
+            self.keep_right = KeepRight(speed=self.params['prediction_speed'])
         return scenario
 
     def resolved_map_topic(self, name: str) -> str:
@@ -561,6 +564,7 @@ class PlannerNode(Node):
                 known,
                 self.given_way,
                 self.give_way,
+                self.keep_right,
                 should_stop=stop_requested,
                 prediction_horizon=self.params['prediction_horizon'],
                 prediction_speed=self.params['prediction_speed'],

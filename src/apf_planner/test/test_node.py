@@ -508,8 +508,55 @@ def test_the_first_vehicle_of_a_fleet_plans_through_the_ones_that_give_way(graph
         node.replan('test')
         xy = node.last_result.waypoints
         paths[priority] = np.hypot(xy[:, 0] - 5.0, xy[:, 1] - 2.0).min()
-    assert paths[True] < 0.1  # straight through where uav2 is: uav2 gives way
+        if priority:
+            # uav2 gives way: uav1 does not plan around it, it only keeps it on its left
+            # (the side rule of head-on meetings, apf_planner.give_way.KeepRight).
+            node.keep_right = None
+            node.replan('test')
+            straight = node.last_result.waypoints
+            assert np.hypot(straight[:, 0] - 5.0, straight[:, 1] - 2.0).min() < 0.1
+            beside = xy[np.argmin(np.abs(xy[:, 0] - 5.0))]
+            assert beside[1] < 2.0 - 0.3  # passed on its right (south, flying east)
     assert paths[False] > 0.3216 + 0.37
+
+
+FLEET_CORRIDOR = """
+name: corridor
+field: {size: [14.0, 6.0]}
+planner: {robot_radius: 0.37}
+vehicles:
+  - {name: uav1, start: [1.0, 3.0], goal: [13.0, 3.0]}
+  - {name: uav2, start: [13.0, 3.0], goal: [1.0, 3.0]}
+obstacles:
+  - {name: north, polygon: [[5.0, 3.9], [9.0, 3.9], [9.0, 5.5], [5.0, 5.5]]}
+  - {name: south, polygon: [[5.0, 0.5], [9.0, 0.5], [9.0, 2.1], [5.0, 2.1]]}
+"""
+
+
+def test_the_vehicle_that_gives_way_plans_a_retreat_then_its_goal(graph, tmp_path):
+    ctx, _, add = graph
+    file = tmp_path / 'corridor.yaml'
+    file.write_text(FLEET_CORRIDOR)
+    node = add(
+        PlannerNode(
+            context=ctx,
+            namespace='/uav2',
+            parameter_overrides=[Parameter('scenario_file', value=str(file))],
+        )
+    )
+    # The start-up plan: uav1 will come through the corridor, too narrow for both.
+    assert node.give_way.yielding_to == ('uav1',)
+    end = node.last_result.waypoints[-1]
+    assert abs(end[1] - 3.0) > node.give_way.abreast and end[0] > 9.0
+    assert node.world_changed() == 'giving way'  # checked again whether anything moves
+    # uav1 through the corridor, by uav2's start: the plan goes to the goal.
+    uav1 = next(i for i, o in enumerate(node.world) if o.name == 'uav1')
+    world = list(node.world)
+    world[uav1] = world[uav1].translated(np.array([11.5, 0.0]))
+    node.world = tuple(world)
+    node.replan('test')
+    assert node.give_way.yielding_to == ()
+    assert np.hypot(*(node.last_result.waypoints[-1] - [1.0, 3.0])) < 0.15
 
 
 def test_the_node_starts_without_scipy():
