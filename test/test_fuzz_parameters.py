@@ -78,6 +78,11 @@ def node(exe: str, *ros_args: str, named: tuple[str, ...] | str, status: int = 2
     return Case(exe, ('--ros-args', *ros_args), named, status)
 
 
+def hosted(exe: str, *own: str, named: tuple[str, ...] | str) -> Case:
+    """Arguments before ``--ros-args``: the nodes a process hosts (``--node``)."""
+    return Case(exe, own, (named,) if isinstance(named, str) else named, 2)
+
+
 def mission(*args: str, named: tuple[str, ...] | str, domain: str | None = None) -> Case:
     named = (named,) if isinstance(named, str) else named
     env = () if domain is None else (('ROS_DOMAIN_ID', domain),)
@@ -116,6 +121,20 @@ CASES: dict[str, Case] = {
     'a float out of range': node(CONTROLLER, '-p', 'max_speed:=1e9', named='max_speed'),
     'nan for a float': node(SIM, '-p', 'odom_rate:=nan', named=('odom_rate', 'finite')),
     'negative hold time': node(MONITOR, '-p', 'hold_time:=-1.0', named='hold_time'),
+    'a reference rate of 0': node(CONTROLLER, '-p', 'reference_rate:=0.0', named='reference_rate'),
+    'rotor speeds at inf': node(SIM, '-p', 'rotor_speeds_rate:=inf', named='rotor_speeds_rate'),
+    # several nodes in one process: each --node's own values checked as that node's
+    'a hosted node without a namespace': hosted(CONTROLLER, '--node', named='--node needs'),
+    'a hosted node twice': hosted(PLANNER, '--node', '/uav1', '--node', '/uav1', named='twice'),
+    'a hosted node out of range': hosted(
+        CONTROLLER,
+        '--node',
+        '/uav1',
+        '--node',
+        '/uav2',
+        'max_speed:=1e9',
+        named=('/uav2/quad_controller', 'max_speed'),
+    ),
     'not one of the choices': node(PLANNER, '-p', 'method:=astar', named='method'),
     'a number for a bool': node(CONTROLLER, '-p', 'wait_for_plan:=2', named='wait_for_plan'),
     'a list for a string': node(PLANNER, '-p', 'frame_id:=[1, 2]', named='frame_id'),
@@ -162,6 +181,34 @@ CASES: dict[str, Case] = {
     'a seed of 2**63': node(SIM, '-p', f'wind_seed:={2**63}', named='wind_seed'),
     'a seed of 2**32': node(SIM, '-p', f'wind_seed:={2**32}', named='wind_seed'),
     'a seed of 7.5': node(SIM, '-p', 'wind_seed:=7.5', named='wind_seed'),
+    'lidar a number': node(SIM, '-p', 'lidar:=2', named='lidar'),
+    'lidar beams negative': node(SIM, '-p', 'lidar_beams:=-3', named='lidar_beams'),
+    'lidar beams 2**63': node(SIM, '-p', f'lidar_beams:={2**63}', named='lidar_beams'),
+    'lidar beams a float': node(SIM, '-p', 'lidar_beams:=90.5', named='lidar_beams'),
+    'lidar range 1e308': node(SIM, '-p', 'lidar_range:=1e308', named='lidar_range'),
+    'lidar range nan': node(SIM, '-p', 'lidar_range:=nan', named='lidar_range'),
+    'lidar rate 1e6': node(SIM, '-p', 'lidar_rate:=1.0e6', named='lidar_rate'),
+    'lidar rate an integer': node(SIM, '-p', 'lidar_rate:=10', named='lidar_rate'),
+    'lidar noise -5': node(SIM, '-p', 'lidar_noise:=-5.0', named='lidar_noise'),
+    'lidar dropout 1': node(SIM, '-p', 'lidar_dropout:=1.0', named='lidar_dropout'),
+    'lidar seed 2**32': node(SIM, '-p', f'lidar_seed:={2**32}', named='lidar_seed'),
+    'lidar seed a string': node(SIM, '-p', 'lidar_seed:=seven', named='lidar_seed'),
+    # the odometry sensor
+    'odometry noise of 1e308': node(
+        SIM, '-p', 'odom_position_noise:=1e308', named='odom_position_noise'
+    ),
+    'odometry noise of nan': node(
+        SIM, '-p', 'odom_attitude_noise:=nan', named=('odom_attitude_noise', 'finite')
+    ),
+    'odometry noise an integer': node(SIM, '-p', 'odom_rate_noise:=1', named='odom_rate_noise'),
+    'a delay of a part period': node(
+        SIM, '-p', 'odom_delay:=0.015', named=('odom_delay', 'whole number')
+    ),
+    'a sensor rate not dividing': node(
+        SIM, '-p', 'odom_sensor_rate:=30.0', named=('odom_sensor_rate', 'divide')
+    ),
+    'a drop of 1': node(SIM, '-p', 'odom_drop:=1.0', named=('odom_drop', 'probability')),
+    'an odometry seed of 2**63': node(SIM, '-p', f'odom_seed:={2**63}', named='odom_seed'),
     'a gain of 1e308': node(PLANNER, '-p', 'attractive_gain:=1.0e308', named='attractive_gain'),
     'a time limit of 1e308': node(MONITOR, '-p', 'sim_time_limit:=1e308', named='sim_time_limit'),
     'a count of 2**63': node(

@@ -11,9 +11,8 @@ from typing import Any
 
 from apf_common import topics
 from apf_mission.mission_config import MissionConfig
-from apf_mission.mission_launch import (
-    NodeCommand,
-)
+from apf_mission.mission_launch import NodeCommand
+from apf_world.odometry import true_state_topic
 from apf_world.scenario import Scenario
 
 RECORDER_NODE = 'apf_recorder'
@@ -26,6 +25,17 @@ MONITOR_NODE = 'mission_monitor'
 RUNNER_NODE = 'apf_mission'  # the runner's in-process monitor
 LOCKSTEP_TIMEOUT = 5.0  # wall s (the simulator's default is 1 s)
 DISCOVERY_WAIT = 30.0  # wall s for the graph to connect before the flight; then go on
+
+
+# Hz, sim time: the rate of the streams only the bag takes (quad/reference,
+# quad/rotor_speeds), below the lockstep's 50 Hz: each message is a delivery on the
+# lockstep's two cores (docs/mission.md, 'Where the wall time goes'). Defaults a user may
+# override (node_params), unlike OWNED_PARAMS.
+RECORDED_STREAM_RATE = 10.0
+MISSION_DEFAULTS = {
+    'sim': {'rotor_speeds_rate': RECORDED_STREAM_RATE},
+    'controller': {'reference_rate': RECORDED_STREAM_RATE},
+}
 
 
 # The order the node processes are started in (the planner, the slowest to import, first).
@@ -56,13 +66,9 @@ VEHICLE_NODES = {
 }
 
 
-def command_key(node: str, vehicle: str = '') -> str:
-    """The key of a node's command: ``planner`` (one vehicle), ``planner@uav1`` (a fleet's)."""
-    return f'{node}@{vehicle}' if vehicle else node
-
-
 def node_of(key: str) -> str:
-    """The node part of a command key (``planner`` of ``planner@uav1``)."""
+    """The node part of a command key (``planner`` of ``planner@uav1``, the form a key
+    of a process per vehicle had)."""
     return key.partition('@')[0]
 
 
@@ -71,17 +77,30 @@ def _in(vehicle: str, name: str) -> str:
     return f'{vehicle}/{name}' if vehicle else name
 
 
+def scenario_topics(scenario: Scenario | None) -> tuple[str, ...]:
+    """The flight topics the simulator publishes for ``scenario`` beyond the paper's, to
+    record: the truth beside a sensor's odometry (per vehicle), the wind (one)."""
+    if scenario is None:
+        return ()
+    sensed = () if scenario.odometry.perfect else (topics.ODOM_TRUTH,)
+    return sensed + ((topics.WIND,) if scenario.air.aerodynamics else ())
+
+
 def start_gate_spec(
     record: bool,
     watcher: str | None = None,
     replan_sync: bool = False,
     vehicles: Sequence[str] = ('',),
+    extra: Sequence[str] = (),
+    judged: str = topics.ODOM,
 ) -> str:
     """The simulator's ``start_gate``: who must be subscribed to what before sim time
     starts (the controller to its inputs, the planner to the vehicle and the world, the
     judge to the vehicle and the collisions, and, when recording, the recorder to every
     flight topic; ``watcher``: one more node, on ``quad/odom`` and ``plan``;
-    ``replan_sync``: the controller and the recorder on ``planner/sync`` too). For a
+    ``replan_sync``: the controller and the recorder on ``planner/sync`` too; ``extra``: the
+    recorder on these too, :func:`scenario_topics`, ``world/wind`` once; ``judged``: the
+    odometry the judges follow, ``quad/odom_truth`` beside a sensor's). For a
     fleet (``vehicles``: the names) every vehicle's nodes and topics, in its namespace,
     as entries for all of them (``*/quad_controller:*/quad/odom``), the watcher one node
     per vehicle too."""
@@ -98,13 +117,16 @@ def start_gate_spec(
             *([(_in(v, CONTROLLER_NODE), _in(v, topics.PLANNER_SYNC))] if replan_sync else []),
             (_in(v, PLANNER_NODE), _in(v, topics.ODOM)),
             (_in(v, PLANNER_NODE), _in(v, topics.WORLD_OBSTACLES)),
-            (_in(v, MONITOR_NODE), _in(v, topics.ODOM)),
+            (_in(v, MONITOR_NODE), _in(v, judged)),
             (_in(v, MONITOR_NODE), _in(v, topics.SIM_STATUS)),
         ]
         # /clock is global: once.
         recorded += [t if t.startswith('/') else _in(v, t) for t in RECORDED_BEFORE_START]
         if replan_sync:
             recorded.append(_in(v, topics.PLANNER_SYNC))
+        recorded += [_in(v, t) for t in extra if t != topics.WIND]
+    if topics.WIND in extra:
+        recorded.append(topics.WIND)  # the one air's
     if any(vehicles):
         recorded.append(topics.WORLD_OBSTACLES)  # the world's own, as the simulator has it
     if record:
@@ -112,7 +134,7 @@ def start_gate_spec(
     if watcher:
         for v in vehicles:
             pairs += [
-                (_in(v, watcher), _in(v, topics.ODOM)),
+                (_in(v, watcher), _in(v, judged)),
                 (_in(v, watcher), _in(v, topics.PLAN)),
             ]
     return ' '.join(f'{node}:{topic}' for node, topic in pairs)
@@ -127,21 +149,27 @@ def node_commands(
     """The processes with their parameters: what ``apf_mission`` starts and what
     ``mission.launch.py`` starts (``recorder`` only when ``config.record``).
 
-    One vehicle (``scenario`` None or not a fleet): ``sim``, ``planner``, ``controller``,
-    ``monitor``. A fleet: one ``sim`` (root namespace) and per vehicle ``planner@NAME``,
-    ``controller@NAME``, ``monitor@NAME`` in the namespace ``/NAME``, each with the
-    vehicle's ``parameters`` for that node over the mission's (``node_params``), and the
-    controller with the vehicle's ``vehicle_file`` (else the mission's)."""
+    ``sim``, ``planner``, ``controller``, ``monitor``, for one vehicle (``scenario`` None
+    or not a fleet) or a fleet: one ``sim`` (root namespace) and one process per other
+    role that hosts every vehicle's node of that role in the namespace ``/NAME``
+    (``--node /NAME``, :mod:`apf_common.hosted_nodes`), each node with the vehicle's
+    ``parameters`` for that node over the mission's (``node_params``), and the controller
+    with the vehicle's ``vehicle_file`` (else the mission's)."""
     extra = config.node_params
     files = list(config.params_files)
     fleet = scenario.vehicles if scenario is not None and scenario.is_fleet else ()
     names = [spec.name for spec in fleet] or ['']
-    sim = {**_sim_params(config, scenario_path, names), **extra.get('sim', {})}
+    sim = {
+        **_sim_params(config, scenario_path, names, scenario),
+        **MISSION_DEFAULTS['sim'],
+        **extra.get('sim', {}),
+    }
     commands = {
         'sim': NodeCommand(
             'quad_sim', 'quad_sim', 'quad_sim_node', params=sim, params_files=files
         ),
     }
+    chosen_by_vehicle = []
     for spec in fleet or (None,):
         name = spec.name if spec is not None else ''
         own = spec.parameters if spec is not None else {}
@@ -152,15 +180,27 @@ def node_commands(
         # The vehicle's own parameters over the mission's.
         chosen = {key: {**params[key], **extra.get(key, {}), **own.get(key, {})} for key in params}
         chosen['planner'] = _with_prediction_speed(chosen['planner'], chosen['controller'])
-        for key, (node, package, executable) in VEHICLE_NODES.items():
-            commands[command_key(key, name)] = NodeCommand(
-                _in(name, node),
-                package,
-                executable,
-                params=chosen[key],
-                params_files=files,
-                namespace=f'/{name}' if name else '',
+        chosen_by_vehicle.append((name, chosen))
+    for key, (node, package, executable) in VEHICLE_NODES.items():
+        if not fleet:
+            commands[key] = NodeCommand(
+                node, package, executable, params=chosen_by_vehicle[0][1][key], params_files=files
             )
+            continue
+        # A fleet: one process per role, hosting every vehicle's node in its namespace
+        # (apf_common.hosted_nodes); what all vehicles share on its command line once.
+        each = [(name, chosen[key]) for name, chosen in chosen_by_vehicle]
+        shared = {
+            k: v for k, v in each[0][1].items() if all(k in p and p[k] == v for _, p in each)
+        }
+        commands[key] = NodeCommand(
+            node,
+            package,
+            executable,
+            params=shared,
+            params_files=files,
+            hosted={f'/{n}': {k: v for k, v in p.items() if k not in shared} for n, p in each},
+        )
     if config.record and bag is not None:
         output = f'./{bag}' if str(bag).startswith('-') else str(bag)  # not an option
         commands['recorder'] = NodeCommand(
@@ -179,7 +219,9 @@ def _with_prediction_speed(planner: dict[str, Any], controller: dict[str, Any]) 
     return {**planner, 'prediction_speed': speed}
 
 
-def _sim_params(config: MissionConfig, scenario_path: str, names: list[str]) -> dict[str, Any]:
+def _sim_params(
+    config: MissionConfig, scenario_path: str, names: list[str], scenario: Scenario | None
+) -> dict[str, Any]:
     """The simulator's parameters from the mission (``names``: a fleet's vehicles, or
     ``['']``), before the user's ``node_params``."""
     vehicle = {'vehicle_file': config.vehicle_file} if config.vehicle_file else {}
@@ -203,6 +245,8 @@ def _sim_params(config: MissionConfig, scenario_path: str, names: list[str]) -> 
             RUNNER_NODE if config.watch_in_process else None,
             config.lockstep,
             names,
+            scenario_topics(scenario),
+            topics.ODOM if scenario is None else true_state_topic(scenario.odometry),
         ),
         'start_gate_timeout': DISCOVERY_WAIT,
         **vehicle,
@@ -222,6 +266,7 @@ def _vehicle_params(
         'controller': {
             **common,
             'control_rate': float(config.control_rate),
+            **MISSION_DEFAULTS['controller'],
             **sync,
             # Plans are checked against the field and the obstacles (docs/security.md).
             'scenario_file': scenario_path,

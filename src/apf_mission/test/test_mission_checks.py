@@ -37,6 +37,7 @@ from apf_mission.mission_checks import (
     printable,
     ros_domain_id,
 )
+from apf_mission.mission_commands import MISSION_DEFAULTS, RECORDED_STREAM_RATE
 from apf_mission.mission_core import GoalCriteria, Limits
 from apf_mission.mission_printer import Printer as _Printer
 from apf_world.scenario import ScenarioError, paper_scenario
@@ -218,8 +219,13 @@ def test_every_parameter_the_mission_sets_is_one_it_owns_or_a_vehicle_s_criterio
     for key, command in commands.items():
         if key == 'recorder':
             continue
-        given = set(command.params) - criteria
+        given = set(command.params) - criteria - set(MISSION_DEFAULTS.get(key, {}))
         assert given <= set(OWNED_PARAMS[key]), (key, given - set(OWNED_PARAMS[key]))
+    # The mission's defaults are the user's to override, not the mission's to refuse.
+    config = MissionConfig(node_params={'controller': {'reference_rate': 50.0}})
+    commands = node_commands(config, scenario_file(None), Path('b.mcap'))
+    assert commands['controller'].params['reference_rate'] == 50.0
+    assert commands['sim'].params['rotor_speeds_rate'] == RECORDED_STREAM_RATE
 
 
 def test_a_fleet_vehicle_s_parameters_may_not_set_what_the_mission_sets(tmp_path, bag):
@@ -232,7 +238,7 @@ def test_a_fleet_vehicle_s_parameters_may_not_set_what_the_mission_sets(tmp_path
     fleet['vehicles'][0]['parameters'] = {'monitor': {'hold_time': 2.0}}
     path.write_text(yaml.safe_dump(fleet))
     setup = validate(MissionConfig(scenario_path=path, bag=bag, record=False))
-    assert setup.commands['monitor@uav1'].params['hold_time'] == 2.0
+    assert setup.commands['monitor'].node_params()['uav1/mission_monitor']['hold_time'] == 2.0
 
 
 # -- vehicle and parameter files ----------------------------------------------------------
@@ -282,7 +288,9 @@ def test_a_fleet_vehicle_s_vehicle_file_is_loaded_before_anything_starts(tmp_pat
     fleet['vehicles'][0]['vehicle_file'] = 'heavy.yaml'
     path.write_text(yaml.safe_dump(fleet))
     setup = validate(MissionConfig(scenario_path=path, bag=bag, record=False))
-    assert setup.commands['controller@uav1'].params['vehicle_file'] == str(tmp_path / 'heavy.yaml')
+    assert setup.commands['controller'].node_params()['uav1/quad_controller'][
+        'vehicle_file'
+    ] == str(tmp_path / 'heavy.yaml')
 
 
 def test_a_parameter_file_that_is_a_special_file_is_refused_by_type(tmp_path, bag):

@@ -31,6 +31,7 @@ from builtin_interfaces.msg import Time as TimeMsg
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import OccupancyGrid, Odometry, Path
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message
 from rclpy.time import Time
 from std_msgs.msg import String
 from visualization_msgs.msg import Marker, MarkerArray
@@ -47,6 +48,8 @@ from apf_common.untrusted import control_character
 from apf_planner.give_way import GiveWay, KeepRight
 from apf_planner.planner import PlanCancelled, PlanResult
 from apf_planner.replan_checks import ReplanChecks
+from apf_planner.sensed import FULL
+from apf_planner.sensing_link import SensingLink
 from apf_planner.vehicle_planner import (
     given_way,
     plan_by_the_rules,
@@ -56,7 +59,13 @@ from apf_planner.vehicle_planner import (
 )
 from apf_world.goals import goal_refusal
 from apf_world.map_messages import MAP_QOS, map_from_message
-from apf_world.markers import obstacle_marker, obstacles_from_markers, shape_marker, walls_marker
+from apf_world.markers import (
+    obstacle_marker,
+    obstacles_from_markers,
+    serialized_markers_stamp_ns,
+    shape_marker,
+    walls_marker,
+)
 from apf_world.occupancy import MapError
 from apf_world.scenario import (
     PLANNER_METHODS,
@@ -240,6 +249,14 @@ class PlannerNode(Node):
         self.maps_refused = 0
         self.scenario = scenario
         self.world = scenario.obstacles  # the obstacles now (world/obstacles)
+        # sensing: lidar: told nothing of the obstacles, the planner plans on the map it
+        # builds from the scans (the world's markers still place the other vehicles).
+        self.sensing: SensingLink | None = None
+        if scenario.sensing.lidar:
+            self.sensing = SensingLink(
+                self, scenario, self.replan_now_or_at_check, method=self.params['method'],
+            )  # fmt: skip
+            self.scenario = self.sensing.sensed.told
         self.planned_world: tuple[Obstacle, ...] = ()  # what the last plan used
         self.known = np.zeros(len(scenario.obstacles), dtype=bool)
         self.position = np.asarray(scenario.start, dtype=float)
@@ -256,7 +273,7 @@ class PlannerNode(Node):
         # Only moving obstacles and sensing can change the planner's world: without them
         # there is nothing to check (a new goal or method replans at once).
         self.moving = any(o.is_moving for o in scenario.obstacles)
-        self.checks = self.moving or self.params['sensing_range'] > 0.0
+        self.checks = self.moving or self.params['sensing_range'] > 0.0 or bool(self.sensing)
         try:
             self.schedule = ReplanSchedule.from_seconds(
                 self.params['replan_period'], self.params['planning_latency']
@@ -272,7 +289,12 @@ class PlannerNode(Node):
         # Raw: the stamp and position read from the bytes (apf_common.contracts.odometry_cdr).
         self.create_subscription(Odometry, topics.ODOM, self.on_odom, odom_qos, raw=True)
         self.create_subscription(PoseStamped, topics.GOAL_POSE, self.on_goal, qos.CONTROL)
-        self.create_subscription(MarkerArray, topics.WORLD_OBSTACLES, self.on_world, world_qos)
+        # Raw: kept by stamp as bytes and converted only for the check that uses it (a
+        # fleet's world comes every period; a check needs one in replan_period's worth).
+        self.create_subscription(
+            MarkerArray, topics.WORLD_OBSTACLES, self.on_world, world_qos, raw=True
+        )
+        self.worlds_undecodable = 0  # world/obstacles messages that were not a MarkerArray
         if not self.sync:
             self.create_timer(self.params['replan_period'], self.on_timer)
         up = f'apf_planner up: scenario {scenario.name}, method {self.params["method"]}'
@@ -363,6 +385,8 @@ class PlannerNode(Node):
         if odometry is None:
             return
         self.position = np.array(odometry.position[:2])
+        if self.sensing is not None:
+            self.sensing.odometry(odometry)
         if self.checks_run.odometry(odometry.stamp_ns, self.position):
             self.try_check()
 
@@ -432,14 +456,38 @@ class PlannerNode(Node):
             self.get_logger().info(text, throttle_duration_sec=WARN_THROTTLE_S)
             self.replan_now_or_at_check(f'new map, {self.maps_taken} taken so far')
 
-    def on_world(self, msg: MarkerArray) -> None:
+    def on_world(self, msg: bytes | MarkerArray) -> None:
         if not self.checks_run.awaiting or not self.moving:
-            self.world = obstacles_from_markers(msg, self.world)
+            markers = self.world_markers(msg)
+            if markers is not None:
+                self.world = obstacles_from_markers(markers, self.world)
             return
         # Moving obstacles under replan_sync: kept by stamp until the check that needs it.
-        stamp = _stamp_ns(msg.markers[0].header.stamp) if msg.markers else -1
+        if isinstance(msg, bytes):
+            stamp = serialized_markers_stamp_ns(msg)
+            if stamp is None:
+                self.world_markers(b'')  # counted and said, as any undecodable one
+                return
+        else:
+            stamp = _stamp_ns(msg.markers[0].header.stamp) if msg.markers else -1
         if self.checks_run.world(stamp, msg):
             self.try_check()
+
+    def world_markers(self, msg: bytes | MarkerArray) -> MarkerArray | None:
+        """A world/obstacles message as markers; None (counted, one throttled warning)
+        for bytes that are not a MarkerArray's."""
+        if not isinstance(msg, bytes):
+            return msg
+        try:
+            return deserialize_message(msg, MarkerArray)
+        except Exception as err:  # rclpy raises what the C layer gives for garbage
+            self.worlds_undecodable += 1
+            self.get_logger().warning(
+                f'{topics.WORLD_OBSTACLES}: not a MarkerArray ({type(err).__name__}): '
+                f'ignored ({self.worlds_undecodable} so far)',
+                throttle_duration_sec=WARN_THROTTLE_S,
+            )
+            return None
 
     def on_parameters(self, changed: dict[str, Any]) -> None:
         """Run-time parameter changes (``method``, the only dynamic one): replan now."""
@@ -458,6 +506,9 @@ class PlannerNode(Node):
 
     def world_changed(self) -> str | None:
         """Why the world calls for a replan (an obstacle sensed or moved), or None."""
+        if self.sensing is not None:  # on the scans: the plan stands until found blocked
+            vehicles = any(o.vehicle for o in self.world)
+            return None if self.sensing.sensed.stands and not vehicles else 'sensing'
         newly_known = self.update_known()
         moved = any(
             self.known[i]
@@ -492,8 +543,9 @@ class PlannerNode(Node):
                 f'at {check.check_ns * 1e-9:.3f} s uses the next one',
                 throttle_duration_sec=WARN_THROTTLE_S,
             )
-        if check.world is not None:
-            self.world = obstacles_from_markers(check.world, self.world)
+        markers = self.world_markers(check.world) if check.world is not None else None
+        if markers is not None:
+            self.world = obstacles_from_markers(markers, self.world)
         self.position = check.position
         changed = self.world_changed()
         effective, reasons = self.checks_run.done(check)
@@ -540,39 +592,39 @@ class PlannerNode(Node):
         return bool((self.known & ~before).any())
 
     # --- planning -----------------------------------------------------------------------
-    def current_scenario(self) -> Scenario:
+    def planning_world(self, attempt: str = '') -> tuple[Scenario, tuple[Obstacle, ...]]:
+        """The scenario the next plan is made in (from where the vehicle is to its goal)
+        and the known obstacles, before the fleet's rules."""
+        known = tuple(o for o, k in zip(self.world, self.known, strict=True) if k)
+        base = self.scenario
+        if self.sensing is not None:  # the map built so far; of the world, the vehicles
+            known = tuple(o for o in known if o.vehicle)
+            base = self.sensing.sensed.planning_scenario(self.position, attempt or FULL)
+        return replace(base, start=self.position.copy(), goal=self.goal.copy()), known
+
+    def current_scenario(self, attempt: str = '') -> Scenario:
         """The scenario of the next plan: from where the vehicle is to its goal, around
         the known obstacles by the fleet's rules (apf_planner.vehicle_planner)."""
-        known = tuple(o for o, k in zip(self.world, self.known, strict=True) if k)
-        ends = (self.position, self.goal)
-        kept = planned_around(known, self.given_way, ends, self.scenario.planner)
-        return replace(
-            self.scenario, obstacles=kept, start=self.position.copy(), goal=self.goal.copy()
-        )
+        base, known = self.planning_world(attempt)
+        kept = planned_around(known, self.given_way, (self.position, self.goal), base.planner)
+        return base.with_obstacles(kept)
 
     def replan(self, reason: str, stamp_ns: int | None = None) -> PlanResult | None:
         """Plan now and publish it, stamped ``stamp_ns`` (the time it takes effect; None:
         now); None when a stop (SIGINT/SIGTERM) came during the plan: the plan is given up
         at its next step, so the node stops promptly."""
-        known = tuple(o for o, k in zip(self.world, self.known, strict=True) if k)
-        here = replace(self.scenario, start=self.position.copy(), goal=self.goal.copy())
         try:
-            result, target = plan_by_the_rules(
-                here,
-                self.params['method'],
-                self.position,
-                known,
-                self.given_way,
-                self.give_way,
-                self.keep_right,
-                should_stop=stop_requested,
-                prediction_horizon=self.params['prediction_horizon'],
-                prediction_speed=self.params['prediction_speed'],
-            )
+            attempts = self.sensing.sensed.attempts() if self.sensing is not None else ('',)
+            for attempt in attempts:  # on the scans: on narrower terms until one reaches
+                result, target = self.plan_in(attempt)
+                if result.success:
+                    break
         except PlanCancelled:
             self.get_logger().info(f'plan {self.plan_id + 1} ({reason}) given up: stopping')
             return None
         self.planned_world = self.world
+        if self.sensing is not None:
+            self.sensing.sensed.took(result)
         self.plan_id += 1
         self.last_result = result
         waypoints = published_waypoints(result)
@@ -595,11 +647,29 @@ class PlannerNode(Node):
             log.info(text)
         stamp = self.get_clock().now() if stamp_ns is None else Time(nanoseconds=stamp_ns)
         self.path_pub.publish(self.path_message(waypoints, stamp.to_msg()))
-        self.marker_pub.publish(self.markers(self.current_scenario(), result, stamp.to_msg()))
+        planned = self.current_scenario(attempt)
+        self.marker_pub.publish(self.markers(planned, result, stamp.to_msg()))
         for payload in plan_events(result):
             text = planner_events.encode(payload, self.plan_id, stamp.nanoseconds * 1e-9)
             self.event_pub.publish(String(data=text))
         return result
+
+    def plan_in(self, attempt: str = '') -> tuple[PlanResult, np.ndarray]:
+        """The plan from the vehicle's position by the fleet's rules and the parameters,
+        and where it goes (the goal, or the retreat point while it gives way)."""
+        base, known = self.planning_world(attempt)
+        return plan_by_the_rules(
+            base,
+            self.params['method'],
+            self.position,
+            known,
+            self.given_way,
+            self.give_way,
+            self.keep_right,
+            should_stop=stop_requested,
+            prediction_horizon=self.params['prediction_horizon'],
+            prediction_speed=self.params['prediction_speed'],
+        )
 
     def path_message(self, waypoints: np.ndarray, stamp: TimeMsg) -> Path:
         msg = Path()

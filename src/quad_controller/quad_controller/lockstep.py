@@ -7,12 +7,16 @@ collision radius with its velocity, as the simulator publishes ``world/obstacles
 handed to the controller every ``world_period``; the planner is asked at every replan
 check (``k * replan_period``; after the start-up plan only while the world can change:
 moving obstacles or other vehicles) and its plan takes effect ``planning_latency`` later
-(the replan-sync rule, docs/interfaces.md 'Replans in lockstep'; 0: at once); the
+(the replan-sync rule, docs/interfaces.md 'Replans in lockstep'; 0: at once). A
+vehicle that flies on its scans (``sensing``) scans every scan period before anything
+else in the period, its controller sees the last scan's obstacles instead of the world's,
+and it replans at every check and at once when the scan finds its plan blocked; the
 controller answers the odometry of ``t_k`` with a rotor command, held by the vehicle's
 simulation over the period. A vehicle's ``sensor`` (``quad_sim.odometry_sensor``, passed
 in) stands between the true state and the controller: the controller answers what it hands
 out at ``t_k`` (noisy, measured earlier, stamped when measured) and, in a period it hands
-out nothing, runs its stale-odometry check and the simulation holds the last command. The
+out nothing, runs its stale-odometry check and the simulation holds the last command; its
+planner plans from the position the sensor last handed out (the true one before any). The
 goal counts as reached by the mission's rule (``apf_common.contracts.hover``), on the true
 state. Two vehicles whose collision spheres overlap at a period are a contact of both.
 
@@ -91,6 +95,16 @@ class Planner(Protocol):
     def waypoints(self, position: np.ndarray, obstacles: Sequence[Obstacle]) -> np.ndarray: ...
 
 
+class Sensing(Protocol):
+    """A vehicle's sensing loop (``apf_planner.sensed.SensedPlanner``), every ``period``
+    s: ``sense(t, state)`` scans, updates the map and answers the scan's obstacles for
+    the controller and whether the plan is blocked (then the vehicle replans at once)."""
+
+    period: float
+
+    def sense(self, t: float, state: PlantState) -> tuple[tuple[Obstacle, ...], bool]: ...
+
+
 # What a vehicle's sensor makes of the true odometry of t (a dict with stamp, position,
 # velocity, rotation, body_rates): the odometry the controller is given at t (its stamp
 # the time it was measured), or None (nothing this period).
@@ -108,10 +122,15 @@ class LockstepVehicle:
     planner: Planner | None = None
     goal: np.ndarray | None = None
     sensor: Sensor | None = None
+    # Flies on its scans (None: it knows the world): the controller sees the last scan's
+    # obstacles instead of the world's.
+    sensing: Sensing | None = None
+    scanned: tuple[Obstacle, ...] = ()
     reached_at: float | None = None  # sim s the hover rule held from
     contact: Contact | None = None
     hover: HoverDetector | None = None
     pending: list[tuple[float, np.ndarray]] = field(default_factory=list)  # (t_e, plan)
+    seen: np.ndarray | None = None  # the position its sensor last handed out
 
     @property
     def done(self) -> bool:
@@ -229,9 +248,10 @@ class LockstepSystem:
 
     def world_can_change(self, index: int) -> bool:
         """Whether vehicle ``index``'s world moves: moving obstacles or other vehicles."""
-        world = self.vehicles[index].plant.world
+        vehicle = self.vehicles[index]
+        world = vehicle.plant.world
         moving = world is not None and world.has_moving_obstacles
-        return moving or len(self.vehicles) > 1
+        return moving or len(self.vehicles) > 1 or vehicle.sensing is not None
 
     def replan_due(self, index: int) -> bool:
         """Whether vehicle ``index`` has a replan check this period: a check time, and the
@@ -241,9 +261,13 @@ class LockstepSystem:
         return self.period == 0 or self.world_can_change(index)
 
     def obstacles(self, index: int) -> tuple[Obstacle, ...]:
-        """Vehicle ``index``'s obstacles now: its world's and the other vehicles."""
-        world = self.vehicles[index].plant.world
+        """Vehicle ``index``'s obstacles now: its world's (flying on its scans: the last
+        scan's) and the other vehicles."""
+        vehicle = self.vehicles[index]
+        world = vehicle.plant.world
         own = world.obstacles if world is not None else ()
+        if vehicle.sensing is not None:
+            own = vehicle.scanned
         others = tuple(
             vehicle_obstacle(v.name, self._states[j], self.vehicle_radius, self.repulsive_gain)
             for j, v in enumerate(self.vehicles)
@@ -261,16 +285,19 @@ class LockstepSystem:
             if vehicle.contact is not None:
                 continue
             state = self._states[i]
+            blocked = self._scan(vehicle, t, state)
+            odom = self._sense(vehicle, t, state)
             sees_world = vehicle.plant.world is not None or len(self.vehicles) > 1
             obstacles: tuple[Obstacle, ...] | None = None
             if sees_world and k % self.world_every == 0:
                 obstacles = self.obstacles(i)
                 vehicle.flight.set_obstacles(t, obstacles)
-            if self.replan_due(i):
+            if self.replan_due(i) or blocked:
                 obstacles = self.obstacles(i) if obstacles is None else obstacles
-                self._replan(vehicle, state, obstacles)
+                seen = state.position if vehicle.seen is None else vehicle.seen
+                self._replan(vehicle, seen, obstacles)
             self._take_effect(vehicle, t)
-            result, stamp = self._odometry(vehicle, t, state)
+            result, stamp = self._answer(vehicle, t, state, odom)
             if result is not None:
                 vehicle.plant.command = result.rotor_speeds
             if vehicle.hover is not None and vehicle.reached_at is None:
@@ -317,10 +344,18 @@ class LockstepSystem:
                 break
         return records
 
+    def _scan(self, vehicle: LockstepVehicle, t: float, state: PlantState) -> bool:
+        """The vehicle's sensing loop when a scan is due: whether its plan is blocked."""
+        sensing = vehicle.sensing
+        if sensing is None or self.period % self.settings.every(sensing.period):
+            return False
+        vehicle.scanned, blocked = sensing.sense(t, state)
+        return blocked
+
     def _replan(
-        self, vehicle: LockstepVehicle, state: PlantState, obstacles: Sequence[Obstacle]
+        self, vehicle: LockstepVehicle, position: np.ndarray, obstacles: Sequence[Obstacle]
     ) -> None:
-        points = vehicle.planner.waypoints(state.position[:2], obstacles)
+        points = vehicle.planner.waypoints(position[:2], obstacles)
         if len(points):
             effective = self.period + self.latency
             vehicle.pending.append((effective, points))
@@ -332,15 +367,13 @@ class LockstepSystem:
             with contextlib.suppress(PlanRefusedError):  # refused: flies the previous one
                 vehicle.flight.set_plan(points, t)
 
-    def _odometry(
+    def _sense(
         self, vehicle: LockstepVehicle, t: float, state: PlantState
-    ) -> tuple[StepResult | None, float | None]:
-        """The controller's answer to the odometry of ``t`` (through the sensor when there
-        is one) and that odometry's stamp (None: none came)."""
+    ) -> dict[str, Any] | None:
+        """What the vehicle's sensor hands out at ``t`` (None: nothing; no sensor: None,
+        the true state is answered)."""
         if vehicle.sensor is None:
-            return vehicle.flight.on_odometry(
-                t, t, state.position, state.velocity, state.rotation, state.body_rates
-            ), t
+            return None
         odom = vehicle.sensor(
             t,
             {
@@ -351,6 +384,20 @@ class LockstepSystem:
                 'body_rates': state.body_rates.copy(),
             },
         )
+        if odom is not None:
+            vehicle.seen = np.asarray(odom['position'], dtype=float)
+        return odom
+
+    def _answer(
+        self, vehicle: LockstepVehicle, t: float, state: PlantState, odom: dict[str, Any] | None
+    ) -> tuple[StepResult | None, float | None]:
+        """The controller's answer to the odometry of ``t`` (the true state without a
+        sensor, else what it handed out: ``odom``) and that odometry's stamp (None: none
+        came)."""
+        if vehicle.sensor is None:
+            return vehicle.flight.on_odometry(
+                t, t, state.position, state.velocity, state.rotation, state.body_rates
+            ), t
         if odom is None:
             return vehicle.flight.on_timer(t), None
         return vehicle.flight.on_odometry(
