@@ -45,11 +45,18 @@ from apf_common.node_main import WARN_THROTTLE_S, run_node, stop_requested
 from apf_common.params import FROM_FILE, ParameterError, ParamSpec, declare_parameters
 from apf_common.safe_yaml import excerpt
 from apf_common.untrusted import control_character
-from apf_planner.planner import PlanCancelled, PlanResult, plan
+from apf_planner.give_way import GiveWay, KeepRight
+from apf_planner.planner import PlanCancelled, PlanResult
 from apf_planner.replan_checks import ReplanChecks
 from apf_planner.sensed import FULL
 from apf_planner.sensing_link import SensingLink
-from apf_planner.vehicle_planner import given_way, planned_around, published_waypoints
+from apf_planner.vehicle_planner import (
+    given_way,
+    plan_by_the_rules,
+    planned_around,
+    priority_goals,
+    published_waypoints,
+)
 from apf_world.goals import goal_refusal
 from apf_world.map_messages import MAP_QOS, map_from_message
 from apf_world.markers import (
@@ -312,6 +319,7 @@ class PlannerNode(Node):
         scenario = fleet.for_vehicle(vehicle)
         names = [v.name for v in fleet.vehicles]
         self.given_way = given_way(names, vehicle, self.params['fleet_priority'])
+        goals = priority_goals(fleet, vehicle, self.params['fleet_priority'])
         if self.params['attractive_gain'] >= 0.0:
             settings = replace(scenario.planner, attractive_gain=self.params['attractive_gain'])
             scenario = replace(scenario, planner=settings)
@@ -331,6 +339,11 @@ class PlannerNode(Node):
                     )
             except ScenarioError as err:
                 raise ParameterError(f'parameter robot_radius: {err}') from None
+        # The fleet's give-way rules (apf_planner.give_way); a lone vehicle has none.
+        self.give_way = GiveWay(scenario, goals) if goals else None
+        self.keep_right = None
+        if len(fleet.vehicles) > 1:
+            self.keep_right = KeepRight(speed=self.params['prediction_speed'])
         return scenario
 
     def resolved_map_topic(self, name: str) -> str:
@@ -505,6 +518,8 @@ class PlannerNode(Node):
         )
         if newly_known or moved:
             return 'obstacle sensed' if newly_known else 'obstacle moved'
+        if self.give_way is not None and self.give_way.yielding_to:
+            return 'giving way'  # until the other is through, whether it moves or not
         return None
 
     # --- replans in lockstep (replan_sync) ------------------------------------------------
@@ -577,17 +592,22 @@ class PlannerNode(Node):
         return bool((self.known & ~before).any())
 
     # --- planning -----------------------------------------------------------------------
-    def current_scenario(self, attempt: str = '') -> Scenario:
-        """The scenario of the next plan: from where the vehicle is to its goal, around
-        the known obstacles by the fleet's rules (apf_planner.vehicle_planner)."""
+    def planning_world(self, attempt: str = '') -> tuple[Scenario, tuple[Obstacle, ...]]:
+        """The scenario the next plan is made in (from where the vehicle is to its goal)
+        and the known obstacles, before the fleet's rules."""
         known = tuple(o for o, k in zip(self.world, self.known, strict=True) if k)
         base = self.scenario
         if self.sensing is not None:  # the map built so far; of the world, the vehicles
             known = tuple(o for o in known if o.vehicle)
             base = self.sensing.sensed.planning_scenario(self.position, attempt or FULL)
-        ends = (self.position, self.goal)
-        kept = planned_around(known, self.given_way, ends, base.planner)
-        return replace(base, obstacles=kept, start=self.position.copy(), goal=self.goal.copy())
+        return replace(base, start=self.position.copy(), goal=self.goal.copy()), known
+
+    def current_scenario(self, attempt: str = '') -> Scenario:
+        """The scenario of the next plan: from where the vehicle is to its goal, around
+        the known obstacles by the fleet's rules (apf_planner.vehicle_planner)."""
+        base, known = self.planning_world(attempt)
+        kept = planned_around(known, self.given_way, (self.position, self.goal), base.planner)
+        return base.with_obstacles(kept)
 
     def replan(self, reason: str, stamp_ns: int | None = None) -> PlanResult | None:
         """Plan now and publish it, stamped ``stamp_ns`` (the time it takes effect; None:
@@ -596,8 +616,7 @@ class PlannerNode(Node):
         try:
             attempts = self.sensing.sensed.attempts() if self.sensing is not None else ('',)
             for attempt in attempts:  # on the scans: on narrower terms until one reaches
-                scenario = self.current_scenario(attempt)
-                result = self.plan_in(scenario)
+                result, target = self.plan_in(attempt)
                 if result.success:
                     break
         except PlanCancelled:
@@ -613,7 +632,10 @@ class PlannerNode(Node):
             f'plan {self.plan_id} ({reason}): {result.status}, {result.path_length_m:.2f} m, '
             f'{len(result.local_minima)} local minima, {result.plan_time_s * 1e3:.1f} ms'
             + (f'; {result.failure} at {result.failure_point}' if result.failure else '')
-        )
+            + (f'; giving way to {", ".join(self.give_way.yielding_to)}: retreat to '
+               f'({target[0]:.2f}, {target[1]:.2f})' if self.give_way and self.give_way.yielding_to
+               else '')
+        )  # fmt: skip
         # Throttled when anyone may ask for it at will (a goal, a method: the reason's
         # count says how many so far); failures always, as every new goal replans.
         log = self.get_logger()
@@ -625,18 +647,25 @@ class PlannerNode(Node):
             log.info(text)
         stamp = self.get_clock().now() if stamp_ns is None else Time(nanoseconds=stamp_ns)
         self.path_pub.publish(self.path_message(waypoints, stamp.to_msg()))
-        self.marker_pub.publish(self.markers(scenario, result, stamp.to_msg()))
+        planned = self.current_scenario(attempt)
+        self.marker_pub.publish(self.markers(planned, result, stamp.to_msg()))
         for payload in plan_events(result):
             text = planner_events.encode(payload, self.plan_id, stamp.nanoseconds * 1e-9)
             self.event_pub.publish(String(data=text))
         return result
 
-    def plan_in(self, scenario: Scenario) -> PlanResult:
-        """The plan in ``scenario`` from the vehicle's position, by the parameters."""
-        return plan(
-            scenario,
+    def plan_in(self, attempt: str = '') -> tuple[PlanResult, np.ndarray]:
+        """The plan from the vehicle's position by the fleet's rules and the parameters,
+        and where it goes (the goal, or the retreat point while it gives way)."""
+        base, known = self.planning_world(attempt)
+        return plan_by_the_rules(
+            base,
             self.params['method'],
-            start=self.position,
+            self.position,
+            known,
+            self.given_way,
+            self.give_way,
+            self.keep_right,
             should_stop=stop_requested,
             prediction_horizon=self.params['prediction_horizon'],
             prediction_speed=self.params['prediction_speed'],
