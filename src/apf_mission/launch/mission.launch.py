@@ -157,9 +157,13 @@ def _start(context):
     return actions
 
 
-def _within(outer: str, vehicle: str) -> str:
-    """A node's namespace: a fleet's vehicle's, else the launch's (``namespace:=``)."""
-    return vehicle or outer
+def _within(outer: str, vehicle: str) -> str | None:
+    """A node's namespace: a fleet's vehicle's, else the launch's (``namespace:=``).
+
+    None when there is neither: launch_ros turns an empty namespace into ``-r __ns:=/``,
+    a remap of the whole process that would override every hosted node's ``--node``.
+    """
+    return vehicle or outer or None
 
 
 def _watch(judge: LaunchJudge, name: str, node: Node) -> list[RegisterEventHandler]:

@@ -472,7 +472,11 @@ def test_the_launch_file_starts_a_fleet_and_ends_at_the_last_verdict(fleet_file,
     nodes = [a.kwargs for a in actions if type(a).__name__ == 'Node']
     spaces = sorted((n['executable'], n['namespace']) for n in nodes)
     hosts = ('apf_planner_node', 'quad_controller_node', 'mission_monitor_node')
-    assert spaces == sorted([('quad_sim_node', ''), ('apf_record', '')] + [(e, '') for e in hosts])
+    # No namespace at all (None), not '': launch_ros makes '' a process-wide `-r __ns:=/`,
+    # which overrides every hosted node's --node /uavN.
+    assert spaces == sorted(
+        [('quad_sim_node', None), ('apf_record', None)] + [(e, None) for e in hosts]
+    )
     # The processes apf_mission starts: one per role, every vehicle's node in each.
     setup = validate(MissionConfig(scenario_path=fleet_file, bag=bag.with_name('v.mcap')))
     for n in nodes:
@@ -490,7 +494,7 @@ def test_the_launch_file_starts_a_fleet_and_ends_at_the_last_verdict(fleet_file,
         == sorted((n['namespace'], n['executable']) for n in nodes)
     )
     assert len(_handlers(actions, 'OnShutdown')) == 1
-    monitor = ('', 'mission_monitor_node')
+    monitor = (None, 'mission_monitor_node')
     outputs[monitor]['on_stderr'](
         _Event(text=b'[INFO] [uav1.mission_monitor]: mission reached: h\n')
     )
@@ -658,7 +662,7 @@ def test_the_launch_file_flies_sixteen_vehicles_in_the_processes_apf_mission_sta
         if n['executable'] in ('apf_planner_node', 'quad_controller_node', 'mission_monitor_node'):
             assert [a for a in n['arguments'] if a.startswith('/uav')] == names
     exits, outputs = _handlers(actions, 'OnProcessExit'), _handlers(actions, 'OnProcessIO')
-    monitor = ('', 'mission_monitor_node')
+    monitor = (None, 'mission_monitor_node')
     for k in range(1, 16):
         text = f'[INFO] [uav{k}.mission_monitor]: mission reached: hovering\n'.encode()
         outputs[monitor]['on_stderr'](_Event(text=text))
