@@ -23,6 +23,7 @@ from pathlib import Path
 
 import hostile_bags
 import pytest
+import zstandard
 from builtin_interfaces.msg import Time
 from flight_bag import write_flight_bag
 from nav_msgs.msg import Odometry
@@ -53,6 +54,19 @@ def records(data: bytes) -> list[tuple[int, int, int]]:
 def flip(data: bytearray, offset: int, bit: int = 3) -> bytearray:
     data[offset] ^= 1 << bit
     return data
+
+
+def changed_records(original: bytes, damaged: bytearray, start: int, end: int) -> bytearray | None:
+    """``damaged`` if its flip in a chunk's compressed records (``start:end``) changes what they
+    decompress to (or breaks them), else None. The bag's messages hold CDR padding bytes
+    that differ run to run, so the compressed stream, and where a flip lands in it,
+    differ too; a few zstd bits decompress to the same records whatever they are."""
+    try:
+        after = zstandard.ZstdDecompressor().decompressobj().decompress(damaged[start:end])
+    except zstandard.ZstdError:
+        return damaged
+    before = zstandard.ZstdDecompressor().decompressobj().decompress(original[start:end])
+    return None if after == before else damaged
 
 
 def set_length(data: bytearray, offset: int, length: int) -> bytearray:
@@ -101,8 +115,16 @@ def damaged_copies(original: bytes) -> list[tuple[str, bytes]]:
         # compression's name and the records' length): a flip there is a chunk's damage.
         (name_length,) = struct.unpack_from('<I', original, chunk[0] + 9 + 28)
         records_at = 9 + 28 + 4 + name_length + 8
-        offset = chunk[0] + records_at + rng.randrange(chunk[2] - (records_at - 9))
-        add(f'bit flip in the data of the chunk at {chunk[0]}', flip(bytearray(original), offset))
+        damaged = None
+        while damaged is None:  # a flip the chunk's records show (a few do not: see below)
+            offset = chunk[0] + records_at + rng.randrange(chunk[2] - (records_at - 9))
+            damaged = changed_records(
+                original,
+                flip(bytearray(original), offset),
+                chunk[0] + records_at,
+                chunk[0] + 9 + chunk[2],
+            )
+        add(f'bit flip in the data of the chunk at {chunk[0]}', damaged)
     add('bit flip in the first chunk (the schemas)', flip(bytearray(original), chunks[0][0] + 200))
     add('bit flip in a chunk CRC', flip(bytearray(original), chunks[5][0] + 9 + 24))
     add('bit flip in a chunk start time', flip(bytearray(original), chunks[6][0] + 9 + 2))

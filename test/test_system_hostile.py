@@ -241,7 +241,10 @@ class GraphAttacker:
             self.node.create_publisher(Clock, topics.CLOCK, qos.STREAM)
             self.node.create_publisher(Odometry, '/' + topics.ODOM, qos.STREAM)
         elif 'base_link goal' not in self.sent and self.goal_pub is not None:
-            if self.goal_pub.get_subscription_count() >= 1:
+            readers = {
+                i.node_name for i in self.node.get_subscriptions_info_by_topic('/goal_pose')
+            }
+            if {'apf_planner', 'mission_monitor', 'apf_recorder'} <= readers:  # judges, bag
                 self.goal_pub.publish(self.goal(1.0, 1.0, 'base_link'))  # in the field
                 self.sent['base_link goal'] = t
         elif 'base_link goal' in self.sent and self.flooded < 2000:
@@ -271,6 +274,9 @@ def test_goals_in_other_frames_a_flood_and_second_sources_mid_flight(tmp_path):
                 quiet=True,
                 on_tick=attacker,
                 limits=Limits(sim_time=60.0, wall_time=240.0),
+                # Paced: unpaced, the flight after t = 1 s (when the attacks start) can
+                # end within the monitor's one look per wall second at the publishers.
+                real_time_factor=2.0,
             )
         )
     finally:
