@@ -6,6 +6,7 @@ the scans and the maps, the last one agreeing with the truth where it knows."""
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -88,3 +89,46 @@ def test_the_analysis_draws_the_map_built_beside_the_world(flight):
     field = next(p for p in flight.plots if p.name == 'field.png')
     width, height = Image.open(field).size
     assert width > 2.5 * height  # two panels: the world and the map as built
+
+
+def by_stamp(bag, topic):
+    """The messages of ``topic`` by header stamp (ns), the first of each."""
+    out = {}
+    for msg in messages(bag, topic):
+        out.setdefault(msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec, msg)
+    return out
+
+
+def test_the_sensed_mission_flown_twice_is_the_same_flight_to_the_bit(flight, tmp_path):
+    again = run_mission(
+        MissionConfig(
+            scenario_path=scenario_path('sensed'),
+            bag=tmp_path / 'again.mcap',
+            quiet=True,
+            limits=Limits(sim_time=60.0, wall_time=240.0),
+        )
+    )
+    assert again.outcome is Outcome.REACHED, again.reason
+    # Each check planned on the map of exactly the scans stamped up to its input: the
+    # same answers, the same plans at the same stamps, the same maps, the same track.
+    first, second = (by_stamp(f.bag, '/quad/odom') for f in (flight, again))
+    common = sorted(set(first) & set(second))
+    assert len(common) > 0.9 * min(len(first), len(second))
+    for s in common:
+        a, b = first[s].pose.pose.position, second[s].pose.pose.position
+        assert (a.x, a.y, a.z) == (b.x, b.y, b.z), f'the flights part at {s * 1e-9:.2f} s'
+    end = min(common[-1], round(flight.analysis['flight_end_s'] * 1e9))
+    answers = [
+        [m.data for m in messages(f.bag, '/planner/sync') if json.loads(m.data)['check_ns'] <= end]
+        for f in (flight, again)
+    ]
+    assert answers[0] == answers[1] and any('blocked' in a for a in answers[0])
+    plans = [
+        [(s, [(p.pose.position.x, p.pose.position.y) for p in m.poses])
+         for s, m in by_stamp(f.bag, '/plan').items() if s <= end]
+        for f in (flight, again)
+    ]  # fmt: skip
+    assert plans[0] == plans[1] and len(plans[0]) >= 2
+    maps = [by_stamp(f.bag, '/planner/map') for f in (flight, again)]
+    for s in sorted(set(maps[0]) & set(maps[1])):
+        assert list(maps[0][s].data) == list(maps[1][s].data)

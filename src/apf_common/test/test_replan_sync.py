@@ -7,6 +7,7 @@ import pytest
 from apf_common.contracts.replan_sync import (
     MAX_PENDING,
     AnswerReader,
+    PeriodicStream,
     ReplanSchedule,
     StampedBuffer,
     SyncAnswer,
@@ -171,6 +172,28 @@ def test_a_stamped_buffer_gives_the_message_of_a_time_not_the_newest():
     assert not buffer.put(505, 'no longer needed')
     assert buffer.put(530, 'b') and buffer.put(540, 'c')
     assert not buffer.put(550, 'over the limit') and len(buffer) == 3
+
+
+def test_a_periodic_stream_is_complete_at_t_once_the_message_of_t_s_period_came():
+    # Scans every 100 ms, stamped on a 30 ms simulator grid: 0, 120, 210, 300...
+    stream: PeriodicStream[str] = PeriodicStream(100 * MS, limit=4)
+    assert stream.put(0, 'a') and stream.complete(90 * MS) and not stream.complete(100 * MS)
+    assert stream.put(120 * MS, 'b')
+    # At 150 ms the scan of 100-199 ms came (stamped 120); at 210 the next is awaited.
+    assert stream.complete(150 * MS) and stream.complete(199 * MS)
+    assert not stream.complete(210 * MS)
+    assert stream.put(300 * MS, 'd')  # the scan of 300 came: those before it did
+    assert stream.complete(210 * MS) and stream.complete(399 * MS)
+    # Taken up to a time, in stamp order, never those after it; none put again.
+    assert stream.take(150 * MS) == ['a', 'b'] and len(stream) == 1
+    assert not stream.put(120 * MS, 'repeat') and not stream.put(60 * MS, 'old')
+    assert not stream.put(300 * MS, 'repeat') and stream.take(299 * MS) == []
+    assert stream.take(300 * MS) == ['d'] and len(stream) == 0
+    for k in range(4):
+        assert stream.put((400 + 100 * k) * MS, str(k))
+    assert not stream.put(900 * MS, 'over the limit')
+    with pytest.raises(ValueError):
+        PeriodicStream(0)
 
 
 def test_the_answer_reader_refuses_and_counts_a_malformed_message():

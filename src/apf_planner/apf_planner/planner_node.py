@@ -240,7 +240,8 @@ class PlannerNode(Node):
         self.sensing: SensingLink | None = None
         if scenario.sensing.lidar:
             self.sensing = SensingLink(
-                self, scenario, self.replan_now_or_at_check, method=self.params['method'],
+                self, scenario, self.replan_now_or_at_check, self.scans_until, self.try_check,
+                method=self.params['method'],
             )  # fmt: skip
             self.scenario = self.sensing.sensed.told
         self.planned_world: tuple[Obstacle, ...] = ()  # what the last plan used
@@ -360,9 +361,10 @@ class PlannerNode(Node):
         if odometry is None:
             return
         self.position = np.array(odometry.position[:2])
-        if self.sensing is not None:
+        check_input = self.checks_run.odometry(odometry.stamp_ns, self.position)
+        if self.sensing is not None:  # after the check's input: its scans may be taken
             self.sensing.odometry(odometry)
-        if self.checks_run.odometry(odometry.stamp_ns, self.position):
+        if check_input:
             self.try_check()
 
     def on_goal(self, msg: PoseStamped) -> None:
@@ -480,11 +482,23 @@ class PlannerNode(Node):
         """replan_sync: the check awaited (None: none)."""
         return self.checks_run.next_check_ns
 
+    def scans_until(self) -> int | None:
+        """replan_sync: the latest stamp a scan may go into the map at now (None: any).
+        A check plans on the scans stamped up to its input, none after: the later ones
+        wait for it."""
+        if not self.checks_run.awaiting:
+            return None
+        if self.checks_run.input is not None:
+            return self.checks_run.input[0]
+        return self.checks_run.next_check_ns - 1
+
     def try_check(self) -> None:
-        """Run the awaited check once its odometry and (moving obstacles) its world are
-        here; answer it on planner/sync."""
+        """Run the awaited check once its odometry, (moving obstacles) its world and (on
+        the scans) every scan stamped up to its input are here; answer it on planner/sync."""
         check = self.checks_run.ready()
-        if check is None:
+        if check is None or (
+            self.sensing is not None and not self.sensing.complete(check.input_ns)
+        ):
             return
         if check.late_world:
             self.get_logger().error(
@@ -506,6 +520,8 @@ class PlannerNode(Node):
                 return  # stopping
             plan_id = self.plan_id
         self.answer(check.check_ns, check.input_ns, effective, plan_id, reason)
+        if self.sensing is not None:  # the scans that waited for the check
+            self.sensing.release()
 
     def answer(
         self,

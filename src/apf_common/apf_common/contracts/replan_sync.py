@@ -188,6 +188,47 @@ class StampedBuffer(Generic[T]):
         return len(self.items)
 
 
+class PeriodicStream(Generic[T]):
+    """The messages of one writer that publishes one every ``period_ns`` of sim time,
+    each stamped with the first simulator period at or after its time (the simulator's
+    scans), for a consumer that needs at time ``t`` exactly those stamped up to ``t``:
+    whatever arrived first. One writer's messages arrive in order, so those stamped up to
+    ``t`` are all here once one stamped at or after ``t``'s own period start
+    (``t // period * period``) is (:meth:`complete`). At most ``limit`` wait to be taken."""
+
+    def __init__(self, period_ns: int, limit: int = 1000) -> None:
+        if period_ns <= 0:
+            raise ValueError('the period must be positive')
+        self.period_ns = period_ns
+        self.limit = limit
+        self.latest_ns = -1  # the latest stamp put
+        self.taken_ns = -1  # the latest stamp taken
+        self.items: dict[int, T] = {}
+
+    def put(self, stamp_ns: int, item: T) -> bool:
+        """Keep ``item``; False for a repeat, one stamped at or before one taken, or one
+        too many."""
+        if stamp_ns <= self.taken_ns or stamp_ns in self.items or len(self.items) >= self.limit:
+            return False
+        self.items[stamp_ns] = item
+        self.latest_ns = max(self.latest_ns, stamp_ns)
+        return True
+
+    def complete(self, t_ns: int) -> bool:
+        """Every message stamped up to ``t_ns`` has come."""
+        return self.latest_ns >= t_ns // self.period_ns * self.period_ns
+
+    def take(self, t_ns: int) -> list[T]:
+        """The messages stamped up to ``t_ns`` not taken yet, in stamp order (removed)."""
+        stamps = sorted(s for s in self.items if s <= t_ns)
+        if stamps:
+            self.taken_ns = stamps[-1]
+        return [self.items.pop(s) for s in stamps]
+
+    def __len__(self) -> int:
+        return len(self.items)
+
+
 def first_grid_stamp(t_ns: int, period_ns: int) -> int:
     """The first multiple of ``period_ns`` at or after ``t_ns``."""
     return -(-t_ns // period_ns) * period_ns
