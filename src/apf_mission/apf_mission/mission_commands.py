@@ -73,12 +73,14 @@ def _in(vehicle: str, name: str) -> str:
 
 
 def scenario_topics(scenario: Scenario | None) -> tuple[str, ...]:
-    """The flight topics the simulator publishes for ``scenario`` beyond the paper's, to
-    record: the truth beside a sensor's odometry (per vehicle), the wind (one)."""
+    """The flight topics of ``scenario`` beyond the paper's, to record: the truth beside a
+    sensor's odometry (per vehicle), the wind (one), on the scans each vehicle's ``scan``
+    and the planner's ``planner/map``."""
     if scenario is None:
         return ()
     sensed = () if scenario.odometry.perfect else (topics.ODOM_TRUTH,)
-    return sensed + ((topics.WIND,) if scenario.air.aerodynamics else ())
+    scans = (topics.SCAN, topics.PLANNER_MAP) if scenario.sensing.lidar else ()
+    return sensed + scans + ((topics.WIND,) if scenario.air.aerodynamics else ())
 
 
 def start_gate_spec(
@@ -94,7 +96,8 @@ def start_gate_spec(
     judge to the vehicle and the collisions, and, when recording, the recorder to every
     flight topic; ``watcher``: one more node, on ``quad/odom`` and ``plan``;
     ``replan_sync``: the controller and the recorder on ``planner/sync`` too; ``extra``: the
-    recorder on these too, :func:`scenario_topics`, ``world/wind`` once; ``judged``: the
+    recorder on these too, :func:`scenario_topics`, ``world/wind`` once, and with ``scan``
+    among them the planner on it (its map from the first scan); ``judged``: the
     odometry the judges follow, ``quad/odom_truth`` beside a sensor's). For a
     fleet (``vehicles``: the names) every vehicle's nodes and topics, in its namespace,
     as entries for all of them (``*/quad_controller:*/quad/odom``), the watcher one node
@@ -112,6 +115,7 @@ def start_gate_spec(
             *([(_in(v, CONTROLLER_NODE), _in(v, topics.PLANNER_SYNC))] if replan_sync else []),
             (_in(v, PLANNER_NODE), _in(v, topics.ODOM)),
             (_in(v, PLANNER_NODE), _in(v, topics.WORLD_OBSTACLES)),
+            *([(_in(v, PLANNER_NODE), _in(v, topics.SCAN))] if topics.SCAN in extra else []),
             (_in(v, MONITOR_NODE), _in(v, judged)),
             (_in(v, MONITOR_NODE), _in(v, topics.SIM_STATUS)),
         ]

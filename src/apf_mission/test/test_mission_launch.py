@@ -290,3 +290,14 @@ def test_a_sensors_flight_records_the_truth_and_the_wind_and_is_judged_on_the_tr
     plain = node_commands(MissionConfig(), '/s.yaml', tmp_path / 'b.mcap', load_scenario(None))
     assert 'odom_truth' not in plain['sim'].params['start_gate']
     assert 'world/wind' not in plain['sim'].params['start_gate']
+
+
+def test_a_sensed_flight_waits_for_the_recorder_and_the_planner_on_the_scans(tmp_path):
+    root = Path(__file__).resolve().parents[3]
+    path = root / 'test' / 'scenarios' / 'sensed.yaml'
+    commands = node_commands(MissionConfig(), str(path), tmp_path / 'b.mcap', load_scenario(path))
+    gate = commands['sim'].params['start_gate'].split()
+    assert {'apf_recorder:scan', 'apf_recorder:planner/map', 'apf_planner:scan'} <= set(gate)
+    plain = node_commands(MissionConfig(), '/s.yaml', tmp_path / 'b.mcap', load_scenario(None))
+    assert 'scan' not in plain['sim'].params['start_gate']
+    assert 'planner/map' not in plain['sim'].params['start_gate']
