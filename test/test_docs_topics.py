@@ -121,7 +121,15 @@ CONFIGURATIONS = {
             {'scenario_file': str(SCENARIOS / 'noisy.yaml')},  # sensor, truth and wind
         ],
     ),
-    'controller': (_controller, [{}, {'replan_sync': True}, {'evasion': False}]),
+    'controller': (
+        _controller,
+        [
+            {},
+            {'replan_sync': True},
+            {'evasion': False},
+            {'scenario_file': str(SCENARIOS / 'sensed.yaml')},  # its scans
+        ],
+    ),
     'planner': (
         _planner,
         [{}, {'replan_sync': True}, {'scenario_file': str(SCENARIOS / 'sensed.yaml')}],

@@ -97,7 +97,7 @@ def start_gate_spec(
     flight topic; ``watcher``: one more node, on ``quad/odom`` and ``plan``;
     ``replan_sync``: the controller and the recorder on ``planner/sync`` too; ``extra``: the
     recorder on these too, :func:`scenario_topics`, ``world/wind`` once, and with ``scan``
-    among them the planner on it (its map from the first scan); ``judged``: the
+    among them the controller and the planner on it (from the first scan); ``judged``: the
     odometry the judges follow, ``quad/odom_truth`` beside a sensor's). For a
     fleet (``vehicles``: the names) every vehicle's nodes and topics, in its namespace,
     as entries for all of them (``*/quad_controller:*/quad/odom``), the watcher one node
@@ -108,6 +108,7 @@ def start_gate_spec(
     # line stays short (a parameter value is at most 10,000 characters) at any size.
     if any(vehicles):
         vehicles = ('*',)
+    scanning = (CONTROLLER_NODE, PLANNER_NODE) if topics.SCAN in extra else ()
     for v in vehicles:
         pairs += [
             (_in(v, CONTROLLER_NODE), _in(v, topics.ODOM)),
@@ -115,7 +116,7 @@ def start_gate_spec(
             *([(_in(v, CONTROLLER_NODE), _in(v, topics.PLANNER_SYNC))] if replan_sync else []),
             (_in(v, PLANNER_NODE), _in(v, topics.ODOM)),
             (_in(v, PLANNER_NODE), _in(v, topics.WORLD_OBSTACLES)),
-            *([(_in(v, PLANNER_NODE), _in(v, topics.SCAN))] if topics.SCAN in extra else []),
+            *[(_in(v, node), _in(v, topics.SCAN)) for node in scanning],
             (_in(v, MONITOR_NODE), _in(v, judged)),
             (_in(v, MONITOR_NODE), _in(v, topics.SIM_STATUS)),
         ]

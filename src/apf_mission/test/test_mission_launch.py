@@ -298,6 +298,7 @@ def test_a_sensed_flight_waits_for_the_recorder_and_the_planner_on_the_scans(tmp
     commands = node_commands(MissionConfig(), str(path), tmp_path / 'b.mcap', load_scenario(path))
     gate = commands['sim'].params['start_gate'].split()
     assert {'apf_recorder:scan', 'apf_recorder:planner/map', 'apf_planner:scan'} <= set(gate)
+    assert 'quad_controller:scan' in gate
     plain = node_commands(MissionConfig(), '/s.yaml', tmp_path / 'b.mcap', load_scenario(None))
     assert 'scan' not in plain['sim'].params['start_gate']
     assert 'planner/map' not in plain['sim'].params['start_gate']

@@ -31,14 +31,11 @@ import numpy as np
 from apf_planner.mapping import LogOddsGrid, MappingSettings
 from apf_planner.planner import PlanResult
 from apf_planner.vehicle_planner import VehiclePlanner, published_waypoints
-from apf_world.lidar import Scan
+from apf_world.lidar import Scan, nearest_returns
 from apf_world.occupancy import OccupancyMap
 from apf_world.scenario import Obstacle, Scenario
 from apf_world.sensing import told_world
 
-NEAREST_RETURNS = 16  # the returns handed to the reactive layer, nearest first
-RETURN_REACH = 2.0  # m: returns farther than this from the vehicle are not handed
-RETURN_RADIUS = 0.05  # m: each return is a circle this wide (half a map cell)
 ROOM_MARGIN = 0.02  # m: a plan from a tight place keeps this less than the room it has
 NARROW_MARGIN = 0.02  # m beyond the vehicle's radius: the robot of a plan through a passage
 # The worlds a plan is tried in (SensedPlanner.planning_scenario): the map with the robot's
@@ -49,18 +46,6 @@ ATTEMPTS = (FULL, NARROW, OPTIMISTIC, BARE)
 
 # (t, position (x, y, z), yaw) -> the scan taken there then.
 ScanSource = Callable[[float, np.ndarray, float], Scan]
-
-
-def nearest_returns(scan: Scan, gain: float) -> tuple[Obstacle, ...]:
-    """The scan's returns within ``RETURN_REACH`` of the sensor, nearest first (at most
-    ``NEAREST_RETURNS``), as static circles of ``RETURN_RADIUS`` with RFC ``gain``."""
-    hit = scan.hits & (scan.ranges <= RETURN_REACH)
-    ranges = scan.ranges[hit]
-    order = np.argsort(ranges, kind='stable')[:NEAREST_RETURNS]
-    points = scan.origin + scan.directions[hit][order] * ranges[order][:, None]
-    return tuple(
-        Obstacle(f'scan_{k}', gain, center=p, radius=RETURN_RADIUS) for k, p in enumerate(points)
-    )
 
 
 def remaining_plan(points: np.ndarray, position: np.ndarray) -> np.ndarray:

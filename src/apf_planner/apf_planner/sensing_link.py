@@ -27,7 +27,7 @@ from apf_common.contracts.replan_sync import PeriodicStream
 from apf_common.node_main import WARN_THROTTLE_S
 from apf_planner.mapping import MappingSettings
 from apf_planner.sensed import SensedPlanner
-from apf_world.lidar import Scan, heading
+from apf_world.lidar import heading, scan_of_message
 from apf_world.map_messages import MAP_QOS, occupancy_grid_message
 from apf_world.occupancy import OccupancyMap
 from apf_world.scenario import DEFAULT_VEHICLE_RADIUS, Scenario
@@ -112,6 +112,8 @@ class SensingLink:
 
     def on_scan(self, msg: LaserScan) -> None:
         stamp_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        if stamp_ns == self.waiting.latest_ns:
+            return  # the same again (the simulator republishes t_0 at its start gate)
         if not 0 < len(msg.ranges) <= MAX_BEAMS or not msg.range_max > 0.0:
             self.refuse(stamp_ns, 'not a scan')
         elif not self.waiting.put(stamp_ns, (stamp_ns, msg)):
@@ -126,13 +128,8 @@ class SensingLink:
         if pose is None:
             self.refuse(stamp_ns, 'no pose of that time')
             return
-        ranges = np.asarray(msg.ranges, dtype=float)
-        angles = msg.angle_min + msg.angle_increment * np.arange(len(ranges))
-        # REP 117: beyond range_max is no return; below range_min, or not a number, none.
-        ranges = np.where(ranges > msg.range_max, np.inf, ranges)
-        ranges = np.where(ranges < msg.range_min, np.nan, ranges)
         x, y, yaw = pose
-        scan = Scan(stamp_ns * 1e-9, np.array([x, y]), yaw, angles, ranges, float(msg.range_max))
+        scan = scan_of_message(msg, x, y, yaw)
         _, blocked = self.sensed.observe(scan, np.array([x, y]))
         self.scans += 1
         if self.sensed.grid.version != self._published_version:

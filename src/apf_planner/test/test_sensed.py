@@ -10,8 +10,8 @@ import numpy as np
 
 from apf_planner.mapping import MappingSettings
 from apf_planner.planner import plan
-from apf_planner.sensed import NEAREST_RETURNS, SensedPlanner, nearest_returns, remaining_plan
-from apf_world.lidar import LidarSettings, Scan, scan_world
+from apf_planner.sensed import SensedPlanner, remaining_plan
+from apf_world.lidar import NEAREST_RETURNS, LidarSettings, Scan, nearest_returns, scan_world
 from apf_world.scenario import parse_scenario
 from apf_world.world import World
 

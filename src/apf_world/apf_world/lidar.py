@@ -31,6 +31,10 @@ from apf_world.walls import wall_corners
 if TYPE_CHECKING:  # the scenario's sensing key reads LidarSettings: no import at load
     from apf_world.scenario import Obstacle
 
+NEAREST_RETURNS = 16  # the returns handed to the reactive layer, nearest first
+RETURN_REACH = 2.0  # m: returns farther than this from the vehicle are not handed
+RETURN_RADIUS = 0.05  # m: each return is a circle this wide (half a map cell)
+
 NO_RETURN = math.inf  # nothing within range_max (REP 117)
 PARALLEL = 1e-12  # |cross| below this: a beam parallel to an edge does not cross it
 
@@ -286,3 +290,30 @@ def measured(ranges: np.ndarray, settings: LidarSettings, t: float) -> np.ndarra
     dropped = rng.random(len(ranges)) < settings.dropout
     out = np.where(np.isfinite(ranges), np.maximum(ranges + noise, settings.range_min), ranges)
     return np.where(dropped, np.nan, out)
+
+
+def nearest_returns(scan: Scan, gain: float) -> tuple[Obstacle, ...]:
+    """The scan's returns within ``RETURN_REACH`` of the sensor, nearest first (at most
+    ``NEAREST_RETURNS``), as static circles of ``RETURN_RADIUS`` with RFC ``gain``: what
+    the reactive layer is handed of a scan (the cores' lockstep and the controller node)."""
+    from apf_world.scenario import Obstacle
+
+    hit = scan.hits & (scan.ranges <= RETURN_REACH)
+    ranges = scan.ranges[hit]
+    order = np.argsort(ranges, kind='stable')[:NEAREST_RETURNS]
+    points = scan.origin + scan.directions[hit][order] * ranges[order][:, None]
+    return tuple(
+        Obstacle(f'scan_{k}', gain, center=p, radius=RETURN_RADIUS) for k, p in enumerate(points)
+    )
+
+
+def scan_of_message(msg: Any, x: float, y: float, yaw: float) -> Scan:
+    """A ``sensor_msgs/LaserScan`` taken with the sensor at (``x``, ``y``) facing ``yaw``,
+    as a :class:`Scan` (REP 117: beyond ``range_max`` no return; below ``range_min``, or
+    not a number, none)."""
+    stamp = (msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec) * 1e-9
+    ranges = np.asarray(msg.ranges, dtype=float)
+    angles = msg.angle_min + msg.angle_increment * np.arange(len(ranges))
+    ranges = np.where(ranges > msg.range_max, np.inf, ranges)
+    ranges = np.where(ranges < msg.range_min, np.nan, ranges)
+    return Scan(stamp, np.array([x, y], dtype=float), yaw, angles, ranges, float(msg.range_max))

@@ -64,6 +64,7 @@ from quad_controller.control import (
 from quad_controller.flight import FlightController, StepResult
 from quad_controller.plan_check import TOO_LONG, KnownWorld, PlanLimits, PlanRefusedError
 from quad_controller.reactive import EvasionSettings
+from quad_controller.scan_link import ScanLink
 from quad_controller.synced_plans import SyncedPlans
 from quad_controller.trajectory import ReferencePoint, TrajectoryError, TrajectoryLimits
 from quad_model.rotation import quaternion_from_yaw, rotation_from_quaternion
@@ -328,6 +329,8 @@ class ControllerNode(Node):
             self.set_parameters([Parameter('use_sim_time', Parameter.Type.BOOL, True)])
         self.params = p = declare_parameters(self, PARAMS, self._on_parameters)
         self._told: frozenset[str] | None = None  # on the scans: the vehicles it is told of
+        self._scans: ScanLink | None = None  # on the scans: their nearest returns
+        self._lidar: tuple[float, float] | None = None  # on the scans: their rate, the RFC
         world, evasion, position, attitude = self._build_core(p)
         self._control_period = 1.0 / p['control_rate']
         self._last_control_stamp: float | None = None
@@ -400,6 +403,9 @@ class ControllerNode(Node):
         # then comes every period, on a deep history as the streams do.
         if self.sync is not None:
             self.sync.world_moving = bool(world is not None and world.moving)
+        if evasion is not None and self._lidar is not None:
+            self._scans = ScanLink(self, *self._lidar, self._release_held_odometry)
+            self._scans.vehicles = (0.0, self._scenario_obstacles)
         if evasion is not None:
             self.create_subscription(
                 MarkerArray,
@@ -458,6 +464,7 @@ class ControllerNode(Node):
             if scenario.sensing.lidar:  # on the scans: told nothing but the other vehicles
                 scenario = told_world(scenario)
                 self._told = frozenset(o.name for o in scenario.obstacles)
+                self._lidar = (scenario.sensing.rate, scenario.planner.repulsive_gain)
                 limits = self._limits()
         if p['plan_world_check']:
             world = KnownWorld(scenario, radius)
@@ -572,7 +579,8 @@ class ControllerNode(Node):
         if self._told is None:
             self.core.set_obstacles(stamp, obstacles)
         else:  # on the scans: of the world's markers, only the other vehicles
-            self.core.set_obstacles(stamp, tuple(o for o in obstacles if o.name in self._told))
+            self._scans.vehicles = (stamp, tuple(o for o in obstacles if o.name in self._told))
+            self.core.set_obstacles(*self._scans.obstacles())
         if self.sync is not None:
             self.sync.world(round(stamp * 1e9), any(o.is_moving for o in obstacles))
             if self.sync.held is not None:
@@ -609,6 +617,8 @@ class ControllerNode(Node):
         that take effect by then are switched to first, each at its own stamp."""
         if not self.sync.world_ready(stamp_ns, self.core.evasion is not None):
             return False
+        if self._scans is not None and not (self.sync.given_up or self._scans.ready(stamp_ns)):
+            return False  # the scans of its time, as the world of its time
         ready, switches = self.sync.ready(stamp_ns)
         for points, t, stamp in switches:
             self._apply_plan(points, t, stamp)
@@ -669,6 +679,10 @@ class ControllerNode(Node):
                 self.sync.hold(odometry, time.monotonic())
                 return
             self.sync.answered()
+        if self._scans is not None and self._scans.take(
+            odometry.stamp_ns, odometry.position, odometry.orientation
+        ):
+            self.core.set_obstacles(*self._scans.obstacles())
         quat = np.array(odometry.orientation)
         position = np.array(odometry.position)
         body_velocity = np.array(odometry.linear)

@@ -483,3 +483,101 @@ def test_a_mover_on_world_obstacles_makes_an_evasive_action_on_quad_evasion(grap
     assert spin_until(executor, lambda: len(references) >= 60)
     a = references[-1].points[0].accelerations[0].linear
     assert a.x < -0.3 and math.hypot(a.x, a.y) <= 2.5 + 1e-9
+
+
+SENSED = """
+name: sensed
+field: {size: [8.0, 4.0]}
+start: [1.0, 2.0]
+goal: [7.0, 2.0]
+obstacles:
+  - name: block
+    polygon: [[3.6, 1.2], [4.2, 1.2], [4.2, 2.8], [3.6, 2.8]]
+planner: {robot_radius: 0.37}
+sensing: {mode: lidar, beams: 180, range: 6.0, rate: 10.0, noise: 0.0, seed: 5}
+"""
+
+
+def test_on_the_scans_the_reactive_layer_has_the_nearest_returns_of_the_step_s_scan(tmp_path):
+    """sensing: lidar, replan_sync: the odometry stamped t waits for the scan of t; the
+    reactive layer then has that scan's nearest returns (the block 0.6 m ahead), not the
+    block the controller is told nothing of."""
+    from sensor_msgs.msg import LaserScan
+
+    from apf_world.lidar import NEAREST_RETURNS, nearest_returns, scan_world
+    from apf_world.scenario import load_scenario
+    from apf_world.world import World
+
+    path = tmp_path / 'sensed.yaml'
+    path.write_text(SENSED)
+    scenario = load_scenario(path)
+    settings = scenario.sensing.lidar_settings()
+    context, nodes = make_graph(scenario_file=str(path), replan_sync=True)
+    controller, probe, executor = nodes
+    try:
+        commands = []
+        probe.create_subscription(JointState, topics.ROTOR_SPEED_CMD, commands.append, qos.CONTROL)
+        pub_clock = probe.create_publisher(Clock, topics.CLOCK, qos.CONTROL)
+        pub_odom = probe.create_publisher(Odometry, topics.ODOM, qos.CONTROL)
+        pub_plan = probe.create_publisher(Path, topics.PLAN, qos.LATCHED)
+        pub_sync = probe.create_publisher(String, topics.PLANNER_SYNC, qos.SYNC)
+        pub_scan = probe.create_publisher(LaserScan, topics.SCAN, qos.STREAM)
+        assert spin_until(
+            executor,
+            lambda: min(p.get_subscription_count() for p in (pub_odom, pub_sync, pub_scan)) >= 1,
+        )
+        odom = Odometry()
+        odom.header.frame_id = topics.ODOM_FRAME
+        odom.child_frame_id = topics.BODY_FRAME
+        odom.pose.pose.position.x, odom.pose.pose.position.y = 3.0, 2.0
+        odom.pose.pose.position.z = 1.0
+        odom.pose.pose.orientation.w = 1.0
+        clock = Clock()
+
+        def send(ms: int) -> None:
+            clock.clock.sec, clock.clock.nanosec = divmod(ms * 1_000_000, 1_000_000_000)
+            odom.header.stamp = clock.clock
+            pub_clock.publish(clock)
+            pub_odom.publish(odom)
+
+        def scan(ms: int):
+            taken = scan_world(World(scenario, 0.3), settings, (3.0, 2.0, 1.0), 0.0, ms * 1e-3)
+            msg = LaserScan()
+            msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(ms * 10**6, 10**9)
+            msg.header.frame_id = topics.LASER_FRAME
+            msg.angle_min, msg.angle_increment = settings.angle_min, settings.angle_increment
+            msg.range_min, msg.range_max = settings.range_min, settings.range_max
+            msg.ranges = taken.ranges.astype(np.float32).tolist()
+            pub_scan.publish(msg)
+            return taken
+
+        def stamps() -> list[int]:
+            return [to_ns(c.header.stamp) // 1_000_000 for c in commands]
+
+        pub_plan.publish(path_message([(3.0, 2.0, 1.0), (3.0, 3.0, 1.0)]))
+        assert spin_until(executor, lambda: controller.core.plan is not None)
+        pub_sync.publish(String(data=sync_answer(0, True)))
+        send(0)
+        spin_until(executor, lambda: False, 0.3)
+        assert not commands, 'answered t = 0 before the scan stamped 0'
+        first = scan(0)
+        assert spin_until(executor, lambda: stamps() == [0])
+        held = controller.core.obstacles.at(0.0)
+        expected = nearest_returns(first, scenario.planner.repulsive_gain)
+        assert len(held) == len(expected) == NEAREST_RETURNS
+        for got, want in zip(held, expected, strict=True):
+            assert got.name == want.name and got.radius == want.radius
+            np.testing.assert_allclose(got.center, want.center, atol=1e-6)  # float32 ranges
+        assert min(o.center[0] for o in held) == pytest.approx(3.6, abs=0.02)
+        assert 'block' not in {o.name for o in held}  # told nothing of the world
+        for ms in (20, 40, 60, 80):  # the scan of 0 holds until the one of 100 ms
+            send(ms)
+            assert spin_until(executor, lambda m=ms: stamps()[-1:] == [m]), ms
+        send(100)
+        spin_until(executor, lambda: False, 0.3)
+        assert stamps()[-1] == 80, 'answered 0.1 s before the scan stamped 0.1 s'
+        scan(100)
+        assert spin_until(executor, lambda: stamps()[-1] == 100)
+        assert controller._scans.taken == 2 and controller._scans.refused == 0
+    finally:
+        close_graph(context, nodes)

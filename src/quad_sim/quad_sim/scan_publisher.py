@@ -47,6 +47,7 @@ class ScanPublisher:
         self.settings = settings
         self.period_ns = round(1e9 / settings.rate)
         self.next_ns = 0
+        self.last_ns = -1  # the stamp of the scans last published
         self.published = 0
         self.publishers = []
         self.messages = []
@@ -70,9 +71,16 @@ class ScanPublisher:
         return f'{head}/{topics.LASER_FRAME}' if head else topics.LASER_FRAME
 
     def publish(self, stamp_ns: int, vectors: Sequence[Sequence[float]]) -> None:
-        """The scans due at ``stamp_ns`` (one per vehicle), from each state vector."""
+        """The scans due at ``stamp_ns`` (one per vehicle), from each state vector; the
+        same scans again when the period is republished (t_0 while the simulator waits at
+        its start gate, for the subscribers that came since)."""
+        if stamp_ns == self.last_ns:
+            for pub, msg in zip(self.publishers, self.messages, strict=True):
+                pub.publish(msg)
+            return
         if stamp_ns < self.next_ns:
             return
+        self.last_ns = stamp_ns
         self.next_ns = (stamp_ns // self.period_ns + 1) * self.period_ns
         t = stamp_ns * 1e-9
         for pub, msg, s in zip(self.publishers, self.messages, vectors, strict=True):

@@ -74,6 +74,10 @@ def test_scans_go_out_at_the_rate_with_the_cores_ranges():
     assert sent[0].frame == 'laser' and sent[0].angle_min == pytest.approx(-math.pi)
     expected = scan_world(world, settings, state[0:3], yaw, 0.1).ranges
     np.testing.assert_allclose(sent[1].ranges, expected.astype(np.float32))
+    # The period republished (t_0 at the start gate): the same scans again, counted once.
+    scans.publish(200_000_000, [[9.0, 3.0, *state[2:]]])
+    assert [s.stamp for s in sent[3:]] == [0.2] and sent[3].ranges == sent[2].ranges
+    assert scans.published == 3
 
 
 def test_a_fleet_vehicle_s_laser_is_under_its_name():
