@@ -619,3 +619,36 @@ def test_the_launch_file_gives_its_nodes_the_domain_as_rcl_reads_it(monkeypatch,
         a.args for a in launch._nodes(None) if type(a).__name__ == 'SetEnvironmentVariable'
     ]
     assert ('ROS_DOMAIN_ID', '7') in settings
+
+
+def test_the_launch_file_starts_a_sensed_mission_as_apf_mission_does(monkeypatch, tmp_path):
+    """A scenario flown on the scans: the launch file's processes and parameters are
+    apf_mission's (its start gate waiting for the planner, the controller and the recorder
+    on the scans), but for apf_mission's own watcher and the monitor's exit."""
+    path = Path(__file__).resolve().parents[3] / 'test' / 'scenarios' / 'sensed.yaml'
+    bag = tmp_path / 's.mcap'
+    launch = load_launch_file(
+        monkeypatch, {'scenario': str(path), 'bag': str(bag), 'record': 'true',
+                      'use_lockstep': 'true', 'rate': '0'},
+    )  # fmt: skip
+    nodes = {
+        a.kwargs['executable']: a.kwargs for a in launch._nodes(None) if type(a).__name__ == 'Node'
+    }
+    mission = validate(MissionConfig(scenario_path=path, bag=bag.with_name('m.mcap')))
+    commands = {c.executable: c for c in mission.commands.values()}
+    assert set(nodes) == set(commands)
+    for executable, command in commands.items():
+        params = nodes[executable]['parameters'][0] if nodes[executable]['parameters'] else {}
+        expected = dict(command.params)
+        if executable == 'mission_monitor_node':
+            expected['exit_on_verdict'] = True
+        if executable == 'quad_sim_node':
+            gate = expected.pop('start_gate').split()
+            given = params.pop('start_gate').split()
+            assert given == [e for e in gate if not e.startswith('apf_mission:')]
+            assert {'apf_planner:scan', 'quad_controller:scan', 'apf_recorder:scan'} <= set(given)
+            assert 'apf_recorder:planner/map' in given
+        if executable == 'apf_record':
+            assert nodes[executable]['arguments'][:1] == ['--output']
+            continue
+        assert params == expected, executable

@@ -634,7 +634,7 @@ class ControllerNode(Node):
         if not self.sync.timed_out(time.monotonic(), timeout):
             return
         self.get_logger().error(
-            'no answer of the planner (or its plan, or the world stamped for it) for the '
+            'no answer of the planner (or its plan, or the world or scans stamped for it) for the '
             f'odometry stamped {self.sync.held.stamp:.3f} s within '
             f'{timeout:g} s: flying '
             'plans as they come from now on (replans are no longer deterministic)'
