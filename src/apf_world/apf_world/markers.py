@@ -17,6 +17,7 @@ collects wall points (the analysis, which has no scenario).
 
 from __future__ import annotations
 
+import struct
 from collections.abc import Sequence
 from dataclasses import replace
 
@@ -27,6 +28,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from apf_common import topics
 from apf_common.limits import MAX_OBSTACLE_SPEED
+from apf_world.marker_cdr import MarkerArrayView
 from apf_world.scenario import Obstacle
 from apf_world.walls import wall_corners
 
@@ -199,8 +201,9 @@ def obstacles_from_markers(
     return tuple(updated)
 
 
-def world_obstacles(msg: MarkerArray) -> tuple[Obstacle, ...]:
-    """The obstacles of a ``world/obstacles`` message as they are, each with the velocity
+def world_obstacles(msg: MarkerArray | MarkerArrayView) -> tuple[Obstacle, ...]:
+    """The obstacles of a ``world/obstacles`` message (or of its bytes read by
+    :func:`apf_world.marker_cdr.read_marker_array`) as they are, each with the velocity
     of its ``obstacle_velocities`` arrow (same ``id``; none: at rest), named by ``text``
     (gains 0: whoever needs a gain has its own). Needs no scenario."""
     velocities = {
@@ -212,8 +215,7 @@ def world_obstacles(msg: MarkerArray) -> tuple[Obstacle, ...]:
     for marker in msg.markers:
         if marker.ns != OBSTACLES_NS or marker.action != Marker.ADD:
             continue
-        single = MarkerArray(markers=[marker])
-        shapes, _ = markers_to_obstacles(single)
+        shapes, _ = markers_to_obstacles(MarkerArrayView([marker]))
         if not shapes:
             continue
         velocity = velocities.get(marker.id)
@@ -229,6 +231,23 @@ def markers_stamp(msg: MarkerArray) -> float | None:
         if marker.ns == OBSTACLES_NS:
             return marker.header.stamp.sec + marker.header.stamp.nanosec * 1e-9
     return None
+
+
+def serialized_markers_stamp_ns(data: bytes) -> int | None:
+    """The stamp (ns) of the first marker of a MarkerArray's CDR bytes, read without
+    converting the message: what a node that keeps ``world/obstacles`` by stamp, and
+    converts only the one it uses, needs of every message. None for bytes too short for
+    a marker, of an unknown encapsulation, or an empty array (-1 for the stamp)."""
+    if len(data) < 8 or data[0] != 0 or data[1] not in (0, 1):
+        return None
+    order = '<' if data[1] == 1 else '>'
+    (count,) = struct.unpack_from(f'{order}I', data, 4)
+    if count == 0:
+        return -1
+    if len(data) < 16:
+        return None
+    sec, nanosec = struct.unpack_from(f'{order}iI', data, 8)
+    return sec * 1_000_000_000 + nanosec
 
 
 def markers_to_obstacles(markers: MarkerArray) -> tuple[list[Obstacle], list[np.ndarray]]:
