@@ -68,6 +68,7 @@ class SensingLink:
         self.waiting: PeriodicStream[tuple[int, Any]] = PeriodicStream(self.period_ns, SCANS_KEPT)
         self.scans = self.refused = 0
         self._published_version = -1
+        self._blocked_plan: Any = None  # the plan a scan last found blocked
         node.create_subscription(LaserScan, topics.SCAN, self.on_scan, qos.STREAM)
         self.map_pub = node.create_publisher(OccupancyGrid, topics.PLANNER_MAP, MAP_QOS)
 
@@ -137,5 +138,8 @@ class SensingLink:
             grid = self.sensed.grid
             built = OccupancyMap(grid.cells(), grid.settings.resolution, grid.origin, True)
             self.map_pub.publish(occupancy_grid_message(built, stamp_ns))
-        if blocked:
+        # Once per plan: under replan_sync the replan waits for the check, and the scans
+        # until then find the same plan blocked.
+        if blocked and self.sensed.current is not self._blocked_plan:
+            self._blocked_plan = self.sensed.current
             self.on_blocked(f'plan blocked on the map, scan {self.scans}')

@@ -43,6 +43,10 @@ def stamp(msg, t_ns: int):
     return msg
 
 
+def stamp_ns(msg) -> int:
+    return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+
+
 def odometry(t_ns: int, x: float) -> Odometry:
     msg = stamp(Odometry(), t_ns)
     msg.pose.pose.position.x, msg.pose.pose.position.y = x, 2.0
@@ -116,10 +120,12 @@ def fly(tmp_path, order: str):
             for _ in range(3):
                 executor.spin_once(timeout_sec=0.01)
         assert spin_until(executor, lambda: len(answers) >= 2 and planner.sensing.scans == 7)
+        # The map of the last scan (0.6 s), after the check's answer, reaches the probe.
+        assert spin_until(executor, lambda: maps and stamp_ns(maps[-1]) == 600 * MS)
         return (
             [asdict(parse_answer(a)) for a in answers],
             [[(p.pose.position.x, p.pose.position.y) for p in msg.poses] for msg in plans],
-            [m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for m in maps],
+            [stamp_ns(m) for m in maps],
             planner.sensing.sensed.grid.log_odds.copy(),
             planner,
         )
@@ -138,10 +144,11 @@ def test_a_check_plans_on_the_scans_stamped_up_to_its_input_whatever_came_first(
         # first plan (straight through the block, told nothing) blocked.
         assert [a['check_ns'] for a in answers[:2]] == [0, 500 * MS]
         assert answers[1]['input_ns'] == 500 * MS and answers[1]['replanned'] is True
-        assert 'plan blocked on the map' in answers[1]['reason']
+        # Said once: the scans after the first to find it blocked find the same plan.
+        assert answers[1]['reason'].count('plan blocked on the map') == 1
         assert len(plans) == 2 and planner.sensing.refused == 0
         # Every scan went into the map in stamp order, each published once it changed it.
-        assert maps == sorted(maps) and maps[-1] == 600 * MS
+        assert maps == sorted(maps) and len(maps) > 2
     # The same scans in the map at the check (those of 0 to 0.5 s, not the one of 0.6 s
     # that came before the check's odometry): the same answer, the same plan to the bit.
     first = flights[0]
