@@ -181,6 +181,24 @@ CASES: dict[str, Case] = {
     'a seed of 2**63': node(SIM, '-p', f'wind_seed:={2**63}', named='wind_seed'),
     'a seed of 2**32': node(SIM, '-p', f'wind_seed:={2**32}', named='wind_seed'),
     'a seed of 7.5': node(SIM, '-p', 'wind_seed:=7.5', named='wind_seed'),
+    'a rejection not one of the choices': node(
+        CONTROLLER, '-p', 'disturbance_rejection:=pid', named=('disturbance_rejection', 'one of')
+    ),
+    'a rejection of a number': node(
+        CONTROLLER, '-p', 'disturbance_rejection:=2', named='disturbance_rejection'
+    ),
+    'a negative integral gain': node(
+        CONTROLLER, '-p', 'disturbance_integral_gain:=-1.0', named='disturbance_integral_gain'
+    ),
+    'an observer bandwidth of nan': node(
+        CONTROLLER,
+        '-p',
+        'disturbance_observer_bandwidth:=nan',
+        named=('disturbance_observer_bandwidth', 'finite'),
+    ),
+    'a disturbance limit of 1e9': node(
+        CONTROLLER, '-p', 'disturbance_limit:=1e9', named='disturbance_limit'
+    ),
     'lidar a number': node(SIM, '-p', 'lidar:=2', named='lidar'),
     'lidar beams negative': node(SIM, '-p', 'lidar_beams:=-3', named='lidar_beams'),
     'lidar beams 2**63': node(SIM, '-p', f'lidar_beams:={2**63}', named='lidar_beams'),

@@ -57,6 +57,7 @@ from apf_world.marker_cdr import MarkerDecodeError, read_marker_array
 from apf_world.markers import markers_stamp, world_obstacles
 from apf_world.scenario import ScenarioError, load_vehicle_scenario
 from apf_world.sensing import told_world
+from quad_controller import disturbance as rejections
 from quad_controller.control import (
     NestedPDController,
     PositionGains,
@@ -142,6 +143,14 @@ PARAMS = (
         max=50.0,
         unit='rad/s',
     ),
+    ParamSpec(
+        'disturbance_rejection',
+        rejections.FROM_SCENARIO,
+        "beyond the paper, added to eq. 11: none (the paper's PD), integral, observer; "
+        "scenario: the scenario_file's controller.disturbance_rejection, else none",
+        choices=(rejections.FROM_SCENARIO, *rejections.DISTURBANCE_REJECTIONS),
+    ),
+    *specs_from(rejections.DisturbanceSettings, 'disturbance_'),
     ParamSpec(
         'max_tilt', 0.35, 'limit of the desired roll and pitch', min=0.01, max=1.0, unit='rad'
     ),
@@ -417,7 +426,8 @@ class ControllerNode(Node):
         self.get_logger().info(
             f'quad_controller up: gains kp {position.kp} kd {position.kd}, attitude kp '
             f'{tuple(round(float(v), 1) for v in attitude.kp)} kd '
-            f'{tuple(round(float(v), 1) for v in attitude.kd)}; {checks}'
+            f'{tuple(round(float(v), 1) for v in attitude.kd)}, disturbance rejection '
+            f'{self.core.controller.disturbance.settings.rejection}; {checks}'
         )
 
     def _build_core(self, p: dict) -> tuple[Any, Any, PositionGains, Any]:
@@ -438,14 +448,13 @@ class ControllerNode(Node):
             kp=(p['position_kp_xy'], p['position_kp_xy'], p['position_kp_z']),
             kd=(p['position_kd_xy'], p['position_kd_xy'], p['position_kd_z']),
         )
-        controller = NestedPDController(vehicle, position, attitude, max_tilt=p['max_tilt'])
         plan_limits = PlanLimits(
             max_waypoints=p['max_plan_waypoints'], max_length=p['max_plan_length'],
             min_spacing=p['min_waypoint_spacing'],
         )  # fmt: skip
         world = scenario = None
         radius = vehicle_radius(vehicle, p['vehicle_radius'])
-        if p['plan_world_check'] or p['evasion']:
+        if p['plan_world_check'] or p['evasion'] or rejections.scenario_decides(p):
             try:
                 # A fleet's controller: its vehicle's world, the others as moving obstacles.
                 scenario = load_vehicle_scenario(p['scenario_file'] or None, self.get_namespace())
@@ -458,6 +467,10 @@ class ControllerNode(Node):
                 limits = self._limits()
         if p['plan_world_check']:
             world = KnownWorld(scenario, radius)
+        rejection = rejections.settings_from_parameters(p, scenario)
+        controller = NestedPDController(
+            vehicle, position, attitude, max_tilt=p['max_tilt'], disturbance=rejection
+        )
         evasion = None
         if p['evasion']:
             evasion = self._evasion_settings(radius, scenario)
