@@ -325,7 +325,6 @@ class ControllerNode(Node):
         self.params = p = declare_parameters(self, PARAMS, self._on_parameters)
         self._told: frozenset[str] | None = None  # on the scans: the vehicles it is told of
         self._scans: ScanLink | None = None  # on the scans: their nearest returns
-        self._lidar: tuple[float, float] | None = None  # on the scans: their rate, the RFC
         world, evasion, position, attitude = self._build_core(p)
         self._control_period = 1.0 / p['control_rate']
         self._reference_period_ns = round(1e9 / p['reference_rate'])
@@ -334,7 +333,7 @@ class ControllerNode(Node):
         self._last_control_ns: int | None = None
         # Lockstep replans (replan_sync): the planner's answers, the plans held for their
         # time, the odometry held for an answer and since when (wall s).
-        self.sync: SyncedPlans | None = SyncedPlans() if p['replan_sync'] else None
+        self.sync = SyncedPlans(scans=self._scans) if p['replan_sync'] else None
         self.answers = AnswerReader(self.get_logger(), WARN_THROTTLE_S)
         self._published_trajectory = None
         self.commands_sent = 0
@@ -401,9 +400,6 @@ class ControllerNode(Node):
         # then comes every period, on a deep history as the streams do.
         if self.sync is not None:
             self.sync.world_moving = bool(world is not None and world.moving)
-        if evasion is not None and self._lidar is not None:
-            self._scans = ScanLink(self, *self._lidar, self._release_held_odometry)
-            self._scans.vehicles = (0.0, self._scenario_obstacles)
         if evasion is not None:
             self.create_subscription(
                 MarkerArray,
@@ -417,12 +413,7 @@ class ControllerNode(Node):
         self.create_timer(max(self.params['odom_timeout'] / 2.0, 0.001), self._on_timer)
 
     def _log_up(self, world: Any, position: PositionGains, attitude: Any) -> None:
-        checks = (
-            f'plans checked against scenario {world.name} (vehicle radius {world.radius:.3f} m'
-            + (f'; {world.moving} moving obstacles not checked)' if world.moving else ')')
-            if world is not None
-            else 'plans not checked against a world (plan_world_check false)'
-        )
+        checks = KnownWorld.checks_line(world)
         self.get_logger().info(
             f'quad_controller up: gains kp {position.kp} kd {position.kd}, attitude kp '
             f'{tuple(round(float(v), 1) for v in attitude.kp)} kd '
@@ -463,7 +454,8 @@ class ControllerNode(Node):
             if scenario.sensing.lidar:  # on the scans: told nothing but the other vehicles
                 scenario = told_world(scenario)
                 self._told = frozenset(o.name for o in scenario.obstacles)
-                self._lidar = (scenario.sensing.rate, scenario.planner.repulsive_gain)
+                if p['evasion']:  # its reactive layer on the scans' nearest returns
+                    self._scans = ScanLink(self, scenario, self._release_held_odometry)
                 limits = self._limits()
         if p['plan_world_check']:
             world = KnownWorld(scenario, radius)
@@ -592,8 +584,7 @@ class ControllerNode(Node):
         if self._told is None:
             self.core.set_obstacles(stamp, obstacles)
         else:  # on the scans: of the world's markers, only the other vehicles
-            self._scans.vehicles = (stamp, tuple(o for o in obstacles if o.name in self._told))
-            self.core.set_obstacles(*self._scans.obstacles())
+            self.core.set_obstacles(*self._scans.with_vehicles(stamp, obstacles))
         if self.sync is not None:
             self.sync.world(round(stamp * 1e9), any(o.is_moving for o in obstacles))
             if self.sync.held is not None:
@@ -630,8 +621,6 @@ class ControllerNode(Node):
         that take effect by then are switched to first, each at its own stamp."""
         if not self.sync.world_ready(stamp_ns, self.core.evasion is not None):
             return False
-        if self._scans is not None and not (self.sync.given_up or self._scans.ready(stamp_ns)):
-            return False  # the scans of its time, as the world of its time
         ready, switches = self.sync.ready(stamp_ns)
         for points, t, stamp in switches:
             self._apply_plan(points, t, stamp)
@@ -692,10 +681,8 @@ class ControllerNode(Node):
                 self.sync.hold(odometry, time.monotonic())
                 return
             self.sync.answered()
-        if self._scans is not None and self._scans.take(
-            odometry.stamp_ns, odometry.position, odometry.orientation
-        ):
-            self.core.set_obstacles(*self._scans.obstacles())
+        if self._scans is not None:  # the step's scan, its returns to the reactive layer
+            self._scans.step(odometry, self.core.set_obstacles)
         quat = np.array(odometry.orientation)
         position = np.array(odometry.position)
         body_velocity = np.array(odometry.linear)

@@ -184,3 +184,12 @@ class KnownWorld:
                     f'{name} {_point(a[seg])} -> {_point(b[seg])} passes {d[k, j]:.3f} m from '
                     f'{self._names[j]}, within the vehicle radius {self.radius:.3f} m',
                 )
+
+    @staticmethod
+    def checks_line(world: KnownWorld | None) -> str:
+        """The controller's start-up words for the plan checks against ``world``."""
+        if world is None:
+            return 'plans not checked against a world (plan_world_check false)'
+        moving = f'; {world.moving} moving obstacles not checked)' if world.moving else ')'
+        radius = f'vehicle radius {world.radius:.3f} m'
+        return f'plans checked against scenario {world.name} ({radius}{moving}'

@@ -21,25 +21,27 @@ from apf_common import qos, topics
 from apf_common.contracts.replan_sync import PeriodicStream
 from apf_common.node_main import WARN_THROTTLE_S
 from apf_world.lidar import heading, nearest_returns, scan_of_message
-from apf_world.scenario import Obstacle
+from apf_world.scenario import Obstacle, Scenario
 
 SCANS_KEPT = 100  # scans waiting for their control step; more are refused
 MAX_BEAMS = 100_000  # a scan with more ranges is refused (anyone can publish one)
 
 
 class ScanLink:
-    """The ``scan`` subscription of a controller whose reactive layer acts on the scans
-    of ``rate`` Hz, the returns as obstacles of RFC ``gain``; ``on_scan()``: a scan came
-    (held odometry may be answered now)."""
+    """The ``scan`` subscription of a controller whose reactive layer acts on the scans,
+    for the vehicle of ``told`` (its scenario as told: the scans' rate and RFC, the other
+    vehicles); ``on_scan()``: a scan came (held odometry may be answered now)."""
 
-    def __init__(self, node: Any, rate: float, gain: float, on_scan: Callable[[], None]) -> None:
+    def __init__(self, node: Any, told: Scenario, on_scan: Callable[[], None]) -> None:
         self.node = node
-        self.gain = gain
+        self.gain = told.planner.repulsive_gain
         self.on_scan_cb = on_scan
-        self.waiting: PeriodicStream[Any] = PeriodicStream(round(1e9 / rate), SCANS_KEPT)
+        period_ns = round(1e9 / told.sensing.rate)
+        self.waiting: PeriodicStream[Any] = PeriodicStream(period_ns, SCANS_KEPT)
         self.returns: tuple[Obstacle, ...] = ()
+        self.told = frozenset(o.name for o in told.obstacles)
         # world/obstacles' other vehicles and its stamp (they move from it).
-        self.vehicles: tuple[float, tuple[Obstacle, ...]] = (0.0, ())
+        self.vehicles: tuple[float, tuple[Obstacle, ...]] = (0.0, told.obstacles)
         self.taken = self.refused = 0
         node.create_subscription(LaserScan, topics.SCAN, self.on_scan, qos.STREAM)
 
@@ -57,6 +59,20 @@ class ScanLink:
             f'one taken, or too many waiting ({self.refused} ignored so far)',
             throttle_duration_sec=WARN_THROTTLE_S,
         )
+
+    def with_vehicles(
+        self, stamp: float, obstacles: tuple[Obstacle, ...]
+    ) -> tuple[float, tuple[Obstacle, ...]]:
+        """A ``world/obstacles`` message stamped ``stamp``: of its ``obstacles`` the other
+        vehicles kept; the reactive layer's obstacles (:meth:`obstacles`)."""
+        self.vehicles = (stamp, tuple(o for o in obstacles if o.name in self.told))
+        return self.obstacles()
+
+    def step(self, odometry: Any, hand: Callable[..., None]) -> None:
+        """The control step of ``odometry`` (an OdometrySample): when a scan came since the
+        last, ``hand(stamp, obstacles)`` the reactive layer its returns."""
+        if self.take(odometry.stamp_ns, odometry.position, odometry.orientation):
+            hand(*self.obstacles())
 
     def obstacles(self) -> tuple[float, tuple[Obstacle, ...]]:
         """The reactive layer's obstacles: the other vehicles, stamped as they came, and

@@ -25,8 +25,9 @@ Switch = tuple[np.ndarray, float, int]
 class SyncedPlans:
     """What the controller holds for the planner's answers (:class:`SyncFollower`)."""
 
-    def __init__(self, follower: SyncFollower | None = None) -> None:
+    def __init__(self, follower: SyncFollower | None = None, scans: Any = None) -> None:
         self.follower = follower or SyncFollower()
+        self.scans = scans  # on the scans: their ``ready(stamp_ns)`` (None: not on them)
         self.pending: dict[int, np.ndarray] = {}  # plans by stamp (ns), for their time
         self.applied: list[int] = []  # stamps of the plans taken lately
         self.held: Any = None  # the odometry awaiting an answer
@@ -57,8 +58,13 @@ class SyncedPlans:
 
     def world_ready(self, stamp_ns: int, reactive: bool) -> bool:
         """The world stamped for odometry ``stamp_ns`` is here (or it does not move, the
-        reactive layer is off, or the wait was given up)."""
-        if not (self.world_moving and reactive) or self.given_up:
+        reactive layer is off, or the wait was given up), and on the scans every scan
+        stamped up to it."""
+        if self.given_up:
+            return True
+        if self.scans is not None and not self.scans.ready(stamp_ns):
+            return False  # the scans of its time, as the world of its time
+        if not (self.world_moving and reactive):
             return True
         return self.world_stamp_ns is not None and self.world_stamp_ns >= stamp_ns
 
