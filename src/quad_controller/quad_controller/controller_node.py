@@ -67,6 +67,7 @@ from quad_controller.flight import FlightController, StepResult
 from quad_controller.frame_check import FrameCheck
 from quad_controller.plan_check import TOO_LONG, KnownWorld, PlanLimits, PlanRefusedError
 from quad_controller.reactive import EvasionSettings
+from quad_controller.scan_link import ScanLink
 from quad_controller.synced_plans import SyncedPlans
 from quad_controller.trajectory import ReferencePoint, TrajectoryError, TrajectoryLimits
 from quad_model.rotation import quaternion_from_yaw, rotation_from_quaternion
@@ -323,6 +324,7 @@ class ControllerNode(Node):
             self.set_parameters([Parameter('use_sim_time', Parameter.Type.BOOL, True)])
         self.params = p = declare_parameters(self, PARAMS, self._on_parameters)
         self._told: frozenset[str] | None = None  # on the scans: the vehicles it is told of
+        self._scans: ScanLink | None = None  # on the scans: their nearest returns
         world, evasion, position, attitude = self._build_core(p)
         self._control_period = 1.0 / p['control_rate']
         self._reference_period_ns = round(1e9 / p['reference_rate'])
@@ -331,7 +333,7 @@ class ControllerNode(Node):
         self._last_control_ns: int | None = None
         # Lockstep replans (replan_sync): the planner's answers, the plans held for their
         # time, the odometry held for an answer and since when (wall s).
-        self.sync: SyncedPlans | None = SyncedPlans() if p['replan_sync'] else None
+        self.sync = SyncedPlans(scans=self._scans) if p['replan_sync'] else None
         self.answers = AnswerReader(self.get_logger(), WARN_THROTTLE_S)
         self._published_trajectory = None
         self.commands_sent = 0
@@ -411,12 +413,7 @@ class ControllerNode(Node):
         self.create_timer(max(self.params['odom_timeout'] / 2.0, 0.001), self._on_timer)
 
     def _log_up(self, world: Any, position: PositionGains, attitude: Any) -> None:
-        checks = (
-            f'plans checked against scenario {world.name} (vehicle radius {world.radius:.3f} m'
-            + (f'; {world.moving} moving obstacles not checked)' if world.moving else ')')
-            if world is not None
-            else 'plans not checked against a world (plan_world_check false)'
-        )
+        checks = KnownWorld.checks_line(world)
         self.get_logger().info(
             f'quad_controller up: gains kp {position.kp} kd {position.kd}, attitude kp '
             f'{tuple(round(float(v), 1) for v in attitude.kp)} kd '
@@ -457,6 +454,8 @@ class ControllerNode(Node):
             if scenario.sensing.lidar:  # on the scans: told nothing but the other vehicles
                 scenario = told_world(scenario)
                 self._told = frozenset(o.name for o in scenario.obstacles)
+                if p['evasion']:  # its reactive layer on the scans' nearest returns
+                    self._scans = ScanLink(self, scenario, self._release_held_odometry)
                 limits = self._limits()
         if p['plan_world_check']:
             world = KnownWorld(scenario, radius)
@@ -585,7 +584,7 @@ class ControllerNode(Node):
         if self._told is None:
             self.core.set_obstacles(stamp, obstacles)
         else:  # on the scans: of the world's markers, only the other vehicles
-            self.core.set_obstacles(stamp, tuple(o for o in obstacles if o.name in self._told))
+            self.core.set_obstacles(*self._scans.with_vehicles(stamp, obstacles))
         if self.sync is not None:
             self.sync.world(round(stamp * 1e9), any(o.is_moving for o in obstacles))
             if self.sync.held is not None:
@@ -637,7 +636,7 @@ class ControllerNode(Node):
         if not self.sync.timed_out(time.monotonic(), timeout):
             return
         self.get_logger().error(
-            'no answer of the planner (or its plan, or the world stamped for it) for the '
+            'no answer of the planner (or its plan, or the world or scans stamped for it) for the '
             f'odometry stamped {self.sync.held.stamp:.3f} s within '
             f'{timeout:g} s: flying '
             'plans as they come from now on (replans are no longer deterministic)'
@@ -682,6 +681,8 @@ class ControllerNode(Node):
                 self.sync.hold(odometry, time.monotonic())
                 return
             self.sync.answered()
+        if self._scans is not None:  # the step's scan, its returns to the reactive layer
+            self._scans.step(odometry, self.core.set_obstacles)
         quat = np.array(odometry.orientation)
         position = np.array(odometry.position)
         body_velocity = np.array(odometry.linear)
