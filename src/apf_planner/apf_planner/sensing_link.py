@@ -37,6 +37,20 @@ MAX_BEAMS = 100_000  # a scan with more ranges is refused (anyone can publish on
 SCANS_KEPT = 100  # scans waiting for their pose or a check; more are refused
 
 
+def scan_period_mismatch(scan_time: float, period_ns: int) -> str | None:
+    """The line to log when a scan says it comes every ``scan_time`` s (LaserScan's
+    ``scan_time``; 0: not said) and the scenario's ``sensing.rate`` gives ``period_ns``:
+    a replan check waits for scans of the scenario's period, which then never all come.
+    None when they agree (to a microsecond) or the scan does not say."""
+    if not scan_time > 0.0 or abs(scan_time * 1e9 - period_ns) <= 1e3:
+        return None
+    return (
+        f"scans come every {scan_time:.6g} s, the scenario's sensing.rate every "
+        f'{period_ns * 1e-9:.6g} s: replan checks wait for scans that do not come; give the '
+        "simulator's lidar_rate the scenario's rate (or 0)"
+    )
+
+
 class SensingLink:
     """The scan subscription, the poses it is matched with, the map's publisher and the
     :class:`SensedPlanner` of ``scenario`` (the vehicle's, as its planner sees it);
@@ -115,6 +129,9 @@ class SensingLink:
         stamp_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
         if stamp_ns == self.waiting.latest_ns:
             return  # the same again (the simulator republishes t_0 at its start gate)
+        mismatch = scan_period_mismatch(msg.scan_time, self.period_ns)
+        if mismatch is not None:
+            self.node.get_logger().error(mismatch, throttle_duration_sec=WARN_THROTTLE_S)
         if not 0 < len(msg.ranges) <= MAX_BEAMS or not msg.range_max > 0.0:
             self.refuse(stamp_ns, 'not a scan')
         elif not self.waiting.put(stamp_ns, (stamp_ns, msg)):
