@@ -3,15 +3,15 @@ LiDAR's scans (bench/bench_sensing.py, test/test_sensing_flight.py).
 
 Not a bench itself: the module the sensing bench and its tests import. The same cores as
 the nodes, composed by ``quad_controller.lockstep.LockstepSystem``: the planner (method
-hybrid) every ``REPLAN_PERIOD`` of sim time; the controller core with the reactive layer
-at 50 Hz; the simulator's core. Flying on its scans (``sensing: {mode: lidar}``), the
-vehicle's planner is ``apf_planner.sensed.SensedPlanner`` (told nothing of the world but
-its field, it builds the map from the scans of ``apf_world.lidar`` ray-cast against the
-simulator's world), its controller checks plans against the field alone, cuts corners by
-``corner_tolerance`` only and sees the scan's nearest returns. Knowing it, the planner is
-the fleet's ``VehiclePlanner`` (the mission's flight). Every flight is judged against the
-true world by :func:`true_clearance`, which measures the flown track itself, not the
-simulator's contact check.
+hybrid) every ``fleet_cores.REPLAN_PERIOD`` of sim time; the controller core with the
+reactive layer at 50 Hz; the simulator's core. Flying on its scans (``sensing: {mode:
+lidar}``), the vehicle's planner is ``apf_planner.sensed.SensedPlanner`` (told nothing of
+the world but its field, it builds the map from the scans of ``apf_world.lidar`` ray-cast
+against the simulator's world), its controller checks plans against the field alone, cuts
+corners by ``corner_tolerance`` only and sees the scan's nearest returns. Knowing it, the
+planner is the fleet's ``VehiclePlanner`` (the mission's flight). Every flight is judged
+against the true world by :func:`true_clearance`, which measures the flown track itself,
+not the simulator's contact check.
 """
 
 from __future__ import annotations
@@ -19,6 +19,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
+# The fleet bench's lockstep (apf_mission's rates, the planner node's replan period).
+from fleet_cores import LOCKSTEP, PHYSICS_STEP
 
 from apf_planner.mapping import (
     LogOddsGrid,
@@ -36,7 +39,6 @@ from apf_world.scenario import Scenario
 from apf_world.sensing import told_world
 from apf_world.world import World
 from quad_controller.lockstep import (
-    LockstepSettings,
     LockstepSystem,
     LockstepVehicle,
     scenario_flight,
@@ -46,11 +48,6 @@ from quad_model.vehicle import load_vehicle_params, vehicle_radius
 from quad_sim.dynamics import QuadrotorDynamics, QuadState
 from quad_sim.simulation import Simulation
 
-CONTROL_PERIOD = 0.02  # s (50 Hz, apf_mission's rate)
-PHYSICS_STEP = 0.001  # s
-REPLAN_PERIOD = 0.5  # s, the planner node's default
-WORLD_PERIOD = 0.1  # s between the obstacles handed to the controller
-LOCKSTEP = LockstepSettings(CONTROL_PERIOD, PHYSICS_STEP, WORLD_PERIOD, REPLAN_PERIOD)
 # Flying on the scans, the controller knows no obstacle to give a corner room: it cuts
 # every corner by corner_tolerance at most, as a known world's tight corners.
 SENSED_LIMITS = TrajectoryLimits(open_corner_tolerance=TrajectoryLimits().corner_tolerance)
