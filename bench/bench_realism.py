@@ -56,6 +56,8 @@ from planner_fields import make_field
 
 from apf_common.contracts.hover import GoalCriteria, HoverDetector
 from apf_planner.vehicle_planner import VehiclePlanner
+from apf_world.air import NO_GUSTS
+from apf_world.flight_settings import GUST_GAINS
 from apf_world.scenario import Scenario, parse_scenario
 from apf_world.world import World
 from quad_controller.control import (
@@ -65,6 +67,7 @@ from quad_controller.control import (
 )
 from quad_controller.disturbance import DisturbanceSettings
 from quad_controller.flight import FlightController
+from quad_controller.gain_sets import GAIN_SETS
 from quad_controller.lockstep import LockstepSettings, LockstepSystem, LockstepVehicle
 from quad_controller.plan_check import KnownWorld
 from quad_controller.reactive import EvasionSettings
@@ -136,19 +139,38 @@ class Controller:
     kd: float = 1.0
     attitude_bandwidth: float = 6.0
     max_tilt: float = 0.35
+    limit: float = DisturbanceSettings.limit
+    observer_bandwidth: float = DisturbanceSettings.observer_bandwidth
+    motor_pole: float = 0.0  # > 0: the attitude loop feeds back the motors' lag
 
     def core(self, params: VehicleParams) -> NestedPDController:
         gains = PositionGains((self.kp,) * 3, (self.kd,) * 3)
-        attitude = attitude_gains_from_poles(params, self.attitude_bandwidth)
-        disturbance = DisturbanceSettings(self.rejection)
+        attitude = attitude_gains_from_poles(
+            params, self.attitude_bandwidth, motor_pole=self.motor_pole
+        )
+        disturbance = DisturbanceSettings(
+            self.rejection, observer_bandwidth=self.observer_bandwidth, limit=self.limit
+        )
         return NestedPDController(params, gains, attitude, self.max_tilt, disturbance=disturbance)
 
 
+GUST = GAIN_SETS[GUST_GAINS]
 CONTROLLERS = (
     Controller('pd'),
     Controller('integral', 'integral'),
     Controller('observer', 'observer'),
     Controller('stiff', 'observer', kp=4.0, kd=3.0, attitude_bandwidth=10.0, max_tilt=0.6),
+    Controller(
+        'gust',
+        'observer',
+        kp=GUST['position_kp_xy'],
+        kd=GUST['position_kd_xy'],
+        attitude_bandwidth=GUST['attitude_bandwidth'],
+        max_tilt=GUST['max_tilt'],
+        limit=GUST['disturbance_limit'],
+        observer_bandwidth=GUST['disturbance_observer_bandwidth'],
+        motor_pole=GUST['attitude_motor_pole'],
+    ),  # the controller node's gains: gust
 )
 ROTORPY = 'rotorpy se3'
 
@@ -275,7 +297,8 @@ def fly(scenario: Scenario, controller: Controller, condition: Condition, seed: 
         'vehicle', flight, sim, VehiclePlanner(scenario), scenario.goal, sensor=sensor
     )
     settings = LockstepSettings(**LOCKSTEP, start_time=SETTLE)
-    system = LockstepSystem([vehicle], settings, vehicle_radius=radius)
+    criteria = GoalCriteria().in_gusts(condition.gusts != NO_GUSTS)
+    system = LockstepSystem([vehicle], settings, vehicle_radius=radius, criteria=criteria)
     errors, reference = [], {'t': [], 'p': [], 'v': [], 'a': [], 'j': []}
     truth: dict[int, np.ndarray] = {}  # period -> the true position then
     for _ in range(round(MAX_FLIGHT / CONTROL_PERIOD)):
@@ -354,7 +377,7 @@ def fly_rotorpy(scenario: Scenario, reference: dict, condition: Condition, seed:
              'rotor_speeds': np.full(4, params.hover_rotor_speed)}  # fmt: skip
     vehicle = Multirotor(quad, initial_state=state, aero=condition.aerodynamics)
     control = SE3Control(quad)
-    hover = HoverDetector(GoalCriteria())
+    hover = HoverDetector(GoalCriteria().in_gusts(condition.gusts != NO_GUSTS))
     per_step = round(ROTORPY_STEP / PHYSICS_STEP)
     sensor = (
         None if condition.odometry.perfect else OdometrySensor(condition.odometry, ROTORPY_STEP)

@@ -135,3 +135,21 @@ def test_the_planner_predicts_at_the_controller_s_speed_limit_by_default():
     speed = next(s for s in CONTROLLER if s.name == 'max_speed')
     assert prediction.default == speed.default
     assert prediction.max == speed.max  # any speed limit can be predicted
+
+
+def test_the_gain_set_s_parameters_and_values_are_documented():
+    """docs/controller.md ('Flying in gusts'): the node's gain-set parameters with their
+    defaults and ranges, and the gust set's values as the code has them."""
+    from quad_controller.gain_sets import GAIN_SETS, PARAMS
+
+    rows = parameter_table('controller.md', '| gain parameter | default | range |')
+    specs = {spec.name: spec for spec in PARAMS}
+    assert set(rows) == set(specs)
+    for name, spec in specs.items():
+        check_default('controller.md', name, rows[name][1], spec)
+        if spec.choices:
+            assert [c.strip() for c in rows[name][2].split(',')] == list(spec.choices)
+        else:
+            assert rows[name][2] == f'[{spec.min:g}, {spec.max:g}]', name
+    values = parameter_table('controller.md', '| gust set parameter | value |')
+    assert {name: float(row[1]) for name, row in values.items()} == GAIN_SETS['gust']

@@ -148,6 +148,11 @@ CASES: dict[str, bytes | str] = {
     'rejection null': GOOD + 'controller: {disturbance_rejection: null}\n',
     'rejection a list': GOOD + 'controller: {disturbance_rejection: [integral, observer]}\n',
     'rejection of 5000 chars': GOOD + 'controller: {disturbance_rejection: ' + 'i' * 5000 + '}\n',
+    'gains unknown': GOOD + 'controller: {gains: stiff}\n',
+    'gains a number': GOOD + 'controller: {gains: 20}\n',
+    'gains null': GOOD + 'controller: {gains: null}\n',
+    'gains a mapping': GOOD + 'controller: {gains: {position_kp_xy: 12}}\n',
+    'gains of 5000 chars': GOOD + 'controller: {gains: ' + 'g' * 5000 + '}\n',
     'field of 400 digits': GOOD.replace('[14.0, 6.0]', '[' + '9' * 400 + ', 6.0]'),
     'goal of 400 digits': GOOD.replace('[13.0, 5.0]', '[13.0, -' + '9' * 400 + ']'),
     'wind of 4000 digits': (

@@ -220,12 +220,13 @@ class Mission(ReportPhase):
         self.config = config = setup.config
         self.printer = Printer(config.out or sys.stdout, config.quiet)
         fleet = setup.scenario.vehicles if setup.scenario.is_fleet else ()
+        criteria = config.criteria.in_gusts(setup.scenario.air.gusty)  # the monitors' rule
         # One watcher (and judge) per vehicle of a fleet, each in its vehicle's namespace;
         # the fleet's judge combines theirs (mission_core.fleet_verdict).
         judges = {
             spec.name: MissionJudge(
                 [float(spec.goal[0]), float(spec.goal[1]), float(setup.scenario.altitude)],
-                config.criteria,
+                criteria,
                 config.limits,
                 external=True,
             )
@@ -234,7 +235,7 @@ class Mission(ReportPhase):
         self.judge: MissionJudge | FleetJudge = (
             FleetJudge(judges)
             if fleet
-            else MissionJudge(setup.goal, config.criteria, config.limits, external=True)
+            else MissionJudge(setup.goal, criteria, config.limits, external=True)
         )
         self.interrupt = interrupt or Interrupt()
         self.context = Context()

@@ -119,6 +119,7 @@ class MonitorNode(Node):
             raise ParameterError(f'parameter scenario_file: {err}') from None
         self.scenario = scenario
         criteria = GoalCriteria(p['goal_tolerance'], p['hold_speed'], p['hold_time'])
+        criteria = criteria.in_gusts(scenario.air.gusty)  # gusts: the hold's mean speed
         # Start-up is the launcher's to watch (apf_mission does; by hand the nodes may come
         # in any order); a stall counts once sim time moved (the start gate holds t_0).
         limits = Limits(

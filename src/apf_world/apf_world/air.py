@@ -38,6 +38,12 @@ class Air:
     gusts: str = NO_GUSTS
     seed: int = 0
 
+    @property
+    def gusty(self) -> bool:
+        """Whether there are gusts: the goal's hold is then judged on its mean speed
+        (``apf_common.contracts.hover.GoalCriteria.in_gusts``)."""
+        return self.gusts != NO_GUSTS
+
 
 def check_gusts(value: Any, key: str) -> str:
     """A gust level (``none`` or a key of ``GUST_LEVELS``), or ScenarioError naming ``key``."""

@@ -2,10 +2,12 @@
 (docs/scenarios.md, 'The controller'; the laws: docs/controller.md, 'Disturbance
 rejection').
 
-``controller: {disturbance_rejection: none|integral|observer}``: ``none`` (the default) is
-the paper's pure PD of eq. 11; ``integral`` adds an integral of the position error with
-anti-windup; ``observer`` feeds forward a disturbance acceleration estimated from the
-odometry. The controller node's ``disturbance_rejection`` parameter, when given, wins.
+``controller: {disturbance_rejection: none|integral|observer, gains: paper|gust}``:
+``none`` (the default) is the paper's pure PD of eq. 11; ``integral`` adds an integral of
+the position error with anti-windup; ``observer`` feeds forward a disturbance acceleration
+estimated from the odometry. ``gains``: ``paper`` (the default) flies the node's gains,
+``gust`` the set that holds a path in gusts (``quad_controller.gain_sets``). The
+controller node's ``disturbance_rejection`` and ``gains`` parameters, when given, win.
 """
 
 from __future__ import annotations
@@ -20,14 +22,19 @@ NO_REJECTION = 'none'  # the paper's eq. 11, pure PD
 INTEGRAL = 'integral'
 OBSERVER = 'observer'
 DISTURBANCE_REJECTIONS = (NO_REJECTION, INTEGRAL, OBSERVER)
-CONTROLLER_KEYS = {'disturbance_rejection'}
+PAPER_GAINS = 'paper'  # the node's gains as given (Table II by default)
+GUST_GAINS = 'gust'
+GAIN_SETS = (PAPER_GAINS, GUST_GAINS)
+CONTROLLER_KEYS = {'disturbance_rejection', 'gains'}
 
 
 @dataclass(frozen=True)
 class FlightSettings:
-    """The scenario's ``controller`` key: the disturbance rejection to fly with."""
+    """The scenario's ``controller`` key: the disturbance rejection and the gains to fly
+    with."""
 
     disturbance_rejection: str = NO_REJECTION
+    gains: str = PAPER_GAINS
 
 
 def check_rejection(value: Any, key: str) -> str:
@@ -51,4 +58,9 @@ def parse_flight_settings(raw: dict) -> FlightSettings:
         allowed = ', '.join(sorted(CONTROLLER_KEYS))
         raise ScenarioError(f'controller.{unknown[0]}: unknown key (allowed: {allowed})')
     rejection = value.get('disturbance_rejection', NO_REJECTION)
-    return FlightSettings(check_rejection(rejection, 'controller.disturbance_rejection'))
+    gains = value.get('gains', PAPER_GAINS)
+    if not isinstance(gains, str) or gains not in GAIN_SETS:
+        raise ScenarioError(
+            f'controller.gains: expected one of {", ".join(GAIN_SETS)}, got {excerpt(gains)}'
+        )
+    return FlightSettings(check_rejection(rejection, 'controller.disturbance_rejection'), gains)

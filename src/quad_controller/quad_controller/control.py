@@ -33,9 +33,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from quad_controller.disturbance import DisturbanceRejection, DisturbanceSettings
+from quad_controller.disturbance import MAX_GAP, DisturbanceRejection, DisturbanceSettings
 from quad_controller.trajectory import ReferencePoint
-from quad_model.mixer import Mixer
+from quad_model.mixer import Mixer, rotor_wrench
 from quad_model.rotation import euler_zxy
 from quad_model.vehicle import VehicleParams
 
@@ -56,10 +56,12 @@ class PositionGains:
 @dataclass(frozen=True)
 class AttitudeGains:
     """Eq. 10 gains for roll, pitch, yaw: rad/s of rotor-speed deviation per rad (kp) and
-    per rad/s (kd)."""
+    per rad/s (kd); beyond the paper, ``motor``: per rad/s of the deviation the motors
+    deliver now (the controller's model of their lag), subtracted (0: the paper's loop)."""
 
     kp: tuple[float, float, float]
     kd: tuple[float, float, float]
+    motor: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
 
 def attitude_plant_gains(params: VehicleParams) -> np.ndarray:
@@ -80,6 +82,7 @@ def attitude_gains_from_poles(
     damping: float = 0.7,
     yaw_bandwidth: float = 3.0,
     yaw_damping: float = 0.7,
+    motor_pole: float = 0.0,
 ) -> AttitudeGains:
     """Eq. 10 gains that place the linearized attitude loop's poles.
 
@@ -88,13 +91,18 @@ def attitude_gains_from_poles(
     closed loop is ``s^3 + km s^2 + b km kd s + b km kp``. Its s^2 coefficient is fixed at
     km, so the poles are a pair ``(bandwidth, damping)`` and a real pole at
     ``km - 2 damping bandwidth`` (which must be > 0).
+
+    ``motor_pole`` > 0 (beyond the paper): roll and pitch also feed back the deviation the
+    motors deliver, ``dw = kp e - kd rate - ka dw_motor``, so the s^2 coefficient is
+    ``km (1 + ka)`` and the real pole is placed at ``motor_pole`` too (yaw as before).
     """
     b = attitude_plant_gains(params)
     km = params.motor_gain
-    kp, kd = [], []
+    kp, kd, ka = [], [], []
     for axis in range(3):
         wn, zeta = (bandwidth, damping) if axis < 2 else (yaw_bandwidth, yaw_damping)
-        third = km - 2.0 * zeta * wn
+        placed = axis < 2 and motor_pole > 0.0
+        third = motor_pole if placed else km - 2.0 * zeta * wn
         if wn <= 0.0 or zeta <= 0.0 or third <= 0.0:
             raise ValueError(
                 f'attitude poles: need 0 < 2 damping bandwidth < motor_gain = {km}, '
@@ -102,16 +110,19 @@ def attitude_gains_from_poles(
             )
         kd.append((wn * wn + 2.0 * zeta * wn * third) / (b[axis] * km))
         kp.append(wn * wn * third / (b[axis] * km))
-    return AttitudeGains(tuple(float(v) for v in kp), tuple(float(v) for v in kd))
+        ka.append((2.0 * zeta * wn + third) / km - 1.0 if placed else 0.0)
+    return AttitudeGains(*(tuple(float(v) for v in gains) for gains in (kp, kd, ka)))
 
 
 def attitude_closed_loop_poles(params: VehicleParams, gains: AttitudeGains) -> list[np.ndarray]:
-    """Roots of ``s^3 + km s^2 + b km kd s + b km kp`` for roll, pitch and yaw."""
+    """Roots of ``s^3 + km (1 + ka) s^2 + b km kd s + b km kp`` for roll, pitch and yaw."""
     b = attitude_plant_gains(params)
     km = params.motor_gain
     return [
-        np.roots([1.0, km, b[i] * km * gains.kd[i], b[i] * km * gains.kp[i]]) for i in range(3)
-    ]
+        np.roots([1.0, km * (1.0 + gains.motor[i]), b[i] * km * gains.kd[i],
+                  b[i] * km * gains.kp[i]])
+        for i in range(3)
+    ]  # fmt: skip
 
 
 def commanded_acceleration(
@@ -146,6 +157,39 @@ class ControlOutput:
     wrench: np.ndarray = field(default_factory=lambda: np.zeros(4))  # [F, Mx, My, Mz]
     # The disturbance rejection's part of acceleration_cmd (before the limits), m/s^2.
     disturbance: np.ndarray = field(default_factory=lambda: np.zeros(3))
+
+
+class MotorModel:
+    """The controller's model of its motors' lag (``w' = km (w_cmd - w)``, the command held
+    over each step): the roll and pitch deviations (rad/s, eq. 10's units) the rotors
+    deliver now, for the attitude loop's ``motor`` feedback. A gap longer than ``MAX_GAP``
+    (a failsafe's hover, a restart) starts it again at the hover speed."""
+
+    def __init__(self, params: VehicleParams) -> None:
+        self.params = params
+        self.hover = np.full(4, params.hover_rotor_speed)
+        self.speeds = self.hover.copy()
+        self.command = self.hover.copy()
+        self._stamp: float | None = None
+        w_h = params.hover_rotor_speed
+        self._per_moment = 1.0 / (4.0 * params.arm_length * params.thrust_coefficient * w_h)
+
+    def advance(self, stamp: float | None) -> None:
+        """The speeds at ``stamp`` (None: as they were)."""
+        if stamp is None:
+            return
+        if self._stamp is None or not 0.0 <= stamp - self._stamp <= MAX_GAP:
+            self.speeds = self.hover.copy()
+            self.command = self.hover.copy()
+        else:
+            decay = math.exp(-self.params.motor_gain * (stamp - self._stamp))
+            self.speeds = self.command + (self.speeds - self.command) * decay
+        self._stamp = stamp
+
+    def deviations(self) -> tuple[float, float]:
+        """The roll and pitch deviations the rotors deliver now."""
+        moments = rotor_wrench(self.params, self.speeds)[1]
+        return float(moments[0] * self._per_moment), float(moments[1] * self._per_moment)
 
 
 class NestedPDController:
@@ -183,6 +227,9 @@ class NestedPDController:
         self.disturbance = DisturbanceRejection(
             disturbance or DisturbanceSettings(), self.params.mass, self.params.gravity
         )
+        # Beyond the paper: the motors' lag fed back in the attitude loop (AttitudeGains.motor).
+        feedback = any(self.attitude_gains.motor)
+        self.motors = MotorModel(self.params) if feedback else None
 
     def hover_output(self) -> ControlOutput:
         """Every rotor at w_H: exactly m g of thrust, no moment (eqs. 7-8)."""
@@ -213,6 +260,8 @@ class NestedPDController:
         g = self.params.gravity
         acc = commanded_acceleration(ref, position, velocity, self.position_gains)
         rejection = self.disturbance
+        if self.motors is not None:
+            self.motors.advance(stamp)
         correction = None
         if rejection.active:
             error = np.asarray(ref.position) - position
@@ -242,6 +291,11 @@ class NestedPDController:
             p_des, q_des = desired_roll_pitch(ref.jerk[0], ref.jerk[1], ref.yaw, g)
         dw_phi = kp[0] * (roll_des - roll) + kd[0] * (p_des - p)
         dw_theta = kp[1] * (pitch_des - pitch) + kd[1] * (q_des - q)
+        if self.motors is not None:
+            ka = self.attitude_gains.motor
+            delivered = self.motors.deviations()
+            dw_phi -= ka[0] * delivered[0]
+            dw_theta -= ka[1] * delivered[1]
         dw_psi = kp[2] * wrap_angle(ref.yaw - yaw) + kd[2] * (0.0 - r)
         vertical = acc[2]
         if self.tilt_compensation:
@@ -254,6 +308,8 @@ class NestedPDController:
         speeds = self.mixer.speeds_from_wrench(wrench)
         if not np.all(np.isfinite(speeds)):
             return self.hover_output()
+        if self.motors is not None:
+            self.motors.command = speeds.copy()
         if correction is None:
             return ControlOutput(speeds, acc, roll_des, pitch_des, deviations, wrench)
         saturated = np.zeros(3)

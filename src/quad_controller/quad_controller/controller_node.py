@@ -58,10 +58,10 @@ from apf_world.markers import markers_stamp, world_obstacles
 from apf_world.scenario import ScenarioError, load_vehicle_scenario
 from apf_world.sensing import told_world
 from quad_controller import disturbance as rejections
+from quad_controller import gain_sets
 from quad_controller.control import (
     NestedPDController,
     PositionGains,
-    attitude_gains_from_poles,
 )
 from quad_controller.flight import FlightController, StepResult
 from quad_controller.frame_check import FrameCheck
@@ -143,6 +143,7 @@ PARAMS = (
         max=50.0,
         unit='rad/s',
     ),
+    *gain_sets.PARAMS,
     ParamSpec(
         'disturbance_rejection',
         rejections.FROM_SCENARIO,
@@ -428,24 +429,13 @@ class ControllerNode(Node):
             vehicle = load_vehicle_params(p['vehicle_file'])
         except VehicleParamsError as err:
             raise ParameterError(f'parameter vehicle_file: {err}') from None
-        try:
-            limits = self._limits()
-            attitude = attitude_gains_from_poles(
-                vehicle, p['attitude_bandwidth'], p['attitude_damping'], p['yaw_bandwidth']
-            )
-        except ValueError as err:
-            raise ParameterError(f'parameter {err}') from None
-        position = PositionGains(
-            kp=(p['position_kp_xy'], p['position_kp_xy'], p['position_kp_z']),
-            kd=(p['position_kd_xy'], p['position_kd_xy'], p['position_kd_z']),
-        )
         plan_limits = PlanLimits(
             max_waypoints=p['max_plan_waypoints'], max_length=p['max_plan_length'],
             min_spacing=p['min_waypoint_spacing'],
         )  # fmt: skip
         world = scenario = None
         radius = vehicle_radius(vehicle, p['vehicle_radius'])
-        if p['plan_world_check'] or p['evasion'] or rejections.scenario_decides(p):
+        if p['plan_world_check'] or p['evasion'] or gain_sets.scenario_decides(p):
             try:
                 # A fleet's controller: its vehicle's world, the others as moving obstacles.
                 scenario = load_vehicle_scenario(p['scenario_file'] or None, self.get_namespace())
@@ -456,7 +446,13 @@ class ControllerNode(Node):
                 self._told = frozenset(o.name for o in scenario.obstacles)
                 if p['evasion']:  # its reactive layer on the scans' nearest returns
                     self._scans = ScanLink(self, scenario, self._release_held_odometry)
-                limits = self._limits()
+        p = gain_sets.with_gain_set(p, scenario)
+        try:
+            limits = self._limits()  # with the told world's corner rule (lidar)
+            attitude = gain_sets.attitude_gains(vehicle, p)
+        except ValueError as err:
+            raise ParameterError(f'parameter {err}') from None
+        position = gain_sets.position_gains(p)
         if p['plan_world_check']:
             world = KnownWorld(scenario, radius)
         rejection = rejections.settings_from_parameters(p, scenario)

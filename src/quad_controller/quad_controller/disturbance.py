@@ -52,7 +52,7 @@ class DisturbanceSettings:
         8.0,
         "observer: the estimate's double pole",
         min=0.1,
-        max=10.0,
+        max=30.0,
         unit='rad/s',
     )
     limit: float = setting(

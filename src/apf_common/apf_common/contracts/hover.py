@@ -9,8 +9,9 @@ when the bag has no mission status. Plain Python (no numpy, no ROS), so both may
 from __future__ import annotations
 
 import math
+from collections import deque
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 
 @dataclass(frozen=True)
@@ -22,6 +23,14 @@ class GoalCriteria:
     # max_speed is the cruise's).
     hold_speed: float = 0.1
     hold_time: float = 1.0  # s of sim time
+    # In gusts (:meth:`in_gusts`): the speed judged is the mean over the hold, the
+    # displacement over the last hold_time s divided by it, not each sample's.
+    averaged: bool = False
+
+    def in_gusts(self, gusty: bool) -> GoalCriteria:
+        """The rule for the air flown: with gusts (``gusty``) a hover is never slower than
+        ``hold_speed`` from moment to moment, so the hold's mean speed is judged."""
+        return replace(self, averaged=bool(gusty))
 
     def __post_init__(self) -> None:
         for name in ('tolerance', 'hold_speed'):
@@ -37,18 +46,24 @@ class HoverDetector:
 
     Each :meth:`update` gives one odometry sample. The hold starts at the first sample that
     is inside the tolerance and slower than ``hold_speed`` and restarts whenever a sample is
-    not; a change of goal restarts it too. Samples may be sparse (the monitor thins
-    odometry): the hold is measured between sample stamps, not counted in samples. The
-    distance is taken in as many dimensions as the goal has (position and goal alike).
+    not; a change of goal restarts it too. With ``criteria.averaged`` (gusts) a sample's
+    speed is not judged: the hold starts inside the tolerance, restarts outside it, and
+    counts once it is ``hold_time`` long and the displacement since the last sample at or
+    before ``hold_time`` ago is within ``hold_speed`` times their time apart. Samples may
+    be sparse (the monitor thins odometry): the hold is measured between sample stamps,
+    not counted in samples. The distance is taken in as many dimensions as the goal has
+    (position and goal alike).
     """
 
     def __init__(self, criteria: GoalCriteria | None = None) -> None:
         self.criteria = criteria or GoalCriteria()
         self.holding_since: float | None = None
         self._goal: tuple[float, ...] | None = None
+        self._held: deque[tuple[float, list[float]]] = deque()  # averaged: the hold's samples
 
     def reset(self) -> None:
         self.holding_since = None
+        self._held.clear()
 
     def update(
         self, t: float, position: Sequence[float], speed: float, goal: Sequence[float]
@@ -57,11 +72,24 @@ class HoverDetector:
         if self._goal is None or goal != self._goal:
             self._goal = goal
             self.holding_since = None
-        distance = math.dist([float(v) for v in position][: len(goal)], goal)
-        close = distance <= self.criteria.tolerance and speed <= self.criteria.hold_speed
+        point = [float(v) for v in position][: len(goal)]
+        distance = math.dist(point, goal)
+        c = self.criteria
+        slow = c.averaged or speed <= c.hold_speed
+        close = distance <= c.tolerance and slow
         if not (close and math.isfinite(distance) and math.isfinite(speed)):
-            self.holding_since = None
+            self.reset()
             return False
         if self.holding_since is None or t < self.holding_since:
+            self.reset()
             self.holding_since = t
-        return t - self.holding_since >= self.criteria.hold_time
+        if not c.averaged:
+            return t - self.holding_since >= c.hold_time
+        held = self._held
+        held.append((t, point))
+        while len(held) > 1 and held[1][0] <= t - c.hold_time:
+            held.popleft()  # keep one sample at or before hold_time ago
+        then, where = held[0]
+        if t - self.holding_since < c.hold_time or then > t - c.hold_time:
+            return False
+        return math.dist(point, where) <= c.hold_speed * (t - then)
