@@ -54,6 +54,7 @@ from quad_model.vehicle import VehicleParams
 TRACKING = 'tracking'  # flying the trajectory (or holding where it ends)
 HOLDING = 'holding'  # no plan yet: holding the first good position
 FAILSAFE = 'failsafe'  # odometry unusable: open-loop hover
+STAMP_RESOLUTION = 1e-9  # s: a ROS stamp's resolution
 
 
 @dataclass(frozen=True)
@@ -268,7 +269,7 @@ class FlightController:
             stamp
         ):
             return self._failsafe(now, 'non-finite odometry')
-        if now - stamp > self.odom_timeout:
+        if self._too_old(now - stamp):
             return self._failsafe(now, f'stale odometry ({now - stamp:.3f} s old)')
         event = refused = None
         position = np.asarray(position, dtype=float)
@@ -412,10 +413,15 @@ class FlightController:
     def on_timer(self, now: float) -> StepResult | None:
         """The stale-odometry check: a failsafe command when no good odometry came for
         ``odom_timeout``; None otherwise (or before any odometry)."""
-        if self.last_good_stamp is None or now - self.last_good_stamp <= self.odom_timeout:
+        if self.last_good_stamp is None or not self._too_old(now - self.last_good_stamp):
             return None
         age = now - self.last_good_stamp
         return self._failsafe(now, f'no odometry for {age:.3f} s')
+
+    def _too_old(self, age: float) -> bool:
+        # Stamps are whole nanoseconds: an age of exactly odom_timeout, which float
+        # subtraction can put a rounding above it, is not stale.
+        return age > self.odom_timeout + STAMP_RESOLUTION
 
     def _failsafe(self, now: float, reason: str) -> StepResult:
         event = None

@@ -140,6 +140,21 @@ def test_failsafe_engages_on_old_stamps():
     np.testing.assert_allclose(log.rotor_speeds[modes == FAILSAFE], HOVER, rtol=1e-12)
 
 
+@pytest.mark.parametrize(('age', 'stale'), [(0.1, False), (0.3, False), (0.101, True)])
+def test_odometry_exactly_as_old_as_the_timeout_is_not_stale(age, stale):
+    # 1.0 - 0.9 is 0.09999999999999998 and 3.1 - 3.0 is 0.10000000000000009: the age is
+    # judged to the stamps' nanosecond, not to a float rounding.
+    flight, state = flight_on(LINE, odom_timeout=age if not stale else 0.1)
+    late = age if not stale else 0.101
+
+    def delay(t, odom):  # every odometry message arrives `late` s after its stamp
+        odom['stamp'] = t - late
+        return odom
+
+    _, log = fly(flight, DYN, state, 4.0, corrupt=delay)
+    assert (FAILSAFE in log.modes) is stale
+
+
 @pytest.mark.parametrize('field', ['position', 'velocity', 'rotation', 'body_rates', 'stamp'])
 def test_failsafe_engages_on_nan_odometry(field):
     flight, state = flight_on(L_PATH)
