@@ -179,3 +179,41 @@ def test_a_sensors_flight_is_judged_on_the_truth(tmp_path):
         monitor.destroy_node()
         sim.destroy_node()
         rclpy.try_shutdown(context=ctx)
+
+
+def test_in_gusts_a_jittering_hover_at_the_goal_is_reached(tmp_path):
+    """With gusts in the scenario the hold's mean speed is judged (GoalCriteria.in_gusts):
+    a vehicle jittering 4 cm about the goal at 0.4 m/s reaches it."""
+    path = tmp_path / 'gusty.yaml'
+    path.write_text(SCENARIO + 'aerodynamics: true\nwind: {velocity: [6.0, 0.0, 0.0], '
+                    'gusts: moderate, seed: 7}\n')  # fmt: skip
+    ctx = Context()
+    rclpy.init(context=ctx)
+    monitor = MonitorNode(
+        context=ctx, parameter_overrides=[Parameter('scenario_file', value=str(path))]
+    )
+    sim = Node('fake_sim', context=ctx)
+    statuses = []
+    sim.create_subscription(
+        DiagnosticStatus, topics.MISSION_STATUS, lambda m: statuses.append(parse_status(m)),
+        qos.LATCHED,
+    )  # fmt: skip
+    executor = SingleThreadedExecutor(context=ctx)
+    executor.add_node(monitor)
+    executor.add_node(sim)
+    try:
+        assert monitor.judge.detector.criteria.averaged
+        odom = sim.create_publisher(Odometry, topics.ODOM, qos.CONTROL)
+        spin(executor, 2.0, until=lambda: statuses and odom.get_subscription_count())
+        for k in range(100):
+            msg = odometry(0.02 * k, 5.0 + 0.04 * (-1) ** k, 3.0)
+            msg.twist.twist.linear.x = 0.4
+            odom.publish(msg)
+            spin(executor, 0.01)
+        spin(executor, 2.0, until=lambda: statuses[-1].terminal)
+        assert statuses[-1].phase == 'reached'
+    finally:
+        executor.shutdown()
+        monitor.destroy_node()
+        sim.destroy_node()
+        rclpy.try_shutdown(context=ctx)

@@ -295,6 +295,8 @@ class FlightController:
             # The horizontal acceleration the thrust gives now (eq. 2 at hover thrust).
             tilt = np.asarray(rotation, dtype=float)[:, 2]
             accel = self.params.gravity * tilt[:2] / max(tilt[2], 0.5)
+            if self.controller.disturbance.active:  # and the wind's push it has estimated
+                accel = accel + self.controller.disturbance.estimate[:2]
             ref, weight, record = self._react(ref, stamp, position, self.last_velocity, accel)
         out = self.controller.compute(ref, position, velocity, rotation, body_rates, stamp)
         mode = TRACKING if self.trajectory is not None else HOLDING

@@ -144,3 +144,32 @@ def test_the_gain_sets_choose_the_node_parameters():
 def test_an_unknown_gain_set_is_refused_in_one_line(value):
     with pytest.raises(ScenarioError, match=r'^controller\.gains: expected one of paper, gust'):
         parse_scenario({**RAW, 'controller': {'gains': value}})
+
+
+@pytest.mark.parametrize('rejection', ['none', 'observer'])
+def test_the_reactive_layer_is_told_the_push_the_observer_has_estimated(rejection):
+    """The layer predicts the vehicle's motion from its acceleration: the thrust's at the
+    attitude flown, and with the observer the disturbance it has estimated (a vehicle
+    tilted into a wind holds still; without the estimate the layer would see it
+    accelerating upwind)."""
+    from quad_controller.reactive import EvasionSettings
+
+    core = NestedPDController(PARAMS, disturbance=DisturbanceSettings(rejection))
+    evasion = EvasionSettings.for_scenario(parse_scenario(RAW), 0.37, 1.0)
+    flight = FlightController(PARAMS, controller=core, evasion=evasion)
+    seen = []
+    react = flight._react
+
+    def spy(ref, stamp, position, velocity, accel):
+        seen.append(np.array(accel))
+        return react(ref, stamp, position, velocity, accel)
+
+    flight._react = spy
+    tilt = 0.2  # rad of pitch: the thrust pushes along +x at g tan(0.2)
+    c, s = math.cos(tilt), math.sin(tilt)
+    rotation = np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+    core.disturbance.estimate[:] = [-1.98, 0.3, 0.0]  # a wind's drag along -x
+    flight.on_odometry(0.0, 0.0, HOLD, np.zeros(3), rotation, np.zeros(3))
+    thrust = PARAMS.gravity * math.tan(tilt)
+    expected = [thrust - 1.98, 0.3] if rejection == 'observer' else [thrust, 0.0]
+    assert np.allclose(seen[0], expected)
