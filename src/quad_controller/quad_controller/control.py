@@ -239,6 +239,12 @@ class NestedPDController:
             np.array([p.mass * p.gravity, 0.0, 0.0, 0.0]),
         )  # fmt: skip
 
+    def _motor_feedback(self, dw_phi: float, dw_theta: float) -> tuple[float, float]:
+        """Roll and pitch deviations less ``ka`` times what the modelled motors deliver."""
+        ka = self.attitude_gains.motor
+        delivered = self.motors.deviations()
+        return dw_phi - ka[0] * delivered[0], dw_theta - ka[1] * delivered[1]
+
     def compute(
         self,
         ref: ReferencePoint,
@@ -292,10 +298,7 @@ class NestedPDController:
         dw_phi = kp[0] * (roll_des - roll) + kd[0] * (p_des - p)
         dw_theta = kp[1] * (pitch_des - pitch) + kd[1] * (q_des - q)
         if self.motors is not None:
-            ka = self.attitude_gains.motor
-            delivered = self.motors.deviations()
-            dw_phi -= ka[0] * delivered[0]
-            dw_theta -= ka[1] * delivered[1]
+            dw_phi, dw_theta = self._motor_feedback(dw_phi, dw_theta)
         dw_psi = kp[2] * wrap_angle(ref.yaw - yaw) + kd[2] * (0.0 - r)
         vertical = acc[2]
         if self.tilt_compensation:
