@@ -9,8 +9,11 @@ measured for ``HOLD`` s against the truth at the time the odometry answered was 
 Per controller of ``bench_realism.CONTROLLERS`` (or ``--controllers``) and seed: the
 RMSE per axis (along the wind, across it, vertical), how often the disturbance estimate
 sits at its ``limit`` on an axis, how often the horizontal command is cut by the tilt
-limit, how often a rotor is at its speed limit, and the estimate's error against the true
-disturbance acceleration (the vehicle's acceleration less what its thrust and gravity give).
+limit, how often a rotor is at its speed limit, the estimate's error against the true
+disturbance acceleration (the vehicle's acceleration less what its thrust and gravity give),
+how often the vehicle is slower than the goal rule's 0.1 m/s, and when the goal rule of
+still air and that of gusts (``GoalCriteria.in_gusts``) first count the hold as reached
+(s after the settle; nan: never).
 
     .venv/bin/python bench/bench_gust_hold.py [--air 6,moderate] [--noise 0.03]
         [--delay 0.02] [--seeds 7 8 9] [--controllers stiff gust]
@@ -36,6 +39,7 @@ from bench_realism import (
     RampedWind,
 )
 
+from apf_common.contracts.hover import GoalCriteria, HoverDetector
 from quad_controller.flight import FlightController
 from quad_controller.lockstep import LockstepSettings, LockstepSystem, LockstepVehicle
 from quad_controller.trajectory import TrajectoryLimits
@@ -47,6 +51,7 @@ from quad_sim.simulation import Simulation
 
 HOLD = 60.0  # s measured after the settle
 ALTITUDE = 1.0  # m, the missions'
+HOLD_AT = (0.0, 0.0, ALTITUDE)
 
 
 def hold(name: str, condition: Condition, seed: int) -> dict[str, float]:
@@ -58,7 +63,7 @@ def hold(name: str, condition: Condition, seed: int) -> dict[str, float]:
     wind = (condition.wind, 0.0, 0.0)
     gusts = RampedWind(wind, gusty_wind(condition.gusts, seed, ALTITUDE, wind, PHYSICS_STEP))
     dynamics = vehicle_dynamics(params, True, wind)
-    start = QuadState.hover([0.0, 0.0, ALTITUDE], params)
+    start = QuadState.hover(HOLD_AT, params)
     sim = Simulation(dynamics, None, start, PHYSICS_STEP, gusts=gusts)
     vehicle = LockstepVehicle('vehicle', flight, sim, sensor=condition.sensor())
     system = LockstepSystem([vehicle], LockstepSettings(**LOCKSTEP))
@@ -68,6 +73,11 @@ def hold(name: str, condition: Condition, seed: int) -> dict[str, float]:
     truth: dict[int, np.ndarray] = {}
     errors, at_limit, tilted, rotor, estimate_error, largest = [], [], [], [], [], 0.0
     previous = None
+    # The goal rules on the hold: still air's (each sample's speed) and the gusts' (mean).
+    rules = {'still_rule': HoverDetector(GoalCriteria()),
+             'gust_rule': HoverDetector(GoalCriteria().in_gusts(True))}  # fmt: skip
+    reached: dict[str, float] = {name: math.nan for name in rules}
+    slow = []
     for k in range(round((SETTLE + HOLD) / CONTROL_PERIOD)):
         record = system.step()[0]
         state = record.state
@@ -82,6 +92,12 @@ def hold(name: str, condition: Condition, seed: int) -> dict[str, float]:
         result = record.result
         if result is None or k * CONTROL_PERIOD < SETTLE:
             continue
+        t = k * CONTROL_PERIOD - SETTLE
+        speed = float(np.linalg.norm(state.velocity))
+        slow.append(speed <= GoalCriteria().hold_speed)
+        for name, rule in rules.items():
+            if math.isnan(reached[name]) and rule.update(t, state.position, speed, HOLD_AT):
+                reached[name] = t
         out = result.output
         then = truth.get(round(record.odometry_stamp / CONTROL_PERIOD))
         if then is not None:
@@ -106,7 +122,7 @@ def hold(name: str, condition: Condition, seed: int) -> dict[str, float]:
         'at_limit': float(np.mean(np.any(at_limit, axis=1))),
         'tilt_cut': float(np.mean(tilted)), 'rotor_limit': float(np.mean(rotor)),
         'estimate_error': float(np.sqrt(np.mean(np.sum(d**2, axis=1)))),
-        'largest_estimate': largest,
+        'largest_estimate': largest, 'slow': float(np.mean(slow)), **reached,
     }  # fmt: skip
 
 
@@ -143,7 +159,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f'{condition.name}, hold {HOLD:g} s after {SETTLE:g} s (ramp {RAMP:g} s), seeds '
           f'{args.seeds}; {time.perf_counter() - begin:.0f} s wall')  # fmt: skip
     keys = ('rmse', 'along', 'across', 'vertical', 'max', 'at_limit', 'tilt_cut',
-            'rotor_limit', 'estimate_error', 'largest_estimate')  # fmt: skip
+            'rotor_limit', 'estimate_error', 'largest_estimate', 'slow', 'still_rule',
+            'gust_rule')  # fmt: skip
     print('| controller | seed | ' + ' | '.join(keys) + ' |')
     print('| --- ' * (len(keys) + 2) + '|')
     for name, seed, r in results:

@@ -21,8 +21,11 @@ The tracking error is measured against the truth at the time the odometry the co
 answered was measured (a late sensor delays the flight; that is not an error off the
 reference). Controllers, in the same run: the paper's PD (``pd``), the integral with
 anti-windup (``integral``, with a perfect sensor and in the target cell) and the
-disturbance observer (``observer``), both at the paper's gains, and the observer with
-stiffer gains (``stiff``: kp 4, kd 3, attitude poles at 10 rad/s, tilt limit 0.6 rad).
+disturbance observer (``observer``), both at the paper's gains, the observer with
+stiffer gains (``stiff``: kp 4, kd 3, attitude poles at 10 rad/s, tilt limit 0.6 rad) and
+the observer with the controller node's ``gust`` gain set (``gust``,
+``quad_controller.gain_sets``). In gusts the goal counts by the mission's rule for gusts
+(``GoalCriteria.in_gusts``: the hold's mean speed).
 The anchor, in the same run: RotorPy 3.0.0's ``SE3Control`` flying the reference the paper's
 PD flew in still air (the same design of the same plan) in RotorPy's own ``Multirotor``
 with ``aero=True`` at 100 Hz, in the same steady wind and the same gusts (RotorPy's
