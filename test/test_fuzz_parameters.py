@@ -187,6 +187,19 @@ CASES: dict[str, Case] = {
     'a rejection of a number': node(
         CONTROLLER, '-p', 'disturbance_rejection:=2', named='disturbance_rejection'
     ),
+    'a gain set not one of the choices': node(
+        CONTROLLER, '-p', 'gains:=stiff', named=('gains', 'one of')
+    ),
+    'a gain set of a number': node(CONTROLLER, '-p', 'gains:=12', named='gains'),
+    'a negative motor pole': node(
+        CONTROLLER, '-p', 'attitude_motor_pole:=-1.0', named='attitude_motor_pole'
+    ),
+    'a motor pole of nan': node(
+        CONTROLLER, '-p', 'attitude_motor_pole:=nan', named='attitude_motor_pole'
+    ),
+    'a motor pole of 1e9': node(
+        CONTROLLER, '-p', 'attitude_motor_pole:=1e9', named='attitude_motor_pole'
+    ),
     'a negative integral gain': node(
         CONTROLLER, '-p', 'disturbance_integral_gain:=-1.0', named='disturbance_integral_gain'
     ),

@@ -314,3 +314,30 @@ def test_a_flood_of_plans_and_limit_sets_gives_one_line_of_each_with_a_count(con
     assert controller.plans_taken == 51 and controller.limit_sets == 50
     assert 1 <= len(plans) <= most and '(1 plans taken so far)' in plans[0], plans[:3]
     assert 1 <= len(limits) <= most and '(1 limit sets so far)' in limits[0], limits[:3]
+
+
+def test_the_gust_gain_set_replaces_the_gain_parameters(tmp_path):
+    """``gains`` gust, or ``scenario`` with the scenario's ``controller.gains: gust``: the
+    core flies the gust set (its position gains, tilt, observer and the motor feedback in
+    the attitude loop); ``paper`` the gain parameters as given."""
+    scenario = tmp_path / 'gusty.yaml'
+    scenario.write_text(
+        'name: gusty\nfield: {size: [6.0, 4.0]}\nstart: [1.0, 1.0]\ngoal: [5.0, 3.0]\n'
+        'controller: {disturbance_rejection: observer, gains: gust}\n'
+    )
+    for given in ('gust', 'scenario'):
+        with controller_node(Parameter('plan_world_check', value=False),
+                             Parameter('scenario_file', value=str(scenario)),
+                             Parameter('gains', value=given)) as node:  # fmt: skip
+            core = node.core.controller
+            assert core.position_gains.kp == (12.0, 12.0, 12.0)
+            assert core.max_tilt == 0.8 and core.motors is not None
+            assert core.disturbance.settings.observer_bandwidth == 15.0
+            assert core.disturbance.settings.rejection == 'observer'
+    with controller_node(Parameter('plan_world_check', value=False),
+                         Parameter('scenario_file', value=str(scenario)),
+                         Parameter('gains', value='paper'),
+                         Parameter('position_kp_xy', value=2.0)) as node:  # fmt: skip
+        core = node.core.controller
+        assert core.position_gains.kp == (2.0, 2.0, 1.0) and core.motors is None
+        assert core.max_tilt == 0.35
