@@ -19,6 +19,7 @@ from apf_mission.mission_launch import (
     NodeProcess,
 )
 from apf_mission.mission_monitor import MissionMonitor
+from apf_world.flight_settings import MISSION_ODOMETRY_RATE
 from apf_world.scenario import Scenario
 
 
@@ -41,7 +42,7 @@ class MissionConfig:
     # the nodes' 100 Hz default, which bounds the mission's speed on a small machine,
     # and keeps the attitude loop (poles at 6 and 11.6 rad/s) far below Nyquist
     # (157 rad/s); docs/mission.md gives the figures.
-    control_rate: float = 50.0
+    control_rate: float = MISSION_ODOMETRY_RATE
     vehicle_file: str = ''
     params_files: list[str] = field(default_factory=list)
     # extra parameters per node: {'planner'|'sim'|'controller': {name: value}}

@@ -8,6 +8,10 @@ the position error with anti-windup; ``observer`` feeds forward a disturbance ac
 estimated from the odometry. ``gains``: ``paper`` (the default) flies the node's gains,
 ``gust`` the set that holds a path in gusts (``quad_controller.gain_sets``). The
 controller node's ``disturbance_rejection`` and ``gains`` parameters, when given, win.
+
+The ``gust`` set's attitude loop needs prompt odometry: a scenario asking for it with an
+``odometry.delay`` plus measurement period beyond ``GUST_MAX_LAG`` is refused
+(:func:`check_gust_lag`).
 """
 
 from __future__ import annotations
@@ -16,6 +20,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from apf_common.safe_yaml import excerpt
+from apf_world.odometry import EVERY_PERIOD, OdometrySettings
 from apf_world.scenario_values import ScenarioError
 
 NO_REJECTION = 'none'  # the paper's eq. 11, pure PD
@@ -26,6 +31,12 @@ PAPER_GAINS = 'paper'  # the node's gains as given (Table II by default)
 GUST_GAINS = 'gust'
 GAIN_SETS = (PAPER_GAINS, GUST_GAINS)
 CONTROLLER_KEYS = {'disturbance_rejection', 'gains'}
+# The gust set's attitude loop holds while the odometry's delay plus its measurement
+# period is at most this (s); beyond it the loop has no phase margin left.
+GUST_MAX_LAG = 0.04
+# Hz: apf_mission's odometry rate, the measurement rate an odometry.rate of 0 stands for.
+MISSION_ODOMETRY_RATE = 50.0
+_LAG_RESOLUTION = 1e-9  # s: a ROS stamp's resolution
 
 
 @dataclass(frozen=True)
@@ -64,3 +75,26 @@ def parse_flight_settings(raw: dict) -> FlightSettings:
             f'controller.gains: expected one of {", ".join(GAIN_SETS)}, got {excerpt(gains)}'
         )
     return FlightSettings(check_rejection(rejection, 'controller.disturbance_rejection'), gains)
+
+
+def odometry_lag(odometry: OdometrySettings) -> tuple[float, float]:
+    """The odometry's delay and its measurement period (s): ``1 / rate``, or apf_mission's
+    odometry period when the rate is ``EVERY_PERIOD``."""
+    rate = odometry.rate if odometry.rate != EVERY_PERIOD else MISSION_ODOMETRY_RATE
+    return odometry.delay, 1.0 / rate
+
+
+def check_gust_lag(controller: FlightSettings, odometry: OdometrySettings) -> None:
+    """ScenarioError when ``controller.gains`` is ``gust`` and the odometry is later than
+    the set's attitude loop holds with (``GUST_MAX_LAG``)."""
+    if controller.gains != GUST_GAINS:
+        return
+    delay, period = odometry_lag(odometry)
+    if delay + period > GUST_MAX_LAG + _LAG_RESOLUTION:
+        rate = 'odometry.rate' if odometry.rate != EVERY_PERIOD else "apf_mission's rate"
+        raise ScenarioError(
+            f'controller.gains: gust needs odometry.delay plus the measurement period at most '
+            f'{GUST_MAX_LAG:g} s, got {delay:g} s + {period:g} s ({rate} '
+            f'{1.0 / period:g} Hz): its attitude loop diverges; fly paper gains or a '
+            'prompter sensor'
+        )

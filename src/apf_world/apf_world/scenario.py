@@ -35,7 +35,7 @@ from apf_common.limits import (  # what a scenario may ask for (docs/scenarios.m
 )
 from apf_common.safe_yaml import excerpt, read_yaml_file
 from apf_world.air import Air, parse_air
-from apf_world.flight_settings import FlightSettings, parse_flight_settings
+from apf_world.flight_settings import FlightSettings, check_gust_lag, parse_flight_settings
 from apf_world.geometry import polygon_is_simple, polygon_signed_distance
 from apf_world.odometry import OdometrySettings, parse_odometry
 from apf_world.scenario_values import (
@@ -595,6 +595,8 @@ def parse_scenario(raw: Any, base_dir: Path | None = None) -> Scenario:
     else:
         start = _check_point('start', raw['start'], room, planner.robot_radius)
         goal = _check_point('goal', raw['goal'], room, planner.robot_radius)
+    controller, odometry = parse_flight_settings(raw), parse_odometry(raw)
+    check_gust_lag(controller, odometry)
     return Scenario(
         name=name,
         field_size=size,
@@ -608,9 +610,9 @@ def parse_scenario(raw: Any, base_dir: Path | None = None) -> Scenario:
         field_origin=origin,
         occupancy=occupancy,
         air=parse_air(raw),
-        controller=parse_flight_settings(raw),
+        controller=controller,
         sensing=parse_sensing(raw),
-        odometry=parse_odometry(raw),
+        odometry=odometry,
     )
 
 

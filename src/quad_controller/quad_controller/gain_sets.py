@@ -6,7 +6,8 @@ attitude poles of docs/controller.md). ``gust`` is the setting that holds a path
 6 m/s wind with moderate Dryden gusts: stiffer position loops, the attitude loop as fast
 as the motors' lag allows once it is fed back (``attitude_motor_pole``), more tilt, and a
 faster disturbance observer with room for a gust's drag; fly it with the ``observer``, on
-odometry at most one 20 ms period late (its attitude loop has no margin for more).
+odometry whose delay plus measurement period is within
+``apf_world.flight_settings.GUST_MAX_LAG`` (its attitude loop has no margin for more).
 """
 
 from __future__ import annotations
