@@ -59,10 +59,7 @@ from apf_world.scenario import ScenarioError, load_vehicle_scenario
 from apf_world.sensing import told_world
 from quad_controller import disturbance as rejections
 from quad_controller import gain_sets
-from quad_controller.control import (
-    NestedPDController,
-    PositionGains,
-)
+from quad_controller.control import PositionGains
 from quad_controller.flight import FlightController, StepResult
 from quad_controller.frame_check import FrameCheck
 from quad_controller.plan_check import TOO_LONG, KnownWorld, PlanLimits, PlanRefusedError
@@ -449,28 +446,23 @@ class ControllerNode(Node):
         p = gain_sets.with_gain_set(p, scenario)
         try:
             limits = self._limits()  # with the told world's corner rule (lidar)
-            attitude = gain_sets.attitude_gains(vehicle, p)
+            controller = gain_sets.nested_controller(vehicle, p, scenario)
         except ValueError as err:
             raise ParameterError(f'parameter {err}') from None
-        position = gain_sets.position_gains(p)
         if p['plan_world_check']:
             world = KnownWorld(scenario, radius)
-        rejection = rejections.settings_from_parameters(p, scenario)
-        controller = NestedPDController(
-            vehicle, position, attitude, max_tilt=p['max_tilt'], disturbance=rejection
-        )
         evasion = None
         if p['evasion']:
             evasion = self._evasion_settings(radius, scenario)
         self.core = FlightController(
             vehicle, limits, controller, p['odom_timeout'], plan_limits, world, evasion,
-            p['evasion_handback_delay'],
+            p['evasion_handback_delay'], gain_sets.late_odometry(vehicle, p, scenario),
         )  # fmt: skip
         self._scenario_obstacles = scenario.obstacles if scenario is not None else ()
         if evasion is not None:
             # Until the first world/obstacles message: the scenario's obstacles at t = 0.
             self.core.set_obstacles(0.0, self._scenario_obstacles)
-        return world, evasion, position, attitude
+        return world, evasion, controller.position_gains, controller.attitude_gains
 
     def _evasion_settings(self, radius: float, scenario: Any) -> EvasionSettings:
         p = self.params
@@ -717,6 +709,8 @@ class ControllerNode(Node):
                     f'{result.event}: holding hover (m g, no moment)',
                     throttle_duration_sec=WARN_THROTTLE_S,
                 )
+        if result.notice is not None:  # once a flight
+            self.get_logger().warning(result.notice)
         if result.refused is not None:
             self._refused(result.refused)
         if result.evasion_event is not None:

@@ -128,6 +128,18 @@ class DisturbanceRejection:
         self._thrust = self.mass * self.gravity
         self._saturated[:] = 0.0
 
+    def take_over(self, other: DisturbanceRejection) -> None:
+        """Go on from ``other``'s state (a hand-over of the loops): its integral and
+        estimate, within this one's limit, its clock and its last command."""
+        s = self.settings
+        bound = s.limit / s.integral_gain if s.integral_gain > 0.0 else 0.0
+        self.integral = np.clip(other.integral, -bound, bound)
+        self.estimate = np.clip(other.estimate, -s.limit, s.limit)
+        self._velocity = other._velocity.copy()
+        self._stamp = other._stamp
+        self._thrust = other._thrust
+        self._saturated = other._saturated.copy()
+
     def correction(
         self,
         stamp: float | None,

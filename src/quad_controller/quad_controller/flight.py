@@ -29,6 +29,7 @@ import numpy as np
 
 from apf_common.contracts.evasion import EvasionEnd, EvasionStart, end_record, start_record
 from quad_controller.control import ControlOutput, NestedPDController
+from quad_controller.late_odometry import LateOdometry
 from quad_controller.plan_check import (
     UNFLYABLE,
     KnownWorld,
@@ -74,6 +75,8 @@ class StepResult:
     # 'quad/evasion').
     evasion_weight: float = 0.0
     evasion_event: EvasionStart | EvasionEnd | None = None
+    # A warning line: the loops handed over at this step (quad_controller.late_odometry).
+    notice: str | None = None
 
 
 def state_is_finite(
@@ -95,6 +98,7 @@ class FlightController:
         world: KnownWorld | None = None,
         evasion: EvasionSettings | None = None,
         handback_delay: float = 0.5,
+        late: LateOdometry | None = None,
     ) -> None:
         self.params = params.validated()
         self.limits = (limits or TrajectoryLimits()).validated()
@@ -127,6 +131,8 @@ class FlightController:
         self.evasions = 0  # evasive actions started
         self._episode: dict | None = None
         self._clear_since: float | None = None
+        # The gust set's guard: its hand-over on odometry later than the set holds with.
+        self.late = late
 
     @property
     def in_failsafe(self) -> bool:
@@ -289,6 +295,9 @@ class FlightController:
         self.last_velocity = np.asarray(velocity, dtype=float).copy()
         if self.trajectory is None and self.plan is not None:
             refused = self._design_or_drop(self.plan, position, stamp)
+        notice = None
+        if self.late is not None and self.late.due(now, stamp):
+            notice = self._hand_over()
         ref = self.reference(stamp)
         weight, record = 0.0, None
         if self.evasion is not None and self.evasion.enabled:
@@ -300,7 +309,18 @@ class FlightController:
             ref, weight, record = self._react(ref, stamp, position, self.last_velocity, accel)
         out = self.controller.compute(ref, position, velocity, rotation, body_rates, stamp)
         mode = TRACKING if self.trajectory is not None else HOLDING
-        return StepResult(out.rotor_speeds, ref, mode, out, event, refused, weight, record)
+        return StepResult(out.rotor_speeds, ref, mode, out, event, refused, weight, record, notice)
+
+    def _hand_over(self) -> str:
+        """The loops to the late-odometry fallback, the disturbance rejection's state
+        carried on; the warning line."""
+        fallback = self.late.fallback
+        fallback.disturbance.take_over(self.controller.disturbance)
+        self.controller = fallback
+        if self.evasion is not None:  # the layer shapes eq. 11's command with its gains
+            kp, kd = fallback.position_gains.kp[0], fallback.position_gains.kd[0]
+            self.evasion = replace(self.evasion, position_gains=(float(kp), float(kd)))
+        return self.late.notice()
 
     # -- the reactive layer -------------------------------------------------------------
     def _react(

@@ -17,9 +17,15 @@ from typing import Any
 
 from apf_common.params import ParamSpec
 from apf_world.flight_settings import GAIN_SETS as NAMES
-from apf_world.flight_settings import GUST_GAINS, PAPER_GAINS
+from apf_world.flight_settings import GUST_GAINS, GUST_MAX_LAG, PAPER_GAINS
 from quad_controller import disturbance as rejections
-from quad_controller.control import AttitudeGains, PositionGains, attitude_gains_from_poles
+from quad_controller.control import (
+    AttitudeGains,
+    NestedPDController,
+    PositionGains,
+    attitude_gains_from_poles,
+)
+from quad_controller.late_odometry import LateOdometry
 from quad_model.vehicle import VehicleParams
 
 FROM_SCENARIO = 'scenario'  # the node's parameter: the scenario's controller key decides
@@ -39,6 +45,20 @@ GAIN_SETS: dict[str, dict[str, float]] = {
     },
 }
 assert set(GAIN_SETS) == set(NAMES)
+# What a node flying the gust set hands over to when its odometry is later than the set
+# holds with (quad_controller.late_odometry): the observer with stiffer loops than
+# Table II's and the paper's attitude loop, whose margin holds to the odometry timeout.
+LATE_ODOMETRY_GAINS: dict[str, float] = {
+    'position_kp_xy': 4.0,
+    'position_kp_z': 4.0,
+    'position_kd_xy': 3.0,
+    'position_kd_z': 3.0,
+    'attitude_bandwidth': 10.0,
+    'attitude_motor_pole': 0.0,
+    'max_tilt': 0.6,
+    'disturbance_limit': 3.0,
+    'disturbance_observer_bandwidth': 8.0,
+}
 
 
 # The controller node's parameters of this module.
@@ -98,3 +118,27 @@ def with_gain_set(parameters: Mapping[str, Any], scenario: Any) -> dict[str, Any
     """The node's parameters with its gain set's values in place of theirs."""
     chosen = chosen_gain_set(parameters['gains'], scenario)
     return {**parameters, **GAIN_SETS[chosen]}
+
+
+def nested_controller(
+    params: VehicleParams, parameters: Mapping[str, Any], scenario: Any
+) -> NestedPDController:
+    """The nested loops of a node's parameters (its gain set's values in place already)
+    and its scenario's disturbance rejection; ValueError on attitude poles that cannot be
+    placed."""
+    p = parameters
+    return NestedPDController(
+        params, position_gains(p), attitude_gains(params, p), max_tilt=p['max_tilt'],
+        disturbance=rejections.settings_from_parameters(p, scenario),
+    )  # fmt: skip
+
+
+def late_odometry(
+    params: VehicleParams, parameters: Mapping[str, Any], scenario: Any
+) -> LateOdometry | None:
+    """The guard of a node flying the gust set (None: another set): its hand-over to the
+    ``LATE_ODOMETRY_GAINS`` beyond ``GUST_MAX_LAG``."""
+    if chosen_gain_set(parameters['gains'], scenario) != GUST_GAINS:
+        return None
+    fallback = nested_controller(params, {**parameters, **LATE_ODOMETRY_GAINS}, scenario)
+    return LateOdometry(fallback, GUST_MAX_LAG)

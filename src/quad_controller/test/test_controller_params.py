@@ -341,3 +341,27 @@ def test_the_gust_gain_set_replaces_the_gain_parameters(tmp_path):
         core = node.core.controller
         assert core.position_gains.kp == (2.0, 2.0, 1.0) and core.motors is None
         assert core.max_tilt == 0.35
+
+
+def test_the_gust_set_on_late_odometry_hands_over_with_one_warning(capfd):
+    """A node flying the gust set measures its odometry's lag: 40 ms late at 50 Hz (60 ms
+    with the period) for the guard's patience, it flies on with the late-odometry gains
+    and says so in one warning line; 20 ms late it keeps the gust set."""
+    for delay, handed in ((0.04, True), (0.02, False)):
+        with controller_node(Parameter('plan_world_check', value=False),
+                             Parameter('gains', value='gust')) as node:  # fmt: skip
+            gust = node.core.controller
+            plan(node, ((0.0, 0.0, 1.0), (30.0, 0.0, 1.0)))
+            capfd.readouterr()
+            for k in range(30):
+                stamp = 0.02 * k
+                node._now = lambda arrival=stamp + delay: arrival  # the sim clock then
+                odometry(node, stamp)
+            err = capfd.readouterr().err
+            lines = [line for line in err.splitlines() if 'late-odometry gains' in line]
+            if handed:
+                assert len(lines) == 1 and 'odometry 60 ms late' in lines[0], err
+                assert node.core.controller is not gust
+                assert node.core.controller.position_gains.kp == (4.0, 4.0, 4.0)
+            else:
+                assert lines == [] and node.core.controller is gust
