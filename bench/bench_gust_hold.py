@@ -22,6 +22,7 @@ still air and that of gusts (``GoalCriteria.in_gusts``) first count the hold as 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import multiprocessing
 import time
@@ -128,7 +129,12 @@ def hold(name: str, condition: Condition, seed: int) -> dict[str, float]:
 
 def named(name: str) -> Controller:
     """A controller of ``bench_realism.CONTROLLERS`` by name, or one written
-    ``observer:kp,kd,attitude_bandwidth,max_tilt,limit,observer_bandwidth[,motor_pole]``."""
+    ``observer:kp,kd,attitude_bandwidth,max_tilt,limit,observer_bandwidth[,motor_pole]``,
+    either followed by ``+odometry_prediction`` (s, ``quad_controller.prediction``:
+    ``gust+0.1``)."""
+    if '+' in name:  # a controller with its odometry_prediction (s): gust+0.1, stiff+0
+        base, prediction = name.split('+')
+        return dataclasses.replace(named(base), name=name, prediction=float(prediction))
     if ':' not in name:
         return next(c for c in CONTROLLERS if c.name == name)
     rejection, values = name.split(':')

@@ -145,6 +145,7 @@ class Controller:
     limit: float = DisturbanceSettings.limit
     observer_bandwidth: float = DisturbanceSettings.observer_bandwidth
     motor_pole: float = 0.0  # > 0: the attitude loop feeds back the motors' lag
+    prediction: float = 0.0  # s, > 0: the state predicted over the odometry's age
 
     def core(self, params: VehicleParams) -> NestedPDController:
         gains = PositionGains((self.kp,) * 3, (self.kd,) * 3)
@@ -154,7 +155,10 @@ class Controller:
         disturbance = DisturbanceSettings(
             self.rejection, observer_bandwidth=self.observer_bandwidth, limit=self.limit
         )
-        return NestedPDController(params, gains, attitude, self.max_tilt, disturbance=disturbance)
+        return NestedPDController(
+            params, gains, attitude, self.max_tilt, disturbance=disturbance,
+            prediction=self.prediction,
+        )  # fmt: skip
 
 
 GUST = GAIN_SETS[GUST_GAINS]
@@ -173,6 +177,7 @@ CONTROLLERS = (
         limit=GUST['disturbance_limit'],
         observer_bandwidth=GUST['disturbance_observer_bandwidth'],
         motor_pole=GUST['attitude_motor_pole'],
+        prediction=GUST['odometry_prediction'],
     ),  # the controller node's gains: gust
 )
 ROTORPY = 'rotorpy se3'
@@ -445,10 +450,11 @@ def grid(quick: bool) -> list[Condition]:
     return [*air, Condition(6.0, 'none', 0.03, 0.02), *sensed]
 
 
-def flown_by(condition: Condition) -> list[str]:
+def flown_by(condition: Condition, chosen: list[str] | None = None) -> list[str]:
     """The controllers of a condition: the integral and RotorPy in the air with a perfect
     sensor and in the target cell (RotorPy also with a 20 ms delay alone in still air: with
-    noise its integrator takes 30-40 s a flight), the others everywhere."""
+    noise its integrator takes 30-40 s a flight), the others everywhere; of those, only the
+    ``chosen`` ones (None: all)."""
     sensor = condition.odometry
     names = [c.name for c in CONTROLLERS]
     if not (sensor.perfect or condition == TARGET):
@@ -456,15 +462,20 @@ def flown_by(condition: Condition) -> list[str]:
     delay_alone = sensor.position_noise == 0.0 and sensor.delay == 0.02
     if sensor.perfect or condition == TARGET or (condition.air == 'still air' and delay_alone):
         names.append(ROTORPY)
-    return names
+    return [n for n in names if chosen is None or n in chosen]
 
 
 def _median(values: list[float]) -> float:
     return statistics.median(values) if values else math.nan
 
 
-def table(runs: dict, scenarios: list[Scenario], conditions: list[Condition]) -> list[str]:
-    """The table: per condition and controller, over the fields."""
+def table(
+    runs: dict,
+    scenarios: list[Scenario],
+    conditions: list[Condition],
+    chosen: list[str] | None = None,
+) -> list[str]:
+    """The table: per condition and controller (the ``chosen``; None: all), over the fields."""
     names = [c.name for c in CONTROLLERS] + [ROTORPY]
     n = len(scenarios)
     lines = [
@@ -474,7 +485,7 @@ def table(runs: dict, scenarios: list[Scenario], conditions: list[Condition]) ->
     ]
     for condition in conditions:
         for name in names:
-            if name not in flown_by(condition):
+            if name not in flown_by(condition, chosen):
                 continue
             cell = [runs[(i, name, condition.name)] for i in range(n)]
             still = [runs[(i, name, Condition().name)] for i in range(n)]
@@ -501,6 +512,11 @@ def main(argv: list[str] | None = None) -> int:
         help="fly only these conditions of the grid (by name, 'still air, 3 cm, 20 ms'), "
         'and still air',
     )  # fmt: skip
+    parser.add_argument(
+        '--controllers', nargs='+', metavar='NAME',
+        help='fly only these controllers (the paper\'s PD in still air is flown in any case: '
+        'its references are what RotorPy flies)',
+    )  # fmt: skip
     args = parser.parse_args(argv)
     scenarios = fields(args.seed, args.quick)
     conditions = grid(args.quick)
@@ -516,7 +532,7 @@ def main(argv: list[str] | None = None) -> int:
         jobs = [
             (i, s, name, c, args.seed, runs[(i, 'pd', 'still air')].reference)
             for c in conditions
-            for name in flown_by(c)
+            for name in flown_by(c, args.controllers)
             for i, s in enumerate(scenarios)
             if (i, name, c.name) not in runs
         ]
@@ -533,7 +549,7 @@ def main(argv: list[str] | None = None) -> int:
         'per field: R reached, C collided in flight, S collided holding the start, '
         '- neither (in the order of the fields above)'
     )
-    print('\n'.join(table(runs, scenarios, conditions)))
+    print('\n'.join(table(runs, scenarios, conditions, args.controllers)))
     return 0
 
 

@@ -154,8 +154,9 @@ CASES: dict[str, bytes | str] = {
     'gains a mapping': GOOD + 'controller: {gains: {position_kp_xy: 12}}\n',
     'gains of 5000 chars': GOOD + 'controller: {gains: ' + 'g' * 5000 + '}\n',
     # the gust set on odometry later than its attitude loop holds with
-    'gust gains, 40 ms late': GOOD + 'controller: {gains: gust}\nodometry: {delay: 0.04}\n',
-    'gust gains, 25 Hz': GOOD + 'controller: {gains: gust}\nodometry: {delay: 0.02, rate: 25}\n',
+    'gust gains, 100 ms late': GOOD + 'controller: {gains: gust}\nodometry: {delay: 0.1}\n',
+    'gust gains, 12.5 Hz': GOOD + 'controller: {gains: gust}\nodometry: {delay: 0.06, rate: 12.5}'
+    '\n',
     'gust gains, 1 s late': GOOD + 'controller: {gains: gust}\nodometry: {delay: 1.0, rate: 1}\n',
     'field of 400 digits': GOOD.replace('[14.0, 6.0]', '[' + '9' * 400 + ', 6.0]'),
     'goal of 400 digits': GOOD.replace('[13.0, 5.0]', '[13.0, -' + '9' * 400 + ']'),

@@ -31,9 +31,10 @@ PAPER_GAINS = 'paper'  # the node's gains as given (Table II by default)
 GUST_GAINS = 'gust'
 GAIN_SETS = (PAPER_GAINS, GUST_GAINS)
 CONTROLLER_KEYS = {'disturbance_rejection', 'gains'}
-# The gust set's attitude loop holds while the odometry's delay plus its measurement
-# period is at most this (s); beyond it the loop has no phase margin left.
-GUST_MAX_LAG = 0.04
+# The gust set (its attitude loop on the odometry predicted over its age) holds while the
+# odometry's delay plus its measurement period is at most this (s): the controller's
+# odometry timeout; beyond it the loop has no phase margin left.
+GUST_MAX_LAG = 0.1
 # Hz: apf_mission's odometry rate, the measurement rate an odometry.rate of 0 stands for.
 MISSION_ODOMETRY_RATE = 50.0
 _LAG_RESOLUTION = 1e-9  # s: a ROS stamp's resolution

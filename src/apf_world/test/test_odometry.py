@@ -58,10 +58,11 @@ GUST = {'gains': 'gust', 'disturbance_rejection': 'observer'}
 @pytest.mark.parametrize(
     ('odometry', 'message'),
     [
-        ({'delay': 0.04}, "got 0.04 s + 0.02 s (apf_mission's rate 50 Hz)"),
-        ({'delay': 0.02, 'rate': 25}, 'got 0.02 s + 0.04 s (odometry.rate 25 Hz)'),
-        ({'delay': 0.03}, "got 0.03 s + 0.02 s (apf_mission's rate 50 Hz)"),
-        ({'delay': 0.04, 'rate': 100}, 'got 0.04 s + 0.01 s (odometry.rate 100 Hz)'),
+        ({'delay': 0.1}, "got 0.1 s + 0.02 s (apf_mission's rate 50 Hz)"),
+        ({'delay': 0.08, 'rate': 25}, 'got 0.08 s + 0.04 s (odometry.rate 25 Hz)'),
+        ({'delay': 0.06, 'rate': 12.5}, 'got 0.06 s + 0.08 s (odometry.rate 12.5 Hz)'),
+        ({'delay': 0.095, 'rate': 100}, 'got 0.095 s + 0.01 s (odometry.rate 100 Hz)'),
+        ({'delay': 1.0, 'rate': 1}, 'got 1 s + 1 s (odometry.rate 1 Hz)'),
     ],
 )
 def test_the_gust_set_on_late_odometry_is_refused_naming_both_and_the_bound(odometry, message):
@@ -69,16 +70,16 @@ def test_the_gust_set_on_late_odometry_is_refused_naming_both_and_the_bound(odom
         parse_scenario({**BASE, 'controller': GUST, 'odometry': odometry})
     text = str(err.value)
     assert text.startswith('controller.gains: gust needs odometry.delay plus the measurement')
-    assert 'at most 0.04 s' in text and message in text and '\n' not in text
+    assert 'at most 0.1 s' in text and message in text and '\n' not in text
 
 
 @pytest.mark.parametrize(
-    'odometry', [{}, {'delay': 0.02}, {'delay': 0.02, 'rate': 50}, {'delay': 0.03, 'rate': 100},
-                 {'delay': 0.0, 'rate': 25}, {'delay': 0.035, 'rate': 200}],
+    'odometry', [{}, {'delay': 0.02}, {'delay': 0.06}, {'delay': 0.08},
+                 {'delay': 0.06, 'rate': 25}, {'delay': 0.09, 'rate': 100}, {'rate': 10}],
 )  # fmt: skip
 def test_the_gust_set_on_prompt_odometry_and_other_sets_on_late_odometry_are_read(odometry):
     scenario = parse_scenario({**BASE, 'controller': GUST, 'odometry': odometry})
     assert scenario.controller.gains == 'gust'
     # The paper's gains fly any delay the sensor allows.
-    late = {**BASE, 'controller': {'gains': 'paper'}, 'odometry': {'delay': 0.06}}
-    assert parse_scenario(late).odometry.delay == 0.06
+    late = {**BASE, 'controller': {'gains': 'paper'}, 'odometry': {'delay': 0.5, 'rate': 2}}
+    assert parse_scenario(late).odometry.delay == 0.5

@@ -34,6 +34,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from quad_controller.disturbance import MAX_GAP, DisturbanceRejection, DisturbanceSettings
+from quad_controller.prediction import StatePredictor, reference_ahead
 from quad_controller.trajectory import ReferencePoint
 from quad_model.mixer import Mixer, rotor_wrench
 from quad_model.rotation import euler_zxy
@@ -198,7 +199,10 @@ class NestedPDController:
     ``max_tilt`` bounds the desired roll and pitch (rad); the vertical acceleration command
     is kept within ``[-max_descent_acceleration, max_climb_acceleration]``.
     ``disturbance``: the rejection added to eq. 11 (None: the paper's PD); it keeps
-    state, updated by the ``stamp`` given to :meth:`compute`.
+    state, updated by the ``stamp`` given to :meth:`compute`. ``prediction`` (s, beyond the
+    paper, :mod:`quad_controller.prediction`): > 0, the loops answer the state predicted
+    from the odometry's stamp to the ``now`` given to :meth:`compute`, at most this far
+    ahead; 0: the state as measured, the paper's loops.
     """
 
     def __init__(
@@ -212,6 +216,7 @@ class NestedPDController:
         tilt_compensation: bool = True,
         rate_feedforward: bool = True,
         disturbance: DisturbanceSettings | None = None,
+        prediction: float = 0.0,
     ) -> None:
         self.params = params.validated()
         self.position_gains = position_gains or PositionGains()
@@ -230,6 +235,7 @@ class NestedPDController:
         # Beyond the paper: the motors' lag fed back in the attitude loop (AttitudeGains.motor).
         feedback = any(self.attitude_gains.motor)
         self.motors = MotorModel(self.params) if feedback else None
+        self.predictor = StatePredictor(self.params, prediction) if prediction > 0.0 else None
 
     def hover_output(self) -> ControlOutput:
         """Every rotor at w_H: exactly m g of thrust, no moment (eqs. 7-8)."""
@@ -245,6 +251,33 @@ class NestedPDController:
         delivered = self.motors.deviations()
         return dw_phi - ka[0] * delivered[0], dw_theta - ka[1] * delivered[1]
 
+    def _correction(
+        self,
+        ref: ReferencePoint,
+        position: np.ndarray,
+        velocity: np.ndarray,
+        rotation: np.ndarray,
+        stamp: float | None,
+        predicting: bool,
+    ) -> np.ndarray | None:
+        """The disturbance rejection's part of eq. 11's command (None: none), on the state
+        as measured (the estimate's own clock); with the predictor, against the thrust in
+        force when the odometry was measured."""
+        if not self.disturbance.active:
+            return None
+        error = np.asarray(ref.position) - position
+        thrust = self.predictor.thrust_at(stamp) if predicting else None
+        return self.disturbance.correction(stamp, error, velocity, rotation, thrust)
+
+    def _predicted(
+        self, ref: ReferencePoint, stamp: float, now: float, *state: np.ndarray
+    ) -> tuple:
+        """The reference and the state (position, velocity, rotation, body rates) at
+        ``now``: the loops answer the vehicle as it is when the command reaches it."""
+        predicted = self.predictor.predict(stamp, now, *state, self.disturbance.estimate)
+        ahead = min(now - stamp, self.predictor.horizon)
+        return (reference_ahead(ref, ahead) if ahead > 0.0 else ref, *predicted)
+
     def compute(
         self,
         ref: ReferencePoint,
@@ -253,9 +286,11 @@ class NestedPDController:
         rotation: np.ndarray,
         body_rates: np.ndarray,
         stamp: float | None = None,
+        now: float | None = None,
     ) -> ControlOutput:
         """Rotor speeds for the state (world position/velocity, body-to-world R, body rates)
-        measured at ``stamp`` (sim s; the disturbance rejection's clock, None: not updated).
+        measured at ``stamp`` (sim s; the disturbance rejection's clock, None: not updated),
+        sent at ``now`` (the predictor's clock; None: not predicted).
 
         Non-finite input gives the hover command (the failsafe decides what to do next).
         """
@@ -264,14 +299,16 @@ class NestedPDController:
         if not all(np.all(np.isfinite(v)) for v in state) or not math.isfinite(ref.yaw):
             return self.hover_output()
         g = self.params.gravity
-        acc = commanded_acceleration(ref, position, velocity, self.position_gains)
-        rejection = self.disturbance
         if self.motors is not None:
             self.motors.advance(stamp)
-        correction = None
-        if rejection.active:
-            error = np.asarray(ref.position) - position
-            correction = rejection.correction(stamp, error, velocity, rotation)
+        predicting = self.predictor is not None and stamp is not None and now is not None
+        correction = self._correction(ref, position, velocity, rotation, stamp, predicting)
+        if predicting:
+            ref, position, velocity, rotation, body_rates = self._predicted(
+                ref, stamp, now, position, velocity, rotation, body_rates
+            )
+        acc = commanded_acceleration(ref, position, velocity, self.position_gains)
+        if correction is not None:
             acc = acc + correction
         wanted = acc.copy()
         # Keep the desired tilt within max_tilt (the small-angle law of eq. 12 beyond it
@@ -311,15 +348,33 @@ class NestedPDController:
         speeds = self.mixer.speeds_from_wrench(wrench)
         if not np.all(np.isfinite(speeds)):
             return self.hover_output()
-        if self.motors is not None:
-            self.motors.command = speeds.copy()
+        self._sent(speeds, now, correction, wanted, acc, horizontal > limit or tilted)
         if correction is None:
             return ControlOutput(speeds, acc, roll_des, pitch_des, deviations, wrench)
+        return ControlOutput(speeds, acc, roll_des, pitch_des, deviations, wrench, correction)
+
+    def _sent(
+        self,
+        speeds: np.ndarray,
+        now: float | None,
+        correction: np.ndarray | None,
+        wanted: np.ndarray,
+        acc: np.ndarray,
+        cut: bool,
+    ) -> None:
+        """The command sent, to the models that keep it: the motors', the predictor's and
+        the disturbance rejection's (its thrust and, per axis, the side the command
+        ``wanted`` was saturated on: ``cut`` horizontally, ``acc`` what was left)."""
+        if self.motors is not None:
+            self.motors.command = speeds.copy()
+        if self.predictor is not None and now is not None:
+            self.predictor.sent(now, speeds)
+        if correction is None:
+            return
         saturated = np.zeros(3)
-        if horizontal > limit or tilted:
+        if cut:
             saturated[:2] = np.sign(wanted[:2])
         if acc[2] != wanted[2]:
             saturated[2] = np.sign(wanted[2])
         thrust = self.params.thrust_coefficient * float(np.sum(speeds * speeds))
-        rejection.applied(thrust, saturated)
-        return ControlOutput(speeds, acc, roll_des, pitch_des, deviations, wrench, correction)
+        self.disturbance.applied(thrust, saturated)

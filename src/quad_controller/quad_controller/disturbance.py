@@ -146,10 +146,14 @@ class DisturbanceRejection:
         error: np.ndarray,
         velocity: np.ndarray,
         rotation: np.ndarray,
+        thrust: float | None = None,
     ) -> np.ndarray:
         """The acceleration to add to eq. 11's command at ``stamp`` (sim s; None: no
         update, the last correction) for the position ``error`` ``r_T - r``, the measured
-        ``velocity`` and body-to-world ``rotation``."""
+        ``velocity`` and body-to-world ``rotation``; ``thrust``: what the rotors gave at
+        ``stamp`` (N; None: the last thrust commanded)."""
+        if thrust is not None:
+            self._thrust = float(thrust)
         s = self.settings
         if s.rejection == NO_REJECTION:
             return np.zeros(3)

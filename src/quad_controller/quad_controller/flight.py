@@ -307,7 +307,7 @@ class FlightController:
             if self.controller.disturbance.active:  # and the wind's push it has estimated
                 accel = accel + self.controller.disturbance.estimate[:2]
             ref, weight, record = self._react(ref, stamp, position, self.last_velocity, accel)
-        out = self.controller.compute(ref, position, velocity, rotation, body_rates, stamp)
+        out = self.controller.compute(ref, position, velocity, rotation, body_rates, stamp, now)
         mode = TRACKING if self.trajectory is not None else HOLDING
         return StepResult(out.rotor_speeds, ref, mode, out, event, refused, weight, record, notice)
 
@@ -316,6 +316,8 @@ class FlightController:
         carried on; the warning line."""
         fallback = self.late.fallback
         fallback.disturbance.take_over(self.controller.disturbance)
+        if fallback.predictor is not None and self.controller.predictor is not None:
+            fallback.predictor.take_over(self.controller.predictor)
         self.controller = fallback
         if self.evasion is not None:  # the layer shapes eq. 11's command with its gains
             kp, kd = fallback.position_gains.kp[0], fallback.position_gains.kd[0]

@@ -5,9 +5,11 @@
 attitude poles of docs/controller.md). ``gust`` is the setting that holds a path in a
 6 m/s wind with moderate Dryden gusts: stiffer position loops, the attitude loop as fast
 as the motors' lag allows once it is fed back (``attitude_motor_pole``), more tilt, and a
-faster disturbance observer with room for a gust's drag; fly it with the ``observer``, on
+faster disturbance observer with room for a gust's drag, and the loops on the odometry
+predicted over its age (``odometry_prediction``: without it the fast attitude loop has no
+margin for odometry later than one 20 ms period); fly it with the ``observer``, on
 odometry whose delay plus measurement period is within
-``apf_world.flight_settings.GUST_MAX_LAG`` (its attitude loop has no margin for more).
+``apf_world.flight_settings.GUST_MAX_LAG``.
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ from quad_controller.control import (
     attitude_gains_from_poles,
 )
 from quad_controller.late_odometry import LateOdometry
+from quad_controller.prediction import HISTORY
 from quad_model.vehicle import VehicleParams
 
 FROM_SCENARIO = 'scenario'  # the node's parameter: the scenario's controller key decides
@@ -42,12 +45,13 @@ GAIN_SETS: dict[str, dict[str, float]] = {
         'max_tilt': 0.8,
         'disturbance_limit': 8.0,
         'disturbance_observer_bandwidth': 15.0,
+        'odometry_prediction': 0.1,
     },
 }
 assert set(GAIN_SETS) == set(NAMES)
 # What a node flying the gust set hands over to when its odometry is later than the set
 # holds with (quad_controller.late_odometry): the observer with stiffer loops than
-# Table II's and the paper's attitude loop, whose margin holds to the odometry timeout.
+# Table II's, the paper's attitude loop (a wider margin) and the odometry predicted.
 LATE_ODOMETRY_GAINS: dict[str, float] = {
     'position_kp_xy': 4.0,
     'position_kp_z': 4.0,
@@ -58,6 +62,7 @@ LATE_ODOMETRY_GAINS: dict[str, float] = {
     'max_tilt': 0.6,
     'disturbance_limit': 3.0,
     'disturbance_observer_bandwidth': 8.0,
+    'odometry_prediction': 0.1,
 }
 
 
@@ -71,6 +76,16 @@ PARAMS = (
         min=0.0,
         max=100.0,
         unit='rad/s',
+    ),
+    ParamSpec(
+        'odometry_prediction',
+        0.0,
+        'beyond the paper: > 0 predicts the odometry over its age (now - stamp, at most this '
+        'long) with the rotor speeds sent meanwhile, and the loops answer the prediction '
+        '(0: the state as measured)',
+        min=0.0,
+        max=HISTORY,
+        unit='s',
     ),
     ParamSpec(
         'gains',
@@ -130,6 +145,7 @@ def nested_controller(
     return NestedPDController(
         params, position_gains(p), attitude_gains(params, p), max_tilt=p['max_tilt'],
         disturbance=rejections.settings_from_parameters(p, scenario),
+        prediction=p['odometry_prediction'],
     )  # fmt: skip
 
 

@@ -1,7 +1,8 @@
 """The gust set on late odometry (beyond the paper): the guard measures the odometry's lag
 (its age plus the measurement period), hands the loops to the late-odometry gains once it
 has been beyond the gust set's bound for its patience, and a vehicle holding a point on
-odometry 40 ms late, which the gust set alone diverges on, holds with the guard."""
+odometry 60 ms late at 12.5 Hz, which the gust set alone diverges on, stays within 0.8 m
+with the guard."""
 
 import math
 
@@ -48,9 +49,10 @@ def test_only_the_gust_set_is_guarded_and_its_fallback_is_the_late_odometry_gain
     assert late_odometry(PARAMS, {**node_parameters('paper')}, None) is None
     late = guard()
     fallback = late.fallback
-    assert late.bound == GUST_MAX_LAG == 0.04
+    assert late.bound == GUST_MAX_LAG == 0.1
     assert fallback.position_gains.kp == (4.0, 4.0, 4.0) and fallback.max_tilt == 0.6
     assert fallback.motors is None  # the paper's attitude loop
+    assert fallback.predictor is not None and fallback.predictor.horizon == 0.1
     settings = fallback.disturbance.settings
     assert settings.rejection == 'observer'
     assert settings.limit == LATE_ODOMETRY_GAINS['disturbance_limit'] == 3.0
@@ -68,41 +70,43 @@ def feed(late: LateOdometry, lags: list[float], period: float = PERIOD) -> list[
 
 def test_odometry_within_the_bound_is_never_handed_over():
     late = guard()
-    assert feed(late, [0.04] * 500) == [] and not late.engaged
-    assert late.lag == pytest.approx(0.04)
+    assert feed(late, [0.1] * 500) == [] and not late.engaged
+    assert late.lag == pytest.approx(0.1)
 
 
 def test_odometry_beyond_the_bound_is_handed_over_once_after_the_patience():
     late = guard()
-    # 60 ms (40 ms late at 50 Hz) from message 10 on: the first late message is judged
-    # from 10, the patience ends 0.1 s (5 periods) later.
-    due = feed(late, [0.04] * 10 + [0.06] * 100)
+    # 120 ms from message 10 on: the first late message is judged from 10, the patience
+    # ends 0.1 s (5 periods) later.
+    due = feed(late, [0.04] * 10 + [0.12] * 100)
     assert due == [10 + round(PATIENCE / PERIOD)] and late.engaged
     assert late.notice() == (
-        'odometry 60 ms late (its age plus the measurement period) for 100 ms, beyond the '
-        "gust gains' 40 ms: flying on with the late-odometry gains"
+        'odometry 120 ms late (its age plus the measurement period) for 100 ms, beyond the '
+        "gust gains' 100 ms: flying on with the late-odometry gains"
     )
 
 
 def test_a_lost_message_now_and_then_is_no_hand_over():
     late = guard()
-    # Every fourth message lost: its successor is 20 ms later than the bound.
+    # 80 ms late at 50 Hz, every fourth message lost: its successor is 20 ms later than
+    # the bound.
     stamps = [k * PERIOD for k in range(400) if k % 4 != 3]
-    assert not any(late.due(t + 0.02, t) for t in stamps)
+    assert not any(late.due(t + 0.08, t) for t in stamps)
     # A run of late messages shorter than the patience either.
-    assert feed(guard(), ([0.04] * 10 + [0.06] * 4) * 20) == []
+    assert feed(guard(), ([0.04] * 10 + [0.12] * 4) * 20) == []
 
 
 def test_a_gap_longer_than_the_failsafe_s_restarts_the_judgement():
     late = guard()
-    assert feed(late, [0.06] * 4) == []
+    assert feed(late, [0.12] * 4) == []
     assert not late.due(10.0 + 0.04, 10.0)  # after a gap: nothing to judge yet
     assert late._late_since is None
 
 
-def hold(delay: float, guarded: bool, seconds: float = 6.0):
-    """A hold of (0, 0, 1) in still air on 3 cm of noise ``delay`` late (the bench's
-    sensor): the largest error (inf: more than 1 m off), the flight controller."""
+def hold(delay: float, rate: float, guarded: bool, seconds: float = 6.0):
+    """A hold of (0, 0, 1) in still air on 3 cm of noise ``delay`` late, measured at
+    ``rate`` (the bench's sensor): the largest error (inf: more than 1 m off), the flight
+    controller and its warnings."""
     params = PARAMS
     gust = nested_controller(params, node_parameters('gust'), None)
     late = guard() if guarded else None
@@ -113,7 +117,7 @@ def hold(delay: float, guarded: bool, seconds: float = 6.0):
     )  # fmt: skip
     sensor = OdometrySensor(
         OdometrySettings(position_noise=0.03, velocity_noise=0.05, attitude_noise=0.01,
-                         delay=delay, seed=7), PERIOD,
+                         delay=delay, rate=rate, seed=7), PERIOD,
     )  # fmt: skip
     vehicle = LockstepVehicle('vehicle', flight, sim, sensor=sensor)
     system = LockstepSystem([vehicle], LockstepSettings(PERIOD, 0.001))
@@ -129,18 +133,19 @@ def hold(delay: float, guarded: bool, seconds: float = 6.0):
     return worst, flight, notices
 
 
-def test_the_gust_set_40_ms_late_diverges_alone_and_holds_with_the_guard():
-    alone, _, _ = hold(0.04, guarded=False)
+def test_the_gust_set_60_ms_late_at_12_5_hz_diverges_alone_and_holds_with_the_guard():
+    alone, _, _ = hold(0.06, 12.5, guarded=False)
     assert math.isinf(alone)
-    worst, flight, notices = hold(0.04, guarded=True)
-    assert worst < 0.1, worst
+    worst, flight, notices = hold(0.06, 12.5, guarded=True)
+    # Bounded (the fallback on a 12.5 Hz sensor is no prompt sensor's 0.1 m): 0.68 m.
+    assert worst < 0.8, worst
     assert flight.late.engaged and flight.controller is flight.late.fallback
-    assert len(notices) == 1 and notices[0].startswith('odometry 60 ms late')
+    assert len(notices) == 1 and notices[0].startswith('odometry 140 ms late')
 
 
-def test_the_gust_set_20_ms_late_is_not_handed_over_and_flies_as_without_the_guard():
-    alone, plain, _ = hold(0.02, guarded=False, seconds=3.0)
-    guarded, flight, notices = hold(0.02, guarded=True, seconds=3.0)
+def test_the_gust_set_80_ms_late_at_50_hz_is_not_handed_over_and_flies_as_without_it():
+    alone, plain, _ = hold(0.08, 0.0, guarded=False, seconds=3.0)
+    guarded, flight, notices = hold(0.08, 0.0, guarded=True, seconds=3.0)
     assert notices == [] and not flight.late.engaged
     assert flight.controller is not flight.late.fallback
     # Bit for bit: the same largest error and the same last odometry.
