@@ -200,6 +200,18 @@ CASES: dict[str, Case] = {
     'a motor pole of 1e9': node(
         CONTROLLER, '-p', 'attitude_motor_pole:=1e9', named='attitude_motor_pole'
     ),
+    'a negative odometry prediction': node(
+        CONTROLLER, '-p', 'odometry_prediction:=-0.02', named='odometry_prediction'
+    ),
+    'an odometry prediction of nan': node(
+        CONTROLLER, '-p', 'odometry_prediction:=nan', named='odometry_prediction'
+    ),
+    'an odometry prediction of 10 s': node(
+        CONTROLLER, '-p', 'odometry_prediction:=10.0', named='odometry_prediction'
+    ),
+    'an odometry prediction of a string': node(
+        CONTROLLER, '-p', 'odometry_prediction:=soon', named='odometry_prediction'
+    ),
     'a negative integral gain': node(
         CONTROLLER, '-p', 'disturbance_integral_gain:=-1.0', named='disturbance_integral_gain'
     ),

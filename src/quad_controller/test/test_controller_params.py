@@ -344,23 +344,24 @@ def test_the_gust_gain_set_replaces_the_gain_parameters(tmp_path):
 
 
 def test_the_gust_set_on_late_odometry_hands_over_with_one_warning(capfd):
-    """A node flying the gust set measures its odometry's lag: 40 ms late at 50 Hz (60 ms
-    with the period) for the guard's patience, it flies on with the late-odometry gains
-    and says so in one warning line; 20 ms late it keeps the gust set."""
-    for delay, handed in ((0.04, True), (0.02, False)):
+    """A node flying the gust set measures its odometry's lag: 60 ms late at 12.5 Hz
+    (140 ms with the period) for the guard's patience, it flies on with the late-odometry
+    gains and says so in one warning line; 80 ms late at 50 Hz (100 ms) it keeps the gust
+    set."""
+    for delay, period, handed in ((0.06, 0.08, True), (0.08, 0.02, False)):
         with controller_node(Parameter('plan_world_check', value=False),
                              Parameter('gains', value='gust')) as node:  # fmt: skip
             gust = node.core.controller
             plan(node, ((0.0, 0.0, 1.0), (30.0, 0.0, 1.0)))
             capfd.readouterr()
-            for k in range(30):
-                stamp = 0.02 * k
+            for k in range(20):
+                stamp = period * k
                 node._now = lambda arrival=stamp + delay: arrival  # the sim clock then
                 odometry(node, stamp)
             err = capfd.readouterr().err
             lines = [line for line in err.splitlines() if 'late-odometry gains' in line]
             if handed:
-                assert len(lines) == 1 and 'odometry 60 ms late' in lines[0], err
+                assert len(lines) == 1 and 'odometry 140 ms late' in lines[0], err
                 assert node.core.controller is not gust
                 assert node.core.controller.position_gains.kp == (4.0, 4.0, 4.0)
             else:
