@@ -73,6 +73,19 @@ class MarkerArrayView:
     markers: list[MarkerView]
 
 
+@dataclass(frozen=True, slots=True)
+class MarkerLayout:
+    """Where a marker's numbers that move are in its message's bytes (byte offsets from
+    the start): its stamp (sec, nanosec), its pose's position (x, y, z) and its points
+    (``points`` of them, x, y, z each). Any other byte of the marker changed makes it
+    another marker; these change only its stamp and geometry."""
+
+    stamp_at: int
+    position_at: int
+    points_at: int
+    points: int
+
+
 class _Reader:
     """A cursor over CDR bytes: each read aligned to its size from the payload's start."""
 
@@ -82,14 +95,17 @@ class _Reader:
             raise MarkerDecodeError('not CDR (no known encapsulation header)')
         self.data = data
         self.pos = 4
+        self.unread: list[tuple[int, int]] | None = None  # where asked: the bytes skipped
         self.u32 = struct.Struct(order + 'I')
         self.i32 = struct.Struct(order + 'i')
         self.i32x3 = struct.Struct(order + 'iii')
         self.f64x3 = struct.Struct(order + 'ddd')
-        self.f64x4 = struct.Struct(order + 'dddd')
 
     def _at(self, size: int, align: int) -> int:
-        self.pos += -(self.pos - 4) % align
+        pad = -(self.pos - 4) % align
+        if pad and self.unread is not None:
+            self.unread.append((self.pos, self.pos + pad))
+        self.pos += pad
         at = self.pos
         self.pos += size
         if self.pos > len(self.data):
@@ -119,29 +135,44 @@ class _Reader:
     def skip(self, size: int, align: int, count: int) -> None:
         if count:
             self._at(0, align)
-            self._at(size * count, 1)
+            at = self._at(size * count, 1)
+            if self.unread is not None:
+                self.unread.append((at, self.pos))
 
     def header(self) -> Header:
         sec, nanosec = self.unpack(self.i32, 4)[0], self.unpack(self.u32, 4)[0]
         return Header(Stamp(sec, nanosec), self.string())
 
 
-def read_marker_array(data: bytes) -> MarkerArrayView:
+def read_marker_array(
+    data: bytes,
+    layouts: list[MarkerLayout] | None = None,
+    unread: list[tuple[int, int]] | None = None,
+) -> MarkerArrayView:
     """The markers of a MarkerArray's CDR bytes (module docstring); raises
-    :class:`MarkerDecodeError` for bytes that are not one."""
+    :class:`MarkerDecodeError` for bytes that are not one. ``layouts``: a list to which
+    each marker's :class:`MarkerLayout` is appended; ``unread``: one to which the byte
+    ranges (start, end) are appended whose contents the view does not depend on (the
+    alignment's padding, the orientation, the colours, the lifetime, the texture's and
+    the mesh's data, ...)."""
     r = _Reader(data)
+    r.unread = unread
     markers = []
     for _ in range(r.count()):
+        stamp_at = r.pos + (-(r.pos - 4) % 4)
         header = r.header()
         ns = r.string()
         marker_id, kind, action = r.unpack(r.i32x3, 4)
+        position_at = r.pos + (-(r.pos - 4) % 8)
         position = Vector(*r.unpack(r.f64x3, 8))
-        r.unpack(r.f64x4, 8)  # orientation
+        r.skip(8, 8, 4)  # orientation
         scale = Vector(*r.unpack(r.f64x3, 8))
         r.skip(4, 4, 4)  # color rgba
         r.skip(4, 4, 2)  # lifetime
         r.skip(1, 1, 1)  # frame_locked
-        points = [Vector(*r.unpack(r.f64x3, 8)) for _ in range(r.count())]
+        count = r.count()
+        points_at = r.pos + (-(r.pos - 4) % 8)
+        points = [Vector(*r.unpack(r.f64x3, 8)) for _ in range(count)]
         r.skip(4, 4, 4 * r.count())  # colors
         r.string()  # texture_resource
         r.header()  # texture: header, format, data
@@ -156,4 +187,6 @@ def read_marker_array(data: bytes) -> MarkerArrayView:
         markers.append(
             MarkerView(header, ns, marker_id, kind, action, Pose(position), scale, points, text)
         )
+        if layouts is not None:
+            layouts.append(MarkerLayout(stamp_at, position_at, points_at, count))
     return MarkerArrayView(markers)

@@ -206,23 +206,34 @@ def world_obstacles(msg: MarkerArray | MarkerArrayView) -> tuple[Obstacle, ...]:
     :func:`apf_world.marker_cdr.read_marker_array`) as they are, each with the velocity
     of its ``obstacle_velocities`` arrow (same ``id``; none: at rest), named by ``text``
     (gains 0: whoever needs a gain has its own). Needs no scenario."""
-    velocities = {
+    velocities = world_velocities(msg.markers)
+    out = (world_obstacle(marker, velocities) for marker in msg.markers)
+    return tuple(o for o in out if o is not None)
+
+
+def world_velocities(markers: Sequence[Marker]) -> dict[int, np.ndarray | None]:
+    """Marker id -> the velocity of its ``obstacle_velocities`` arrow (the last arrow of
+    that id; None: an arrow :func:`arrow_velocity` refuses), as :func:`world_obstacles`
+    reads them."""
+    return {
         m.id: arrow_velocity(m)
-        for m in msg.markers
+        for m in markers
         if m.ns == VELOCITIES_NS and m.action == Marker.ADD
     }
-    out: list[Obstacle] = []
-    for marker in msg.markers:
-        if marker.ns != OBSTACLES_NS or marker.action != Marker.ADD:
-            continue
-        shapes, _ = markers_to_obstacles(MarkerArrayView([marker]))
-        if not shapes:
-            continue
-        velocity = velocities.get(marker.id)
-        if velocity is None:
-            velocity = np.zeros(2)
-        out.append(replace(shapes[0], velocity=velocity))
-    return tuple(out)
+
+
+def world_obstacle(marker: Marker, velocities: dict[int, np.ndarray | None]) -> Obstacle | None:
+    """The obstacle one marker of ``world/obstacles`` describes, with its velocity from
+    ``velocities`` (:func:`world_velocities`); None for a marker that describes none."""
+    if marker.ns != OBSTACLES_NS or marker.action != Marker.ADD:
+        return None
+    shapes, _ = markers_to_obstacles(MarkerArrayView([marker]))
+    if not shapes:
+        return None
+    velocity = velocities.get(marker.id)
+    if velocity is None:
+        velocity = np.zeros(2)
+    return replace(shapes[0], velocity=velocity)
 
 
 def markers_stamp(msg: MarkerArray) -> float | None:

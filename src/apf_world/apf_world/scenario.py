@@ -91,7 +91,8 @@ class Obstacle:
 
     @property
     def is_moving(self) -> bool:
-        return self.vehicle or bool(np.any(self.velocity != 0.0))
+        v = self.velocity  # an array's own any(): what np.any(v != 0) says, without a copy
+        return self.vehicle or bool(v.any() if isinstance(v, np.ndarray) else np.any(v))
 
     def centroid(self) -> np.ndarray:
         return self.center if self.is_circle else self.vertices.mean(axis=0)

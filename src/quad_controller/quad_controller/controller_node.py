@@ -53,10 +53,10 @@ from apf_common.limits import MAX_VEHICLE_RADIUS
 from apf_common.node_main import WARN_THROTTLE_S, run_node
 from apf_common.params import FROM_FILE, ParameterError, ParamSpec, declare_parameters, specs_from
 from apf_common.settings import settings_of
-from apf_world.marker_cdr import MarkerDecodeError, read_marker_array
-from apf_world.markers import markers_stamp, world_obstacles
+from apf_world.marker_cdr import MarkerDecodeError
 from apf_world.scenario import ScenarioError, load_vehicle_scenario
 from apf_world.sensing import told_world
+from apf_world.world_reader import WorldReader
 from quad_controller import disturbance as rejections
 from quad_controller.control import (
     NestedPDController,
@@ -340,6 +340,7 @@ class ControllerNode(Node):
         self.odometry_received = 0
         self.odometry_undecodable = 0  # quad/odom messages that were not an Odometry's bytes
         self.worlds_undecodable = 0  # world/obstacles messages that were not a MarkerArray's
+        self.world_reader = WorldReader()  # the bytes of one world after the other
         self.plans_taken = 0  # plans flown (logged throttled, with this count)
         self.limit_sets = 0  # run-time sets of the trajectory limits (the parameter service)
         # The vehicle's own frames carry its namespace, as the simulator names them
@@ -406,7 +407,7 @@ class ControllerNode(Node):
                 topics.WORLD_OBSTACLES,
                 self._on_world,
                 qos.LATCHED_STREAM if self.sync is not None else qos.LATCHED,
-                raw=True,  # read from its bytes (apf_world.marker_cdr): a fleet's, every period
+                raw=True,  # read from its bytes (apf_world.world_reader): a fleet's, every period
             )
         # The stale-odometry check, on the node's clock (sim time): it fires while /clock
         # advances, also when odometry has stopped.
@@ -567,20 +568,17 @@ class ControllerNode(Node):
     def _on_world(self, msg: bytes | MarkerArray) -> None:
         """The obstacles now, with their velocities and the message's stamp: the reactive
         layer carries them to each odometry stamp."""
-        if isinstance(msg, bytes):
-            try:
-                msg = read_marker_array(msg)
-            except MarkerDecodeError as err:
-                self.worlds_undecodable += 1
-                self.get_logger().warning(
-                    f'{topics.WORLD_OBSTACLES}: {err}: ignored ({self.worlds_undecodable} so far)',
-                    throttle_duration_sec=WARN_THROTTLE_S,
-                )
-                return
-        stamp = markers_stamp(msg)
+        try:
+            stamp, obstacles = self.world_reader.read(msg)
+        except MarkerDecodeError as err:
+            self.worlds_undecodable += 1
+            self.get_logger().warning(
+                f'{topics.WORLD_OBSTACLES}: {err}: ignored ({self.worlds_undecodable} so far)',
+                throttle_duration_sec=WARN_THROTTLE_S,
+            )
+            return
         if stamp is None:
             return
-        obstacles = world_obstacles(msg)
         if self._told is None:
             self.core.set_obstacles(stamp, obstacles)
         else:  # on the scans: of the world's markers, only the other vehicles
