@@ -25,7 +25,7 @@ from dataclasses import replace
 import numpy as np
 
 from apf_common.limits import MAX_EVALUATION_CELLS
-from apf_world.motion import trajectory
+from apf_world.motion import circle_centers, trajectory
 from apf_world.scenario import Obstacle, Scenario
 
 SAMPLE_PERIOD = 0.05  # s between the positions the sweep is built from
@@ -211,6 +211,10 @@ def conflicts(scenario: Scenario, waypoints: np.ndarray, horizon: float, speed: 
     for o in scenario.obstacles:
         if not o.is_moving:
             continue
+        if o.is_circle:  # every vehicle of a fleet: its track's centres, all at once
+            if _circle_conflicts(o, horizon, scenario, points, early, late, reach):
+                out.add(o.name)
+            continue
         track = trajectory(o, horizon, SAMPLE_PERIOD, scenario.field_size, scenario.field_origin)
         for k, at in enumerate(track):
             tau = k * SAMPLE_PERIOD
@@ -219,6 +223,34 @@ def conflicts(scenario: Scenario, waypoints: np.ndarray, horizon: float, speed: 
                 out.add(o.name)
                 break
     return out
+
+
+def _circle_conflicts(
+    circle: Obstacle,
+    horizon: float,
+    scenario: Scenario,
+    points: np.ndarray,
+    early: np.ndarray,
+    late: np.ndarray,
+    reach: float,
+) -> bool:
+    """Whether the moving ``circle`` comes within ``reach`` of one of ``points`` at a time
+    in its window: what :func:`conflicts` asks of its track, the same distances to the bit,
+    a block of samples at a time within the memory budget."""
+    centers = circle_centers(
+        circle, horizon, SAMPLE_PERIOD, scenario.field_size, scenario.field_origin
+    )
+    rows = max(1, MAX_EVALUATION_CELLS // max(1, len(points)))
+    for first in range(0, len(centers), rows):
+        block = centers[first : first + rows]
+        tau = np.arange(first, first + len(block))[:, None] * SAMPLE_PERIOD
+        when = (early[None, :] <= tau) & (tau <= late[None, :])
+        if not when.any():
+            continue
+        distance = np.linalg.norm(points[None, :, :] - block[:, None, :], axis=2) - circle.radius
+        if (when & (distance <= reach)).any():
+            return True
+    return False
 
 
 def predicted_scenario(

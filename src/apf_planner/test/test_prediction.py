@@ -138,3 +138,50 @@ def test_a_mover_on_the_goal_now_does_not_block_it_when_it_will_have_left():
     assert timed.success
     # Without time along the path (the whole horizon swept) it still stays where it is.
     assert not plan(scenario, 'hybrid', prediction_horizon=HORIZON).success
+
+
+def _conflicts_one_sample_at_a_time(scenario, waypoints, horizon, speed):
+    """conflicts() as it reads each moving obstacle: an Obstacle per sample of its track."""
+    from apf_planner import prediction as p
+
+    waypoints = np.atleast_2d(np.asarray(waypoints, dtype=float))
+    seg = np.linalg.norm(np.diff(waypoints, axis=0), axis=1)
+    arc = np.concatenate(([0.0], np.cumsum(seg)))
+    spacing = max(p.CHECK_SPACING, arc[-1] / p.MAX_EVALUATION_CELLS)
+    s = np.arange(0.0, arc[-1] + spacing, spacing).clip(max=arc[-1])
+    points = np.column_stack([np.interp(s, arc, waypoints[:, k]) for k in range(2)])
+    early, late = p._arrival_window(s, speed)
+    reach = scenario.planner.robot_radius + p.CONFLICT_MARGIN
+    out = set()
+    for o in scenario.obstacles:
+        if not o.is_moving:
+            continue
+        track = trajectory(o, horizon, p.SAMPLE_PERIOD, scenario.field_size, scenario.field_origin)
+        for k, at in enumerate(track):
+            when = (early <= k * p.SAMPLE_PERIOD) & (k * p.SAMPLE_PERIOD <= late)
+            if when.any() and (at.signed_distance(points[when]) <= reach).any():
+                out.add(o.name)
+                break
+    return out
+
+
+def test_the_conflicts_of_moving_circles_are_those_of_their_tracks_sample_by_sample():
+    from apf_planner.prediction import conflicts
+
+    rng = np.random.default_rng(11)
+    base = paper_scenario()
+    found = 0
+    for trial in range(60):
+        movers = tuple(
+            Obstacle(f'm{k}', 1.0, center=rng.uniform(0.0, 10.0, 2),
+                     radius=float(rng.uniform(0.1, 0.8)), velocity=rng.uniform(-2.0, 2.0, 2),
+                     vehicle=bool(k % 2))
+            for k in range(6)
+        )  # fmt: skip
+        scenario = base.with_obstacles(base.obstacles + movers)
+        path = np.cumsum(rng.uniform(-0.5, 1.0, (30, 2)), axis=0) + scenario.start
+        horizon, speed = float(rng.uniform(0.5, 6.0)), float(rng.uniform(0.3, 2.0))
+        want = _conflicts_one_sample_at_a_time(scenario, path, horizon, speed)
+        assert conflicts(scenario, path, horizon, speed) == want, trial
+        found += len(want)
+    assert found > 20  # the fields have conflicts to find, and some without

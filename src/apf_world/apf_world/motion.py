@@ -66,3 +66,48 @@ def trajectory(
     for _ in range(n):
         out.append(propagate(out[-1], step, field_size, origin))
     return out
+
+
+def circle_centers(
+    obstacle: Obstacle,
+    duration: float,
+    step: float,
+    field_size: Sequence[float] | None,
+    origin: Sequence[float] = (0.0, 0.0),
+) -> np.ndarray:
+    """The centres (n + 1, 2) of :func:`trajectory` for a circle obstacle, the same
+    numbers to the bit (the same operations, on floats, in the same order), without an
+    Obstacle per step: what the planner's conflict check sweeps every moving vehicle with."""
+    n = max(1, int(np.ceil(duration / step - 1e-9)))
+    out = np.empty((n + 1, 2))
+    out[0] = obstacle.center
+    x, y = (float(c) for c in obstacle.center)
+    vx, vy = (float(v) for v in obstacle.velocity)
+    r = float(obstacle.radius)
+    bounds = None
+    if field_size is not None:
+        lows = (float(origin[0]), float(origin[1]))
+        bounds = (lows, (lows[0] + float(field_size[0]), lows[1] + float(field_size[1])))
+    moving = obstacle.is_moving
+    for k in range(1, n + 1):
+        if moving and step != 0.0:
+            x, y = x + vx * step, y + vy * step
+            if bounds is not None:
+                (low_x, low_y), (high_x, high_y) = bounds
+                sx, vx = _bounce(x - r, x + r, low_x, high_x, vx)
+                sy, vy = _bounce(y - r, y + r, low_y, high_y, vy)
+                if sx or sy:
+                    x, y = x + sx, y + sy
+            moving = vx != 0.0 or vy != 0.0 or vx != vx or vy != vy  # NaN moves, as there
+        out[k] = x, y
+    return out
+
+
+def _bounce(lo: float, hi: float, low: float, high: float, v: float) -> tuple[float, float]:
+    """(the shift back into [low, high], the velocity after it) as :func:`propagate`
+    gives them along one axis."""
+    if lo < low and v < 0.0:
+        return -2.0 * (lo - low), -v
+    if hi > high and v > 0.0:
+        return -2.0 * (hi - high), -v
+    return 0.0, v
