@@ -91,8 +91,8 @@ class Obstacle:
 
     @property
     def is_moving(self) -> bool:
-        v = self.velocity  # an array's own any(): what np.any(v != 0) says, without a copy
-        return self.vehicle or bool(v.any() if isinstance(v, np.ndarray) else np.any(v))
+        # What np.any(velocity != 0) says (NaN moves, -0.0 does not), without an array.
+        return self.vehicle or bool(np.count_nonzero(self.velocity))
 
     def centroid(self) -> np.ndarray:
         return self.center if self.is_circle else self.vertices.mean(axis=0)
