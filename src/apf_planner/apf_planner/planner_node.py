@@ -31,7 +31,6 @@ from builtin_interfaces.msg import Time as TimeMsg
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import OccupancyGrid, Odometry, Path
 from rclpy.node import Node
-from rclpy.serialization import deserialize_message
 from rclpy.time import Time
 from std_msgs.msg import String
 from visualization_msgs.msg import Marker, MarkerArray
@@ -59,6 +58,7 @@ from apf_planner.vehicle_planner import (
 )
 from apf_world.goals import goal_refusal
 from apf_world.map_messages import MAP_QOS, map_from_message
+from apf_world.marker_cdr import MarkerArrayView, MarkerDecodeError, read_marker_array
 from apf_world.markers import (
     obstacle_marker,
     obstacles_from_markers,
@@ -475,17 +475,18 @@ class PlannerNode(Node):
         if self.checks_run.world(stamp, msg):
             self.try_check()
 
-    def world_markers(self, msg: bytes | MarkerArray) -> MarkerArray | None:
-        """A world/obstacles message as markers; None (counted, one throttled warning)
-        for bytes that are not a MarkerArray's."""
+    def world_markers(self, msg: bytes | MarkerArray) -> MarkerArray | MarkerArrayView | None:
+        """A world/obstacles message as markers (bytes read by apf_world.marker_cdr: the
+        fields an obstacle is made of, rclpy's numbers, without its Python message); None
+        (counted, one throttled warning) for bytes that are not a MarkerArray's."""
         if not isinstance(msg, bytes):
             return msg
         try:
-            return deserialize_message(msg, MarkerArray)
-        except Exception as err:  # rclpy raises what the C layer gives for garbage
+            return read_marker_array(msg)
+        except MarkerDecodeError as err:
             self.worlds_undecodable += 1
             self.get_logger().warning(
-                f'{topics.WORLD_OBSTACLES}: not a MarkerArray ({type(err).__name__}): '
+                f'{topics.WORLD_OBSTACLES}: not a MarkerArray ({err}): '
                 f'ignored ({self.worlds_undecodable} so far)',
                 throttle_duration_sec=WARN_THROTTLE_S,
             )
