@@ -5,16 +5,15 @@ A fleet's ``<name>/world/obstacles`` comes every period with the same markers, o
 stamps and the other vehicles' positions and velocities changed (docs/simulator.md,
 'Fleet'). :class:`WorldReader` gives for each message's CDR bytes what
 ``world_obstacles(read_marker_array(data))`` and ``markers_stamp`` give, the same numbers
-to the bit: when a message has the length of the one before and differs from it only in
-bytes of the markers' stamps, positions and points (each marker's
+to the bit. When a message has the length of the one before and differs from it only in
+the markers' stamps, positions and points (each marker's
 :class:`~apf_world.marker_cdr.MarkerLayout`) and in bytes no obstacle depends on (the
-alignment's padding, which the serializer need not write the same, colours, ...), those
-bytes are all that is read again,
-and only the obstacles whose markers (or arrows) they belong to are made again. Any
-other difference (a marker more, a name, a scale, a type, padding) is read as a new
-message from the start, and bytes that are no MarkerArray's raise
-:class:`~apf_world.marker_cdr.MarkerDecodeError` as :func:`read_marker_array` does
-(the reader keeps what it had).
+alignment's padding, which the serializer need not write the same each time, the
+colours, ...), only those numbers are read again, and only the obstacles whose markers
+(or arrows) they belong to are made again. Any other difference (a marker more, a name,
+a scale, a type) reads the message from the start, and bytes that are no MarkerArray's
+raise :class:`~apf_world.marker_cdr.MarkerDecodeError` as :func:`read_marker_array`
+does (the reader keeps what it had).
 """
 
 from __future__ import annotations
