@@ -91,7 +91,8 @@ class Obstacle:
 
     @property
     def is_moving(self) -> bool:
-        return self.vehicle or bool(np.any(self.velocity != 0.0))
+        # What np.any(velocity != 0) says (NaN moves, -0.0 does not), without an array.
+        return self.vehicle or bool(np.count_nonzero(self.velocity))
 
     def centroid(self) -> np.ndarray:
         return self.center if self.is_circle else self.vertices.mean(axis=0)
