@@ -1,5 +1,6 @@
 """mission_monitor_node in an executor: waiting -> flying -> the verdict on mission/status."""
 
+import contextlib
 import time
 
 import pytest
@@ -143,11 +144,10 @@ def test_sim_time_that_stops_in_flight_is_a_failed_verdict_and_exits_3(graph):
     assert monitor.exit_code == 3  # apf_mission's 'node failed'
 
 
-def test_a_sensors_flight_is_judged_on_the_truth(tmp_path):
-    """With the scenario's odometry a sensor, the verdict is the true state's: hovering at
-    the goal on quad/odom_truth reaches it while quad/odom, the sensor's, is far off."""
-    path = tmp_path / 'sensed.yaml'
-    path.write_text(SCENARIO + 'odometry: {position_noise: 0.03, delay: 0.02}\n')
+@contextlib.contextmanager
+def monitored(path):
+    """A monitor node on the scenario ``path`` and a stand-in simulator node reading its
+    mission status, on one executor: (monitor, sim, executor, statuses)."""
     ctx = Context()
     rclpy.init(context=ctx)
     monitor = MonitorNode(
@@ -163,6 +163,20 @@ def test_a_sensors_flight_is_judged_on_the_truth(tmp_path):
     executor.add_node(monitor)
     executor.add_node(sim)
     try:
+        yield monitor, sim, executor, statuses
+    finally:
+        executor.shutdown()
+        monitor.destroy_node()
+        sim.destroy_node()
+        rclpy.try_shutdown(context=ctx)
+
+
+def test_a_sensors_flight_is_judged_on_the_truth(tmp_path):
+    """With the scenario's odometry a sensor, the verdict is the true state's: hovering at
+    the goal on quad/odom_truth reaches it while quad/odom, the sensor's, is far off."""
+    path = tmp_path / 'sensed.yaml'
+    path.write_text(SCENARIO + 'odometry: {position_noise: 0.03, delay: 0.02}\n')
+    with monitored(path) as (monitor, sim, executor, statuses):
         assert monitor.odom_topic == topics.ODOM_TRUTH
         truth = sim.create_publisher(Odometry, topics.ODOM_TRUTH, qos.CONTROL)
         sensed = sim.create_publisher(Odometry, topics.ODOM, qos.CONTROL)
@@ -174,11 +188,6 @@ def test_a_sensors_flight_is_judged_on_the_truth(tmp_path):
             spin(executor, 0.01)
         spin(executor, 2.0, until=lambda: statuses[-1].terminal)
         assert statuses[-1].phase == 'reached'
-    finally:
-        executor.shutdown()
-        monitor.destroy_node()
-        sim.destroy_node()
-        rclpy.try_shutdown(context=ctx)
 
 
 def test_in_gusts_a_jittering_hover_at_the_goal_is_reached(tmp_path):
@@ -187,21 +196,7 @@ def test_in_gusts_a_jittering_hover_at_the_goal_is_reached(tmp_path):
     path = tmp_path / 'gusty.yaml'
     path.write_text(SCENARIO + 'aerodynamics: true\nwind: {velocity: [6.0, 0.0, 0.0], '
                     'gusts: moderate, seed: 7}\n')  # fmt: skip
-    ctx = Context()
-    rclpy.init(context=ctx)
-    monitor = MonitorNode(
-        context=ctx, parameter_overrides=[Parameter('scenario_file', value=str(path))]
-    )
-    sim = Node('fake_sim', context=ctx)
-    statuses = []
-    sim.create_subscription(
-        DiagnosticStatus, topics.MISSION_STATUS, lambda m: statuses.append(parse_status(m)),
-        qos.LATCHED,
-    )  # fmt: skip
-    executor = SingleThreadedExecutor(context=ctx)
-    executor.add_node(monitor)
-    executor.add_node(sim)
-    try:
+    with monitored(path) as (monitor, sim, executor, statuses):
         assert monitor.judge.detector.criteria.averaged
         odom = sim.create_publisher(Odometry, topics.ODOM, qos.CONTROL)
         spin(executor, 2.0, until=lambda: statuses and odom.get_subscription_count())
@@ -212,8 +207,3 @@ def test_in_gusts_a_jittering_hover_at_the_goal_is_reached(tmp_path):
             spin(executor, 0.01)
         spin(executor, 2.0, until=lambda: statuses[-1].terminal)
         assert statuses[-1].phase == 'reached'
-    finally:
-        executor.shutdown()
-        monitor.destroy_node()
-        sim.destroy_node()
-        rclpy.try_shutdown(context=ctx)
