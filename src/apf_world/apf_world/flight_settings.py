@@ -37,7 +37,7 @@ CONTROLLER_KEYS = {'disturbance_rejection', 'gains'}
 GUST_MAX_LAG = 0.1
 # Hz: apf_mission's odometry rate, the measurement rate an odometry.rate of 0 stands for.
 MISSION_ODOMETRY_RATE = 50.0
-_LAG_RESOLUTION = 1e-9  # s: a ROS stamp's resolution
+STAMP_RESOLUTION = 1e-9  # s: a ROS stamp's resolution (ages within it of a bound are on it)
 
 
 @dataclass(frozen=True)
@@ -91,7 +91,7 @@ def check_gust_lag(controller: FlightSettings, odometry: OdometrySettings) -> No
     if controller.gains != GUST_GAINS:
         return
     delay, period = odometry_lag(odometry)
-    if delay + period > GUST_MAX_LAG + _LAG_RESOLUTION:
+    if delay + period > GUST_MAX_LAG + STAMP_RESOLUTION:
         rate = 'odometry.rate' if odometry.rate != EVERY_PERIOD else "apf_mission's rate"
         raise ScenarioError(
             f'controller.gains: gust needs odometry.delay plus the measurement period at most '

@@ -34,7 +34,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from quad_controller.disturbance import MAX_GAP, DisturbanceRejection, DisturbanceSettings
-from quad_controller.prediction import StatePredictor, reference_ahead
+from quad_controller.prediction import StatePredictor, lagged_speeds, reference_ahead
 from quad_controller.trajectory import ReferencePoint
 from quad_model.mixer import Mixer, rotor_wrench
 from quad_model.rotation import euler_zxy
@@ -183,8 +183,8 @@ class MotorModel:
             self.speeds = self.hover.copy()
             self.command = self.hover.copy()
         else:
-            decay = math.exp(-self.params.motor_gain * (stamp - self._stamp))
-            self.speeds = self.command + (self.speeds - self.command) * decay
+            elapsed = stamp - self._stamp
+            self.speeds = lagged_speeds(self.speeds, self.command, self.params.motor_gain, elapsed)
         self._stamp = stamp
 
     def deviations(self) -> tuple[float, float]:

@@ -28,6 +28,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from apf_common.contracts.evasion import EvasionEnd, EvasionStart, end_record, start_record
+from apf_world.flight_settings import STAMP_RESOLUTION
 from quad_controller.control import ControlOutput, NestedPDController
 from quad_controller.late_odometry import LateOdometry
 from quad_controller.plan_check import (
@@ -55,7 +56,6 @@ from quad_model.vehicle import VehicleParams
 TRACKING = 'tracking'  # flying the trajectory (or holding where it ends)
 HOLDING = 'holding'  # no plan yet: holding the first good position
 FAILSAFE = 'failsafe'  # odometry unusable: open-loop hover
-STAMP_RESOLUTION = 1e-9  # s: a ROS stamp's resolution
 
 
 @dataclass(frozen=True)

@@ -13,13 +13,13 @@ rest of the flight (a set that diverged on this sensor is not taken back).
 
 from __future__ import annotations
 
+from apf_world.flight_settings import STAMP_RESOLUTION
 from quad_controller.control import NestedPDController
 from quad_controller.disturbance import MAX_GAP
 
 # s of late messages on end before the hand-over: a few periods (one lost message is one
 # late message), well before the gust set's divergence has tilted the vehicle.
 PATIENCE = 0.1
-_RESOLUTION = 1e-9  # s: a ROS stamp's resolution
 
 
 class LateOdometry:
@@ -46,12 +46,12 @@ class LateOdometry:
             self._late_since = None  # a first message, or after a gap: nothing to judge
             return False
         self.lag = (now - stamp) + (stamp - previous)
-        if self.lag <= self.bound + _RESOLUTION:
+        if self.lag <= self.bound + STAMP_RESOLUTION:
             self._late_since = None
             return False
         if self._late_since is None:
             self._late_since = stamp
-        if stamp - self._late_since < self.patience - _RESOLUTION:
+        if stamp - self._late_since < self.patience - STAMP_RESOLUTION:
             return False
         self.engaged = True
         return True

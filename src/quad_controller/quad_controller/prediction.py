@@ -38,6 +38,14 @@ def _rotation_step(rotation: np.ndarray, turn: np.ndarray) -> np.ndarray:
     return rotation @ (np.eye(3) + math.sin(angle) * kx + (1.0 - math.cos(angle)) * kx @ kx)
 
 
+def lagged_speeds(
+    speeds: np.ndarray, command: np.ndarray, motor_gain: float, elapsed: float
+) -> np.ndarray:
+    """The rotor speeds ``elapsed`` s after ``speeds`` with ``command`` held: Table II's
+    first-order lag ``w' = km (w_cmd - w)``, solved exactly."""
+    return command + (speeds - command) * math.exp(-motor_gain * elapsed)
+
+
 def reference_ahead(ref: ReferencePoint, seconds: float) -> ReferencePoint:
     """``ref`` carried ``seconds`` ahead along its own derivatives (its jerk held)."""
     t = seconds
@@ -68,8 +76,7 @@ class StatePredictor:
         command kept: every rotor at the hover speed, commanded so)."""
         for sent, command, speeds in reversed(self._commands):
             if sent <= t:
-                decay = math.exp(-self.params.motor_gain * (t - sent))
-                return command + (speeds - command) * decay, command
+                return lagged_speeds(speeds, command, self.params.motor_gain, t - sent), command
         return self.hover.copy(), self.hover.copy()
 
     def take_over(self, other: StatePredictor) -> None:
