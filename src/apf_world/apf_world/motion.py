@@ -45,10 +45,7 @@ def propagate(
     for k in range(2):
         low = float(origin[k])
         high = low + float(field_size[k])
-        if lo[k] < low and velocity[k] < 0.0:
-            shift[k], velocity[k] = -2.0 * (lo[k] - low), -velocity[k]
-        elif hi[k] > high and velocity[k] > 0.0:
-            shift[k], velocity[k] = -2.0 * (hi[k] - high), -velocity[k]
+        shift[k], velocity[k] = _bounce(float(lo[k]), float(hi[k]), low, high, float(velocity[k]))
     out = moved.translated(shift) if shift.any() else moved
     return Obstacle(out.name, out.repulsive_gain, out.center, out.radius, out.vertices, velocity)
 
@@ -104,8 +101,8 @@ def circle_centers(
 
 
 def _bounce(lo: float, hi: float, low: float, high: float, v: float) -> tuple[float, float]:
-    """(the shift back into [low, high], the velocity after it) as :func:`propagate`
-    gives them along one axis."""
+    """Along one axis, an extent ``lo``..``hi`` moving at ``v`` in a field ``low``..``high``:
+    (the shift that mirrors a crossing back into the field, the velocity after it)."""
     if lo < low and v < 0.0:
         return -2.0 * (lo - low), -v
     if hi > high and v > 0.0:

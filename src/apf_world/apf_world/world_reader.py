@@ -171,10 +171,9 @@ class WorldReader:
             at = self._position[circles]
             centers = np.stack((f64[at], f64[at + 1]), axis=1)
             for k, center in zip(circles, centers, strict=True):
-                old = self._obstacles[k]
                 velocity = self._velocities.get(self._markers[k].id)
-                self._obstacles[k] = Obstacle(
-                    old.name, 0.0, center=center, radius=old.radius,
+                self._obstacles[k] = replace(
+                    self._obstacles[k], center=center,
                     velocity=np.zeros(2) if velocity is None else velocity,
                 )  # fmt: skip
         for k in ordered:
