@@ -191,6 +191,10 @@ CASES: dict[str, Case] = {
         CONTROLLER, '-p', 'gains:=stiff', named=('gains', 'one of')
     ),
     'a gain set of a number': node(CONTROLLER, '-p', 'gains:=12', named='gains'),
+    'a gain set that looks like a path': node(
+        CONTROLLER, '-p', 'gains:=../gust', named=('gains', 'one of')
+    ),
+    'a gain set with an escape': node(CONTROLLER, '-p', 'gains:=gust\x1b[2J', named='gains'),
     'a negative motor pole': node(
         CONTROLLER, '-p', 'attitude_motor_pole:=-1.0', named='attitude_motor_pole'
     ),

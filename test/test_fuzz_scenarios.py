@@ -48,6 +48,8 @@ CASES: dict[str, bytes | str] = {
     'invalid utf-8': b'name: \xff\xfe\xfd\n' + GOOD.encode(),
     'utf-16': GOOD.encode('utf-16'),
     'NUL byte': GOOD + '\x00\n',
+    'a raw ESC in a comment': GOOD + '# \x1b[2J\n',
+    'a raw BEL in a value': GOOD.replace('name: ', 'name: a\x07', 1),
     'binary garbage': bytes(range(256)) * 4,
     'empty file': '',
     'only a comment': '# nothing here\n',
@@ -153,6 +155,12 @@ CASES: dict[str, bytes | str] = {
     'gains null': GOOD + 'controller: {gains: null}\n',
     'gains a mapping': GOOD + 'controller: {gains: {position_kp_xy: 12}}\n',
     'gains of 5000 chars': GOOD + 'controller: {gains: ' + 'g' * 5000 + '}\n',
+    'gains a path': GOOD + 'controller: {gains: ../gust}\n',
+    'gains with NUL': GOOD + 'controller: {gains: "gust\\0"}\n',
+    'gains with ESC': GOOD + 'controller: {gains: "\\e[2Jgust"}\n',
+    'gains 1e308': GOOD + 'controller: {gains: 1.0e+308}\n',
+    'gust gains, delay 1e308': GOOD + 'controller: {gains: gust}\nodometry: {delay: 1.0e+308}\n',
+    'gust gains, rate 1e-300': GOOD + 'controller: {gains: gust}\nodometry: {rate: 1.0e-300}\n',
     # the gust set on odometry later than its attitude loop holds with
     'gust gains, 100 ms late': GOOD + 'controller: {gains: gust}\nodometry: {delay: 0.1}\n',
     'gust gains, 12.5 Hz': GOOD + 'controller: {gains: gust}\nodometry: {delay: 0.06, rate: 12.5}'

@@ -131,7 +131,7 @@ def read_file(path: str | Path) -> bytes:
 def load_yaml(data: bytes | str) -> Any:
     """The document in ``data`` (bytes: strict UTF-8), within the budget above; raises
     :class:`YamlError` with one line saying what is wrong."""
-    loader = _BoundedLoader(_text(data))
+    loader = _guarded(lambda: _BoundedLoader(_text(data)))  # PyYAML checks characters here
     try:
         return _guarded(loader.get_single_data)
     finally:
@@ -143,7 +143,7 @@ def compose_yaml(data: bytes | str) -> Node | None:
     budget as :func:`load_yaml`, for a reader that needs what the values are written as
     (plain or quoted) rather than what PyYAML makes of them. An alias is refused (each
     node of the tree appears once), as are duplicate keys and oversized values."""
-    loader = _BoundedLoader(_text(data))
+    loader = _guarded(lambda: _BoundedLoader(_text(data)))
     try:
         root = _guarded(loader.get_single_node)
     finally:

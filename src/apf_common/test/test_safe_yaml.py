@@ -4,7 +4,14 @@ import os
 
 import pytest
 
-from apf_common.safe_yaml import MAX_ALIASES, MAX_DEPTH, YamlError, excerpt, load_yaml
+from apf_common.safe_yaml import (
+    MAX_ALIASES,
+    MAX_DEPTH,
+    YamlError,
+    compose_yaml,
+    excerpt,
+    load_yaml,
+)
 
 
 def test_it_reads_ordinary_documents_and_yaml_12_floats():
@@ -24,6 +31,8 @@ def test_it_reads_ordinary_documents_and_yaml_12_floats():
         ('a: ' + '1' * 5000, 'cannot convert'),
         ('a: !!python/name:os.system', 'not valid YAML'),
         ('a: \x00', 'NUL'),
+        ('a: 1\n# \x1b[2J\n', 'unacceptable character #x001b'),  # a raw control character
+        ('a: b\x07', 'unacceptable character #x0007'),
         (b'x' * 1_000_001, 'larger than'),
     ],
 )
@@ -32,6 +41,16 @@ def test_it_refuses_in_one_line(text, reason):
         load_yaml(text)
     message = str(err.value)
     assert reason in message and '\n' not in message and len(message) < 300
+
+
+@pytest.mark.parametrize('text', ['a: 1\n# \x1b[2J\n', 'a: b\x07', 'gust\x1b[2J'])
+def test_a_raw_control_character_is_refused_in_one_line_by_both_readers(text):
+    # PyYAML checks the characters as its loader is made, before any document is read.
+    for read in (load_yaml, compose_yaml):
+        with pytest.raises(YamlError) as err:
+            read(text)
+        message = str(err.value)
+        assert 'unacceptable character' in message and '\n' not in message
 
 
 def test_an_excerpt_is_short_and_never_built_whole():
